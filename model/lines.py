@@ -1,0 +1,38 @@
+"""The sketch-line recipe: depth + normal maps -> a 256^2 line drawing.
+
+This is the one function that makes every sketch in the project: training sketches, the app's
+reference sketches and the shadow backdrops. It follows the paper (Sec. 5.1) and its public code:
+
+* normal lines: the normal map's z component, as 8-bit, blurred 3x3, then an adaptive Gaussian
+  threshold (block 3, C = 3): creases and curvature show up darker than their neighbourhood;
+* depth lines: an adaptive Gaussian threshold on the 8-bit depth (block 5, C = -1), inverted:
+  pixels clearly farther than their neighbourhood lie just behind a depth discontinuity
+  (silhouettes, occluding contours);
+* a pixel is a stroke where either recipe draws a line.
+
+Output polarity (DESIGN.md): stroke = 1.0 on background 0.0, float32 (H, W).
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+
+def sketch_lines(depth: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """(H, W) depth in [0, 1] (background 1) and (H, W, 3) camera-space normals -> (H, W) float32
+    sketch, 1.0 on strokes."""
+    if depth.ndim != 2 or normal.shape != depth.shape + (3,):
+        raise ValueError(f"expected depth (H, W) and normal (H, W, 3), got {depth.shape} and {normal.shape}")
+    nz = np.clip((normal[..., 2] + 1.0) * 127.5, 0, 255).astype(np.uint8)
+    nz = cv2.GaussianBlur(nz, (3, 3), 0)
+    normal_ok = cv2.adaptiveThreshold(nz, 255, cv2.ADAPTIVE_THRESH_GAUSSIAN_C, cv2.THRESH_BINARY, 3, 3)
+    d8 = np.clip(depth * 255.0, 0, 255).astype(np.uint8)
+    depth_jump = cv2.adaptiveThreshold(d8, 255, cv2.ADAPTIVE_THRESH_GAUSSIAN_C, cv2.THRESH_BINARY, 5, -1)
+    paper = (normal_ok > 0) & (depth_jump == 0)  # white paper, black lines (the recipe's output)
+    return (~paper).astype(np.float32)
+
+
+def sketch_of(maps) -> np.ndarray:
+    """Sketch of a ``model.render.Maps``."""
+    return sketch_lines(maps.depth, maps.normal)

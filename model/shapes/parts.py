@@ -1,0 +1,185 @@
+"""Watertight primitives and the union that turns a list of them into one watertight mesh.
+
+Every procedural generator builds its shape from these parts and finishes with ``assemble``,
+which unions them (manifold3d through trimesh) and normalizes the result into the canonical
+frame (bounding-box centre at the origin, bounding-box diagonal = 1, so the shape fits in the
+sphere of radius 0.5). Units before normalization are arbitrary; generators work in roughly
+metres-like proportions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import trimesh
+
+
+def box(size, center=(0, 0, 0), rotation=None) -> trimesh.Trimesh:
+    """Axis-aligned box of ``size`` (x, y, z) at ``center``; ``rotation`` is an optional (3, 3)."""
+    m = trimesh.creation.box(extents=np.maximum(np.asarray(size, float), 1e-4))
+    return _place(m, center, rotation)
+
+
+def rounded_box(size, radius, center=(0, 0, 0), rotation=None, sections=6) -> trimesh.Trimesh:
+    """Box with rounded vertical edges (a rounded rectangle in x-z, extruded along y)."""
+    sx, sy, sz = (float(s) for s in size)
+    r = float(min(radius, sx / 2 - 1e-4, sz / 2 - 1e-4))
+    if r <= 1e-4:
+        return box(size, center, rotation)
+    pts = []
+    for cx, cz, a0 in ((sx / 2 - r, sz / 2 - r, 0), (-sx / 2 + r, sz / 2 - r, 90),
+                       (-sx / 2 + r, -sz / 2 + r, 180), (sx / 2 - r, -sz / 2 + r, 270)):
+        for t in np.linspace(np.radians(a0), np.radians(a0 + 90), sections):
+            pts.append((cx + r * np.cos(t), cz + r * np.sin(t)))
+    return prism(np.array(pts), sy, center, rotation)
+
+
+def prism(polygon_xz, height, center=(0, 0, 0), rotation=None) -> trimesh.Trimesh:
+    """Extrude a convex or simple polygon given in the x-z plane (counter-clockwise seen from +y)
+    along y by ``height``, centred on ``center``."""
+    poly = np.asarray(polygon_xz, float)
+    n = len(poly)
+    bottom = np.column_stack([poly[:, 0], np.full(n, -height / 2), poly[:, 1]])
+    top = bottom + [0, height, 0]
+    return _place(_loft_rings([bottom, top]), center, rotation)
+
+
+def cylinder(radius, p0, p1, sections=16) -> trimesh.Trimesh:
+    """Cylinder of ``radius`` from point ``p0`` to point ``p1``."""
+    return frustum(radius, radius, p0, p1, sections)
+
+
+def frustum(r0, r1, p0, p1, sections=16) -> trimesh.Trimesh:
+    """Truncated cone from ``p0`` (radius r0) to ``p1`` (radius r1)."""
+    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+    return tube([p0, p1], [r0, r1], sections=sections)
+
+
+def ellipsoid(radii, center=(0, 0, 0), rotation=None, subdivisions=3) -> trimesh.Trimesh:
+    """Ellipsoid with semi-axes ``radii`` (x, y, z)."""
+    m = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
+    m.apply_scale(np.maximum(np.asarray(radii, float), 1e-4))
+    return _place(m, center, rotation)
+
+
+def sphere(radius, center=(0, 0, 0), subdivisions=2) -> trimesh.Trimesh:
+    return ellipsoid((radius, radius, radius), center, None, subdivisions)
+
+
+def tube(path, radii, sections=12, closed_ends=True) -> trimesh.Trimesh:
+    """Sweep a circle along a polyline ``path`` (K, 3) with per-point ``radii`` (K,) or a scalar.
+
+    The frames are parallel-transported, so curved paths (bent legs, cantilever frames, armrest
+    loops) do not twist.
+    """
+    path = np.asarray(path, float)
+    radii = np.broadcast_to(np.asarray(radii, float), (len(path),))
+    t = np.gradient(path, axis=0)
+    t /= np.linalg.norm(t, axis=1, keepdims=True) + 1e-12
+    ref = np.array([0, 1, 0]) if abs(t[0][1]) < 0.9 else np.array([1, 0, 0])
+    n = np.cross(t[0], ref)
+    n /= np.linalg.norm(n)
+    rings = []
+    ang = np.linspace(0, 2 * np.pi, sections, endpoint=False)
+    for i in range(len(path)):
+        if i > 0:  # parallel transport of the normal
+            n = n - np.dot(n, t[i]) * t[i]
+            n /= np.linalg.norm(n) + 1e-12
+        b = np.cross(t[i], n)
+        rings.append(path[i] + radii[i] * (np.cos(ang)[:, None] * n + np.sin(ang)[:, None] * b))
+    return _loft_rings(rings, closed_ends)
+
+
+def loft(sections) -> trimesh.Trimesh:
+    """Watertight skin through a list of closed cross-section rings, each (M, 3) with the same M
+    and consistent orientation (e.g. fuselage stations, airfoil sections along a wing)."""
+    return _loft_rings([np.asarray(s, float) for s in sections])
+
+
+def airfoil(chord, thickness, m=24) -> np.ndarray:
+    """(2m, 2) closed symmetric NACA-00xx-like airfoil outline in (x along chord, y thickness),
+    leading edge at x = 0, counter-clockwise."""
+    beta = np.linspace(0, np.pi, m)
+    x = (1 - np.cos(beta)) / 2
+    yt = 5 * thickness * (0.2969 * np.sqrt(x) - 0.1260 * x - 0.3516 * x**2 + 0.2843 * x**3 - 0.1036 * x**4)
+    yt = np.maximum(yt, 0.002)  # closed but not degenerate trailing edge
+    upper = np.column_stack([x, yt])[::-1]
+    lower = np.column_stack([x, -yt])[1:-1]
+    return np.vstack([upper, lower]) * chord
+
+
+def ring(profile_2d, origin, u_axis, v_axis) -> np.ndarray:
+    """Embed a 2D outline (M, 2) into 3D as ``origin + x * u_axis + y * v_axis``."""
+    p = np.asarray(profile_2d, float)
+    return np.asarray(origin, float) + p[:, :1] * np.asarray(u_axis, float) + p[:, 1:2] * np.asarray(v_axis, float)
+
+
+def rotation(axis, degrees) -> np.ndarray:
+    """(3, 3) rotation about ``axis`` ('x', 'y', 'z' or a vector) by ``degrees``."""
+    ax = {"x": (1, 0, 0), "y": (0, 1, 0), "z": (0, 0, 1)}.get(axis, axis) if isinstance(axis, str) else axis
+    return trimesh.transformations.rotation_matrix(np.radians(degrees), ax)[:3, :3]
+
+
+def mirror_x(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+    """Mirror a part across the x = 0 plane (keeping outward normals)."""
+    m = mesh.copy()
+    m.apply_transform(np.diag([-1.0, 1, 1, 1]))
+    m.invert() if m.volume < 0 else None
+    return m
+
+
+def assemble(parts, normalize: bool = True) -> trimesh.Trimesh:
+    """Union watertight ``parts`` into one watertight mesh, then (by default) normalize it into
+    the canonical frame. Raises ``ValueError`` if the result is not a non-empty watertight solid."""
+    parts = [p for p in parts if p is not None and len(p.faces)]
+    for p in parts:
+        if p.volume < 0:
+            p.invert()
+    mesh = trimesh.boolean.union(parts, engine="manifold") if len(parts) > 1 else parts[0].copy()
+    mesh.merge_vertices()
+    if not mesh.is_watertight or mesh.volume <= 0:
+        raise ValueError("procedural assembly did not give a watertight solid")
+    return normalize_mesh(mesh) if normalize else mesh
+
+
+def normalize_mesh(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+    """Centre the bounding box at the origin and scale the bounding-box diagonal to 1 (the same
+    normalization as ../shared/realval), so the mesh lies in the sphere of radius 0.5."""
+    lo, hi = mesh.bounds
+    m = mesh.copy()
+    m.apply_translation(-(lo + hi) / 2)
+    m.apply_scale(1.0 / np.linalg.norm(hi - lo))
+    return m
+
+
+def _place(mesh, center, rot):
+    if rot is not None:
+        t = np.eye(4)
+        t[:3, :3] = rot
+        mesh.apply_transform(t)
+    mesh.apply_translation(center)
+    return mesh
+
+
+def _loft_rings(rings, closed_ends: bool = True) -> trimesh.Trimesh:
+    rings = [np.asarray(r, float) for r in rings]
+    k, m = len(rings), len(rings[0])
+    verts = np.vstack(rings)
+    faces = []
+    for i in range(k - 1):
+        a, b = i * m, (i + 1) * m
+        for j in range(m):
+            j1 = (j + 1) % m
+            faces.append((a + j, b + j, b + j1))
+            faces.append((a + j, b + j1, a + j1))
+    if closed_ends:
+        c0, c1 = len(verts), len(verts) + 1
+        verts = np.vstack([verts, rings[0].mean(0), rings[-1].mean(0)])
+        for j in range(m):
+            j1 = (j + 1) % m
+            faces.append((c0, j, j1))
+            b = (k - 1) * m
+            faces.append((c1, b + j1, b + j))
+    mesh = trimesh.Trimesh(verts, np.array(faces), process=True)
+    if mesh.volume < 0:
+        mesh.invert()
+    return mesh
