@@ -1,0 +1,24 @@
+"""The ``ga-sketching`` console script.
+
+``ga-sketching`` alone or ``ga-sketching app`` starts the desktop window; every other command is
+the headless command line of ``model.cli`` (which never imports Qt).
+"""
+
+from __future__ import annotations
+
+import sys
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] == "app":
+        from .main_window import run
+
+        return run(argv[1:])
+    from model.cli import main as headless
+
+    return headless(argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

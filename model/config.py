@@ -1,0 +1,52 @@
+"""Run-time configuration shared by the CLI, training and the app: device and precision.
+
+The device is never written in code: it comes from ``--device`` on the command line or the
+``GA_SKETCHING_DEVICE`` environment variable, and defaults to the CPU. ``"auto"`` picks CUDA when
+present. Library code logs through ``logging.getLogger(__name__)``; only entry points configure
+handlers.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from functools import lru_cache
+
+import torch
+
+DEFAULT_DEVICE = "cpu"
+ENV_DEVICE = "GA_SKETCHING_DEVICE"
+
+
+@dataclass(frozen=True)
+class RuntimeConfig:
+    """Where and how inference and training run."""
+
+    device: str = DEFAULT_DEVICE
+    """'cpu', 'cuda', 'cuda:N' or 'auto' (CUDA when present, else CPU)."""
+    bf16: bool = True
+    """Use bfloat16 autocast where the hardware runs it natively (AMX/AVX512-BF16 CPUs, CUDA)."""
+    threads: int = 0
+    """torch intra-op threads; 0 keeps torch's default (all cores)."""
+
+
+def resolve_device(name: str | None = None) -> torch.device:
+    """Turn a configured device name (or ``$GA_SKETCHING_DEVICE``, or the CPU default) into a
+    ``torch.device``. Asking for CUDA on a machine without it is a clear error."""
+    name = (name or os.environ.get(ENV_DEVICE) or DEFAULT_DEVICE).strip().lower()
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else DEFAULT_DEVICE)
+    dev = torch.device(name)
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise RuntimeError(f"device {name!r} was asked for, but this torch build sees no CUDA device")
+    return dev
+
+
+@lru_cache(maxsize=1)
+def cpu_has_native_bf16() -> bool:
+    """True when the CPU has AMX-BF16 or AVX512-BF16 (bf16 matmuls/convs run natively)."""
+    try:
+        flags = open("/proc/cpuinfo").read()
+    except OSError:
+        return False
+    return "amx_bf16" in flags or "avx512_bf16" in flags

@@ -1,0 +1,204 @@
+"""Dataset building: procedural shapes (``data build``) and real meshes (``data import``).
+
+Both go through ``process_mesh``: 120 training views (front depth, normals, sketch lines) and
+occupancy-labelled query points, written in the format of ``model.data.store``. The work is
+spread over processes, shown with a progress bar, deterministic (a shape's content depends only
+on its id and the base seed, never on scheduling) and resumable: finished shapes (those with an
+``info.json``) are skipped, so an interrupted build carries on where it stopped.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+import re
+import time
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import store
+
+log = logging.getLogger(__name__)
+
+N_QUERY_POINTS = 100_000
+
+
+@dataclass(frozen=True)
+class Job:
+    """One shape to make: a procedural seed or a mesh file to import."""
+
+    shape_id: str
+    category: str
+    seed: int
+    source: str | None = None  # mesh file for imports
+    up: str = "y"
+
+
+def split_of(shape_id: str, fractions=(0.8, 0.1, 0.1)) -> str:
+    """Deterministic split from the id alone (stable when a dataset grows)."""
+    h = (zlib.crc32(shape_id.encode()) % 10_000) / 10_000
+    if h < fractions[0]:
+        return "train"
+    return "val" if h < fractions[0] + fractions[1] else "test"
+
+
+def process_mesh(mesh, seed: int):
+    """Render the 120 training views and label query points for one normalized watertight mesh.
+    Returns ``(points, occ, sketches, depths, normals)``."""
+    from ..cameras import training_views
+    from ..lines import sketch_of
+    from ..render import Renderer
+    from .occupancy import inside, sample_queries
+
+    r = Renderer(mesh)
+    sk, dp, nm = [], [], []
+    for v in training_views():
+        m = r.render(v, back=False)
+        sk.append(sketch_of(m))
+        dp.append(m.depth)
+        nm.append(m.normal)
+    rng = np.random.default_rng(seed)
+    pts = sample_queries(mesh, N_QUERY_POINTS, rng)
+    occ = inside(mesh, pts, isect=r._isect)
+    return pts, occ, np.stack(sk), np.stack(dp), np.stack(nm)
+
+
+def _run_job(job: Job):
+    """Worker: make one shape. Returns ``(shape_id, None)`` or ``(shape_id, reason)``."""
+    try:
+        if job.source is None:
+            from ..shapes import generate
+
+            mesh, info = generate(job.category, job.seed)
+        else:
+            from ..shapes.importer import import_mesh
+
+            mesh, info = import_mesh(job.source, up=job.up)
+            info = dict(info, category=job.category)
+        pts, occ, sk, dp, nm = process_mesh(mesh, job.seed)
+        if occ.sum() == 0:
+            raise ValueError("no query point is inside the shape (degenerate or open mesh)")
+        root = Path(_OUT)
+        store.write_shape(root, job.shape_id, mesh, pts, occ, sk, dp, nm, info)
+        return job.shape_id, None
+    except Exception as e:  # reported per file; the rest goes on
+        return job.shape_id, f"{type(e).__name__}: {e}"
+
+
+_OUT: str = ""
+
+
+def _init_worker(out: str):
+    global _OUT
+    _OUT = out
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def run_jobs(jobs: list[Job], out: Path, workers: int, splits: dict[str, str], meta: dict) -> dict:
+    """Make every job not yet complete in ``out``; write splits, meta and failures. Returns a
+    summary with the throughput."""
+    from tqdm import tqdm
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    old_meta = out / "meta.json"
+    if old_meta.exists():
+        prev = store.read_json(old_meta)
+        if prev.get("category") != meta["category"]:
+            raise ValueError(f"{out} holds a {prev.get('category')} dataset, not {meta['category']}")
+    store.write_json(old_meta, dict(meta, format=store.FORMAT_VERSION))
+    pending = [j for j in jobs if not store.is_complete(out, j.shape_id)]
+    skipped = len(jobs) - len(pending)
+    failures: dict[str, str] = {}
+    t0 = time.time()
+    done = 0
+    if pending:
+        global _OUT
+        _OUT = str(out)
+        it_args = pending
+        if workers > 1:
+            ctx = mp.get_context("spawn")
+            pool = ctx.Pool(workers, initializer=_init_worker, initargs=(str(out),))
+            results = pool.imap_unordered(_run_job, it_args)
+        else:
+            pool = None
+            _init_worker(str(out))
+            results = map(_run_job, it_args)
+        try:
+            for sid, err in tqdm(results, total=len(pending), desc=f"{meta['category']} shapes", unit="shape"):
+                if err:
+                    failures[sid] = err
+                    log.warning("%s: %s", sid, err)
+                else:
+                    done += 1
+        finally:
+            if pool is not None:
+                pool.close()
+                pool.join()
+    elapsed = time.time() - t0
+    complete = [j.shape_id for j in jobs if store.is_complete(out, j.shape_id)]
+    by_split = {s: [i for i in complete if splits[i] == s] for s in store.SPLITS}
+    # keep ids from earlier builds into the same folder that this job list does not name
+    for s in store.SPLITS:
+        extra = [i for i in store.read_split(out, s) if i not in splits and store.is_complete(out, i)]
+        by_split[s] = sorted(set(by_split[s]) | set(extra))
+    store.write_splits(out, by_split)
+    fail_path = out / "failures.json"
+    old_fail = store.read_json(fail_path) if fail_path.exists() else {}
+    old_fail = {k: v for k, v in old_fail.items() if not store.is_complete(out, k)}
+    old_fail.update(failures)
+    store.write_json(fail_path, old_fail)
+    rate = done / elapsed * 60 if done and elapsed > 0 else 0.0
+    return {"made": done, "skipped": skipped, "failed": len(failures), "failures": failures,
+            "seconds": round(elapsed, 1), "shapes_per_minute": round(rate, 2),
+            "splits": {k: len(v) for k, v in by_split.items()}}
+
+
+def build_jobs(category: str, count: int, seed: int = 0) -> list[Job]:
+    """Procedural jobs: shape i of base seed S has id ``{category}_s{S}_{i:05d}``."""
+    return [Job(f"{category}_s{seed}_{i:05d}", category, seed * 1_000_003 + i) for i in range(count)]
+
+
+def build(category: str, count: int, out: Path, seed: int = 0, workers: int = 2, split: str = "auto") -> dict:
+    jobs = build_jobs(category, count, seed)
+    splits = {j.shape_id: (split_of(j.shape_id) if split == "auto" else split) for j in jobs}
+    meta = {"category": category, "source": "procedural", "seed": seed, "views": 120, "img": 256,
+            "query_points": N_QUERY_POINTS}
+    return run_jobs(jobs, out, workers, splits, meta)
+
+
+def import_jobs(category: str, meshes: Path, up: str = "y") -> tuple[list[Job], dict[str, str]]:
+    """Jobs for every file in ``meshes``; returns also the files that cannot even be tried."""
+    from ..shapes.importer import SUPPORTED
+
+    meshes = Path(meshes)
+    if not meshes.is_dir():
+        raise FileNotFoundError(f"mesh folder {meshes} does not exist")
+    files = sorted(p for p in meshes.iterdir() if p.is_file())
+    jobs, rejected = [], {}
+    for p in files:
+        if p.suffix.lower() not in SUPPORTED:
+            rejected[p.name] = f"unsupported file type {p.suffix!r} (supported: {', '.join(SUPPORTED)})"
+            continue
+        sid = f"{category}_" + re.sub(r"[^A-Za-z0-9_.-]", "_", p.stem)
+        jobs.append(Job(sid, category, zlib.crc32(sid.encode()), str(p.resolve()), up))
+    if not jobs:
+        raise ValueError(f"{meshes} holds no mesh files ({', '.join(SUPPORTED)})")
+    return jobs, rejected
+
+
+def import_meshes(category: str, meshes: Path, out: Path, up: str = "y", split: str = "test",
+                  workers: int = 2) -> dict:
+    jobs, rejected = import_jobs(category, meshes, up)
+    splits = {j.shape_id: (split_of(j.shape_id) if split == "auto" else split) for j in jobs}
+    meta = {"category": category, "source": "import", "meshes": str(Path(meshes).resolve()), "up": up,
+            "views": 120, "img": 256, "query_points": N_QUERY_POINTS}
+    summary = run_jobs(jobs, out, workers, splits, meta)
+    summary["failures"].update(rejected)
+    summary["failed"] += len(rejected)
+    return summary

@@ -1,0 +1,83 @@
+import json
+
+import numpy as np
+import pytest
+import trimesh
+
+from model.cameras import training_views
+from model.data import build, store
+from model.lines import sketch_of
+from model.render import Renderer
+
+
+def test_store_round_trip(tmp_path):
+    mesh = trimesh.creation.box(extents=(0.5, 0.4, 0.3))
+    pts, occ, sk, dp, nm = build.process_mesh(mesh, seed=3)
+    assert sk.shape == (120, 256, 256) and dp.shape == (120, 256, 256) and nm.shape == (120, 256, 256, 3)
+    assert pts.shape == (build.N_QUERY_POINTS, 3)
+    # half the points are near the surface, so about a quarter to a half of them are inside
+    assert 0.2 < occ.mean() < 0.6
+    store.write_shape(tmp_path, "box", mesh, pts, occ, sk, dp, nm, {"subtype": "box"})
+    assert store.is_complete(tmp_path, "box")
+    p2, o2 = store.load_samples(tmp_path, "box")
+    np.testing.assert_array_equal(p2, pts)
+    np.testing.assert_array_equal(o2, occ)
+    v = store.Views(tmp_path, "box")
+    i = 37
+    np.testing.assert_array_equal(v.sketch(i), sk[i])
+    np.testing.assert_allclose(v.depth(i), dp[i], atol=1 / 65535)
+    np.testing.assert_allclose(v.normal(i), nm[i], atol=1 / 127)
+    # the stored view i is the render of training view i
+    m = Renderer(mesh).render(training_views()[i])
+    np.testing.assert_array_equal(sketch_of(m), v.sketch(i))
+    assert np.allclose(store.load_mesh(tmp_path, "box").volume, mesh.volume)
+
+
+def test_split_is_deterministic_and_balanced():
+    ids = [f"chair_s0_{i:05d}" for i in range(2000)]
+    s = [build.split_of(i) for i in ids]
+    assert s == [build.split_of(i) for i in ids]
+    frac = {k: s.count(k) / len(s) for k in store.SPLITS}
+    assert 0.75 < frac["train"] < 0.85 and 0.07 < frac["test"] < 0.13
+
+
+@pytest.mark.parametrize("category", ["chair", "airplane"])
+def test_build_is_resumable_and_deterministic(tmp_path, category):
+    out = tmp_path / "d"
+    s = build.build(category, 2, out, seed=5, workers=1, split="train")
+    assert s["made"] == 2 and s["failed"] == 0 and s["shapes_per_minute"] > 0
+    ids = store.read_split(out, "train")
+    assert len(ids) == 2
+    first = store.load_samples(out, ids[0])
+    # an interrupted build: drop the completion marker of one shape and run again
+    (store.shape_dir(out, ids[0]) / "info.json").unlink()
+    s2 = build.build(category, 2, out, seed=5, workers=1, split="train")
+    assert s2["made"] == 1 and s2["skipped"] == 1
+    again = store.load_samples(out, ids[0])
+    np.testing.assert_array_equal(first[0], again[0])
+    np.testing.assert_array_equal(first[1], again[1])
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["category"] == category and meta["format"] == store.FORMAT_VERSION
+    with pytest.raises(ValueError, match="holds a"):
+        build.build("chair" if category == "airplane" else "airplane", 1, out, workers=1)
+
+
+def test_import_reports_bad_files_and_processes_the_rest(tmp_path):
+    meshes = tmp_path / "in"
+    meshes.mkdir()
+    trimesh.creation.icosphere(3, 1.0).export(meshes / "ball.obj")
+    (meshes / "broken.obj").write_text("v 1 2\nf 1 2 3 4 5\nthis is not a mesh\n")
+    (meshes / "notes.txt").write_text("hello")
+    s = build.import_meshes("chair", meshes, tmp_path / "out", workers=1)
+    assert s["made"] == 1
+    assert set(s["failures"]) == {"chair_broken", "notes.txt"}
+    assert "unsupported" in s["failures"]["notes.txt"]
+    assert store.read_split(tmp_path / "out", "test") == ["chair_ball"]
+    with pytest.raises(ValueError, match="no mesh files"):
+        build.import_jobs("chair", _empty(tmp_path))
+
+
+def _empty(tmp_path):
+    d = tmp_path / "empty"
+    d.mkdir()
+    return d
