@@ -1,0 +1,29 @@
+import numpy as np
+import trimesh
+
+from model.metrics import chamfer_nc, evaluate_mesh, volume_iou
+
+
+def test_identical_meshes_score_perfectly():
+    s = trimesh.creation.icosphere(4, 0.3)
+    m = evaluate_mesh(s, s, n=20_000)
+    assert m["iou"] == 1.0
+    assert m["cd"] < 1e-4 and m["nc"] > 0.99
+
+
+def test_known_answers_for_offset_and_scaled_shapes():
+    a = trimesh.creation.box(extents=(0.4, 0.4, 0.4))
+    b = a.copy()
+    b.apply_translation((0.2, 0, 0))
+    # overlap is half of each box: IoU = 0.5 / 1.5
+    np.testing.assert_allclose(volume_iou(b, a, n=50_000), 1 / 3, atol=0.01)
+    s1, s2 = trimesh.creation.icosphere(4, 0.2), trimesh.creation.icosphere(4, 0.25)
+    cd, nc = chamfer_nc(s1, s2, n=20_000)
+    np.testing.assert_allclose(cd, 0.05**2, rtol=0.1)  # concentric spheres: every distance is 0.05
+    assert nc > 0.99  # normals still agree
+
+
+def test_empty_prediction_is_finite_and_bad():
+    ref = trimesh.creation.icosphere(3, 0.3)
+    m = evaluate_mesh(trimesh.Trimesh(), ref, n=5_000)
+    assert m["iou"] == 0.0 and m["nc"] == 0.0 and np.isfinite(m["cd"]) and m["cd"] > 0.01
