@@ -166,3 +166,21 @@ def frames_tensor(views, dtype=None, device=None):
 def view_vectors(views, device=None):
     """(B, 4) torch tensor of ``View.vector()`` for a list of views."""
     return torch.as_tensor(np.stack([v.vector() for v in views]), device=device)
+
+
+def normals_from_depth(depth):
+    """Camera-space normals of a depth map by central differences, in torch.
+
+    depth (B, 1, H, W) normalized depth (0 nearest) of an image spanning [-0.5, 0.5]^2 ->
+    (B, 3, H, W) unit normals (x right, y up, z toward the camera). With z = 0.5 - depth and
+    pixel pitch 1/W: n ~ (-dz/dx, -dz/dy, 1) = (W * dd/dcol, -H * dd/drow, 1). Border pixels use
+    one-sided differences. This is the one depth -> normal operator of the project.
+    """
+    if depth.ndim != 4 or depth.shape[1] != 1:
+        raise ValueError(f"depth must be (B, 1, H, W), got {tuple(depth.shape)}")
+    H, W = depth.shape[-2:]
+    d = torch.nn.functional.pad(depth, (1, 1, 1, 1), mode="replicate")
+    ddc = (d[..., 1:-1, 2:] - d[..., 1:-1, :-2]) * 0.5
+    ddr = (d[..., 2:, 1:-1] - d[..., :-2, 1:-1]) * 0.5
+    n = torch.cat([W * ddc, -H * ddr, torch.ones_like(depth)], 1)
+    return n / n.norm(dim=1, keepdim=True)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from functools import lru_cache
 
 import torch
 
@@ -25,7 +24,8 @@ class RuntimeConfig:
     device: str = DEFAULT_DEVICE
     """'cpu', 'cuda', 'cuda:N' or 'auto' (CUDA when present, else CPU)."""
     bf16: bool = True
-    """Use bfloat16 autocast where the hardware runs it natively (AMX/AVX512-BF16 CPUs, CUDA)."""
+    """Use bfloat16 autocast where the hardware runs it natively (AMX/AVX512-BF16 CPUs, CUDA;
+    detected by ``model.nets.common.bf16_available``)."""
     threads: int = 0
     """torch intra-op threads; 0 keeps torch's default (all cores)."""
 
@@ -40,13 +40,3 @@ def resolve_device(name: str | None = None) -> torch.device:
     if dev.type == "cuda" and not torch.cuda.is_available():
         raise RuntimeError(f"device {name!r} was asked for, but this torch build sees no CUDA device")
     return dev
-
-
-@lru_cache(maxsize=1)
-def cpu_has_native_bf16() -> bool:
-    """True when the CPU has AMX-BF16 or AVX512-BF16 (bf16 matmuls/convs run natively)."""
-    try:
-        flags = open("/proc/cpuinfo").read()
-    except OSError:
-        return False
-    return "amx_bf16" in flags or "avx512_bf16" in flags

@@ -1,21 +1,39 @@
-"""Bundled-weights registry: category -> checkpoint under ``assets/weights/``.
+"""Bundled-weights registry and safe loading.
 
-Checkpoints are data: a state dict, the network config and metadata, loaded with
-``torch.load(..., weights_only=True)``.
+A bundle is a checkpoint as data: ``{"format": BUNDLE_FORMAT, "kind": "ga-sketching-weights",
+"net_config": dict, "state_dict": {name: fp16 tensor}, "description": dict}``. It is read with
+``torch.load(..., weights_only=True)``; tensors are stored as fp16 (half the size; they are cast
+back to fp32 on load). ``REGISTRY`` maps a category to its file under ``assets/weights/``.
 """
 
 from __future__ import annotations
 
+import io
+import logging
 from pathlib import Path
+
+import torch
+
+from .config import DEFAULT_DEVICE, resolve_device
+from .data.store import atomic_write_bytes
+
+log = logging.getLogger(__name__)
 
 ASSETS = Path(__file__).resolve().parent.parent / "assets"
 WEIGHTS_DIR = ASSETS / "weights"
 REGISTRY = {"chair": "chair.pt", "airplane": "airplane.pt"}
+BUNDLE_FORMAT = 1
+KIND = "ga-sketching-weights"
+
+
+class WeightsError(ValueError):
+    """A weights file is missing, corrupt, of another version or for another network."""
 
 
 def weights_path(category: str) -> Path:
     if category not in REGISTRY:
-        raise ValueError(f"no bundled weights are registered for category {category!r}")
+        raise WeightsError(f"no bundled weights are registered for category {category!r} "
+                           f"(known: {', '.join(REGISTRY)})")
     return WEIGHTS_DIR / REGISTRY[category]
 
 
@@ -27,3 +45,47 @@ def bundled_status() -> dict[str, str]:
         out[cat] = f"weights at {p.relative_to(ASSETS.parent)}" if p.exists() else (
             f"no trained weights yet (expected {p.relative_to(ASSETS.parent)})")
     return out
+
+
+def save_bundle(path: Path, state_dict: dict, net_config: dict, description: dict) -> Path:
+    sd = {k: (v.half() if torch.is_floating_point(v) else v) for k, v in state_dict.items()}
+    buf = io.BytesIO()
+    torch.save({"format": BUNDLE_FORMAT, "kind": KIND, "net_config": net_config, "state_dict": sd,
+                "description": description}, buf)
+    atomic_write_bytes(Path(path), buf.getvalue())
+    return Path(path)
+
+
+def load_bundle(path: Path, map_location=None) -> dict:
+    """Read a bundle, checking it is one and of this version; fp16 tensors come back as fp32."""
+    path = Path(path)
+    if not path.exists():
+        raise WeightsError(f"weights file {path} does not exist")
+    try:
+        b = torch.load(path, map_location=map_location or DEFAULT_DEVICE, weights_only=True)
+    except Exception as e:
+        raise WeightsError(f"weights file {path} is corrupt or not a GA-Sketching weights file "
+                           f"(expected format {BUNDLE_FORMAT}): {e}") from e
+    if not isinstance(b, dict) or b.get("kind") != KIND:
+        raise WeightsError(f"{path} is not a GA-Sketching weights file (expected kind {KIND!r}, format {BUNDLE_FORMAT})")
+    if b.get("format") != BUNDLE_FORMAT:
+        raise WeightsError(f"{path} has weights format {b.get('format')}; this version reads format {BUNDLE_FORMAT}")
+    b["state_dict"] = {k: (v.float() if torch.is_floating_point(v) else v) for k, v in b["state_dict"].items()}
+    return b
+
+
+def load_model(path_or_category, device=None):
+    """A ``GASketch`` (or PIFu baseline) with the weights of a bundle, on ``device``, in eval mode.
+    A bundle whose tensors do not fit its network config is a clear ``WeightsError``."""
+    from .nets import build_model
+    from .nets.config import NetConfig
+
+    p = Path(path_or_category) if str(path_or_category) not in REGISTRY else weights_path(str(path_or_category))
+    b = load_bundle(p, map_location=device)
+    try:
+        model = build_model(NetConfig.from_dict(b["net_config"]))
+        model.load_state_dict(b["state_dict"])
+    except (RuntimeError, ValueError, TypeError) as e:
+        raise WeightsError(f"weights file {p} does not match its network config "
+                           f"(format {BUNDLE_FORMAT}): {e}") from e
+    return model.to(device or resolve_device()).eval(), b["description"]

@@ -74,3 +74,21 @@ def test_grid_points_layout():
     q = torch.from_numpy(C.to_grid_sample_coords(g)).reshape(1, 1, 1, -1, 3)
     out = torch.nn.functional.grid_sample(vol, q, align_corners=False).flatten()
     np.testing.assert_allclose(out.numpy(), vol.flatten().numpy())
+
+
+def test_normals_from_depth_match_rendered_normals():
+    import trimesh
+    from scipy import ndimage
+
+    from model.render import render
+
+    maps = render(trimesh.creation.icosphere(4, 0.3), View(30, 20))
+    n = C.normals_from_depth(torch.from_numpy(maps.depth)[None, None])[0].permute(1, 2, 0).numpy()
+    inner = ndimage.binary_erosion(maps.mask, iterations=3)
+    cos = (n * maps.normal).sum(-1)[inner]
+    assert cos.mean() > 0.999 and cos.min() > 0.99
+    # a plane tilted so depth grows to the right faces right (+x)
+    ramp = torch.linspace(0.2, 0.6, 256).view(1, 1, 1, 256).expand(1, 1, 256, 256)
+    n = C.normals_from_depth(ramp)[0, :, 128, 128]
+    # slope: depth rises 0.4 over the image width 1, so n ~ (0.4, 0, 1) normalized
+    np.testing.assert_allclose(n.numpy(), np.array([0.4, 0.0, 1.0]) / np.hypot(0.4, 1.0), atol=2e-3)

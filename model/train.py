@@ -1,0 +1,358 @@
+"""Staged training, as the paper does it (Sec. 5.1), resumable and data-parallel.
+
+Stages (``--stages``, run in order, each for its own number of steps):
+
+``s2d``      Sketch2Depth t(S, theta): L1 on depth + L1 on normals derived from the predicted
+             depth (``cameras.normals_from_depth``) against the rendered normals + BCE on the
+             foreground mask.
+``s2d_ref``  t*(S, d, theta) with d a reference depth "like the app renders": the app renders d
+             from the shape reconstructed so far, which is right in most places and wrong in
+             some, so d is the ground-truth depth corrupted by ``simulate_reference`` (missing
+             and extra parts, blur, offsets; sometimes exact, sometimes empty). Same losses.
+``single``   the single-view network (lifting + IF-Net) on one informative view, with D from the
+             frozen t (as at run time). BCE on 5000 query points per shape.
+``agg``      the aggregation module on 2-3 views with everything else frozen: D_0 = t(S_0),
+             D_i = t*(S_i, d_i) with d_i simulated as above. Loss on every prefix of the views
+             (A_1, A_2, ...), so it learns to improve each step.
+
+Every stage checkpoints to ``OUT/model.pt`` (all modules, the stage's step and optimizer)
+every ``--ckpt-every`` seconds and at its end; rerunning the same command resumes. Losses go to
+``OUT/<stage>.csv`` and ``.png``. ``torchrun --nproc_per_node K -m model.cli train ...`` trains
+data-parallel (gloo on CPU, NCCL on CUDA); rank 0 writes the files.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+import torch.nn.functional as F
+from torch.nn.parallel import DistributedDataParallel as DDP
+from torch.utils.data import DataLoader, DistributedSampler, RandomSampler
+
+from .cameras import BG_DEPTH, normals_from_depth, training_views
+from .config import resolve_device
+from .data.dataset import MultiViewShapes, SketchViews
+from .nets import GASketch
+from .nets.common import as_cameras, autocast_context
+from .nets.config import NetConfig
+from .trainutil import LossLog, all_reduce_mean, distributed, load_checkpoint, save_checkpoint
+
+log = logging.getLogger(__name__)
+
+STAGES = ("s2d", "s2d_ref", "single", "agg")
+VIEWS = training_views()
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run of one category and variant."""
+
+    category: str
+    """'chair' or 'airplane' (recorded in the checkpoint; the registry maps it to weights)."""
+    data: tuple[str, ...]
+    """Dataset folders made by ``data build``/``data import --split train|auto``."""
+    out: str
+    """Run folder: model.pt, <stage>.csv/.png, config.json."""
+    stages: tuple[str, ...] = STAGES
+    """Stages to run, in order (a subset of STAGES)."""
+    steps: tuple[int, ...] = (3000, 1500, 6000, 2000)
+    """Optimizer steps per stage (same order as ``stages``)."""
+    batch: int = 4
+    """Shapes (or views, for s2d stages) per step and process (paper: 4)."""
+    lr: float = 1e-4
+    """Adam learning rate (paper: 1e-4)."""
+    n_points: int = 5000
+    """Query points per shape and step (IF-Net / paper code: 5000)."""
+    max_views: int = 3
+    """The agg stage trains on 2..max_views views."""
+    normal_weight: float = 1.0
+    """Weight of the normal loss in the Sketch2Depth stages."""
+    mask_weight: float = 0.5
+    """Weight of the foreground-mask BCE in the Sketch2Depth stages."""
+    bf16: bool = True
+    """bf16 autocast for forward passes where the device runs it natively (AMX CPUs, CUDA)."""
+    ckpt_every: float = 300.0
+    """Seconds between checkpoints."""
+    log_every: int = 25
+    """Steps between loss-log rows."""
+    seed: int = 0
+    """Seed of the data order and the view choices."""
+    workers: int = 0
+    """DataLoader worker processes (0: load in the training process)."""
+    device: str | None = None
+    """Device name ('cpu', 'cuda', 'auto'); None: $GA_SKETCHING_DEVICE or the CPU."""
+    net: dict = field(default_factory=dict)
+    """``NetConfig`` overrides (e.g. {"variant": "no-dp"})."""
+
+    def net_config(self) -> NetConfig:
+        return NetConfig.from_dict(self.net)
+
+    def to_dict(self) -> dict:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(self).items()}
+
+
+# --- simulated reference depths -------------------------------------------------------------
+
+def simulate_reference(depth: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+    """A reference depth "like the app renders" from a ground-truth depth (B, 1, H, W): the
+    shape reconstructed so far is right in most places and wrong in some. Per image, one of:
+    exact (10%), empty (10%: the reference of an empty shape), or corrupted (80%): blurred and
+    offset, with random blobs removed (missing parts) and blobs of background filled with a
+    nearby depth (extra parts), and the silhouette eroded or dilated a few pixels."""
+    B, _, H, W = depth.shape
+    out = depth.clone()
+    u = torch.rand(B, generator=generator)
+    for b in range(B):
+        if u[b] < 0.1:
+            continue
+        if u[b] < 0.2:
+            out[b] = BG_DEPTH
+            continue
+        d = out[b : b + 1]
+        fg = (d < BG_DEPTH).float()
+        # coarse, smooth version of the depth (a reconstruction loses detail)
+        k = int(torch.randint(1, 4, (1,), generator=generator)) * 2 + 1
+        dfill = torch.where(fg > 0, d, d[fg > 0].mean() if fg.any() else torch.tensor(BG_DEPTH))
+        dblur = F.avg_pool2d(F.pad(dfill, (k // 2,) * 4, mode="replicate"), k, 1)
+        # silhouette erosion / dilation
+        r = int(torch.randint(-3, 4, (1,), generator=generator))
+        if r > 0:
+            fg2 = F.max_pool2d(fg, 2 * r + 1, 1, r)
+        elif r < 0:
+            fg2 = -F.max_pool2d(-fg, -2 * r + 1, 1, -r)
+        else:
+            fg2 = fg
+        # blobs: low-frequency noise thresholded -> regions to drop or add
+        noise = torch.rand(1, 1, 8, 8, generator=generator)
+        noise = F.interpolate(noise, (H, W), mode="bicubic", align_corners=False)
+        drop = (noise > 0.85).float() * fg2
+        noise2 = torch.rand(1, 1, 8, 8, generator=generator)
+        noise2 = F.interpolate(noise2, (H, W), mode="bicubic", align_corners=False)
+        near = F.max_pool2d(fg, 31, 1, 15)  # extra parts appear next to the shape
+        add = (noise2 > 0.85).float() * near * (1 - fg2)
+        fg3 = ((fg2 - drop + add) > 0.5).float()
+        offset = (torch.rand(1, generator=generator) - 0.5) * 0.04
+        dd = (dblur + offset).clamp(0, 0.999)
+        out[b : b + 1] = torch.where(fg3 > 0, dd, torch.full_like(dd, BG_DEPTH))
+    return out
+
+
+# --- stages ----------------------------------------------------------------------------------
+
+def _views_of(idx: torch.Tensor):
+    return [VIEWS[int(i)] for i in idx.reshape(-1)]
+
+
+def s2d_losses(pred, mask_logit_p, batch, cfg: TrainConfig) -> dict:
+    """L1 depth + L1 normal (foreground interior) + BCE mask."""
+    gt = batch["depth"]
+    fg = (gt < BG_DEPTH).float()
+    l1 = (pred - gt).abs().mean()
+    n_pred = normals_from_depth(pred)
+    # interior pixels: the normal of a pixel next to a depth jump is not defined
+    interior = -F.max_pool2d(-fg, 3, 1, 1)
+    nl = ((n_pred - batch["normal"]).abs().sum(1, keepdim=True) * interior).sum() / interior.sum().clamp(min=1)
+    bce = F.binary_cross_entropy(mask_logit_p.clamp(1e-5, 1 - 1e-5), fg)
+    total = l1 + cfg.normal_weight * nl + cfg.mask_weight * bce
+    return {"loss": total, "l1": l1.detach(), "normal": nl.detach(), "mask": bce.detach()}
+
+
+class Trainer:
+    """Runs the configured stages of one ``TrainConfig``."""
+
+    def __init__(self, cfg: TrainConfig):
+        self.cfg = cfg
+        self.device = resolve_device(cfg.device)
+        self.out = Path(cfg.out)
+        self.ckpt_path = self.out / "model.pt"
+        torch.manual_seed(cfg.seed)
+        self.model = GASketch(cfg.net_config()).to(self.device)
+        self.state = {"stage_steps": {}, "history": []}
+        if self.ckpt_path.exists():
+            ck = load_checkpoint(self.ckpt_path, map_location=self.device)
+            if ck["net_config"] != self.model.cfg.to_dict():
+                raise ValueError(f"{self.ckpt_path} was trained with another network config; "
+                                 f"use a new --out folder")
+            self.model.load_state_dict(ck["model"])
+            self.state = {"stage_steps": dict(ck["stage_steps"]), "history": list(ck.get("history", []))}
+            self._resume = ck
+            log.info("resumed from %s: %s", self.ckpt_path, self.state["stage_steps"])
+        else:
+            self._resume = None
+
+    # which modules each stage trains
+    TRAINS = {"s2d": ("s2d_first",), "s2d_ref": ("s2d_ref",), "single": ("lifting", "ifnet"), "agg": ("agg",)}
+
+    def run(self) -> dict:
+        cfg = self.cfg
+        if len(cfg.stages) != len(cfg.steps):
+            raise ValueError("give one step count per stage")
+        results = {}
+        with distributed(self.device) as (rank, world):
+            self.rank, self.world = rank, world
+            if rank == 0:
+                self.out.mkdir(parents=True, exist_ok=True)
+                (self.out / "config.json").write_text(json.dumps(cfg.to_dict(), indent=1))
+            for stage, steps in zip(cfg.stages, cfg.steps):
+                if stage not in STAGES:
+                    raise ValueError(f"unknown stage {stage!r}; stages: {', '.join(STAGES)}")
+                if stage in ("s2d", "s2d_ref") and not self.model.cfg.uses_depth:
+                    continue
+                if stage == "agg" and not list(self.model.agg.parameters()):
+                    continue  # the avg variant has nothing to train
+                results[stage] = self._run_stage(stage, int(steps))
+        return results
+
+    def _trainable(self, stage):
+        for name, mod in self.model.parameter_groups().items():
+            if mod is None:
+                continue
+            on = name in self.TRAINS[stage]
+            for p in mod.parameters():
+                p.requires_grad_(on)
+            mod.train(on)
+        return [p for n in self.TRAINS[stage] for p in self.model.parameter_groups()[n].parameters()]
+
+    def _loader(self, stage):
+        cfg = self.cfg
+        if stage in ("s2d", "s2d_ref"):
+            ds = SketchViews(cfg.data, "train")
+        else:
+            ds = MultiViewShapes(cfg.data, "train", n_views=1 if stage == "single" else cfg.max_views,
+                                 n_points=cfg.n_points, seed=cfg.seed)
+        if self.world > 1:
+            sampler = DistributedSampler(ds, self.world, self.rank, shuffle=True, seed=cfg.seed)
+        else:
+            sampler = RandomSampler(ds, generator=torch.Generator().manual_seed(cfg.seed))
+        return ds, sampler, DataLoader(ds, batch_size=cfg.batch, sampler=sampler, num_workers=cfg.workers,
+                                       drop_last=True, persistent_workers=cfg.workers > 0)
+
+    def _run_stage(self, stage: str, steps: int) -> dict:
+        cfg = self.cfg
+        done = int(self.state["stage_steps"].get(stage, 0))
+        if done >= steps:
+            log.info("stage %s already done (%d steps)", stage, done)
+            return {"steps": done, "resumed": True}
+        params = self._trainable(stage)
+        trained = {n: self.model.parameter_groups()[n] for n in self.TRAINS[stage]}
+        wrapped = {n: (DDP(m) if self.world > 1 else m) for n, m in trained.items()}
+        opt = torch.optim.Adam(params, lr=cfg.lr)
+        if self._resume is not None and self._resume.get("stage") == stage and "optim" in self._resume:
+            opt.load_state_dict(self._resume["optim"])
+        ds, sampler, loader = self._loader(stage)
+        gen = torch.Generator().manual_seed(cfg.seed * 7919 + done + self.rank)
+        logger = LossLog(self.out / f"{stage}.csv")
+        epoch = done * cfg.batch * self.world // max(len(ds), 1)
+        t_last_ckpt = time.time()
+        t0 = time.time()
+        acc: dict[str, float] = {}
+        n_acc = 0
+        step = done
+        while step < steps:
+            if hasattr(sampler, "set_epoch"):
+                sampler.set_epoch(epoch)
+            if hasattr(ds, "set_epoch"):
+                ds.set_epoch(epoch)
+            for batch in loader:
+                batch = {k: (v.to(self.device) if torch.is_tensor(v) else v) for k, v in batch.items()}
+                with autocast_context(self.device, cfg.bf16):
+                    losses = getattr(self, f"_step_{stage}")(batch, wrapped, gen)
+                opt.zero_grad(set_to_none=True)
+                losses["loss"].backward()
+                opt.step()
+                step += 1
+                for k, v in losses.items():
+                    acc[k] = acc.get(k, 0.0) + float(v.detach())
+                n_acc += 1
+                if step % cfg.log_every == 0 or step == steps:
+                    row = {"step": step, "seconds": round(time.time() - t0, 1)}
+                    row.update({k: all_reduce_mean(v / n_acc) for k, v in acc.items()})
+                    if self.rank == 0:
+                        logger.append(row)
+                        log.info("%s step %d: %s", stage, step, {k: round(v, 4) for k, v in row.items()})
+                    acc, n_acc = {}, 0
+                if time.time() - t_last_ckpt > cfg.ckpt_every or step == steps:
+                    self._save(stage, step, opt)
+                    t_last_ckpt = time.time()
+                if step >= steps:
+                    break
+            epoch += 1
+        if self.rank == 0:
+            logger.plot()
+        secs = time.time() - t0
+        return {"steps": step, "seconds": round(secs, 1), "steps_per_second": round((step - done) / secs, 3)}
+
+    def _save(self, stage, step, opt):
+        self.state["stage_steps"][stage] = step
+        if self.rank != 0:
+            return
+        save_checkpoint(self.ckpt_path, model=self.model.state_dict(), net_config=self.model.cfg.to_dict(),
+                        train_config=self.cfg.to_dict(), stage=stage, stage_steps=dict(self.state["stage_steps"]),
+                        optim=opt.state_dict(), category=self.cfg.category, history=self.state["history"])
+
+    # -- per-stage steps ------------------------------------------------------------------------
+
+    def _step_s2d(self, batch, mods, gen):
+        cams = as_cameras(_views_of(batch["view"]), self.device)
+        depth, m = mods["s2d_first"](batch["sketch"], cams.vectors, None, return_mask=True)
+        return s2d_losses(depth.float(), m.float(), batch, self.cfg)
+
+    def _step_s2d_ref(self, batch, mods, gen):
+        cams = as_cameras(_views_of(batch["view"]), self.device)
+        ref = simulate_reference(batch["depth"].cpu(), gen).to(self.device)
+        depth, m = mods["s2d_ref"](batch["sketch"], cams.vectors, ref, return_mask=True)
+        return s2d_losses(depth.float(), m.float(), batch, self.cfg)
+
+    def _predicted_depth(self, sketch, views, ref=None):
+        with torch.no_grad():
+            return self.model.depth(sketch, views, ref, hard=True)
+
+    def _step_single(self, batch, mods, gen):
+        sk = batch["sketch"][:, 0]
+        views = _views_of(batch["views"][:, 0])
+        d = self._predicted_depth(sk, views) if self.model.cfg.uses_depth else None
+        v = mods["lifting"](sk, d, as_cameras(views, self.device).frames)
+        logits = mods["ifnet"](v, batch["points"])
+        loss = F.binary_cross_entropy_with_logits(logits.float(), batch["occ"])
+        return {"loss": loss, "bce": loss.detach()}
+
+    def _step_agg(self, batch, mods, gen):
+        n_views = int(torch.randint(2, self.cfg.max_views + 1, (1,), generator=gen))
+        with torch.no_grad():
+            vs = []
+            for i in range(n_views):
+                sk = batch["sketch"][:, i]
+                views = _views_of(batch["views"][:, i])
+                d = None
+                if self.model.cfg.uses_depth:
+                    ref = simulate_reference(batch["depth"][:, i].cpu(), gen).to(self.device) if i > 0 else None
+                    d = self._predicted_depth(sk, views, ref)
+                vs.append(self.model.lifting(sk, d, as_cameras(views, self.device).frames).float())
+        a = vs[0]
+        loss = 0.0
+        for i in range(1, n_views):
+            a = mods["agg"](a, vs[i], i).float()
+            logits = self.model.ifnet(a, batch["points"])
+            loss = loss + F.binary_cross_entropy_with_logits(logits.float(), batch["occ"])
+        loss = loss / (n_views - 1)
+        return {"loss": loss, "bce": loss.detach()}
+
+
+def train(cfg: TrainConfig) -> dict:
+    return Trainer(cfg).run()
+
+
+def export_weights(run: Path, out: Path, description: dict) -> Path:
+    """Bundle a finished run's model into an app checkpoint: fp16 state dict (halves the size),
+    the network config, and a description of the data it was trained on."""
+    from .weights import save_bundle
+
+    ck = load_checkpoint(Path(run) / "model.pt")
+    return save_bundle(out, ck["model"], ck["net_config"], dict(description, category=ck["category"],
+                                                                stage_steps=ck["stage_steps"]))
