@@ -135,7 +135,12 @@ def assemble(parts, normalize: bool = True) -> trimesh.Trimesh:
         if p.volume < 0:
             p.invert()
     mesh = trimesh.boolean.union(parts, engine="manifold") if len(parts) > 1 else parts[0].copy()
-    mesh.merge_vertices()
+    # manifold may emit distinct vertices at one position; merging them can create non-manifold
+    # edges, so keep the merge only when the result is still watertight
+    merged = mesh.copy()
+    merged.merge_vertices()
+    if merged.is_watertight:
+        mesh = merged
     if not mesh.is_watertight or mesh.volume <= 0:
         raise ValueError("procedural assembly did not give a watertight solid")
     return normalize_mesh(mesh) if normalize else mesh
