@@ -79,6 +79,49 @@ def _shadows(a) -> int:
     return 0
 
 
+def _train(a) -> int:
+    from .train import STAGES, TrainConfig, train
+
+    stages = tuple(a.stages.split(","))
+    steps = tuple(int(x) for x in a.steps.split(","))
+    net = json.loads(a.net) if a.net else {}
+    if a.variant:
+        net["variant"] = a.variant
+    cfg = TrainConfig(category=a.category, data=tuple(a.data), out=a.out, stages=stages, steps=steps,
+                      batch=a.batch, lr=a.lr, n_points=a.points, bf16=not a.fp32, device=a.device,
+                      workers=a.workers, seed=a.seed, ckpt_every=a.ckpt_every, net=net)
+    bad = [s for s in stages if s not in STAGES]
+    if bad:
+        raise ValueError(f"unknown stages {bad}; stages: {', '.join(STAGES)}")
+    res = train(cfg)
+    print(json.dumps(res, indent=1))
+    return 0
+
+
+def _export(a) -> int:
+    from .train import export_weights
+
+    desc = json.loads(Path(a.description).read_text()) if a.description else {}
+    p = export_weights(Path(a.run), Path(a.out), desc)
+    print(f"wrote {p} ({p.stat().st_size / 1e6:.1f} MB)")
+    return 0
+
+
+def _eval(a) -> int:
+    from .cameras import View
+    from .evaluate import evaluate, format_row, write_json
+
+    views = tuple(int(v) for v in a.views.split(","))
+    first = View(*map(float, a.first_view.split(","))) if a.first_view else None
+    res = evaluate(a.category, Path(a.data), a.variant, views, a.limit, a.weights, a.device, a.seed,
+                   first_view=first, split=a.split)
+    write_json(res, a.json)
+    print(f"{res['category']} {res['variant']} on {res['n_shapes']} shapes ({res['seconds']} s): "
+          "IoU / CD x1e-3 / NC per view count")
+    print(format_row(res))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="ga-sketching", description=__doc__.splitlines()[0])
     p.add_argument("-v", "--verbose", action="store_true", help="log more")
@@ -126,6 +169,43 @@ def build_parser() -> argparse.ArgumentParser:
     sh.add_argument("--seed", type=int, default=7)
     sh.add_argument("--out", required=True)
     sh.set_defaults(func=_shadows)
+    t = sub.add_parser("train", help="train the networks of one category, stage by stage (resumable)")
+    t.add_argument("--category", choices=CATEGORIES, required=True)
+    t.add_argument("--data", nargs="+", required=True, help="dataset folders (their train split)")
+    t.add_argument("--out", required=True, help="run folder (model.pt, loss logs); rerun to resume")
+    t.add_argument("--stages", default="s2d,s2d_ref,single,agg")
+    t.add_argument("--steps", default="3000,1500,6000,2000", help="steps per stage, same order")
+    t.add_argument("--variant", default=None, help="ours, no-dp, avg, updater, pifu")
+    t.add_argument("--net", default=None, help="JSON NetConfig overrides")
+    t.add_argument("--batch", type=int, default=4)
+    t.add_argument("--lr", type=float, default=1e-4)
+    t.add_argument("--points", type=int, default=5000)
+    t.add_argument("--fp32", action="store_true", help="no bf16 autocast")
+    t.add_argument("--device", default=None)
+    t.add_argument("--workers", type=int, default=0)
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--ckpt-every", type=float, default=300.0, help="seconds between checkpoints")
+    t.set_defaults(func=_train)
+
+    x = sub.add_parser("export-weights", help="bundle a training run as app weights (fp16)")
+    x.add_argument("--run", required=True)
+    x.add_argument("--out", required=True)
+    x.add_argument("--description", default=None, help="JSON file describing the training data")
+    x.set_defaults(func=_export)
+
+    e = sub.add_parser("eval", help="evaluate a variant with the paper's protocol and metrics")
+    e.add_argument("--category", choices=CATEGORIES, required=True)
+    e.add_argument("--data", required=True)
+    e.add_argument("--views", default="1,2,3")
+    e.add_argument("--variant", choices=("ours", "no-dp", "avg", "updater", "pifu", "visual-hull"), default="ours")
+    e.add_argument("--weights", default=None, help="a weights bundle (default: the bundled one)")
+    e.add_argument("--json", required=True)
+    e.add_argument("--limit", type=int, default=None)
+    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--first-view", default=None, help="AZ,EL: fix the first view (Table 1)")
+    e.add_argument("--split", default="test")
+    e.add_argument("--device", default=None)
+    e.set_defaults(func=_eval)
     return p
 
 
@@ -138,11 +218,6 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileNotFoundError, RuntimeError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-
-
-def dump_json(obj, path: str) -> None:
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(path).write_text(json.dumps(obj, indent=1))
 
 
 if __name__ == "__main__":

@@ -11,6 +11,8 @@ Stages (``--stages``, run in order, each for its own number of steps):
              and extra parts, blur, offsets; sometimes exact, sometimes empty). Same losses.
 ``single``   the single-view network (lifting + IF-Net) on one informative view, with D from the
              frozen t (as at run time). BCE on 5000 query points per shape.
+``pifu``     the PIFu baseline (variant ``pifu`` only): image encoder + point MLP on 1..max_views
+             views, multi-view by average pooling inside the MLP.
 ``agg``      the aggregation module on 2-3 views with everything else frozen: D_0 = t(S_0),
              D_i = t*(S_i, d_i) with d_i simulated as above. Loss on every prefix of the views
              (A_1, A_2, ...), so it learns to improve each step.
@@ -38,14 +40,14 @@ from torch.utils.data import DataLoader, DistributedSampler, RandomSampler
 from .cameras import BG_DEPTH, normals_from_depth, training_views
 from .config import resolve_device
 from .data.dataset import MultiViewShapes, SketchViews
-from .nets import GASketch
+from .nets import build_model
 from .nets.common import as_cameras, autocast_context
 from .nets.config import NetConfig
 from .trainutil import LossLog, all_reduce_mean, distributed, load_checkpoint, save_checkpoint
 
 log = logging.getLogger(__name__)
 
-STAGES = ("s2d", "s2d_ref", "single", "agg")
+STAGES = ("s2d", "s2d_ref", "single", "agg", "pifu")
 VIEWS = training_views()
 
 
@@ -59,7 +61,7 @@ class TrainConfig:
     """Dataset folders made by ``data build``/``data import --split train|auto``."""
     out: str
     """Run folder: model.pt, <stage>.csv/.png, config.json."""
-    stages: tuple[str, ...] = STAGES
+    stages: tuple[str, ...] = ("s2d", "s2d_ref", "single", "agg")
     """Stages to run, in order (a subset of STAGES)."""
     steps: tuple[int, ...] = (3000, 1500, 6000, 2000)
     """Optimizer steps per stage (same order as ``stages``)."""
@@ -172,11 +174,12 @@ class Trainer:
         self.out = Path(cfg.out)
         self.ckpt_path = self.out / "model.pt"
         torch.manual_seed(cfg.seed)
-        self.model = GASketch(cfg.net_config()).to(self.device)
+        self.model = build_model(cfg.net_config()).to(self.device)
+        self.is_pifu = cfg.net_config().variant == "pifu"
         self.state = {"stage_steps": {}, "history": []}
         if self.ckpt_path.exists():
             ck = load_checkpoint(self.ckpt_path, map_location=self.device)
-            if ck["net_config"] != self.model.cfg.to_dict():
+            if ck["net_config"] != cfg.net_config().to_dict():
                 raise ValueError(f"{self.ckpt_path} was trained with another network config; "
                                  f"use a new --out folder")
             self.model.load_state_dict(ck["model"])
@@ -187,7 +190,11 @@ class Trainer:
             self._resume = None
 
     # which modules each stage trains
-    TRAINS = {"s2d": ("s2d_first",), "s2d_ref": ("s2d_ref",), "single": ("lifting", "ifnet"), "agg": ("agg",)}
+    TRAINS = {"s2d": ("s2d_first",), "s2d_ref": ("s2d_ref",), "single": ("lifting", "ifnet"), "agg": ("agg",),
+              "pifu": ("pifu",)}
+
+    def _groups(self) -> dict:
+        return {"pifu": self.model} if self.is_pifu else self.model.parameter_groups()
 
     def run(self) -> dict:
         cfg = self.cfg
@@ -202,6 +209,8 @@ class Trainer:
             for stage, steps in zip(cfg.stages, cfg.steps):
                 if stage not in STAGES:
                     raise ValueError(f"unknown stage {stage!r}; stages: {', '.join(STAGES)}")
+                if (stage == "pifu") != self.is_pifu:
+                    continue  # PIFu trains only its own stage; GASketch variants skip it
                 if stage in ("s2d", "s2d_ref") and not self.model.cfg.uses_depth:
                     continue
                 if stage == "agg" and not list(self.model.agg.parameters()):
@@ -210,14 +219,14 @@ class Trainer:
         return results
 
     def _trainable(self, stage):
-        for name, mod in self.model.parameter_groups().items():
+        for name, mod in self._groups().items():
             if mod is None:
                 continue
             on = name in self.TRAINS[stage]
             for p in mod.parameters():
                 p.requires_grad_(on)
             mod.train(on)
-        return [p for n in self.TRAINS[stage] for p in self.model.parameter_groups()[n].parameters()]
+        return [p for n in self.TRAINS[stage] for p in self._groups()[n].parameters()]
 
     def _loader(self, stage):
         cfg = self.cfg
@@ -240,7 +249,7 @@ class Trainer:
             log.info("stage %s already done (%d steps)", stage, done)
             return {"steps": done, "resumed": True}
         params = self._trainable(stage)
-        trained = {n: self.model.parameter_groups()[n] for n in self.TRAINS[stage]}
+        trained = {n: self._groups()[n] for n in self.TRAINS[stage]}
         wrapped = {n: (DDP(m) if self.world > 1 else m) for n, m in trained.items()}
         opt = torch.optim.Adam(params, lr=cfg.lr)
         if self._resume is not None and self._resume.get("stage") == stage and "optim" in self._resume:
@@ -292,7 +301,7 @@ class Trainer:
         self.state["stage_steps"][stage] = step
         if self.rank != 0:
             return
-        save_checkpoint(self.ckpt_path, model=self.model.state_dict(), net_config=self.model.cfg.to_dict(),
+        save_checkpoint(self.ckpt_path, model=self.model.state_dict(), net_config=self.cfg.net_config().to_dict(),
                         train_config=self.cfg.to_dict(), stage=stage, stage_steps=dict(self.state["stage_steps"]),
                         optim=opt.state_dict(), category=self.cfg.category, history=self.state["history"])
 
@@ -341,6 +350,14 @@ class Trainer:
             logits = self.model.ifnet(a, batch["points"])
             loss = loss + F.binary_cross_entropy_with_logits(logits.float(), batch["occ"])
         loss = loss / (n_views - 1)
+        return {"loss": loss, "bce": loss.detach()}
+
+
+    def _step_pifu(self, batch, mods, gen):
+        n_views = int(torch.randint(1, self.cfg.max_views + 1, (1,), generator=gen))
+        cams = [as_cameras(_views_of(batch["views"][:, i]), self.device) for i in range(n_views)]
+        logits = mods["pifu"](batch["sketch"][:, :n_views], cams, batch["points"])
+        loss = F.binary_cross_entropy_with_logits(logits.float(), batch["occ"])
         return {"loss": loss, "bce": loss.detach()}
 
 

@@ -1,0 +1,128 @@
+"""Two-step smoke tests of every training stage on CPU, resume, export and a 2-process DDP run."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from model.data import build, store
+from model.nets.config import tiny_config
+from model.train import TrainConfig, simulate_reference, train
+from model.weights import WeightsError, load_bundle, load_model
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def tiny_data(tmp_path_factory):
+    """Three simple shapes in the dataset format (boxes and a sphere: no generator needed)."""
+    root = tmp_path_factory.mktemp("data")
+    meshes = [trimesh.creation.box(extents=(0.5, 0.3, 0.4)), trimesh.creation.icosphere(3, 0.35),
+              trimesh.creation.cylinder(0.2, 0.6)]
+    for i, m in enumerate(meshes):
+        pts, occ, sk, dp, nm = build.process_mesh(m, seed=i)
+        store.write_shape(root, f"s{i}", m, pts, occ, sk, dp, nm, {"subtype": "test"})
+    store.write_splits(root, {"train": ["s0", "s1", "s2"], "test": ["s0"]})
+    store.write_json(root / "meta.json", {"category": "chair", "format": 1})
+    return root
+
+
+def _cfg(data, out, **kw):
+    base = dict(category="chair", data=(str(data),), out=str(out), steps=(2, 2, 2, 2), batch=2, n_points=256,
+                log_every=1, bf16=False, net=tiny_config().to_dict())
+    base.update(kw)
+    return TrainConfig(**base)
+
+
+def test_every_stage_trains_two_steps_and_resumes(tiny_data, tmp_path):
+    out = tmp_path / "run"
+    res = train(_cfg(tiny_data, out))
+    assert set(res) == {"s2d", "s2d_ref", "single", "agg"}
+    for stage in res:
+        assert res[stage]["steps"] == 2
+        rows = (out / f"{stage}.csv").read_text().strip().splitlines()
+        assert len(rows) == 3 and np.isfinite(float(rows[-1].split(",")[2]))
+    ck = torch.load(out / "model.pt", weights_only=True)
+    assert ck["stage_steps"] == {"s2d": 2, "s2d_ref": 2, "single": 2, "agg": 2}
+    before = {k: v.clone() for k, v in ck["model"].items()}
+    # resume: only the extra steps of the last stage run, and only agg changes
+    res2 = train(_cfg(tiny_data, out, steps=(2, 2, 2, 3)))
+    assert res2["s2d"].get("resumed") and res2["agg"]["steps"] == 3
+    after = torch.load(out / "model.pt", weights_only=True)["model"]
+    changed = {k.split(".")[0] for k in after if not torch.equal(after[k], before[k])}
+    assert changed == {"agg"}
+
+
+def test_pifu_stage_and_variant_no_dp(tiny_data, tmp_path):
+    res = train(_cfg(tiny_data, tmp_path / "pifu", stages=("pifu",), steps=(2,),
+                     net=tiny_config(variant="pifu").to_dict()))
+    assert res["pifu"]["steps"] == 2
+    res = train(_cfg(tiny_data, tmp_path / "nodp", net=tiny_config(variant="no-dp").to_dict()))
+    assert set(res) == {"single", "agg"}  # no Sketch2Depth to train
+
+
+def test_mismatched_config_refuses_to_resume(tiny_data, tmp_path):
+    out = tmp_path / "run"
+    train(_cfg(tiny_data, out, stages=("s2d",), steps=(1,)))
+    with pytest.raises(ValueError, match="another network config"):
+        train(_cfg(tiny_data, out, stages=("s2d",), steps=(2,), net=tiny_config(ngf=4).to_dict()))
+
+
+def test_export_and_safe_loading(tiny_data, tmp_path):
+    from model.train import export_weights
+
+    out = tmp_path / "run"
+    train(_cfg(tiny_data, out, stages=("s2d",), steps=(1,)))
+    p = export_weights(out, tmp_path / "w.pt", {"data": "three test solids"})
+    b = load_bundle(p)
+    assert b["description"]["data"] == "three test solids"
+    model, desc = load_model(p)
+    assert desc["category"] == "chair" and not model.training
+    (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(WeightsError, match="bad.pt.*corrupt"):
+        load_model(tmp_path / "bad.pt")
+    with pytest.raises(WeightsError, match="does not exist"):
+        load_model(tmp_path / "missing.pt")
+    # a bundle whose tensors do not match its config
+    b["net_config"]["ngf"] = 4
+    torch.save(b, tmp_path / "mismatch.pt")
+    with pytest.raises(WeightsError, match="does not match"):
+        load_model(tmp_path / "mismatch.pt")
+
+
+def test_simulated_reference_depths_are_plausible():
+    d = torch.ones(8, 1, 64, 64)
+    d[:, :, 16:48, 16:48] = 0.4
+    ref = simulate_reference(d, torch.Generator().manual_seed(0))
+    assert ref.shape == d.shape and ref.min() >= 0 and ref.max() <= 1
+    fg_true, fg_ref = d < 1, ref < 1
+    ious = [(fg_true[i] & fg_ref[i]).sum() / max((fg_true[i] | fg_ref[i]).sum(), 1) for i in range(8)]
+    assert any(i < 0.99 for i in ious)  # some are corrupted
+    assert np.mean([float(i) for i in ious]) > 0.4  # but mostly right
+
+
+def test_ddp_two_cpu_processes(tiny_data, tmp_path):
+    out = tmp_path / "ddp"
+    cfg = _cfg(tiny_data, out, stages=("single",), steps=(2,), batch=1)
+    (tmp_path / "cfg.json").write_text(json.dumps(cfg.to_dict()))
+    code = (
+        "import json, sys; from model.train import TrainConfig, train\n"
+        "d = json.load(open(sys.argv[1]))\n"
+        "d = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}\n"
+        "print(train(TrainConfig(**d)))\n"
+    )
+    script = tmp_path / "run_ddp.py"
+    script.write_text(code)
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=str(ROOT))
+    r = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port",
+                        "29517", str(script), str(tmp_path / "cfg.json")], env=env, capture_output=True, text=True,
+                       timeout=240, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-3000:]
+    ck = torch.load(out / "model.pt", weights_only=True)
+    assert ck["stage_steps"]["single"] == 2
