@@ -129,19 +129,38 @@ def mirror_x(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
 
 def assemble(parts, normalize: bool = True) -> trimesh.Trimesh:
     """Union watertight ``parts`` into one watertight mesh, then (by default) normalize it into
-    the canonical frame. Raises ``ValueError`` if the result is not a non-empty watertight solid."""
+    the canonical frame. Raises ``ValueError`` if the result is not a non-empty watertight solid.
+
+    The union runs in float64 with manifold3d's batch boolean (trimesh's wrapper rounds to
+    float32, so vertices a hair apart collapse and pinch the surface). The result is accepted
+    only if it stays watertight after ``merge_vertices`` (so a later ``process=True`` reload
+    cannot pinch it), and specks under 0.05% of the volume, left where parts graze, are dropped.
+    """
+    import manifold3d as m3d
+
     parts = [p for p in parts if p is not None and len(p.faces)]
+    if not parts:
+        raise ValueError("nothing to assemble")
+    ms = []
     for p in parts:
         if p.volume < 0:
             p.invert()
-    mesh = trimesh.boolean.union(parts, engine="manifold") if len(parts) > 1 else parts[0].copy()
-    # manifold may emit distinct vertices at one position; merging them can create non-manifold
-    # edges, so keep the merge only when the result is still watertight
-    merged = mesh.copy()
-    merged.merge_vertices()
-    if merged.is_watertight:
-        mesh = merged
-    if not mesh.is_watertight or mesh.volume <= 0:
+        m = m3d.Manifold(m3d.Mesh64(vert_properties=np.ascontiguousarray(p.vertices, np.float64),
+                                    tri_verts=np.ascontiguousarray(p.faces, np.uint32)))
+        if m.status() != m3d.Error.NoError or m.is_empty():
+            raise ValueError(f"part is not a closed oriented manifold: {m.status()}")
+        ms.append(m)
+    u = m3d.Manifold.batch_boolean(ms, m3d.OpType.Add) if len(ms) > 1 else ms[0]
+    out = u.to_mesh64()
+    mesh = trimesh.Trimesh(np.asarray(out.vert_properties)[:, :3], np.asarray(out.tri_verts, np.int64), process=False)
+    mesh.merge_vertices()
+    if mesh.body_count > 1:
+        bodies = mesh.split(only_watertight=True)
+        if bodies:
+            vols = np.array([b.volume for b in bodies])
+            keep = [b for b, v in zip(bodies, vols) if v > 5e-4 * vols.sum()]
+            mesh = trimesh.util.concatenate(keep) if len(keep) > 1 else keep[0]
+    if len(mesh.faces) == 0 or not mesh.is_watertight or not mesh.is_winding_consistent or mesh.volume <= 0:
         raise ValueError("procedural assembly did not give a watertight solid")
     return normalize_mesh(mesh) if normalize else mesh
 
