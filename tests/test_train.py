@@ -9,28 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-import trimesh
 
-from model.data import build, store
 from model.nets.config import tiny_config
 from model.train import TrainConfig, simulate_reference, train
 from model.weights import WeightsError, load_bundle, load_model
 
 ROOT = Path(__file__).resolve().parent.parent
-
-
-@pytest.fixture(scope="module")
-def tiny_data(tmp_path_factory):
-    """Three simple shapes in the dataset format (boxes and a sphere: no generator needed)."""
-    root = tmp_path_factory.mktemp("data")
-    meshes = [trimesh.creation.box(extents=(0.5, 0.3, 0.4)), trimesh.creation.icosphere(3, 0.35),
-              trimesh.creation.cylinder(0.2, 0.6)]
-    for i, m in enumerate(meshes):
-        pts, occ, sk, dp, nm = build.process_mesh(m, seed=i)
-        store.write_shape(root, f"s{i}", m, pts, occ, sk, dp, nm, {"subtype": "test"})
-    store.write_splits(root, {"train": ["s0", "s1", "s2"], "test": ["s0"]})
-    store.write_json(root / "meta.json", {"category": "chair", "format": 1})
-    return root
 
 
 def _cfg(data, out, **kw):

@@ -1,0 +1,63 @@
+import json
+
+import pytest
+
+from model.cameras import View, training_views
+from model.cli import main
+from model.evaluate import protocol_views
+
+
+def _check_schema(res, views=("1", "2", "3")):
+    assert set(res) >= {"category", "variant", "n_shapes", "views"}
+    assert set(res["views"]) == set(views)
+    for v in res["views"].values():
+        assert set(v) == {"iou", "cd", "nc"}
+        assert 0 <= v["iou"] <= 1 and v["cd"] >= 0 and 0 <= v["nc"] <= 1
+
+
+def test_eval_visual_hull_writes_the_json_schema(tiny_data, tmp_path):
+    out = tmp_path / "vh.json"
+    rc = main(["eval", "--category", "chair", "--data", str(tiny_data), "--variant", "visual-hull",
+               "--json", str(out), "--limit", "2", "--split", "train", "--metric-points", "20000"])
+    assert rc == 0
+    res = json.loads(out.read_text())
+    _check_schema(res)
+    assert res["n_shapes"] == 2 and res["variant"] == "visual-hull"
+    # carving from more silhouettes never adds volume, and on a box it is already close
+    assert res["views"]["3"]["iou"] > 0.6
+
+
+def test_protocol_views_are_fixed_informative_and_distinct():
+    views = training_views()
+    a = protocol_views("chair_s0_00001", 3)
+    assert a == protocol_views("chair_s0_00001", 3)
+    assert a != protocol_views("chair_s0_00002", 3)
+    first = views[a[0]]
+    assert first.elevation in (15.0, 30.0) and first.azimuth % 90 != 0
+    assert len(set(a)) == 3
+    fixed = protocol_views("x", 2, first=View(60, 30))
+    assert views[fixed[0]] == View(60, 30)
+
+
+def test_eval_rejects_wrong_category_and_missing_weights(tiny_data, tmp_path):
+    assert main(["eval", "--category", "airplane", "--data", str(tiny_data), "--variant", "visual-hull",
+                 "--json", str(tmp_path / "x.json")]) == 2
+    assert main(["eval", "--category", "chair", "--data", str(tiny_data), "--variant", "pifu",
+                 "--json", str(tmp_path / "x.json"), "--split", "train"]) == 2
+    assert not (tmp_path / "x.json").exists()
+
+
+@pytest.mark.parametrize("variant", ["pifu"])
+def test_eval_trained_baseline_runs(tiny_data, tmp_path, variant):
+    from model.nets.config import tiny_config
+    from model.train import TrainConfig, export_weights, train
+
+    run = tmp_path / "run"
+    train(TrainConfig(category="chair", data=(str(tiny_data),), out=str(run), stages=("pifu",), steps=(2,),
+                      batch=2, n_points=256, bf16=False, net=tiny_config(variant="pifu").to_dict()))
+    w = export_weights(run, tmp_path / "pifu.pt", {"data": "test solids"})
+    out = tmp_path / "p.json"
+    assert main(["eval", "--category", "chair", "--data", str(tiny_data), "--variant", variant, "--weights", str(w),
+                 "--json", str(out), "--limit", "2", "--split", "train", "--views", "1,2",
+                 "--metric-points", "20000"]) == 0
+    _check_schema(json.loads(out.read_text()), views=("1", "2"))
