@@ -133,10 +133,12 @@ def _as_single_mesh(loaded, name: str, fmt: str = "mesh") -> trimesh.Trimesh:
         raise MeshImportError(f"{name}: no faces found (not a valid {fmt} file, or it holds no triangles)")
     if not np.isfinite(v).all():
         raise MeshImportError(f"{name}: the mesh has non-finite vertex coordinates (NaN or inf)")
-    mesh = trimesh.Trimesh(v, f, process=True)
-    mesh.update_faces(mesh.nondegenerate_faces(height=1e-12))
+    if f.min() < 0 or f.max() >= len(v):
+        raise MeshImportError(f"{name}: faces refer to vertices the file does not have")
+    mesh = trimesh.Trimesh(v, f, process=True)  # merges coincident vertices
     mesh.remove_unreferenced_vertices()
-    if len(mesh.faces) == 0:
+    diag0 = float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
+    if not (mesh.area_faces > 1e-12 * diag0**2).any():
         raise MeshImportError(f"{name}: degenerate mesh, every face has zero area")
     pts = mesh.vertices - mesh.vertices.mean(0)
     diag = float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
@@ -231,9 +233,11 @@ class _SurfaceDistance:
     def __init__(self, mesh: trimesh.Trimesh, spacing: float, max_samples: int = 600_000, seed: int = 0):
         n = int(np.clip(mesh.area / spacing**2, 20_000, max_samples))
         pts, fid = trimesh.sample.sample_surface(mesh, n, seed=seed)
-        # make sure every face (also tiny ones) has a sample: add the face centroids
-        self.points = np.vstack([pts, mesh.triangles_center])
-        self.faces = np.concatenate([fid, np.arange(len(mesh.faces))])
+        # make sure every face (also tiny ones) has a sample: add the face centroids (not of
+        # zero-area faces, whose closest points are ill-defined; random samples miss them too)
+        real = np.nonzero(mesh.area_faces > 1e-14)[0]
+        self.points = np.vstack([pts, mesh.triangles_center[real]])
+        self.faces = np.concatenate([fid, real])
         self.tri = np.asarray(mesh.triangles, np.float64)
         self.tree = cKDTree(self.points)
 

@@ -1,0 +1,246 @@
+"""Mesh import and watertighting (model/shapes/importer.py).
+
+Small synthetic meshes only (the real validation meshes in ../shared/realval are never read by
+tests); every watertighting runs at a resolution that keeps the whole file well under 30 s.
+"""
+
+import numpy as np
+import pytest
+import trimesh
+
+from model.cameras import View
+from model.data.occupancy import inside
+from model.render import Renderer
+from model.shapes import importer
+from model.shapes.importer import (
+    OFFSET_VOXELS,
+    SUPPORTED,
+    MeshImportError,
+    check_import,
+    import_mesh,
+    load_mesh_file,
+    sphere_views,
+    watertight,
+)
+from model.shapes.parts import normalize_mesh
+
+RES = 96  # a bit coarser than the default 128, to keep the file fast
+EPS = OFFSET_VOXELS / RES  # how far the watertight surface sits outside the input surface
+
+
+def quad(corners):
+    """Two triangles over four corners (in order), with their own vertices."""
+    return trimesh.Trimesh(np.asarray(corners, float), [[0, 1, 2], [0, 2, 3]], process=False)
+
+
+def cube_soup(half=0.5, inset=0.0):
+    """A cube of side 2 * half as six separate quads, each shrunk by ``inset`` at its edges so no
+    two quads share a vertex or an edge (an open polygon soup)."""
+    h, a = half, half - inset
+    faces = []
+    for axis in range(3):
+        for sign in (-1, 1):
+            u, v = [i for i in range(3) if i != axis]
+            c = []
+            for du, dv in ((-a, -a), (a, -a), (a, a), (-a, a)):
+                p = np.zeros(3)
+                p[axis], p[u], p[v] = sign * h, du, dv
+                c.append(p)
+            faces.append(quad(c))
+    return trimesh.util.concatenate(faces)
+
+
+def surface_distance(points, mesh):
+    return importer._SurfaceDistance(mesh, spacing=0.002)(points)
+
+
+def test_cube_soup_becomes_a_watertight_cube():
+    soup = normalize_mesh(cube_soup(inset=0.002))
+    assert not soup.is_watertight and soup.body_count == 6
+    side = 1 / np.sqrt(3)  # a cube with bounding-box diagonal 1
+    wt = watertight(soup, resolution=RES)
+    assert wt.is_watertight and wt.is_winding_consistent and wt.body_count == 1
+    # the surface sits EPS outside the cube (edges rounded with radius EPS)
+    np.testing.assert_allclose(wt.volume, (side + 2 * EPS) ** 3, rtol=0.02)
+    d = surface_distance(wt.sample(2000, seed=0), trimesh.creation.box(extents=(side,) * 3))
+    assert abs(d.mean() - EPS) < 0.3 / RES and d.max() < EPS + 0.7 / RES
+
+
+def test_cube_soup_file_imports_with_the_volume_of_the_cube(tmp_path):
+    path = tmp_path / "soup.obj"
+    cube_soup(inset=0.002).export(path)
+    mesh, info = import_mesh(path, resolution=64)
+    side = 1 / np.sqrt(3)
+    assert mesh.is_watertight and info["watertight_output"] and not info["watertight_input"]
+    np.testing.assert_allclose(mesh.volume, side**3, rtol=0.03)  # renormalized: diagonal 1 again
+    np.testing.assert_allclose(np.linalg.norm(np.ptp(mesh.vertices, axis=0)), 1.0, atol=1e-9)
+    assert info["source_file"] == "soup.obj" and info["faces_in"] == 12 and info["faces_out"] > 1000
+    assert info["components_out"] == 1 and info["resolution"] == 64
+
+
+def test_two_overlapping_boxes_become_one_solid_of_their_union():
+    a = trimesh.creation.box(extents=(0.6, 0.2, 0.2))
+    b = trimesh.creation.box(extents=(0.2, 0.6, 0.2))
+    b.apply_translation((0.1, 0.1, 0.0))
+    two = trimesh.util.concatenate([a, b])  # two shells, each one's faces inside the other
+    union = trimesh.boolean.union([a, b], engine="manifold")
+    scale = 1.0 / np.linalg.norm(np.ptp(two.vertices, axis=0))
+    two, union = normalize_mesh(two), normalize_mesh(union)
+    np.testing.assert_allclose(union.volume, 0.04 * scale**3, rtol=1e-6)
+    wt = watertight(two, resolution=RES)
+    assert wt.is_watertight and wt.body_count == 1
+    # volume of the union grown by EPS (first order: + EPS * area)
+    np.testing.assert_allclose(wt.volume, union.volume + EPS * union.area, rtol=0.02)
+    # no trace of the inner faces: every surface point is EPS from the union's surface
+    d = surface_distance(wt.sample(3000, seed=1), union)
+    assert d.max() < EPS + 0.7 / RES
+
+
+def test_zero_thickness_sheet_survives_as_a_thin_slab():
+    body = trimesh.creation.box(extents=(0.1, 0.1, 0.7))
+    wing = quad([(-0.35, 0, -0.05), (0.35, 0, -0.05), (0.35, 0, 0.1), (-0.35, 0, 0.1)])
+    mesh = normalize_mesh(trimesh.util.concatenate([body, wing]))
+    wt = watertight(mesh, resolution=RES)
+    assert wt.is_watertight and wt.body_count == 1
+    # points on the wing's mid-plane, away from the body and the wing's rim, are inside the slab
+    s = trimesh.sample.sample_surface(mesh, 20_000, seed=2)[0]
+    lo, hi = mesh.bounds
+    on_wing = np.abs(s[:, 1]) < 1e-9
+    z0, z1 = s[on_wing, 2].min(), s[on_wing, 2].max()
+    rim = 2.0 / RES  # marching cubes rounds the slab's rim off within a voxel or two
+    on_wing &= (np.abs(s[:, 0]) > 0.1) & (np.abs(s[:, 0]) < hi[0] - rim)
+    on_wing &= (s[:, 2] > z0 + rim) & (s[:, 2] < z1 - rim)
+    assert on_wing.sum() > 500
+    assert inside(wt, s[on_wing]).mean() > 0.99
+    # and the slab is thin: about 2 EPS
+    above = s[on_wing] + [0, 2 * EPS + 1.0 / RES, 0]
+    assert inside(wt, above).mean() < 0.01
+
+
+def test_a_shell_with_a_narrow_slit_is_filled_but_an_open_box_is_carved():
+    box = trimesh.creation.box(extents=(0.6, 0.3, 0.3))
+    top = box.faces[box.face_normals[:, 1] > 0.5]
+    rest = trimesh.Trimesh(box.vertices, box.faces[box.face_normals[:, 1] < 0.5])
+    x0, x1, z0, z1, y = -0.3, 0.3, -0.15, 0.15, 0.15
+    g = 0.002  # a slit 0.002 wide along the top, far below a voxel
+    slit = trimesh.util.concatenate(
+        [
+            quad([(x0, y, z0), (x0, y, -g), (x1, y, -g), (x1, y, z0)]),
+            quad([(x0, y, g), (x0, y, z1), (x1, y, z1), (x1, y, g)]),
+        ]
+    )
+    assert len(top) == 2
+    shell = normalize_mesh(trimesh.util.concatenate([rest, slit]))
+    full = float(normalize_mesh(box).volume)
+    assert watertight(shell, resolution=64).volume > full
+    # the same box with its top wide open: seen from above, the inside is free space
+    cup = watertight(normalize_mesh(rest), resolution=64)
+    assert cup.is_watertight and cup.volume < 0.3 * full
+
+
+def test_z_up_input_is_turned_y_up_with_its_front_to_plus_z(tmp_path):
+    tall = trimesh.creation.box(extents=(0.3, 0.4, 1.0))  # tall along Z
+    nose = trimesh.creation.box(extents=(0.1, 0.2, 0.1))
+    nose.apply_translation((0.0, -0.3, -0.45))  # the front of a Z-up model faces -Y
+    path = tmp_path / "zup.stl"
+    trimesh.util.concatenate([tall, nose]).export(path)
+    y_up = load_mesh_file(path, up="y")
+    assert np.argmax(np.ptp(y_up.vertices, axis=0)) == 2  # left as it is: tall along Z
+    m = load_mesh_file(path, up="z")
+    ext = np.ptp(m.vertices, axis=0)
+    assert np.argmax(ext) == 1  # the tall axis is now Y
+    np.testing.assert_allclose(np.sort(ext) / ext.max(), np.sort([0.3, 0.6, 1.0]), atol=1e-6)
+    lo, hi = m.bounds
+    tip = m.vertices[m.vertices[:, 2] > hi[2] - 1e-6]
+    assert len(tip) == 4 and np.ptp(tip[:, 0]) < 0.11 * ext.max()  # the nose is the front (+Z) ...
+    assert (tip[:, 1] < lo[1] + 0.1 * ext.max() + 1e-6).all()  # ... at the bottom
+    np.testing.assert_allclose(np.linalg.norm(ext), 1.0)
+    with pytest.raises(MeshImportError, match="up axis"):
+        load_mesh_file(path, up="x")
+
+
+@pytest.mark.parametrize("ext", SUPPORTED)
+def test_every_supported_format_loads(tmp_path, ext):
+    box = trimesh.creation.box(extents=(0.4, 0.8, 0.5))
+    box.apply_translation((3.0, -1.0, 2.0))
+    path = tmp_path / f"box{ext}"
+    box.export(path)
+    m = load_mesh_file(path)
+    assert len(m.faces) == 12 and m.is_watertight
+    np.testing.assert_allclose(m.bounds.mean(0), 0.0, atol=1e-6)
+    np.testing.assert_allclose(np.linalg.norm(np.ptp(m.vertices, axis=0)), 1.0, atol=1e-6)
+
+
+def test_scene_files_are_concatenated(tmp_path):
+    a = trimesh.creation.box(extents=(0.2, 0.2, 0.2))
+    b = trimesh.creation.icosphere(subdivisions=1, radius=0.1)
+    b.apply_translation((1.0, 0, 0))
+    scene = trimesh.Scene({"a": a, "b": b})
+    path = tmp_path / "scene.obj"
+    scene.export(path)
+    m = load_mesh_file(path)
+    assert len(m.faces) == len(a.faces) + len(b.faces) and m.body_count == 2
+
+
+@pytest.mark.parametrize(
+    "name, content, reason",
+    [
+        ("model.glb", b"glTF", "unsupported file type"),
+        ("model", b"v 0 0 0\n", "unsupported file type"),
+        ("empty.obj", b"", "empty"),
+        ("garbage.ply", b"hello, this is not a mesh\n", "could not read"),
+        ("garbage.off", b"hello, this is not a mesh\n", "could not read"),
+        ("garbage.stl", b"hello, this is not a mesh\n", "no faces"),
+        ("points.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\n", "no faces"),
+        ("line.obj", b"v 0 0 0\nv 1 1 1\nv 2 2 2\nv 3 3 3\nf 1 2 3\nf 2 3 4\n", "degenerate"),
+        ("flat.obj", b"v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\n", "flat"),
+    ],
+)
+def test_bad_files_raise_with_a_reason(tmp_path, name, content, reason):
+    path = tmp_path / name
+    path.write_bytes(content)
+    with pytest.raises(MeshImportError, match=reason) as e:
+        load_mesh_file(path)
+    assert name in str(e.value)  # the message names the file
+    assert isinstance(e.value, ValueError)
+
+
+def test_missing_file():
+    with pytest.raises(MeshImportError, match="no such file"):
+        import_mesh("/nonexistent/chair.obj")
+
+
+def test_sphere_views_cover_above_and_below():
+    views = sphere_views(100)
+    assert len(views) == 100 and len(set(views)) == 100
+    el = np.array([v.elevation for v in views])
+    assert (el < 0).sum() == 50 and el.min() < -80 and el.max() > 80
+
+
+def test_depth_caster_matches_the_renderer():
+    mesh = normalize_mesh(trimesh.creation.icosphere(subdivisions=3, radius=0.3))
+    caster = importer._DepthCaster(mesh, 128)
+    for view in (View(0, 0), View(37, -60), View(200, 85)):
+        ref = Renderer(mesh, 128).render(view, back=False).depth
+        np.testing.assert_allclose(caster.depth(view), ref, atol=2e-5)
+
+
+def test_check_import_figures(tmp_path):
+    path = tmp_path / "cross.ply"
+    a = trimesh.creation.box(extents=(0.6, 0.2, 0.2))
+    b = trimesh.creation.box(extents=(0.2, 0.6, 0.2))
+    trimesh.util.concatenate([a, b]).export(path)
+    r = check_import(path, resolution=64, n_points=20_000, n_surface=5_000, surface_spacing=0.004)
+    assert r["watertight_output"] and r["components_out"] == 1
+    assert r["iou_sign"] >= 0.99 and r["iou_parity"] >= 0.99 and r["iou_grid"] >= 0.98
+    assert abs(r["dist_mean"] - OFFSET_VOXELS / 64) < 0.002 and r["dist_p95"] <= 0.012
+    assert r["cover_frac"] < 1.0 and r["lost_frac"] == 0.0  # inner faces gone, nothing else
+
+
+def test_float32_projection_matches_the_camera_module():
+    from model.cameras import project
+
+    p = np.random.default_rng(3).uniform(-0.5, 0.5, (1000, 3)).astype(np.float32)
+    for view in (View(0, 0), View(123, -40), View(300, 89)):
+        for a, b in zip(importer._project32(np.ascontiguousarray(p.T), view, 384), project(p, view, 384)):
+            np.testing.assert_allclose(a, b, atol=2e-4)
