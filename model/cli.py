@@ -147,6 +147,11 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("--workers", type=int, default=2)
     i.set_defaults(func=_data_import)
 
+    ck = data.add_parser("check-import", help="watertighting quality per mesh file (occupancy agreement, surface distance)")
+    ck.add_argument("files", nargs="+")
+    ck.add_argument("--up", choices=("y", "z"), default="y")
+    ck.set_defaults(func=lambda a: __import__("model.shapes.importer", fromlist=["main"]).main(a.files + ["--up", a.up]))
+
     s = data.add_parser("sheet", help="contact sheet PNG of generated shapes (shaded and sketch)")
     s.add_argument("--category", choices=CATEGORIES, required=True)
     s.add_argument("--count", type=int, default=64)

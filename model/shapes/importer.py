@@ -628,7 +628,7 @@ def check_import(
 
 def main(argv=None) -> int:
     """``python -m model.shapes.importer FILE...``: ``check_import`` each file, one table row
-    each (the CLI proper lives in ``app.cli``)."""
+    each (also ``ga-sketching data check-import``)."""
     import argparse
 
     ap = argparse.ArgumentParser(description=main.__doc__)
