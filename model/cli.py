@@ -32,6 +32,12 @@ def _data_import(a) -> int:
     return 0 if s["made"] + s["skipped"] > 0 else 1
 
 
+def _data_check_import(a) -> int:
+    from .shapes.importer import main as check
+
+    return check(a.files + ["--up", a.up])
+
+
 def _print_summary(s: dict) -> None:
     for sid, why in sorted(s["failures"].items()):
         print(f"FAILED {sid}: {why}")
@@ -150,7 +156,7 @@ def build_parser() -> argparse.ArgumentParser:
     ck = data.add_parser("check-import", help="watertighting quality per mesh file (occupancy agreement, surface distance)")
     ck.add_argument("files", nargs="+")
     ck.add_argument("--up", choices=("y", "z"), default="y")
-    ck.set_defaults(func=lambda a: __import__("model.shapes.importer", fromlist=["main"]).main(a.files + ["--up", a.up]))
+    ck.set_defaults(func=_data_check_import)
 
     s = data.add_parser("sheet", help="contact sheet PNG of generated shapes (shaded and sketch)")
     s.add_argument("--category", choices=CATEGORIES, required=True)

@@ -15,7 +15,7 @@ resolution ``r`` (cells per side) has ``(r + 1)^3`` values, value ``[i, j, k]`` 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Sequence
 
 import numpy as np
 import trimesh
@@ -61,18 +61,27 @@ class Extractor:
         pts = corner_points(res).reshape(-1, 3)
         return Extraction(self._eval(pts).reshape((res + 1,) * 3), res, len(pts))
 
-    def coarse_to_fine(self, res: int = 128, base: int = 32, margin: int = 1) -> Extraction:
+    def coarse_to_fine(self, res: int = 128, base: int = 32, margin: int | Sequence[int] = 1) -> Extraction:
         """Evaluate the ``base`` grid densely, then refine near the surface up to ``res``
-        (``res = base * 2^k``)."""
+        (``res = base * 2^k``). ``margin``: cells of dilation around the surface cells, one int
+        for every level or one per refinement level (e.g. ``(1, 0)``: dilate when going 32 -> 64,
+        refine only straddling cells when going 64 -> 128). Corners already evaluated exactly at
+        a coarser level are not evaluated again."""
         levels = int(round(np.log2(res / base)))
         if base * 2**levels != res:
             raise ValueError(f"res ({res}) must be base ({base}) times a power of two")
+        margins = [int(margin)] * levels if np.isscalar(margin) else [int(m) for m in margin]
+        if len(margins) != levels:
+            raise ValueError(f"margin needs one entry per refinement level ({levels}), got {len(margins)}")
         ext = self.dense(base)
         vals, r, n = ext.values, base, ext.evaluated
-        for _ in range(levels):
-            active = self._surface_cells(vals, margin)
+        exact = np.ones(vals.shape, bool)  # corners whose value came from occ_fn, not interpolation
+        for m in margins:
+            active = self._surface_cells(vals, m)
             r2 = 2 * r
             fine = _upsample_corners(vals)
+            fine_exact = np.zeros((r2 + 1,) * 3, bool)
+            fine_exact[::2, ::2, ::2] = exact
             # corners of the fine grid that belong to an active coarse cell
             act_fine = np.zeros((r2 + 1,) * 3, bool)
             idx = np.argwhere(active)
@@ -80,12 +89,12 @@ class Extractor:
                 for dy in range(3):
                     for dz in range(3):
                         act_fine[2 * idx[:, 0] + dx, 2 * idx[:, 1] + dy, 2 * idx[:, 2] + dz] = True
-            sel = np.argwhere(act_fine)
+            sel = np.argwhere(act_fine & ~fine_exact)
             if len(sel):
                 pts = (-0.5 + sel / r2).astype(np.float32)
                 fine[sel[:, 0], sel[:, 1], sel[:, 2]] = self._eval(pts)
                 n += len(sel)
-            vals, r = fine, r2
+            vals, r, exact = fine, r2, fine_exact | act_fine
         return Extraction(vals, r, n)
 
     def _surface_cells(self, vals: np.ndarray, margin: int) -> np.ndarray:
