@@ -206,7 +206,11 @@ class MainWindow(QtWidgets.QMainWindow):
         self.act_shortcuts = self._action("Keyboard shortcuts", "Ctrl+/", "List every shortcut", self.show_shortcuts)
         self.act_quit = self._action("Quit", "Ctrl+Q", "Quit", self.close)
 
-        # -- toolbar ------------------------------------------------------------------------
+        # -- toolbar (short labels; the menus carry the full names) ---------------------------
+        for a, short in ((self.act_undo, "Undo"), (self.act_redo, "Redo"), (self.act_undo_shape, "Shape \u21b6"),
+                         (self.act_redo_shape, "Shape \u21b7"), (self.act_load, "Load"), (self.act_export, "Export"),
+                         (self.act_new, "New"), (self.act_lock, "Lock")):
+            a.setIconText(short)
         tb = self.addToolBar("Tools")
         tb.setObjectName("tools")
         tb.setMovable(False)
@@ -619,8 +623,8 @@ class MainWindow(QtWidgets.QMainWindow):
             return shape_state(s, s.generate(sketch, view, mask))
 
         self._pending_generate = (hist, state, mask is not None)
-        self.engine.submit("generate", job, channel="shape")
         self.statusBar().showMessage("Editing\u2026" if mask is not None else "Generating\u2026")
+        self.engine.submit("generate", job, channel="shape")
         self._refresh_all()
         return True
 

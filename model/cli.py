@@ -219,6 +219,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="uniform points for IoU and surface samples for CD/NC (protocol: 100k)")
     e.add_argument("--device", default=None)
     e.set_defaults(func=_eval)
+
+    from .engine_cli import add_commands
+
+    add_commands(sub)  # reconstruct, bench
     return p
 
 

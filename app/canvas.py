@@ -1,0 +1,376 @@
+"""The sketch canvas widget: shows a ``Sketch`` (see ``app.sketch``) and turns mouse input into
+strokes, view drags and wheel steps. It holds no session state: the main window gives it the
+sketch, the shadow backdrop and the spatial-cue points, and listens to its signals.
+
+The drawing area is the largest centred square of the widget; every coordinate the canvas emits
+is normalized to it ([0, 1]^2, y down), so the drawing model does not depend on the widget's size
+or on the device-pixel ratio (layers are rendered at device resolution for crisp HiDPI output).
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+from PySide6 import QtCore, QtGui, QtWidgets
+
+from .sketch import Sketch, Stroke, Tool
+
+INK = QtGui.QColor(25, 25, 30)
+MASK_COLOR = QtGui.QColor(255, 120, 0)
+MASK_OPACITY = 0.35
+SHADOW_OPACITY = 0.45
+CUE_OPACITY = 0.8
+BACKGROUND = QtGui.QColor(226, 228, 232)
+
+
+def _base_image(base: np.ndarray, n: int) -> QtGui.QImage:
+    """(256, 256) float ink -> (n, n) ARGB32 QImage: ink colour with alpha = ink, upsampled
+    smoothly (blurred by about a third of a source pixel and re-sharpened around half
+    coverage) so that binary reference lines do not show 256-pixel stair steps."""
+    b = np.asarray(base, np.float32)
+    if n != b.shape[0]:
+        b = cv2.resize(b, (n, n), interpolation=cv2.INTER_LINEAR)
+        b = cv2.GaussianBlur(b, (0, 0), 0.35 * n / base.shape[0])
+        b = np.clip((b - 0.5) * 2.5 + 0.5, 0.0, 1.0)
+    a = np.clip(b * 255.0, 0, 255).astype(np.uint8)
+    h, w = a.shape
+    bgra = np.empty((h, w, 4), np.uint8)
+    bgra[..., 0], bgra[..., 1], bgra[..., 2] = INK.blue(), INK.green(), INK.red()
+    bgra[..., 3] = a
+    img = QtGui.QImage(bgra.data, w, h, 4 * w, QtGui.QImage.Format.Format_ARGB32)
+    return img.copy()  # own the pixels
+
+
+class SketchCanvas(QtWidgets.QWidget):
+    strokeFinished = QtCore.Signal(object)
+    """A finished ``Stroke``."""
+    viewDragged = QtCore.Signal(float, float)
+    """Right-drag: (dx, dy) in logical pixels since the last event."""
+    wheelSteps = QtCore.Signal(float)
+    """Mouse wheel: steps (+1 per notch away from the user)."""
+    lockedDragAttempt = QtCore.Signal()
+
+    def __init__(self, parent: QtWidgets.QWidget | None = None):
+        super().__init__(parent)
+        self.setObjectName("canvas")
+        self.setMinimumSize(256, 256)
+        self.setMouseTracking(True)
+        self.setFocusPolicy(QtCore.Qt.FocusPolicy.StrongFocus)
+        self.setSizePolicy(QtWidgets.QSizePolicy.Policy.Expanding, QtWidgets.QSizePolicy.Policy.Expanding)
+        self.setToolTip("Left-drag: draw with the current tool. Right-drag: rotate the view.\n"
+                        "Mouse wheel: scale the shape. Shift + mask brush: remove from the mask.")
+        self.tool = Tool.PEN
+        self.pen_px = 3.0
+        self.brush_px = 24.0
+        self.view_locked = False
+        self._sketch = Sketch()
+        self._shadow: QtGui.QImage | None = None
+        self.show_shadow = True
+        self._cue: tuple[np.ndarray, np.ndarray, list[QtGui.QColor]] | None = None
+        self.show_cue = True
+        self.hint = ""
+        self.banner = ""
+        self.view_label = ""
+        self.preview_zoom = 1.0
+        self._toast = ""
+        self._toast_timer = QtCore.QTimer(self, singleShot=True, interval=3500)
+        self._toast_timer.timeout.connect(self._clear_toast)
+        self._ink_cache: QtGui.QImage | None = None
+        self._mask_cache: QtGui.QImage | None = None
+        self._cache_key = None
+        self._cue_img: QtGui.QImage | None = None
+        self._cue_key = None
+        self._current: list[tuple[float, float]] | None = None
+        self._current_tool: Tool | None = None
+        self._drag_last: QtCore.QPointF | None = None
+        self._mouse: QtCore.QPointF | None = None
+
+    def sizeHint(self) -> QtCore.QSize:
+        return QtCore.QSize(560, 560)
+
+    # -- state from the window ------------------------------------------------------------------
+
+    @property
+    def sketch(self) -> Sketch:
+        return self._sketch
+
+    def set_sketch(self, sketch: Sketch) -> None:
+        if sketch is not self._sketch:
+            self._sketch = sketch
+            self._cache_key = None
+            self.update()
+
+    def set_shadow(self, image: QtGui.QImage | None) -> None:
+        self._shadow = image
+        self.update()
+
+    def set_cue(self, rows: np.ndarray | None, cols: np.ndarray | None = None, depth=None, colors=None) -> None:
+        """Spatial cue: points at image ``rows``/``cols`` (pixels at 256), drawn far to near."""
+        if rows is None or len(rows) == 0:
+            self._cue = None
+        else:
+            order = np.argsort(-np.asarray(depth)) if depth is not None else np.arange(len(rows))
+            rgb = np.clip(np.asarray(colors)[order] * 255 * CUE_OPACITY, 0, 255).astype(int)
+            a = int(255 * CUE_OPACITY)
+            bgra = [(b, g, r, a) for r, g, b in rgb.tolist()]  # premultiplied
+            self._cue = ((np.asarray(cols)[order] + 0.5) / 256.0, (np.asarray(rows)[order] + 0.5) / 256.0, bgra)
+        self.update()
+
+    @property
+    def has_cue(self) -> bool:
+        return self._cue is not None
+
+    def show_toast(self, text: str) -> None:
+        self._toast = text
+        self._toast_timer.start()
+        self.update()
+
+    def _clear_toast(self) -> None:
+        self._toast = ""
+        self.update()
+
+    # -- geometry -------------------------------------------------------------------------------
+
+    def area(self) -> QtCore.QRectF:
+        """The square drawing area in logical widget coordinates."""
+        m = 8.0
+        side = max(16.0, min(self.width(), self.height()) - 2 * m)
+        return QtCore.QRectF((self.width() - side) / 2, (self.height() - side) / 2, side, side)
+
+    def to_normalized(self, pos: QtCore.QPointF) -> tuple[float, float]:
+        a = self.area()
+        return ((pos.x() - a.left()) / a.width(), (pos.y() - a.top()) / a.height())
+
+    def to_widget(self, x: float, y: float) -> QtCore.QPoint:
+        """Normalized canvas coordinates -> integer widget position (for tests and scripts)."""
+        a = self.area()
+        return QtCore.QPoint(round(a.left() + x * a.width()), round(a.top() + y * a.height()))
+
+    # -- mouse ----------------------------------------------------------------------------------
+
+    def _active_tool(self, modifiers) -> Tool:
+        if self.tool is Tool.MASK and modifiers & QtCore.Qt.KeyboardModifier.ShiftModifier:
+            return Tool.UNMASK
+        return self.tool
+
+    def mousePressEvent(self, e: QtGui.QMouseEvent) -> None:
+        if e.button() == QtCore.Qt.MouseButton.LeftButton:
+            self._current_tool = self._active_tool(e.modifiers())
+            p = self.to_normalized(e.position())
+            self._current = [p, p] if self._current_tool is Tool.LINE else [p]
+            self.update()
+        elif e.button() == QtCore.Qt.MouseButton.RightButton:
+            if self.view_locked:
+                self.lockedDragAttempt.emit()
+            else:
+                self._drag_last = e.position()
+        e.accept()
+
+    def mouseMoveEvent(self, e: QtGui.QMouseEvent) -> None:
+        self._mouse = e.position()
+        if self._current is not None:
+            p = self.to_normalized(e.position())
+            if self._current_tool is Tool.LINE:
+                self._current[-1] = p
+            else:
+                q = self._current[-1]
+                side = self.area().width()
+                if math.hypot(p[0] - q[0], p[1] - q[1]) * side >= 0.75:
+                    self._current.append(p)
+        elif self._drag_last is not None:
+            d = e.position() - self._drag_last
+            self._drag_last = e.position()
+            if d.x() or d.y():
+                self.viewDragged.emit(d.x(), d.y())
+        self.update()
+        e.accept()
+
+    def mouseReleaseEvent(self, e: QtGui.QMouseEvent) -> None:
+        if e.button() == QtCore.Qt.MouseButton.LeftButton and self._current is not None:
+            pts, tool = self._current, self._current_tool
+            self._current, self._current_tool = None, None
+            if tool is Tool.LINE:
+                pts[-1] = self.to_normalized(e.position())
+                if pts[0] == pts[1]:
+                    pts = pts[:1]
+            elif self.to_normalized(e.position()) != pts[-1]:
+                pts.append(self.to_normalized(e.position()))
+            px = self.pen_px if tool in (Tool.PEN, Tool.LINE) else self.brush_px
+            stroke = Stroke(tool, tuple(pts), px / self.area().width())
+            self.update()
+            self.strokeFinished.emit(stroke)
+        elif e.button() == QtCore.Qt.MouseButton.RightButton:
+            self._drag_last = None
+        e.accept()
+
+    def wheelEvent(self, e: QtGui.QWheelEvent) -> None:
+        steps = e.angleDelta().y() / 120.0
+        if steps:
+            self.wheelSteps.emit(steps)
+        e.accept()
+
+    def leaveEvent(self, e) -> None:
+        self._mouse = None
+        self.update()
+
+    @property
+    def drawing(self) -> bool:
+        return self._current is not None
+
+    # -- painting -------------------------------------------------------------------------------
+
+    def _layers(self) -> tuple[QtGui.QImage, QtGui.QImage]:
+        a = self.area()
+        dpr = self.devicePixelRatioF()
+        n = max(1, int(round(a.width() * dpr)))
+        key = (id(self._sketch), n)
+        if self._cache_key != key:
+            self._ink_cache = self._render_strokes(self._sketch.ink, self._sketch.base, n, INK)
+            self._mask_cache = self._render_strokes(self._sketch.mask, None, n, MASK_COLOR)
+            self._cache_key = key
+        return self._ink_cache, self._mask_cache
+
+    def _cue_layer(self, n: int, side: float) -> QtGui.QImage:
+        """The spatial-cue dots, far to near, rendered once per (points, size) into a layer
+        (with OpenCV: ~20x faster than 2000 QPainter ellipses, so the GUI thread stays free)."""
+        key = (id(self._cue), n)
+        if self._cue_key != key:
+            xs, ys, bgra = self._cue
+            big = 2 * n  # drawn at twice the size and averaged down: round dots
+            img = np.zeros((big, big, 4), np.uint8)
+            shift = 4
+            r = int(round(max(1.2, side / 256.0 * 0.9) * big / side * (1 << shift)))
+            cx = np.round(xs * big * (1 << shift)).astype(np.int64)
+            cy = np.round(ys * big * (1 << shift)).astype(np.int64)
+            for x, y, c in zip(cx.tolist(), cy.tolist(), bgra):
+                cv2.circle(img, (x, y), r, c, -1, cv2.LINE_8, shift)
+            img = np.ascontiguousarray(cv2.resize(img, (n, n), interpolation=cv2.INTER_AREA))
+            q = QtGui.QImage(img.data, n, n, 4 * n, QtGui.QImage.Format.Format_ARGB32_Premultiplied)
+            self._cue_img, self._cue_key = q.copy(), key
+        return self._cue_img
+
+    @staticmethod
+    def _new_layer(n: int) -> QtGui.QImage:
+        img = QtGui.QImage(n, n, QtGui.QImage.Format.Format_ARGB32_Premultiplied)
+        img.fill(QtCore.Qt.GlobalColor.transparent)
+        return img
+
+    @classmethod
+    def _render_strokes(cls, strokes, base, n: int, color: QtGui.QColor) -> QtGui.QImage:
+        img = cls._new_layer(n)
+        p = QtGui.QPainter(img)
+        p.setRenderHint(QtGui.QPainter.RenderHint.Antialiasing)
+        p.setRenderHint(QtGui.QPainter.RenderHint.SmoothPixmapTransform)
+        if base is not None:
+            p.drawImage(QtCore.QRectF(0, 0, n, n), _base_image(base, n))
+        for s in strokes:
+            cls._paint_stroke(p, s.tool, s.points, s.width * n, n, color)
+        p.end()
+        return img
+
+    @staticmethod
+    def _paint_stroke(p: QtGui.QPainter, tool: Tool, points, width_px: float, n: int, color) -> None:
+        pen = QtGui.QPen(color, max(width_px, 0.5), QtCore.Qt.PenStyle.SolidLine,
+                         QtCore.Qt.PenCapStyle.RoundCap, QtCore.Qt.PenJoinStyle.RoundJoin)
+        p.setCompositionMode(QtGui.QPainter.CompositionMode.CompositionMode_SourceOver if tool.adds
+                             else QtGui.QPainter.CompositionMode.CompositionMode_Clear)
+        p.setPen(pen)
+        pts = [QtCore.QPointF(x * n, y * n) for x, y in points]
+        if len(pts) == 1:
+            p.drawPoint(pts[0])
+        else:
+            p.drawPolyline(pts)
+        p.setCompositionMode(QtGui.QPainter.CompositionMode.CompositionMode_SourceOver)
+
+    def paintEvent(self, _e) -> None:
+        p = QtGui.QPainter(self)
+        p.setRenderHint(QtGui.QPainter.RenderHint.Antialiasing)
+        p.setRenderHint(QtGui.QPainter.RenderHint.SmoothPixmapTransform)
+        p.fillRect(self.rect(), BACKGROUND)
+        a = self.area()
+        p.fillRect(a, QtCore.Qt.GlobalColor.white)
+        if self.show_shadow and self._shadow is not None:
+            p.setOpacity(SHADOW_OPACITY)
+            p.drawImage(a, self._shadow)
+            p.setOpacity(1.0)
+        p.save()
+        p.setClipRect(a)
+        if self.preview_zoom != 1.0:
+            c = a.center()
+            p.translate(c)
+            p.scale(self.preview_zoom, self.preview_zoom)
+            p.translate(-c)
+        ink, mask = self._layers()
+        n = ink.width()
+        cur, tool = self._current, self._current_tool
+        if cur is not None and tool in (Tool.ERASER, Tool.UNMASK):
+            target = ink if tool is Tool.ERASER else mask
+            target = target.copy()
+            q = QtGui.QPainter(target)
+            q.setRenderHint(QtGui.QPainter.RenderHint.Antialiasing)
+            self._paint_stroke(q, tool, cur, self.brush_px / a.width() * n, n, INK)
+            q.end()
+            if tool is Tool.ERASER:
+                ink = target
+            else:
+                mask = target
+        p.drawImage(a, ink)
+        p.setOpacity(MASK_OPACITY)
+        p.drawImage(a, mask)
+        if cur is not None and tool is Tool.MASK:
+            p.setPen(QtGui.QPen(MASK_COLOR, self.brush_px, QtCore.Qt.PenStyle.SolidLine,
+                                QtCore.Qt.PenCapStyle.RoundCap, QtCore.Qt.PenJoinStyle.RoundJoin))
+            p.drawPolyline([QtCore.QPointF(a.left() + x * a.width(), a.top() + y * a.height()) for x, y in cur])
+        p.setOpacity(1.0)
+        if cur is not None and tool in (Tool.PEN, Tool.LINE):
+            p.setPen(QtGui.QPen(INK, self.pen_px, QtCore.Qt.PenStyle.SolidLine,
+                                QtCore.Qt.PenCapStyle.RoundCap, QtCore.Qt.PenJoinStyle.RoundJoin))
+            pts = [QtCore.QPointF(a.left() + x * a.width(), a.top() + y * a.height()) for x, y in cur]
+            if len(pts) == 1:
+                p.drawPoint(pts[0])
+            else:
+                p.drawPolyline(pts)
+        if self.show_cue and self._cue is not None:
+            p.drawImage(a, self._cue_layer(n, a.width()))
+        p.restore()
+        p.setPen(QtGui.QPen(QtGui.QColor(150, 150, 160), 1))
+        p.setBrush(QtCore.Qt.BrushStyle.NoBrush)
+        p.drawRect(a)
+        self._paint_texts(p, a)
+        if self._mouse is not None and self.tool in (Tool.ERASER, Tool.MASK) and a.contains(self._mouse):
+            p.setPen(QtGui.QPen(QtGui.QColor(90, 90, 90), 1, QtCore.Qt.PenStyle.DashLine))
+            p.drawEllipse(self._mouse, self.brush_px / 2, self.brush_px / 2)
+        p.end()
+
+    def _paint_texts(self, p: QtGui.QPainter, a: QtCore.QRectF) -> None:
+        f = p.font()
+        f.setPointSizeF(max(8.0, f.pointSizeF()))
+        p.setFont(f)
+        if self.view_label:
+            p.setPen(QtGui.QColor(80, 80, 90))
+            p.drawText(a.adjusted(8, 6, -8, -6), QtCore.Qt.AlignmentFlag.AlignLeft | QtCore.Qt.AlignmentFlag.AlignTop,
+                       self.view_label)
+        for text, where, bg in ((self.banner, "top", QtGui.QColor(255, 235, 200, 235)),
+                                (self.hint, "bottom", QtGui.QColor(40, 60, 110, 215)),
+                                (self._toast, "middle", QtGui.QColor(30, 30, 30, 220))):
+            if not text:
+                continue
+            box = a.adjusted(16, 0, -16, 0)
+            fm = QtGui.QFontMetricsF(p.font())
+            br = fm.boundingRect(box.adjusted(12, 0, -12, 0), int(QtCore.Qt.TextFlag.TextWordWrap), text)
+            h = br.height() + 16
+            top = {"top": a.top() + 28, "bottom": a.bottom() - h - 14, "middle": a.center().y() - h / 2}[where]
+            r = QtCore.QRectF(box.left(), top, box.width(), h)
+            p.setPen(QtCore.Qt.PenStyle.NoPen)
+            p.setBrush(bg)
+            p.drawRoundedRect(r, 8, 8)
+            p.setPen(QtGui.QColor(60, 40, 0) if where == "top" else QtCore.Qt.GlobalColor.white)
+            p.drawText(r.adjusted(12, 8, -12, -8),
+                       int(QtCore.Qt.AlignmentFlag.AlignCenter | QtCore.Qt.TextFlag.TextWordWrap), text)
+            p.setBrush(QtCore.Qt.BrushStyle.NoBrush)
+
+    @property
+    def toast(self) -> str:
+        return self._toast

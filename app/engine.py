@@ -1,0 +1,230 @@
+"""The app's only door to the engine: a single worker thread that owns the ``model.session.Session``.
+
+Design
+------
+* ``Engine.submit(kind, fn, channel)`` queues ``fn(holder)`` for the worker; ``holder.session``
+  is the session, which only the worker thread touches (the GUI never calls it directly, so no
+  locking is needed and the GUI thread never waits on inference). Jobs run one at a time, in
+  order, so the session's state changes in the order the user asked for them.
+* Every request gets a generation number. ``Engine.latest[channel]`` is the number of the most
+  recent request on that channel; a reply whose number is older is *stale* and is dropped (it was
+  computed, because the session must stay in step, but it is not shown). ``invalidate()`` makes
+  every outstanding reply stale (category switch, new session).
+* Replies come back as ``Reply`` objects through the ``replied`` signal, on the GUI thread
+  (queued connection). Exceptions in a job become ``Reply.error`` (a message for the user) and
+  the worker goes on.
+* ``sync=True`` (or the environment variable ``GA_SKETCHING_SYNC=1``) runs every job at once in
+  the calling thread; tests use it to stay deterministic.
+* ``busyChanged(bool)`` drives the busy indicator.
+
+Jobs return plain values built from the session's results (``ShapeState`` for shape steps), so
+the GUI never reads the session's attributes from its own thread.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+import traceback
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+from PySide6 import QtCore
+
+log = logging.getLogger(__name__)
+
+SYNC_ENV = "GA_SKETCHING_SYNC"
+
+
+@dataclass
+class Holder:
+    """What the worker thread owns: the session (None until loaded, or when loading failed)."""
+
+    session: Any = None
+    category: str = ""
+
+
+@dataclass
+class Reply:
+    gen: int
+    kind: str
+    channel: str
+    value: Any = None
+    error: str | None = None
+    exc_type: str = ""
+    seconds: float = 0.0
+    meta: dict = field(default_factory=dict)
+
+
+@dataclass
+class ShapeState:
+    """A snapshot of the session after a shape step, made in the worker thread."""
+
+    mesh: Any  # trimesh.Trimesh
+    kind: str
+    seconds: float
+    n_views: int
+    scale: float
+    can_undo: bool
+    can_redo: bool
+    points: np.ndarray
+    colors: np.ndarray
+    timings: dict
+    normals: np.ndarray | None = None
+    """(V, 3) vertex normals for shading, computed in the worker."""
+
+    @property
+    def n_faces(self) -> int:
+        return 0 if self.mesh is None else int(len(self.mesh.faces))
+
+
+CUE_POINTS = 1500
+"""Points sampled from each shape for the canvas's spatial cue."""
+
+
+def shape_state(session, step, n_points: int = CUE_POINTS) -> ShapeState:
+    """Snapshot of ``session`` after ``step`` (a ``StepResult``), including the spatial-cue points."""
+    mesh = getattr(step, "mesh", None)
+    if mesh is None:
+        mesh = session.mesh
+    n_views = int(session.n_views)
+    if mesh is not None and len(mesh.faces) and n_views > 0:
+        try:
+            pts, cols = session.surface_points(n=n_points, seed=0)
+        except ValueError:
+            pts, cols = np.zeros((0, 3)), np.zeros((0, 3))
+    else:
+        pts, cols = np.zeros((0, 3)), np.zeros((0, 3))
+    normals = np.asarray(mesh.vertex_normals, np.float32) if mesh is not None and len(mesh.faces) else None
+    return ShapeState(
+        mesh=mesh,
+        kind=str(getattr(step, "kind", "")),
+        seconds=float(getattr(step, "seconds", 0.0) or 0.0),
+        n_views=n_views,
+        scale=float(session.scale),
+        can_undo=bool(session.can_undo),
+        can_redo=bool(session.can_redo),
+        points=np.asarray(pts, np.float64),
+        colors=np.asarray(cols, np.float64),
+        timings=dict(getattr(step, "timings", {}) or {}),
+        normals=normals,
+    )
+
+
+def _message(e: BaseException) -> str:
+    text = str(e).strip() or type(e).__name__
+    if isinstance(e, (ValueError, OSError, RuntimeError, KeyError, TypeError)):
+        return text
+    return f"{type(e).__name__}: {text}"
+
+
+class _Worker(QtCore.QObject):
+    replied = QtCore.Signal(object)
+
+    def __init__(self, holder: Holder):
+        super().__init__()
+        self.holder = holder
+
+    @QtCore.Slot(object)
+    def run(self, job) -> None:
+        self.replied.emit(_execute(job, self.holder))
+
+
+def _execute(job, holder: Holder) -> Reply:
+    gen, kind, channel, fn = job
+    t0 = time.perf_counter()
+    try:
+        value = fn(holder)
+        return Reply(gen, kind, channel, value=value, seconds=time.perf_counter() - t0)
+    except Exception as e:  # every engine error reaches the user as a message
+        log.debug("job %s failed:\n%s", kind, traceback.format_exc())
+        return Reply(gen, kind, channel, error=_message(e), exc_type=type(e).__name__,
+                     seconds=time.perf_counter() - t0)
+
+
+class Engine(QtCore.QObject):
+    """GUI-side handle on the worker (see the module docstring)."""
+
+    replied = QtCore.Signal(object)
+    """A fresh (not stale) ``Reply``."""
+    dropped_reply = QtCore.Signal(object)
+    """A stale ``Reply`` (computed, not to be shown)."""
+    busyChanged = QtCore.Signal(bool)
+    _post = QtCore.Signal(object)
+
+    def __init__(self, parent: QtCore.QObject | None = None, sync: bool | None = None):
+        super().__init__(parent)
+        if sync is None:
+            sync = os.environ.get(SYNC_ENV, "") not in ("", "0", "false", "no")
+        self.sync = bool(sync)
+        self.holder = Holder()
+        self._gen = 0
+        self.latest: dict[str, int] = {}
+        self._floor = 0  # replies at or below this generation are stale on every channel
+        self.pending: dict[str, int] = {}
+        self.dropped = 0
+        self._thread: QtCore.QThread | None = None
+        if not self.sync:
+            self._thread = QtCore.QThread()
+            self._thread.setObjectName("ga-sketching-engine")
+            self._worker = _Worker(self.holder)
+            self._worker.moveToThread(self._thread)
+            self._post.connect(self._worker.run, QtCore.Qt.ConnectionType.QueuedConnection)
+            self._worker.replied.connect(self._on_reply, QtCore.Qt.ConnectionType.QueuedConnection)
+            self._thread.start()
+
+    # -- requests -------------------------------------------------------------------------------
+
+    def submit(self, kind: str, fn: Callable[[Holder], Any], channel: str | None = None) -> int:
+        """Queue ``fn(holder)``; returns the request's generation number."""
+        channel = channel or kind
+        self._gen += 1
+        gen = self._gen
+        self.latest[channel] = gen
+        was_busy = self.busy
+        self.pending[channel] = self.pending.get(channel, 0) + 1
+        if not was_busy:
+            self.busyChanged.emit(True)
+        job = (gen, kind, channel, fn)
+        if self.sync:
+            self._on_reply(_execute(job, self.holder))
+        else:
+            self._post.emit(job)
+        return gen
+
+    def invalidate(self) -> None:
+        """Every reply to a request made so far is stale."""
+        self._floor = self._gen
+
+    def is_stale(self, reply: Reply) -> bool:
+        return reply.gen <= self._floor or reply.gen < self.latest.get(reply.channel, 0)
+
+    @property
+    def busy(self) -> bool:
+        return any(self.pending.values())
+
+    def busy_on(self, channel: str) -> bool:
+        return self.pending.get(channel, 0) > 0
+
+    def _on_reply(self, reply: Reply) -> None:
+        self.pending[reply.channel] = max(0, self.pending.get(reply.channel, 0) - 1)
+        if self.is_stale(reply):
+            self.dropped += 1
+            log.debug("dropped stale reply %s #%d", reply.kind, reply.gen)
+            self.dropped_reply.emit(reply)
+        else:
+            self.replied.emit(reply)
+        if not self.busy:
+            self.busyChanged.emit(False)
+
+    # -- lifetime -------------------------------------------------------------------------------
+
+    def shutdown(self, timeout_ms: int = 10000) -> None:
+        """Stop the worker thread (waits for a running job up to ``timeout_ms``)."""
+        if self._thread is not None:
+            self._thread.quit()
+            if not self._thread.wait(timeout_ms):
+                log.warning("engine worker still busy after %d ms; leaving it", timeout_ms)
+            self._thread = None

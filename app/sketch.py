@@ -1,0 +1,385 @@
+"""The canvas's drawing model, free of Qt: strokes, one immutable sketch state per edit, per-view
+histories and drafts, rasterization for the engine, and loading a sketch image.
+
+Model
+-----
+* A ``Stroke`` is a polyline in normalized canvas coordinates: ``(x, y)`` in [0, 1]^2 with
+  ``(0, 0)`` the top-left corner of the square drawing area and y pointing down (the image
+  convention of ``model.cameras``: ``col = x * 256``, ``row = y * 256``). Its ``width`` is a
+  fraction of the drawing area's side, so strokes do not depend on the widget's size or on the
+  screen's device-pixel ratio.
+* A ``Sketch`` is one immutable state of a view's canvas: an optional raster ``base`` (a
+  reference sketch rendered by the engine or a loaded image; 256x256 float32, 1 = stroke) below
+  an ordered tuple of ``ink`` strokes (pen and line add ink, the eraser removes ink from the base
+  and from earlier strokes), plus an ordered tuple of ``mask`` strokes (the mask brush adds to
+  the editing mask, the un-mask brush removes from it). Editing returns a new ``Sketch``; states
+  share their arrays, so keeping every state for undo is cheap.
+* A ``SketchHistory`` is the undo/redo stack of one view's canvas, with a *clean* marker: the
+  state that was last generated from or that came from the engine. ``dirty`` means the canvas
+  holds strokes the shape has not seen yet; the app never drops a dirty history silently (it keeps
+  it as a draft of its view, see ``Drafts``).
+
+Rasterization (``Sketch.raster``): the model was trained on binary 1-2 px lines (OpenCV adaptive
+thresholds of rendered depth and normals, ``model.lines``), so the engine gets binary strokes of
+about that width whatever the display size: ink strokes are drawn 4x supersampled (1024^2) with a
+width of ``clamp(width * 256, PEN_MIN_PX, PEN_MAX_PX)`` pixels at 256, area-averaged down to
+256^2 and thresholded at ``INK_THRESHOLD`` (a little under half coverage, so that thin diagonal
+lines stay connected). The result is exactly (256, 256) float32 with values in {0, 1}. Eraser
+and mask strokes keep their full width (they cover areas, not lines).
+"""
+
+from __future__ import annotations
+
+import enum
+import functools
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+SIZE = 256
+"""Side of the engine's sketch image (``model.cameras.IMG``)."""
+SUPERSAMPLE = 4
+PEN_MIN_PX = 1.0
+PEN_MAX_PX = 2.0
+INK_THRESHOLD = 0.4
+MASK_THRESHOLD = 0.5
+
+
+class Tool(str, enum.Enum):
+    PEN = "pen"
+    LINE = "line"
+    ERASER = "eraser"
+    MASK = "mask"
+    UNMASK = "unmask"
+
+    @property
+    def is_mask(self) -> bool:
+        return self in (Tool.MASK, Tool.UNMASK)
+
+    @property
+    def adds(self) -> bool:
+        return self in (Tool.PEN, Tool.LINE, Tool.MASK)
+
+
+@dataclass(frozen=True)
+class Stroke:
+    """A polyline in normalized canvas coordinates (see the module docstring)."""
+
+    tool: Tool
+    points: tuple[tuple[float, float], ...]
+    width: float
+    """Fraction of the drawing area's side."""
+
+    def __post_init__(self):
+        if not self.points:
+            raise ValueError("a stroke needs at least one point")
+        if not (self.width > 0 and math.isfinite(self.width)):
+            raise ValueError(f"stroke width must be positive, got {self.width}")
+
+    def scaled(self, factor: float, centre: tuple[float, float] = (0.5, 0.5)) -> Stroke:
+        cx, cy = centre
+        pts = tuple((cx + (x - cx) * factor, cy + (y - cy) * factor) for x, y in self.points)
+        return replace(self, points=pts, width=self.width * factor)
+
+    def raster_width(self) -> float:
+        """Width in pixels at 256 used for the engine's image."""
+        px = self.width * SIZE
+        if self.tool in (Tool.PEN, Tool.LINE):
+            return float(min(max(px, PEN_MIN_PX), PEN_MAX_PX))
+        return float(max(px, 1.0))
+
+
+def _draw(canvas: np.ndarray, stroke: Stroke, value: float) -> None:
+    """Draw ``stroke`` into a supersampled float canvas (SIZE * SUPERSAMPLE square)."""
+    n = canvas.shape[0]
+    shift = 4
+    pts = np.round(np.asarray(stroke.points, np.float64) * n * (1 << shift)).astype(np.int32)
+    thick = max(1, int(round(stroke.raster_width() * n / SIZE)))
+    if len(pts) == 1:
+        cv2.circle(canvas, tuple(int(v) for v in pts[0]), max(1, (thick * (1 << shift)) // 2), value, -1,
+                   cv2.LINE_8, shift)
+    else:
+        cv2.polylines(canvas, [pts.reshape(-1, 1, 2)], False, value, thick, cv2.LINE_8, shift)
+
+
+def _downsample(big: np.ndarray) -> np.ndarray:
+    return cv2.resize(big, (SIZE, SIZE), interpolation=cv2.INTER_AREA)
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a, np.float32)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class Sketch:
+    """One immutable state of a view's canvas (see the module docstring)."""
+
+    base: np.ndarray | None = None
+    ink: tuple[Stroke, ...] = ()
+    mask: tuple[Stroke, ...] = ()
+    base_kind: str = ""
+    """Where ``base`` came from: ``"reference"``, ``"image"`` or ``""``."""
+
+    def __post_init__(self):
+        if self.base is not None:
+            b = np.asarray(self.base)
+            if b.shape != (SIZE, SIZE):
+                raise ValueError(f"base must be ({SIZE}, {SIZE}), got {b.shape}")
+            object.__setattr__(self, "base", _readonly(b))
+
+    # -- edits (each returns a new state) -------------------------------------------------------
+
+    def add(self, stroke: Stroke) -> Sketch:
+        if stroke.tool.is_mask:
+            return replace(self, mask=self.mask + (stroke,))
+        return replace(self, ink=self.ink + (stroke,))
+
+    def cleared(self) -> Sketch:
+        """No ink (base and strokes gone); the mask stays."""
+        return replace(self, base=None, ink=(), base_kind="")
+
+    def mask_cleared(self) -> Sketch:
+        return replace(self, mask=())
+
+    def with_base(self, base: np.ndarray | None, kind: str, keep_ink: bool = True) -> Sketch:
+        return replace(self, base=base, base_kind=kind if base is not None else "",
+                       ink=self.ink if keep_ink else ())
+
+    def scaled(self, factor: float) -> Sketch:
+        """Strokes and mask scaled about the centre of the canvas (the base is not: it is
+        re-rendered by the engine at the new scale)."""
+        return replace(self, ink=tuple(s.scaled(factor) for s in self.ink),
+                       mask=tuple(s.scaled(factor) for s in self.mask))
+
+    def zoomed_raster(self, factor: float) -> np.ndarray:
+        """The engine image of this sketch zoomed by ``factor`` about the image centre (the
+        object origin): what the canvas shows while the wheel scales the shape."""
+        if factor == 1.0:
+            return self.raster()
+        c = (SIZE - 1) / 2.0  # pixel-centre coordinates of the image centre
+        base = None
+        if self.base is not None:
+            m = np.array([[factor, 0, (1 - factor) * c], [0, factor, (1 - factor) * c]], np.float32)
+            z = cv2.warpAffine(self.base, m, (SIZE, SIZE), flags=cv2.INTER_LINEAR, borderValue=0.0)
+            base = (z >= 0.5 * min(1.0, factor)).astype(np.float32)
+        return replace(self, base=base).scaled(factor).raster()
+
+    # -- queries --------------------------------------------------------------------------------
+
+    @property
+    def has_mask(self) -> bool:
+        return bool(self.mask_raster().any()) if self.mask else False
+
+    @property
+    def has_ink(self) -> bool:
+        """Whether the engine image has any stroke pixel."""
+        return bool(self.raster().any())
+
+    @property
+    def is_blank(self) -> bool:
+        return self.base is None and not self.ink and not self.mask
+
+    @functools.cached_property
+    def _raster(self) -> np.ndarray:
+        if self.base is None and not self.ink:
+            return _readonly(np.zeros((SIZE, SIZE), np.float32))
+        n = SIZE * SUPERSAMPLE
+        if self.base is not None:
+            big = cv2.resize(self.base, (n, n), interpolation=cv2.INTER_NEAREST)
+        else:
+            big = np.zeros((n, n), np.float32)
+        for s in self.ink:
+            _draw(big, s, 1.0 if s.tool.adds else 0.0)
+        small = _downsample(big)
+        return _readonly((small >= INK_THRESHOLD).astype(np.float32))
+
+    def raster(self) -> np.ndarray:
+        """(256, 256) float32 in {0, 1}, 1 = stroke: the engine's sketch image (read-only)."""
+        return self._raster
+
+    @functools.cached_property
+    def _mask_raster(self) -> np.ndarray:
+        out = np.zeros((SIZE, SIZE), bool)
+        if self.mask:
+            big = np.zeros((SIZE * SUPERSAMPLE,) * 2, np.float32)
+            for s in self.mask:
+                _draw(big, s, 1.0 if s.tool.adds else 0.0)
+            out = _downsample(big) >= MASK_THRESHOLD
+        out.setflags(write=False)
+        return out
+
+    def mask_raster(self) -> np.ndarray:
+        """(256, 256) bool editing mask (read-only)."""
+        return self._mask_raster
+
+
+@dataclass
+class SketchHistory:
+    """Undo/redo of one view's canvas, with a clean marker (see the module docstring)."""
+
+    states: list[Sketch] = field(default_factory=lambda: [Sketch()])
+    index: int = 0
+    clean: Sketch | None = None
+    limit: int = 200
+
+    def __post_init__(self):
+        if self.clean is None:
+            self.clean = self.states[self.index]
+
+    @property
+    def current(self) -> Sketch:
+        return self.states[self.index]
+
+    def push(self, state: Sketch) -> Sketch:
+        del self.states[self.index + 1 :]
+        self.states.append(state)
+        if len(self.states) > self.limit:
+            drop = len(self.states) - self.limit
+            del self.states[:drop]
+        self.index = len(self.states) - 1
+        return state
+
+    @property
+    def can_undo(self) -> bool:
+        return self.index > 0
+
+    @property
+    def can_redo(self) -> bool:
+        return self.index < len(self.states) - 1
+
+    def undo(self) -> Sketch:
+        if self.can_undo:
+            self.index -= 1
+        return self.current
+
+    def redo(self) -> Sketch:
+        if self.can_redo:
+            self.index += 1
+        return self.current
+
+    def replace_or_push(self, state: Sketch) -> Sketch:
+        """Replace the only state of a fresh, untouched history (so that undo does not go back to
+        a blank canvas the user never saw as such), else push."""
+        if len(self.states) == 1 and self.current.is_blank:
+            was_clean = self.current is self.clean
+            self.states[0] = state
+            if was_clean:
+                self.clean = state
+            return state
+        return self.push(state)
+
+    def mark_clean(self, state: Sketch | None = None) -> None:
+        self.clean = self.current if state is None else state
+
+    @property
+    def dirty(self) -> bool:
+        """The current state has strokes (ink or mask) that were neither generated from nor
+        came from the engine."""
+        cur = self.current
+        if cur is self.clean:
+            return False
+        return bool(cur.ink or cur.mask or (cur.base is not None and cur.base_kind == "image"))
+
+
+def view_key(azimuth: float, elevation: float) -> tuple[int, int]:
+    """Canvas views are whole degrees: azimuth in [0, 360), elevation as is."""
+    return int(round(azimuth)) % 360, int(round(elevation))
+
+
+class Drafts:
+    """Canvases with strokes not yet generated, kept per view when the user rotates away."""
+
+    def __init__(self):
+        self._by_view: dict[tuple[int, int], SketchHistory] = {}
+
+    def keep(self, key: tuple[int, int], history: SketchHistory) -> None:
+        self._by_view[key] = history
+
+    def take(self, key: tuple[int, int]) -> SketchHistory | None:
+        return self._by_view.pop(key, None)
+
+    def keys(self) -> list[tuple[int, int]]:
+        return sorted(self._by_view)
+
+    def clear(self) -> None:
+        self._by_view.clear()
+
+    def discard_clean(self) -> None:
+        """Forget drafts that hold nothing new any more (e.g. they were generated from)."""
+        for k in [k for k, h in self._by_view.items() if not h.dirty]:
+            del self._by_view[k]
+
+    def __len__(self) -> int:
+        return len(self._by_view)
+
+    def __contains__(self, key) -> bool:
+        return key in self._by_view
+
+
+# -- loading a sketch image -----------------------------------------------------------------
+
+def load_sketch_image(path: str | Path) -> np.ndarray:
+    """Read a sketch drawn elsewhere: PNG/JPG/BMP, any size, dark lines on light paper or light
+    lines on dark (detected from the background, the median of the image), transparency
+    composited (or taken as the ink when the colour is uniform). Returns (256, 256) float32 in
+    {0, 1}, 1 = stroke: fitted into the square keeping its aspect, centred, binarized, and thick
+    lines thinned to ~2 px (the width the model was trained on).
+
+    Raises ``ValueError`` with a message for the user when the file is not a readable image or
+    has no lines."""
+    path = Path(path)
+    try:
+        data = np.fromfile(str(path), np.uint8)
+    except OSError as e:
+        raise ValueError(f"Could not read {path.name}: {e.strerror or e}") from e
+    img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
+    if img is None:
+        raise ValueError(f"{path.name} is not an image this app can read (use PNG or JPG).")
+    img = img.astype(np.float32) / (257.0 if img.dtype == np.uint16 else 1.0)
+    if img.ndim == 3 and img.shape[2] == 4:
+        colour, alpha = img[..., :3], img[..., 3:] / 255.0
+        if alpha.min() < 0.98 and colour[alpha[..., 0] > 0.5].std() < 8:
+            ink = alpha[..., 0]  # uniform colour on transparency: alpha is the line
+            gray = None
+        else:
+            gray = cv2.cvtColor(colour * alpha + 255.0 * (1 - alpha), cv2.COLOR_BGR2GRAY)
+    elif img.ndim == 3:
+        gray = cv2.cvtColor(img[..., :3], cv2.COLOR_BGR2GRAY)
+    else:
+        gray = img
+    if gray is not None:
+        g = gray / 255.0
+        ink = 1.0 - g if np.median(g) >= 0.5 else g  # background is the majority
+        lo, hi = np.percentile(ink, 1), np.percentile(ink, 99.9)
+        ink = np.clip((ink - lo) / max(hi - lo, 1e-6), 0, 1) if hi - lo > 0.1 else np.zeros_like(ink)
+    h, w = ink.shape
+    s = SIZE / max(h, w)
+    nh, nw = max(1, round(h * s)), max(1, round(w * s))
+    small = cv2.resize(ink.astype(np.float32), (nw, nh), interpolation=cv2.INTER_AREA)
+    out = np.zeros((SIZE, SIZE), np.float32)
+    y0, x0 = (SIZE - nh) // 2, (SIZE - nw) // 2
+    out[y0 : y0 + nh, x0 : x0 + nw] = small
+    binary = (out >= 0.35).astype(np.uint8)
+    if not binary.any():
+        raise ValueError(f"{path.name} has no visible lines.")
+    binary = _thin_if_thick(binary)
+    return binary.astype(np.float32)
+
+
+def _thin_if_thick(binary: np.ndarray) -> np.ndarray:
+    """Thin lines thicker than ~3 px to a 1 px skeleton, dilated to ~2 px."""
+    try:
+        skel = cv2.ximgproc.thinning(binary * 255) > 0
+    except AttributeError:  # OpenCV without contrib
+        from skimage.morphology import skeletonize
+
+        skel = skeletonize(binary > 0)
+    length = max(int(skel.sum()), 1)
+    if binary.sum() / length <= 3.0:
+        return binary
+    return cv2.dilate(skel.astype(np.uint8), np.ones((2, 2), np.uint8))

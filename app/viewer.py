@@ -1,0 +1,107 @@
+"""The 3D viewer: a pyvistaqt ``QtInteractor`` showing the current mesh.
+
+``set_view`` puts the camera where the canvas's camera is (``model.cameras.camera_frame``:
+position along ``back``, view-up ``up``, orthographic with the 256^2 image's [-0.5, 0.5]^2
+framing), so the viewer starts at the canvas view; the user can then rotate it freely.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from PySide6 import QtWidgets
+
+SHAPE_COLOR = (0.55, 0.7, 0.95)
+BACKGROUND = (1.0, 1.0, 1.0)
+
+
+class MeshViewer(QtWidgets.QWidget):
+    def __init__(self, parent: QtWidgets.QWidget | None = None):
+        super().__init__(parent)
+        import pyvista as pv
+        from pyvistaqt import QtInteractor
+
+        self._pv = pv
+        lay = QtWidgets.QVBoxLayout(self)
+        lay.setContentsMargins(0, 0, 0, 0)
+        self.plotter = QtInteractor(self)
+        self.plotter.set_background(BACKGROUND)
+        self.plotter.enable_parallel_projection()
+        lay.addWidget(self.plotter.interactor)
+        self.setToolTip("The generated shape. Left-drag: rotate, wheel: zoom, middle-drag: pan.")
+        self.setMinimumSize(256, 256)
+        self.n_faces = 0
+        self.n_vertices = 0
+        self._view = None
+        self._placeholder = "Your 3D shape appears here"
+        self._show_text(self._placeholder)
+        self.plotter.add_axes(interactive=False, line_width=2, labels_off=False)
+        self._warm_up()
+
+    def _show_text(self, text: str) -> None:
+        self.plotter.remove_actor("placeholder")
+        if text:
+            self.plotter.add_text(text, position="upper_edge", font_size=9, color=(0.35, 0.35, 0.4),
+                                  name="placeholder")
+
+    def _warm_up(self) -> None:
+        """Create the shape actor once with a speck of a mesh and render it, so that the shaders
+        are compiled now and not when the first generated shape arrives (on a software GL that
+        takes a noticeable fraction of a second)."""
+        speck = self._pv.PolyData(np.array([[0, 0, 0], [1e-5, 0, 0], [0, 1e-5, 0]], float),
+                                  np.array([3, 0, 1, 2]))
+        speck.point_data["Normals"] = np.tile([0.0, 0.0, 1.0], (3, 1))
+        speck.point_data.active_normals_name = "Normals"
+        self._actor = self.plotter.add_mesh(speck, color=SHAPE_COLOR, name="shape", specular=0.3,
+                                            reset_camera=False)
+        self._actor.prop.interpolation = "gouraud"
+        self.plotter.render()
+        self._actor.SetVisibility(False)
+
+    def set_mesh(self, mesh, message: str = "", normals: np.ndarray | None = None) -> None:
+        """Show a ``trimesh.Trimesh`` (None or empty: nothing, with ``message``). ``normals``:
+        (V, 3) vertex normals computed elsewhere (the engine's worker), else trimesh's."""
+        faces = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))))
+        if mesh is None or len(faces) == 0:
+            self.n_faces = self.n_vertices = 0
+            self._actor.SetVisibility(False)
+            self._show_text(message or self._placeholder)
+        else:
+            v = np.asarray(mesh.vertices, np.float64)
+            f = np.hstack([np.full((len(faces), 1), 3, np.int64), faces.astype(np.int64)]).ravel()
+            poly = self._pv.PolyData(v, f)
+            n = np.asarray(normals if normals is not None else mesh.vertex_normals, np.float32)
+            if n.shape == v.shape:
+                poly.point_data["Normals"] = n
+                poly.point_data.active_normals_name = "Normals"
+            self._actor.mapper.dataset = poly
+            self._actor.SetVisibility(True)
+            self.n_faces, self.n_vertices = len(faces), len(v)
+            self._show_text("")
+        self.plotter.update()  # render on the next paint, not inside this call
+
+    @property
+    def shows_mesh(self) -> bool:
+        return bool(self._actor.GetVisibility()) and self.n_faces > 0
+
+    def set_view(self, view) -> None:
+        """Camera at ``view`` (a ``model.cameras.View``), framing [-0.5, 0.5]^2 like the canvas."""
+        from model.cameras import camera_frame
+
+        self._view = view
+        right, up, back = camera_frame(view)
+        cam = self.plotter.camera
+        cam.focal_point = (0.0, 0.0, 0.0)
+        cam.position = tuple(3.0 * back)
+        cam.up = tuple(up)
+        cam.parallel_projection = True
+        w, h = max(1, self.plotter.width()), max(1, self.plotter.height())
+        cam.parallel_scale = 0.5 * max(1.0, h / w) * 1.02
+        cam.clipping_range = (0.5, 6.0)
+        self.plotter.update()
+
+    def screenshot(self) -> np.ndarray:
+        """(H, W, 3) uint8 rendering of the viewer."""
+        return np.asarray(self.plotter.screenshot(return_img=True))
+
+    def close_viewer(self) -> None:
+        self.plotter.close()

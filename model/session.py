@@ -1,0 +1,914 @@
+"""The modeling session: the in-process inference engine behind the app and the CLI.
+
+One ``Session`` holds the state that lives between modeling steps (DESIGN.md, "The data flow"):
+the category and its ``GASketch``, the aggregated feature tensor ``A`` (1, C, N, N, N) (paper:
+16 x 64^3, 16 MB), the current mesh, the global scale and a bounded undo/redo history. Each step
+runs the paper's pipeline (Sec. 4):
+
+* first sketch:  ``D = t(S)``,  ``A = V = lift(S, D)``;
+* later sketch:  ``d`` = front depth of the current mesh at the view (ray cast, ``model.render``),
+  ``D = t*(S, d)``, ``V = lift(S, D)``, ``A = agg(A, V)``;
+* masked edit (Eq. 3-4): ``D_min = min(D, d_f)``, ``D_max = min(max(D, d_f), d_b)``; a cell of the
+  N^3 grid is in the 3D mask iff its centre projects into a masked pixel and its depth z lies in
+  ``[D_min - h, D_max + h]`` at that pixel (``h`` = half a cell, so that a range thinner than a
+  cell still marks the cells it passes through; pixel values are read with *nearest* sampling at
+  the projection of the cell centre, the same projection the lifting encoder uses). The mask is
+  dilated with a 5^3 max-pool (k = 5, stride 1, pad 2), then ``A' = where(M, V, A)``,
+  ``A'' = agg(A', V)``, ``A = where(M, A'', A)``: features outside the dilated mask are copied,
+  so they stay bit-for-bit unchanged;
+* then ``encode(A)``, coarse-to-fine occupancy (``model.extract``: the 33^3 corners densely,
+  then only corners of cells near the surface at 64^3 and 128^3; decoder in chunks of 65536
+  points under bf16 autocast where the CPU runs it natively, ``torch.inference_mode``) and
+  marching cubes at 0.5. The ray caster of each new mesh is built once, at the end of its step,
+  and serves the next step's reference depth and every reference sketch.
+
+Global scaling (paper Sec. 3.3, Fig. 4d): the tensor is resampled trilinearly about the origin,
+``A_s(p) = A_base(p / s)`` (border padding: the cube's border cells hold empty-space features),
+*always* from the last tensor a network produced (``A_base``) with one total factor, so zooming
+in and out never compounds interpolation losses. ``scale`` is the accumulated zoom relative to the
+first shape (what a UI shows); ``base_scale`` is the zoom at which ``A_base`` was produced. A
+later sketch (refine, edit, or the sketch given to ``set_scale``) aggregates into the *scaled*
+tensor the user sees, and its result becomes the new ``A_base`` with ``base_scale = scale``: the
+shape stays at its size, ``scale`` keeps counting, and a later zoom resamples the new base by
+``total / base_scale``. ``set_scale(total, sketch, view)`` applies the zoom and that sketch in one
+step (the official code dropped the sketch); its reference depth ``d`` comes from the current
+mesh scaled geometrically by the same factor (what the zoomed reference sketch shows), which saves
+an extraction.
+
+Undo/redo: a ``deque(maxlen=history)`` of past states plus a redo stack; a new step drops the redo
+branch. A state keeps ``A_base`` (on the CPU), the scales, the mesh as vertex (float64) / face
+(int32) arrays and the view count; a scaled ``A`` is not stored but re-made from ``A_base`` on
+restore (deterministic, so undo is exact). Undo and redo entries together never exceed
+``history``, so with the current state memory is bounded by ``(history + 1) * (16 MB + mesh
+arrays, ~2 MB)`` at N = 64: history 32 holds at most ~0.6 GB (less when scale-only steps share
+their base). glibc may keep another ~16 MB per step of freed heap mapped until the history is
+full; ``limit_malloc_fragmentation()`` (opt-in, process-wide) avoids that (BENCHMARKS.md).
+
+Threading: a ``Session`` is NOT thread-safe. The app calls it from ONE worker thread; every
+public method checks this and raises ``RuntimeError`` when a second thread calls while a call is
+running. Meshes and tensors a step returns are never modified afterwards, so another thread may
+read them (and the read-only properties) between steps.
+
+Nothing here imports Qt; the device comes from ``model.config.resolve_device`` (CPU by default).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import logging
+import math
+import os
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+import trimesh
+
+from .cameras import BG_DEPTH, IMG, View, grid_points, project
+from .config import resolve_device
+from .extract import Extraction, Extractor, mesh_from_grid
+from .lines import sketch_of
+from .nets.common import as_cameras, autocast_context, bf16_available
+
+log = logging.getLogger(__name__)
+
+EXPORT_FORMATS = {".obj": "obj", ".ply": "ply", ".stl": "stl", ".glb": "glb"}
+"""Export suffix -> trimesh file type."""
+SCALE_RANGE = (0.25, 4.0)
+"""Accepted accumulated scale factors (a shape scaled by more than ~2 leaves the unit cube)."""
+MASK_DILATION = 5
+"""k of the 3D mask's dilation (paper: 5)."""
+STATE_KIND = "ga-sketching-session"
+STATE_FORMAT = 1
+
+
+@dataclass
+class StepResult:
+    """What one modeling step returns."""
+
+    mesh: trimesh.Trimesh
+    """The current shape after the step (may be empty: 0 faces)."""
+    kind: str
+    """'first' | 'refine' | 'edit' | 'scale' | 'undo' | 'redo' | 'reset'."""
+    seconds: float
+    """Wall time of the step."""
+    n_views: int
+    """Sketches aggregated so far."""
+    scale: float
+    """Accumulated global scale."""
+    timings: dict = field(default_factory=dict)
+    """Per-phase seconds: render, depth, lift, mask, aggregate, resample, encode, extract,
+    marching_cubes, bvh (those that ran)."""
+    evaluated: int = 0
+    """Query points the decoder evaluated (coarse-to-fine), 0 when no extraction ran."""
+    edit_mask: np.ndarray | None = None
+    """For 'edit': the dilated 3D mask, (N, N, N) bool in (Z, Y, X) cell order."""
+
+
+@dataclass
+class Reference:
+    """The current shape seen from a view."""
+
+    sketch: np.ndarray
+    """(256, 256) float32, 1 = stroke: ``lines.sketch_of`` of the rendered maps."""
+    depth: np.ndarray
+    """(256, 256) float32 front depth, 1 = background."""
+    back: np.ndarray
+    """(256, 256) float32 back depth, 1 = background."""
+    mask: np.ndarray
+    """(256, 256) bool silhouette."""
+
+
+@dataclass(frozen=True)
+class _State:
+    """One entry of the history (and the current state). ``base`` lives on the CPU."""
+
+    base: torch.Tensor | None
+    base_scale: float
+    scale: float
+    verts: np.ndarray | None  # (V, 3) float64
+    faces: np.ndarray | None  # (F, 3) int32
+    n_views: int
+
+
+_EMPTY = _State(None, 1.0, 1.0, None, None, 0)
+
+
+# ----------------------------------------------------------------------------------------------
+# input checks (shared with the CLI)
+# ----------------------------------------------------------------------------------------------
+
+
+def check_sketch(sketch) -> np.ndarray:
+    """A (256, 256) float32 sketch in [0, 1] (stroke = 1.0) from an array, or a clear ValueError.
+
+    bool and uint8 (0..255) arrays are accepted; stroke pixels are values >= 0.5."""
+    s = np.asarray(sketch)
+    if s.shape != (IMG, IMG):
+        raise ValueError(f"the sketch must be a {IMG}x{IMG} image, got shape {s.shape}")
+    if s.dtype == np.uint8:
+        s = s.astype(np.float32) / 255.0
+    elif s.dtype == bool or np.issubdtype(s.dtype, np.number):
+        s = s.astype(np.float32)
+    else:
+        raise ValueError(f"the sketch must be numeric, got dtype {s.dtype}")
+    if not np.isfinite(s).all():
+        raise ValueError("the sketch contains NaN or infinite values")
+    if s.min() < -1e-3 or s.max() > 1.0 + 1e-3:
+        raise ValueError(f"sketch values must lie in [0, 1] (stroke = 1.0), got [{s.min():g}, {s.max():g}]")
+    s = np.clip(s, 0.0, 1.0)
+    strokes = int((s >= 0.5).sum())
+    if strokes == 0:
+        raise ValueError("the sketch is empty (no stroke pixels); draw something first")
+    if strokes > 0.5 * s.size:
+        raise ValueError(f"the sketch looks inverted: {100 * strokes / s.size:.0f}% of its pixels are "
+                         "strokes (strokes must be 1.0 on a 0.0 background)")
+    return np.ascontiguousarray(s)
+
+
+def check_view(view) -> View:
+    """A ``View`` from a View or an (azimuth, elevation) pair; elevation in [-90, 90], no NaN."""
+    if not isinstance(view, View):
+        try:
+            az, el = view
+            view = View(float(az), float(el))
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"a view is a cameras.View or an (azimuth, elevation) pair, got {view!r}") from e
+    az, el = float(view.azimuth), float(view.elevation)
+    if not (math.isfinite(az) and math.isfinite(el)):
+        raise ValueError(f"the view must be finite, got azimuth {az}, elevation {el}")
+    if not -90.0 <= el <= 90.0:
+        raise ValueError(f"the elevation must lie in [-90, 90] degrees, got {el:g}")
+    return View(az, el)
+
+
+def check_mask(mask) -> np.ndarray:
+    """A (256, 256) bool edit mask (nonzero pixels = edit region), or a clear ValueError."""
+    m = np.asarray(mask)
+    if m.shape != (IMG, IMG):
+        raise ValueError(f"the edit mask must be a {IMG}x{IMG} image, got shape {m.shape}")
+    if not (m.dtype == bool or np.issubdtype(m.dtype, np.number)):
+        raise ValueError(f"the edit mask must be numeric or bool, got dtype {m.dtype}")
+    if m.dtype != bool and not np.isfinite(m).all():
+        raise ValueError("the edit mask contains NaN or infinite values")
+    m = m != 0
+    if not m.any():
+        raise ValueError("the edit mask is empty (no pixel marked for editing)")
+    return m
+
+
+def auto_threads() -> int:
+    """Torch threads for this machine now: the CPUs not already kept busy by other processes
+    (``cpu_count - 1-minute load average``, at least 1)."""
+    n = os.cpu_count() or 1
+    try:
+        load = os.getloadavg()[0]
+    except OSError:  # pragma: no cover - no load average on this platform
+        return n
+    return max(1, min(n, int(n - load + 0.5)))
+
+
+def limit_malloc_fragmentation(threshold_mb: int = 4) -> bool:
+    """glibc only, process-wide, opt-in for long sessions: serve allocations of at least
+    ``threshold_mb`` with mmap so that freed feature volumes go back to the OS. glibc's dynamic
+    threshold otherwise moves 16-32 MB tensors onto the heap, where freed blocks stay mapped: RSS
+    then grows ~32 MB per step until the history is full instead of the 16 MB the history holds.
+    Returns whether the setting was applied."""
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("c")
+    if not name:
+        return False
+    try:
+        libc = ctypes.CDLL(name)
+        return bool(libc.mallopt(-3, int(threshold_mb) << 20))  # M_MMAP_THRESHOLD
+    except (OSError, AttributeError):
+        return False
+
+
+def _scaled_mesh(mesh: trimesh.Trimesh, factor: float) -> trimesh.Trimesh:
+    return trimesh.Trimesh(np.asarray(mesh.vertices) * factor, np.asarray(mesh.faces), process=False)
+
+
+def resample_features(a: torch.Tensor, factor: float) -> torch.Tensor:
+    """A (B, C, N, N, N) volume over [-0.5, 0.5]^3 scaled by ``factor`` about the origin:
+    ``out(p) = a(p / factor)``, trilinear, border padding (float32)."""
+    if a.ndim != 5:
+        raise ValueError(f"expected a (B, C, N, N, N) volume, got {tuple(a.shape)}")
+    b = a.shape[0]
+    theta = torch.zeros(b, 3, 4, dtype=torch.float32, device=a.device)
+    theta[:, 0, 0] = theta[:, 1, 1] = theta[:, 2, 2] = 1.0 / float(factor)
+    grid = F.affine_grid(theta, list(a.shape), align_corners=False)
+    return F.grid_sample(a.float(), grid, mode="bilinear", padding_mode="border", align_corners=False)
+
+
+# ----------------------------------------------------------------------------------------------
+# the session
+# ----------------------------------------------------------------------------------------------
+
+
+def _one_thread(method):
+    """Run a public ``Session`` method under the session's one-thread guard."""
+
+    @functools.wraps(method)
+    def guarded(self, *args, **kwargs):
+        with self._exclusive():
+            return method(self, *args, **kwargs)
+
+    return guarded
+
+
+class Session:
+    """An interactive modeling session for one category (see the module docstring).
+
+    Args:
+        category: 'chair' or 'airplane' (``weights.REGISTRY``).
+        model: a ``GASketch``; None loads the category's bundled weights (``weights.load_model``;
+            a ``WeightsError`` propagates with its message). The model is put in eval mode.
+        device: device name for ``config.resolve_device``; None: the model's device if a model is
+            given, else the configured default (CPU).
+        history: how many past states undo can go back (>= 0).
+        resolution: marching-cubes grid (cells per side); the coarse-to-fine extraction starts at
+            ``min(32, resolution)`` and doubles up to it (a power-of-two multiple).
+        bf16: use bf16 autocast where the device runs it natively *and* the model's config allows
+            it (``NetConfig.bf16``); tensors kept between steps are float32 either way.
+        margin, final_margin: dilation (cells) of the surface cells when refining the occupancy
+            grid, at every level but the last / at the last (``Extractor.coarse_to_fine``). The
+            default (1, 0) is 1.4x faster than (1, 1) for the same result on smooth fields;
+            (1, 1) keeps more of very thin, sharp parts (see BENCHMARKS.md).
+        threads: if given, ``torch.set_num_threads(threads)`` (process-wide); ``"auto"`` picks
+            ``auto_threads()``. On a CPU shared with other busy processes one thread can be several
+            times faster than two (OpenMP waits for descheduled threads; see BENCHMARKS.md).
+    """
+
+    def __init__(self, category: str, model=None, device=None, history: int = 32, resolution: int = 128,
+                 bf16: bool = True, margin: int = 1, final_margin: int = 0, threads: int | str | None = None):
+        if not isinstance(history, int) or history < 0:
+            raise ValueError(f"history must be an integer >= 0, got {history!r}")
+        base = min(32, int(resolution))
+        levels = math.log2(int(resolution) / base) if resolution > 0 else -1
+        if resolution < 8 or levels != int(levels):
+            raise ValueError(f"resolution must be 8..32 or 32 times a power of two, got {resolution}")
+        if threads is not None:
+            torch.set_num_threads(auto_threads() if threads == "auto" else max(1, int(threads)))
+        self.history = history
+        self.margin = int(margin)
+        self.final_margin = int(final_margin)
+        self.resolution = int(resolution)
+        self._base_res = base
+        self._bf16_wanted = bool(bf16)
+        self._lock = threading.RLock()
+        self.decode_chunk = 65536
+        self.clip_to_sphere = True
+        self._undo: deque[_State] = deque(maxlen=history)
+        self._redo: list[_State] = []
+        self._install(category, model, device)
+        self._set_current(_EMPTY, None, None)
+
+    # -- model -----------------------------------------------------------------------------------
+
+    def _install(self, category: str, model, device) -> None:
+        from . import weights
+        from .nets.pipeline import GASketch
+
+        if category not in weights.REGISTRY:
+            raise ValueError(f"unknown category {category!r}; known: {', '.join(weights.REGISTRY)}")
+        if model is None:
+            dev = resolve_device(device)
+            model, description = weights.load_model(category, dev)
+        else:
+            description = {"source": "given model"}
+            if device is not None:
+                model = model.to(resolve_device(device))
+        if not isinstance(model, GASketch):
+            raise TypeError(f"the session needs a GASketch model, got {type(model).__name__}")
+        model.eval()
+        self.model = model
+        self.category = category
+        self.description = description
+        self.device = next(model.parameters()).device
+        self.grid = model.cfg.grid
+        self.bf16 = self._bf16_wanted and bool(model.cfg.bf16) and bf16_available(self.device)
+        self._proj_cache: dict[tuple[float, float], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    def _autocast(self):
+        return autocast_context(self.device, True) if self.bf16 else contextlib.nullcontext()
+
+    @contextlib.contextmanager
+    def _exclusive(self):
+        if not self._lock.acquire(blocking=False):
+            raise RuntimeError("the Session is being used from two threads at once; call it from one "
+                               "worker thread only")
+        try:
+            yield
+        finally:
+            self._lock.release()
+
+    # -- state -----------------------------------------------------------------------------------
+
+    @property
+    def A(self) -> torch.Tensor | None:
+        """(1, C, N, N, N) float32 aggregated features of the current (scaled) shape, or None."""
+        return self._A
+
+    @property
+    def A_unscaled(self) -> torch.Tensor | None:
+        """The last tensor a network produced (``A`` is resampled from it by scale / base_scale)."""
+        return self._cur.base
+
+    @property
+    def mesh(self) -> trimesh.Trimesh | None:
+        """The current mesh (None before the first step; may have 0 faces)."""
+        return self._mesh
+
+    @property
+    def scale(self) -> float:
+        return self._cur.scale
+
+    @property
+    def base_scale(self) -> float:
+        return self._cur.base_scale
+
+    @property
+    def n_views(self) -> int:
+        return self._cur.n_views
+
+    @property
+    def can_undo(self) -> bool:
+        return len(self._undo) > 0
+
+    @property
+    def can_redo(self) -> bool:
+        return len(self._redo) > 0
+
+    @property
+    def history_sizes(self) -> tuple[int, int]:
+        """(undo entries, redo entries); undo + redo <= history."""
+        return len(self._undo), len(self._redo)
+
+    def _set_current(self, state: _State, a: torch.Tensor | None, mesh: trimesh.Trimesh | None) -> float:
+        """Make ``state`` current with its (device) tensor and mesh; builds the ray caster.
+        Returns the seconds spent building it."""
+        self._cur = state
+        self._A = a
+        self._mesh = mesh
+        self._renderer = None
+        t = time.perf_counter()
+        if mesh is not None and len(mesh.faces):
+            from .render import Renderer
+
+            self._renderer = Renderer(mesh)
+        return time.perf_counter() - t
+
+    def _commit(self, state: _State, a: torch.Tensor, mesh: trimesh.Trimesh) -> float:
+        """A new step: the current state goes onto the undo stack, the redo branch is dropped."""
+        self._undo.append(self._cur)
+        self._redo.clear()
+        return self._set_current(state, a, mesh)
+
+    def _restore(self, state: _State) -> None:
+        if state.base is None:
+            self._set_current(state, None, None)
+            return
+        base = state.base.to(self.device)
+        a = base if state.scale == state.base_scale else resample_features(base, state.scale / state.base_scale)
+        mesh = trimesh.Trimesh(state.verts.astype(np.float64), state.faces.astype(np.int64), process=False)
+        self._set_current(state, a, mesh)
+
+    def _state(self, base: torch.Tensor, base_scale: float, scale: float, mesh: trimesh.Trimesh,
+               n_views: int) -> _State:
+        return _State(base.detach().to("cpu"), float(base_scale), float(scale),
+                      np.array(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int32).copy(),
+                      int(n_views))
+
+    def _result(self, kind: str, t0: float, timings=None, evaluated=0, edit_mask=None) -> StepResult:
+        mesh = self._mesh if self._mesh is not None else trimesh.Trimesh()
+        return StepResult(mesh, kind, time.perf_counter() - t0, self.n_views, self.scale, dict(timings or {}),
+                          evaluated, edit_mask)
+
+    # -- the pipeline pieces -----------------------------------------------------------------------
+
+    def _render(self, view: View, mesh: trimesh.Trimesh | None = None):
+        """Maps of ``mesh`` (default: the current mesh, with its cached ray caster) at ``view``;
+        None when there is no surface."""
+        from .render import Renderer
+
+        if mesh is None:
+            r = self._renderer
+        else:
+            r = Renderer(mesh) if len(mesh.faces) else None
+        return None if r is None else r.render(view, back=True)
+
+    def _cell_pixels(self, view: View) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For the N^3 cell centres (``grid_points`` order, (Z, Y, X)) at ``view``: the flat index
+        of the nearest pixel (N^3,) int64, whether it lies in the image (N^3,) bool, and the
+        centre's depth (N^3,) float32 (``cameras.project``, the lifting encoder's projection).
+        Cached per view."""
+        key = view.as_tuple()
+        hit = self._proj_cache.get(key)
+        if hit is None:
+            row, col, z = project(grid_points(self.grid).reshape(-1, 3), view)
+            r, c = np.floor(row + 0.5).astype(np.int64), np.floor(col + 0.5).astype(np.int64)
+            valid = (r >= 0) & (r < IMG) & (c >= 0) & (c < IMG)
+            hit = (np.where(valid, r * IMG + c, 0), valid, z.astype(np.float32))
+            if len(self._proj_cache) >= 64:
+                self._proj_cache.clear()
+            self._proj_cache[key] = hit
+        return hit
+
+    def edit_mask_3d(self, mask2d: np.ndarray, depth, d_front: np.ndarray, d_back: np.ndarray,
+                     view: View) -> tuple[np.ndarray, np.ndarray]:
+        """The 3D editing mask of Eq. 3 and its k = 5 dilation, (N, N, N) bool each, (Z, Y, X).
+
+        mask2d (256, 256) bool; depth D (256, 256) (or (1, 1, 256, 256) tensor) predicted by
+        Sketch2Depth; d_front / d_back (256, 256) front / back depth of the current mesh
+        (1 = background). A cell is in the mask iff its centre's nearest pixel is masked and its
+        depth z lies in [D_min - h, D_max + h] there, h = half a cell."""
+        from scipy import ndimage
+
+        n = self.grid
+        d = depth.detach().float().cpu().numpy() if isinstance(depth, torch.Tensor) else np.asarray(depth)
+        d = d.reshape(IMG, IMG).astype(np.float32)
+        df = np.asarray(d_front, np.float32).reshape(IMG, IMG)
+        db = np.asarray(d_back, np.float32).reshape(IMG, IMG)
+        d_min = np.minimum(d, df)
+        d_max = np.minimum(np.maximum(d, df), db)
+        pix, valid, z = self._cell_pixels(view)
+        h = 0.5 / n
+        m3 = valid & np.asarray(mask2d, bool).reshape(-1)[pix]
+        m3 &= (z >= d_min.reshape(-1)[pix] - h) & (z <= d_max.reshape(-1)[pix] + h)
+        m3 = m3.reshape(n, n, n)
+        # the 3D max-pool of the paper (kernel k, stride 1, pad k // 2), separably
+        dil = ndimage.maximum_filter(m3, size=MASK_DILATION, mode="constant", cval=False)
+        return m3, dil
+
+    def _occ_fn(self, feats, radius: float | None, counter: list):
+        """Occupancy probabilities of (M, 3) points; points farther than ``radius`` from the
+        origin read 0 (outside) without a decoder call. ``counter[0]`` counts decoded points."""
+
+        def occ(p: np.ndarray) -> np.ndarray:
+            if radius is None:
+                q, keep = p, None
+            else:
+                keep = np.einsum("ij,ij->i", p, p) <= radius * radius
+                q = np.ascontiguousarray(p[keep])
+            counter[0] += len(q)
+            if not len(q):
+                return np.zeros(len(p), np.float32)
+            pts = torch.from_numpy(q).to(self.device).view(1, -1, 3)
+            vals = torch.sigmoid(self.model.decode(feats, pts))[0].float().cpu().numpy()
+            if keep is None:
+                return vals
+            out = np.zeros(len(p), np.float32)
+            out[keep] = vals
+            return out
+
+        return occ
+
+    def clip_radius(self, scale: float | None = None) -> float | None:
+        """Shapes are normalized into the sphere of radius 0.5 (DESIGN.md); at accumulated scale
+        ``s`` they fit in radius 0.5 * max(1, s). Coarse-to-fine extraction does not ask the
+        decoder beyond that radius plus 1.5 coarse cells (those corners read "outside"), which
+        skips ~25 % of the coarse grid at scale 1 and drops floaters in the cube's corners. None
+        when ``clip_to_sphere`` is off or the sphere covers the cube."""
+        s = self.scale if scale is None else float(scale)
+        r = 0.5 * max(1.0, s) + 1.5 / self._base_res
+        return r if self.clip_to_sphere and r < math.sqrt(3) / 2 else None
+
+    def extraction(self, a: torch.Tensor | None = None, dense: bool = False, resolution: int | None = None,
+                   timings: dict | None = None, scale: float | None = None) -> Extraction:
+        """Occupancy corner grid of ``a`` (default: the current A, at ``scale``, default the
+        current scale): coarse-to-fine within ``clip_radius`` (default), or dense over the whole
+        cube (the official code's path, kept for comparison). ``evaluated`` counts the points
+        the decoder saw."""
+        a = self._A if a is None else a
+        if a is None:
+            raise ValueError("there is no shape yet")
+        res = resolution or self.resolution
+        timings = {} if timings is None else timings
+        counter = [0]
+        with torch.inference_mode(), self._autocast():
+            t = time.perf_counter()
+            feats = self.model.encode(a)
+            timings["encode"] = time.perf_counter() - t
+            t = time.perf_counter()
+            radius = None if dense else self.clip_radius(scale)
+            ext = Extractor(self._occ_fn(feats, radius, counter), 0.5, batch=self.decode_chunk)
+            base = min(self._base_res, res)
+            levels = int(round(math.log2(res / base)))
+            margin = (self.margin,) * (levels - 1) + (self.final_margin,) if levels else ()
+            out = ext.dense(res) if dense else ext.coarse_to_fine(res, base, margin=margin)
+            timings["extract"] = time.perf_counter() - t
+        return Extraction(out.values, out.resolution, counter[0])
+
+    def _mesh_of(self, a: torch.Tensor, timings: dict, scale: float) -> tuple[trimesh.Trimesh, int]:
+        ext = self.extraction(a, timings=timings, scale=scale)
+        t = time.perf_counter()
+        mesh = mesh_from_grid(ext.values, ext.resolution, 0.5)
+        timings["marching_cubes"] = time.perf_counter() - t
+        return mesh, ext.evaluated
+
+    def _features(self, s: np.ndarray, view: View, ref_mesh_maps, timings: dict):
+        """(S, D, V) tensors of a sketch: D = t(S) without reference maps, else t*(S, d)."""
+        S = torch.from_numpy(s).to(self.device).view(1, 1, IMG, IMG)
+        cams = as_cameras(view, self.device)
+        D = None
+        t = time.perf_counter()
+        if self.model.cfg.uses_depth:
+            if ref_mesh_maps is None and self._A is None:
+                D = self.model.depth(S, cams, hard=True)
+            else:
+                d = ref_mesh_maps.depth if ref_mesh_maps is not None else np.full((IMG, IMG), BG_DEPTH, np.float32)
+                ref = torch.from_numpy(np.ascontiguousarray(d, np.float32)).to(self.device).view(1, 1, IMG, IMG)
+                D = self.model.depth(S, cams, ref_depth=ref, hard=True)
+        timings["depth"] = time.perf_counter() - t
+        t = time.perf_counter()
+        V = self.model.lift(S, D, cams)
+        timings["lift"] = time.perf_counter() - t
+        return S, D, V
+
+    # -- public steps ---------------------------------------------------------------------------
+
+    @_one_thread
+    def generate(self, sketch: np.ndarray, view: View, mask: np.ndarray | None = None) -> StepResult:
+        """One sketch: the first view, a refinement, or (with ``mask``) a masked edit."""
+        t0 = time.perf_counter()
+        s = check_sketch(sketch)
+        view = check_view(view)
+        m2 = None
+        if mask is not None:
+            m2 = check_mask(mask)
+            if self._A is None:
+                raise ValueError("an edit mask needs an existing shape; generate from a sketch first")
+            if not self.model.cfg.uses_depth:
+                raise ValueError(f"masked editing needs the Sketch2Depth prior (variant "
+                                 f"{self.model.cfg.variant!r} has none)")
+        timings: dict[str, float] = {}
+        edit_mask = None
+        with torch.inference_mode(), self._autocast():
+            maps = None
+            if self._A is not None:
+                t = time.perf_counter()
+                maps = self._render(view)
+                timings["render"] = time.perf_counter() - t
+            S, D, V = self._features(s, view, maps, timings)
+            t = time.perf_counter()
+            if self._A is None:
+                kind, a = "first", V
+            elif m2 is None:
+                kind = "refine"
+                a = self.model.aggregate(self._A, V, n_prev=self.n_views)
+            else:
+                kind = "edit"
+                df = maps.depth if maps is not None else np.full((IMG, IMG), BG_DEPTH, np.float32)
+                db = maps.back if maps is not None else df
+                tm = time.perf_counter()
+                _, dil_np = self.edit_mask_3d(m2, D, df, db, view)
+                dil = torch.from_numpy(dil_np).to(self.device).view(1, 1, *dil_np.shape)
+                timings["mask"] = time.perf_counter() - tm
+                prev = self._A
+                a1 = torch.where(dil, V, prev)  # replace
+                a2 = self.model.aggregate(a1, V, n_prev=self.n_views)  # aggregate
+                a = torch.where(dil, a2, prev)  # replace: outside the mask A is copied exactly
+                edit_mask = dil_np
+            timings["aggregate"] = time.perf_counter() - t - timings.get("mask", 0.0)
+            a = a.float()
+        mesh, evaluated = self._mesh_of(a, timings, self.scale)
+        st = self._state(a, self.scale, self.scale, mesh, self.n_views + 1)
+        timings["bvh"] = self._commit(st, a, mesh)
+        res = self._result(kind, t0, timings, evaluated, edit_mask)
+        log.debug("%s step in %.3f s: %s", kind, res.seconds, timings)
+        return res
+
+    @_one_thread
+    def set_scale(self, total: float, sketch: np.ndarray | None = None, view: View | None = None) -> StepResult:
+        """Scale the shape to ``total`` (accumulated, relative to the first shape) by resampling
+        ``A_unscaled``; with ``sketch`` and ``view``, apply that sketch as a refinement in the same
+        step. ``zoom(f)`` is ``set_scale(scale * f)``."""
+        t0 = time.perf_counter()
+        total = float(total)
+        if not math.isfinite(total) or not SCALE_RANGE[0] <= total <= SCALE_RANGE[1]:
+            raise ValueError(f"the scale must lie in [{SCALE_RANGE[0]}, {SCALE_RANGE[1]}], got {total}")
+        if (sketch is None) != (view is None):
+            raise ValueError("give both a sketch and its view, or neither")
+        if self._A is None:
+            raise ValueError("there is no shape to scale yet; generate from a sketch first")
+        s = check_sketch(sketch) if sketch is not None else None
+        view = check_view(view) if view is not None else None
+        cur = self._cur
+        timings: dict[str, float] = {}
+        t = time.perf_counter()
+        base = cur.base.to(self.device)
+        rel = total / cur.base_scale
+        a_s = base if rel == 1.0 else resample_features(base, rel)
+        timings["resample"] = time.perf_counter() - t
+        if s is None:
+            mesh, evaluated = self._mesh_of(a_s, timings, total)
+            st = _State(cur.base, cur.base_scale, total, np.array(mesh.vertices, np.float64),
+                        np.asarray(mesh.faces, np.int32).copy(), cur.n_views)
+            timings["bvh"] = self._commit(st, a_s, mesh)
+            return self._result("scale", t0, timings, evaluated)
+        with torch.inference_mode(), self._autocast():
+            t = time.perf_counter()
+            maps = None
+            if self._mesh is not None and len(self._mesh.faces):
+                maps = self._render(view, _scaled_mesh(self._mesh, total / cur.scale))
+            timings["render"] = time.perf_counter() - t
+            _, _, V = self._features(s, view, maps, timings)
+            t = time.perf_counter()
+            a = self.model.aggregate(a_s, V, n_prev=cur.n_views).float()
+            timings["aggregate"] = time.perf_counter() - t
+        mesh, evaluated = self._mesh_of(a, timings, total)
+        st = self._state(a, total, total, mesh, cur.n_views + 1)
+        timings["bvh"] = self._commit(st, a, mesh)
+        return self._result("scale", t0, timings, evaluated)
+
+    @_one_thread
+    def zoom(self, factor: float, sketch: np.ndarray | None = None, view: View | None = None) -> StepResult:
+        """``set_scale(scale * factor, sketch, view)`` (one mouse-wheel notch)."""
+        return self.set_scale(self.scale * float(factor), sketch, view)
+
+    @_one_thread
+    def undo(self) -> StepResult:
+        """Back to the state before the last step (exact: same tensor, same mesh). RuntimeError
+        when there is nothing to undo (see ``can_undo``)."""
+        if not self._undo:
+            raise RuntimeError("nothing to undo")
+        t0 = time.perf_counter()
+        self._redo.append(self._cur)
+        self._restore(self._undo.pop())
+        return self._result("undo", t0)
+
+    @_one_thread
+    def redo(self) -> StepResult:
+        """Forward again after an undo; a new step after an undo drops the redo branch."""
+        if not self._redo:
+            raise RuntimeError("nothing to redo")
+        t0 = time.perf_counter()
+        self._undo.append(self._cur)
+        self._restore(self._redo.pop())
+        return self._result("redo", t0)
+
+    @_one_thread
+    def reset(self) -> None:
+        """Back to an empty session (no shape, scale 1) with an empty history."""
+        self._undo.clear()
+        self._redo.clear()
+        self._set_current(_EMPTY, None, None)
+
+    @_one_thread
+    def switch_category(self, category: str, model=None) -> None:
+        """Load ``category``'s model (or use ``model``) and reset. On a loading error (e.g. a
+        ``WeightsError``) the session keeps its old category, model and state."""
+        old = (self.model, self.category, self.description, self.device, self.grid, self.bf16,
+               self._proj_cache)
+        try:
+            self._install(category, model, None if model is not None else str(self.device))
+        except BaseException:
+            (self.model, self.category, self.description, self.device, self.grid, self.bf16,
+             self._proj_cache) = old
+            raise
+        self._undo.clear()
+        self._redo.clear()
+        self._set_current(_EMPTY, None, None)
+
+    # -- views of the state ---------------------------------------------------------------------
+
+    @_one_thread
+    def reference_sketch(self, view: View, preview_scale: float | None = None) -> Reference:
+        """The current shape at ``view``: front/back depth, silhouette and its sketch by the line
+        recipe (``lines.sketch_of``). ``preview_scale``: show the mesh as it would look at that
+        accumulated scale (for a zoom preview; the state does not change). No shape: a blank
+        reference (no strokes, background depth)."""
+        view = check_view(view)
+        mesh = self._mesh
+        if preview_scale is not None and mesh is not None and float(preview_scale) != self.scale:
+            maps = self._render(view, _scaled_mesh(mesh, float(preview_scale) / self.scale))
+        else:
+            maps = self._render(view)
+        if maps is None:
+            bg = np.full((IMG, IMG), BG_DEPTH, np.float32)
+            return Reference(np.zeros((IMG, IMG), np.float32), bg, bg.copy(), np.zeros((IMG, IMG), bool))
+        return Reference(sketch_of(maps), maps.depth, maps.back, maps.mask)
+
+    @_one_thread
+    def surface_points(self, n: int = 2000, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """``n`` points on the current mesh (area-uniform, seeded) and an RGB colour per point in
+        [0, 1] from its position in the mesh's bounding box (x -> red, y -> green, z -> blue), a
+        colourful spatial cue to draw over the canvas. No surface: two (0, 3) arrays."""
+        mesh = self._mesh
+        if mesh is None or not len(mesh.faces) or n <= 0:
+            return np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32)
+        pts, _ = trimesh.sample.sample_surface(mesh, int(n), seed=seed)
+        lo, hi = mesh.bounds
+        rgb = 0.15 + 0.85 * (pts - lo) / np.maximum(hi - lo, 1e-9)
+        return pts.astype(np.float32), np.clip(rgb, 0.0, 1.0).astype(np.float32)
+
+    @_one_thread
+    def export(self, path) -> Path:
+        """Write the current mesh to ``path`` (.obj .ply .stl .glb by suffix) atomically."""
+        from .data.store import atomic_write_bytes
+
+        path = Path(path)
+        ftype = EXPORT_FORMATS.get(path.suffix.lower())
+        if ftype is None:
+            raise ValueError(f"cannot export to {path}: unknown format {path.suffix!r} "
+                             f"(use one of {', '.join(EXPORT_FORMATS)})")
+        mesh = self._mesh
+        if mesh is None or not len(mesh.faces):
+            raise ValueError("there is no shape to export (the current shape is empty)")
+        if not path.parent.is_dir():
+            raise FileNotFoundError(f"cannot export to {path}: the folder {path.parent} does not exist")
+        data = mesh.export(file_type=ftype)
+        if isinstance(data, str):
+            data = data.encode()
+        try:
+            atomic_write_bytes(path, data)
+        except OSError as e:
+            raise OSError(e.errno, f"cannot write {path}: {e.strerror or e}") from e
+        return path
+
+
+
+    # -- session files ---------------------------------------------------------------------------
+
+    @_one_thread
+    def state_dict(self) -> dict:
+        """The current state as plain tensors and python values (``torch.save`` /
+        ``torch.load(weights_only=True)`` safe). The history is not included."""
+        cur = self._cur
+        return {
+            "kind": STATE_KIND,
+            "format": STATE_FORMAT,
+            "category": self.category,
+            "grid": self.grid,
+            "scale": cur.scale,
+            "base_scale": cur.base_scale,
+            "n_views": cur.n_views,
+            "base": None if cur.base is None else cur.base.clone(),
+            "vertices": None if cur.verts is None else torch.from_numpy(cur.verts.copy()),
+            "faces": None if cur.faces is None else torch.from_numpy(cur.faces.astype(np.int64)),
+        }
+
+    @_one_thread
+    def load_state_dict(self, d: dict) -> None:
+        """Restore a ``state_dict`` (of this category and grid); the history is emptied."""
+        if not isinstance(d, dict) or d.get("kind") != STATE_KIND:
+            raise ValueError("not a GA-Sketching session state")
+        if d.get("format") != STATE_FORMAT:
+            raise ValueError(f"session state format {d.get('format')}; this version reads {STATE_FORMAT}")
+        if d.get("category") != self.category:
+            raise ValueError(f"the state is for category {d.get('category')!r}, the session is "
+                             f"{self.category!r}; switch_category first")
+        base = d.get("base")
+        if base is None:
+            st = _EMPTY
+        else:
+            shape = (1, self.model.cfg.feat_channels) + (self.grid,) * 3
+            if not isinstance(base, torch.Tensor) or tuple(base.shape) != shape:
+                raise ValueError(f"the state's feature tensor must be {shape}, got "
+                                 f"{getattr(base, 'shape', type(base).__name__)}")
+            scale, base_scale = float(d["scale"]), float(d["base_scale"])
+            verts, faces = d.get("vertices"), d.get("faces")
+            if verts is None or faces is None:
+                a = base.float() if scale == base_scale else resample_features(base.float(), scale / base_scale)
+                mesh, _ = self._mesh_of(a.to(self.device), {}, scale)
+                verts, faces = np.asarray(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int32)
+            else:
+                verts = np.asarray(verts, np.float64).reshape(-1, 3)
+                faces = np.asarray(faces, np.int64).astype(np.int32).reshape(-1, 3)
+            st = _State(base.detach().float().cpu().clone(), base_scale, scale, verts, faces,
+                        int(d["n_views"]))
+        self._undo.clear()
+        self._redo.clear()
+        self._restore(st)
+
+
+# ----------------------------------------------------------------------------------------------
+# a model with a real surface before trained weights exist (tests and the benchmark)
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass
+class DemoModel:
+    model: object
+    """The GASketch (eval mode, no gradients)."""
+    description: str
+    shape: trimesh.Trimesh
+    """The procedural shape the decoder was fitted to."""
+    views: tuple
+    sketches: list
+    """Line sketches of ``shape`` at ``views`` (the inputs the fit used)."""
+    fit_iou: float
+    """IoU of the fitted field (first-view features, fp32) vs ``shape`` on uniform points."""
+
+
+def fit_demo_model(cfg=None, category: str = "chair", shape_seed: int = 3, seed: int = 0, steps: int = 150,
+                   views=(View(30.0, 15.0), View(120.0, 15.0)), batch: int = 4096, lr: float = 3e-3,
+                   device=None) -> DemoModel:
+    """A seeded random ``GASketch`` whose point decoder is fitted, in ``steps`` Adam steps, to the
+    occupancy of one procedural shape, so that its field has a real surface (random weights give
+    p ~ 0.5 everywhere and no surface). The encoders stay random; the decoder is fed the features
+    of the shape's sketches at ``views`` (first view alone and aggregated with the second) plus the
+    query coordinates, so in effect it learns a smooth version of the shape. Nothing is cached on
+    disk. Not trained weights: use it for timings and engine tests only."""
+    from .data.occupancy import inside, sample_queries, uniform_points
+    from .nets import NetConfig, build_model
+    from .render import Renderer
+    from .shapes import generate
+
+    dev = resolve_device(device)
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    model = build_model(cfg or NetConfig()).to(dev).eval()
+    for p in model.parameters():
+        p.requires_grad_(False)
+    shape, info = generate(category, shape_seed)
+    r = Renderer(shape)
+    maps = [r.render(v) for v in views]
+    sketches = [sketch_of(m) for m in maps]
+    with torch.no_grad():
+        feats = []
+        a = None
+        for i, (v, sk, mp) in enumerate(zip(views, sketches, maps)):
+            S = torch.from_numpy(sk).to(dev).view(1, 1, IMG, IMG)
+            ref = None if i == 0 else torch.from_numpy(mp.depth).to(dev).view(1, 1, IMG, IMG)
+            D = model.depth(S, v, ref_depth=ref, hard=True) if model.cfg.uses_depth else None
+            V = model.lift(S, D, v)
+            a = V if a is None else model.aggregate(a, V, n_prev=i)
+            feats.append([f.detach() for f in model.encode(a)])
+    pts = np.vstack([sample_queries(shape, 20000, rng), uniform_points(10000, rng)])
+    lab = inside(shape, pts).astype(np.float32)
+    pts_t = torch.from_numpy(pts).to(dev)
+    lab_t = torch.from_numpy(lab).to(dev)
+    dec = model.ifnet.decoder
+    for p in dec.parameters():
+        p.requires_grad_(True)
+    opt = torch.optim.Adam(dec.parameters(), lr)
+    g = torch.Generator().manual_seed(seed)
+    loss = torch.tensor(float("nan"))
+    for i in range(steps):
+        idx = torch.randint(0, len(pts), (batch,), generator=g).to(dev)
+        logits = model.decode(feats[i % len(feats)], pts_t[idx][None])
+        loss = F.binary_cross_entropy_with_logits(logits, lab_t[idx][None])
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    for p in dec.parameters():
+        p.requires_grad_(False)
+    model.eval()
+    with torch.no_grad():
+        u = uniform_points(20000, rng)
+        occ = model.decode(feats[0], torch.from_numpy(u).to(dev)[None])[0].cpu().numpy() > 0
+    gt = inside(shape, u)
+    iou = float((occ & gt).sum() / max((occ | gt).sum(), 1))
+    desc = (f"demo model: seeded random networks (seed {seed}) with the point decoder fitted {steps} steps "
+            f"to procedural {category} #{shape_seed} ({info.get('subtype')}), IoU {iou:.2f}; NOT trained weights")
+    return DemoModel(model, desc, shape, tuple(views), sketches, iou)

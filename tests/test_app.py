@@ -1,0 +1,575 @@
+"""The desktop app driven through its real window with pytest-qt, under Xvfb:
+
+    xvfb-run -a -s "-screen 0 1600x1000x24" .venv/bin/python -m pytest -q tests/test_app*.py
+
+The engine is a real ``model.session.Session`` on the engine's demo model
+(``model.session.fit_demo_model``: a tiny GASketch whose decoder is fitted to a procedural chair,
+so its field has a real surface; ~3 s once per module), at mesh resolution 32, with one torch
+thread, so that a step takes a fraction of a second.
+"""
+
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("PySide6")
+pytest.importorskip("pyvistaqt")
+pytestmark = [
+    pytest.mark.gui,
+    pytest.mark.skipif(not os.environ.get("DISPLAY"), reason="needs a display: run under xvfb-run"),
+]
+
+from app_support import SlowSession, chair_strokes  # noqa: E402
+from PySide6 import QtCore, QtGui, QtWidgets  # noqa: E402
+from PySide6.QtTest import QTest  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+ARTIFACTS = ROOT / "test-artifacts"
+Qt = QtCore.Qt
+
+
+@pytest.fixture(scope="module")
+def net():
+    import torch
+
+    from model.nets import tiny_config
+    from model.session import fit_demo_model
+
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)  # on a shared CPU one thread is faster, and the GUI thread keeps a core
+    demo = fit_demo_model(tiny_config(grid=32), "chair", shape_seed=3, steps=150, batch=2048, lr=2e-2)
+    assert demo.fit_iou > 0.3, demo.description
+    yield demo.model
+    torch.set_num_threads(n)
+
+
+@pytest.fixture(scope="module")
+def factory(net):
+    from model.session import Session
+
+    return lambda category: Session(category, model=net, resolution=32, history=8)
+
+
+@pytest.fixture
+def make_window(qtbot, factory, tmp_path):
+    from app.main_window import MainWindow
+
+    made = []
+
+    def make(**kw):
+        kw.setdefault("session_factory", factory)
+        kw.setdefault("sync", True)
+        kw.setdefault("dialogs", False)
+        kw.setdefault("shadows_root", tmp_path / "no-shadows")
+        w = MainWindow(**kw)
+        qtbot.addWidget(w)
+        w.resize(1200, 720)
+        w.show()
+        w.activateWindow()
+        assert QTest.qWaitForWindowExposed(w) and QTest.qWaitForWindowActive(w)  # shortcuts need it
+        made.append(w)
+        return w
+
+    yield make
+    for w in made:
+        w.close()
+
+
+@pytest.fixture
+def window(make_window):
+    return make_window()
+
+
+# -- helpers -----------------------------------------------------------------------------------
+
+def draw(canvas, polylines, button=Qt.MouseButton.LeftButton, modifiers=Qt.KeyboardModifier.NoModifier):
+    """Draw polylines (normalized canvas coordinates) with real mouse events."""
+    for poly in polylines:
+        QTest.mousePress(canvas, button, modifiers, canvas.to_widget(*poly[0]))
+        for p in poly[1:]:
+            QTest.mouseMove(canvas, canvas.to_widget(*p))
+        QTest.mouseRelease(canvas, button, modifiers, canvas.to_widget(*poly[-1]))
+
+
+def key(w, k, modifiers=Qt.KeyboardModifier.NoModifier):
+    QTest.keyClick(w, k, modifiers)
+
+
+def draw_chair(w):
+    from model.cameras import View
+
+    draw(w.canvas, chair_strokes(View(w.view.azimuth, w.view.elevation)))
+
+
+def generated(w):
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert w.shape is not None and w.shape.n_faces > 0, w.last_message
+    return w.shape
+
+
+def grab_array(widget) -> np.ndarray:
+    """The widget's pixels at its logical size (HiDPI grabs are scaled down)."""
+    img = widget.grab().toImage()
+    if img.size() != widget.size():
+        img = img.scaled(widget.size(), Qt.AspectRatioMode.IgnoreAspectRatio,
+                         Qt.TransformationMode.SmoothTransformation)
+    img = img.convertToFormat(QtGui.QImage.Format.Format_RGB888)
+    h, w, bpl = img.height(), img.width(), img.bytesPerLine()
+    return np.frombuffer(img.constBits(), np.uint8).reshape(h, bpl)[:, : 3 * w].reshape(h, w, 3).copy()
+
+
+# -- layout and controls -----------------------------------------------------------------------
+
+def test_window_layout_controls_and_tooltips(window):
+    from pyvistaqt import QtInteractor
+
+    w = window
+    sp = w.splitter
+    assert isinstance(sp, QtWidgets.QSplitter) and sp.count() == 2
+    assert w.canvas.isAncestorOf(sp.widget(0)) or sp.widget(0).isAncestorOf(w.canvas)
+    assert isinstance(w.viewer.plotter, QtInteractor) and sp.widget(1) is w.viewer
+    sizes = sp.sizes()
+    sp.setSizes([sizes[0] + 200, sizes[1] - 200])
+    QTest.qWait(20)
+    assert sp.sizes()[0] > sizes[0]
+    assert (w.az_slider.minimum(), w.az_slider.maximum()) == (0, 359)
+    assert (w.el_slider.minimum(), w.el_slider.maximum()) == (-15, 45)
+    for s in (w.pen_slider, w.brush_slider, w.az_slider, w.el_slider, w.category_box, w.check_shadow, w.check_cue):
+        assert s.toolTip(), s
+    shortcuts = {k.toString() for a in w.actions() for k in a.shortcuts()}
+    for k in ("P", "L", "E", "M", "C", "K", "G", "Ctrl+Return", "Ctrl+Z", "Ctrl+Shift+Z", "Ctrl+Alt+Z", "Ctrl+E",
+              "Ctrl+O", "Ctrl+N", "S", "D", "R"):
+        assert k in shortcuts, k
+    for a in w.actions():
+        if a.shortcuts():
+            assert a.toolTip(), a.text()
+    # every toolbar button has a tooltip
+    tb = w.findChild(QtWidgets.QToolBar, "tools")
+    for b in tb.findChildren(QtWidgets.QToolButton):
+        if b.defaultAction() is not None:
+            assert b.toolTip(), b.text()
+    assert w.engine_state == "ready"
+    assert "Draw a chair" in w.canvas.hint  # first-run hint
+
+
+def test_tool_shortcuts_and_sliders(window):
+    from app.sketch import Tool
+
+    w = window
+    for k, tool in ((Qt.Key.Key_L, Tool.LINE), (Qt.Key.Key_E, Tool.ERASER), (Qt.Key.Key_M, Tool.MASK),
+                    (Qt.Key.Key_P, Tool.PEN)):
+        key(w, k)
+        assert w.canvas.tool is tool
+    w.pen_slider.setValue(6)
+    w.brush_slider.setValue(40)
+    assert w.canvas.pen_px == 6 and w.canvas.brush_px == 40
+    key(w, Qt.Key.Key_K)
+    assert w.act_lock.isChecked() and not w.az_slider.isEnabled()
+    assert not w.set_view(90, 0) and w.key == (30, 15)
+    c = w.canvas
+    QTest.mousePress(c, Qt.MouseButton.RightButton, Qt.KeyboardModifier.NoModifier, c.to_widget(0.5, 0.5))
+    QTest.mouseMove(c, c.to_widget(0.8, 0.6))
+    QTest.mouseRelease(c, Qt.MouseButton.RightButton, Qt.KeyboardModifier.NoModifier, c.to_widget(0.8, 0.6))
+    assert w.key == (30, 15) and "locked" in w.last_message
+    key(w, Qt.Key.Key_Right)  # arrow keys are locked too
+    assert w.key == (30, 15)
+    key(w, Qt.Key.Key_K)
+    key(w, Qt.Key.Key_Right)
+    assert w.key == (45, 15)
+    assert w.set_view(90, 0) and w.key == (90, 0)
+    assert w.set_view(10, 80) and w.key == (10, 45)  # elevation clamped to the UI range
+
+
+def test_strokes_are_resolution_independent(make_window):
+    w = make_window()
+    line = [[(0.2, 0.3), (0.5, 0.5), (0.8, 0.35)]]
+    draw(w.canvas, line)
+    r1 = np.array(w.history.current.raster())
+    stroke1 = w.history.current.ink[0]
+    w.resize(760, 560)
+    QTest.qWait(50)
+    w.history.push(w.history.current.cleared())
+    draw(w.canvas, line)
+    r2 = np.array(w.history.current.raster())
+    stroke2 = w.history.current.ink[0]
+    assert r1.shape == (256, 256) and r1.dtype == np.float32
+    np.testing.assert_allclose(stroke1.points, stroke2.points, atol=0.01)
+    # the same line at 256 (within the 1 px that integer mouse positions allow)
+    import cv2
+
+    k = np.ones((3, 3), np.uint8)
+    assert (r2 > cv2.dilate(r1, k)).sum() == 0 and (r1 > cv2.dilate(r2, k)).sum() == 0
+
+
+def test_line_and_eraser_and_canvas_undo_redo(window):
+    w = window
+    key(w, Qt.Key.Key_L)
+    draw(w.canvas, [[(0.2, 0.5), (0.4, 0.45), (0.8, 0.5)]])  # drag: only the end point counts
+    ink = w.history.current.ink
+    assert len(ink) == 1 and len(ink[0].points) == 2
+    before = w.history.current.raster().sum()
+    key(w, Qt.Key.Key_E)
+    draw(w.canvas, [[(0.5, 0.3), (0.5, 0.7)]])
+    assert 0 < w.history.current.raster().sum() < before
+    key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    assert w.history.current.raster().sum() == before
+    key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.ShiftModifier)
+    assert w.history.current.raster().sum() < before
+    key(w, Qt.Key.Key_C)
+    assert not w.history.current.has_ink
+    key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    assert w.history.current.has_ink
+
+
+# -- the modeling loop ---------------------------------------------------------------------------
+
+def test_draw_generate_shows_mesh_and_points(window):
+    w = window
+    draw_chair(w)
+    assert w.history.dirty and w.history.current.raster().sum() > 500
+    key(w, Qt.Key.Key_G)
+    st = w.shape
+    assert st is not None and st.n_views == 1 and st.kind == "first"
+    assert w.viewer.n_faces > 0 and w.viewer.n_faces == st.n_faces
+    from app.engine import CUE_POINTS
+
+    assert w.canvas.has_cue and len(st.points) == CUE_POINTS
+    assert not w.history.dirty  # generated from
+    assert "1 view" in w.info_label.text() and " s" in w.info_label.text()
+    assert not w.act_shadow.isChecked()  # the backdrop goes once there is a shape
+    assert "Rotate the view" in w.canvas.hint
+    assert w.act_generate.isEnabled() and not w.progress.isVisible()
+    key(w, Qt.Key.Key_D)  # the points are toggleable
+    assert not w.canvas.show_cue and not w.check_cue.isChecked()
+    key(w, Qt.Key.Key_D)
+    assert w.canvas.show_cue
+
+
+def test_rotate_renders_reference_and_keeps_unsent_strokes(window):
+    w = window
+    generated(w)
+    w.az_slider.setValue(120)
+    assert w.key == (120, 15)
+    cur = w.history.current
+    assert cur.base_kind == "reference" and cur.raster().sum() > 200 and not w.history.dirty
+    # right-drag rotates too
+    c = w.canvas
+    QTest.mousePress(c, Qt.MouseButton.RightButton, Qt.KeyboardModifier.NoModifier, c.to_widget(0.5, 0.5))
+    for i in range(1, 11):
+        QTest.mouseMove(c, c.to_widget(0.5 + 0.02 * i, 0.5))
+    QTest.mouseRelease(c, Qt.MouseButton.RightButton, Qt.KeyboardModifier.NoModifier, c.to_widget(0.7, 0.5))
+    assert w.key[0] != 120 and w.az_slider.value() == w.key[0]
+    assert w.history.current.base_kind == "reference"
+    # strokes not generated yet are kept per view, never lost
+    w.set_view(200, 30)
+    draw(w.canvas, [[(0.3, 0.3), (0.6, 0.6)]])
+    mine = w.history.current
+    w.set_view(240, 30)
+    assert (200, 30) in w.drafts and "kept" in w.last_message and w.drafts_label.text()
+    w.set_view(200, 30)
+    assert w.history.current is mine and "Restored" in w.last_message and len(w.drafts) == 0
+
+
+def test_refine_then_masked_edit_then_undo_redo(window):
+    w = window
+    first = generated(w)
+    w.set_view(120, 15)
+    key(w, Qt.Key.Key_G)  # refine from the reference sketch
+    refined = w.shape
+    assert refined.kind == "refine" and refined.n_views == 2
+    assert not np.array_equal(refined.mesh.vertices, first.mesh.vertices) or len(refined.mesh.vertices) != len(
+        first.mesh.vertices)
+    key(w, Qt.Key.Key_M)
+    draw(w.canvas, [[(0.3, 0.2), (0.7, 0.2), (0.7, 0.45)]])
+    assert w.history.current.has_mask
+    a = grab_array(w.canvas).astype(int)  # a translucent orange overlay
+    orange = (a[..., 0] > 200) & (a[..., 1] > 150) & (a[..., 1] < 225) & (a[..., 2] < 190)
+    assert orange.sum() > 500, orange.sum()
+    key(w, Qt.Key.Key_P)
+    draw(w.canvas, [[(0.35, 0.15), (0.5, 0.1), (0.65, 0.15)], [(0.4, 0.3), (0.6, 0.35)]])
+    key(w, Qt.Key.Key_G)
+    edited = w.shape
+    assert edited.kind == "edit" and edited.n_views == 3 and edited.n_faces > 0
+    assert "Edited" in w.last_message
+    assert not w.history.current.mask  # the mask is used up (Ctrl+Z brings it back)
+    before = (len(refined.mesh.vertices), len(edited.mesh.vertices))
+    key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.AltModifier)
+    assert w.shape.kind == "undo" and w.shape.n_views == 2
+    np.testing.assert_allclose(np.asarray(w.shape.mesh.vertices), np.asarray(refined.mesh.vertices), atol=1e-6)
+    assert w.viewer.n_faces == refined.n_faces
+    key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.AltModifier
+        | Qt.KeyboardModifier.ShiftModifier)
+    assert w.shape.kind == "redo" and w.shape.n_views == 3
+    np.testing.assert_allclose(np.asarray(w.shape.mesh.vertices), np.asarray(edited.mesh.vertices), atol=1e-6)
+    assert before[0] > 0
+
+
+def test_mouse_wheel_scales_with_reference_updated(window):
+    w = window
+    before = generated(w)
+    c = w.canvas
+    pos = QtCore.QPointF(c.to_widget(0.5, 0.5))
+    ev = QtGui.QWheelEvent(pos, c.mapToGlobal(pos), QtCore.QPoint(0, 0), QtCore.QPoint(0, 240),
+                           Qt.MouseButton.NoButton, Qt.KeyboardModifier.NoModifier, Qt.ScrollPhase.NoScrollPhase,
+                           False)
+    QtWidgets.QApplication.sendEvent(c, ev)
+    st = w.shape
+    assert st.kind == "scale" and st.scale == pytest.approx(1.21, abs=1e-6)
+    assert st.n_views == 2  # the zoomed sketch went in with the scaling
+    cur = w.history.current
+    assert cur.base_kind == "reference" and cur.raster().sum() > 200 and not w.history.dirty
+    assert c.preview_zoom == 1.0 and "1.21" in w.info_label.text()
+    # with an empty canvas the wheel only scales (no sketch goes in); the demo model's decoder
+    # leans on point coordinates, so its mesh need not grow: the engine's tests check that
+    key(w, Qt.Key.Key_C)
+    QtWidgets.QApplication.sendEvent(c, ev)
+    st = w.shape
+    assert st.kind == "scale" and st.scale == pytest.approx(1.21 ** 2, abs=1e-6) and st.n_views == 2
+    assert w.history.current.base_kind == "reference" and before.n_views == 1
+
+
+# -- files ---------------------------------------------------------------------------------------
+
+def test_export_writes_meshes_trimesh_loads(window, tmp_path):
+    import trimesh
+
+    w = window
+    generated(w)
+    for suffix in (".obj", ".ply", ".stl", ".glb"):
+        p = tmp_path / f"shape{suffix}"
+        assert w.export_to(p)
+        assert p.exists(), w.last_error
+        m = trimesh.load(p, force="mesh")
+        assert len(m.faces) > 0
+        assert "Saved" in w.last_message
+
+
+def test_bad_inputs_give_clear_messages_and_lose_nothing(window, tmp_path):
+    w = window
+    # generate on an empty canvas
+    sent = w.engine._gen
+    key(w, Qt.Key.Key_G)
+    assert "canvas is empty" in w.last_message and w.engine._gen == sent and w.shape is None
+    # a broken image leaves the canvas as it was
+    draw(w.canvas, [[(0.2, 0.2), (0.8, 0.8)]])
+    before = w.history.current
+    bad = tmp_path / "broken.png"
+    bad.write_bytes(b"this is not a png")
+    assert not w.load_sketch(bad)
+    assert "Could not load the sketch" in w.last_error and "not an image" in w.last_error
+    assert w.history.current is before
+    # a good one replaces the ink (undoable)
+    import cv2
+
+    img = np.full((400, 400), 255, np.uint8)
+    cv2.rectangle(img, (100, 100), (300, 300), 0, 3)
+    good = tmp_path / "square.png"
+    cv2.imwrite(str(good), img)
+    assert w.load_sketch(good)
+    assert w.history.current.base_kind == "image" and w.history.current.raster().sum() > 300
+    key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    assert w.history.current is before
+    # an unwritable export path
+    key(w, Qt.Key.Key_G)
+    assert w.shape is not None
+    w.last_error = ""
+    assert w.export_to(tmp_path / "no" / "such" / "folder" / "shape.obj")
+    assert "Could not export" in w.last_error and "does not exist" in w.last_error
+    w.last_error = ""
+    w.export_to(tmp_path / "shape.xyz")
+    assert "Could not export" in w.last_error and "unknown format" in w.last_error
+    # the session is still usable after the errors
+    w.set_view(90, 15)
+    key(w, Qt.Key.Key_G)
+    assert w.shape.n_views == 2
+
+
+def test_engine_error_is_reported_and_session_stays_usable(window, monkeypatch):
+    w = window
+    generated(w)
+    # an inverted canvas is rejected by the engine with a ValueError
+    inverted = np.ones((256, 256), np.float32)
+    w.engine.submit("generate", lambda h: h.session.generate(inverted, w.view), channel="shape")
+    assert "Generation failed" in w.last_error and "inverted" in w.last_error
+    assert w.shape.n_views == 1
+    w.set_view(120, 15)
+    key(w, Qt.Key.Key_G)
+    assert w.shape.n_views == 2
+
+
+# -- sessions ------------------------------------------------------------------------------------
+
+def test_category_switch_resets_after_confirmation(window):
+    w = window
+    generated(w)
+    w.set_view(90, 15)
+    draw(w.canvas, [[(0.2, 0.2), (0.7, 0.7)]])
+    asked = []
+    w.ask = lambda q: asked.append(q) or False
+    w.category_box.setCurrentText("airplane")
+    assert asked and w.category == "chair" and w.category_box.currentText() == "chair" and w.shape is not None
+    w.ask = lambda q: True
+    w.category_box.setCurrentText("airplane")
+    assert w.category == "airplane" and w.shape is None and w.viewer.n_faces == 0
+    assert w.history.current.is_blank and len(w.drafts) == 0 and w.engine_state == "ready"
+    assert "Draw an airplane" in w.canvas.hint and w.act_shadow.isChecked()
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert w.shape.n_views == 1 and w.shape.kind == "first"  # no features left from the chair
+    assert w.new_session(confirm=False) and w.shape is None and w.history.current.is_blank
+
+
+def test_missing_weights_keep_drawing_usable(make_window):
+    from model.weights import WeightsError
+
+    def no_weights(category):
+        raise WeightsError(f"no bundled weights for {category} yet (expected assets/weights/{category}.pt)")
+
+    w = make_window(session_factory=no_weights)
+    assert w.engine_state == "unavailable"
+    assert "unavailable" in w.engine_label.text().lower()
+    assert "assets/weights/chair.pt" in w.engine_label.toolTip() and "--weights" in w.engine_label.toolTip()
+    assert "unavailable" in w.canvas.banner and not w.act_generate.isEnabled()
+    draw_chair(w)
+    assert w.history.current.has_ink
+    w.generate()
+    assert "unavailable" in w.last_message and w.history.current.has_ink
+
+
+def test_shadow_backdrop_before_first_generation(make_window, tmp_path):
+    import cv2
+
+    from model.sheets import nearest_shadow
+
+    root = tmp_path / "shadows"
+    (root / "chair").mkdir(parents=True)
+    from model.cameras import View
+
+    img = np.full((256, 256), 255, np.uint8)
+    cv2.circle(img, (128, 128), 60, 90, 3)
+    cv2.imwrite(str(nearest_shadow(root / "chair", View(30, 15))), img)
+    w = make_window(shadows_root=root)
+    assert w.canvas._shadow is not None and w.canvas.show_shadow
+    a = grab_array(w.canvas)
+    centre = w.canvas.to_widget(0.5, 0.5 - 60 / 256)
+    assert a[centre.y() - 2 : centre.y() + 3, centre.x() - 2 : centre.x() + 3].min() < 230  # the shadow line
+    w.set_view(200, 0)  # no file for this view: no backdrop, no error
+    assert w.canvas._shadow is None
+    w.set_view(30, 15)
+    key(w, Qt.Key.Key_S)
+    assert not w.canvas.show_shadow
+    key(w, Qt.Key.Key_S)
+    generated(w)
+    assert not w.canvas.show_shadow  # off once there is a shape, toggleable
+    key(w, Qt.Key.Key_S)
+    assert w.canvas.show_shadow
+
+
+def test_screenshot_after_generation_is_not_blank(window):
+    w = window
+    generated(w)
+    w.set_view(120, 15)
+    key(w, Qt.Key.Key_G)
+    QTest.qWait(50)
+    ARTIFACTS.mkdir(exist_ok=True)
+    from app.screenshot import save_window
+
+    path = save_window(w, ARTIFACTS / "app-window.png")
+    assert path.exists() and path.stat().st_size > 10_000
+    a = grab_array(w)
+    vr = w.viewer.geometry()
+    tl = w.viewer.mapTo(w, QtCore.QPoint(0, 0))
+    region = a[tl.y() : tl.y() + vr.height(), tl.x() : tl.x() + vr.width()]
+    background = np.array([255, 255, 255])
+    shape_px = (np.abs(region.astype(int) - background).sum(-1) > 40).sum()
+    assert shape_px > 5000, shape_px
+    canvas = grab_array(w.canvas)
+    assert (canvas.sum(-1) < 200).sum() > 300  # dark strokes on the canvas
+
+
+# -- responsiveness ------------------------------------------------------------------------------
+
+def test_gui_stays_responsive_while_a_slow_generation_runs(make_window, factory):
+    slow = []
+
+    def slow_factory(category):
+        s = SlowSession(factory(category), delay=1.0)
+        slow.append(s)
+        return s
+
+    w = make_window(session_factory=slow_factory, sync=False)
+    QtCore.QCoreApplication.processEvents()
+    deadline = time.monotonic() + 20
+    while w.engine_state != "ready" and time.monotonic() < deadline:
+        QTest.qWait(20)
+    assert w.engine_state == "ready" and not w.engine.sync
+    draw_chair(w)
+    ticks = []
+    timer = QtCore.QTimer()
+    timer.setInterval(20)
+    timer.timeout.connect(lambda: ticks.append(time.perf_counter()))
+    timer.start()
+    key(w, Qt.Key.Key_G)
+    assert w.progress.isVisible() and not w.act_generate.isEnabled()  # busy indicator
+    key(w, Qt.Key.Key_G)  # ignored while busy: no second request
+    deadline = time.monotonic() + 30
+    while w.shape is None and time.monotonic() < deadline:
+        QTest.qWait(5)
+    timer.stop()
+    assert w.shape is not None and w.shape.n_faces > 0, w.last_message
+    assert slow[0].calls == 1
+    gaps = np.diff(ticks)
+    print(f"timer ticks during the slow generation: {len(ticks)}, longest gap {gaps.max() * 1000:.0f} ms")
+    assert len(ticks) >= 30, len(ticks)  # at least ~1 s of ticks
+    assert gaps.max() < 0.1, f"the GUI thread stalled for {gaps.max() * 1000:.0f} ms"
+    QTest.qWait(50)
+    assert not w.progress.isVisible() and w.act_generate.isEnabled()
+    # stale replies are dropped: rotate quickly through many views; only the last reference lands
+    for az in range(40, 100, 5):
+        w.set_view(az, 15)
+    deadline = time.monotonic() + 20
+    while w.engine.busy and time.monotonic() < deadline:
+        QTest.qWait(10)
+    assert w.key == (95, 15) and w.history.current.base_kind == "reference"
+    from app.engine import Reply
+
+    assert w.engine.is_stale(Reply(gen=1, kind="reference", channel="reference"))
+
+
+def test_pyvista_qt_interactor_renders(qtbot):
+    import pyvista as pv
+    from pyvistaqt import QtInteractor
+
+    plotter = QtInteractor()
+    qtbot.addWidget(plotter)
+    plotter.add_mesh(pv.Sphere(), color="orange")
+    plotter.show()
+    plotter.render()
+    img = plotter.screenshot(return_img=True)
+    assert img.shape[0] > 0 and np.unique(img.reshape(-1, img.shape[-1]), axis=0).shape[0] > 2
+    plotter.close()
+
+
+def test_cli_opens_and_says_when_weights_are_missing(qtbot, monkeypatch, tmp_path):
+    """``ga-sketching app`` through app.cli: the window opens; without bundled weights it says
+    generation is unavailable (here the weights folder is pointed at an empty one)."""
+    import model.weights as mw
+    from app import cli
+
+    monkeypatch.setattr(mw, "WEIGHTS_DIR", tmp_path)
+    seen = {}
+
+    def check():
+        for top in QtWidgets.QApplication.topLevelWidgets():
+            if top.objectName() == "" and hasattr(top, "engine_state"):
+                seen["state"] = top.engine_state
+                seen["label"] = top.engine_label.toolTip()
+
+    QtCore.QTimer.singleShot(1200, check)
+    assert cli.main(["app", "--quit-after", "1.5"]) == 0
+    assert seen.get("state") == "unavailable", seen
+    assert "weights" in seen["label"]

@@ -1,0 +1,209 @@
+"""The engine's command line (model/engine_cli.py): reconstruct and bench."""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from model import engine_cli, weights
+from model.cameras import IMG, View
+from model.engine_cli import (
+    BENCH_KEYS,
+    CliError,
+    add_commands,
+    group_steps,
+    parse_view,
+    read_mask,
+    read_sketch,
+)
+from model.nets import tiny_config
+from model.session import Session, fit_demo_model
+
+ROOT = Path(__file__).resolve().parent.parent
+V0, V1 = View(30.0, 15.0), View(120.0, 15.0)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def one_thread():
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+@pytest.fixture(scope="module")
+def demo():
+    return fit_demo_model(tiny_config(grid=32), "chair", shape_seed=3, steps=150, batch=2048, lr=2e-2)
+
+
+@pytest.fixture(scope="module")
+def bundle(demo, tmp_path_factory):
+    p = tmp_path_factory.mktemp("weights") / "tiny.pt"
+    weights.save_bundle(p, demo.model.state_dict(), demo.model.cfg.to_dict(), {"note": "test demo model"})
+    return p
+
+
+@pytest.fixture(scope="module")
+def pngs(demo, tmp_path_factory):
+    """The demo sketches as files: the first dark-on-white, the second white-on-black; a mask."""
+    d = tmp_path_factory.mktemp("png")
+    s0, s1 = demo.sketches
+    cv2.imwrite(str(d / "a.png"), ((1.0 - s0) * 255).astype(np.uint8))
+    cv2.imwrite(str(d / "b.png"), (s1 * 255).astype(np.uint8))
+    mask = np.zeros((IMG, IMG), np.uint8)
+    mask[150:, 40:220] = 255
+    cv2.imwrite(str(d / "m.png"), mask)
+    cv2.imwrite(str(d / "white.png"), np.full((IMG, IMG), 255, np.uint8))
+    cv2.imwrite(str(d / "black.png"), np.zeros((IMG, IMG), np.uint8))
+    (d / "text.png").write_text("not an image")
+    return d
+
+
+def run_cli(argv):
+    p = argparse.ArgumentParser(prog="ga-sketching")
+    add_commands(p.add_subparsers(dest="command", required=True))
+    args = p.parse_args([str(a) for a in argv])
+    return args.func(args)
+
+
+# ----------------------------------------------------------------------------------------------
+# images, views, option grouping
+# ----------------------------------------------------------------------------------------------
+
+
+def test_read_sketch_detects_polarity_alpha_and_resizes(demo, pngs, tmp_path):
+    s0, s1 = demo.sketches
+    a, notes = read_sketch(pngs / "a.png")
+    np.testing.assert_array_equal(a, s0)
+    assert "dark strokes on a light background" in notes
+    b, notes = read_sketch(pngs / "b.png")
+    np.testing.assert_array_equal(b, s1)
+    assert "light strokes on a dark background" in notes
+    rgba = np.zeros((IMG, IMG, 4), np.uint8)
+    rgba[..., 3] = (s0 * 255).astype(np.uint8)  # black strokes on a transparent background
+    cv2.imwrite(str(tmp_path / "alpha.png"), rgba)
+    np.testing.assert_array_equal(read_sketch(tmp_path / "alpha.png")[0], s0)
+    big = np.kron(1.0 - s0, np.ones((2, 2)))  # 512x512 drawing
+    cv2.imwrite(str(tmp_path / "big.png"), (big * 255).astype(np.uint8))
+    r, notes = read_sketch(tmp_path / "big.png")
+    assert r.shape == (IMG, IMG) and any("resized 512x512" in n for n in notes)
+    np.testing.assert_array_equal(r, s0)
+    wide = np.full((IMG, IMG + 128), 255, np.uint8)
+    wide[:, 64:64 + IMG] = ((1.0 - s0) * 255).astype(np.uint8)
+    cv2.imwrite(str(tmp_path / "wide.png"), wide)
+    w, notes = read_sketch(tmp_path / "wide.png")  # padded to a square, then shrunk: same strokes, smaller
+    assert w.shape == (IMG, IMG) and any("384x256" in n for n in notes)
+    assert 0.3 * s0.sum() < w.sum() < s0.sum()
+    assert read_mask(pngs / "m.png").sum() == (IMG - 150) * 180
+
+
+def test_parse_view_and_group_steps():
+    assert parse_view("30,15") == View(30.0, 15.0)
+    assert parse_view(" -400, -15 ") == View(-400.0, -15.0)
+    for bad, msg in (("30", "AZIMUTH,ELEVATION"), ("a,b", "AZIMUTH"), ("nan,10", "not finite"),
+                     ("0,46", "outside the canvas range -15..45"), ("0,-16", "outside")):
+        with pytest.raises(CliError, match=msg):
+            parse_view(bad)
+    steps = group_steps([("sketch", "a"), ("view", "1,2"), ("sketch", "b"), ("mask", "m"), ("view", "3,4")])
+    assert steps == [{"sketch": "a", "view": "1,2", "mask": None}, {"sketch": "b", "view": "3,4", "mask": "m"}]
+
+
+# ----------------------------------------------------------------------------------------------
+# reconstruct
+# ----------------------------------------------------------------------------------------------
+
+
+def test_reconstruct_reproduces_the_session(demo, bundle, pngs, tmp_path, capsys):
+    out = tmp_path / "shape.ply"
+    rc = run_cli(["reconstruct", "--category", "chair", "--sketch", pngs / "a.png", "--view", "30,15",
+                  "--sketch", pngs / "b.png", "--view", "120,15", "--mask", pngs / "m.png",
+                  "-o", out, "--weights", bundle, "--resolution", "64", "--threads", "1"])
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    assert "step 1: first" in text and "step 2: edit" in text and f"wrote {out}" in text
+    model, _ = weights.load_model(bundle)
+    s = Session("chair", model=model, resolution=64)
+    s.generate(demo.sketches[0], V0)
+    s.generate(demo.sketches[1], V1, read_mask(pngs / "m.png"))
+    got = trimesh.load(out, force="mesh")
+    assert len(got.faces) == len(s.mesh.faces) > 100
+    assert len(got.vertices) == len(s.mesh.vertices)
+    np.testing.assert_allclose(np.sort(got.vertices, 0), np.sort(s.mesh.vertices, 0), atol=1e-6)
+    assert sorted(os.listdir(tmp_path)) == ["shape.ply"]
+
+
+@pytest.fixture
+def no_bundled_weights(monkeypatch, tmp_path):
+    monkeypatch.setattr(weights, "WEIGHTS_DIR", tmp_path / "none")
+
+
+@pytest.mark.parametrize(
+    "steps, out, extra, message",
+    [
+        (["--sketch", "white.png", "--view", "30,15"], "o.obj", [], "white.png: the sketch is empty"),
+        (["--sketch", "black.png", "--view", "30,15"], "o.obj", [], "the sketch is empty"),
+        (["--sketch", "text.png", "--view", "30,15"], "o.obj", [], "cannot read the image"),
+        (["--sketch", "missing.png", "--view", "30,15"], "o.obj", [], "no such file"),
+        (["--sketch", "a.png", "--view", "30,60"], "o.obj", [], "outside the canvas range -15..45"),
+        (["--sketch", "a.png", "--view", "nan,10"], "o.obj", [], "not finite"),
+        (["--sketch", "a.png", "--view", "30"], "o.obj", [], "AZIMUTH,ELEVATION"),
+        (["--sketch", "a.png", "--view", "30,15", "--sketch", "b.png"], "o.obj", [], "2 --sketch but 1 --view"),
+        (["--sketch", "a.png", "--view", "30,15", "--view", "10,10"], "o.obj", [], "more than one --view"),
+        (["--view", "30,15", "--sketch", "a.png"], "o.obj", [], "before any --sketch"),
+        (["--sketch", "a.png", "--view", "30,15", "--mask", "m.png"], "o.obj", [], "first sketch cannot have"),
+        (["--sketch", "a.png", "--view", "30,15", "--sketch", "b.png", "--view", "1,1", "--mask", "black.png"],
+         "o.obj", [], "edit mask is empty"),
+        ([], "o.obj", [], "at least one --sketch"),
+        (["--sketch", "a.png", "--view", "30,15"], "o.xyz", [], "unknown format '.xyz'"),
+        (["--sketch", "a.png", "--view", "30,15"], "nowhere/o.obj", [], "does not exist"),
+        (["--sketch", "a.png", "--view", "30,15"], "o.obj", ["--weights", "text.png"], "corrupt"),
+        (["--sketch", "a.png", "--view", "30,15"], "o.obj", None, "pass --weights PATH"),
+    ],
+)
+def test_reconstruct_bad_inputs_exit_2_and_write_nothing(steps, out, extra, message, pngs, bundle, tmp_path,
+                                                         capsys, no_bundled_weights):
+    argv = ["reconstruct", "--category", "chair", "-o", tmp_path / out]
+    for a in steps:
+        argv.append(pngs / a if a.endswith(".png") else a)
+    if extra is not None:
+        argv += [pngs / e if e.endswith(".png") else e for e in extra] or ["--weights", bundle]
+    rc = run_cli(argv)
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert err.startswith("error: ") and message in err, err
+    assert os.listdir(tmp_path) == [], "nothing may be written"
+
+
+def test_python_m_entry_point_and_argparse_errors(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "model.engine_cli", "reconstruct", "--category", "chair"],
+                       cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "-o/--out" in r.stderr
+
+
+# ----------------------------------------------------------------------------------------------
+# bench
+# ----------------------------------------------------------------------------------------------
+
+
+def test_bench_writes_every_key(bundle, tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    rc = run_cli(["bench", "--json", out, "--repeats", "1", "--weights", bundle, "--history-steps", "2",
+                  "--threads", "1"])
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    res = json.loads(out.read_text())
+    assert set(BENCH_KEYS) <= set(res)
+    assert all(isinstance(res[k], float) and res[k] > 0 for k in BENCH_KEYS)
+    assert 0.0 < res["iou_vs_dense"] <= 1.0 and res["dense_points"] == 129**3
+    assert str(bundle) in res["weights"] and res["threads"] == 1 and "history_rss_per_step_mb" in res
+    for k in BENCH_KEYS:
+        assert k in text
+    assert engine_cli.TARGETS["generate_first_s"] in text
