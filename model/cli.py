@@ -95,7 +95,8 @@ def _train(a) -> int:
         net["variant"] = a.variant
     cfg = TrainConfig(category=a.category, data=tuple(a.data), out=a.out, stages=stages, steps=steps,
                       batch=a.batch, lr=a.lr, n_points=a.points, bf16=not a.fp32, device=a.device,
-                      workers=a.workers, seed=a.seed, ckpt_every=a.ckpt_every, net=net)
+                      workers=a.workers, seed=a.seed, ckpt_every=a.ckpt_every, net=net,
+                      threads=a.threads)
     bad = [s for s in stages if s not in STAGES]
     if bad:
         raise ValueError(f"unknown stages {bad}; stages: {', '.join(STAGES)}")
@@ -196,6 +197,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--workers", type=int, default=0)
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--ckpt-every", type=float, default=300.0, help="seconds between checkpoints")
+    t.add_argument("--threads", type=int, default=0, help="torch threads (0: default; 1 on a busy machine)")
     t.set_defaults(func=_train)
 
     x = sub.add_parser("export-weights", help="bundle a training run as app weights (fp16)")

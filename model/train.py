@@ -89,6 +89,9 @@ class TrainConfig:
     """DataLoader worker processes (0: load in the training process)."""
     device: str | None = None
     """Device name ('cpu', 'cuda', 'auto'); None: $GA_SKETCHING_DEVICE or the CPU."""
+    threads: int = 0
+    """torch intra-op threads (0: torch's default). On a shared 2-core machine 1 thread was
+    ~10x faster than 2 (OpenMP threads spin while waiting for a core)."""
     net: dict = field(default_factory=dict)
     """``NetConfig`` overrides (e.g. {"variant": "no-dp"})."""
 
@@ -174,6 +177,8 @@ class Trainer:
         self.out = Path(cfg.out)
         self.ckpt_path = self.out / "model.pt"
         torch.manual_seed(cfg.seed)
+        if cfg.threads > 0:
+            torch.set_num_threads(cfg.threads)
         self.model = build_model(cfg.net_config()).to(self.device)
         self.is_pifu = cfg.net_config().variant == "pifu"
         self.state = {"stage_steps": {}, "history": []}
