@@ -225,6 +225,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .engine_cli import add_commands
 
     add_commands(sub)  # reconstruct, bench
+    from .recording_cli import add_commands as add_recording_commands
+
+    add_recording_commands(sub)  # session replay, study report
     return p
 
 

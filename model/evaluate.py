@@ -76,38 +76,8 @@ class SessionReconstructor(Reconstructor):
         return self.session.generate(sketch, view).mesh
 
 
-class PIFuReconstructor(Reconstructor):
-    """PIFu: all views so far encoded and average-pooled inside the MLP; coarse-to-fine
-    extraction of its occupancy."""
-
-    def __init__(self, model, device, resolution=128):
-        self.model, self.device, self.res = model, device, resolution
-        self.reset()
-
-    def reset(self):
-        self.sketches, self.views = [], []
-
-    def add_view(self, sketch, view):
-        from .nets.common import as_cameras, autocast_context
-
-        self.sketches.append(sketch)
-        self.views.append(view)
-        img = torch.from_numpy(np.stack(self.sketches)).float()[None, :, None].to(self.device)
-        cams = [as_cameras([v], self.device) for v in self.views]
-        with torch.inference_mode(), autocast_context(self.device):
-            state = self.model.encode(img, cams)
-
-            def occ(p):
-                with torch.inference_mode(), autocast_context(self.device):
-                    t = torch.from_numpy(p).to(self.device)[None]
-                    return torch.sigmoid(self.model.decode(state, t))[0].float().cpu().numpy()
-
-            ex = Extractor(occ)
-            return ex.mesh(ex.coarse_to_fine(self.res))
-
-
-class VisualHullReconstructor(Reconstructor):
-    """Non-learned: the intersection of the sketches' filled outlines, extracted at 128^3."""
+class _CarvingReconstructor(Reconstructor):
+    """Keeps every sketch so far; each added view re-extracts ``occupancy`` of all of them."""
 
     def __init__(self, resolution=128):
         self.res = resolution
@@ -116,13 +86,48 @@ class VisualHullReconstructor(Reconstructor):
     def reset(self):
         self.sketches, self.views = [], []
 
-    def add_view(self, sketch, view):
-        from .nets.baselines import visual_hull_points
+    def occupancy(self):
+        """A function (N, 3) points -> (N,) float32 occupancy of the views so far."""
+        raise NotImplementedError
 
+    def add_view(self, sketch, view):
         self.sketches.append(sketch)
         self.views.append(view)
-        ex = Extractor(lambda p: visual_hull_points(self.sketches, self.views, p).astype(np.float32))
+        ex = Extractor(self.occupancy())
         return ex.mesh(ex.coarse_to_fine(self.res))
+
+
+class PIFuReconstructor(_CarvingReconstructor):
+    """PIFu: all views so far encoded and average-pooled inside the MLP; coarse-to-fine
+    extraction of its occupancy."""
+
+    def __init__(self, model, device, resolution=128):
+        self.model, self.device = model, device
+        super().__init__(resolution)
+
+    def occupancy(self):
+        from .nets.common import as_cameras, autocast_context
+
+        img = torch.from_numpy(np.stack(self.sketches)).float()[None, :, None].to(self.device)
+        cams = [as_cameras([v], self.device) for v in self.views]
+        with torch.inference_mode(), autocast_context(self.device):
+            state = self.model.encode(img, cams)
+
+        def occ(p):
+            with torch.inference_mode(), autocast_context(self.device):
+                t = torch.from_numpy(p).to(self.device)[None]
+                return torch.sigmoid(self.model.decode(state, t))[0].float().cpu().numpy()
+
+        return occ
+
+
+class VisualHullReconstructor(_CarvingReconstructor):
+    """Non-learned: the intersection of the sketches' filled outlines, extracted at 128^3."""
+
+    def occupancy(self):
+        from .nets.baselines import visual_hull_points
+
+        return lambda p: visual_hull_points(self.sketches, self.views, p).astype(np.float32)
 
 
 def make_reconstructor(variant: str, category: str, weights: str | None, device, resolution=128) -> Reconstructor:
