@@ -12,21 +12,47 @@ it, Generate (local edit); the mouse wheel scales the shape globally.
 Strokes are never lost silently: a canvas with strokes the shape has not seen yet is kept as a
 *draft* of its view when the user rotates away, and comes back when the user returns to that view
 (View > Kept drafts lists them). Clear, load and every stroke are undoable (Ctrl+Z).
+
+Sessions (``model.recording``): every shape step is recorded, in the worker, by a ``Recorder``
+(its inputs: sketch, mask, view, scale, strokes; its result: the mesh). File > Save session
+writes the recording and the canvas (histories and drafts) as a session folder or ``.zip``; File >
+Open session validates the file, replays its steps headlessly in the worker into a *fresh*
+session (so a failure changes nothing), then swaps it in and restores the canvas. After every
+shape step the app autosaves (``AutosaveStore``: ``$GA_SKETCHING_AUTOSAVE_DIR`` or the user's
+AppData folder); a lock file with the PID marks a running instance, and the next launch offers to
+restore the autosave of an instance that died. Study mode (``app.study``): Study menu or
+``--study DIR``.
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+import sys
+import time
+import types
+import uuid
 from pathlib import Path
 
 import numpy as np
 from PySide6 import QtCore, QtGui, QtWidgets
 
 from model.cameras import UI_ELEVATION_RANGE, View, project
+from model.recording import (
+    AutosaveStore,
+    Recorder,
+    SessionFileError,
+    describe_weights,
+    engine_settings,
+    load_session,
+    replay_steps,
+    resume_start,
+    weights_identity,
+)
 
 from .canvas import SketchCanvas
 from .engine import Engine, Reply, ShapeState, shape_state
+from .session_io import autosave_root, canvas_restore, canvas_snapshot, sketch_strokes
 from .sessions import SessionFactory, SessionOptions, make_factory
 from .shadows import ShadowLibrary
 from .sketch import Drafts, Sketch, SketchHistory, Stroke, Tool, load_sketch_image, view_key
@@ -43,6 +69,21 @@ DRAG_DEG_PER_PX = (0.5, 0.3)
 """Right-drag: degrees of azimuth and elevation per logical pixel."""
 EXPORT_FILTER = "Wavefront OBJ (*.obj);;Stanford PLY (*.ply);;STL (*.stl);;glTF binary (*.glb)"
 IMAGE_FILTER = "Sketch images (*.png *.jpg *.jpeg *.bmp);;All files (*)"
+SESSION_OPEN_FILTER = "GA-Sketching sessions (session.json *.zip);;All files (*)"
+SESSION_SAVE_FILTER = "Session folder (*);;Session archive (*.zip)"
+
+
+class _WorkerRecording:
+    """What only engine jobs touch (the worker thread): the recorder of the current session."""
+
+    def __init__(self):
+        self.recorder: Recorder | None = None
+
+    def on_load(self, session, category: str, ident: dict, fresh: bool = False) -> None:
+        if self.recorder is None or fresh:
+            self.recorder = Recorder(category, ident, engine_settings(session))
+        else:
+            self.recorder.switch_category(category, ident, engine_settings(session))
 
 
 def _article(word: str) -> str:
@@ -55,18 +96,29 @@ class MainWindow(QtWidgets.QMainWindow):
     ``session_factory(category) -> Session`` makes the engine session (default: from
     ``options``, see ``app.sessions``); ``sync=True`` runs engine calls on the calling thread
     (tests); ``dialogs=False`` reports errors in the status bar and on the canvas only, without
-    message boxes; ``shadows_root`` overrides ``assets/shadows``."""
+    message boxes; ``shadows_root`` overrides ``assets/shadows``.
+
+    ``autosave_dir``: where autosaves go (None: ``$GA_SKETCHING_AUTOSAVE_DIR`` or the AppData
+    folder; False: no autosave). ``weights_identity(category) -> dict`` names the weights a
+    custom ``session_factory`` uses (default: from ``options``; ``{"kind": "demo"}`` for a custom
+    factory). ``study_dir`` / ``tasks``: the study folder and task list of study mode."""
 
     def __init__(self, category: str = "chair", session_factory: SessionFactory | None = None,
                  options: SessionOptions | None = None, sync: bool | None = None,
-                 shadows_root: str | Path | None = None, dialogs: bool = True):
+                 shadows_root: str | Path | None = None, dialogs: bool = True,
+                 autosave_dir: str | Path | bool | None = None, weights_identity=None,
+                 study_dir: str | Path | None = None, tasks=None):
         super().__init__()
         if category not in CATEGORIES:
             raise ValueError(f"category must be one of {CATEGORIES}, got {category!r}")
         self.setWindowTitle("GA-Sketching")
         self.resize(1280, 760)
         self.category = category
-        self.factory = session_factory or make_factory(options or SessionOptions())
+        self.options = options or SessionOptions()
+        self.factory = session_factory or make_factory(self.options)
+        self._identity_fn = weights_identity or (
+            (lambda cat: {"kind": "demo", "file": None, "sha256": None}) if session_factory is not None
+            else self._options_identity)
         self.dialogs = dialogs
         self.shadows = ShadowLibrary(shadows_root) if shadows_root else ShadowLibrary()
         self.engine = Engine(self, sync=sync)
@@ -89,8 +141,26 @@ class MainWindow(QtWidgets.QMainWindow):
         self._error_box: QtWidgets.QMessageBox | None = None
         self._wheel_timer = QtCore.QTimer(self, singleShot=True, interval=WHEEL_DEBOUNCE_MS)
         self._wheel_timer.timeout.connect(self._send_scale)
+        self._wrec = _WorkerRecording()  # engine jobs only
+        self._calls: dict[str, object] = {}
+        self._fresh_callback = None
+        self._pending_open = None
+        self._restore_offered = False
+        self.autosave: AutosaveStore | None = None
+        if autosave_dir is not False:
+            try:
+                self.autosave = AutosaveStore(Path(autosave_dir) if autosave_dir else autosave_root())
+                self.autosave.acquire()
+                self.autosave.prune()
+            except OSError as e:
+                log.warning("autosave is off: cannot write to %s: %s",
+                            getattr(self.autosave, "root", autosave_dir), e)
+                self.autosave = None
+
+        from .study import StudyController
 
         self._build_ui()
+        self.study = StudyController(self, root=study_dir, tasks=tasks)
         self._apply_view(initial=True)
         self._refresh_all()
         self._load_session(category)
@@ -204,6 +274,27 @@ class MainWindow(QtWidgets.QMainWindow):
         self.act_scale_down = self._action("Scale down", "-", "Scale the shape down (like the wheel)",
                                            lambda: self._on_wheel(-1))
         self.act_shortcuts = self._action("Keyboard shortcuts", "Ctrl+/", "List every shortcut", self.show_shortcuts)
+        self.act_save_session = self._action("Save session\u2026", "Ctrl+Shift+S",
+                                             "Save the whole session (every step, the sketches and the canvas) "
+                                             "as a session folder or .zip, to open and continue later",
+                                             self.save_session_dialog)
+        self.act_open_session = self._action("Open session\u2026", "Ctrl+Shift+O",
+                                             "Open a saved session: its steps are replayed and you continue "
+                                             "where it ended", self.open_session_dialog)
+        self.act_recover = self._action("Recover autosave\u2026", None,
+                                        "Open the most recent autosave of an earlier run of the app",
+                                        self.recover_autosave)
+        self.act_autosave = self._action("Autosave", None, "Save the session automatically after every shape "
+                                         "step (for recovery after a crash)", checkable=True,
+                                         checked=self.autosave is not None)
+        self.act_autosave.setEnabled(self.autosave is not None)
+        self.act_study_start = self._action("Start study\u2026", None,
+                                            "Run a user-study session: participant ID, timed tasks, questionnaires",
+                                            lambda: self.study.start_dialog())
+        self.act_study_done = self._action("Task done", "Ctrl+Shift+D", "Finish the current study task",
+                                           lambda: self.study.done())
+        self.act_study_abort = self._action("Abort study", None, "Stop the study session (finished tasks stay saved)",
+                                            lambda: self.study.abort())
         self.act_quit = self._action("Quit", "Ctrl+Q", "Quit", self.close)
 
         # -- toolbar (short labels; the menus carry the full names) ---------------------------
@@ -248,7 +339,8 @@ class MainWindow(QtWidgets.QMainWindow):
         # -- menus --------------------------------------------------------------------------
         mb = self.menuBar()
         m = mb.addMenu("&File")
-        for a in (self.act_new, self.act_load, self.act_export, None, self.act_quit):
+        for a in (self.act_new, self.act_open_session, self.act_save_session, None, self.act_load, self.act_export,
+                  None, self.act_autosave, self.act_recover, None, self.act_quit):
             m.addSeparator() if a is None else m.addAction(a)
         m = mb.addMenu("&Edit")
         for a in (self.act_undo, self.act_redo, None, self.act_undo_shape, self.act_redo_shape, None,
@@ -267,6 +359,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self.drafts_menu = m.addMenu("Kept drafts")
         self.drafts_menu.setToolTipsVisible(True)
         self.drafts_menu.aboutToShow.connect(self._fill_drafts_menu)
+        m = mb.addMenu("&Study")
+        for a in (self.act_study_start, self.act_study_done, self.act_study_abort):
+            m.addAction(a)
         m = mb.addMenu("&Help")
         m.addAction(self.act_shortcuts)
 
@@ -359,16 +454,41 @@ class MainWindow(QtWidgets.QMainWindow):
     def _load_session(self, category: str) -> None:
         self.engine_state = "loading"
         self.engine_error = ""
-        factory = self.factory
+        factory, wrec, ident = self.factory, self._wrec, self._identity_fn
 
         def load(holder, cat=category):
             holder.session = None
             holder.session = factory(cat)
             holder.category = cat
+            wrec.on_load(holder.session, cat, ident(cat))
             return cat
 
         self.engine.submit("load", load, channel="load")
         self._refresh_all()
+
+    def _options_identity(self, category: str) -> dict:
+        """Identity of the weights ``options`` give ``category`` (runs in the worker: hashing)."""
+        o = self.options
+        if o.random_weights:
+            return weights_identity(kind="random")
+        if o.weights:
+            return weights_identity(o.weights)
+        from model.weights import weights_path
+
+        p = weights_path(category)
+        return weights_identity(p) if p.exists() else weights_identity(kind="unknown")
+
+    def _call(self, fn, callback, kind: str = "call") -> int:
+        """Run ``fn(holder)`` in the worker; ``callback(value, error)`` on the GUI thread, also when
+        the reply has gone stale (the work was done)."""
+        token = uuid.uuid4().hex
+        self._calls[token] = callback
+        return self.engine.submit(kind, fn, channel=f"call:{token}")
+
+    def _reply_call(self, r: Reply) -> None:
+        cb = self._calls.pop(r.channel.split(":", 1)[1], None)
+        if cb is not None:
+            cb(r.value, r.error)
 
     def _on_reply(self, r: Reply) -> None:
         handler = getattr(self, f"_reply_{r.kind}", None)
@@ -381,6 +501,8 @@ class MainWindow(QtWidgets.QMainWindow):
     def _on_dropped(self, r: Reply) -> None:
         if r.kind == "reference":
             self._pump_reference()
+        elif r.channel.startswith("call:"):
+            self._reply_call(r)
         self._refresh_all()
 
     def _on_busy(self, busy: bool) -> None:
@@ -404,6 +526,10 @@ class MainWindow(QtWidgets.QMainWindow):
         else:
             self.engine_state = "ready"
             self.notify(f"Ready: draw {_article(self.category)} and press Generate (G).", toast=False)
+            self._autosave()
+            if not self._restore_offered:
+                self._restore_offered = True
+                QtCore.QTimer.singleShot(0, self, self._offer_restore)
 
     # ================================================================= canvas editing =======
 
@@ -617,10 +743,16 @@ class MainWindow(QtWidgets.QMainWindow):
                 self.notify("The mask is ignored: there is no shape to edit yet.", toast=False)
         sketch = np.array(state.raster(), np.float32)
         view, hist = self.view, self.history
+        strokes, base, wrec = sketch_strokes(state), state.base, self._wrec
 
         def job(holder):
             s = holder.session
-            return shape_state(s, s.generate(sketch, view, mask))
+            rec = wrec.recorder
+            if rec is not None:
+                step = rec.generate(s, sketch, view, mask, strokes, base)
+            else:
+                step = s.generate(sketch, view, mask)
+            return shape_state(s, step)
 
         self._pending_generate = (hist, state, mask is not None)
         self.statusBar().showMessage("Editing\u2026" if mask is not None else "Generating\u2026")
@@ -652,6 +784,7 @@ class MainWindow(QtWidgets.QMainWindow):
             self.act_shadow.setChecked(False)
         if hist is not self.history and not self.history.dirty and self.has_shape:
             self._request_reference()
+        self._autosave()
 
     def _set_shape(self, st: ShapeState) -> None:
         prev = self.shape
@@ -678,9 +811,12 @@ class MainWindow(QtWidgets.QMainWindow):
             self.notify(f"Nothing to {which} in the shape history.")
             return
 
+        wrec = self._wrec
+
         def job(holder):
             s = holder.session
-            return shape_state(s, getattr(s, which)())
+            rec = wrec.recorder
+            return shape_state(s, getattr(rec, which)(s) if rec is not None else getattr(s, which)())
 
         self.engine.submit(which, job, channel="shape")
 
@@ -692,6 +828,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.notify(f"Shape {r.kind} done: {r.value.n_views} view{'s' if r.value.n_views != 1 else ''}.", toast=False)
         if self.has_shape and not self.history.dirty:
             self._request_reference()
+        self._autosave()
 
     _reply_redo = _reply_undo
 
@@ -732,10 +869,15 @@ class MainWindow(QtWidgets.QMainWindow):
         zoomed = np.array(state.zoomed_raster(factor), np.float32)
         sketch, view = (zoomed, self.view) if zoomed.any() else (None, None)
         key, ref_view = self.key, self.view
+        strokes = sketch_strokes(state) if sketch is not None else None
+        wrec = self._wrec
 
         def job(holder):
             s = holder.session
-            st = shape_state(s, s.set_scale(total, sketch=sketch, view=view))
+            rec = wrec.recorder
+            step = (rec.set_scale(s, total, sketch, view, strokes) if rec is not None
+                    else s.set_scale(total, sketch=sketch, view=view))
+            st = shape_state(s, step)
             ref = s.reference_sketch(ref_view) if st.n_views > 0 else None
             return st, ref, key, factor
 
@@ -765,6 +907,7 @@ class MainWindow(QtWidgets.QMainWindow):
         if self._wheel_total is not None:
             self.canvas.preview_zoom = self._wheel_total / max(st.scale, 1e-6)
         self.notify(f"Scale {st.scale:.2f}.", toast=False)
+        self._autosave()
 
     # -- export --------------------------------------------------------------------------------
 
@@ -792,6 +935,277 @@ class MainWindow(QtWidgets.QMainWindow):
             self.report_error(f"Could not export: {r.error}")
         else:
             self.notify(f"Saved {r.value}.", toast=False)
+
+    # -- session files, autosave, crash recovery ------------------------------------------------
+
+    def _canvas_snapshot(self) -> tuple[dict, dict]:
+        return canvas_snapshot(self.key, self.history, self.drafts)
+
+    def save_session_dialog(self) -> None:
+        if not self.ready:
+            self.notify(self._unavailable_text())
+            return
+        path, filt = QtWidgets.QFileDialog.getSaveFileName(self, "Save the session", f"{self.category}-session",
+                                                           SESSION_SAVE_FILTER)
+        if path:
+            if "zip" in filt and not path.lower().endswith(".zip"):
+                path += ".zip"
+            self.save_session_to(path)
+
+    def save_session_to(self, path: str | Path) -> bool:
+        """Save the recording and the canvas to ``path`` (a folder; ``.zip``: one archive), in the
+        worker, after the steps already asked for."""
+        if not self.ready:
+            self.notify(self._unavailable_text())
+            return False
+        canvas, images = self._canvas_snapshot()
+        p, wrec = Path(path), self._wrec
+
+        def job(holder):
+            if wrec.recorder is None:
+                raise ValueError("there is no session to save yet")
+            return wrec.recorder.save(p, canvas, images), len(wrec.recorder)
+
+        self.engine.submit("save", job, channel="save")
+        return True
+
+    def _reply_save(self, r: Reply) -> None:
+        if r.error:
+            self.report_error(f"Could not save the session: {r.error}")
+        else:
+            path, n = r.value
+            self.notify(f"Saved the session ({n} step{'s' if n != 1 else ''}) to {path}.", toast=False)
+
+    def _autosave(self) -> None:
+        """Autosave the recording and the canvas (in the worker; see ``AutosaveStore.save``)."""
+        if self.autosave is None or not self.act_autosave.isChecked():
+            return
+        canvas, images = self._canvas_snapshot()
+        store, wrec = self.autosave, self._wrec
+
+        def job(holder):
+            rec = wrec.recorder
+            if rec is None or not len(rec):
+                return None
+            return store.save(rec, canvas, images)
+
+        self.engine.submit("autosave", job, channel="autosave")
+
+    def _reply_autosave(self, r: Reply) -> None:
+        if r.error:
+            self.last_error = f"Autosave failed: {r.error}"
+            self.notify(self.last_error, toast=False)
+
+    def open_session_dialog(self) -> None:
+        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Open a session", "", SESSION_OPEN_FILTER)
+        if path:
+            self.open_session(path)
+
+    def open_session(self, path: str | Path, confirm: bool = True, restored_slot: Path | None = None) -> bool:
+        """Open a session file and continue it: validate it here (a corrupt file, a missing image
+        or a newer format is a clear error and changes nothing), then replay its steps in the
+        worker into a fresh session from the factory; only when that worked are the session, the
+        recording and the canvas replaced. Returns whether the replay was started."""
+        if not self.ready:
+            self.notify(self._unavailable_text())
+            return False
+        if self.study.active:
+            self.notify("Sessions cannot be opened during a study.")
+            return False
+        if self.engine.busy_on("shape") or self._pending_open is not None:
+            self.notify("Still working on the last step\u2026")
+            return False
+        try:
+            sf = load_session(path)
+            canvas = canvas_restore(sf.canvas, sf.image) if sf.canvas else None
+        except (SessionFileError, ValueError) as e:
+            self.report_error(f"Could not open the session: {e}")
+            if restored_slot is not None and self.autosave is not None:
+                self.autosave.forget(restored_slot)
+            return False
+        if confirm and self.unsaved_work and not self.ask(
+                f"Open {Path(path).name}? The current shape and the sketches that are not saved will be lost."):
+            return False
+        factory, wrec, ident = self.factory, self._wrec, self._identity_fn
+        start = resume_start(sf.doc)
+
+        def job(holder):
+            t0 = time.perf_counter()
+            session, last = replay_steps(sf, factory, start)  # fresh sessions: the old one is untouched
+            notes = []
+            for cat, rec_id in sf.doc["weights"].items():
+                if any(s.get("category") == cat for s in sf.steps[start:]) or cat == session.category:
+                    cur = ident(cat)
+                    if (cur.get("kind"), cur.get("sha256")) != (rec_id.get("kind"), rec_id.get("sha256")):
+                        notes.append(f"recorded with {describe_weights(rec_id)}, now {describe_weights(cur)}: "
+                                     "the shapes may differ")
+            eng, now = sf.doc.get("engine") or {}, engine_settings(session)
+            diff = [k for k in ("resolution", "margin", "final_margin") if k in eng and eng[k] != now[k]]
+            if diff:
+                notes.append("recorded with other engine settings (" + ", ".join(
+                    f"{k} {eng[k]} vs {now[k]}" for k in diff) + "): the meshes may differ slightly")
+            holder.session, holder.category = session, session.category
+            wrec.recorder = sf.recorder()
+            step = last if last is not None else types.SimpleNamespace(kind="open", seconds=time.perf_counter() - t0)
+            return shape_state(session, step), session.category, notes, len(sf.steps) - start
+
+        self._pending_open = (Path(path), canvas, restored_slot)
+        self.statusBar().showMessage(f"Opening {Path(path).name}: replaying {len(sf.steps) - start} steps\u2026")
+        self.engine.submit("open", job, channel="shape")
+        return True
+
+    def _reply_open(self, r: Reply) -> None:
+        path, canvas, slot = self._pending_open or (None, None, None)
+        self._pending_open = None
+        if r.error:
+            self.report_error(f"Could not open the session: {r.error}")
+            if slot is not None and self.autosave is not None:
+                self.autosave.forget(slot)
+            return
+        st, cat, notes, n = r.value
+        self.engine.invalidate()  # replies about the old state (e.g. a reference) are stale now
+        self._reset_local()
+        if cat != self.category:
+            self.category = cat
+            self.category_box.blockSignals(True)
+            self.category_box.setCurrentText(cat)
+            self.category_box.blockSignals(False)
+        if canvas is not None:
+            self.key, self.history, self.drafts = canvas
+            self.view = View(float(self.key[0]), float(self.key[1]))
+        self._apply_view()
+        self._set_shape(st)
+        if self.has_shape:
+            self.act_shadow.setChecked(False)
+            self._rotated_since_first = True
+            if self.history.current.base is None and not self.history.dirty:
+                self._request_reference()
+        what = "Restored the autosaved session" if slot is not None else f"Opened {path.name}"
+        self.notify(f"{what}: {n} step{'s' if n != 1 else ''} replayed; continue where it ended."
+                    + ("" if not notes else " Note: " + "; ".join(notes)), toast=True)
+        if slot is not None and self.autosave is not None:
+            self.autosave.discard(slot)
+        self._autosave()
+
+    def _offer_restore(self) -> None:
+        """After the first engine load: offer the autosave of an instance that died."""
+        if self.autosave is None or not self.ready:
+            return
+        try:
+            crashed = self.autosave.crashed()
+        except OSError as e:
+            log.warning("cannot look for autosaves: %s", e)
+            return
+        if not crashed:
+            return
+        c = crashed[0]
+        for other in crashed[1:]:
+            self.autosave.forget(other.slot)
+        text = (f"GA-Sketching did not close properly last time (process {c.pid}). Restore the autosaved "
+                f"session ({c.steps} step{'s' if c.steps != 1 else ''}, last saved {c.modified})?")
+        self.ask_restore(text, lambda yes, c=c: self._restore_answer(c, yes))
+
+    def ask_restore(self, text: str, answer) -> None:
+        """Offer to restore an autosave without blocking; ``answer(bool)`` gets the choice (tests
+        replace this). Without dialogs the offer stays in the status bar (File > Recover)."""
+        if not self.dialogs:
+            self.notify(text + " Use File > Recover autosave.", toast=False)
+            return
+        B = QtWidgets.QMessageBox.StandardButton
+        box = QtWidgets.QMessageBox(QtWidgets.QMessageBox.Icon.Question, "Restore the last session?", text,
+                                    B.Yes | B.No, self)
+        box.setDefaultButton(B.Yes)
+        box.buttonClicked.connect(lambda b: answer(box.standardButton(b) == B.Yes))
+        box.open()
+        self._restore_box = box
+
+    def _restore_answer(self, c, yes: bool) -> None:
+        if yes:
+            self.open_session(c.session, confirm=False, restored_slot=c.slot)
+        elif self.autosave is not None:
+            self.autosave.forget(c.slot)
+            self.notify("The autosave is kept: File > Recover autosave opens it later.", toast=False)
+
+    def recover_autosave(self) -> bool:
+        if self.autosave is None:
+            self.notify("Autosave is off.")
+            return False
+        try:
+            p = self.autosave.previous()
+        except OSError as e:
+            self.report_error(f"Cannot read the autosave folder: {e}")
+            return False
+        if p is None:
+            self.notify(f"There is no earlier autosave (in {self.autosave.root}).")
+            return False
+        return self.open_session(p)
+
+    # -- study support ---------------------------------------------------------------------------
+
+    def start_fresh(self, category: str, on_ready=None) -> None:
+        """A fresh, empty session of ``category`` with a new recording (a study task); no
+        confirmation. ``on_ready(ok)`` when the engine has it."""
+        self.engine.invalidate()
+        self.act_lock.setChecked(False)
+        self.view = START_VIEW  # every task starts alike
+        self.key = view_key(*self.view.as_tuple())
+        if category != self.category:
+            self.category = category
+            self.category_box.blockSignals(True)
+            self.category_box.setCurrentText(category)
+            self.category_box.blockSignals(False)
+        self._reset_local()
+        self.engine_state = "loading"
+        self._fresh_callback = on_ready
+        factory, wrec, ident = self.factory, self._wrec, self._identity_fn
+
+        def job(holder, cat=category):
+            if holder.session is None or holder.category != cat:
+                holder.session = None
+                holder.session = factory(cat)
+                holder.category = cat
+            else:
+                holder.session.reset()
+            wrec.on_load(holder.session, cat, ident(cat), fresh=True)
+            return cat
+
+        self.engine.submit("fresh", job, channel="load")
+        self._refresh_all()
+
+    def _reply_fresh(self, r: Reply) -> None:
+        cb, self._fresh_callback = self._fresh_callback, None
+        if r.error:
+            self.engine_state = "unavailable"
+            self.engine_error = r.error
+            self.report_error(f"Generation is unavailable: {r.error}")
+        else:
+            self.engine_state = "ready"
+            self.notify(f"Ready: draw {_article(self.category)} and press Generate (G).", toast=False)
+        if cb is not None:
+            cb(not r.error)
+
+    def save_study_task(self, folder: Path, mesh_path: Path, callback) -> None:
+        """In the worker, after the steps asked for: save the recording to ``folder``, the current
+        mesh to ``mesh_path`` (when there is a shape) and return the task's metrics;
+        ``callback(result, error)`` on the GUI thread (result: views, edits, steps, mesh)."""
+        from model.study import task_metrics
+
+        canvas, images = self._canvas_snapshot()
+        wrec = self._wrec
+
+        def job(holder):
+            rec = wrec.recorder
+            if rec is None:
+                raise ValueError("there is no recording")
+            folder.parent.mkdir(parents=True, exist_ok=True)
+            rec.save(folder, canvas, images)
+            s = holder.session
+            has_mesh = s.mesh is not None and len(s.mesh.faces) > 0
+            if has_mesh:
+                s.export(mesh_path)
+            return dict(task_metrics(rec.steps), mesh=has_mesh)
+
+        self._call(job, callback)
 
     # -- sessions and categories ---------------------------------------------------------------
 
@@ -826,7 +1240,16 @@ class MainWindow(QtWidgets.QMainWindow):
         self.engine.invalidate()
         self._reset_local()
         if self.engine_state == "ready":
-            self.engine.submit("reset", lambda h: h.session.reset(), channel="shape")
+            wrec = self._wrec
+
+            def job(holder):
+                rec = wrec.recorder
+                if rec is not None and len(rec):
+                    rec.reset(holder.session)
+                else:
+                    holder.session.reset()
+
+            self.engine.submit("reset", job, channel="shape")
         else:
             self._load_session(self.category)
         self.notify("New session.", toast=False)
@@ -836,6 +1259,8 @@ class MainWindow(QtWidgets.QMainWindow):
     def _reply_reset(self, r: Reply) -> None:
         if r.error:
             self.report_error(f"Could not reset the session: {r.error}")
+        else:
+            self._autosave()
 
     def _on_category_box(self, cat: str) -> None:
         if cat == self.category:
@@ -851,6 +1276,9 @@ class MainWindow(QtWidgets.QMainWindow):
             raise ValueError(f"unknown category {cat!r}")
         if cat == self.category:
             return True
+        if self.study.locks_category:
+            self.notify(f"The category is fixed during a study task ({self.category}).")
+            return False
         if confirm and self.unsaved_work and not self.ask(f"Switch to {cat}s? This starts a fresh session; "
                                                           "the current shape and sketches will be lost."):
             return False
@@ -973,6 +1401,15 @@ class MainWindow(QtWidgets.QMainWindow):
         self.act_redo_shape.setEnabled(self.ready and st is not None and st.can_redo and not shape_busy)
         self.act_export.setEnabled(self.ready and self.has_shape)
         self.act_reference.setEnabled(self.ready and self.has_shape)
+        study = getattr(self, "study", None)
+        in_study = study is not None and study.active
+        self.act_save_session.setEnabled(self.ready)
+        self.act_open_session.setEnabled(self.ready and not in_study and not shape_busy)
+        self.act_recover.setEnabled(self.ready and self.autosave is not None and not in_study)
+        self.act_study_start.setEnabled(self.ready and not in_study)
+        self.act_study_done.setEnabled(study is not None and study.state == "task")
+        self.act_study_abort.setEnabled(in_study)
+        self.category_box.setEnabled(not (study is not None and study.locks_category))
 
     def _refresh_status(self) -> None:
         if self.engine_state == "unavailable":
@@ -1007,6 +1444,12 @@ class MainWindow(QtWidgets.QMainWindow):
     def closeEvent(self, e: QtGui.QCloseEvent) -> None:
         self.engine.invalidate()
         self.engine.shutdown()
+        if self.autosave is not None:
+            try:
+                self.autosave.release()  # a clean exit: no crash marker
+            except OSError as err:
+                log.warning("could not remove the autosave lock: %s", err)
+            self.autosave = None
         self.viewer.close_viewer()
         super().closeEvent(e)
 
@@ -1024,9 +1467,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, default=-1, help="torch threads (default: all cores but one, "
                    "which stays free for the window)")
     p.add_argument("--sync", action="store_true", help="run the engine on the GUI thread (debugging)")
+    p.add_argument("--study", metavar="DIR", help="study mode: ask for a participant ID and run the tasks; the "
+                   "results go to DIR/<participant>/ (docs/user_study.md)")
+    p.add_argument("--tasks", metavar="FILE", help="study task list (JSON; default: a chair, then an airplane)")
+    p.add_argument("--open", metavar="SESSION", help="open a saved session (folder or .zip) at start")
+    p.add_argument("--no-autosave", action="store_true", help="do not autosave (default: after every shape "
+                   "step, to $GA_SKETCHING_AUTOSAVE_DIR or the user's data folder)")
     p.add_argument("--quit-after", type=float, default=0, help="close after N seconds (smoke tests)")
     p.add_argument("-v", "--verbose", action="store_true", help="log more")
     return p
+
+
+def _open_when_ready(w: MainWindow, path: str) -> None:
+    """Open ``path`` once the engine has loaded (polls; gives up when loading failed)."""
+
+    def attempt():
+        if w.ready:
+            w.open_session(path, confirm=False)
+        elif w.engine_state == "loading":
+            QtCore.QTimer.singleShot(100, attempt)
+
+    QtCore.QTimer.singleShot(0, attempt)
 
 
 def run(argv: list[str]) -> int:
@@ -1037,8 +1498,22 @@ def run(argv: list[str]) -> int:
     app.setApplicationName("GA-Sketching")
     opts = SessionOptions(weights=args.weights, random_weights=args.random_weights, device=args.device,
                           resolution=args.resolution, threads=None if args.threads == 0 else args.threads)
-    w = MainWindow(args.category, options=opts, sync=True if args.sync else None)
+    tasks = None
+    if args.tasks:
+        from model.study import StudyError, load_tasks
+
+        try:
+            tasks = load_tasks(args.tasks)
+        except StudyError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+    w = MainWindow(args.category, options=opts, sync=True if args.sync else None,
+                   autosave_dir=False if args.no_autosave else None, study_dir=args.study, tasks=tasks)
     w.show()
+    if args.study:
+        QtCore.QTimer.singleShot(0, w.study.start_dialog)
+    if args.open:
+        _open_when_ready(w, args.open)
     if args.quit_after:
         QtCore.QTimer.singleShot(int(args.quit_after * 1000), w.close)
     return app.exec()

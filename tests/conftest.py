@@ -20,3 +20,18 @@ def tiny_data(tmp_path_factory):
     return root
 
 
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _autosave_in_temp(tmp_path_factory):
+    """Keep the app's autosave out of the user's data folder during tests."""
+    import os
+
+    d = tmp_path_factory.mktemp("autosave")
+    old = os.environ.get("GA_SKETCHING_AUTOSAVE_DIR")
+    os.environ["GA_SKETCHING_AUTOSAVE_DIR"] = str(d)
+    yield d
+    if old is None:
+        os.environ.pop("GA_SKETCHING_AUTOSAVE_DIR", None)
+    else:
+        os.environ["GA_SKETCHING_AUTOSAVE_DIR"] = old

@@ -1,0 +1,142 @@
+"""The canvas part of a session file, and where the app autosaves.
+
+``canvas_snapshot(key, history, drafts)`` turns the canvas state -- the current view's
+``SketchHistory`` and every kept draft -- into a JSON-able document plus the raster bases it uses
+(``{"canvas/<hash>.png": (256, 256) array}``, written as PNGs by ``model.recording``), and
+``canvas_restore`` turns them back into the same objects. Strokes are stored once each, in a
+table, and every state of a history refers to them by index, so the undo stacks come back exact::
+
+    {"format": 1, "view": [30, 15],
+     "strokes": [{"tool": "pen", "width": 0.0117, "points": [[0.31, 0.42], ...]}, ...],
+     "bases": ["canvas/5be1c0d2a9f3e817.png", ...],
+     "current": {"states": [{"ink": [0, 1], "mask": [], "base": null, "base_kind": ""}, ...],
+                 "index": 2, "clean": 1, "limit": 200},
+     "drafts": [{"view": [120, 15], "history": {...}}]}
+
+``sketch_strokes`` is the per-step record of the strokes a sketch was drawn with. The autosave
+folder is ``$GA_SKETCHING_AUTOSAVE_DIR`` when set, else ``autosave`` under Qt's
+``AppDataLocation`` (e.g. ``~/.local/share/GA-Sketching/autosave`` on Linux).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .sketch import Drafts, Sketch, SketchHistory, Stroke, Tool
+
+AUTOSAVE_ENV = "GA_SKETCHING_AUTOSAVE_DIR"
+CANVAS_FORMAT = 1
+
+
+def autosave_root() -> Path:
+    env = os.environ.get(AUTOSAVE_ENV, "").strip()
+    if env:
+        return Path(env).expanduser()
+    from PySide6 import QtCore
+
+    base = QtCore.QStandardPaths.writableLocation(QtCore.QStandardPaths.StandardLocation.AppDataLocation)
+    return Path(base or Path.home() / ".ga-sketching") / "autosave"
+
+
+def stroke_json(s: Stroke) -> dict:
+    return {"tool": s.tool.value, "width": float(s.width), "points": [[float(x), float(y)] for x, y in s.points]}
+
+
+def stroke_from_json(d) -> Stroke:
+    try:
+        return Stroke(Tool(d["tool"]), tuple((float(x), float(y)) for x, y in d["points"]), float(d["width"]))
+    except (KeyError, TypeError, ValueError) as e:
+        raise ValueError(f"a stroke of the canvas is corrupt ({e})") from e
+
+
+def sketch_strokes(sk: Sketch) -> dict:
+    """The vector strokes of one sketch state (the per-step record)."""
+    return {"ink": [stroke_json(s) for s in sk.ink], "mask": [stroke_json(s) for s in sk.mask],
+            "base_kind": sk.base_kind}
+
+
+def _all_drafts(drafts: Drafts) -> list[tuple[tuple[int, int], SketchHistory]]:
+    out = []
+    for k in drafts.keys():
+        h = drafts.take(k)
+        drafts.keep(k, h)
+        out.append((k, h))
+    return out
+
+
+def canvas_snapshot(key, history: SketchHistory, drafts: Drafts) -> tuple[dict, dict[str, np.ndarray]]:
+    """(canvas document, {file name: base image}) of the canvas state (see the module docstring)."""
+    strokes: list[dict] = []
+    stroke_ids: dict[int, int] = {}
+    bases: list[str] = []
+    base_ids: dict[int, int] = {}
+    images: dict[str, np.ndarray] = {}
+
+    def sid(s: Stroke) -> int:
+        if id(s) not in stroke_ids:
+            stroke_ids[id(s)] = len(strokes)
+            strokes.append(stroke_json(s))
+        return stroke_ids[id(s)]
+
+    def bid(b: np.ndarray | None):
+        if b is None:
+            return None
+        if id(b) not in base_ids:
+            name = f"canvas/{hashlib.sha1(np.ascontiguousarray(b).tobytes()).hexdigest()[:16]}.png"
+            if name in images:
+                base_ids[id(b)] = bases.index(name)
+            else:
+                base_ids[id(b)] = len(bases)
+                bases.append(name)
+                images[name] = np.asarray(b, np.float32)
+        return base_ids[id(b)]
+
+    def hist(h: SketchHistory) -> dict:
+        states = [{"ink": [sid(s) for s in st.ink], "mask": [sid(s) for s in st.mask], "base": bid(st.base),
+                   "base_kind": st.base_kind} for st in h.states]
+        clean = next((i for i, st in enumerate(h.states) if st is h.clean), None)
+        return {"states": states, "index": h.index, "clean": clean, "limit": h.limit}
+
+    doc = {"format": CANVAS_FORMAT, "view": [int(key[0]), int(key[1])], "current": hist(history),
+           "drafts": [{"view": [int(k[0]), int(k[1])], "history": hist(h)} for k, h in _all_drafts(drafts)]}
+    doc["strokes"] = strokes
+    doc["bases"] = bases
+    return doc, images
+
+
+def canvas_restore(doc: dict, image: Callable[[str], np.ndarray]):
+    """``(view key, history, drafts)`` from a canvas document; ``image(name)`` reads a base as a
+    (256, 256) uint8 image. Raises ``ValueError`` when the document is corrupt."""
+    try:
+        if doc.get("format") != CANVAS_FORMAT:
+            raise ValueError(f"canvas format {doc.get('format')!r}, this version reads {CANVAS_FORMAT}")
+        strokes = [stroke_from_json(s) for s in doc["strokes"]]
+        bases = [np.asarray(image(b), np.float32) / 255.0 for b in doc["bases"]]
+
+        def hist(d) -> SketchHistory:
+            states = [Sketch(base=None if st["base"] is None else bases[st["base"]],
+                             ink=tuple(strokes[i] for i in st["ink"]), mask=tuple(strokes[i] for i in st["mask"]),
+                             base_kind=str(st.get("base_kind", "")) if st["base"] is not None else "")
+                      for st in d["states"]]
+            if not states:
+                raise ValueError("a canvas history has no states")
+            index = int(d["index"])
+            if not 0 <= index < len(states):
+                raise ValueError(f"history index {index} out of range")
+            clean = d.get("clean")
+            clean_state = states[int(clean)] if clean is not None else Sketch()
+            return SketchHistory(states=states, index=index, clean=clean_state, limit=int(d.get("limit", 200)))
+
+        key = (int(doc["view"][0]) % 360, int(doc["view"][1]))
+        history = hist(doc["current"])
+        drafts = Drafts()
+        for dr in doc.get("drafts") or []:
+            drafts.keep((int(dr["view"][0]) % 360, int(dr["view"][1])), hist(dr["history"]))
+    except (KeyError, IndexError, TypeError, ValueError) as e:
+        raise ValueError(f"the canvas part of the session is corrupt ({e})") from e
+    return key, history, drafts

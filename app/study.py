@@ -1,0 +1,416 @@
+"""Study mode: participant ID, the task list with per-task timing, and the SUS / NASA-TLX
+questionnaires (paper Sec. 5.4). Scoring, records and reports are headless (``model.study``).
+
+Flow (``StudyController``):
+
+1. ``start_dialog()`` (Study > Start study..., or ``ga-sketching app --study DIR``) asks for the
+   participant ID (``ParticipantDialog``; the study folder too when none was given) -- or call
+   ``begin(participant, root)`` directly.
+2. Each task of the task list (default: a chair, then an airplane; ``--tasks FILE``) starts a fresh
+   recording in the task's category (``MainWindow.start_fresh``); with dialogs a box shows the task
+   and the clock starts when the participant presses Start, else as soon as the engine is ready.
+   The study bar shows the task and the elapsed time, and a Done button (``done()``) stops the
+   clock. The task's session file, final mesh and metrics (views, edits) are written in the worker
+   (``MainWindow.save_study_task``), and ``DIR/<participant>/study.json`` is rewritten after each
+   task, so a crash loses at most the running task (whose strokes the autosave still holds).
+3. After the last task: ``QuestionnaireDialog`` (SUS, 10 items, then NASA-TLX, 6 items, all on a
+   5-point scale) -- or ``submit_questionnaires(sus, tlx)`` -- completes ``study.json``.
+
+During a task the category is fixed and sessions cannot be opened (the recording is the task's).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+
+from PySide6 import QtCore, QtWidgets
+
+from model.recording import utc_now
+from model.study import (
+    DEFAULT_TASKS,
+    STUDY_JSON,
+    SUS_ANCHORS,
+    SUS_ITEMS,
+    TLX_ITEMS,
+    StudyError,
+    Task,
+    check_participant_id,
+    new_record,
+    set_questionnaires,
+    task_folder_name,
+    write_record,
+)
+
+log = logging.getLogger(__name__)
+
+
+def _clock(seconds: float) -> str:
+    s = int(max(0, seconds))
+    return f"{s // 60}:{s % 60:02d}"
+
+
+class ParticipantDialog(QtWidgets.QDialog):
+    """Participant ID (and study folder) before a study starts."""
+
+    def __init__(self, parent, root: Path | None, tasks):
+        super().__init__(parent)
+        self.setWindowTitle("Start a study session")
+        self.root = Path(root) if root else None
+        lay = QtWidgets.QFormLayout(self)
+        self.pid = QtWidgets.QLineEdit()
+        self.pid.setPlaceholderText("e.g. P1")
+        self.pid.setToolTip("Letters, digits, '-' and '_'; the results go to STUDY FOLDER/<ID>/")
+        lay.addRow("Participant ID", self.pid)
+        row = QtWidgets.QHBoxLayout()
+        self.folder = QtWidgets.QLabel(str(self.root) if self.root else "(choose a folder)")
+        self.folder.setWordWrap(True)
+        pick = QtWidgets.QPushButton("Choose\u2026")
+        pick.setToolTip("The study folder: one sub-folder per participant")
+        pick.clicked.connect(self._pick)
+        row.addWidget(self.folder, 1)
+        row.addWidget(pick)
+        lay.addRow("Study folder", row)
+        lay.addRow("Tasks", QtWidgets.QLabel("\n".join(
+            f"{i + 1}. {t.prompt}" + (" (practice)" if t.practice else "") for i, t in enumerate(tasks))))
+        self.error = QtWidgets.QLabel()
+        self.error.setStyleSheet("color: #a03000;")
+        self.error.setWordWrap(True)
+        lay.addRow(self.error)
+        bb = QtWidgets.QDialogButtonBox(QtWidgets.QDialogButtonBox.StandardButton.Ok
+                                        | QtWidgets.QDialogButtonBox.StandardButton.Cancel)
+        bb.button(QtWidgets.QDialogButtonBox.StandardButton.Ok).setText("Start")
+        bb.accepted.connect(self._check)
+        bb.rejected.connect(self.reject)
+        lay.addRow(bb)
+
+    def _pick(self) -> None:
+        d = QtWidgets.QFileDialog.getExistingDirectory(self, "Study folder", str(self.root or Path.home()))
+        if d:
+            self.root = Path(d)
+            self.folder.setText(d)
+
+    def _check(self) -> None:
+        try:
+            pid = check_participant_id(self.pid.text())
+        except StudyError as e:
+            self.error.setText(str(e))
+            return
+        if self.root is None:
+            self.error.setText("Choose the study folder first.")
+            return
+        if (self.root / pid / STUDY_JSON).exists():
+            self.error.setText(f"{pid} already has results in {self.root / pid}; choose another ID.")
+            return
+        self.participant = pid
+        self.accept()
+
+
+class QuestionnaireDialog(QtWidgets.QDialog):
+    """The SUS (10 items) and NASA-TLX (6 items) questionnaires, every item on a 5-point scale."""
+
+    submitted = QtCore.Signal(list, list)
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        self.setWindowTitle("Questionnaires")
+        self.resize(760, 720)
+        outer = QtWidgets.QVBoxLayout(self)
+        intro = QtWidgets.QLabel("Please rate each statement about the system you just used "
+                                 "(1 = lowest, 5 = highest). Every item needs an answer.")
+        intro.setWordWrap(True)
+        outer.addWidget(intro)
+        scroll = QtWidgets.QScrollArea()
+        scroll.setWidgetResizable(True)
+        body = QtWidgets.QWidget()
+        v = QtWidgets.QVBoxLayout(body)
+        self.sus_groups = self._section(v, "System Usability Scale (SUS)",
+                                        [(f"Q{i + 1}. {t}", *SUS_ANCHORS) for i, t in enumerate(SUS_ITEMS)])
+        self.tlx_groups = self._section(v, "NASA Task Load Index (NASA-TLX)",
+                                        [(f"Q{i + 1}. {t.title}: {t.question}", t.low, t.high)
+                                         for i, t in enumerate(TLX_ITEMS)])
+        v.addStretch(1)
+        scroll.setWidget(body)
+        outer.addWidget(scroll, 1)
+        self.missing = QtWidgets.QLabel()
+        self.missing.setStyleSheet("color: #a03000;")
+        outer.addWidget(self.missing)
+        bb = QtWidgets.QDialogButtonBox(QtWidgets.QDialogButtonBox.StandardButton.Ok)
+        self.ok = bb.button(QtWidgets.QDialogButtonBox.StandardButton.Ok)
+        self.ok.setText("Submit")
+        bb.accepted.connect(self._submit)
+        outer.addWidget(bb)
+        self._update()
+
+    def _section(self, layout, title: str, items) -> list[QtWidgets.QButtonGroup]:
+        box = QtWidgets.QGroupBox(title)
+        g = QtWidgets.QGridLayout(box)
+        groups = []
+        for r, (text, low, high) in enumerate(items):
+            lab = QtWidgets.QLabel(text)
+            lab.setWordWrap(True)
+            g.addWidget(lab, 2 * r, 0, 1, 7)
+            g.addWidget(QtWidgets.QLabel(low), 2 * r + 1, 0, QtCore.Qt.AlignmentFlag.AlignRight)
+            grp = QtWidgets.QButtonGroup(self)
+            for k in range(1, 6):
+                b = QtWidgets.QRadioButton(str(k))
+                b.setToolTip(f"{k} ({low} = 1, {high} = 5)")
+                grp.addButton(b, k)
+                g.addWidget(b, 2 * r + 1, k)
+            g.addWidget(QtWidgets.QLabel(high), 2 * r + 1, 6)
+            grp.idClicked.connect(lambda _id: self._update())
+            groups.append(grp)
+        layout.addWidget(box)
+        return groups
+
+    def answers(self) -> tuple[list, list]:
+        """(SUS answers, TLX answers); None where an item has no answer yet."""
+
+        def of(groups):
+            return [g.checkedId() if g.checkedId() > 0 else None for g in groups]
+
+        return of(self.sus_groups), of(self.tlx_groups)
+
+    def set_answers(self, sus, tlx) -> None:
+        for groups, vals in ((self.sus_groups, sus), (self.tlx_groups, tlx)):
+            for g, v in zip(groups, vals):
+                g.button(int(v)).setChecked(True)
+        self._update()
+
+    def _update(self) -> None:
+        sus, tlx = self.answers()
+        miss = [f"SUS Q{i + 1}" for i, v in enumerate(sus) if v is None] + \
+               [f"TLX Q{i + 1}" for i, v in enumerate(tlx) if v is None]
+        self.ok.setEnabled(not miss)
+        self.missing.setText(f"Still to answer: {', '.join(miss)}" if miss else "")
+
+    def _submit(self) -> None:
+        sus, tlx = self.answers()
+        if None in sus or None in tlx:
+            return
+        self.submitted.emit(sus, tlx)
+        self.accept()
+
+
+class StudyController(QtCore.QObject):
+    """Runs a study session in a ``MainWindow`` (see the module docstring)."""
+
+    stateChanged = QtCore.Signal(str)
+
+    def __init__(self, window, root=None, tasks=None):
+        super().__init__(window)
+        self.w = window
+        self.root = Path(root) if root else None
+        self.tasks: tuple[Task, ...] = tuple(tasks or DEFAULT_TASKS)
+        self.state = "idle"
+        """idle | starting | task | saving | questionnaire | done"""
+        self.record: dict | None = None
+        self.index = -1
+        self._t0 = 0.0
+        self._started = ""
+        self.dialog: QtWidgets.QDialog | None = None
+        self._timer = QtCore.QTimer(self, interval=1000)
+        self._timer.timeout.connect(self._tick)
+        self._build_bar()
+
+    # -- UI ----------------------------------------------------------------------------------
+
+    def _build_bar(self) -> None:
+        tb = QtWidgets.QToolBar("Study")
+        tb.setObjectName("study")
+        tb.setMovable(False)
+        self.label = QtWidgets.QLabel()
+        self.label.setObjectName("study-task")
+        self.label.setStyleSheet("font-weight: bold; padding: 0 8px;")
+        self.done_button = QtWidgets.QPushButton("\u2713 Done")
+        self.done_button.setToolTip("Finish this task: its shape and session are saved and the clock stops")
+        self.done_button.clicked.connect(self.done)
+        tb.addWidget(self.label)
+        tb.addWidget(self.done_button)
+        self.bar = tb
+        self.w.addToolBarBreak()
+        self.w.addToolBar(tb)
+        tb.setVisible(False)
+
+    def _tick(self) -> None:
+        if self.state == "task":
+            t = self.tasks[self.index]
+            self.label.setText(f"{self.record['participant']} \u00b7 task {self.index + 1} of {len(self.tasks)}: "
+                               f"{t.prompt}  \u23f1 {_clock(self.elapsed)}")
+
+    def _set_state(self, s: str) -> None:
+        self.state = s
+        self.bar.setVisible(s in ("starting", "task", "saving"))
+        self.done_button.setEnabled(s == "task")
+        if s == "starting":
+            self.label.setText(f"Task {self.index + 1} of {len(self.tasks)}: getting ready\u2026")
+        elif s == "saving":
+            self.label.setText("Saving the task\u2026")
+        self._tick()
+        self.stateChanged.emit(s)
+        self.w._refresh_all()
+
+    @property
+    def active(self) -> bool:
+        return self.state not in ("idle", "done")
+
+    @property
+    def locks_category(self) -> bool:
+        return self.state in ("starting", "task", "saving")
+
+    @property
+    def elapsed(self) -> float:
+        return time.monotonic() - self._t0 if self.state == "task" else 0.0
+
+    @property
+    def participant_dir(self) -> Path | None:
+        return None if self.record is None or self.root is None else self.root / self.record["participant"]
+
+    def start_dialog(self) -> None:
+        if self.active:
+            self.w.notify("A study session is already running.")
+            return
+        dlg = ParticipantDialog(self.w, self.root, self.tasks)
+        dlg.accepted.connect(lambda: self.begin(dlg.participant, dlg.root))
+        self.dialog = dlg
+        dlg.open()
+
+    # -- the protocol --------------------------------------------------------------------------
+
+    def begin(self, participant: str, root=None) -> bool:
+        """Start the study for ``participant`` (results under ``root/<participant>/``)."""
+        if self.active:
+            self.w.notify("A study session is already running.")
+            return False
+        if root is not None:
+            self.root = Path(root)
+        if self.root is None:
+            self.w.report_error("Choose a study folder first (Study > Start study\u2026).")
+            return False
+        try:
+            pid = check_participant_id(participant)
+        except StudyError as e:
+            self.w.report_error(str(e))
+            return False
+        if (self.root / pid / STUDY_JSON).exists():
+            self.w.report_error(f"{pid} already has results in {self.root / pid}; choose another ID.")
+            return False
+        if not self.w.ready:
+            self.w.report_error("The study cannot start: " + self.w._unavailable_text())
+            return False
+        self.record = new_record(pid, self.tasks)
+        try:
+            write_record(self.root, self.record)
+        except OSError as e:
+            self.record = None
+            self.w.report_error(f"Cannot write to the study folder {self.root}: {e}")
+            return False
+        self.w.notify(f"Study started for {pid}.", toast=False)
+        self._start_task(0)
+        return True
+
+    def _start_task(self, i: int) -> None:
+        self.index = i
+        self._set_state("starting")
+        self.w.start_fresh(self.tasks[i].category, on_ready=self._task_ready)
+
+    def _task_ready(self, ok: bool) -> None:
+        if not ok:
+            self._set_state("idle")
+            self.w.report_error("The study stopped: the engine could not start the task.")
+            return
+        t = self.tasks[self.index]
+        if self.w.dialogs:
+            box = QtWidgets.QMessageBox(QtWidgets.QMessageBox.Icon.Information, "Next task",
+                                        f"Task {self.index + 1} of {len(self.tasks)}"
+                                        + (" (practice)" if t.practice else "") + f":\n\n{t.prompt}\n\n"
+                                        "The clock starts when you press Start.",
+                                        QtWidgets.QMessageBox.StandardButton.Ok, self.w)
+            box.button(QtWidgets.QMessageBox.StandardButton.Ok).setText("Start")
+            box.finished.connect(lambda _r: self._go())
+            self.dialog = box
+            box.open()
+        else:
+            self._go()
+
+    def _go(self) -> None:
+        self._t0 = time.monotonic()
+        self._started = utc_now()
+        self._set_state("task")
+        self._timer.start()
+        self.w.notify(f"Task {self.index + 1}: {self.tasks[self.index].prompt}", toast=True)
+
+    def done(self) -> bool:
+        """The participant pressed Done: stop the clock, save the task, go on."""
+        if self.state != "task":
+            return False
+        seconds = self.elapsed
+        self._timer.stop()
+        t = self.tasks[self.index]
+        name = task_folder_name(self.index, t)
+        pdir = self.participant_dir
+        entry = {"index": self.index, "name": t.name, "category": t.category, "prompt": t.prompt,
+                 "practice": t.practice, "started": self._started, "finished": utc_now(),
+                 "seconds": round(seconds, 3)}
+        self._set_state("saving")
+        self.w.save_study_task(pdir / name, pdir / f"{name}.ply",
+                               lambda res, err, e=entry, n=name: self._saved(e, n, res, err))
+        return True
+
+    def _saved(self, entry: dict, name: str, res, err) -> None:
+        if err:
+            self.w.report_error(f"Could not save the task: {err}. Press Done again to retry.")
+            self._t0 = time.monotonic() - entry["seconds"]
+            self._set_state("task")
+            self._timer.start()
+            return
+        entry.update({"views": res["views"], "edits": res["edits"], "steps": res["steps"], "session": name,
+                      "mesh": f"{name}.ply" if res["mesh"] else None})
+        self.record["tasks"].append(entry)
+        try:
+            write_record(self.root, self.record)
+        except OSError as e:
+            self.w.report_error(f"Could not write {STUDY_JSON}: {e}")
+        if self.index + 1 < len(self.tasks):
+            self._start_task(self.index + 1)
+        else:
+            self._set_state("questionnaire")
+            self.w.notify("All tasks done. Please fill in the questionnaires.", toast=False)
+            if self.w.dialogs:
+                self.show_questionnaires()
+
+    def show_questionnaires(self) -> QuestionnaireDialog:
+        dlg = QuestionnaireDialog(self.w)
+        dlg.submitted.connect(self.submit_questionnaires)
+        self.dialog = dlg
+        dlg.open()
+        return dlg
+
+    def submit_questionnaires(self, sus, tlx) -> bool:
+        if self.state != "questionnaire":
+            return False
+        try:
+            set_questionnaires(self.record, sus, tlx)
+            write_record(self.root, self.record)
+        except (StudyError, OSError) as e:
+            self.w.report_error(f"Could not save the questionnaires: {e}")
+            return False
+        self._set_state("done")
+        self.w.notify(f"Thank you! The study results of {self.record['participant']} are saved in "
+                      f"{self.participant_dir} (SUS {self.record['sus']['score']:.1f}).", toast=False)
+        return True
+
+    def abort(self) -> None:
+        """Stop the study; what is saved stays (``study.json`` is marked incomplete)."""
+        if not self.active:
+            return
+        self._timer.stop()
+        if self.record is not None and self.root is not None:
+            self.record["aborted"] = True
+            try:
+                write_record(self.root, self.record)
+            except OSError:
+                pass
+        self._set_state("idle")
+        self.w.notify("Study aborted; the finished tasks are saved.", toast=False)

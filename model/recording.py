@@ -1,0 +1,1064 @@
+"""Session files: record every modeling step, save it, load it back, and replay it headlessly.
+
+A *session file* is a folder (or a ``.zip`` archive of the same folder) that holds JSON, PNG and
+mesh files only -- never a pickle, never a tensor. The engine's state is deterministic given the
+same weights and the same inputs, so the recording stores the *inputs* of every step (the 256^2
+sketch and mask images, the view, the scale) and its *result* (the mesh, for checking), and the
+state is rebuilt by replaying the steps::
+
+    SESSION/session.json            the document (below)
+    SESSION/steps/0003_sketch.png   the sketch the engine got at step 3: 8-bit grey, 255 = stroke
+    SESSION/steps/0003_mask.png     its editing mask (255 = masked), masked edits only
+    SESSION/steps/0003_base.png     the canvas's raster base layer under the strokes (the reference
+                                    sketch or a loaded image), when there was one
+    SESSION/steps/0003_mesh.ply     the mesh after the step (binary PLY); a step whose mesh is
+                                    byte-identical to an earlier one (undo, redo) points at that file
+    SESSION/canvas/<hash>.png       raster bases of the canvas histories and drafts (content-named)
+
+``session.json`` (``FORMAT_VERSION`` 1)::
+
+    {"kind": "ga-sketching-session", "format": 1, "app_version": "0.1.0",
+     "id": "20250301T101500Z-3f9a1c", "created": "2025-03-01T10:15:00.123Z", "modified": "...",
+     "category": "chair",                         # the category at the start
+     "weights": {"chair": {"kind": "bundle", "file": "chair.pt", "sha256": "9c1e...", "path": "..."}},
+     "engine": {"resolution": 128, "history": 32, "margin": 1, "final_margin": 0, "bf16": true,
+                "grid": 64, "clip_to_sphere": true},
+     "steps": [{"index": 0, "kind": "generate", "result": "first", "category": "chair",
+                "view": [30.0, 15.0], "scale": 1.0, "n_views": 1,
+                "started": "2025-03-01T10:15:20.480Z", "t": 20.36, "seconds": 0.84,
+                "sketch": "steps/0000_sketch.png", "mask": null, "base": null,
+                "mesh": "steps/0000_mesh.ply", "faces": 18220, "vertices": 9112,
+                "strokes": {"ink": [{"tool": "pen", "width": 0.0117,
+                                     "points": [[0.31, 0.42], [0.33, 0.44]]}],
+                            "mask": [], "base_kind": ""},
+                "can_undo": true, "can_redo": false}, ...],
+     "canvas": {...} | null}                      # the app's canvas histories and drafts
+
+Step kinds: ``generate`` (first sketch), ``refine``, ``edit`` (masked), ``scale`` (with
+``target_scale`` and, optionally, the zoomed sketch and its view), ``undo``, ``redo``,
+``reset``, ``category`` (a switch: ``category`` and its ``weights`` identity). ``result`` is the
+engine's own name of the step (``StepResult.kind``), which a replay checks. ``t`` is seconds
+since ``created``; ``seconds`` the engine's time for the step. ``weights`` maps each category used
+to the identity of its weights: a bundle's file name and sha256, or ``{"kind": "demo"}`` /
+``{"kind": "random"}`` for development models that cannot be re-created.
+
+Writing is atomic: a folder is written into a temporary sibling and renamed into place (the old
+folder, if any, is renamed away first and deleted afterwards); a ``.zip`` is written to a temporary
+file and renamed. ``AutosaveStore`` keeps an app instance's autosave: step files are immutable
+(written once, each atomically) and ``session.json`` -- the commit point -- is replaced last by
+an atomic rename, so an interrupted autosave leaves the previous one loadable.
+
+A file that is not valid JSON, misses a referenced file, holds an image of the wrong size or has a
+newer format raises ``SessionFileError`` (a ``ValueError``) with a message for the user, before
+anything is changed. Nothing here imports Qt; torch is imported only by ``replay``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import logging
+import math
+import os
+import re
+import shutil
+import socket
+import time
+import uuid
+import zipfile
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .data.store import atomic_write_bytes
+
+log = logging.getLogger(__name__)
+
+KIND = "ga-sketching-session"
+FORMAT_VERSION = 1
+SESSION_JSON = "session.json"
+STEP_KINDS = ("generate", "refine", "edit", "scale", "undo", "redo", "reset", "category")
+SKETCH_KINDS = ("generate", "refine", "edit")
+"""Steps that send a sketch to the engine at a view (``scale`` may, too)."""
+RESULT_KIND = {"first": "generate"}
+"""``StepResult.kind`` -> step kind where they differ."""
+IMAGE_SIZE = 256
+IOU_OK = 0.99
+"""A replayed mesh matches the recorded one when their IoU is at least this."""
+_ID_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,80}$")
+
+
+class SessionFileError(ValueError):
+    """A session file that cannot be read: corrupt, incomplete, of a newer format, or not one."""
+
+
+# ----------------------------------------------------------------------------------------------
+# small helpers
+# ----------------------------------------------------------------------------------------------
+
+
+def app_version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("ga-sketching")
+    except Exception:  # pragma: no cover - not installed
+        return "unknown"
+
+
+def utc_now() -> str:
+    """ISO 8601 UTC time with milliseconds, e.g. ``2025-03-01T10:15:00.123Z``."""
+    return datetime.now(timezone.utc).isoformat(timespec="milliseconds").replace("+00:00", "Z")
+
+
+def new_id() -> str:
+    return datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ") + "-" + uuid.uuid4().hex[:6]
+
+
+def _write_bytes(path: Path, data: bytes) -> None:
+    """Every file this module writes goes through here (atomic; tests inject failures)."""
+    atomic_write_bytes(Path(path), data)
+
+
+_SHA_CACHE: dict[tuple[str, int, int], str] = {}
+
+
+def file_sha256(path) -> str:
+    """sha256 hex digest of a file (cached by path, size and modification time)."""
+    p = Path(path).resolve()
+    st = p.stat()
+    key = (str(p), st.st_size, st.st_mtime_ns)
+    if key not in _SHA_CACHE:
+        h = hashlib.sha256()
+        with open(p, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                h.update(block)
+        _SHA_CACHE[key] = h.hexdigest()
+    return _SHA_CACHE[key]
+
+
+def weights_identity(path=None, kind: str | None = None) -> dict:
+    """The identity of a model's weights: a bundle file's name, sha256 and path, or
+    ``{"kind": "demo"}`` / ``{"kind": "random"}`` for development models (``kind``)."""
+    if path is None:
+        return {"kind": kind or "demo", "file": None, "sha256": None}
+    p = Path(path)
+    return {"kind": "bundle", "file": p.name, "sha256": file_sha256(p), "path": str(p.resolve())}
+
+
+def describe_weights(ident: dict | None) -> str:
+    if not ident:
+        return "unknown weights"
+    if ident.get("kind") != "bundle":
+        return f"{ident.get('kind', 'unknown')} weights (development model)"
+    return f"{ident.get('file')} (sha256 {str(ident.get('sha256'))[:12]}\u2026)"
+
+
+def engine_settings(session) -> dict:
+    """The ``Session`` settings that shape its meshes (recorded so a replay uses the same)."""
+    return {
+        "resolution": int(session.resolution),
+        "history": int(session.history),
+        "margin": int(session.margin),
+        "final_margin": int(session.final_margin),
+        "bf16": bool(session.bf16),
+        "grid": int(session.grid),
+        "clip_to_sphere": bool(getattr(session, "clip_to_sphere", True)),
+    }
+
+
+def encode_png(img: np.ndarray) -> bytes:
+    """A (H, W) image as an 8-bit grey PNG: bool -> 0/255, float in [0, 1] -> round(255 x)."""
+    import cv2
+
+    a = np.asarray(img)
+    if a.dtype == bool:
+        a = a.astype(np.uint8) * 255
+    elif a.dtype != np.uint8:
+        a = np.round(np.clip(a.astype(np.float32), 0.0, 1.0) * 255.0).astype(np.uint8)
+    ok, buf = cv2.imencode(".png", a)
+    if not ok:  # pragma: no cover
+        raise ValueError("could not encode a PNG")
+    return buf.tobytes()
+
+
+def decode_png(data: bytes, name: str = "image") -> np.ndarray:
+    """An 8-bit grey image from PNG bytes, or a ``SessionFileError``."""
+    import cv2
+
+    if not data.startswith(b"\x89PNG\r\n\x1a\n"):
+        raise SessionFileError(f"{name} is not a PNG image")
+    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_GRAYSCALE)
+    if img is None:
+        raise SessionFileError(f"{name} is a corrupt PNG image")
+    return img
+
+
+def _mesh_bytes(mesh) -> bytes | None:
+    if mesh is None or not len(mesh.faces):
+        return None
+    data = mesh.export(file_type="ply")
+    return data.encode() if isinstance(data, str) else bytes(data)
+
+
+def _json_bytes(doc: dict) -> bytes:
+    return json.dumps(doc, indent=1, allow_nan=False).encode()
+
+
+def _safe_rel(rel: str) -> bool:
+    p = Path(rel)
+    return bool(rel) and not p.is_absolute() and ".." not in p.parts and "\\" not in rel
+
+
+def _finite_pair(v) -> bool:
+    return (isinstance(v, (list, tuple)) and len(v) == 2
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v))
+
+
+# ----------------------------------------------------------------------------------------------
+# the recorder
+# ----------------------------------------------------------------------------------------------
+
+
+class Recorder:
+    """Records the steps of one modeling session (and runs them on a ``Session``).
+
+    Use its step methods instead of the session's (``rec.generate(session, sketch, view)``): they
+    run the step, and on success record its inputs and result; a step that raises is not
+    recorded. ``strokes`` (a JSON-able dict: ``{"ink": [...], "mask": [...], "base_kind": ...}``
+    with strokes ``{"tool", "width", "points"}``) and ``base`` (the canvas's raster base) describe
+    the canvas the sketch came from. Not thread-safe: use it from the thread that owns the session.
+    """
+
+    def __init__(self, category: str, weights: dict | None = None, engine: dict | None = None, *,
+                 recording_id: str | None = None, created: str | None = None):
+        self.id = recording_id or new_id()
+        self.category = category
+        self.start_category = category
+        self.weights: dict[str, dict] = {category: dict(weights or {"kind": "demo"})}
+        self.engine = dict(engine or {})
+        self.created = created or utc_now()
+        self.modified = self.created
+        self._t0 = time.time()
+        self._steps: list[dict] = []
+        self._files: dict[str, bytes] = {}
+        self._by_hash: dict[str, str] = {}
+
+    # -- state ----------------------------------------------------------------------------------
+
+    @property
+    def steps(self) -> list[dict]:
+        """The recorded steps (copies)."""
+        return [dict(s) for s in self._steps]
+
+    def __len__(self) -> int:
+        return len(self._steps)
+
+    def __bool__(self) -> bool:  # a recorder without steps is still a recorder
+        return True
+
+    def _add_file(self, rel: str, data: bytes) -> str:
+        """Store ``data`` as ``rel`` unless the same bytes are stored already (then that name)."""
+        h = hashlib.sha1(data).hexdigest()
+        if h in self._by_hash:
+            return self._by_hash[h]
+        self._files[rel] = data
+        self._by_hash[h] = rel
+        return rel
+
+    # -- recording ------------------------------------------------------------------------------
+
+    def record(self, kind: str, *, result=None, session=None, view=None, sketch=None, mask=None,
+               base=None, strokes=None, started: float | None = None, seconds: float | None = None,
+               **extra) -> dict:
+        """Append one step (low level; the step methods call it). ``result`` is the
+        ``StepResult`` (its mesh, scale and view count are recorded), ``session`` the session
+        after the step (for the undo/redo flags)."""
+        if kind not in STEP_KINDS:
+            raise ValueError(f"unknown step kind {kind!r}")
+        i = len(self._steps)
+        started = time.time() if started is None else started
+        step = {"index": i, "kind": kind, "category": self.category,
+                "started": datetime.fromtimestamp(started, timezone.utc).isoformat(timespec="milliseconds")
+                .replace("+00:00", "Z"),
+                "t": round(started - self._t0, 3),
+                "seconds": round(float(seconds if seconds is not None else getattr(result, "seconds", 0.0)), 4)}
+        if view is not None:
+            step["view"] = [float(view[0]), float(view[1])] if isinstance(view, (list, tuple)) else \
+                [float(view.azimuth), float(view.elevation)]
+        for name, img in (("sketch", sketch), ("mask", mask), ("base", base)):
+            step[name] = None if img is None else self._add_file(f"steps/{i:04d}_{name}.png", encode_png(img))
+        if strokes is not None:
+            step["strokes"] = strokes
+        if result is not None:
+            step["result"] = str(result.kind)
+            step["scale"] = float(result.scale)
+            step["n_views"] = int(result.n_views)
+            data = _mesh_bytes(result.mesh)
+            step["mesh"] = None if data is None else self._add_file(f"steps/{i:04d}_mesh.ply", data)
+            step["faces"] = 0 if result.mesh is None else int(len(result.mesh.faces))
+            step["vertices"] = 0 if result.mesh is None else int(len(result.mesh.vertices))
+        if session is not None:
+            step["can_undo"] = bool(session.can_undo)
+            step["can_redo"] = bool(session.can_redo)
+        step.update(extra)
+        self._steps.append(step)
+        self.modified = utc_now()
+        return step
+
+    def _run(self, kind_of, fn, session, **rec):
+        started = time.time()
+        res = fn()
+        kind = kind_of(res)
+        self.record(kind, result=res, session=session, started=started, **rec)
+        return res
+
+    def generate(self, session, sketch, view, mask=None, strokes=None, base=None):
+        """``session.generate`` (first sketch, refinement or masked edit), recorded."""
+        from .session import check_mask, check_sketch, check_view
+
+        s = check_sketch(sketch)
+        v = check_view(view)
+        m = None if mask is None else check_mask(mask)
+        return self._run(lambda r: RESULT_KIND.get(r.kind, r.kind), lambda: session.generate(s, v, m), session,
+                         view=v, sketch=s, mask=m, base=base, strokes=strokes)
+
+    def set_scale(self, session, total: float, sketch=None, view=None, strokes=None, base=None):
+        """``session.set_scale`` (with an optional sketch applied in the same step), recorded."""
+        from .session import check_sketch, check_view
+
+        s = None if sketch is None else check_sketch(sketch)
+        v = None if view is None else check_view(view)
+        return self._run(lambda r: "scale", lambda: session.set_scale(total, s, v), session,
+                         view=v, sketch=s, base=base, strokes=strokes, target_scale=float(total))
+
+    def undo(self, session):
+        return self._run(lambda r: "undo", session.undo, session)
+
+    def redo(self, session):
+        return self._run(lambda r: "redo", session.redo, session)
+
+    def reset(self, session) -> None:
+        started = time.time()
+        session.reset()
+        self.record("reset", session=session, started=started, seconds=time.time() - started,
+                    scale=1.0, n_views=0)
+
+    def switch_category(self, category: str, weights: dict | None = None, engine: dict | None = None) -> None:
+        """The app switched to ``category`` (a fresh session of that category: the caller makes
+        it). A recorder without steps just starts over in the new category."""
+        if not self._steps:
+            self.category = self.start_category = category
+            self.weights = {category: dict(weights or {"kind": "demo"})}
+            if engine:
+                self.engine = dict(engine)
+            return
+        self.category = category
+        if weights:
+            self.weights[category] = dict(weights)
+        self.record("category", seconds=0.0, scale=1.0, n_views=0,
+                    weights=dict(weights or self.weights.get(category) or {"kind": "demo"}))
+
+    # -- documents and files --------------------------------------------------------------------
+
+    def document(self, canvas: dict | None = None) -> dict:
+        return {
+            "kind": KIND,
+            "format": FORMAT_VERSION,
+            "app_version": app_version(),
+            "id": self.id,
+            "created": self.created,
+            "modified": self.modified,
+            "category": self.start_category,
+            "final_category": self.category,
+            "weights": {k: dict(v) for k, v in self.weights.items()},
+            "engine": dict(self.engine),
+            "steps": self.steps,
+            "canvas": canvas,
+        }
+
+    def snapshot(self, canvas: dict | None = None, canvas_images: dict | None = None) -> tuple[dict, dict]:
+        """``(files {relative path: bytes}, session.json document)``. ``canvas_images`` maps the
+        names ``canvas`` refers to (e.g. ``"canvas/ab12.png"``) to (256, 256) arrays."""
+        files = dict(self._files)
+        for rel, img in (canvas_images or {}).items():
+            if not _safe_rel(rel):
+                raise ValueError(f"bad file name {rel!r}")
+            files[rel] = encode_png(img)
+        return files, self.document(canvas)
+
+    def save(self, path, canvas: dict | None = None, canvas_images: dict | None = None) -> Path:
+        """Write the session to ``path``: a folder, or a single ``.zip`` archive when the name
+        ends in ``.zip``. Atomic (see the module docstring); an existing folder is replaced only
+        if it is a session folder (or empty)."""
+        files, doc = self.snapshot(canvas, canvas_images)
+        return write_session(path, files, doc)
+
+    @classmethod
+    def from_session(cls, sf: SessionFile) -> Recorder:
+        """A recorder that continues a loaded session (its steps and files, a new id)."""
+        d = sf.doc
+        r = cls(d["category"], None, d.get("engine") or {}, created=d.get("created"))
+        r.weights = {k: dict(v) for k, v in (d.get("weights") or {}).items()}
+        r.category = d.get("final_category") or _category_at(d, len(d["steps"]))
+        r._steps = [dict(s) for s in d["steps"]]
+        for rel, data in sf.files.items():
+            if rel.startswith("steps/"):
+                r._files[rel] = data
+                r._by_hash.setdefault(hashlib.sha1(data).hexdigest(), rel)
+        try:
+            r._t0 = datetime.fromisoformat(str(d.get("created")).replace("Z", "+00:00")).timestamp()
+        except ValueError:
+            pass
+        return r
+
+
+def write_session(path, files: dict[str, bytes], doc: dict) -> Path:
+    """Write ``files`` plus ``session.json`` (last) to a folder or a ``.zip``, atomically."""
+    path = Path(path)
+    data = _json_bytes(doc)
+    if path.suffix.lower() == ".zip":
+        buf = io.BytesIO()
+        with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
+            for rel, b in sorted(files.items()):
+                z.writestr(rel, b)
+            z.writestr(SESSION_JSON, data)
+        if not path.parent.is_dir():
+            raise FileNotFoundError(f"cannot save to {path}: the folder {path.parent} does not exist")
+        _write_bytes(path, buf.getvalue())
+        return path
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"cannot save the session to {path}: a file of that name exists")
+    if path.is_dir() and any(path.iterdir()) and not (path / SESSION_JSON).exists():
+        raise ValueError(f"will not overwrite {path}: it is a folder that is not a session (no {SESSION_JSON})")
+    if not path.parent.is_dir():
+        raise FileNotFoundError(f"cannot save to {path}: the folder {path.parent} does not exist")
+    tag = uuid.uuid4().hex[:8]
+    tmp = path.parent / f".{path.name}.tmp-{tag}"
+    old = path.parent / f".{path.name}.old-{tag}"
+    try:
+        tmp.mkdir()
+        for rel, b in files.items():
+            _write_bytes(tmp / rel, b)
+        _write_bytes(tmp / SESSION_JSON, data)
+        if path.exists():
+            os.replace(path, old)
+        os.replace(tmp, path)
+    except BaseException:
+        if old.exists() and not path.exists():
+            os.replace(old, path)  # put the previous session back
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
+    return path
+
+
+# ----------------------------------------------------------------------------------------------
+# loading
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass
+class SessionFile:
+    """A loaded, validated session file: the document and every file it refers to (bytes)."""
+
+    path: Path
+    doc: dict
+    files: dict[str, bytes] = field(default_factory=dict)
+
+    @property
+    def steps(self) -> list[dict]:
+        return self.doc["steps"]
+
+    @property
+    def canvas(self) -> dict | None:
+        return self.doc.get("canvas")
+
+    def image(self, rel: str) -> np.ndarray:
+        """(256, 256) uint8 image of a referenced PNG."""
+        return decode_png(self.files[rel], rel)
+
+    def sketch(self, rel: str) -> np.ndarray:
+        """(256, 256) float32 sketch, 1 = stroke (grey level / 255: binary sketches are exact)."""
+        return self.image(rel).astype(np.float32) / 255.0
+
+    def mask(self, rel: str) -> np.ndarray:
+        return self.image(rel) >= 128
+
+    def mesh(self, rel: str | None):
+        """The trimesh of a referenced mesh file (an empty mesh for None)."""
+        import trimesh
+
+        if rel is None:
+            return trimesh.Trimesh()
+        try:
+            m = trimesh.load(io.BytesIO(self.files[rel]), file_type=Path(rel).suffix.lstrip(".").lower(),
+                             process=False, force="mesh")
+        except Exception as e:
+            raise SessionFileError(f"{self.path}: {rel} is not a readable mesh: {e}") from e
+        return m
+
+    def recorder(self) -> Recorder:
+        return Recorder.from_session(self)
+
+
+class _Reader:
+    def __init__(self, path: Path):
+        self.path = path
+        self.prefix = ""
+        self.zip = None
+        if path.is_dir():
+            return
+        try:
+            self.zip = zipfile.ZipFile(path)
+        except (zipfile.BadZipFile, OSError) as e:
+            raise SessionFileError(f"{path} is not a session folder or a .zip session archive ({e})") from e
+        names = set(self.zip.namelist())
+        if SESSION_JSON not in names:
+            tops = [n for n in names if n.endswith("/" + SESSION_JSON) and n.count("/") == 1]
+            if len(tops) != 1:
+                raise SessionFileError(f"{path} is a .zip archive without a {SESSION_JSON}: not a GA-Sketching session")
+            self.prefix = tops[0][: -len(SESSION_JSON)]
+
+    def read(self, rel: str) -> bytes | None:
+        if self.zip is not None:
+            try:
+                return self.zip.read(self.prefix + rel)
+            except KeyError:
+                return None
+            except (zipfile.BadZipFile, OSError, EOFError) as e:
+                raise SessionFileError(f"{self.path}: {rel} cannot be read from the archive ({e})") from e
+        p = self.path / rel
+        try:
+            return p.read_bytes()
+        except FileNotFoundError:
+            return None
+        except OSError as e:
+            raise SessionFileError(f"{p} cannot be read: {e.strerror or e}") from e
+
+
+def _category_at(doc: dict, index: int) -> str:
+    """The category in force before step ``index``."""
+    cat = doc["category"]
+    for s in doc["steps"][:index]:
+        if s.get("kind") == "category":
+            cat = s.get("category", cat)
+    return cat
+
+
+def _validate(doc, where: str) -> None:
+    if not isinstance(doc, dict) or doc.get("kind") != KIND:
+        raise SessionFileError(f"{where} is not a GA-Sketching session (its {SESSION_JSON} has no "
+                               f"\"kind\": \"{KIND}\")")
+    fmt = doc.get("format")
+    if not isinstance(fmt, int) or isinstance(fmt, bool) or fmt < 1:
+        raise SessionFileError(f"{where} has an invalid session format {fmt!r}")
+    if fmt > FORMAT_VERSION:
+        raise SessionFileError(
+            f"{where} was written by a newer GA-Sketching (session format {fmt}, app version "
+            f"{doc.get('app_version', '?')}); this version ({app_version()}) reads session format "
+            f"{FORMAT_VERSION} and older. Update the app to open it.")
+    for key, typ in (("category", str), ("steps", list), ("weights", dict)):
+        if not isinstance(doc.get(key), typ):
+            raise SessionFileError(f"{where} is corrupt: \"{key}\" is missing or not a {typ.__name__}")
+    if doc.get("engine") is not None and not isinstance(doc["engine"], dict):
+        raise SessionFileError(f"{where} is corrupt: \"engine\" is not an object")
+    for i, s in enumerate(doc["steps"]):
+        what = f"{where} is corrupt: step {i}"
+        if not isinstance(s, dict) or s.get("kind") not in STEP_KINDS:
+            raise SessionFileError(f"{what} has no valid kind (one of {', '.join(STEP_KINDS)})")
+        k = s["kind"]
+        if k in SKETCH_KINDS:
+            if not _finite_pair(s.get("view")) or not isinstance(s.get("sketch"), str):
+                raise SessionFileError(f"{what} ({k}) needs a view [az, el] and a sketch image")
+            if k == "edit" and not isinstance(s.get("mask"), str):
+                raise SessionFileError(f"{what} (edit) needs a mask image")
+        if k == "scale":
+            t = s.get("target_scale")
+            if not isinstance(t, (int, float)) or not math.isfinite(t):
+                raise SessionFileError(f"{what} (scale) needs a target_scale")
+            if s.get("sketch") is not None and not _finite_pair(s.get("view")):
+                raise SessionFileError(f"{what} (scale) has a sketch but no view")
+        if k == "category" and not isinstance(s.get("category"), str):
+            raise SessionFileError(f"{what} (category) needs a category")
+        for name in ("sketch", "mask", "base", "mesh"):
+            rel = s.get(name)
+            if rel is not None and (not isinstance(rel, str) or not _safe_rel(rel)):
+                raise SessionFileError(f"{what} refers to a bad file name {rel!r}")
+
+
+def _referenced(doc: dict) -> list[tuple[str, str]]:
+    """(relative path, what) of every file the document refers to."""
+    out = []
+    for s in doc["steps"]:
+        for name in ("sketch", "mask", "base", "mesh"):
+            if s.get(name):
+                out.append((s[name], f"step {s.get('index', '?')}'s {name}"))
+    for rel in canvas_files(doc.get("canvas")):
+        out.append((rel, "a canvas image"))
+    return out
+
+
+def canvas_files(canvas) -> list[str]:
+    """The image files a canvas document refers to (``"canvas/..."`` strings in ``bases``)."""
+    if not isinstance(canvas, dict):
+        return []
+    bases = canvas.get("bases") or []
+    return [b for b in bases if isinstance(b, str)]
+
+
+def load_session(path) -> SessionFile:
+    """Read and validate a session folder, ``session.json`` or ``.zip``: the document and every
+    file it refers to (PNG sizes checked). Raises ``SessionFileError`` with a clear message."""
+    p = Path(path)
+    if p.is_file() and p.name == SESSION_JSON:
+        p = p.parent
+    if not p.exists():
+        raise SessionFileError(f"{p} does not exist")
+    reader = _Reader(p)
+    raw = reader.read(SESSION_JSON)
+    if raw is None:
+        raise SessionFileError(f"{p} has no {SESSION_JSON}: not a GA-Sketching session")
+    try:
+        doc = json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise SessionFileError(f"{p}: {SESSION_JSON} is corrupt (not valid JSON: {e})") from e
+    _validate(doc, str(p))
+    files: dict[str, bytes] = {}
+    for rel, what in _referenced(doc):
+        if not _safe_rel(rel):
+            raise SessionFileError(f"{p} is corrupt: {what} has a bad file name {rel!r}")
+        if rel in files:
+            continue
+        data = reader.read(rel)
+        if data is None:
+            raise SessionFileError(f"{p} is incomplete: {rel} ({what}) is missing")
+        if rel.lower().endswith(".png"):
+            img = decode_png(data, f"{p}: {rel} ({what})")
+            if img.shape != (IMAGE_SIZE, IMAGE_SIZE):
+                raise SessionFileError(f"{p}: {rel} ({what}) is {img.shape[1]}x{img.shape[0]}, "
+                                       f"expected {IMAGE_SIZE}x{IMAGE_SIZE}")
+        elif not rel.lower().endswith((".ply", ".obj")):
+            raise SessionFileError(f"{p}: {rel} ({what}) is neither a PNG nor a PLY/OBJ mesh")
+        files[rel] = data
+    return SessionFile(p, doc, files)
+
+
+# ----------------------------------------------------------------------------------------------
+# replaying
+# ----------------------------------------------------------------------------------------------
+
+
+def resume_start(doc: dict) -> int:
+    """Index of the first step a resume must replay: the state after a ``reset`` or a
+    ``category`` switch does not depend on the steps before it (the history is emptied)."""
+    start = 0
+    for i, s in enumerate(doc["steps"]):
+        if s["kind"] in ("reset", "category"):
+            start = i + 1
+    return start
+
+
+def run_step(session, step: dict, sf: SessionFile):
+    """Run one recorded shape step on ``session`` (not ``category``); returns the
+    ``StepResult`` (None for ``reset``). Raises ``SessionFileError`` when the engine's answer
+    has another kind than the recorded one (the state diverged)."""
+    from .cameras import View
+
+    k = step["kind"]
+    view = View(*map(float, step["view"])) if step.get("view") is not None else None
+    if k in SKETCH_KINDS:
+        mask = sf.mask(step["mask"]) if step.get("mask") else None
+        res = session.generate(sf.sketch(step["sketch"]), view, mask)
+    elif k == "scale":
+        sk = sf.sketch(step["sketch"]) if step.get("sketch") else None
+        res = session.set_scale(float(step["target_scale"]), sk, view if sk is not None else None)
+    elif k == "undo":
+        res = session.undo()
+    elif k == "redo":
+        res = session.redo()
+    elif k == "reset":
+        session.reset()
+        return None
+    else:
+        raise ValueError(f"run_step does not run {k!r} steps")
+    want = step.get("result")
+    if want is not None and res.kind != want:
+        raise SessionFileError(f"step {step.get('index')} ({k}) replayed as {res.kind!r}, recorded as "
+                               f"{want!r}: the replay diverged from the recording")
+    return res
+
+
+def replay_steps(sf: SessionFile, session_for: Callable[[str], object], start: int = 0,
+                 on_step: Callable | None = None):
+    """Replay ``sf``'s steps from ``start`` into sessions from ``session_for(category)`` (which
+    must return an empty session of that category: a fresh one, or one just reset). Returns
+    ``(session, last StepResult or None)``. ``on_step(step, result, session)`` after each step."""
+    steps = sf.steps
+    cat = _category_at(sf.doc, start)
+    session = session_for(cat)
+    last = None
+    for step in steps[start:]:
+        try:
+            if step["kind"] == "category":
+                session = session_for(step["category"])
+                res = None
+            else:
+                res = run_step(session, step, sf)
+        except SessionFileError:
+            raise
+        except Exception as e:
+            raise SessionFileError(f"replaying step {step.get('index')} ({step['kind']}) failed: {e}") from e
+        last = res
+        if on_step is not None:
+            on_step(step, res, session)
+    return session, last
+
+
+def mesh_iou(a, b, n: int = 100_000, seed: int = 0) -> float:
+    """Occupancy IoU of two (watertight) meshes on ``n`` uniform points in the unit cube
+    (``model.data.occupancy.inside``); two empty meshes agree (1.0), one empty mesh scores 0."""
+    from .data.occupancy import inside, iou, uniform_points
+
+    ea = a is None or not len(a.faces)
+    eb = b is None or not len(b.faces)
+    if ea or eb:
+        return 1.0 if ea and eb else 0.0
+    pts = uniform_points(n, np.random.default_rng(seed))
+    return iou(inside(a, pts), inside(b, pts))
+
+
+class WeightsMismatch(ValueError):
+    """The weights at hand are not those a session was recorded with."""
+
+
+def resolve_weights(ident: dict | None, category: str, override=None) -> tuple[Path, str]:
+    """The weights bundle to replay a ``category`` segment with, and a note for the user.
+
+    With ``override`` (``--weights``): that file, noting whether it matches the recording.
+    Otherwise the recorded bundle, found at its recorded path or as the bundled weights of the
+    category, and only if its sha256 matches; else ``WeightsMismatch`` saying so."""
+    from . import weights as W
+
+    ident = ident or {}
+    if override is not None:
+        p = Path(override)
+        if not p.exists():
+            raise FileNotFoundError(f"weights file {p} does not exist")
+        sha = file_sha256(p)
+        if ident.get("sha256") == sha:
+            return p, f"{category}: replaying with {p.name}, the recorded weights (sha256 matches)"
+        return p, (f"{category}: replaying with {p.name} (sha256 {sha[:12]}\u2026) instead of the recorded "
+                   f"{describe_weights(ident)}: the meshes may differ from the recorded ones")
+    if ident.get("kind") != "bundle" or not ident.get("sha256"):
+        raise WeightsMismatch(
+            f"the {category} steps were recorded with {describe_weights(ident)}, which cannot be re-created; "
+            "pass --weights PATH to replay them with a weights bundle (the meshes will differ)")
+    candidates = []
+    if ident.get("path"):
+        candidates.append(Path(ident["path"]))
+    try:
+        candidates.append(W.weights_path(category))
+    except W.WeightsError:
+        pass
+    seen = []
+    for c in candidates:
+        if c.exists():
+            sha = file_sha256(c)
+            if sha == ident["sha256"]:
+                return c, f"{category}: replaying with {c} (sha256 matches the recording)"
+            seen.append(f"{c} has sha256 {sha[:12]}\u2026")
+    found = "; ".join(seen) if seen else "no such file exists here"
+    raise WeightsMismatch(
+        f"the {category} steps were recorded with {describe_weights(ident)}, but {found}. "
+        "Pass --weights PATH to replay with other weights (the meshes may then differ).")
+
+
+@dataclass
+class ReplayReport:
+    steps: list[dict]
+    """Per step: index, kind, view, faces (replayed / recorded), iou (None without a mesh)."""
+    notes: list[str]
+    min_iou: float | None
+    ok: bool
+    """Every replayed mesh matches its recorded one (IoU >= ``IOU_OK``)."""
+    seconds: float
+
+    def as_dict(self) -> dict:
+        return {"steps": self.steps, "notes": self.notes, "min_iou": self.min_iou, "ok": self.ok,
+                "threshold": IOU_OK, "seconds": round(self.seconds, 3)}
+
+
+def replay(path, out=None, weights=None, model_for: Callable[[str], object] | None = None,
+           n_points: int = 100_000, device=None, progress: Callable[[str], None] | None = None) -> ReplayReport:
+    """Re-run every step of a session file headlessly and compare each mesh with the recorded one.
+
+    The models come from ``model_for(category)`` (tests), or from ``weights`` (a bundle used for
+    every category), or from the recorded weights (``resolve_weights``: an error when their
+    sha256 differs). The sessions use the recorded engine settings. With ``out``, each step's
+    mesh (``steps/0003_mesh.ply``), its input sketch (and mask) and ``replay.json`` (the report)
+    are written there. The session file is read and validated before anything is written."""
+    from .session import Session
+    from .weights import load_model
+
+    t0 = time.perf_counter()
+    sf = load_session(path)
+    eng = dict(sf.doc.get("engine") or {})
+    notes: list[str] = []
+    models: dict[str, object] = {}
+
+    def model(cat: str):
+        if cat not in models:
+            if model_for is not None:
+                models[cat] = model_for(cat)
+            else:
+                p, note = resolve_weights(sf.doc["weights"].get(cat), cat, weights)
+                notes.append(note)
+                models[cat] = load_model(p, device)[0]
+        return models[cat]
+
+    # resolve every category's weights before running (a mismatch fails fast, writes nothing)
+    cats = [sf.doc["category"]] + [s["category"] for s in sf.steps if s["kind"] == "category"]
+    for c in dict.fromkeys(cats):
+        model(c)
+
+    def session_for(cat: str):
+        kw = {k: eng[k] for k in ("resolution", "history", "margin", "final_margin", "bf16") if k in eng}
+        s = Session(cat, model=model(cat), device=device, **kw)
+        if "clip_to_sphere" in eng:
+            s.clip_to_sphere = bool(eng["clip_to_sphere"])
+        return s
+
+    out = Path(out) if out is not None else None
+    if out is not None:
+        (out / "steps").mkdir(parents=True, exist_ok=True)
+    rows: list[dict] = []
+
+    def on_step(step, res, session):
+        i = step["index"]
+        row = {"index": i, "kind": step["kind"], "view": step.get("view"), "iou": None,
+               "faces": None, "recorded_faces": step.get("faces")}
+        if res is not None:
+            mesh = res.mesh
+            row["faces"] = int(len(mesh.faces))
+            row["iou"] = round(mesh_iou(mesh, sf.mesh(step.get("mesh")), n_points), 6)
+            if out is not None and len(mesh.faces):
+                _write_bytes(out / "steps" / f"{i:04d}_mesh.ply", _mesh_bytes(mesh))
+        if out is not None:
+            for name in ("sketch", "mask"):
+                if step.get(name):
+                    _write_bytes(out / "steps" / f"{i:04d}_{name}.png", sf.files[step[name]])
+        rows.append(row)
+        if progress is not None:
+            progress(format_row(row))
+
+    replay_steps(sf, session_for, 0, on_step)
+    ious = [r["iou"] for r in rows if r["iou"] is not None]
+    mn = min(ious) if ious else None
+    rep = ReplayReport(rows, notes, mn, mn is None or mn >= IOU_OK, time.perf_counter() - t0)
+    if out is not None:
+        _write_bytes(out / "replay.json", _json_bytes(dict(rep.as_dict(), session=str(sf.path))))
+    return rep
+
+
+def format_row(row: dict) -> str:
+    v = row.get("view")
+    view = f"az {v[0]:g} el {v[1]:g}" if v else "-"
+    iou = "-" if row.get("iou") is None else f"{row['iou']:.4f}"
+    faces = "-" if row.get("faces") is None else f"{row['faces']} (recorded {row.get('recorded_faces')})"
+    return f"step {row['index']:4d}  {row['kind']:8s}  {view:16s}  faces {faces:24s}  IoU {iou}"
+
+
+# ----------------------------------------------------------------------------------------------
+# autosave
+# ----------------------------------------------------------------------------------------------
+
+
+def pid_alive(pid: int) -> bool:
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    except OSError:  # pragma: no cover
+        return False
+    return True
+
+
+def _pid(lock: dict) -> int:
+    try:
+        return int(lock.get("pid", -1))
+    except (TypeError, ValueError):
+        return -1
+
+
+@dataclass
+class Crashed:
+    """An autosave slot whose app instance ended without a clean exit."""
+
+    slot: Path
+    pid: int
+    started: str
+    session: Path
+    """The newest loadable recording in the slot."""
+    steps: int
+    modified: str
+
+
+class AutosaveStore:
+    """The autosave of one app instance, under ``root`` (see the module docstring)::
+
+        ROOT/<slot>/lock.json          {"pid", "host", "started"}: the crash marker, written by
+                                       ``acquire`` at start and removed by ``release`` on clean exit
+        ROOT/<slot>/<recording id>/    a complete session folder, updated after every step
+
+    ``crashed()`` lists other slots whose lock names a process of this host that is gone."""
+
+    LOCK = "lock.json"
+
+    def __init__(self, root, keep: int = 5):
+        self.root = Path(root)
+        self.keep = keep
+        self.slot = self.root / f"{time.strftime('%Y%m%dT%H%M%S')}-{os.getpid()}-{uuid.uuid4().hex[:6]}"
+        self.host = socket.gethostname()
+
+    # -- the lock -------------------------------------------------------------------------------
+
+    def acquire(self) -> Path:
+        self.slot.mkdir(parents=True, exist_ok=True)
+        _write_bytes(self.slot / self.LOCK, _json_bytes({"pid": os.getpid(), "host": self.host,
+                                                         "started": utc_now()}))
+        return self.slot
+
+    def release(self) -> None:
+        """A clean exit: remove the lock (the autosave stays, for File > Recover); an empty slot
+        goes altogether."""
+        try:
+            (self.slot / self.LOCK).unlink()
+        except FileNotFoundError:
+            pass
+        if self.slot.is_dir() and not any(p.is_dir() for p in self.slot.iterdir()):
+            shutil.rmtree(self.slot, ignore_errors=True)
+
+    # -- saving ---------------------------------------------------------------------------------
+
+    def save(self, recorder: Recorder, canvas: dict | None = None, canvas_images: dict | None = None) -> Path:
+        """Autosave ``recorder`` into ``SLOT/<recording id>/``: new files first (each atomic;
+        step and canvas files never change once written), then ``session.json`` by an atomic
+        rename -- the commit point. Then other recordings of this slot and canvas files the new
+        document does not use are removed."""
+        d = self.slot / recorder.id
+        files, doc = recorder.snapshot(canvas, canvas_images)
+        for rel, data in files.items():
+            p = d / rel
+            if not p.exists():
+                _write_bytes(p, data)
+        _write_bytes(d / SESSION_JSON, _json_bytes(doc))
+        keep = set(canvas_files(canvas))
+        cdir = d / "canvas"
+        if cdir.is_dir():
+            for f in cdir.iterdir():
+                if f"canvas/{f.name}" not in keep:
+                    f.unlink(missing_ok=True)
+        for other in self.slot.iterdir():
+            if other.is_dir() and other.name != recorder.id:
+                shutil.rmtree(other, ignore_errors=True)
+        return d
+
+    # -- finding autosaves ----------------------------------------------------------------------
+
+    @staticmethod
+    def latest(slot: Path) -> Path | None:
+        """The newest recording folder in ``slot`` whose ``session.json`` parses as a session."""
+        best, best_t = None, -1.0
+        if not Path(slot).is_dir():
+            return None
+        for d in Path(slot).iterdir():
+            j = d / SESSION_JSON
+            if d.is_dir() and j.is_file():
+                try:
+                    doc = json.loads(j.read_text())
+                    if doc.get("kind") != KIND:
+                        continue
+                except (OSError, ValueError):
+                    continue
+                t = j.stat().st_mtime
+                if t > best_t:
+                    best, best_t = d, t
+        return best
+
+    def _slots(self) -> list[Path]:
+        if not self.root.is_dir():
+            return []
+        return [p for p in self.root.iterdir() if p.is_dir() and p != self.slot and _ID_RE.match(p.name)]
+
+    def _lock(self, slot: Path) -> dict | None:
+        try:
+            return json.loads((slot / self.LOCK).read_text())
+        except FileNotFoundError:
+            return None
+        except (OSError, ValueError):
+            return {"pid": -1, "host": self.host, "started": "?"}  # a torn lock: its writer is gone
+
+    def crashed(self) -> list[Crashed]:
+        """Other slots whose instance died (lock of a dead process on this host) and that hold a
+        loadable autosave, newest first."""
+        out = []
+        for slot in self._slots():
+            lock = self._lock(slot)
+            if lock is None or lock.get("host", self.host) != self.host:
+                continue
+            pid = _pid(lock)
+            if pid_alive(pid):
+                continue
+            rec = self.latest(slot)
+            if rec is None:
+                continue
+            try:
+                doc = json.loads((rec / SESSION_JSON).read_text())
+            except (OSError, ValueError):
+                continue
+            out.append(Crashed(slot, pid, str(lock.get("started", "?")), rec, len(doc.get("steps", [])),
+                               str(doc.get("modified", "?"))))
+        out.sort(key=lambda c: (c.session / SESSION_JSON).stat().st_mtime, reverse=True)
+        return out
+
+    def previous(self) -> Path | None:
+        """The newest autosave of another instance that is not running (crashed or closed)."""
+        best, best_t = None, -1.0
+        for slot in self._slots():
+            lock = self._lock(slot)
+            if lock is not None and lock.get("host", self.host) == self.host and pid_alive(_pid(lock)):
+                continue
+            rec = self.latest(slot)
+            if rec is not None and (rec / SESSION_JSON).stat().st_mtime > best_t:
+                best, best_t = rec, (rec / SESSION_JSON).stat().st_mtime
+        return best
+
+    def forget(self, slot: Path) -> None:
+        """Stop offering ``slot`` as a crash to restore (its lock goes; the data stays)."""
+        (Path(slot) / self.LOCK).unlink(missing_ok=True)
+
+    def discard(self, slot: Path) -> None:
+        shutil.rmtree(slot, ignore_errors=True)
+
+    def prune(self) -> None:
+        """Keep the ``keep`` newest unlocked slots; remove older ones and empty ones."""
+        unlocked = []
+        for slot in self._slots():
+            if self._lock(slot) is not None:
+                continue
+            rec = self.latest(slot)
+            if rec is None:
+                shutil.rmtree(slot, ignore_errors=True)
+            else:
+                unlocked.append(((rec / SESSION_JSON).stat().st_mtime, slot))
+        for _, slot in sorted(unlocked, reverse=True)[self.keep:]:
+            shutil.rmtree(slot, ignore_errors=True)

@@ -1,0 +1,96 @@
+"""Headless commands for session files and user studies: ``session replay`` and ``study report``.
+
+``add_commands(subparsers)`` registers both on the ``ga-sketching`` sub-parser set
+(``model/cli.py`` calls it); ``python -m model.recording_cli ...`` runs them stand-alone.
+
+session replay::
+
+    ga-sketching session replay SESSION --out DIR [--weights PATH] [--points N] [--device D]
+
+Re-runs every step of a session file (folder, ``session.json`` or ``.zip``) headlessly, with the
+weights it was recorded with (found at their recorded path or as the bundled weights of the
+category, and only if their sha256 matches: otherwise an error that says so; ``--weights PATH``
+replays with that bundle instead and says whether it matches). Writes each step's mesh
+(``DIR/steps/0003_mesh.ply``), its input sketch and mask, and ``DIR/replay.json``; prints the
+occupancy IoU of every replayed mesh against the recorded one (``--points`` uniform points,
+100k by default). Exit status 0 when every mesh matches (IoU >= 0.99), 1 when one does not, 2 on
+an error (a corrupt or newer session file, mismatched weights).
+
+study report::
+
+    ga-sketching study report DIR --out OUT [--error std|sem]
+
+Aggregates every participant under ``DIR`` (``DIR/<participant>/study.json``, written by the
+app's study mode) into ``OUT/study.csv`` (one row per participant and task: time, views, edits,
+SUS score and items, NASA-TLX items), ``OUT/questions.csv`` (mean, s.d., s.e.m. per question),
+``OUT/sus.png`` and ``OUT/tlx.png`` (bar charts of the mean score per question with error bars,
+like the paper's Fig. 11-12), ``OUT/gallery.png`` (the final shapes, labelled) and
+``OUT/summary.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _replay(a) -> int:
+    from .recording import IOU_OK, replay
+
+    out = Path(a.out)
+    print(f"replaying {a.session} \u2192 {out}")
+    rep = replay(a.session, out, weights=a.weights, n_points=a.points, device=a.device,
+                 progress=lambda line: print(line, flush=True))
+    for n in rep.notes:
+        print(f"note: {n}")
+    mn = "-" if rep.min_iou is None else f"{rep.min_iou:.4f}"
+    print(f"{len(rep.steps)} steps in {rep.seconds:.1f} s; lowest IoU vs the recorded meshes {mn} "
+          f"({'all match' if rep.ok else f'MISMATCH: below {IOU_OK}'}); wrote {out / 'replay.json'}")
+    return 0 if rep.ok else 1
+
+
+def _report(a) -> int:
+    from .study import report
+
+    res = report(Path(a.dir), Path(a.out), error=a.error)
+    for w in res["warnings"]:
+        print(f"warning: {w}")
+    print(f"{res['participants']} participants, {res['rows']} task rows; wrote "
+          + ", ".join(str(Path(p).name) for p in res["files"]) + f" to {a.out}")
+    return 0
+
+
+def add_commands(subparsers) -> None:
+    s = subparsers.add_parser("session", help="session files: replay").add_subparsers(dest="session_cmd", required=True)
+    r = s.add_parser("replay", help="re-run a saved session headlessly; per-step IoU vs the recorded meshes")
+    r.add_argument("session", metavar="SESSION", help="a session folder, its session.json, or a .zip")
+    r.add_argument("--out", required=True, metavar="DIR", help="where the replayed meshes and replay.json go")
+    r.add_argument("--weights", metavar="PATH", default=None,
+                   help="a weights bundle to replay with instead of the recorded one (for every category)")
+    r.add_argument("--points", type=int, default=100_000, help="uniform points for the IoU (default 100k)")
+    r.add_argument("--device", default=None)
+    r.set_defaults(func=_replay)
+
+    st = subparsers.add_parser("study", help="user studies: report").add_subparsers(dest="study_cmd", required=True)
+    rp = st.add_parser("report", help="aggregate a study folder: CSV, SUS/TLX bar charts, gallery")
+    rp.add_argument("dir", metavar="DIR", help="the study folder (one sub-folder per participant)")
+    rp.add_argument("--out", required=True, metavar="OUT")
+    rp.add_argument("--error", choices=("std", "sem"), default="std",
+                    help="error bars: standard deviation (default) or standard error of the mean")
+    rp.set_defaults(func=_report)
+
+
+def main(argv=None) -> int:  # pragma: no cover - thin wrapper
+    p = argparse.ArgumentParser(prog="python -m model.recording_cli")
+    add_commands(p.add_subparsers(dest="command", required=True))
+    a = p.parse_args(argv)
+    try:
+        return int(a.func(a) or 0)
+    except (ValueError, FileNotFoundError, RuntimeError, OSError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

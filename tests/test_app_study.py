@@ -1,0 +1,333 @@
+"""Session files, autosave, crash recovery and study mode in the real window (pytest-qt, Xvfb):
+
+    xvfb-run -a -s "-screen 0 1600x1000x24" .venv/bin/python -m pytest -q tests/test_app_study.py
+
+Same engine as tests/test_app.py: a real ``Session`` on the fitted demo model, resolution 32, one
+torch thread, synchronous worker; autosaves go to a temporary folder.
+"""
+
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip("PySide6")
+pytest.importorskip("pyvistaqt")
+pytestmark = [
+    pytest.mark.gui,
+    pytest.mark.skipif(not os.environ.get("DISPLAY"), reason="needs a display: run under xvfb-run"),
+]
+
+from app_support import chair_strokes  # noqa: E402
+from PySide6 import QtCore, QtWidgets  # noqa: E402
+from PySide6.QtTest import QTest  # noqa: E402
+
+Qt = QtCore.Qt
+
+
+@pytest.fixture(scope="module")
+def net():
+    import torch
+
+    from model.nets import tiny_config
+    from model.session import fit_demo_model
+
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    demo = fit_demo_model(tiny_config(grid=32), "chair", shape_seed=3, steps=150, batch=2048, lr=2e-2)
+    yield demo.model
+    torch.set_num_threads(n)
+
+
+@pytest.fixture(scope="module")
+def factory(net):
+    from model.session import Session
+
+    return lambda category: Session(category, model=net, resolution=32, history=8)
+
+
+@pytest.fixture
+def make_window(qtbot, factory, tmp_path):
+    from app.main_window import MainWindow
+
+    made = []
+
+    def make(**kw):
+        kw.setdefault("session_factory", factory)
+        kw.setdefault("sync", True)
+        kw.setdefault("dialogs", False)
+        kw.setdefault("shadows_root", tmp_path / "no-shadows")
+        kw.setdefault("autosave_dir", tmp_path / "autosave")
+        w = MainWindow(**kw)
+        qtbot.addWidget(w)
+        w.resize(1200, 720)
+        w.show()
+        w.activateWindow()
+        assert QTest.qWaitForWindowExposed(w) and QTest.qWaitForWindowActive(w)
+        made.append(w)
+        return w
+
+    yield make
+    for w in made:
+        w.close()
+
+
+def draw(canvas, polylines, button=Qt.MouseButton.LeftButton):
+    for poly in polylines:
+        QTest.mousePress(canvas, button, Qt.KeyboardModifier.NoModifier, canvas.to_widget(*poly[0]))
+        for p in poly[1:]:
+            QTest.mouseMove(canvas, canvas.to_widget(*p))
+        QTest.mouseRelease(canvas, button, Qt.KeyboardModifier.NoModifier, canvas.to_widget(*poly[-1]))
+
+
+def key(w, k, modifiers=Qt.KeyboardModifier.NoModifier):
+    QTest.keyClick(w, k, modifiers)
+
+
+def draw_chair(w):
+    from model.cameras import View
+
+    draw(w.canvas, chair_strokes(View(w.view.azimuth, w.view.elevation)))
+
+
+def model_three_steps(w, edit=True):
+    """First sketch, a refinement from the reference sketch, a masked edit."""
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert w.shape is not None and w.shape.n_faces > 0, w.last_message
+    w.set_view(120, 15)
+    key(w, Qt.Key.Key_G)
+    assert w.shape.kind == "refine"
+    if edit:
+        key(w, Qt.Key.Key_M)
+        draw(w.canvas, [[(0.3, 0.2), (0.7, 0.2), (0.7, 0.45)]])
+        key(w, Qt.Key.Key_P)
+        draw(w.canvas, [[(0.35, 0.15), (0.5, 0.1), (0.65, 0.15)]])
+        key(w, Qt.Key.Key_G)
+        assert w.shape.kind == "edit"
+
+
+def A(w):
+    return w.engine.holder.session.A.numpy()
+
+
+def same_shape(w1, w2):
+    np.testing.assert_array_equal(A(w1), A(w2))
+    np.testing.assert_array_equal(np.asarray(w1.shape.mesh.vertices), np.asarray(w2.shape.mesh.vertices))
+    assert (w1.shape.n_views, w1.shape.scale, w1.shape.can_undo) == (w2.shape.n_views, w2.shape.scale,
+                                                                     w2.shape.can_undo)
+
+
+# ----------------------------------------------------------------------------------------------
+
+
+def test_save_open_continue_in_the_app(make_window, tmp_path):
+    w1 = make_window()
+    model_three_steps(w1)
+    w1._on_wheel(1)  # a scale step (with the zoomed sketch)
+    assert w1.shape.kind == "scale"
+    w1.set_view(200, 30)
+    draw(w1.canvas, [[(0.3, 0.6), (0.6, 0.65)]])  # not generated yet
+    w1.set_view(250, 30)  # ... kept as a draft
+    draw(w1.canvas, [[(0.4, 0.4), (0.5, 0.3)]])
+    assert (200, 30) in w1.drafts and w1.history.dirty
+    path = tmp_path / "mine.zip"
+    assert w1.save_session_to(path) and path.exists() and "Saved the session (4 steps)" in w1.last_message
+
+    w2 = make_window(category="airplane")
+    assert w2.open_session(path) and "Opened mine.zip: 4 steps replayed" in w2.last_message, w2.last_error
+    assert w2.category == "chair" and w2.category_box.currentText() == "chair"
+    same_shape(w1, w2)
+    assert w2.viewer.n_faces == w1.shape.n_faces
+    # the canvas comes back: view, strokes (vector), undo stack, drafts
+    assert w2.key == (250, 30) and w2.history.dirty
+    assert w2.history.current.ink == w1.history.current.ink
+    np.testing.assert_array_equal(w2.history.current.raster(), w1.history.current.raster())
+    assert len(w2.history.states) == len(w1.history.states) and w2.history.index == w1.history.index
+    assert (200, 30) in w2.drafts
+    # continue both: one more sketch, then undo -- the same as the uninterrupted session
+    for w in (w1, w2):  # (two windows: only the active one gets shortcuts, so call the slots)
+        assert w.generate() and w.shape.kind == "refine"
+    same_shape(w1, w2)
+    for w in (w1, w2):
+        w.undo_shape()
+        assert w.shape.kind == "undo"
+    same_shape(w1, w2)
+    # the recording went on: saving again gives all the steps
+    assert w2.save_session_to(tmp_path / "more")
+    doc = json.loads((tmp_path / "more" / "session.json").read_text())
+    assert [s["kind"] for s in doc["steps"]] == ["generate", "refine", "edit", "scale", "refine", "undo"]
+
+
+def test_autosave_after_every_step_and_restore_after_a_crash(make_window, tmp_path, monkeypatch):
+    from app.main_window import MainWindow
+    from model.recording import AutosaveStore, load_session
+
+    root = tmp_path / "autosave"
+    w1 = make_window()
+    assert (w1.autosave.slot / "lock.json").exists()
+    lock = json.loads((w1.autosave.slot / "lock.json").read_text())
+    assert lock["pid"] == os.getpid()
+    model_three_steps(w1, edit=False)
+    rec = AutosaveStore.latest(w1.autosave.slot)
+    assert rec is not None and len(load_session(rec).steps) == 2  # after every shape step
+    # a crashed instance: the same autosave in a slot whose lock names a dead process
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    crashed = root / "20200101T000000-1-abcdef"
+    shutil.copytree(w1.autosave.slot, crashed)
+    (crashed / "lock.json").write_text(json.dumps({"pid": dead.pid, "host": w1.autosave.host, "started": "x"}))
+    asked = []
+    monkeypatch.setattr(MainWindow, "ask_restore", lambda self, text, answer: (asked.append(text), answer(True)))
+    w2 = make_window()
+    QTest.qWait(50)
+    assert asked and "did not close properly" in asked[0] and "2 steps" in asked[0]
+    assert w2.shape is not None and "Restored the autosaved session" in w2.last_message
+    same_shape(w1, w2)
+    assert w2.key == w1.key and not crashed.exists()  # restored: the crashed slot is gone
+    assert len(load_session(AutosaveStore.latest(w2.autosave.slot)).steps) == 2  # now w2's autosave
+    # a clean exit removes the lock, so the next launch asks nothing
+    slot = w2.autosave.slot
+    w2.close()
+    assert not (slot / "lock.json").exists()
+    asked.clear()
+    make_window()
+    QTest.qWait(50)
+    assert not asked
+
+
+def test_corrupt_or_newer_session_changes_nothing(make_window, tmp_path):
+    from model.recording import AutosaveStore
+
+    w = make_window()
+    model_three_steps(w, edit=False)
+    good = tmp_path / "good"
+    assert w.save_session_to(good)
+    shape, hist = w.shape, w.history
+    auto = AutosaveStore.latest(w.autosave.slot) / "session.json"
+    auto_bytes = auto.read_bytes()
+
+    def variant(name, edit):
+        p = tmp_path / name
+        shutil.copytree(good, p)
+        edit(p)
+        return p
+
+    def bump(p):
+        d = json.loads((p / "session.json").read_text())
+        d["format"] = 7
+        (p / "session.json").write_text(json.dumps(d))
+
+    def bad_replay(p):  # valid file, but its first step cannot run (nothing to undo)
+        d = json.loads((p / "session.json").read_text())
+        d["steps"].insert(0, {"index": 0, "kind": "undo", "category": "chair"})
+        (p / "session.json").write_text(json.dumps(d))
+
+    cases = [(variant("json", lambda p: (p / "session.json").write_text("{oops")), "not valid JSON"),
+             (variant("png", lambda p: (p / "steps/0001_sketch.png").unlink()), "0001_sketch.png"),
+             (variant("newer", bump), "newer GA-Sketching"),
+             (variant("replay", bad_replay), "nothing to undo")]
+    for p, why in cases:
+        w.last_error = ""
+        w.open_session(p, confirm=False)
+        assert "Could not open the session" in w.last_error and why in w.last_error, (p, w.last_error)
+        assert w.shape is shape and w.history is hist and w.category == "chair"
+        assert auto.read_bytes() == auto_bytes  # the autosave is not clobbered
+    w.set_view(200, 15)
+    key(w, Qt.Key.Key_G)  # and the session goes on
+    assert w.shape.n_views == 3
+
+
+def test_study_two_participants_then_report(make_window, tmp_path):
+    from app.main_window import build_parser
+    from model.recording import load_session, replay
+    from model.study import report
+
+    assert build_parser().parse_args(["--study", "d", "--tasks", "t.json"]).study == "d"
+    root = tmp_path / "study"
+    w = make_window(study_dir=root)
+    c = w.study
+    answers = {"P1": ([5, 1, 4, 2, 4, 2, 5, 1, 4, 2], [2, 1, 2, 4, 2, 1]), "P2": ([3] * 10, [3] * 6)}
+    for pid, (sus, tlx) in answers.items():
+        assert c.begin(pid) and c.state == "task" and c.index == 0
+        assert w.category == "chair" and not w.category_box.isEnabled() and c.bar.isVisible()
+        assert w.shape is None  # a fresh session per task
+        assert not w.switch_category("airplane", confirm=False)  # fixed during a task
+        model_three_steps(w, edit=pid == "P1")
+        QTest.qWait(20)
+        assert c.elapsed > 0 and "task 1 of 2" in c.label.text()
+        assert c.done() and c.state == "task" and c.index == 1 and w.category == "airplane"
+        assert w.shape is None
+        draw_chair(w)
+        key(w, Qt.Key.Key_G)
+        assert c.done() and c.state == "questionnaire"
+        if pid == "P1":  # through the dialog, clicking the answers
+            dlg = c.show_questionnaires()
+            assert not dlg.ok.isEnabled()
+            for groups, vals in ((dlg.sus_groups, sus), (dlg.tlx_groups, tlx)):
+                for g, v in zip(groups, vals):
+                    g.button(v).click()
+            assert dlg.ok.isEnabled()
+            dlg.ok.click()
+        else:
+            assert c.submit_questionnaires(sus, tlx)
+        assert c.state == "done" and "Thank you" in w.last_message and w.category_box.isEnabled()
+    assert not c.begin("P1")  # an ID with results already is refused
+    for pid in answers:
+        rec = json.loads((root / pid / "study.json").read_text())
+        assert rec["completed"] and [t["category"] for t in rec["tasks"]] == ["chair", "airplane"]
+        for t in rec["tasks"]:
+            assert (root / pid / t["mesh"]).exists() and t["seconds"] > 0
+            assert len(load_session(root / pid / t["session"]).steps) == t["steps"]
+    # a task's session replays headlessly to the recorded meshes
+    net = w.engine.holder.session.model
+    rep = replay(root / "P1" / "task1_chair", model_for=lambda cat: net, n_points=20000)
+    assert rep.ok and len(rep.steps) == 3
+
+    out = tmp_path / "report"
+    res = report(root, out)
+    assert res["participants"] == 2 and res["rows"] == 4 and not res["warnings"]
+    rows = list(csv.DictReader(open(out / "study.csv")))
+    assert [(r["participant"], r["category"]) for r in rows] == [("P1", "chair"), ("P1", "airplane"),
+                                                                  ("P2", "chair"), ("P2", "airplane")]
+    assert (rows[0]["views"], rows[0]["edits"], rows[0]["steps"]) == ("2", "1", "3")
+    assert (rows[2]["views"], rows[2]["edits"], rows[1]["views"]) == ("2", "0", "1")
+    assert float(rows[0]["sus_score"]) == 85.0 and float(rows[2]["sus_score"]) == 50.0
+    assert rows[0]["tlx_performance"] == "4" and rows[3]["tlx_mental"] == "3"
+    assert all(float(r["seconds"]) > 0 for r in rows)
+    import cv2
+
+    for name in ("sus.png", "tlx.png", "gallery.png"):
+        img = cv2.imread(str(out / name))
+        assert img is not None and img.std() > 10 and (img.min(-1) < 128).mean() > 0.005, name
+
+
+def test_study_menu_and_dialogs_exist(make_window, tmp_path, monkeypatch):
+    from app.session_io import AUTOSAVE_ENV, autosave_root
+    from app.study import ParticipantDialog
+
+    monkeypatch.setenv(AUTOSAVE_ENV, str(tmp_path / "elsewhere"))
+    assert autosave_root() == tmp_path / "elsewhere"
+    monkeypatch.delenv(AUTOSAVE_ENV)
+    assert autosave_root().name == "autosave"
+
+    w = make_window(study_dir=tmp_path / "s")
+    names = {a.text() for a in w.menuBar().actions()}
+    assert "&Study" in names
+    texts = {a.text() for a in w.actions()}
+    for t in ("Save session\u2026", "Open session\u2026", "Autosave", "Recover autosave\u2026", "Start study\u2026",
+              "Task done"):
+        assert t in texts, t
+    assert not w.act_study_done.isEnabled()
+    dlg = ParticipantDialog(w, tmp_path / "s", w.study.tasks)
+    dlg.pid.setText("bad id")
+    dlg._check()
+    assert "participant ID" in dlg.error.text() and dlg.result() == 0
+    dlg.pid.setText("P9")
+    dlg._check()
+    assert dlg.result() == QtWidgets.QDialog.DialogCode.Accepted and dlg.participant == "P9"

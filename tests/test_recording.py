@@ -1,0 +1,394 @@
+"""Session files (model/recording.py): save -> open -> continue, atomic autosave, replay, errors."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from model import recording, weights
+from model.cameras import View
+from model.nets import tiny_config
+from model.recording import (
+    AutosaveStore,
+    Recorder,
+    SessionFileError,
+    engine_settings,
+    load_session,
+    mesh_iou,
+    replay,
+    replay_steps,
+    resume_start,
+    weights_identity,
+)
+from model.session import Session, fit_demo_model
+
+V0, V1, V2 = View(30.0, 15.0), View(120.0, 15.0), View(200.0, 30.0)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def one_thread():
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+@pytest.fixture(scope="module")
+def demo():
+    return fit_demo_model(tiny_config(grid=32), "chair", shape_seed=3, steps=150, batch=2048, lr=2e-2)
+
+
+@pytest.fixture(scope="module")
+def bundle(demo, tmp_path_factory):
+    """The demo model as a weights bundle, and the model loaded back from it (fp16 round trip)."""
+    p = tmp_path_factory.mktemp("weights") / "tiny.pt"
+    weights.save_bundle(p, demo.model.state_dict(), demo.model.cfg.to_dict(), {"note": "test demo model"})
+    return p, weights.load_model(p)[0]
+
+
+def _mask():
+    m = np.zeros((256, 256), bool)
+    m[40:140, 60:200] = True
+    return m
+
+
+def _strokes():
+    return {"ink": [{"tool": "pen", "width": 0.01, "points": [[0.2, 0.3], [0.4, 0.5]]}], "mask": [], "base_kind": ""}
+
+
+def record(model, ident=None, category="chair", short=False):
+    """A session with every kind of shape step, recorded (``short``: a first sketch and an edit)."""
+    s = Session(category, model=model, resolution=32, history=8)
+    rec = Recorder(category, ident or weights_identity(kind="demo"), engine_settings(s))
+    sk0, sk1 = demo_sketches(model)
+    rec.generate(s, sk0, V0, strokes=_strokes())
+    if short:
+        rec.generate(s, sk0, V0, mask=_mask())
+        return s, rec
+    rec.generate(s, sk1, V1, base=sk0[::-1])
+    rec.generate(s, sk0, V0, mask=_mask())
+    rec.set_scale(s, 1.2)
+    rec.set_scale(s, 1.1, sk1, V1)
+    rec.undo(s)
+    rec.undo(s)
+    rec.redo(s)
+    return s, rec
+
+
+_SKETCHES = {}
+
+
+def demo_sketches(model):
+    if "s" not in _SKETCHES:
+        from model.lines import sketch_of
+        from model.render import Renderer
+        from model.shapes import generate
+
+        shape, _ = generate("chair", 3)
+        r = Renderer(shape)
+        _SKETCHES["s"] = [sketch_of(r.render(v)) for v in (V0, V1)]
+    return _SKETCHES["s"]
+
+
+def fresh(model):
+    return lambda cat: Session(cat, model=model, resolution=32, history=8)
+
+
+def same_state(a: Session, b: Session):
+    assert torch.equal(a.A, b.A) and torch.equal(a.A_unscaled, b.A_unscaled)
+    assert a.scale == b.scale and a.base_scale == b.base_scale and a.n_views == b.n_views
+    np.testing.assert_array_equal(np.asarray(a.mesh.vertices), np.asarray(b.mesh.vertices))
+    np.testing.assert_array_equal(np.asarray(a.mesh.faces), np.asarray(b.mesh.faces))
+    assert a.history_sizes == b.history_sizes
+
+
+# ----------------------------------------------------------------------------------------------
+
+
+def test_save_open_continue_equals_an_uninterrupted_session(demo, tmp_path):
+    name = "sess"  # the .zip form: test_replay_command_reproduces_every_mesh
+    s1, rec = record(demo.model)
+    kinds = [st["kind"] for st in rec.steps]
+    assert kinds == ["generate", "refine", "edit", "scale", "scale", "undo", "undo", "redo"]
+    path = rec.save(tmp_path / name)
+    sf = load_session(path)
+    s2, last = replay_steps(sf, fresh(demo.model))
+    same_state(s1, s2)
+    assert last.kind == "redo"
+    # continue both with one more sketch: the resumed session goes on exactly like the original
+    sk0, _ = demo_sketches(demo.model)
+    rec2 = sf.recorder()
+    rec.generate(s1, sk0, V2)
+    rec2.generate(s2, sk0, V2)
+    same_state(s1, s2)
+    s1.undo(), s2.undo()
+    same_state(s1, s2)
+    # the continued recording holds the old steps and the new one, and replays to the same state
+    p2 = rec2.save(tmp_path / "more.zip")
+    sf2 = load_session(p2)
+    assert len(sf2.steps) == 9 and sf2.steps[-1]["kind"] == "refine"
+    s3, _ = replay_steps(sf2, fresh(demo.model))
+    s2.redo()
+    same_state(s2, s3)
+
+
+def test_session_file_is_json_png_and_meshes_only(demo, tmp_path):
+    _, rec = record(demo.model)
+    canvas = {"bases": ["canvas/abc.png"], "note": "app canvas"}
+    path = rec.save(tmp_path / "s", canvas, {"canvas/abc.png": np.eye(256, dtype=np.float32)})
+    files = sorted(p.relative_to(path).as_posix() for p in path.rglob("*") if p.is_file())
+    assert {Path(f).suffix for f in files} == {".json", ".png", ".ply"}, files
+    for f in files:  # never a pickle (protocol 2+ starts with 0x80)
+        assert not (path / f).read_bytes().startswith(b"\x80")
+    doc = json.loads((path / "session.json").read_text())
+    assert doc["kind"] == "ga-sketching-session" and doc["format"] == 1 and doc["app_version"]
+    assert doc["category"] == "chair" and doc["weights"]["chair"]["kind"] == "demo"
+    assert doc["created"].endswith("Z") and doc["modified"] >= doc["created"]
+    assert doc["engine"]["resolution"] == 32 and doc["engine"]["history"] == 8
+    st = doc["steps"]
+    assert st[0]["view"] == [30.0, 15.0] and st[0]["result"] == "first" and st[0]["strokes"] == _strokes()
+    assert st[0]["sketch"] == "steps/0000_sketch.png" and st[0]["mask"] is None
+    assert st[1]["base"] == "steps/0001_base.png"
+    assert st[2]["mask"] == "steps/0002_mask.png" and st[2]["kind"] == "edit"
+    assert st[3]["target_scale"] == 1.2 and st[3]["sketch"] is None and st[4]["view"] == [120.0, 15.0]
+    for s in st:
+        assert s["seconds"] >= 0 and s["started"].endswith("Z") and s["mesh"].endswith(".ply")
+        assert s["faces"] > 0
+    assert st[6]["mesh"] == st[2]["mesh"]  # undo to the edit: the same bytes, one file
+    import cv2
+
+    img = cv2.imread(str(path / st[0]["sketch"]), cv2.IMREAD_UNCHANGED)
+    assert img.shape == (256, 256) and img.dtype == np.uint8 and set(np.unique(img)) <= {0, 255}
+    assert doc["canvas"] == canvas and (path / "canvas/abc.png").exists()
+
+
+def test_autosave_interrupted_mid_write_leaves_the_previous_one_loadable(demo, tmp_path, monkeypatch):
+    store = AutosaveStore(tmp_path / "auto")
+    store.acquire()
+    s = Session("chair", model=demo.model, resolution=32, history=8)
+    rec = Recorder("chair", None, engine_settings(s))
+    sk0, sk1 = demo_sketches(demo.model)
+    rec.generate(s, sk0, V0)
+    rec.generate(s, sk1, V1)
+    d = store.save(rec)
+    good = (d / "session.json").read_bytes()
+    rec.generate(s, sk0, V0, mask=_mask())
+
+    real, calls = recording._write_bytes, []
+
+    def failing(path, data):  # the disk fills up after the first new file
+        calls.append(Path(path).name)
+        if len(calls) > 1:
+            raise OSError(28, "No space left on device")
+        real(path, data)
+
+    monkeypatch.setattr(recording, "_write_bytes", failing)
+    with pytest.raises(OSError, match="No space"):
+        store.save(rec)
+    assert calls[0].startswith("0002_") and (d / "session.json").read_bytes() == good
+    sf = load_session(AutosaveStore.latest(store.slot))
+    assert len(sf.steps) == 2
+    s2, _ = replay_steps(sf, fresh(demo.model))
+    assert s2.n_views == 2
+    # a failure while writing session.json itself (the commit point) changes nothing either
+    calls.clear()
+    monkeypatch.setattr(recording, "_write_bytes", lambda p, b: (_ for _ in ()).throw(OSError(5, "I/O error"))
+                        if Path(p).name == "session.json" else real(p, b))
+    with pytest.raises(OSError):
+        store.save(rec)
+    assert len(load_session(d).steps) == 2
+    monkeypatch.setattr(recording, "_write_bytes", real)
+    store.save(rec)
+    assert len(load_session(d).steps) == 3
+    # a save over an existing session folder that fails half-way keeps the old folder
+    target = rec.save(tmp_path / "saved")
+    before = (target / "session.json").read_bytes()
+    rec.undo(s)
+    monkeypatch.setattr(recording, "_write_bytes", lambda p, b: (_ for _ in ()).throw(OSError(28, "full"))
+                        if Path(p).name == "session.json" else real(p, b))
+    with pytest.raises(OSError):
+        rec.save(target)
+    assert (target / "session.json").read_bytes() == before and len(load_session(target).steps) == 3
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".saved")]  # no temporary left
+
+
+def test_corrupt_or_newer_session_files_are_clear_errors(demo, tmp_path):
+    _, rec = record(demo.model)
+    good = rec.save(tmp_path / "good")
+
+    def variant(name, edit):
+        p = tmp_path / name
+        shutil.copytree(good, p)
+        edit(p)
+        return p
+
+    bad_json = variant("badjson", lambda p: (p / "session.json").write_text('{"kind": "ga-sketching-session", '))
+    with pytest.raises(SessionFileError, match="not valid JSON"):
+        load_session(bad_json)
+    missing = variant("missing", lambda p: (p / "steps/0001_sketch.png").unlink())
+    with pytest.raises(SessionFileError, match=r"incomplete: steps/0001_sketch.png .*missing"):
+        load_session(missing)
+    broken = variant("broken", lambda p: (p / "steps/0002_mask.png").write_bytes(b"\x89PNG\r\n\x1a\nxx"))
+    with pytest.raises(SessionFileError, match="corrupt PNG"):
+        load_session(broken)
+
+    def newer(p):
+        d = json.loads((p / "session.json").read_text())
+        d["format"] = 2
+        d["app_version"] = "9.0"
+        (p / "session.json").write_text(json.dumps(d))
+
+    with pytest.raises(SessionFileError, match=r"newer GA-Sketching \(session format 2.*Update the app"):
+        load_session(variant("newer", newer))
+    with pytest.raises(SessionFileError, match="not a GA-Sketching session"):
+        load_session(variant("other", lambda p: (p / "session.json").write_text('{"kind": "something"}')))
+    with pytest.raises(SessionFileError, match="does not exist"):
+        load_session(tmp_path / "nowhere")
+    (tmp_path / "junk.zip").write_bytes(b"PK not really")
+    with pytest.raises(SessionFileError, match="not a session folder or a .zip"):
+        load_session(tmp_path / "junk.zip")
+    with zipfile.ZipFile(tmp_path / "empty.zip", "w") as z:
+        z.writestr("readme.txt", "hi")
+    with pytest.raises(SessionFileError, match="without a session.json"):
+        load_session(tmp_path / "empty.zip")
+    # a zip of the folder itself (one top folder) opens too
+    shutil.make_archive(str(tmp_path / "zipped"), "zip", tmp_path, "good")
+    assert len(load_session(tmp_path / "zipped.zip").steps) == 8
+    # saving never clobbers a folder that is not a session
+    other = tmp_path / "photos"
+    other.mkdir()
+    (other / "cat.jpg").write_bytes(b"meow")
+    with pytest.raises(ValueError, match="not a session"):
+        rec.save(other)
+    assert (other / "cat.jpg").read_bytes() == b"meow"
+    # the replay command reads and checks the file before it writes anything
+    from model.cli import main
+
+    out = tmp_path / "out"
+    assert main(["session", "replay", str(missing), "--out", str(out)]) == 2
+    assert not out.exists()
+
+
+def test_replay_command_reproduces_every_mesh(bundle, tmp_path, capsys):
+    path, model = bundle
+    _, rec = record(model, weights_identity(path))
+    sess = rec.save(tmp_path / "s.zip")
+    from model.cli import main
+
+    out = tmp_path / "replayed"
+    assert main(["session", "replay", str(sess), "--out", str(out), "--points", "100000"]) == 0
+    text = capsys.readouterr().out
+    assert "all match" in text and "sha256 matches" in text
+    rep = json.loads((out / "replay.json").read_text())
+    assert rep["ok"] and rep["min_iou"] >= 0.99 and len(rep["steps"]) == 8
+    assert all(r["iou"] >= 0.99 for r in rep["steps"])
+    sf = load_session(sess)
+    for st in sf.steps:
+        i = st["index"]
+        assert (out / "steps" / f"{i:04d}_mesh.ply").exists()
+        mine = sf.mesh(st["mesh"])
+        import trimesh
+
+        again = trimesh.load(out / "steps" / f"{i:04d}_mesh.ply", process=False)
+        assert mesh_iou(mine, again, 20000) >= 0.99
+    assert (out / "steps/0000_sketch.png").read_bytes() == sf.files["steps/0000_sketch.png"]
+    assert (out / "steps/0002_mask.png").exists()
+
+
+def test_replay_refuses_other_weights_unless_given(bundle, tmp_path, capsys):
+    path, model = bundle
+    mine = tmp_path / "mine.pt"
+    shutil.copy(path, mine)
+    _, rec = record(model, weights_identity(mine), short=True)
+    sess = rec.save(tmp_path / "s")
+    # the file at the recorded path changes (other bytes, other sha256)
+    weights.save_bundle(mine, model.state_dict(), model.cfg.to_dict(), {"note": "re-exported"})
+    from model.cli import main
+
+    assert main(["session", "replay", str(sess), "--out", str(tmp_path / "o1")]) == 2
+    err = capsys.readouterr().err
+    assert "sha256" in err and "--weights" in err and "mine.pt" in err
+    assert main(["session", "replay", str(sess), "--out", str(tmp_path / "o2"), "--weights", str(mine),
+                 "--points", "20000"]) == 0
+    text = capsys.readouterr().out
+    assert "instead of the recorded" in text and "all match" in text
+    # development weights cannot be re-created: say so
+    _, rec_demo = record(model, short=True)
+    with pytest.raises(recording.WeightsMismatch, match="cannot be re-created.*--weights"):
+        replay(rec_demo.save(tmp_path / "d"))
+    rep = replay(tmp_path / "d", model_for=lambda cat: model, n_points=20000)
+    assert rep.ok and rep.min_iou >= 0.99
+
+
+def test_resume_starts_after_the_last_reset_or_category_switch(demo, tmp_path):
+    s, rec = record(demo.model, short=True)
+    rec.reset(s)
+    sk0, _ = demo_sketches(demo.model)
+    rec.generate(s, sk0, V1)
+    rec.switch_category("airplane", weights_identity(kind="demo"))
+    s2 = Session("airplane", model=demo.model, resolution=32, history=8)
+    rec.generate(s2, sk0, V0)
+    doc = rec.document()
+    kinds = [st["kind"] for st in doc["steps"]]
+    assert kinds[2:] == ["reset", "generate", "category", "generate"]
+    assert resume_start(doc) == 5 and doc["final_category"] == "airplane" and doc["category"] == "chair"
+    sf = load_session(rec.save(tmp_path / "s"))
+    made = []
+
+    def session_for(cat):
+        made.append(cat)
+        return Session(cat, model=demo.model, resolution=32, history=8)
+
+    s3, _ = replay_steps(sf, session_for, resume_start(sf.doc))
+    assert made == ["airplane"] and s3.category == "airplane"
+    same_state(s2, s3)
+    made.clear()
+    replay_steps(sf, session_for)  # the whole story: chair, then airplane
+    assert made == ["chair", "airplane"]
+
+
+def test_mesh_iou_known_answers():
+    import trimesh
+
+    box = trimesh.creation.box(extents=(0.5, 0.5, 0.5))
+    half = trimesh.creation.box(extents=(0.5, 0.5, 0.25))
+    assert mesh_iou(box, box, 20000) == 1.0
+    assert mesh_iou(box, half, 50000) == pytest.approx(0.5, abs=0.02)
+    assert mesh_iou(trimesh.Trimesh(), trimesh.Trimesh()) == 1.0 and mesh_iou(box, trimesh.Trimesh()) == 0.0
+
+
+def test_autosave_lock_marks_crashes(tmp_path):
+    root = tmp_path / "auto"
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    crashed = AutosaveStore(root)
+    crashed.acquire()
+    (crashed.slot / "lock.json").write_text(json.dumps({"pid": dead.pid, "host": crashed.host, "started": "x"}))
+    rec = Recorder("chair")
+    rec.record("reset", seconds=0.0)
+    crashed.save(rec)
+    alive = AutosaveStore(root)  # another instance that is still running (this process)
+    alive.acquire()
+    alive.save(rec)
+    me = AutosaveStore(root)
+    me.acquire()
+    found = me.crashed()
+    assert [c.slot for c in found] == [crashed.slot] and found[0].pid == dead.pid and found[0].steps == 1
+    assert me.previous() == found[0].session
+    me.forget(crashed.slot)
+    assert me.crashed() == []
+    alive.release()  # a clean exit: the lock goes, the autosave stays
+    assert not (alive.slot / "lock.json").exists() and AutosaveStore.latest(alive.slot) is not None
+    me.release()
+    assert not me.slot.exists()  # nothing was saved in it: removed
+    keep = AutosaveStore(root, keep=1)
+    keep.prune()
+    assert len([p for p in root.iterdir() if p.is_dir()]) == 1
+    assert os.getpid() > 0

@@ -1,0 +1,148 @@
+"""User-study scoring, records and the report (model/study.py, ``ga-sketching study report``)."""
+
+import csv
+import json
+
+import cv2
+import numpy as np
+import pytest
+import trimesh
+
+from model.study import (
+    CSV_COLUMNS,
+    DEFAULT_TASKS,
+    StudyError,
+    Task,
+    check_participant_id,
+    load_tasks,
+    new_record,
+    report,
+    set_questionnaires,
+    sus_score,
+    task_metrics,
+    tlx_workload,
+    write_record,
+)
+
+
+def test_sus_known_answers():
+    assert sus_score([3] * 10) == 50.0
+    assert sus_score([5, 1] * 5) == 100.0  # the best answers: agree with odd, disagree with even items
+    assert sus_score([1, 5] * 5) == 0.0
+    # worked example: odd items 4,5,4,5,4 give 3+4+3+4+3 = 17; even items 2,1,2,1,2 give 17; 34 x 2.5
+    assert sus_score([4, 2, 5, 1, 4, 2, 5, 1, 4, 2]) == 85.0
+    assert sus_score([5, 1, 4, 2, 3, 3, 4, 1, 5, 2]) == 80.0
+    for bad in ([3] * 9, [3] * 9 + [6], [3] * 9 + [0], [3] * 9 + [2.5], [3] * 9 + [True], None):
+        with pytest.raises(StudyError):
+            sus_score(bad)
+
+
+def test_tlx_workload_reverses_performance():
+    assert tlx_workload([1, 1, 1, 5, 1, 1]) == 0.0  # no demand, perfect performance
+    assert tlx_workload([5, 5, 5, 1, 5, 5]) == 100.0
+    assert tlx_workload([3] * 6) == 50.0
+    assert tlx_workload([2, 1, 2, 4, 2, 1]) == pytest.approx(100 * (10 / 6 - 1) / 4)
+    with pytest.raises(StudyError, match="6 answers"):
+        tlx_workload([1, 2, 3])
+
+
+def test_tasks_ids_and_metrics(tmp_path):
+    assert [t.category for t in DEFAULT_TASKS] == ["chair", "airplane"]
+    p = tmp_path / "tasks.json"
+    p.write_text(json.dumps({"tasks": [{"category": "chair", "prompt": "Warm-up", "practice": True},
+                                       "airplane", {"category": "chair", "name": "chair-2"}]}))
+    tasks = load_tasks(p)
+    assert [t.name for t in tasks] == ["chair", "airplane", "chair-2"] and tasks[0].practice
+    assert "airplane" in tasks[1].prompt
+    p.write_text(json.dumps({"tasks": [{"category": "boat"}]}))
+    with pytest.raises(StudyError, match="unknown task category 'boat'"):
+        load_tasks(p)
+    p.write_text("{not json")
+    with pytest.raises(StudyError, match="not valid JSON"):
+        load_tasks(p)
+    with pytest.raises(StudyError, match="does not exist"):
+        load_tasks(tmp_path / "none.json")
+    assert check_participant_id(" P1 ") == "P1"
+    for bad in ("", "../x", "a b", "p/1"):
+        with pytest.raises(StudyError):
+            check_participant_id(bad)
+    steps = [{"kind": "generate", "view": [30, 15]}, {"kind": "refine", "view": [120, 15]},
+             {"kind": "refine", "view": [390, 15]},  # the first view's azimuth again: not a new view
+             {"kind": "edit", "view": [120, 15], "mask": "m.png"}, {"kind": "scale", "target_scale": 1.2},
+             {"kind": "scale", "target_scale": 1.1, "sketch": "s.png", "view": [200, 30]}, {"kind": "undo"}]
+    assert task_metrics(steps) == {"views": 3, "edits": 1, "steps": 7}
+
+
+def _fake_study(root, answers):
+    """Participants with two tasks each (a box and a sphere as final meshes)."""
+    for pid, (sus, tlx) in answers.items():
+        rec = new_record(pid, DEFAULT_TASKS)
+        pdir = root / pid
+        pdir.mkdir(parents=True)
+        for i, (t, mesh) in enumerate(zip(DEFAULT_TASKS, (trimesh.creation.box(extents=(0.5, 0.6, 0.4)),
+                                                          trimesh.creation.icosphere(2, 0.35)))):
+            mesh.export(pdir / f"task{i + 1}_{t.name}.ply")
+            rec["tasks"].append({"index": i, "name": t.name, "category": t.category, "prompt": t.prompt,
+                                 "practice": False, "seconds": 100.0 * (i + 1), "views": 2 + i, "edits": i,
+                                 "steps": 4, "session": f"task{i + 1}_{t.name}", "mesh": f"task{i + 1}_{t.name}.ply"})
+        if sus is not None:
+            set_questionnaires(rec, sus, tlx)
+        write_record(root, rec)
+
+
+def _nonblank(path):
+    img = cv2.imread(str(path))
+    assert img is not None and img.shape[0] > 100 and img.shape[1] > 100, path
+    return img.std() > 10 and (img.min(-1) < 128).mean() > 0.01
+
+
+def test_report_csv_plots_and_gallery(tmp_path, capsys):
+    root = tmp_path / "study"
+    _fake_study(root, {"P1": ([5, 1] * 5, [1, 1, 1, 5, 1, 1]), "P2": ([3] * 10, [3] * 6),
+                       "P10": ([4, 2, 5, 1, 4, 2, 5, 1, 4, 2], [2, 1, 2, 4, 2, 1]), "P3": (None, None)})
+    (root / "notes").mkdir()  # a folder without study.json is not a participant
+    from model.cli import main
+
+    out = tmp_path / "report"
+    assert main(["study", "report", str(root), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "4 participants, 8 task rows" in text and "P3 did not complete" in text
+    rows = list(csv.DictReader(open(out / "study.csv")))
+    assert list(rows[0]) == CSV_COLUMNS and len(rows) == 8
+    assert [r["participant"] for r in rows[::2]] == ["P1", "P2", "P3", "P10"]  # natural order
+    p1 = rows[0]
+    assert (p1["task"], p1["category"], p1["seconds"], p1["views"], p1["edits"]) == ("1", "chair", "100.0", "2", "0")
+    assert rows[1]["category"] == "airplane" and rows[1]["seconds"] == "200.0"
+    assert float(p1["sus_score"]) == 100.0 and p1["sus_q1"] == "5" and p1["sus_q2"] == "1"
+    assert p1["tlx_performance"] == "5" and float(p1["tlx_workload"]) == 0.0
+    assert float(rows[2]["sus_score"]) == 50.0 and float(rows[6]["sus_score"]) == 85.0
+    assert rows[4]["sus_score"] == "" and rows[4]["completed"] == "0"
+    q = {(r["questionnaire"], r["question"]): r for r in csv.DictReader(open(out / "questions.csv"))}
+    assert float(q[("sus", "Q1")]["mean"]) == pytest.approx((5 + 3 + 4) / 3)
+    assert float(q[("sus", "Q1")]["std"]) == pytest.approx(np.std([5, 3, 4], ddof=1))
+    assert q[("tlx", "Q4")]["text"] == "Performance" and q[("tlx", "Q4")]["n"] == "3"
+    for name in ("sus.png", "tlx.png", "gallery.png"):
+        assert _nonblank(out / name), name
+    g = cv2.imread(str(out / "gallery.png"))
+    assert g.shape[0] >= 4 * 200 and g.shape[1] >= 2 * 200  # 4 participants x 2 tasks
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["sus_mean"] == pytest.approx((100 + 50 + 85) / 3)
+    assert summary["mean_seconds_per_category"] == {"chair": 100.0, "airplane": 200.0}
+    # error bars as s.e.m. work too; an empty folder is a clear error
+    report(root, tmp_path / "r2", error="sem")
+    (tmp_path / "empty").mkdir()
+    assert main(["study", "report", str(tmp_path / "empty"), "--out", str(tmp_path / "r3")]) == 2
+    assert "no participant records" in capsys.readouterr().err
+
+
+def test_record_round_trip(tmp_path):
+    rec = new_record("P7", (Task("airplane", "Fly"),))
+    assert rec["task_list"][0]["prompt"] == "Fly" and not rec["completed"]
+    with pytest.raises(StudyError):
+        set_questionnaires(rec, [3] * 10, [3] * 5)
+    assert not rec["completed"]
+    set_questionnaires(rec, [4] * 10, [2] * 6)
+    p = write_record(tmp_path, rec)
+    back = json.loads(p.read_text())
+    assert back["sus"] == {"answers": [4] * 10, "score": 50.0} and back["completed"]
+    assert back["tlx"]["items"] == ["mental", "physical", "temporal", "performance", "effort", "frustration"]
