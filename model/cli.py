@@ -129,6 +129,19 @@ def _eval(a) -> int:
     return 0
 
 
+def _eval_table(a) -> int:
+    from .evaluate import format_row
+
+    print("| variant | n | " + " | ".join(f"{m} ({k} view{'s' if k != '1' else ''})" for k in ("1", "2", "3")
+                                          for m in ("IoU", "CD x1e-3", "NC")) + " |")
+    print("|---|---|" + "---|" * 9)
+    for f in a.files:
+        res = json.loads(Path(f).read_text())
+        row = format_row(res)
+        print(row.replace(f"| {res['variant']} |", f"| {res['variant']} | {res['n_shapes']} |", 1))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="ga-sketching", description=__doc__.splitlines()[0])
     p.add_argument("-v", "--verbose", action="store_true", help="log more")
@@ -221,6 +234,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="uniform points for IoU and surface samples for CD/NC (protocol: 100k)")
     e.add_argument("--device", default=None)
     e.set_defaults(func=_eval)
+
+    et = sub.add_parser("eval-table", help="markdown rows of eval JSON files (for RESULTS.md)")
+    et.add_argument("files", nargs="+")
+    et.set_defaults(func=_eval_table)
 
     from .engine_cli import add_commands
 
