@@ -526,8 +526,12 @@ def test_gui_stays_responsive_while_a_slow_generation_runs(make_window, factory)
     print(f"timer ticks during the slow generation: {len(ticks)}, longest gap {gaps.max() * 1000:.0f} ms")
     assert len(ticks) >= 30, len(ticks)  # at least ~1 s of ticks
     assert gaps.max() < 0.1, f"the GUI thread stalled for {gaps.max() * 1000:.0f} ms"
-    QTest.qWait(50)
-    assert not w.progress.isVisible() and w.act_generate.isEnabled()
+    # the autosave job that follows the step may keep the worker busy a moment longer
+    deadline = time.monotonic() + 10
+    while w.progress.isVisible() and time.monotonic() < deadline:
+        QTest.qWait(10)
+    assert not w.progress.isVisible()
+    assert w.act_generate.isEnabled()
     # stale replies are dropped: rotate quickly through many views; only the last reference lands
     for az in range(40, 100, 5):
         w.set_view(az, 15)
