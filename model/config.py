@@ -30,9 +30,11 @@ class RuntimeConfig:
     """torch intra-op threads; 0 keeps torch's default (all cores)."""
 
 
-def resolve_device(name: str | None = None) -> torch.device:
+def resolve_device(name: str | torch.device | None = None) -> torch.device:
     """Turn a configured device name (or ``$GA_SKETCHING_DEVICE``, or the CPU default) into a
     ``torch.device``. Asking for CUDA on a machine without it is a clear error."""
+    if isinstance(name, torch.device):
+        name = str(name)
     name = (name or os.environ.get(ENV_DEVICE) or DEFAULT_DEVICE).strip().lower()
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else DEFAULT_DEVICE)
