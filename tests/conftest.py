@@ -35,3 +35,69 @@ def _autosave_in_temp(tmp_path_factory):
         os.environ.pop("GA_SKETCHING_AUTOSAVE_DIR", None)
     else:
         os.environ["GA_SKETCHING_AUTOSAVE_DIR"] = old
+
+
+@pytest.fixture(scope="module")
+def one_thread():
+    """Pin torch to one thread for a module (on a shared CPU one thread is faster, and the GUI
+    thread keeps a core); restored afterwards."""
+    import torch
+
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+@pytest.fixture(scope="session")
+def demo():
+    """The engine's demo model, fitted once per test run: a tiny 32^3 network whose decoder is
+    fitted to a procedural chair, so its field has a real surface."""
+    import torch
+
+    from model.nets.config import tiny_config
+    from model.session import fit_demo_model
+
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        return fit_demo_model(tiny_config(grid=32), "chair", shape_seed=3, steps=150, batch=2048, lr=2e-2)
+    finally:
+        torch.set_num_threads(n)
+
+
+@pytest.fixture(scope="module")
+def factory(demo):
+    """A session factory for app windows, on the demo model."""
+    from model.session import Session
+
+    return lambda category: Session(category, model=demo.model, resolution=32, history=8)
+
+
+@pytest.fixture
+def make_window(qtbot, factory, tmp_path):
+    """Make shown, active main windows (sync engine, no dialogs, no shadows, autosave in tmp)."""
+    from PySide6.QtTest import QTest
+
+    from app.main_window import MainWindow
+
+    made = []
+
+    def make(**kw):
+        kw.setdefault("session_factory", factory)
+        kw.setdefault("sync", True)
+        kw.setdefault("dialogs", False)
+        kw.setdefault("shadows_root", tmp_path / "no-shadows")
+        kw.setdefault("autosave_dir", tmp_path / "autosave")
+        w = MainWindow(**kw)
+        qtbot.addWidget(w)
+        w.resize(1200, 720)
+        w.show()
+        w.activateWindow()
+        assert QTest.qWaitForWindowExposed(w) and QTest.qWaitForWindowActive(w)  # shortcuts need it
+        made.append(w)
+        return w
+
+    yield make
+    for w in made:
+        w.close()

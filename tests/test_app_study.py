@@ -30,51 +30,9 @@ from PySide6.QtTest import QTest  # noqa: E402
 Qt = QtCore.Qt
 
 
-@pytest.fixture(scope="module")
-def net():
-    import torch
-
-    from model.nets import tiny_config
-    from model.session import fit_demo_model
-
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    demo = fit_demo_model(tiny_config(grid=32), "chair", shape_seed=3, steps=150, batch=2048, lr=2e-2)
-    yield demo.model
-    torch.set_num_threads(n)
-
-
-@pytest.fixture(scope="module")
-def factory(net):
-    from model.session import Session
-
-    return lambda category: Session(category, model=net, resolution=32, history=8)
-
-
-@pytest.fixture
-def make_window(qtbot, factory, tmp_path):
-    from app.main_window import MainWindow
-
-    made = []
-
-    def make(**kw):
-        kw.setdefault("session_factory", factory)
-        kw.setdefault("sync", True)
-        kw.setdefault("dialogs", False)
-        kw.setdefault("shadows_root", tmp_path / "no-shadows")
-        kw.setdefault("autosave_dir", tmp_path / "autosave")
-        w = MainWindow(**kw)
-        qtbot.addWidget(w)
-        w.resize(1200, 720)
-        w.show()
-        w.activateWindow()
-        assert QTest.qWaitForWindowExposed(w) and QTest.qWaitForWindowActive(w)
-        made.append(w)
-        return w
-
-    yield make
-    for w in made:
-        w.close()
+@pytest.fixture(scope="module", autouse=True)
+def _one_thread(one_thread, demo):
+    assert demo.fit_iou > 0.3, demo.description
 
 
 def draw(canvas, polylines, button=Qt.MouseButton.LeftButton):

@@ -10,7 +10,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-import torch
 import trimesh
 
 from model import engine_cli, weights
@@ -24,24 +23,15 @@ from model.engine_cli import (
     read_mask,
     read_sketch,
 )
-from model.nets import tiny_config
-from model.session import Session, fit_demo_model
+from model.session import Session
 
 ROOT = Path(__file__).resolve().parent.parent
 V0, V1 = View(30.0, 15.0), View(120.0, 15.0)
 
 
 @pytest.fixture(scope="module", autouse=True)
-def one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
-
-
-@pytest.fixture(scope="module")
-def demo():
-    return fit_demo_model(tiny_config(grid=32), "chair", shape_seed=3, steps=150, batch=2048, lr=2e-2)
+def _one_thread(one_thread):
+    pass
 
 
 @pytest.fixture(scope="module")

@@ -14,7 +14,6 @@ import torch
 
 from model import recording, weights
 from model.cameras import View
-from model.nets import tiny_config
 from model.recording import (
     AutosaveStore,
     Recorder,
@@ -27,22 +26,14 @@ from model.recording import (
     resume_start,
     weights_identity,
 )
-from model.session import Session, fit_demo_model
+from model.session import Session
 
 V0, V1, V2 = View(30.0, 15.0), View(120.0, 15.0), View(200.0, 30.0)
 
 
 @pytest.fixture(scope="module", autouse=True)
-def one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
-
-
-@pytest.fixture(scope="module")
-def demo():
-    return fit_demo_model(tiny_config(grid=32), "chair", shape_seed=3, steps=150, batch=2048, lr=2e-2)
+def _one_thread(one_thread):
+    pass
 
 
 @pytest.fixture(scope="module")
