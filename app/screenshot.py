@@ -59,7 +59,7 @@ def save_window(window: QtWidgets.QWidget, path: str | Path) -> Path:
     return path
 
 
-def _wireframe_chair(view) -> list[list[tuple[float, float]]]:
+def wireframe_chair(view) -> list[list[tuple[float, float]]]:
     """Polylines in normalized canvas coordinates of a simple chair seen from ``view``."""
     from model.cameras import project
 
@@ -99,12 +99,12 @@ def scripted_session(window) -> None:
     from model.cameras import View
 
     window.set_view(*FIRST_VIEW)
-    draw_polylines(window.canvas, _wireframe_chair(View(*FIRST_VIEW)))
+    draw_polylines(window.canvas, wireframe_chair(View(*FIRST_VIEW)))
     if not window.generate():
         raise RuntimeError(window.last_message)
     window.set_view(*SECOND_VIEW)
     # a refined front edge of the seat at the second view
-    draw_polylines(window.canvas, _wireframe_chair(View(*SECOND_VIEW))[1:2])
+    draw_polylines(window.canvas, wireframe_chair(View(*SECOND_VIEW))[1:2])
     if not window.generate():
         raise RuntimeError(window.last_message)
     window.set_view(*SECOND_VIEW)

@@ -101,3 +101,13 @@ def make_window(qtbot, factory, tmp_path):
     yield make
     for w in made:
         w.close()
+
+
+@pytest.fixture(scope="session")
+def demo_bundle(demo, tmp_path_factory):
+    """The demo model saved as a weights bundle (fp16), for CLI and replay tests."""
+    from model import weights
+
+    p = tmp_path_factory.mktemp("weights") / "tiny.pt"
+    weights.save_bundle(p, demo.model.state_dict(), demo.model.cfg.to_dict(), {"note": "test demo model"})
+    return p

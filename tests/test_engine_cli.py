@@ -35,10 +35,8 @@ def _one_thread(one_thread):
 
 
 @pytest.fixture(scope="module")
-def bundle(demo, tmp_path_factory):
-    p = tmp_path_factory.mktemp("weights") / "tiny.pt"
-    weights.save_bundle(p, demo.model.state_dict(), demo.model.cfg.to_dict(), {"note": "test demo model"})
-    return p
+def bundle(demo_bundle):
+    return demo_bundle
 
 
 @pytest.fixture(scope="module")

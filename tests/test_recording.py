@@ -37,11 +37,9 @@ def _one_thread(one_thread):
 
 
 @pytest.fixture(scope="module")
-def bundle(demo, tmp_path_factory):
+def bundle(demo_bundle):
     """The demo model as a weights bundle, and the model loaded back from it (fp16 round trip)."""
-    p = tmp_path_factory.mktemp("weights") / "tiny.pt"
-    weights.save_bundle(p, demo.model.state_dict(), demo.model.cfg.to_dict(), {"note": "test demo model"})
-    return p, weights.load_model(p)[0]
+    return demo_bundle, weights.load_model(demo_bundle)[0]
 
 
 def _mask():
