@@ -28,6 +28,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -69,6 +70,10 @@ class TrainConfig:
     """Shapes (or views, for s2d stages) per step and process (paper: 4)."""
     lr: float = 1e-4
     """Adam learning rate (paper: 1e-4)."""
+    lr_min: float | None = None
+    """If set, the learning rate of every stage decays from ``lr`` to ``lr_min`` along a cosine
+    over the stage's steps (a function of the step, so a resumed run follows the same curve);
+    None: constant ``lr``."""
     n_points: int = 5000
     """Query points per shape and step (IF-Net / paper code: 5000)."""
     max_views: int = 3
@@ -149,6 +154,14 @@ def simulate_reference(depth: torch.Tensor, generator: torch.Generator) -> torch
 
 
 # --- stages ----------------------------------------------------------------------------------
+
+def stage_lr(cfg: TrainConfig, step: int, steps: int) -> float:
+    """Learning rate of optimizer step ``step`` (0-based) of a stage of ``steps`` steps."""
+    if cfg.lr_min is None or steps <= 1:
+        return cfg.lr
+    t = min(max(step / (steps - 1), 0.0), 1.0)
+    return cfg.lr_min + 0.5 * (cfg.lr - cfg.lr_min) * (1.0 + math.cos(math.pi * t))
+
 
 def _views_of(idx: torch.Tensor):
     return [VIEWS[int(i)] for i in idx.reshape(-1)]
@@ -277,6 +290,8 @@ class Trainer:
                 batch = {k: (v.to(self.device) if torch.is_tensor(v) else v) for k, v in batch.items()}
                 with autocast_context(self.device, cfg.bf16):
                     losses = getattr(self, f"_step_{stage}")(batch, wrapped, gen)
+                for g in opt.param_groups:
+                    g["lr"] = stage_lr(cfg, step, steps)
                 opt.zero_grad(set_to_none=True)
                 losses["loss"].backward()
                 opt.step()

@@ -110,3 +110,15 @@ def test_ddp_two_cpu_processes(tiny_data, tmp_path):
     assert r.returncode == 0, r.stderr[-3000:]
     ck = torch.load(out / "model.pt", weights_only=True)
     assert ck["stage_steps"]["single"] == 2
+
+
+def test_cosine_learning_rate_schedule():
+    from model.train import TrainConfig, stage_lr
+
+    flat = TrainConfig(category="chair", data=("x",), out="y", lr=1e-3)
+    assert stage_lr(flat, 0, 100) == stage_lr(flat, 99, 100) == 1e-3
+    cos = TrainConfig(category="chair", data=("x",), out="y", lr=1e-3, lr_min=1e-5)
+    lrs = [stage_lr(cos, s, 100) for s in range(100)]
+    assert lrs[0] == pytest.approx(1e-3) and lrs[-1] == pytest.approx(1e-5)
+    assert lrs[50] == pytest.approx(0.5 * (1e-3 + 1e-5), rel=0.05)
+    assert all(a >= b for a, b in zip(lrs, lrs[1:]))
