@@ -57,6 +57,20 @@ def _data_sheet(a) -> int:
     return 0
 
 
+def _figure(a) -> int:
+    import cv2
+
+    from .sheets import qualitative_sheet
+
+    img = qualitative_sheet(a.category, Path(a.data), a.variant, a.weights, limit=a.limit, device=a.device)
+    out = Path(a.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if not cv2.imwrite(str(out), img):
+        raise OSError(f"cannot write {out}")
+    print(f"wrote {out} ({img.shape[1]}x{img.shape[0]})")
+    return 0
+
+
 def _data_compare(a) -> int:
     import cv2
 
@@ -96,7 +110,7 @@ def _train(a) -> int:
     cfg = TrainConfig(category=a.category, data=tuple(a.data), out=a.out, stages=stages, steps=steps,
                       batch=a.batch, lr=a.lr, lr_min=a.lr_min, n_points=a.points, bf16=not a.fp32, device=a.device,
                       workers=a.workers, seed=a.seed, ckpt_every=a.ckpt_every, net=net,
-                      threads=a.threads)
+                      threads=a.threads, init_from=a.init_from)
     bad = [s for s in stages if s not in STAGES]
     if bad:
         raise ValueError(f"unknown stages {bad}; stages: {', '.join(STAGES)}")
@@ -129,8 +143,32 @@ def _eval(a) -> int:
     return 0
 
 
+def _eval_completion(a) -> int:
+    from .evaluate import COMPLETION_MODES, evaluate_completion, format_row, write_json
+
+    views = tuple(int(v) for v in a.views.split(","))
+    scan = tuple(int(v) for v in a.scan_views.split(","))
+    if len(scan) == 1:
+        scan = scan * 2
+    if len(scan) != 2 or not 1 <= scan[0] <= scan[1]:
+        raise ValueError(f"--scan-views is N or MIN,MAX (at least 1), got {a.scan_views!r}")
+    res = evaluate_completion(a.category, Path(a.data), a.weights, views, a.limit, a.device, a.seed,
+                              n_metric=a.metric_points, resolution=a.resolution, split=a.split, scan_views=scan,
+                              noise=a.noise)
+    write_json(res, a.json)
+    print(f"{res['category']} completion on {res['n_shapes']} shapes ({res['seconds']} s): "
+          "IoU / CD x1e-3 / NC per view count")
+    for m in COMPLETION_MODES:
+        print(format_row({"variant": m, "views": res["modes"][m]}))
+    return 0
+
+
 def _eval_table(a) -> int:
-    from .evaluate import format_row
+    from .evaluate import first_view_grid, format_row
+
+    if a.grid:
+        print(first_view_grid([json.loads(Path(f).read_text()) for f in a.files], a.grid))
+        return 0
 
     print("| variant | n | " + " | ".join(f"{m} ({k} view{'s' if k != '1' else ''})" for k in ("1", "2", "3")
                                           for m in ("IoU", "CD x1e-3", "NC")) + " |")
@@ -213,6 +251,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--ckpt-every", type=float, default=300.0, help="seconds between checkpoints")
     t.add_argument("--threads", type=int, default=0, help="torch threads (0: default; 1 on a busy machine)")
+    t.add_argument("--init-from", default=None, metavar="PATH",
+                   help="start a new run from these weights (a run folder, its model.pt, or a weights bundle); "
+                   "a sketch-only model can seed a completion model (--net '{\"lift_extra_channels\": 1}')")
     t.set_defaults(func=_train)
 
     x = sub.add_parser("export-weights", help="bundle a training run as app weights (fp16)")
@@ -237,8 +278,38 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--device", default=None)
     e.set_defaults(func=_eval)
 
+    fg = sub.add_parser("figure", help="qualitative PNG: protocol sketches -> meshes after 1/2/3 views, and truth")
+    fg.add_argument("--category", choices=CATEGORIES, required=True)
+    fg.add_argument("--data", required=True)
+    fg.add_argument("--out", required=True)
+    fg.add_argument("--variant", choices=("ours", "no-dp", "avg", "updater", "pifu", "visual-hull"), default="ours")
+    fg.add_argument("--weights", default=None)
+    fg.add_argument("--limit", type=int, default=6, help="test shapes (rows)")
+    fg.add_argument("--device", default=None)
+    fg.set_defaults(func=_figure)
+
+    ec = sub.add_parser("eval-completion", help="sketch-guided point-cloud completion: sketch+cloud, sketch "
+                        "only and cloud only on simulated partial scans (completion weights)")
+    ec.add_argument("--category", choices=CATEGORIES, required=True)
+    ec.add_argument("--data", required=True)
+    ec.add_argument("--weights", required=True, help="completion weights (trained with lift_extra_channels 1)")
+    ec.add_argument("--views", default="1,2")
+    ec.add_argument("--scan-views", default="1,2", help="N or MIN,MAX grid views scanned per shape (not the "
+                    "sketch views)")
+    ec.add_argument("--noise", type=float, default=0.005, help="standard deviation of the scan noise")
+    ec.add_argument("--json", required=True)
+    ec.add_argument("--limit", type=int, default=None)
+    ec.add_argument("--seed", type=int, default=0)
+    ec.add_argument("--split", default="test")
+    ec.add_argument("--resolution", type=int, default=128, help="marching-cubes resolution")
+    ec.add_argument("--metric-points", type=int, default=100_000)
+    ec.add_argument("--device", default=None)
+    ec.set_defaults(func=_eval_completion)
+
     et = sub.add_parser("eval-table", help="markdown rows of eval JSON files (for RESULTS.md)")
     et.add_argument("files", nargs="+")
+    et.add_argument("--grid", choices=("iou", "cd", "nc"), default=None,
+                    help="Table 1 layout: single-view METRIC by fixed first view (elevation x azimuth)")
     et.set_defaults(func=_eval_table)
 
     from .engine_cli import add_commands

@@ -16,6 +16,13 @@
 
 Variants: ours, no-dp, avg, updater (``GASketch`` configs), pifu (``PIFuNet``), visual-hull
 (carved from the sketches' filled outlines; no weights).
+
+Point-cloud completion (paper Sec. 6.1), ``ga-sketching eval-completion --category C --data DIR
+--weights W --views 1,2 --json OUT [--scan-views 1,2] [--limit N]`` (``evaluate_completion``):
+the same protocol views and sketches, and per shape one simulated partial cloud
+(``pointcloud.simulate_scan`` of the stored depth maps of 1-2 other grid views, noise 0.005,
+holes; seeded by the shape id and ``--seed``), scored in three modes with completion weights:
+``sketch+cloud``, ``sketch`` (no cloud) and ``cloud`` (blank sketches at the same views).
 """
 
 from __future__ import annotations
@@ -33,7 +40,7 @@ from .cameras import View, training_views
 from .data import store
 from .data.dataset import first_view_candidates
 from .extract import Extractor
-from .metrics import chamfer_nc, volume_iou
+from .metrics import evaluate_mesh
 
 log = logging.getLogger(__name__)
 
@@ -57,6 +64,10 @@ class Reconstructor:
 
     def reset(self) -> None: ...
 
+    def set_points(self, points) -> None:
+        """Condition the following views on a point cloud (completion models only)."""
+        raise ValueError(f"{type(self).__name__} does not take a point cloud")
+
     def add_view(self, sketch: np.ndarray, view: View):
         raise NotImplementedError
 
@@ -71,6 +82,9 @@ class SessionReconstructor(Reconstructor):
 
     def reset(self):
         self.session.reset()
+
+    def set_points(self, points):
+        self.session.set_points(points)
 
     def add_view(self, sketch, view):
         return self.session.generate(sketch, view).mesh
@@ -156,12 +170,8 @@ def make_reconstructor(variant: str, category: str, weights: str | None, device,
     return SessionReconstructor(category, model, device, resolution)
 
 
-def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: int | None = None,
-             weights: str | None = None, device=None, seed: int = 0, n_metric: int = 100_000,
-             first_view: View | None = None, resolution: int = 128, split: str = "test") -> dict:
-    """Run the protocol on ``data``'s ``split``; returns the JSON-able result."""
-    from .config import resolve_device
-
+def split_ids(category: str, data: Path, split: str = "test", limit: int | None = None) -> list[str]:
+    """The shape ids of ``data``'s ``split`` (the first ``limit``), checking the category."""
     data = Path(data)
     meta = store.read_json(data / "meta.json")
     if meta.get("category") != category:
@@ -169,34 +179,55 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
     ids = store.read_split(data, split)
     if not ids:
         raise ValueError(f"{data} has no shapes in its {split} split")
-    ids = ids[:limit] if limit else ids
+    return ids[:limit] if limit else ids
+
+
+def score_views(rec: Reconstructor, sketches, vis, views, ref, n_metric: int, seed: int, points=None) -> dict:
+    """Reset ``rec`` (and give it ``points``, if any), add the sketches at the grid views ``vis``
+    one at a time, and score the meshes after the view counts in ``views`` against ``ref``:
+    ``{"k": {"iou", "cd", "nc"}}`` (``metrics.evaluate_mesh``)."""
+    rec.reset()
+    if points is not None:
+        rec.set_points(points)
+    out = {}
+    for k in range(1, max(views) + 1):
+        mesh = rec.add_view(sketches[k - 1], VIEWS[vis[k - 1]])
+        if k in views:
+            out[str(k)] = evaluate_mesh(mesh, ref, n_metric, seed)
+    return out
+
+
+def mean_scores(rows: list[dict], views) -> dict:
+    """``{"k": {metric: mean}}`` over per-shape ``score_views`` results."""
+    return {str(k): {m: float(np.mean([r[str(k)][m] for r in rows])) for m in ("iou", "cd", "nc")} for k in views}
+
+
+def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: int | None = None,
+             weights: str | None = None, device=None, seed: int = 0, n_metric: int = 100_000,
+             first_view: View | None = None, resolution: int = 128, split: str = "test") -> dict:
+    """Run the protocol on ``data``'s ``split``; returns the JSON-able result."""
+    from .config import resolve_device
+
+    data = Path(data)
+    ids = split_ids(category, data, split, limit)
     dev = resolve_device(device)
     rec = make_reconstructor(variant, category, weights, dev, resolution)
     max_v = max(views)
-    per = {str(k): {"iou": [], "cd": [], "nc": []} for k in views}
     per_shape = []
     t0 = time.time()
     for sid in ids:
         ref = store.load_mesh(data, sid)
         stored = store.Views(data, sid)
         vis = protocol_views(sid, max_v, seed, first_view)
-        rec.reset()
         row = {"id": sid, "views": [VIEWS[i].as_tuple() for i in vis]}
-        for k in range(1, max_v + 1):
-            mesh = rec.add_view(stored.sketch(vis[k - 1]), VIEWS[vis[k - 1]])
-            if k in views:
-                iou = volume_iou(mesh, ref, n_metric, seed)
-                cd, nc = chamfer_nc(mesh, ref, n_metric, seed)
-                for key, val in (("iou", iou), ("cd", cd), ("nc", nc)):
-                    per[str(k)][key].append(val)
-                row[str(k)] = {"iou": iou, "cd": cd, "nc": nc}
+        row.update(score_views(rec, [stored.sketch(i) for i in vis], vis, views, ref, n_metric, seed))
         per_shape.append(row)
         log.info("%s %s: %s", variant, sid, {k: v for k, v in row.items() if k not in ("id", "views")})
     out = {
         "category": category,
         "variant": variant,
         "n_shapes": len(ids),
-        "views": {k: {m: float(np.mean(v)) for m, v in d.items()} for k, d in per.items()},
+        "views": mean_scores(per_shape, views),
         "data": str(data),
         "split": split,
         "seed": seed,
@@ -205,6 +236,73 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
         "per_shape": per_shape,
     }
     return out
+
+
+COMPLETION_MODES = ("sketch+cloud", "sketch", "cloud")
+"""Modes of ``evaluate_completion``: sketches and the cloud, sketches only, the cloud only."""
+
+
+def completion_scan(stored: store.Views, shape_id: str, vis, seed: int = 0, scan_views=(1, 2),
+                    noise: float = 0.005) -> tuple[np.ndarray, list[int]]:
+    """The simulated partial cloud of one shape for ``evaluate_completion``: ``simulate_scan`` of
+    the stored depth maps of ``scan_views`` (inclusive range) grid views other than the sketch
+    views ``vis``; a function of (shape id, seed) only. Returns (points, scan view indices)."""
+    from .pointcloud import simulate_scan
+
+    rng = np.random.default_rng([seed, zlib.crc32(shape_id.encode()), 1])
+    n = int(rng.integers(scan_views[0], scan_views[1] + 1))
+    scan = [int(i) for i in rng.choice([i for i in range(len(VIEWS)) if i not in vis], n, replace=False)]
+    return simulate_scan([stored.depth(i) for i in scan], [VIEWS[i] for i in scan], rng, noise=noise), scan
+
+
+def evaluate_completion(category: str, data: Path, weights: str, views=(1, 2), limit: int | None = None,
+                        device=None, seed: int = 0, n_metric: int = 100_000, resolution: int = 128,
+                        split: str = "test", scan_views=(1, 2), noise: float = 0.005) -> dict:
+    """Sketch-guided point-cloud completion on ``data``'s ``split`` with completion weights
+    (``lift_extra_channels = 1``): the protocol views and sketches of ``evaluate`` and one
+    ``completion_scan`` per shape, in the three ``COMPLETION_MODES``; the JSON-able result."""
+    from .cameras import IMG
+    from .config import resolve_device
+    from .session import NO_POINTS
+    from .weights import load_model
+
+    data = Path(data)
+    ids = split_ids(category, data, split, limit)
+    dev = resolve_device(device)
+    model, _ = load_model(weights, dev)
+    if getattr(getattr(model, "cfg", None), "lift_extra_channels", 0) != 1:
+        raise ValueError(f"{weights}: {NO_POINTS}")
+    rec = SessionReconstructor(category, model, dev, resolution)
+    max_v = max(views)
+    blank = [np.zeros((IMG, IMG), np.float32)] * max_v
+    per_shape = []
+    t0 = time.time()
+    for sid in ids:
+        ref = store.load_mesh(data, sid)
+        stored = store.Views(data, sid)
+        vis = protocol_views(sid, max_v, seed)
+        cloud, scan = completion_scan(stored, sid, vis, seed, scan_views, noise)
+        sketches = [stored.sketch(i) for i in vis]
+        row = {"id": sid, "views": [VIEWS[i].as_tuple() for i in vis],
+               "scan_views": [VIEWS[i].as_tuple() for i in scan], "n_points": int(len(cloud))}
+        for mode, sk, pts in (("sketch+cloud", sketches, cloud), ("sketch", sketches, None), ("cloud", blank, cloud)):
+            row[mode] = score_views(rec, sk, vis, views, ref, n_metric, seed, pts)
+        per_shape.append(row)
+        log.info("completion %s: %s", sid, {m: row[m] for m in COMPLETION_MODES})
+    return {
+        "category": category,
+        "variant": "completion",
+        "n_shapes": len(ids),
+        "modes": {m: mean_scores([r[m] for r in per_shape], views) for m in COMPLETION_MODES},
+        "data": str(data),
+        "split": split,
+        "seed": seed,
+        "weights": str(weights),
+        "scan_views": list(scan_views),
+        "noise": noise,
+        "seconds": round(time.time() - t0, 1),
+        "per_shape": per_shape,
+    }
 
 
 def format_row(res: dict) -> str:
@@ -220,3 +318,25 @@ def write_json(res: dict, path: str) -> None:
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     store.atomic_write_bytes(p, json.dumps(res, indent=1).encode())
+
+
+def first_view_grid(results: list[dict], metric: str = "iou") -> str:
+    """Paper Table 1: single-view ``metric`` by first viewpoint, one markdown row per elevation
+    and one column per azimuth, from eval results run with ``first_view`` fixed (views 1)."""
+    cells: dict[tuple[float, float], float] = {}
+    for r in results:
+        if not r.get("first_view"):
+            raise ValueError(f"{r.get('variant')} result on {r.get('data')} was not run with a fixed first view")
+        az, el = (float(x) for x in r["first_view"][:2])
+        v = r["views"]["1"][metric]
+        cells[(el, az)] = v * 1e3 if metric == "cd" else v
+    els = sorted({e for e, _ in cells})
+    azs = sorted({a for _, a in cells})
+    head = "| elevation \\ azimuth | " + " | ".join(f"{a:g}°" for a in azs) + " | mean |"
+    rows = [head, "|---|" + "---|" * (len(azs) + 1)]
+    for e in els:
+        vals = [cells.get((e, a)) for a in azs]
+        got = [v for v in vals if v is not None]
+        rows.append(f"| {e:g}° | " + " | ".join("–" if v is None else f"{v:.3f}" for v in vals)
+                    + f" | {np.mean(got):.3f} |")
+    return "\n".join(rows)

@@ -119,3 +119,44 @@ def make_shadows(category: str, count: int, out: Path, seed: int = 7, levels: in
         cv2.imwrite(str(p), img, [cv2.IMWRITE_PNG_COMPRESSION, 9])
         paths.append(p)
     return paths
+
+
+# --- qualitative results -------------------------------------------------------------------
+
+def _shaded(mesh, view: View, size: int) -> np.ndarray:
+    if mesh is None or len(getattr(mesh, "faces", ())) == 0:
+        return np.full((size, size), 255, np.uint8)
+    img = shade(Renderer(mesh).render(view, back=False))
+    return cv2.resize(img, (size, size), interpolation=cv2.INTER_AREA)
+
+
+def qualitative_sheet(category: str, data: Path, variant: str = "ours", weights: str | None = None,
+                      limit: int = 6, n_views: int = 3, device=None, seed: int = 0, size: int = 160,
+                      view: View = SHEET_VIEW, split: str = "test") -> np.ndarray:
+    """One row per test shape: the protocol's sketches of views 1..n, the reconstruction after
+    1..n views (shaded, from ``view``), and the ground truth: sketch -> mesh, as the evaluation
+    produces it (same views, same reconstructor)."""
+    from .config import resolve_device
+    from .data import store
+    from .evaluate import VIEWS, make_reconstructor, protocol_views
+
+    data = Path(data)
+    ids = store.read_split(data, split)[:limit]
+    if not ids:
+        raise ValueError(f"{data} has no shapes in its {split} split")
+    rec = make_reconstructor(variant, category, weights, resolve_device(device))
+    cells = []
+    for sid in ids:
+        stored = store.Views(data, sid)
+        vis = protocol_views(sid, n_views, seed)
+        rec.reset()
+        sketches, meshes = [], []
+        for k, vi in enumerate(vis):
+            sk = stored.sketch(vi)
+            meshes.append(rec.add_view(sk, VIEWS[vi]))
+            img = cv2.resize(((1.0 - sk) * 255).astype(np.uint8), (size, size), interpolation=cv2.INTER_AREA)
+            sketches.append(_label(img, f"sketch {k + 1}"))
+        shaded = [_label(_shaded(m, view, size), f"{k + 1} view{'s' if k else ''}") for k, m in enumerate(meshes)]
+        gt = _label(_shaded(store.load_mesh(data, sid), view, size), "ground truth")
+        cells += sketches + shaded + [gt]
+    return grid(cells, 2 * n_views + 1)

@@ -1,9 +1,13 @@
 """Bundled-weights registry and safe loading.
 
 A bundle is a checkpoint as data: ``{"format": BUNDLE_FORMAT, "kind": "ga-sketching-weights",
-"net_config": dict, "state_dict": {name: fp16 tensor}, "description": dict}``. It is read with
-``torch.load(..., weights_only=True)``; tensors are stored as fp16 (half the size; they are cast
-back to fp32 on load). ``REGISTRY`` maps a category to its file under ``assets/weights/``.
+"net_config": dict, "state_dict": {name: fp16 tensor}, "quantized": {name: {"q": int8 tensor,
+"scale": fp32 tensor}}, "description": dict}``. It is read with ``torch.load(...,
+weights_only=True)``. Format 2 stores every weight matrix / kernel of at least ``QUANT_MIN``
+elements as int8 with one scale per output channel (a quarter of fp32: the budget for bundled
+weights is tight) and the rest (biases, norms, small tensors) as fp16; everything comes back as
+fp32 on load. Format 1 (all fp16, no "quantized") is still read. ``REGISTRY`` maps a category to
+its file under ``assets/weights/``.
 """
 
 from __future__ import annotations
@@ -22,7 +26,9 @@ log = logging.getLogger(__name__)
 ASSETS = Path(__file__).resolve().parent.parent / "assets"
 WEIGHTS_DIR = ASSETS / "weights"
 REGISTRY = {"chair": "chair.pt", "airplane": "airplane.pt"}
-BUNDLE_FORMAT = 1
+BUNDLE_FORMAT = 2
+READABLE_FORMATS = (1, 2)
+QUANT_MIN = 1024
 KIND = "ga-sketching-weights"
 
 
@@ -47,11 +53,32 @@ def bundled_status() -> dict[str, str]:
     return out
 
 
-def save_bundle(path: Path, state_dict: dict, net_config: dict, description: dict) -> Path:
-    sd = {k: (v.half() if torch.is_floating_point(v) else v) for k, v in state_dict.items()}
+def quantize(w: torch.Tensor) -> dict:
+    """Symmetric int8 with one fp32 scale per output channel (dim 0): |error| <= scale / 2."""
+    w = w.detach().float()
+    flat = w.reshape(w.shape[0], -1)
+    scale = (flat.abs().amax(1) / 127.0).clamp_min(1e-12)
+    q = torch.round(flat / scale[:, None]).clamp(-127, 127).to(torch.int8).reshape(w.shape)
+    return {"q": q, "scale": scale}
+
+
+def dequantize(entry: dict) -> torch.Tensor:
+    q = entry["q"]
+    return (q.float().reshape(q.shape[0], -1) * entry["scale"].float()[:, None]).reshape(q.shape)
+
+
+def save_bundle(path: Path, state_dict: dict, net_config: dict, description: dict, quantized: bool = True) -> Path:
+    """Write a bundle (format ``BUNDLE_FORMAT``); ``quantized=False`` keeps every float tensor
+    fp16 (no int8)."""
+    sd, qd = {}, {}
+    for k, v in state_dict.items():
+        if quantized and torch.is_floating_point(v) and v.ndim >= 2 and v.numel() >= QUANT_MIN:
+            qd[k] = quantize(v)
+        else:
+            sd[k] = v.half() if torch.is_floating_point(v) else v
     buf = io.BytesIO()
     torch.save({"format": BUNDLE_FORMAT, "kind": KIND, "net_config": net_config, "state_dict": sd,
-                "description": description}, buf)
+                "quantized": qd, "description": description}, buf)
     atomic_write_bytes(Path(path), buf.getvalue())
     return Path(path)
 
@@ -68,9 +95,15 @@ def load_bundle(path: Path, map_location=None) -> dict:
                            f"(expected format {BUNDLE_FORMAT}): {e}") from e
     if not isinstance(b, dict) or b.get("kind") != KIND:
         raise WeightsError(f"{path} is not a GA-Sketching weights file (expected kind {KIND!r}, format {BUNDLE_FORMAT})")
-    if b.get("format") != BUNDLE_FORMAT:
-        raise WeightsError(f"{path} has weights format {b.get('format')}; this version reads format {BUNDLE_FORMAT}")
-    b["state_dict"] = {k: (v.float() if torch.is_floating_point(v) else v) for k, v in b["state_dict"].items()}
+    if b.get("format") not in READABLE_FORMATS:
+        raise WeightsError(f"{path} has weights format {b.get('format')}; this version reads formats "
+                           f"{', '.join(map(str, READABLE_FORMATS))}")
+    sd = {k: (v.float() if torch.is_floating_point(v) else v) for k, v in b["state_dict"].items()}
+    try:
+        sd.update({k: dequantize(e) for k, e in b.pop("quantized", {}).items()})
+    except (KeyError, TypeError, RuntimeError, AttributeError) as e:
+        raise WeightsError(f"weights file {path} has a corrupt quantized tensor: {e}") from e
+    b["state_dict"] = sd
     return b
 
 

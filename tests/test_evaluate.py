@@ -61,3 +61,38 @@ def test_eval_trained_baseline_runs(tiny_data, tmp_path, variant):
                  "--json", str(out), "--limit", "2", "--split", "train", "--views", "1,2",
                  "--metric-points", "20000"]) == 0
     _check_schema(json.loads(out.read_text()), views=("1", "2"))
+
+
+def test_first_view_table_runs_eval_with_fixed_views_and_lays_out_the_grid(tiny_data, tmp_path, capsys):
+    files = []
+    for az, el in ((30, 15), (60, 15), (30, 30)):
+        out = tmp_path / f"t1_{az}_{el}.json"
+        assert main(["eval", "--category", "chair", "--data", str(tiny_data), "--variant", "visual-hull",
+                     "--views", "1", "--first-view", f"{az},{el}", "--json", str(out), "--limit", "1",
+                     "--split", "train", "--metric-points", "5000"]) == 0
+        assert json.loads(out.read_text())["first_view"] == [az, el]
+        files.append(str(out))
+    capsys.readouterr()
+    assert main(["eval-table", "--grid", "iou", *files]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[0].startswith("| elevation") and "30°" in lines[0] and "60°" in lines[0]
+    assert lines[2].startswith("| 15° |") and lines[3].startswith("| 30° |") and "–" in lines[3]
+    single = json.loads(open(files[0]).read())
+    single["first_view"] = None
+    (tmp_path / "nofirst.json").write_text(json.dumps(single))
+    assert main(["eval-table", "--grid", "iou", str(tmp_path / "nofirst.json")]) == 2
+
+
+def test_figure_writes_the_qualitative_sheet(tiny_data, tmp_path):
+    import cv2
+
+    out = tmp_path / "fig.png"
+    assert main(["figure", "--category", "chair", "--data", str(tiny_data), "--variant", "visual-hull",
+                 "--out", str(out), "--limit", "2"]) == 0
+    from model.data import store
+
+    rows = min(2, len(store.read_split(tiny_data, "test")))
+    img = cv2.imread(str(out), cv2.IMREAD_GRAYSCALE)
+    # a row per test shape: 3 sketches + 3 meshes + the truth, 160 px cells with a 2 px border
+    assert rows >= 1 and img.shape == (rows * 162, 7 * 162)
+    assert (img[:, 3 * 162:] < 200).mean() > 0.01  # meshes were drawn, not left blank

@@ -122,3 +122,44 @@ def test_cosine_learning_rate_schedule():
     assert lrs[0] == pytest.approx(1e-3) and lrs[-1] == pytest.approx(1e-5)
     assert lrs[50] == pytest.approx(0.5 * (1e-3 + 1e-5), rel=0.05)
     assert all(a >= b for a, b in zip(lrs, lrs[1:]))
+
+
+def test_int8_bundles_round_trip_and_old_format_still_loads(tmp_path):
+    import io
+
+    from model.nets import build_model
+    from model.weights import KIND, QUANT_MIN, quantize, save_bundle
+
+    cfg = tiny_config()
+    sd = build_model(cfg).state_dict()
+    p = save_bundle(tmp_path / "q.pt", sd, cfg.to_dict(), {"data": "x"})
+    f16 = save_bundle(tmp_path / "f.pt", sd, cfg.to_dict(), {"data": "x"}, quantized=False)
+    assert p.stat().st_size < 0.7 * f16.stat().st_size
+    back = load_bundle(p)["state_dict"]
+    assert set(back) == set(sd)
+    n_quant = 0
+    for k, v in sd.items():
+        if not torch.is_floating_point(v):
+            continue
+        err = (back[k] - v.float()).abs().reshape(v.shape[0], -1) if v.ndim else (back[k] - v).abs()
+        if v.ndim >= 2 and v.numel() >= QUANT_MIN:
+            n_quant += 1
+            bound = v.float().abs().reshape(v.shape[0], -1).amax(1, keepdim=True) / 127 * 0.5 + 1e-6
+            assert bool((err <= bound).all()), k
+        else:
+            assert float(err.max()) <= 1e-3 * max(float(v.abs().max()), 1.0), k
+    assert n_quant > 0
+    q = quantize(torch.tensor([[1.0, -0.5, 0.0], [0.0, 0.0, 0.0]]))
+    assert q["q"].dtype == torch.int8 and q["q"][0].tolist() == [127, -64, 0] and q["q"][1].tolist() == [0, 0, 0]
+    # a format-1 bundle (all fp16, as the first bundled weights were written) still loads
+    old = {"format": 1, "kind": KIND, "net_config": cfg.to_dict(),
+           "state_dict": {k: (v.half() if torch.is_floating_point(v) else v) for k, v in sd.items()},
+           "description": {}}
+    buf = io.BytesIO()
+    torch.save(old, buf)
+    (tmp_path / "old.pt").write_bytes(buf.getvalue())
+    model, _ = load_model(tmp_path / "old.pt")
+    old["format"] = 9
+    torch.save(old, tmp_path / "future.pt")
+    with pytest.raises(WeightsError, match="format 9.*reads formats 1, 2"):
+        load_model(tmp_path / "future.pt")
