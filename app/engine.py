@@ -74,6 +74,8 @@ class ShapeState:
     timings: dict
     normals: np.ndarray | None = None
     """(V, 3) vertex normals for shading, computed in the worker."""
+    cloud: np.ndarray | None = None
+    """The session's point cloud (M, 3) (scale-1 frame; read-only), None without one."""
 
     @property
     def n_faces(self) -> int:
@@ -110,6 +112,7 @@ def shape_state(session, step, n_points: int = CUE_POINTS) -> ShapeState:
         colors=np.asarray(cols, np.float64),
         timings=dict(getattr(step, "timings", {}) or {}),
         normals=normals,
+        cloud=getattr(session, "points", None),
     )
 
 

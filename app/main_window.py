@@ -22,6 +22,12 @@ shape step the app autosaves (``AutosaveStore``: ``$GA_SKETCHING_AUTOSAVE_DIR`` 
 AppData folder); a lock file with the PID marks a running instance, and the next launch offers to
 restore the autosave of an instance that died. Study mode (``app.study``): Study menu or
 ``--study DIR``.
+
+Sketch-guided point-cloud completion: File > Load point cloud reads a PLY / XYZ / NPY cloud in the
+worker (``model.pointcloud``) and gives it to the session (``Session.set_points``, recorded), so
+every later step is conditioned on it; the viewer draws it as points, and Generate works on an
+empty canvas (cloud-only completion). Weights without a point-cloud channel refuse it with a clear
+message. File > Clear point cloud, New session and a category switch remove it.
 """
 
 from __future__ import annotations
@@ -49,6 +55,7 @@ from model.recording import (
     resume_start,
     weights_identity,
 )
+from model.shapes import CATEGORIES
 
 from .canvas import SketchCanvas
 from .engine import Engine, Reply, ShapeState, shape_state
@@ -59,7 +66,6 @@ from .sketch import Drafts, Sketch, SketchHistory, Stroke, Tool, load_sketch_ima
 
 log = logging.getLogger(__name__)
 
-CATEGORIES = ("chair", "airplane")
 START_VIEW = View(30.0, 15.0)
 WHEEL_FACTOR = 1.1
 """Scale change per wheel notch."""
@@ -131,6 +137,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.history = SketchHistory()
         self.drafts = Drafts()
         self.shape: ShapeState | None = None
+        self.cloud: np.ndarray | None = None
+        """The point cloud the engine's session holds (from the worker's replies), or None."""
         self.engine_state = "loading"
         self.engine_error = ""
         self.last_message = ""
@@ -238,6 +246,13 @@ class MainWindow(QtWidgets.QMainWindow):
                                            self.redo_shape)
         self.act_load = self._action("Load sketch\u2026", "Ctrl+O", "Load a sketch image (PNG/JPG) onto the canvas",
                                      self.load_sketch_dialog, icon=S.SP_DialogOpenButton)
+        self.act_load_points = self._action(
+            "Load point cloud\u2026", "Ctrl+Shift+P", "Load a partial point cloud (PLY, XYZ/TXT, NPY; in the shapes' "
+            "unit cube) that guides every later step: sketch-guided completion (needs completion weights)",
+            self.load_points_dialog)
+        self.act_clear_points = self._action("Clear point cloud", None,
+                                             "Remove the point cloud: later steps use the sketches only",
+                                             self.clear_points)
         self.act_export = self._action("Export\u2026", ["Ctrl+E", "Ctrl+S"], "Export the shape (OBJ, PLY, STL, GLB)",
                                        self.export_dialog, icon=S.SP_DialogSaveButton)
         self.act_new = self._action("New session", "Ctrl+N", "Start over with an empty canvas and no shape",
@@ -309,7 +324,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.category_box = QtWidgets.QComboBox()
         self.category_box.addItems(CATEGORIES)
         self.category_box.setCurrentText(self.category)
-        self.category_box.setToolTip("Shape category: switching starts a fresh session (Ctrl+1 chair, Ctrl+2 airplane)")
+        self.category_box.setToolTip("Shape category: switching starts a fresh session ("
+                                     + ", ".join(f"Ctrl+{i + 1} {c}" for i, c in enumerate(CATEGORIES)) + ")")
         self.category_box.setFocusPolicy(QtCore.Qt.FocusPolicy.ClickFocus)
         self.category_box.currentTextChanged.connect(self._on_category_box)
         for i, cat in enumerate(CATEGORIES):
@@ -339,8 +355,8 @@ class MainWindow(QtWidgets.QMainWindow):
         # -- menus --------------------------------------------------------------------------
         mb = self.menuBar()
         m = mb.addMenu("&File")
-        for a in (self.act_new, self.act_open_session, self.act_save_session, None, self.act_load, self.act_export,
-                  None, self.act_autosave, self.act_recover, None, self.act_quit):
+        for a in (self.act_new, self.act_open_session, self.act_save_session, None, self.act_load,
+                  self.act_load_points, self.act_clear_points, self.act_export, None, self.act_autosave, self.act_recover, None, self.act_quit):
             m.addSeparator() if a is None else m.addAction(a)
         m = mb.addMenu("&Edit")
         for a in (self.act_undo, self.act_redo, None, self.act_undo_shape, self.act_redo_shape, None,
@@ -586,6 +602,76 @@ class MainWindow(QtWidgets.QMainWindow):
         self.notify(f"Loaded {Path(path).name}. Press Generate (G) to build the shape.")
         return True
 
+    # -- point cloud (sketch-guided completion) ---------------------------------------------------
+
+    def load_points_dialog(self) -> None:
+        from model.pointcloud import FILE_FILTER
+
+        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Load a point cloud", "", FILE_FILTER)
+        if path:
+            self.load_points(path)
+
+    def load_points(self, path: str | Path) -> bool:
+        """Read a point cloud file in the worker and give it to the session (recorded): every
+        later step is conditioned on it. Unreadable files and weights without point-cloud support
+        are reported and change nothing. Returns whether the request was sent."""
+        if not self.ready:
+            self.notify(self._unavailable_text())
+            return False
+        p, wrec = Path(path), self._wrec
+
+        def job(holder):
+            from model.pointcloud import read_points
+
+            s = holder.session
+            if not getattr(s, "takes_points", False):
+                from model.session import NO_POINTS
+
+                raise ValueError(NO_POINTS)
+            points, notes = read_points(p)
+            rec = wrec.recorder
+            notes = notes + (rec.set_points(s, points) if rec is not None else s.set_points(points))
+            return p.name, s.points, notes
+
+        self.engine.submit("points", job, channel="points")
+        return True
+
+    def _reply_points(self, r: Reply) -> None:
+        if r.error:
+            self.report_error(f"Could not load the point cloud: {r.error}")
+            return
+        name, points, notes = r.value
+        self.cloud = points
+        self.viewer.set_points(points, self.shape.scale if self.shape is not None else 1.0)
+        self.notify(f"Loaded {len(points)} points from {name}: every step now uses them"
+                    + ("" if self.has_shape else " (Generate with an empty canvas completes the cloud alone)")
+                    + "." + ("" if not notes else " Note: " + "; ".join(notes) + "."), toast=True)
+        self._autosave()
+
+    def clear_points(self) -> None:
+        """Remove the point cloud from the session (recorded); the shape stays as it is."""
+        if not self.ready or self.cloud is None:
+            return
+        wrec = self._wrec
+
+        def job(holder):
+            s, rec = holder.session, wrec.recorder
+            if rec is not None:
+                rec.set_points(s, None)
+            else:
+                s.set_points(None)
+
+        self.engine.submit("clear_points", job, channel="points")
+
+    def _reply_clear_points(self, r: Reply) -> None:
+        if r.error:
+            self.report_error(f"Could not clear the point cloud: {r.error}")
+            return
+        self.cloud = None
+        self.viewer.set_points(None)
+        self.notify("Point cloud cleared: later steps use the sketches only.", toast=False)
+        self._autosave()
+
     # ================================================================= views ================
 
     def _on_view_sliders(self, _v=None) -> None:
@@ -731,7 +817,7 @@ class MainWindow(QtWidgets.QMainWindow):
             self.notify("Still working on the last step\u2026")
             return False
         state = self.history.current
-        if not state.has_ink:
+        if not state.has_ink and self.cloud is None:
             self.notify(f"The canvas is empty: draw {_article(self.category)} as seen from this angle first, "
                         "then press Generate (G).")
             return False
@@ -791,6 +877,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.shape = st
         self.viewer.set_mesh(st.mesh if st.n_views > 0 else None,
                              "" if st.n_views == 0 or st.n_faces else "The shape is empty", normals=st.normals)
+        self.cloud = st.cloud
+        self.viewer.set_points(st.cloud, st.scale)
         if prev is None or prev.n_views == 0:
             self.viewer.set_view(self.view)
         if st.n_views == 0:
@@ -1230,6 +1318,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.shape = None
         self._rotated_since_first = False
         self.viewer.set_mesh(None)
+        self.cloud = None  # a reset, a category switch and an opened session start without one
+        self.viewer.set_points(None)
         self.act_shadow.setChecked(True)
         self._apply_view()
 
@@ -1400,6 +1490,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.act_undo_shape.setEnabled(self.ready and st is not None and st.can_undo and not shape_busy)
         self.act_redo_shape.setEnabled(self.ready and st is not None and st.can_redo and not shape_busy)
         self.act_export.setEnabled(self.ready and self.has_shape)
+        self.act_load_points.setEnabled(self.ready)
+        self.act_clear_points.setEnabled(self.ready and self.cloud is not None)
         self.act_reference.setEnabled(self.ready and self.has_shape)
         study = getattr(self, "study", None)
         in_study = study is not None and study.active

@@ -3,6 +3,7 @@
 ``set_view`` puts the camera where the canvas's camera is (``model.cameras.camera_frame``:
 position along ``back``, view-up ``up``, orthographic with the 256^2 image's [-0.5, 0.5]^2
 framing), so the viewer starts at the canvas view; the user can then rotate it freely.
+``set_points`` draws a point cloud (sketch-guided completion) as orange points with the shape.
 """
 
 from __future__ import annotations
@@ -12,6 +13,10 @@ from PySide6 import QtWidgets
 
 SHAPE_COLOR = (0.55, 0.7, 0.95)
 BACKGROUND = (1.0, 1.0, 1.0)
+CLOUD_COLOR = (0.9, 0.35, 0.05)
+"""Colour of the point cloud's points (orange, against the blue shape)."""
+MAX_CLOUD_POINTS = 30000
+"""At most this many cloud points are drawn (a seeded random subset)."""
 
 
 class MeshViewer(QtWidgets.QWidget):
@@ -31,6 +36,8 @@ class MeshViewer(QtWidgets.QWidget):
         self.setMinimumSize(256, 256)
         self.n_faces = 0
         self.n_vertices = 0
+        self.n_points = 0
+        self._cloud_key = None
         self._view = None
         self._placeholder = "Your 3D shape appears here"
         self._show_text(self._placeholder)
@@ -78,6 +85,30 @@ class MeshViewer(QtWidgets.QWidget):
             self.n_faces, self.n_vertices = len(faces), len(v)
             self._show_text("")
         self.plotter.update()  # render on the next paint, not inside this call
+
+    def set_points(self, points: np.ndarray | None, scale: float = 1.0) -> None:
+        """Draw a point cloud (N, 3) as points, scaled by ``scale`` like the shape (the cloud is
+        given at scale 1); None or empty removes it. At most ``MAX_CLOUD_POINTS`` are drawn."""
+        if points is None or not len(points):
+            if self.n_points:
+                self.plotter.remove_actor("cloud")
+                self.plotter.update()
+            self.n_points, self._cloud_key = 0, None
+            return
+        key = (points, float(scale))
+        if self._cloud_key is not None and self._cloud_key[0] is points and self._cloud_key[1] == key[1]:
+            return
+        p = np.asarray(points, np.float64)
+        if len(p) > MAX_CLOUD_POINTS:
+            p = p[np.random.default_rng(0).choice(len(p), MAX_CLOUD_POINTS, replace=False)]
+        self.plotter.add_points(p * float(scale), color=CLOUD_COLOR, point_size=4.0, name="cloud",
+                                reset_camera=False, render_points_as_spheres=False)
+        self.n_points, self._cloud_key = len(p), key
+        self.plotter.update()
+
+    @property
+    def shows_points(self) -> bool:
+        return self.n_points > 0
 
     @property
     def shows_mesh(self) -> bool:

@@ -13,7 +13,7 @@ import logging
 import sys
 from pathlib import Path
 
-CATEGORIES = ("chair", "airplane")
+from .shapes import CATEGORIES
 
 
 def _data_build(a) -> int:

@@ -7,6 +7,7 @@ reconstruct::
 
     reconstruct --category chair --sketch A.png --view 30,15 [--sketch B.png --view 120,15
                 [--mask M.png]] ... -o OUT.{obj,ply,stl,glb} [--weights PATH] [--device D]
+                [--points CLOUD.{ply,xyz,txt,npy}]
 
 Each ``--sketch`` starts a step; the ``--view`` (required, "AZ,EL" in degrees, elevation in the
 canvas range -15..45) and ``--mask`` (optional) after it belong to it. A mask makes the step a
@@ -24,6 +25,10 @@ strokes on black). Images of another size are padded to a square with background
 256x256 (a notice is printed); a pixel is a stroke when at least a third of it is covered.
 Mask images (``read_mask``): white (or opaque, with a varying alpha) pixels mark the edit region;
 resized like sketches, a pixel is marked when at least half of it is covered.
+``--points`` (sketch-guided point-cloud completion; needs completion weights, e.g. ``--weights``
+of a model trained with ``lift_extra_channels = 1``): a partial point cloud in the shapes' frame
+(``model.pointcloud.read_points``: PLY, XYZ/TXT columns or an (N, 3) NPY; points outside the unit
+cube are dropped with a notice) that conditions every step (``Session.set_points``).
 
 bench::
 
@@ -59,10 +64,10 @@ from pathlib import Path
 import numpy as np
 
 from .cameras import IMG, UI_ELEVATION_RANGE, View
+from .shapes import CATEGORIES
 
 log = logging.getLogger(__name__)
 
-CATEGORIES = ("chair", "airplane")
 BENCH_KEYS = ("generate_first_s", "generate_next_s", "edit_s", "reference_sketch_s", "scale_s", "dense_128_s",
               "speedup_vs_dense", "iou_vs_dense", "peak_rss_mb")
 TARGETS = {"generate_first_s": "<= 1.0", "generate_next_s": "<= 1.0", "edit_s": "<= 1.2",
@@ -279,8 +284,18 @@ def reconstruct(args) -> int:
                     print(f"notice: {st['sketch']}: {n}")
             log.info("%s: %s", st["sketch"], ", ".join(notes))
             inputs.append((st, sketch, view, mask))
+        points = None
+        if getattr(args, "points", None):
+            from .pointcloud import read_points
+
+            points, notes = read_points(args.points)
+            for n in notes:
+                print(f"notice: {args.points}: {n}")
         session = _load_session(args.category, args.weights, args.device, args.resolution, args.threads,
                                 history=0)
+        if points is not None:
+            session.set_points(points)
+            print(f"point cloud: {len(session.points)} points from {args.points} condition every step")
         for i, (st, sketch, view, mask) in enumerate(inputs, 1):
             res = session.generate(sketch, view, mask)
             print(f"step {i}: {res.kind} from {st['sketch']} at az {view.azimuth:g}, el {view.elevation:g}"
@@ -560,6 +575,8 @@ def add_commands(subparsers) -> None:
                    help="edit mask of the preceding sketch (white = edit region): a masked edit")
     r.add_argument("-o", "--out", required=True, help="output mesh: .obj, .ply, .stl or .glb")
     r.add_argument("--weights", help="a weights file instead of the category's bundled weights")
+    r.add_argument("--points", metavar="FILE", help="a partial point cloud (.ply, .xyz/.txt, .npy) in the "
+                   "shapes' frame that conditions every step (needs completion weights)")
     r.add_argument("--device", help="cpu (default), cuda, cuda:N or auto")
     r.add_argument("--resolution", type=int, default=128, help="marching-cubes resolution (default 128)")
     r.add_argument("--threads", type=_threads_arg, default="auto",

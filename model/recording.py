@@ -13,6 +13,8 @@ state is rebuilt by replaying the steps::
                                     sketch or a loaded image), when there was one
     SESSION/steps/0003_mesh.ply     the mesh after the step (binary PLY); a step whose mesh is
                                     byte-identical to an earlier one (undo, redo) points at that file
+    SESSION/steps/0004_points.npy   the point cloud a ``points`` step set (a plain float32 (N, 3)
+                                    ``.npy`` array, read with ``allow_pickle=False``)
     SESSION/canvas/<hash>.png       raster bases of the canvas histories and drafts (content-named)
 
 ``session.json`` (``FORMAT_VERSION`` 1)::
@@ -36,7 +38,11 @@ state is rebuilt by replaying the steps::
 
 Step kinds: ``generate`` (first sketch), ``refine``, ``edit`` (masked), ``scale`` (with
 ``target_scale`` and, optionally, the zoomed sketch and its view), ``undo``, ``redo``,
-``reset``, ``category`` (a switch: ``category`` and its ``weights`` identity). ``result`` is the
+``reset``, ``category`` (a switch: ``category`` and its ``weights`` identity), ``points`` (the
+point cloud that conditions the later steps, ``Session.set_points``: ``"points"`` names its
+``.npy`` file, null clears it; ``n_points``). A session with a cloud may hold blank sketches
+(cloud-only completion). ``points`` steps came after format 1 without changing it (files without
+them read as before); an older version refuses a file that has one ("no valid kind"). ``result`` is the
 engine's own name of the step (``StepResult.kind``), which a replay checks. ``t`` is seconds
 since ``created``; ``seconds`` the engine's time for the step. ``weights`` maps each category used
 to the identity of its weights: a bundle's file name and sha256, or ``{"kind": "demo"}`` /
@@ -81,11 +87,13 @@ log = logging.getLogger(__name__)
 KIND = "ga-sketching-session"
 FORMAT_VERSION = 1
 SESSION_JSON = "session.json"
-STEP_KINDS = ("generate", "refine", "edit", "scale", "undo", "redo", "reset", "category")
+STEP_KINDS = ("generate", "refine", "edit", "scale", "undo", "redo", "reset", "category", "points")
 SKETCH_KINDS = ("generate", "refine", "edit")
 """Steps that send a sketch to the engine at a view (``scale`` may, too)."""
 RESULT_KIND = {"first": "generate"}
 """``StepResult.kind`` -> step kind where they differ."""
+FILE_FIELDS = ("sketch", "mask", "base", "mesh", "points")
+"""Step fields that name a file of the session folder."""
 IMAGE_SIZE = 256
 IOU_OK = 0.99
 """A replayed mesh matches the recorded one when their IoU is at least this."""
@@ -321,7 +329,7 @@ class Recorder:
         """``session.generate`` (first sketch, refinement or masked edit), recorded."""
         from .session import check_mask, check_sketch, check_view
 
-        s = check_sketch(sketch)
+        s = check_sketch(sketch, allow_empty=getattr(session, "points", None) is not None)
         v = check_view(view)
         m = None if mask is None else check_mask(mask)
         return self._run(lambda r: RESULT_KIND.get(r.kind, r.kind), lambda: session.generate(s, v, m), session,
@@ -331,10 +339,24 @@ class Recorder:
         """``session.set_scale`` (with an optional sketch applied in the same step), recorded."""
         from .session import check_sketch, check_view
 
-        s = None if sketch is None else check_sketch(sketch)
+        s = None if sketch is None else check_sketch(sketch, allow_empty=getattr(session, "points", None) is not None)
         v = None if view is None else check_view(view)
         return self._run(lambda r: "scale", lambda: session.set_scale(total, s, v), session,
                          view=v, sketch=s, base=base, strokes=strokes, target_scale=float(total))
+
+    def set_points(self, session, points) -> list[str]:
+        """``session.set_points`` (a point cloud, or None to clear it), recorded with the cloud the
+        session kept (after ``pointcloud.check_points``) as ``steps/NNNN_points.npy``. Returns the
+        session's notes."""
+        from .pointcloud import npy_bytes
+
+        started = time.time()
+        notes = session.set_points(points)
+        kept = session.points
+        rel = None if kept is None else self._add_file(f"steps/{len(self._steps):04d}_points.npy", npy_bytes(kept))
+        self.record("points", session=session, started=started, seconds=time.time() - started, points=rel,
+                    n_points=0 if kept is None else int(len(kept)))
+        return notes
 
     def undo(self, session):
         return self._run(lambda r: "undo", session.undo, session)
@@ -489,6 +511,12 @@ class SessionFile:
     def mask(self, rel: str) -> np.ndarray:
         return self.image(rel) >= 128
 
+    def points(self, rel: str) -> np.ndarray:
+        """(N, 3) float32 point cloud of a referenced ``.npy`` file."""
+        from .pointcloud import points_from_npy
+
+        return points_from_npy(self.files[rel], rel)[0]
+
     def mesh(self, rel: str | None):
         """The trimesh of a referenced mesh file (an empty mesh for None)."""
         import trimesh
@@ -585,7 +613,9 @@ def _validate(doc, where: str) -> None:
                 raise SessionFileError(f"{what} (scale) has a sketch but no view")
         if k == "category" and not isinstance(s.get("category"), str):
             raise SessionFileError(f"{what} (category) needs a category")
-        for name in ("sketch", "mask", "base", "mesh"):
+        if k == "points" and s.get("points") is not None and not str(s.get("points")).lower().endswith(".npy"):
+            raise SessionFileError(f"{what} (points) needs a .npy point cloud file or null")
+        for name in FILE_FIELDS:
             rel = s.get(name)
             if rel is not None and (not isinstance(rel, str) or not _safe_rel(rel)):
                 raise SessionFileError(f"{what} refers to a bad file name {rel!r}")
@@ -595,7 +625,7 @@ def _referenced(doc: dict) -> list[tuple[str, str]]:
     """(relative path, what) of every file the document refers to."""
     out = []
     for s in doc["steps"]:
-        for name in ("sketch", "mask", "base", "mesh"):
+        for name in FILE_FIELDS:
             if s.get(name):
                 out.append((s[name], f"step {s.get('index', '?')}'s {name}"))
     for rel in canvas_files(doc.get("canvas")):
@@ -642,8 +672,15 @@ def load_session(path) -> SessionFile:
             if img.shape != (IMAGE_SIZE, IMAGE_SIZE):
                 raise SessionFileError(f"{p}: {rel} ({what}) is {img.shape[1]}x{img.shape[0]}, "
                                        f"expected {IMAGE_SIZE}x{IMAGE_SIZE}")
+        elif rel.lower().endswith(".npy"):
+            from .pointcloud import PointCloudError, points_from_npy
+
+            try:
+                points_from_npy(data, f"{p}: {rel} ({what})")
+            except PointCloudError as e:
+                raise SessionFileError(str(e)) from e
         elif not rel.lower().endswith((".ply", ".obj")):
-            raise SessionFileError(f"{p}: {rel} ({what}) is neither a PNG nor a PLY/OBJ mesh")
+            raise SessionFileError(f"{p}: {rel} ({what}) is neither a PNG, a PLY/OBJ mesh nor an NPY point cloud")
         files[rel] = data
     return SessionFile(p, doc, files)
 
@@ -683,6 +720,9 @@ def run_step(session, step: dict, sf: SessionFile):
         res = session.redo()
     elif k == "reset":
         session.reset()
+        return None
+    elif k == "points":
+        session.set_points(sf.points(step["points"]) if step.get("points") else None)
         return None
     else:
         raise ValueError(f"run_step does not run {k!r} steps")

@@ -35,6 +35,16 @@ step (the official code dropped the sketch); its reference depth ``d`` comes fro
 mesh scaled geometrically by the same factor (what the zoomed reference sketch shows), which saves
 an extraction.
 
+Point-cloud completion (paper Sec. 6.1): with a completion model (``NetConfig.
+lift_extra_channels = 1``), ``set_points`` (or ``Session(points=...)``) sets a partial point cloud
+that conditions every later step: its voxelization (``pointcloud.voxelize``, at the session's
+grid) is the fourth channel of every lifting call (first sketch, later sketches, masked edits);
+the reference sketch / depth flow is unchanged. The cloud is given in the frame of the first shape
+(scale 1) and follows the zoom (voxelized from ``points * scale``). With a cloud a sketch may be
+empty (cloud-only completion). The cloud is an input setting, not part of the undo history; it
+stays until ``set_points(None)``, ``reset`` or ``switch_category``. Without a cloud a completion
+model's cloud channel is empty (zeros); sketch-only weights refuse a cloud (``NO_POINTS``).
+
 Undo/redo: a ``deque(maxlen=history)`` of past states plus a redo stack; a new step drops the redo
 branch. A state keeps ``A_base`` (on the CPU), the scales, the mesh as vertex (float64) / face
 (int32) arrays and the view count; a scaled ``A`` is not stored but re-made from ``A_base`` on
@@ -86,6 +96,9 @@ MASK_DILATION = 5
 """k of the 3D mask's dilation (paper: 5)."""
 STATE_KIND = "ga-sketching-session"
 STATE_FORMAT = 1
+NO_POINTS = ("these weights do not take a point cloud; use completion weights (a model trained with "
+             "--net '{\"lift_extra_channels\": 1}', whose lifting encoder has a point-cloud channel)")
+"""The error of ``Session.set_points`` on a sketch-only model."""
 
 
 @dataclass
@@ -145,10 +158,11 @@ _EMPTY = _State(None, 1.0, 1.0, None, None, 0)
 # ----------------------------------------------------------------------------------------------
 
 
-def check_sketch(sketch) -> np.ndarray:
+def check_sketch(sketch, allow_empty: bool = False) -> np.ndarray:
     """A (256, 256) float32 sketch in [0, 1] (stroke = 1.0) from an array, or a clear ValueError.
 
-    bool and uint8 (0..255) arrays are accepted; stroke pixels are values >= 0.5."""
+    bool and uint8 (0..255) arrays are accepted; stroke pixels are values >= 0.5. An empty sketch
+    is an error unless ``allow_empty`` (a session with a point cloud: cloud-only completion)."""
     s = np.asarray(sketch)
     if s.shape != (IMG, IMG):
         raise ValueError(f"the sketch must be a {IMG}x{IMG} image, got shape {s.shape}")
@@ -164,7 +178,7 @@ def check_sketch(sketch) -> np.ndarray:
         raise ValueError(f"sketch values must lie in [0, 1] (stroke = 1.0), got [{s.min():g}, {s.max():g}]")
     s = np.clip(s, 0.0, 1.0)
     strokes = int((s >= 0.5).sum())
-    if strokes == 0:
+    if strokes == 0 and not allow_empty:
         raise ValueError("the sketch is empty (no stroke pixels); draw something first")
     if strokes > 0.5 * s.size:
         raise ValueError(f"the sketch looks inverted: {100 * strokes / s.size:.0f}% of its pixels are "
@@ -286,10 +300,13 @@ class Session:
         threads: if given, ``torch.set_num_threads(threads)`` (process-wide); ``"auto"`` picks
             ``auto_threads()``. On a CPU shared with other busy processes one thread can be several
             times faster than two (OpenMP waits for descheduled threads; see BENCHMARKS.md).
+        points: an optional partial point cloud (N, 3) that conditions every step (``set_points``);
+            needs completion weights.
     """
 
     def __init__(self, category: str, model=None, device=None, history: int = 32, resolution: int = 128,
-                 bf16: bool = True, margin: int = 1, final_margin: int = 0, threads: int | str | None = None):
+                 bf16: bool = True, margin: int = 1, final_margin: int = 0, threads: int | str | None = None,
+                 points=None):
         if not isinstance(history, int) or history < 0:
             raise ValueError(f"history must be an integer >= 0, got {history!r}")
         base = min(32, int(resolution))
@@ -309,8 +326,12 @@ class Session:
         self.clip_to_sphere = True
         self._undo: deque[_State] = deque(maxlen=history)
         self._redo: list[_State] = []
+        self._points: np.ndarray | None = None
+        self._cloud: tuple[float, torch.Tensor] | None = None  # (scale, voxelized volume) cache
         self._install(category, model, device)
         self._set_current(_EMPTY, None, None)
+        if points is not None:
+            self.set_points(points)
 
     # -- model -----------------------------------------------------------------------------------
 
@@ -555,8 +576,25 @@ class Session:
         timings["marching_cubes"] = time.perf_counter() - t
         return mesh, ext.evaluated
 
-    def _features(self, s: np.ndarray, view: View, ref_mesh_maps, timings: dict):
-        """(S, D, V) tensors of a sketch: D = t(S) without reference maps, else t*(S, d)."""
+    def _cloud_volume(self, scale: float) -> torch.Tensor | None:
+        """The lifting's extra volume (1, k, N, N, N): the voxelized cloud at ``scale`` (cached),
+        zeros without a cloud; None for sketch-only models (k = 0)."""
+        k = int(self.model.cfg.lift_extra_channels)
+        if not k:
+            return None
+        n = self.grid
+        if self._points is None:
+            return torch.zeros(1, k, n, n, n, device=self.device)
+        if self._cloud is None or self._cloud[0] != float(scale):
+            from .pointcloud import voxelize
+
+            vol = torch.from_numpy(voxelize(self._points * float(scale), n)).to(self.device)
+            self._cloud = (float(scale), vol.view(1, 1, n, n, n))
+        return self._cloud[1]
+
+    def _features(self, s: np.ndarray, view: View, ref_mesh_maps, timings: dict, scale: float | None = None):
+        """(S, D, V) tensors of a sketch: D = t(S) without reference maps, else t*(S, d); the
+        lifting sees the point cloud at ``scale`` (default: the current scale), if one is set."""
         S = torch.from_numpy(s).to(self.device).view(1, 1, IMG, IMG)
         cams = as_cameras(view, self.device)
         D = None
@@ -570,7 +608,7 @@ class Session:
                 D = self.model.depth(S, cams, ref_depth=ref, hard=True)
         timings["depth"] = time.perf_counter() - t
         t = time.perf_counter()
-        V = self.model.lift(S, D, cams)
+        V = self.model.lift(S, D, cams, self._cloud_volume(self.scale if scale is None else scale))
         timings["lift"] = time.perf_counter() - t
         return S, D, V
 
@@ -580,7 +618,7 @@ class Session:
     def generate(self, sketch: np.ndarray, view: View, mask: np.ndarray | None = None) -> StepResult:
         """One sketch: the first view, a refinement, or (with ``mask``) a masked edit."""
         t0 = time.perf_counter()
-        s = check_sketch(sketch)
+        s = check_sketch(sketch, allow_empty=self._points is not None)
         view = check_view(view)
         m2 = None
         if mask is not None:
@@ -640,7 +678,7 @@ class Session:
             raise ValueError("give both a sketch and its view, or neither")
         if self._A is None:
             raise ValueError("there is no shape to scale yet; generate from a sketch first")
-        s = check_sketch(sketch) if sketch is not None else None
+        s = check_sketch(sketch, allow_empty=self._points is not None) if sketch is not None else None
         view = check_view(view) if view is not None else None
         cur = self._cur
         timings: dict[str, float] = {}
@@ -661,7 +699,7 @@ class Session:
             if self._mesh is not None and len(self._mesh.faces):
                 maps = self._render(view, _scaled_mesh(self._mesh, total / cur.scale))
             timings["render"] = time.perf_counter() - t
-            _, _, V = self._features(s, view, maps, timings)
+            _, _, V = self._features(s, view, maps, timings, total)
             t = time.perf_counter()
             a = self.model.aggregate(a_s, V, n_prev=cur.n_views).float()
             timings["aggregate"] = time.perf_counter() - t
@@ -698,10 +736,42 @@ class Session:
 
     @_one_thread
     def reset(self) -> None:
-        """Back to an empty session (no shape, scale 1) with an empty history."""
+        """Back to an empty session (no shape, scale 1, no point cloud) with an empty history."""
         self._undo.clear()
         self._redo.clear()
+        self._points = self._cloud = None
         self._set_current(_EMPTY, None, None)
+
+    # -- point cloud -----------------------------------------------------------------------------
+
+    @property
+    def takes_points(self) -> bool:
+        """Whether the model takes a point cloud (``NetConfig.lift_extra_channels == 1``)."""
+        return int(self.model.cfg.lift_extra_channels) == 1
+
+    @property
+    def points(self) -> np.ndarray | None:
+        """The point cloud (M, 3) float32 conditioning every step (scale-1 frame), or None."""
+        return self._points
+
+    @_one_thread
+    def set_points(self, points) -> list[str]:
+        """Condition every later step on ``points`` (an (N, 3) array in the frame of the first
+        shape, inside [-0.5, 0.5]^3: ``pointcloud.check_points`` drops points outside and says so in
+        the returned notes), or clear the cloud (None). The current shape does not change until the
+        next step. A sketch-only model raises ``ValueError(NO_POINTS)``; a bad cloud raises
+        ``pointcloud.PointCloudError`` (a ``ValueError``) and leaves the cloud as it was."""
+        if points is None:
+            self._points = self._cloud = None
+            return []
+        if not self.takes_points:
+            raise ValueError(NO_POINTS)
+        from .pointcloud import check_points
+
+        p, notes = check_points(points)
+        p.setflags(write=False)  # read by other threads between steps (the app's viewer)
+        self._points, self._cloud = p, None
+        return notes
 
     @_one_thread
     def switch_category(self, category: str, model=None) -> None:
@@ -717,6 +787,7 @@ class Session:
             raise
         self._undo.clear()
         self._redo.clear()
+        self._points = self._cloud = None
         self._set_current(_EMPTY, None, None)
 
     # -- views of the state ---------------------------------------------------------------------
@@ -874,6 +945,8 @@ def fit_demo_model(cfg=None, category: str = "chair", shape_seed: int = 3, seed:
     r = Renderer(shape)
     maps = [r.render(v) for v in views]
     sketches = [sketch_of(m) for m in maps]
+    k, n = model.cfg.lift_extra_channels, model.cfg.grid
+    empty = torch.zeros(1, k, n, n, n, device=dev) if k else None  # completion configs: no cloud
     with torch.no_grad():
         feats = []
         a = None
@@ -881,7 +954,7 @@ def fit_demo_model(cfg=None, category: str = "chair", shape_seed: int = 3, seed:
             S = torch.from_numpy(sk).to(dev).view(1, 1, IMG, IMG)
             ref = None if i == 0 else torch.from_numpy(mp.depth).to(dev).view(1, 1, IMG, IMG)
             D = model.depth(S, v, ref_depth=ref, hard=True) if model.cfg.uses_depth else None
-            V = model.lift(S, D, v)
+            V = model.lift(S, D, v, empty)
             a = V if a is None else model.aggregate(a, V, n_prev=i)
             feats.append([f.detach() for f in model.encode(a)])
     pts = np.vstack([sample_queries(shape, 20000, rng), uniform_points(10000, rng)])

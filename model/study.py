@@ -56,13 +56,13 @@ from pathlib import Path
 import numpy as np
 
 from .data.store import atomic_write_bytes
+from .shapes import CATEGORIES
 
 log = logging.getLogger(__name__)
 
 KIND = "ga-sketching-study"
 FORMAT_VERSION = 1
 STUDY_JSON = "study.json"
-CATEGORIES = ("chair", "airplane")
 SCALE = (1, 5)
 """Answers are integers on this 5-point scale."""
 

@@ -17,6 +17,13 @@ Stages (``--stages``, run in order, each for its own number of steps):
              D_i = t*(S_i, d_i) with d_i simulated as above. Loss on every prefix of the views
              (A_1, A_2, ...), so it learns to improve each step.
 
+Point-cloud completion (paper Sec. 6.1; ``--net '{"lift_extra_channels": 1}'``): ``single`` and
+``agg`` also get a voxelized simulated partial scan of each shape (``MultiViewShapes(cloud_grid=
+N)``: 1-3 views, noise, holes; 20 % of the items with blank sketches, 10 % with an empty cloud)
+and pass it to every lifting call. ``--init-from`` starts from a trained sketch-only model
+(``init_from_weights``: the lifting's new input channel starts at zero), so only ``single`` and
+``agg`` need to run.
+
 Every stage checkpoints to ``OUT/model.pt`` (all modules, the stage's step and optimizer)
 every ``--ckpt-every`` seconds and at its end; rerunning the same command resumes. Losses go to
 ``OUT/<stage>.csv`` and ``.png``. ``torchrun --nproc_per_node K -m model.cli train ...`` trains
@@ -98,7 +105,12 @@ class TrainConfig:
     """torch intra-op threads (0: torch's default). On a shared 2-core machine 1 thread was
     ~10x faster than 2 (OpenMP threads spin while waiting for a core)."""
     net: dict = field(default_factory=dict)
-    """``NetConfig`` overrides (e.g. {"variant": "no-dp"})."""
+    """``NetConfig`` overrides (e.g. {"variant": "no-dp"}; {"lift_extra_channels": 1} for
+    sketch-guided point-cloud completion: the voxelized cloud is the lifting's 4th channel)."""
+    init_from: str | None = None
+    """Start a new run from these weights (a run folder, its ``model.pt``, or a weights bundle):
+    ``init_from_weights``; a sketch-only model becomes a completion model that starts out
+    computing exactly what it did. Ignored when the run resumes from its own checkpoint."""
 
     def net_config(self) -> NetConfig:
         return NetConfig.from_dict(self.net)
@@ -194,6 +206,12 @@ class Trainer:
             torch.set_num_threads(cfg.threads)
         self.model = build_model(cfg.net_config()).to(self.device)
         self.is_pifu = cfg.net_config().variant == "pifu"
+        self.cloud_grid = 0
+        if not self.is_pifu and self.model.cfg.lift_extra_channels:
+            if self.model.cfg.lift_extra_channels != 1:
+                raise ValueError("training supports lift_extra_channels 0 (sketches) or 1 (a voxelized point "
+                                 f"cloud), got {self.model.cfg.lift_extra_channels}")
+            self.cloud_grid = self.model.cfg.grid
         self.state = {"stage_steps": {}, "history": []}
         if self.ckpt_path.exists():
             ck = load_checkpoint(self.ckpt_path, map_location=self.device)
@@ -204,8 +222,14 @@ class Trainer:
             self.state = {"stage_steps": dict(ck["stage_steps"]), "history": list(ck.get("history", []))}
             self._resume = ck
             log.info("resumed from %s: %s", self.ckpt_path, self.state["stage_steps"])
+            if cfg.init_from:
+                log.info("resuming: --init-from %s is not applied again", cfg.init_from)
         else:
             self._resume = None
+            if cfg.init_from:
+                rep = init_from_weights(self.model, cfg.init_from, self.device)
+                log.info("initialised from %s: %d tensors copied, grown with zero channels: %s", cfg.init_from,
+                         rep["copied"], rep["grown"] or "none")
 
     # which modules each stage trains
     TRAINS = {"s2d": ("s2d_first",), "s2d_ref": ("s2d_ref",), "single": ("lifting", "ifnet"), "agg": ("agg",),
@@ -252,7 +276,8 @@ class Trainer:
             ds = SketchViews(cfg.data, "train")
         else:
             ds = MultiViewShapes(cfg.data, "train", n_views=1 if stage == "single" else cfg.max_views,
-                                 n_points=cfg.n_points, seed=cfg.seed)
+                                 n_points=cfg.n_points, seed=cfg.seed,
+                                 cloud_grid=0 if stage == "pifu" else self.cloud_grid)
         if self.world > 1:
             sampler = DistributedSampler(ds, self.world, self.rank, shuffle=True, seed=cfg.seed)
         else:
@@ -346,7 +371,7 @@ class Trainer:
         sk = batch["sketch"][:, 0]
         views = _views_of(batch["views"][:, 0])
         d = self._predicted_depth(sk, views) if self.model.cfg.uses_depth else None
-        v = mods["lifting"](sk, d, as_cameras(views, self.device).frames)
+        v = mods["lifting"](sk, d, as_cameras(views, self.device).frames, batch.get("cloud"))
         logits = mods["ifnet"](v, batch["points"])
         loss = F.binary_cross_entropy_with_logits(logits.float(), batch["occ"])
         return {"loss": loss, "bce": loss.detach()}
@@ -362,7 +387,7 @@ class Trainer:
                 if self.model.cfg.uses_depth:
                     ref = simulate_reference(batch["depth"][:, i].cpu(), gen).to(self.device) if i > 0 else None
                     d = self._predicted_depth(sk, views, ref)
-                vs.append(self.model.lifting(sk, d, as_cameras(views, self.device).frames).float())
+                vs.append(self.model.lifting(sk, d, as_cameras(views, self.device).frames, batch.get("cloud")).float())
         a = vs[0]
         loss = 0.0
         for i in range(1, n_views):
@@ -385,11 +410,62 @@ def train(cfg: TrainConfig) -> dict:
     return Trainer(cfg).run()
 
 
+def read_weights(path) -> tuple[dict, dict]:
+    """``(state_dict, net_config)`` of a weights bundle (``weights.load_bundle``) or a training
+    checkpoint (``trainutil.load_checkpoint``; a run folder means its ``model.pt``), both read with
+    ``weights_only=True``; a ``ValueError`` naming the file otherwise."""
+    from .weights import WeightsError, load_bundle
+
+    p = Path(path)
+    if p.is_dir():
+        p = p / "model.pt"
+    if not p.exists():
+        raise FileNotFoundError(f"weights {p} do not exist (give a run folder, its model.pt or a weights bundle)")
+    try:
+        b = load_bundle(p)
+        return b["state_dict"], b["net_config"]
+    except WeightsError as e:
+        bundle_error = e
+    try:
+        ck = load_checkpoint(p)
+    except ValueError as e:
+        raise ValueError(f"{p} is neither a weights bundle ({bundle_error}) nor a training checkpoint ({e})") from e
+    if not isinstance(ck.get("model"), dict) or not isinstance(ck.get("net_config"), dict):
+        raise ValueError(f"{p} is a checkpoint without a model state dict and network config")
+    return ck["model"], ck["net_config"]
+
+
+def init_from_weights(model, path, device=None) -> dict:
+    """Initialise ``model`` (a ``GASketch``) from the weights at ``path`` (``read_weights``) with
+    ``nets.transfer_weights``: every matching tensor is copied; the lifting's first conv, when
+    its input channels grew (a sketch-only model -> ``lift_extra_channels = 1``), keeps the old
+    channels and gets zeros for the new one, so the new model starts out equal to the old one.
+    The two network configs must agree except in ``lift_extra_channels`` and run-time options."""
+    from .nets import transfer_weights
+    from .nets.config import NetConfig
+
+    state, net = read_weights(path)
+    src = NetConfig.from_dict(net)
+    runtime = {"lift_extra_channels", "bf16", "channels_last", "sampler", "conv_padding"}
+    diff = [f.name for f in dataclasses.fields(NetConfig)
+            if f.name not in runtime and getattr(src, f.name) != getattr(model.cfg, f.name)]
+    if diff:
+        raise ValueError(f"--init-from {path}: its network config differs in {', '.join(diff)} "
+                         f"({', '.join(f'{k}={getattr(src, k)!r}' for k in diff)}); pass the same values with --net")
+    if src.lift_extra_channels > model.cfg.lift_extra_channels:
+        raise ValueError(f"--init-from {path}: its lifting takes more extra channels ({src.lift_extra_channels}) "
+                         f"than this network's ({model.cfg.lift_extra_channels})")
+    return transfer_weights(model, {k: v.to(device) if device is not None else v for k, v in state.items()})
+
+
 def export_weights(run: Path, out: Path, description: dict) -> Path:
     """Bundle a finished run's model into an app checkpoint: fp16 state dict (halves the size),
     the network config, and a description of the data it was trained on."""
     from .weights import save_bundle
 
     ck = load_checkpoint(Path(run) / "model.pt")
-    return save_bundle(out, ck["model"], ck["net_config"], dict(description, category=ck["category"],
-                                                                stage_steps=ck["stage_steps"]))
+    init = (ck.get("train_config") or {}).get("init_from")
+    desc = dict(description, category=ck["category"], stage_steps=ck["stage_steps"])
+    if init:
+        desc.setdefault("init_from", init)
+    return save_bundle(out, ck["model"], ck["net_config"], desc)

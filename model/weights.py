@@ -20,12 +20,13 @@ import torch
 
 from .config import DEFAULT_DEVICE, resolve_device
 from .data.store import atomic_write_bytes
+from .shapes import CATEGORIES
 
 log = logging.getLogger(__name__)
 
 ASSETS = Path(__file__).resolve().parent.parent / "assets"
 WEIGHTS_DIR = ASSETS / "weights"
-REGISTRY = {"chair": "chair.pt", "airplane": "airplane.pt"}
+REGISTRY = {c: f"{c}.pt" for c in CATEGORIES}  # chair.pt, airplane.pt, animal.pt (not trained yet)
 BUNDLE_FORMAT = 2
 READABLE_FORMATS = (1, 2)
 QUANT_MIN = 1024

@@ -111,3 +111,31 @@ def demo_bundle(demo, tmp_path_factory):
     p = tmp_path_factory.mktemp("weights") / "tiny.pt"
     weights.save_bundle(p, demo.model.state_dict(), demo.model.cfg.to_dict(), {"note": "test demo model"})
     return p
+
+
+@pytest.fixture(scope="session")
+def completion_demo(demo):
+    """The demo model as a point-cloud completion model (``lift_extra_channels = 1``): its weights
+    copied by ``transfer_weights`` (the new channel zero), then that channel of the lifting's first
+    conv set to seeded random values, so that a cloud changes the shape."""
+    import torch
+
+    from model.nets import GASketch, transfer_weights
+
+    model = GASketch(demo.model.cfg.replace(lift_extra_channels=1))
+    transfer_weights(model, demo.model.state_dict())
+    g = torch.Generator().manual_seed(0)
+    w = model.lifting.conv_0.weight
+    with torch.no_grad():
+        w[:, 3:] = torch.randn(w[:, 3:].shape, generator=g) * float(w[:, :3].std())
+    return model.eval()
+
+
+@pytest.fixture(scope="session")
+def completion_bundle(completion_demo, tmp_path_factory):
+    """The completion demo model saved as a weights bundle."""
+    from model import weights
+
+    p = tmp_path_factory.mktemp("weights") / "tiny-completion.pt"
+    weights.save_bundle(p, completion_demo.state_dict(), completion_demo.cfg.to_dict(), {"note": "test completion"})
+    return p

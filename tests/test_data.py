@@ -41,7 +41,7 @@ def test_split_is_deterministic_and_balanced():
     assert 0.75 < frac["train"] < 0.85 and 0.07 < frac["test"] < 0.13
 
 
-@pytest.mark.parametrize("category", ["chair", "airplane"])
+@pytest.mark.parametrize("category", ["chair", "airplane", "animal"])
 def test_build_is_resumable_and_deterministic(tmp_path, category):
     out = tmp_path / "d"
     s = build.build(category, 2, out, seed=5, workers=1, split="train")

@@ -72,12 +72,20 @@ class SketchViews(Dataset):
 
 class MultiViewShapes(Dataset):
     """Shapes with ``n_views`` views (first informative, others random) and ``n_points`` query
-    points: sketch (V, 1, H, W), depth (V, 1, H, W), views (V,), points (P, 3), occ (P,)."""
+    points: sketch (V, 1, H, W), depth (V, 1, H, W), views (V,), points (P, 3), occ (P,).
+
+    With ``cloud_grid`` = N > 0 (completion training, ``NetConfig.lift_extra_channels = 1``) each
+    item also has ``cloud`` (1, N, N, N): the voxelized ``pointcloud.simulate_scan`` of the stored
+    depth maps of 1..3 random views (drawn from the same generator as the views). With
+    probability ``empty_sketch`` every sketch of the item is blank (cloud-only completion; the
+    first-view Sketch2Depth then sees an empty sketch), else with probability ``empty_cloud`` the
+    cloud is empty (sketch-only modeling)."""
 
     def __init__(self, roots, split: str = "train", n_views: int = 1, n_points: int = 5000, seed: int = 0,
-                 fixed: bool = False):
+                 fixed: bool = False, cloud_grid: int = 0, empty_sketch: float = 0.2, empty_cloud: float = 0.1):
         self.items = shape_ids(roots, split)
         self.n_views, self.n_points, self.seed, self.fixed = n_views, n_points, seed, fixed
+        self.cloud_grid, self.empty_sketch, self.empty_cloud = int(cloud_grid), float(empty_sketch), float(empty_cloud)
         self._epoch = 0
 
     def set_epoch(self, epoch: int) -> None:
@@ -99,7 +107,7 @@ class MultiViewShapes(Dataset):
         v = _views(root, sid)
         pts, occ = _samples(root, sid)
         sel = rng.choice(len(pts), self.n_points, replace=False) if self.n_points < len(pts) else np.arange(len(pts))
-        return {
+        item = {
             "sketch": torch.from_numpy(np.stack([v.sketch(i) for i in vis]))[:, None],
             "depth": torch.from_numpy(np.stack([v.depth(i) for i in vis]))[:, None],
             "views": torch.tensor(vis),
@@ -107,3 +115,19 @@ class MultiViewShapes(Dataset):
             "occ": torch.from_numpy(occ[sel].astype(np.float32)),
             "shape": f"{root}|{sid}",
         }
+        if self.cloud_grid:
+            item["cloud"] = torch.from_numpy(self.cloud(v, rng))[None]
+            u = rng.random()
+            if u < self.empty_sketch:
+                item["sketch"].zero_()
+            elif u < self.empty_sketch + self.empty_cloud:
+                item["cloud"].zero_()
+        return item
+
+    def cloud(self, views: store.Views, rng: np.random.Generator) -> np.ndarray:
+        """(N, N, N) voxelized simulated scan of a shape from 1..3 random views."""
+        from ..pointcloud import simulate_scan, voxelize
+
+        scan = rng.choice(len(VIEWS), int(rng.integers(1, 4)), replace=False)
+        pts = simulate_scan([views.depth(int(i)) for i in scan], [VIEWS[int(i)] for i in scan], rng)
+        return voxelize(pts, self.cloud_grid)

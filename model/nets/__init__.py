@@ -31,7 +31,7 @@ from .common import (
 from .config import VARIANTS, NetConfig, tiny_config
 from .ifnet import IFNet, IFNetEncoder, PointDecoder
 from .lifting import Lifting
-from .pipeline import GASketch
+from .pipeline import GASketch, transfer_weights
 from .sketch2depth import PatchDiscriminator, Sketch2Depth
 
 
@@ -74,6 +74,7 @@ __all__ = [
     "tiny_config",
     "build_model",
     "GASketch",
+    "transfer_weights",
     "Sketch2Depth",
     "PatchDiscriminator",
     "Lifting",

@@ -104,7 +104,11 @@ class GASketch(nn.Module):
         views: Cameras,
         extra: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        """[S, D] at ``views`` -> V (B, C, N, N, N) float32. ``depth`` None for ``no-dp``."""
+        """[S, D] at ``views`` -> V (B, C, N, N, N) float32. ``depth`` None for ``no-dp``.
+
+        ``extra`` (B, k, N, N, N): the extra volume channels, required when
+        ``cfg.lift_extra_channels`` = k > 0 (a voxelized point cloud, ``pointcloud.voxelize``;
+        zeros for no points), None otherwise."""
         cams = as_cameras(views, sketch.device)
         return self.lifting(sketch, depth, cams.frames, extra).float()
 
@@ -134,6 +138,9 @@ class GASketch(nn.Module):
         depths[i]: use this depth instead of Sketch2Depth (e.g. ground truth, or predictions
         precomputed by a frozen translator). Otherwise D_0 = t(S_0) and, for i >= 1,
         D_i = t*(S_i, ref_depths[i]) when ref_depths[i] is given, else t(S_i).
+        extras: the extra lifting volume (B, k, N, N, N) of every view (``lift_extra_channels`` = k
+        > 0) -- one tensor for all views (a point cloud conditions every lifting call) or one per
+        view.
         """
         n = len(sketches)
         if len(views) != n:
@@ -146,7 +153,8 @@ class GASketch(nn.Module):
                 if d is None:
                     ref = ref_depths[i] if (ref_depths is not None and i > 0) else None
                     d = self.depth(sketches[i], views[i], ref)
-            v = self.lift(sketches[i], d, views[i], extras[i] if extras is not None else None)
+            extra = extras if extras is None or torch.is_tensor(extras) else extras[i]
+            v = self.lift(sketches[i], d, views[i], extra)
             a = v if a is None else self.aggregate(a, v, n_prev=i)
         return a
 
@@ -173,3 +181,46 @@ class GASketch(nn.Module):
             "agg": self.agg,
             "ifnet": self.ifnet,
         }
+
+
+GROWABLE = ("lifting.conv_0.weight",)
+"""Tensors whose input channels may grow in ``transfer_weights`` (the lifting encoder's first
+conv, when extra volume channels such as a point cloud are added)."""
+
+
+def transfer_weights(model: nn.Module, state: dict) -> dict:
+    """Initialise ``model`` from ``state``, the state dict of a model whose lifting encoder took
+    fewer extra input channels (a sketch-only model -> a completion model with
+    ``lift_extra_channels = 1``). Every tensor of the same name and shape is copied; in
+    ``lifting.conv_0.weight`` (C_out, C_in, 3, 3, 3), whose C_in grew, the old input channels
+    ([S, D, z]) are copied and the new ones set to zero, so the new model computes exactly what
+    the old one did, whatever the extra volume holds. Missing, unexpected or otherwise mismatched
+    tensors (another architecture) are a ``ValueError`` and change nothing. Returns
+    ``{"copied": number of tensors copied as they are, "grown": [names]}``."""
+    own = model.state_dict()
+    missing = sorted(set(own) - set(state))
+    unexpected = sorted(set(state) - set(own))
+    grown, bad = [], []
+    for k, t in own.items():
+        s = state.get(k)
+        if s is None or tuple(s.shape) == tuple(t.shape):
+            continue
+        if (k in GROWABLE and s.ndim == t.ndim and s.shape[0] == t.shape[0] and s.shape[2:] == t.shape[2:]
+                and s.shape[1] < t.shape[1]):
+            grown.append(k)
+        else:
+            bad.append(f"{k} {tuple(s.shape)} -> {tuple(t.shape)}")
+    if missing or unexpected or bad:
+        parts = [f"{label}: {', '.join(v[:6])}{' ...' if len(v) > 6 else ''}"
+                 for label, v in (("missing", missing), ("unexpected", unexpected), ("mismatched", bad)) if v]
+        raise ValueError("the source weights do not fit this network (only the lifting encoder's input "
+                         "channels may grow); " + "; ".join(parts))
+    with torch.no_grad():
+        for k, t in own.items():
+            s = state[k].to(device=t.device, dtype=t.dtype)
+            if k in grown:
+                t.zero_()
+                t[:, : s.shape[1]].copy_(s)
+            else:
+                t.copy_(s)
+    return {"copied": len(own) - len(grown), "grown": grown}

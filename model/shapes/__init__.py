@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import importlib
 
-CATEGORIES = ("chair", "airplane")
+CATEGORIES = ("chair", "airplane", "animal")
+"""Every shape category, in menu order: the one list the CLI, the app, studies and the weights
+registry derive theirs from."""
 
 
 def generator(category: str):

@@ -1,10 +1,10 @@
 """Watertight primitives and the union that turns a list of them into one watertight mesh.
 
 Every procedural generator builds its shape from these parts and finishes with ``assemble``,
-which unions them (manifold3d through trimesh) and normalizes the result into the canonical
-frame (bounding-box centre at the origin, bounding-box diagonal = 1, so the shape fits in the
-sphere of radius 0.5). Units before normalization are arbitrary; generators work in roughly
-metres-like proportions.
+which unions them (manifold3d) and normalizes the result into the canonical frame (bounding-box
+centre at the origin, bounding-box diagonal = 1, so the shape fits in the sphere of radius 0.5);
+``carve`` subtracts cutters (eye sockets, nostrils) from a union first. Units before
+normalization are arbitrary; generators work in roughly metres-like proportions.
 """
 
 from __future__ import annotations
@@ -136,11 +136,31 @@ def assemble(parts, normalize: bool = True) -> trimesh.Trimesh:
     only if it stays watertight after ``merge_vertices`` (so a later ``process=True`` reload
     cannot pinch it), and specks under 0.05% of the volume, left where parts graze, are dropped.
     """
+    mesh = _solid(_union(_manifolds(parts, "nothing to assemble")), "procedural assembly")
+    return normalize_mesh(mesh) if normalize else mesh
+
+
+def carve(parts, cutters) -> trimesh.Trimesh:
+    """The union of watertight ``parts`` minus the union of watertight ``cutters`` (eye sockets,
+    nostrils), as one watertight mesh in the parts' own units (not normalized: pass it on to
+    ``assemble`` with whatever is to be added afterwards). Same float64 manifold3d booleans and
+    the same checks as ``assemble``; raises ``ValueError`` if the result is not a watertight solid."""
+    import manifold3d as m3d
+
+    body = _union(_manifolds(parts, "nothing to carve"))
+    cut = [c for c in cutters if c is not None and len(c.faces)]
+    if cut:
+        body = m3d.Manifold.batch_boolean([body, _union(_manifolds(cut, "no cutters"))], m3d.OpType.Subtract)
+    return _solid(body, "carving")
+
+
+def _manifolds(parts, empty_message: str) -> list:
+    """manifold3d solids (float64) of the non-empty trimesh ``parts``."""
     import manifold3d as m3d
 
     parts = [p for p in parts if p is not None and len(p.faces)]
     if not parts:
-        raise ValueError("nothing to assemble")
+        raise ValueError(empty_message)
     ms = []
     for p in parts:
         if p.volume < 0:
@@ -150,7 +170,17 @@ def assemble(parts, normalize: bool = True) -> trimesh.Trimesh:
         if m.status() != m3d.Error.NoError or m.is_empty():
             raise ValueError(f"part is not a closed oriented manifold: {m.status()}")
         ms.append(m)
-    u = m3d.Manifold.batch_boolean(ms, m3d.OpType.Add) if len(ms) > 1 else ms[0]
+    return ms
+
+
+def _union(ms):
+    import manifold3d as m3d
+
+    return m3d.Manifold.batch_boolean(ms, m3d.OpType.Add) if len(ms) > 1 else ms[0]
+
+
+def _solid(u, what: str) -> trimesh.Trimesh:
+    """A manifold3d result as a trimesh: vertices merged, specks dropped, checked watertight."""
     out = u.to_mesh64()
     mesh = trimesh.Trimesh(np.asarray(out.vert_properties)[:, :3], np.asarray(out.tri_verts, np.int64), process=False)
     mesh.merge_vertices()
@@ -161,8 +191,8 @@ def assemble(parts, normalize: bool = True) -> trimesh.Trimesh:
             keep = [b for b, v in zip(bodies, vols) if v > 5e-4 * vols.sum()]
             mesh = trimesh.util.concatenate(keep) if len(keep) > 1 else keep[0]
     if len(mesh.faces) == 0 or not mesh.is_watertight or not mesh.is_winding_consistent or mesh.volume <= 0:
-        raise ValueError("procedural assembly did not give a watertight solid")
-    return normalize_mesh(mesh) if normalize else mesh
+        raise ValueError(f"{what} did not give a watertight solid")
+    return mesh
 
 
 def normalize_mesh(mesh: trimesh.Trimesh) -> trimesh.Trimesh:

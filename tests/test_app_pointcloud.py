@@ -1,0 +1,99 @@
+"""Sketch-guided point-cloud completion in the window (File > Load / Clear point cloud), under
+Xvfb:
+
+    xvfb-run -a -s "-screen 0 1600x1000x24" .venv/bin/python -m pytest -q tests/test_app_pointcloud.py
+
+The engine runs the completion demo model (``conftest.completion_demo``: the demo model with a
+point-cloud channel) or, for the error, the sketch-only demo model.
+"""
+
+import os
+
+import numpy as np
+import pytest
+
+pytest.importorskip("PySide6")
+pytest.importorskip("pyvistaqt")
+pytestmark = [
+    pytest.mark.gui,
+    pytest.mark.skipif(not os.environ.get("DISPLAY"), reason="needs a display: run under xvfb-run"),
+]
+
+import trimesh  # noqa: E402
+from PySide6 import QtCore  # noqa: E402
+from PySide6.QtTest import QTest  # noqa: E402
+
+from model.cameras import View  # noqa: E402
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _one_thread(one_thread):
+    pass
+
+
+@pytest.fixture
+def completion_window(make_window, completion_demo):
+    from model.session import Session
+
+    return make_window(session_factory=lambda cat: Session(cat, model=completion_demo, resolution=32, history=8))
+
+
+def _scan_ply(demo, path):
+    from model.pointcloud import simulate_scan
+    from model.render import render
+
+    v = View(200.0, 10.0)
+    pts = simulate_scan([render(demo.shape, v).depth], [v], np.random.default_rng(0), n_points=2000)
+    trimesh.PointCloud(pts).export(path)
+    return pts
+
+
+def _orange_pixels(viewer) -> int:
+    img = viewer.screenshot().astype(int)
+    return int(((img[..., 0] > 180) & (img[..., 1] < 150) & (img[..., 2] < 90)).sum())
+
+
+def test_load_point_cloud_shows_points_and_conditions_generation(completion_window, demo, tmp_path):
+    w = completion_window
+    assert w.engine_state == "ready" and w.act_load_points.isEnabled() and not w.act_clear_points.isEnabled()
+    assert w.act_load_points.toolTip() and w.act_clear_points.toolTip()
+    pts = _scan_ply(demo, tmp_path / "scan.ply")
+    assert w.load_points(tmp_path / "scan.ply")
+    assert w.viewer.shows_points and w.viewer.n_points == len(pts) and w.cloud is not None
+    assert "Loaded 2000 points from scan.ply" in w.last_message, w.last_message
+    assert w.act_clear_points.isEnabled()
+    w.viewer.plotter.render()
+    QTest.qWait(50)
+    assert _orange_pixels(w.viewer) > 500  # the points are drawn (3 such pixels before: the axes)
+    # cloud-only completion: Generate with an empty canvas
+    assert not w.history.current.has_ink
+    assert w.generate()
+    assert w.shape is not None and w.shape.n_views == 1 and w.shape.kind == "first", w.last_message
+    assert w.viewer.n_points == len(pts)  # still shown with the shape
+    # the step was recorded with its cloud
+    kinds = [s["kind"] for s in w._wrec.recorder.steps]
+    assert kinds == ["points", "generate"]
+    w.clear_points()
+    assert w.cloud is None and not w.viewer.shows_points and "cleared" in w.last_message
+    assert w._wrec.recorder.steps[-1]["kind"] == "points" and w._wrec.recorder.steps[-1]["points"] is None
+    # a new session drops the cloud too
+    assert w.load_points(tmp_path / "scan.ply") and w.viewer.shows_points
+    w.new_session(confirm=False)
+    assert w.cloud is None and not w.viewer.shows_points
+    QtCore.QCoreApplication.processEvents()
+
+
+def test_broken_cloud_and_sketch_only_weights_are_clear_errors(completion_window, make_window, demo, tmp_path):
+    w = completion_window
+    (tmp_path / "broken.ply").write_bytes(b"ply\nformat garbage\n")
+    assert w.load_points(tmp_path / "broken.ply")
+    assert "Could not load the point cloud" in w.last_error and "broken.ply" in w.last_error
+    assert w.cloud is None and not w.viewer.shows_points
+    w.last_error = ""
+    assert w.load_points(tmp_path / "missing.xyz")
+    assert "no such file" in w.last_error
+    plain = make_window()  # the sketch-only demo model
+    _scan_ply(demo, tmp_path / "scan.ply")
+    assert plain.load_points(tmp_path / "scan.ply")
+    assert "do not take a point cloud; use completion weights" in plain.last_error
+    assert plain.cloud is None and not plain.viewer.shows_points
