@@ -189,14 +189,12 @@ def _tube(path, r0, r1, sections=14, power=1.0) -> trimesh.Trimesh:
 # ----------------------------------------------------------------------------------------------
 
 
-class _B:
+class _B(P.Draws):
     """Random draws (recorded into ``params``), the parts, the cutters carved out of them, and the
     parts added after carving (eyeballs)."""
 
     def __init__(self, rng: np.random.Generator):
-        self.rng = rng
-        self.params: dict = {}
-        self.parts: list[trimesh.Trimesh] = []
+        super().__init__(rng)
         self.cutters: list[trimesh.Trimesh] = []
         self.after: list[trimesh.Trimesh] = []
         self.landmarks: dict[str, np.ndarray] = {"head": np.zeros(3)}
@@ -204,34 +202,6 @@ class _B:
     def mark(self, name, point):
         """Record a landmark (before normalization): head centre, right eye, muzzle tip."""
         self.landmarks[name] = np.asarray(point, float).copy()
-
-    def u(self, name, lo, hi):
-        v = float(self.rng.uniform(lo, hi))
-        self.params[name] = round(v, 4)
-        return v
-
-    def i(self, name, lo, hi):
-        v = int(self.rng.integers(lo, hi + 1))
-        self.params[name] = v
-        return v
-
-    def pick(self, name, options, weights=None):
-        w = None if weights is None else np.asarray(weights, float) / np.sum(weights)
-        v = options[int(self.rng.choice(len(options), p=w))]
-        self.params[name] = v
-        return v
-
-    def flag(self, name, p):
-        v = bool(self.rng.random() < p)
-        self.params[name] = v
-        return v
-
-    def set(self, name, v):
-        self.params[name] = round(float(v), 4) if isinstance(v, float) else v
-        return v
-
-    def add(self, *meshes):
-        self.parts.extend(m for m in meshes if m is not None)
 
     def pair(self, *meshes, into=None):
         """Add parts built on the +x side together with their mirror images."""

@@ -416,43 +416,8 @@ class _Ribbon:
 # ----------------------------------------------------------------------------------------------
 
 
-class _B:
+class _B(P.Draws):
     """Random draws (recorded into ``params``) and the growing list of parts."""
-
-    def __init__(self, rng: np.random.Generator):
-        self.rng = rng
-        self.params: dict = {}
-        self.parts: list[trimesh.Trimesh] = []
-
-    def u(self, name, lo, hi):
-        v = float(self.rng.uniform(lo, hi))
-        self.params[name] = round(v, 4)
-        return v
-
-    def i(self, name, lo, hi):
-        v = int(self.rng.integers(lo, hi + 1))
-        self.params[name] = v
-        return v
-
-    def pick(self, name, options, weights=None):
-        w = None if weights is None else np.asarray(weights, float) / np.sum(weights)
-        v = options[int(self.rng.choice(len(options), p=w))]
-        self.params[name] = v
-        return v
-
-    def flag(self, name, p):
-        v = bool(self.rng.random() < p)
-        self.params[name] = v
-        return v
-
-    def set(self, name, v):
-        self.params[name] = round(float(v), 4) if isinstance(v, float) else v
-        return v
-
-    def add(self, *meshes):
-        for m in meshes:
-            if m is not None:
-                self.parts.append(m)
 
     def pair(self, *meshes):
         """Add side parts built on the +x side together with their mirror images."""

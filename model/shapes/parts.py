@@ -237,3 +237,41 @@ def _loft_rings(rings, closed_ends: bool = True) -> trimesh.Trimesh:
     if mesh.volume < 0:
         mesh.invert()
     return mesh
+
+
+class Draws:
+    """Random draws of a generator, each recorded by name into ``params`` (the shape's info), and
+    the growing list of parts. The generators subclass it (chair, animal)."""
+
+    def __init__(self, rng: np.random.Generator):
+        self.rng = rng
+        self.params: dict = {}
+        self.parts: list[trimesh.Trimesh] = []
+
+    def u(self, name, lo, hi):
+        v = float(self.rng.uniform(lo, hi))
+        self.params[name] = round(v, 4)
+        return v
+
+    def i(self, name, lo, hi):
+        v = int(self.rng.integers(lo, hi + 1))
+        self.params[name] = v
+        return v
+
+    def pick(self, name, options, weights=None):
+        w = None if weights is None else np.asarray(weights, float) / np.sum(weights)
+        v = options[int(self.rng.choice(len(options), p=w))]
+        self.params[name] = v
+        return v
+
+    def flag(self, name, p):
+        v = bool(self.rng.random() < p)
+        self.params[name] = v
+        return v
+
+    def set(self, name, v):
+        self.params[name] = round(float(v), 4) if isinstance(v, float) else v
+        return v
+
+    def add(self, *meshes):
+        self.parts.extend(m for m in meshes if m is not None)
