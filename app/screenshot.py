@@ -6,7 +6,9 @@
 
 The script draws a chair (a wireframe projected at the first view, drawn as pen strokes), presses
 Generate, rotates the canvas to a second view (the reference sketch appears), adds a stroke and
-generates again, then saves the window. With no option it uses the bundled weights;
+generates again, then saves the window. ``--category airplane|animal --seed N`` instead traces
+the sketch of generated shape N at the first view, generates, rotates, clears the reference and
+traces the sketch at the second view, and generates again. With no option it uses the bundled weights;
 ``--demo`` uses ``model.session.fit_demo_model`` (tiny random networks with a decoder fitted to
 one procedural chair in a few seconds: not trained weights, but a real surface).
 """
@@ -110,12 +112,30 @@ def scripted_session(window) -> None:
     window.set_view(*SECOND_VIEW)
 
 
+def traced_session(window, category: str, seed: int) -> None:
+    """Two views of generated shape ``seed``, each traced as pen strokes (window in synchronous
+    mode)."""
+    from model.cameras import View
+    from model.sheets import shape_strokes
+
+    for k, view in enumerate((FIRST_VIEW, SECOND_VIEW)):
+        window.set_view(*view)
+        if k:
+            window.clear_canvas()
+        draw_polylines(window.canvas, [[tuple(p) for p in poly] for poly in shape_strokes(category, seed, View(*view))])
+        if not window.generate():
+            raise RuntimeError(window.last_message)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m app.screenshot", description=__doc__.split("\n\n")[0])
     p.add_argument("out", type=Path, help="PNG file to write")
     p.add_argument("--weights", metavar="PATH", help="a weights bundle (default: the bundled weights)")
     p.add_argument("--demo", action="store_true", help="a demo model (random networks, decoder fitted to "
                    "one procedural chair) instead of trained weights")
+    p.add_argument("--category", default="chair", help="shape category (chair: the wireframe chair)")
+    p.add_argument("--seed", type=int, default=None,
+                   help="trace generated shape SEED of the category (default for non-chair: 7)")
     p.add_argument("--size", default="1280x760", help="window size, WxH")
     p.add_argument("--resolution", type=int, default=128, help="mesh resolution")
     args = p.parse_args(argv)
@@ -135,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         factory = make_factory(SessionOptions(weights=args.weights, resolution=args.resolution))
     w, h = (int(v) for v in args.size.lower().split("x"))
-    win = MainWindow("chair", session_factory=factory, sync=True, dialogs=False)
+    win = MainWindow(args.category, session_factory=factory, sync=True, dialogs=False)
     win.resize(w, h)
     win.show()
     t = time.monotonic()
@@ -144,7 +164,10 @@ def main(argv: list[str] | None = None) -> int:
     if not win.ready:
         print(f"generation unavailable: {win.engine_error}", file=sys.stderr)
         return 2
-    scripted_session(win)
+    if args.category == "chair" and args.seed is None:
+        scripted_session(win)
+    else:
+        traced_session(win, args.category, 7 if args.seed is None else args.seed)
     out = save_window(win, args.out)
     print(f"wrote {out} ({win.shape.n_views} views, {win.shape.n_faces} faces)")
     win.close()

@@ -36,3 +36,24 @@ def sketch_lines(depth: np.ndarray, normal: np.ndarray) -> np.ndarray:
 def sketch_of(maps) -> np.ndarray:
     """Sketch of a ``model.render.Maps``."""
     return sketch_lines(maps.depth, maps.normal)
+
+
+def stroke_polylines(sketch: np.ndarray, min_points: int = 4) -> list[np.ndarray]:
+    """Pen strokes that redraw a sketch: the 1-pixel skeleton of its strokes traced into
+    polylines, each an (N, 2) float array of (x, y) in normalized canvas coordinates (0..1, the
+    pixel centre of column c at (c + 0.5) / W). Used to drive the app like a person tracing a
+    drawing (screenshots, GUI tests)."""
+    from skimage.morphology import skeletonize
+
+    h, w = sketch.shape
+    skel = skeletonize(sketch > 0.5).astype(np.uint8)
+    contours, _ = cv2.findContours(skel, cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
+    out = []
+    for c in contours:
+        pts = c[:, 0, :].astype(np.float64)
+        if len(pts) < min_points:
+            continue
+        # the contour of a 1-pixel skeleton runs along it and back: drawn, that is one line
+        pts = np.vstack([pts[::2], pts[-1:]])
+        out.append(np.column_stack([(pts[:, 0] + 0.5) / w, (pts[:, 1] + 0.5) / h]))
+    return out

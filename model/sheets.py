@@ -160,3 +160,13 @@ def qualitative_sheet(category: str, data: Path, variant: str = "ours", weights:
         gt = _label(_shaded(store.load_mesh(data, sid), view, size), "ground truth")
         cells += sketches + shaded + [gt]
     return grid(cells, 2 * n_views + 1)
+
+
+def shape_strokes(category: str, seed: int, view: View) -> list[np.ndarray]:
+    """Pen strokes (``lines.stroke_polylines``) tracing the training-style sketch of generated
+    shape ``seed`` of ``category`` at ``view``: what a person copying that drawing would draw."""
+    from .lines import stroke_polylines
+    from .shapes import generate
+
+    mesh, _ = generate(category, int(seed))
+    return stroke_polylines(sketch_of(Renderer(mesh).render(view, back=False)))

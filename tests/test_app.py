@@ -535,3 +535,14 @@ def test_cli_opens_and_says_when_weights_are_missing(qtbot, monkeypatch, tmp_pat
     assert cli.main(["app", "--quit-after", "1.5"]) == 0
     assert seen.get("state") == "unavailable", seen
     assert "weights" in seen["label"]
+
+
+def test_traced_session_redraws_a_generated_sketch_at_two_views(window):
+    """The screenshot script's traced session: pen strokes copying a generated animal head's
+    sketch at two views, each generated (the README's animal screenshot)."""
+    from app.screenshot import traced_session
+
+    w = window
+    traced_session(w, "animal", 3)
+    assert w.shape is not None and w.shape.n_views == 2 and w.shape.n_faces > 0
+    assert len(w.history.current.ink) > 5 and w.history.current.base is None  # the reference was cleared

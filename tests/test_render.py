@@ -49,3 +49,24 @@ def test_empty_mesh_renders_background():
     m = render(trimesh.Trimesh(), View(0, 0))
     assert not m.mask.any() and (m.depth == BG_DEPTH).all()
     assert sketch_lines(m.depth, m.normal).max() == 0
+
+
+def test_stroke_polylines_redraw_the_sketch():
+    import cv2
+    from scipy import ndimage
+
+    from model.cameras import View
+    from model.lines import sketch_of, stroke_polylines
+    from model.render import Renderer
+    from model.shapes import generate
+
+    mesh, _ = generate("animal", 5)
+    sk = sketch_of(Renderer(mesh).render(View(30, 15), back=False))
+    polys = stroke_polylines(sk)
+    assert len(polys) > 3 and all(p.shape[1] == 2 and 0 <= p.min() and p.max() <= 1 for p in polys)
+    img = np.zeros(sk.shape, np.uint8)
+    for p in polys:
+        cv2.polylines(img, [np.round(p * 256 - 0.5).astype(np.int32)], False, 255, 2)
+    a, b = sk > 0.5, img > 0
+    assert (a & ndimage.binary_dilation(b)).sum() / a.sum() > 0.95  # every stroke is redrawn
+    assert (b & ndimage.binary_dilation(a)).sum() / b.sum() > 0.95  # and nothing else

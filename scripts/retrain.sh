@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Retrain a category's bundled weights from scratch, exactly as the committed ones were made:
+#   bash scripts/retrain.sh chair|airplane|animal [RUN_DIR]
+# builds the dataset if it is missing (200 procedural shapes: 160 train / 20 val / 20 test),
+# trains the four stages (resumable: rerun the same command after an interruption), and
+# exports the bundle to RUN_DIR/C.pt. Copy it to assets/weights/C.pt only if `ga-sketching eval`
+# says it is better than the bundled one. Wall times on the project's 2-core machine are in
+# RESULTS.md. One torch thread per run (OMP_NUM_THREADS=1): faster than two on a busy machine.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cat="${1:?usage: retrain.sh chair|airplane|animal [RUN_DIR]}"
+run="${2:-runs/${cat}_v2}"
+export OMP_NUM_THREADS=1
+GA=.venv/bin/ga-sketching
+
+case "$cat" in
+  chair)    steps=1200,800,1600,300 ;;
+  airplane) steps=1200,800,1200,250 ;;
+  animal)   steps=600,400,800,150 ;;
+  *) echo "unknown category $cat" >&2; exit 2 ;;
+esac
+
+$GA data build --category "$cat" --count 200 --out "data/$cat" --workers 2
+$GA train --category "$cat" --data "data/$cat" --out "$run" --stages s2d,s2d_ref,single,agg --steps "$steps" \
+    --lr 1e-3 --lr-min 5e-5 --points 10000 --threads 1 --ckpt-every 120 --net '{"s2d_max_channels": 64}'
+desc="$run/description.json"
+cat > "$desc" <<EOF
+{"data": "data/$cat: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0), train split (160)",
+ "recipe": "scripts/retrain.sh $cat: stages s2d,s2d_ref,single,agg, steps $steps, batch 4, lr 1e-3 cosine to 5e-5, 10000 points, bf16 autocast, s2d_max_channels 64"}
+EOF
+$GA export-weights --run "$run" --out "$run/$cat.pt" --description "$desc"
