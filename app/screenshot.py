@@ -112,13 +112,13 @@ def scripted_session(window) -> None:
     window.set_view(*SECOND_VIEW)
 
 
-def traced_session(window, category: str, seed: int) -> None:
-    """Two views of generated shape ``seed``, each traced as pen strokes (window in synchronous
-    mode)."""
+def traced_session(window, category: str, seed: int, views: int = 2) -> None:
+    """``views`` (1 or 2) views of generated shape ``seed``, each traced as pen strokes (window in
+    synchronous mode)."""
     from model.cameras import View
     from model.sheets import shape_strokes
 
-    for k, view in enumerate((FIRST_VIEW, SECOND_VIEW)):
+    for k, view in enumerate((FIRST_VIEW, SECOND_VIEW)[:views]):
         window.set_view(*view)
         if k:
             window.clear_canvas()
@@ -136,6 +136,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--category", default="chair", help="shape category (chair: the wireframe chair)")
     p.add_argument("--seed", type=int, default=None,
                    help="trace generated shape SEED of the category (default for non-chair: 7)")
+    p.add_argument("--views", type=int, choices=(1, 2), default=2, help="traced views (with --seed or a non-chair category)")
     p.add_argument("--size", default="1280x760", help="window size, WxH")
     p.add_argument("--resolution", type=int, default=128, help="mesh resolution")
     args = p.parse_args(argv)
@@ -167,7 +168,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.category == "chair" and args.seed is None:
         scripted_session(win)
     else:
-        traced_session(win, args.category, 7 if args.seed is None else args.seed)
+        traced_session(win, args.category, 7 if args.seed is None else args.seed, args.views)
     out = save_window(win, args.out)
     print(f"wrote {out} ({win.shape.n_views} views, {win.shape.n_faces} faces)")
     win.close()

@@ -42,7 +42,10 @@ import numpy as np
 SIZE = 256
 """Side of the engine's sketch image (``model.cameras.IMG``)."""
 SUPERSAMPLE = 4
-PEN_MIN_PX = 1.0
+PEN_MIN_PX = 2.0
+"""Measured (RESULTS.md, "Line width"): 1-px strokes tracing the training sketches gave the bundled
+models almost nothing (animal IoU 0.00, chair 0.25 at one view), 2-px strokes 0.65 / 0.44; the
+models were trained on the recipe's lines, whose silhouettes are 2-3 px wide."""
 PEN_MAX_PX = 2.0
 INK_THRESHOLD = 0.4
 MASK_THRESHOLD = 0.5

@@ -1,10 +1,11 @@
 """How much the bundle's int8 weights and the bf16 inference change the app's meshes.
 
-``python -m model.precision BUNDLE DATA [--limit N]`` runs the evaluation protocol's 3-view
-sessions on N test shapes of DATA with (a) the bundle's weights as stored, run in fp32, (b) the
-same in bf16 autocast (what the app does on AMX CPUs), and (c) the weights re-quantized to int8
-per output channel (``weights.quantize``), bf16; it prints the IoU between the meshes of (a)
-and (b) and of (b) and (c), view by view. Both should be of the same order: int8 storage then
+``python -m model.precision WEIGHTS DATA [--category C] [--limit N]`` runs the evaluation
+protocol's 3-view sessions on N test shapes of DATA with (a) the full-precision weights (a
+training run folder or its ``model.pt``; or a bundle, as stored), run in fp32, (b) the same in
+bf16 autocast (what the app does on AMX CPUs), and (c) the weights quantized to int8 per output
+channel as ``export-weights`` writes them (``weights.quantize``), bf16; it prints the IoU
+between the meshes of (a) and (b) and of (b) and (c), view by view. Both should be of the same order: int8 storage then
 costs no more than the inference precision already accepted.
 """
 
@@ -18,20 +19,26 @@ import numpy as np
 import torch
 
 
-def compare(bundle: str, data: str, limit: int = 4, n_points: int = 100_000) -> dict:
+def compare(weights: str, data: str, category: str = "chair", limit: int = 4, n_points: int = 100_000) -> dict:
     from .data import store
     from .evaluate import VIEWS, SessionReconstructor, protocol_views
     from .metrics import volume_iou
-    from .weights import load_bundle, load_model, save_bundle
+    from .nets import build_model
+    from .nets.config import NetConfig
+    from .train import read_weights
+    from .weights import load_model, save_bundle
 
-    b = load_bundle(Path(bundle))
-    cat = b["description"].get("category", "chair")
+    state, net = read_weights(weights)
+
+    def full(bf16: bool):
+        m = build_model(NetConfig.from_dict(net).replace(bf16=bf16))
+        m.load_state_dict(state)
+        return m.eval()
+
+    fp32, bf16 = full(False), full(True)
     with tempfile.TemporaryDirectory() as tmp:
-        q = save_bundle(Path(tmp) / "int8.pt", b["state_dict"], b["net_config"], b["description"], quantized=True)
-        fp32, _ = load_model(bundle)
-        fp32.cfg = fp32.cfg.replace(bf16=False)
-        bf16, _ = load_model(bundle)
-        int8, _ = load_model(q)
+        int8, _ = load_model(save_bundle(Path(tmp) / "int8.pt", state, net, {}, quantized=True))
+    cat = category
     dev = torch.device("cpu")
     recs = {k: SessionReconstructor(cat, m, dev) for k, m in (("fp32", fp32), ("bf16", bf16), ("int8", int8))}
     out = {"bf16_vs_fp32": [], "int8_vs_bf16": []}
@@ -48,12 +55,13 @@ def compare(bundle: str, data: str, limit: int = 4, n_points: int = 100_000) -> 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("bundle")
+    p.add_argument("weights", help="a training run folder, its model.pt, or a weights bundle")
     p.add_argument("data")
+    p.add_argument("--category", default="chair")
     p.add_argument("--limit", type=int, default=4)
     a = p.parse_args(argv)
     torch.set_num_threads(1)
-    res = compare(a.bundle, a.data, a.limit)
+    res = compare(a.weights, a.data, a.category, a.limit)
     for k, v in res.items():
         print(f"{k}: mean IoU {np.mean(v):.4f}, min {np.min(v):.4f} over {len(v)} meshes")
     return 0

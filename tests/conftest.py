@@ -105,7 +105,7 @@ def make_window(qtbot, factory, tmp_path):
 
 @pytest.fixture(scope="session")
 def demo_bundle(demo, tmp_path_factory):
-    """The demo model saved as a weights bundle (fp16), for CLI and replay tests."""
+    """The demo model saved as a weights bundle (int8 kernels, fp16 rest), for CLI and replay tests."""
     from model import weights
 
     p = tmp_path_factory.mktemp("weights") / "tiny.pt"

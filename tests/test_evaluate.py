@@ -96,3 +96,14 @@ def test_figure_writes_the_qualitative_sheet(tiny_data, tmp_path):
     # a row per test shape: 3 sketches + 3 meshes + the truth, 160 px cells with a 2 px border
     assert rows >= 1 and img.shape == (rows * 162, 7 * 162)
     assert (img[:, 3 * 162:] < 200).mean() > 0.01  # meshes were drawn, not left blank
+
+
+def test_precision_check_compares_fp32_bf16_and_int8_meshes(demo_bundle, tiny_data, capsys):
+    from model.precision import main as precision_main
+
+    assert precision_main([str(demo_bundle), str(tiny_data), "--limit", "1"]) == 0
+    out = capsys.readouterr().out
+    for key in ("bf16_vs_fp32", "int8_vs_bf16"):
+        line = next(ln for ln in out.splitlines() if ln.startswith(key))
+        iou = float(line.split("mean IoU ")[1].split(",")[0])
+        assert 0.5 < iou <= 1.0, line  # the same shape, up to rounding
