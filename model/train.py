@@ -85,6 +85,10 @@ class TrainConfig:
     """Query points per shape and step (IF-Net / paper code: 5000)."""
     max_views: int = 3
     """The agg stage trains on 2..max_views views."""
+    single_first_views: str = "informative"
+    """Where the single-view stage draws its view: ``informative`` (elevation 15/30, azimuth not a
+    multiple of 90, as the protocol's first view) or ``all`` (the whole 120-view grid, so that the
+    lifted volumes of later views are in the IF-Net's training distribution too)."""
     normal_weight: float = 1.0
     """Weight of the normal loss in the Sketch2Depth stages."""
     mask_weight: float = 0.5
@@ -277,7 +281,8 @@ class Trainer:
         else:
             ds = MultiViewShapes(cfg.data, "train", n_views=1 if stage == "single" else cfg.max_views,
                                  n_points=cfg.n_points, seed=cfg.seed,
-                                 cloud_grid=0 if stage == "pifu" else self.cloud_grid)
+                                 cloud_grid=0 if stage == "pifu" else self.cloud_grid,
+                                 first_views=cfg.single_first_views if stage == "single" else "informative")
         if self.world > 1:
             sampler = DistributedSampler(ds, self.world, self.rank, shuffle=True, seed=cfg.seed)
         else:

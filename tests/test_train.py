@@ -163,3 +163,23 @@ def test_int8_bundles_round_trip_and_old_format_still_loads(tmp_path):
     torch.save(old, tmp_path / "future.pt")
     with pytest.raises(WeightsError, match="format 9.*reads formats 1, 2"):
         load_model(tmp_path / "future.pt")
+
+
+def test_single_stage_can_draw_views_from_the_whole_grid(tiny_data, tmp_path):
+    from model.data.dataset import INFORMATIVE, MultiViewShapes
+
+    inf = MultiViewShapes([tiny_data], "train", n_views=1, n_points=10)
+    anyv = MultiViewShapes([tiny_data], "train", n_views=1, n_points=10, first_views="all")
+    firsts_inf, firsts_any = set(), set()
+    for epoch in range(40):
+        inf.set_epoch(epoch)
+        anyv.set_epoch(epoch)
+        firsts_inf.add(int(inf[0]["views"][0]))
+        firsts_any.add(int(anyv[0]["views"][0]))
+    assert firsts_inf <= set(INFORMATIVE)
+    assert firsts_any - set(INFORMATIVE)  # views outside the informative set come up
+    with pytest.raises(ValueError, match="first_views"):
+        MultiViewShapes([tiny_data], "train", first_views="front")
+    out = tmp_path / "run"
+    train(_cfg(tiny_data, out, stages=("single",), steps=(2,), single_first_views="all"))
+    assert json.loads((out / "config.json").read_text())["single_first_views"] == "all"

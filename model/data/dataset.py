@@ -82,7 +82,11 @@ class MultiViewShapes(Dataset):
     cloud is empty (sketch-only modeling)."""
 
     def __init__(self, roots, split: str = "train", n_views: int = 1, n_points: int = 5000, seed: int = 0,
-                 fixed: bool = False, cloud_grid: int = 0, empty_sketch: float = 0.2, empty_cloud: float = 0.1):
+                 fixed: bool = False, cloud_grid: int = 0, empty_sketch: float = 0.2, empty_cloud: float = 0.1,
+                 first_views: str = "informative"):
+        if first_views not in ("informative", "all"):
+            raise ValueError(f"first_views must be 'informative' or 'all', got {first_views!r}")
+        self.first_views = first_views
         self.items = shape_ids(roots, split)
         self.n_views, self.n_points, self.seed, self.fixed = n_views, n_points, seed, fixed
         self.cloud_grid, self.empty_sketch, self.empty_cloud = int(cloud_grid), float(empty_sketch), float(empty_cloud)
@@ -95,7 +99,7 @@ class MultiViewShapes(Dataset):
         return len(self.items)
 
     def choose_views(self, rng: np.random.Generator) -> list[int]:
-        first = int(rng.choice(INFORMATIVE))
+        first = int(rng.choice(INFORMATIVE if self.first_views == "informative" else len(VIEWS)))
         rest = [int(i) for i in rng.choice([i for i in range(len(VIEWS)) if i != first], self.n_views - 1,
                                            replace=False)]
         return [first] + rest
