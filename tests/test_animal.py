@@ -72,7 +72,7 @@ def test_watertight_normalized_and_info(heads):
     for seed, (mesh, info) in heads.items():
         _check_solid(mesh)
         assert info["category"] == "animal" and info["seed"] == seed
-        assert info["subtype"] == animal._subtype_for(seed)
+        assert info["subtype"] == P.subtype_for(seed, animal.SUBTYPES)
         assert isinstance(info["params"], dict) and info["params"]
         assert json.loads(json.dumps(info)) == info
 
@@ -85,7 +85,7 @@ def test_every_subtype_on_request(per_subtype):
 
 
 def test_subtype_drawn_roughly_uniformly():
-    counts = collections.Counter(animal._subtype_for(s) for s in range(1000))
+    counts = collections.Counter(P.subtype_for(s, animal.SUBTYPES) for s in range(1000))
     assert set(counts) == set(animal.SUBTYPES)  # every sub-type is reachable from a seed alone
     assert min(counts.values()) > 1000 / len(animal.SUBTYPES) * 0.6
 

@@ -11,6 +11,7 @@ import pytest
 import trimesh
 
 from model.shapes import chair
+from model.shapes import parts as P
 
 SEEDS = list(range(20))
 
@@ -70,7 +71,7 @@ def test_every_subtype_on_request(per_subtype):
 
 
 def test_subtype_drawn_roughly_uniformly():
-    counts = collections.Counter(chair._subtype_for(s) for s in range(900))
+    counts = collections.Counter(P.subtype_for(s, chair.SUBTYPES) for s in range(900))
     assert set(counts) == set(chair.SUBTYPES)
     assert min(counts.values()) > 900 / len(chair.SUBTYPES) * 0.6
 

@@ -727,11 +727,6 @@ _BUILDERS = {
 }
 
 
-def _subtype_for(seed: int) -> str:
-    """The sub-type ``generate(seed)`` builds when none is requested (uniform over SUBTYPES)."""
-    return SUBTYPES[int(np.random.default_rng([int(seed), 0]).integers(len(SUBTYPES)))]
-
-
 def generate(seed: int, subtype: str | None = None) -> tuple[trimesh.Trimesh, dict]:
     """A random cartoon animal head, deterministic in ``seed``: (watertight normalized mesh, info).
 
@@ -745,7 +740,7 @@ def generate(seed: int, subtype: str | None = None) -> tuple[trimesh.Trimesh, di
     """
     seed = int(seed)
     if subtype is None:
-        subtype = _subtype_for(seed)
+        subtype = P.subtype_for(seed, SUBTYPES)
     if subtype not in SUBTYPES:
         raise ValueError(f"unknown animal subtype {subtype!r}; expected one of {SUBTYPES}")
     builder = _BUILDERS[subtype]

@@ -275,3 +275,9 @@ class Draws:
 
     def add(self, *meshes):
         self.parts.extend(m for m in meshes if m is not None)
+
+
+def subtype_for(seed: int, subtypes) -> str:
+    """The sub-type a generator builds for ``seed`` when none is requested (uniform over
+    ``subtypes``; chair and animal)."""
+    return subtypes[int(np.random.default_rng([int(seed), 0]).integers(len(subtypes)))]
