@@ -91,7 +91,7 @@ class TrainConfig:
     lifted volumes of later views are in the IF-Net's training distribution too)."""
     normal_weight: float = 1.0
     """Weight of the normal loss in the Sketch2Depth stages."""
-    mask_weight: float = 0.5
+    mask_weight: float = 1.0
     """Weight of the foreground-mask BCE in the Sketch2Depth stages."""
     bf16: bool = True
     """bf16 autocast for forward passes where the device runs it natively (AMX CPUs, CUDA)."""
@@ -183,18 +183,33 @@ def _views_of(idx: torch.Tensor):
     return [VIEWS[int(i)] for i in idx.reshape(-1)]
 
 
-def s2d_losses(pred, mask_logit_p, batch, cfg: TrainConfig) -> dict:
-    """L1 depth + L1 normal (foreground interior) + BCE mask."""
+def s2d_losses(d, m, batch, cfg: TrainConfig) -> dict:
+    """Sketch2Depth losses on the two heads separately (see ``nets.sketch2depth``): L1 on the raw
+    depth ``d`` and L1 on the normals derived from it, both on the ground-truth foreground (the
+    normals on its interior: next to a depth jump they are not defined), plus BCE and soft Dice
+    on the foreground probability ``m``. The depth losses do not depend on ``m``, so the mask cannot
+    trade off against the depth (the failure of the composite loss this replaced). Also logged:
+    ``mask_iou``, the IoU of the hard mask (m > 0.5, as inference uses it) with the silhouette,
+    and ``l1_hard``, the L1 of the hard composite depth map over the whole image."""
     gt = batch["depth"]
     fg = (gt < BG_DEPTH).float()
-    l1 = (pred - gt).abs().mean()
-    n_pred = normals_from_depth(pred)
-    # interior pixels: the normal of a pixel next to a depth jump is not defined
+    n_fg = fg.sum().clamp(min=1)
+    l1 = ((d - gt).abs() * fg).sum() / n_fg
+    n_pred = normals_from_depth(d)
     interior = -F.max_pool2d(-fg, 3, 1, 1)
     nl = ((n_pred - batch["normal"]).abs().sum(1, keepdim=True) * interior).sum() / interior.sum().clamp(min=1)
-    bce = F.binary_cross_entropy(mask_logit_p.clamp(1e-5, 1 - 1e-5), fg)
-    total = l1 + cfg.normal_weight * nl + cfg.mask_weight * bce
-    return {"loss": total, "l1": l1.detach(), "normal": nl.detach(), "mask": bce.detach()}
+    bce = F.binary_cross_entropy(m.clamp(1e-5, 1 - 1e-5), fg)
+    # soft Dice per image: the silhouette is ~6 % of an airplane view, and BCE alone first learns
+    # "all background" and leaves the hard mask empty for hundreds of steps
+    dice = 1 - (2 * (m * fg).sum((1, 2, 3)) + 1) / (m.sum((1, 2, 3)) + fg.sum((1, 2, 3)) + 1)
+    dice = dice.mean()
+    total = l1 + cfg.normal_weight * nl + cfg.mask_weight * (bce + dice)
+    with torch.no_grad():
+        hard = (m > 0.5).float()
+        mask_iou = (hard * fg).sum() / ((hard + fg) > 0).float().sum().clamp(min=1)
+        l1_hard = (BG_DEPTH - hard * (BG_DEPTH - d) - gt).abs().mean()
+    return {"loss": total, "l1": l1.detach(), "normal": nl.detach(), "mask": bce.detach(),
+            "dice": dice.detach(), "mask_iou": mask_iou, "l1_hard": l1_hard}
 
 
 class Trainer:
@@ -359,14 +374,14 @@ class Trainer:
 
     def _step_s2d(self, batch, mods, gen):
         cams = as_cameras(_views_of(batch["view"]), self.device)
-        depth, m = mods["s2d_first"](batch["sketch"], cams.vectors, None, return_mask=True)
-        return s2d_losses(depth.float(), m.float(), batch, self.cfg)
+        _, m, d = mods["s2d_first"](batch["sketch"], cams.vectors, None, return_raw=True)
+        return s2d_losses(d.float(), m.float(), batch, self.cfg)
 
     def _step_s2d_ref(self, batch, mods, gen):
         cams = as_cameras(_views_of(batch["view"]), self.device)
         ref = simulate_reference(batch["depth"].cpu(), gen).to(self.device)
-        depth, m = mods["s2d_ref"](batch["sketch"], cams.vectors, ref, return_mask=True)
-        return s2d_losses(depth.float(), m.float(), batch, self.cfg)
+        _, m, d = mods["s2d_ref"](batch["sketch"], cams.vectors, ref, return_raw=True)
+        return s2d_losses(d.float(), m.float(), batch, self.cfg)
 
     def _predicted_depth(self, sketch, views, ref=None):
         with torch.no_grad():

@@ -9,23 +9,24 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cat="${1:?usage: retrain.sh chair|airplane|animal [RUN_DIR]}"
-run="${2:-runs/${cat}_v2}"
+run="${2:-runs/${cat}_v3}"
 export OMP_NUM_THREADS=1
 GA=.venv/bin/ga-sketching
 
 case "$cat" in
-  chair)    steps=1200,800,1600,300 ;;
-  airplane) steps=1200,800,1200,250 ;;
-  animal)   steps=600,400,800,150 ;;
+  chair)    steps=1200,800,1200,400 ;;
+  airplane) steps=1200,800,1200,400 ;;
+  animal)   steps=600,400,800,200 ;;
   *) echo "unknown category $cat" >&2; exit 2 ;;
 esac
 
 $GA data build --category "$cat" --count 200 --out "data/$cat" --workers 2
 $GA train --category "$cat" --data "data/$cat" --out "$run" --stages s2d,s2d_ref,single,agg --steps "$steps" \
-    --lr 1e-3 --lr-min 5e-5 --points 10000 --threads 1 --ckpt-every 120 --net '{"s2d_max_channels": 64}'
+    --lr 1e-3 --lr-min 5e-5 --points 10000 --threads 1 --ckpt-every 120 --first-views all \
+    --net '{"s2d_max_channels": 64, "agg_residual": true}'
 desc="$run/description.json"
 cat > "$desc" <<EOF
 {"data": "data/$cat: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0), train split (160)",
- "recipe": "scripts/retrain.sh $cat: stages s2d,s2d_ref,single,agg, steps $steps, batch 4, lr 1e-3 cosine to 5e-5, 10000 points, bf16 autocast, s2d_max_channels 64"}
+ "recipe": "scripts/retrain.sh $cat: stages s2d,s2d_ref,single,agg, steps $steps, batch 4, lr 1e-3 cosine to 5e-5, 10000 points, single-view stage on all 120 views, residual agg, bf16 autocast, s2d_max_channels 64"}
 EOF
 $GA export-weights --run "$run" --out "$run/$cat.pt" --description "$desc"

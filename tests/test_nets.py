@@ -34,6 +34,7 @@ from model.nets import (
     tiny_config,
     visual_hull,
 )
+from model.nets.aggregation import Aggregator
 from model.nets.common import sample_gather, sample_grid_sample
 
 torch.set_num_threads(max(1, min(2, torch.get_num_threads())))
@@ -183,6 +184,25 @@ def test_aggregation_variants():
     assert torch.allclose(up(a, vs[0]), a)  # a zero residual keeps A
     with pytest.raises(ValueError):
         mean(a, torch.randn(1, 4, 8, 8, 4))
+
+
+def test_residual_agg_starts_as_identity_and_then_learns():
+    """NetConfig.agg_residual: the untrained agg returns A_{i-1} exactly (in train and eval mode);
+    one optimizer step moves it off the identity; the plain agg does not pass A through."""
+    a, v = torch.randn(2, 4, 8, 8, 8), torch.randn(2, 4, 8, 8, 8)
+    res = Aggregator(4, use_channels_last=False, residual=True)
+    for mode in (res.train, res.eval):
+        mode()
+        assert torch.equal(res(a, v), a)
+    res.train()
+    opt = torch.optim.SGD(res.parameters(), lr=0.1)
+    ((res(a, v) - v) ** 2).mean().backward()
+    opt.step()
+    assert not torch.allclose(res(a, v), a)
+    plain = Aggregator(4, use_channels_last=False).eval()
+    assert not torch.allclose(plain(a, v), a)
+    net = build_model(tiny_config(agg_residual=True))
+    assert net.agg.residual and not build_model(tiny_config()).agg.residual
 
 
 # ---------------------------------------------------------------------------------------------

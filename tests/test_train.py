@@ -183,3 +183,27 @@ def test_single_stage_can_draw_views_from_the_whole_grid(tiny_data, tmp_path):
     out = tmp_path / "run"
     train(_cfg(tiny_data, out, stages=("single",), steps=(2,), single_first_views="all"))
     assert json.loads((out / "config.json").read_text())["single_first_views"] == "all"
+
+
+def test_sketch2depth_losses_keep_the_mask_out_of_the_depth_terms():
+    """The v2 failure: an L1 on the soft composite depth let the mask sit below 0.5 on the shape,
+    so the hard mask (inference) was empty. Now the depth terms see only the raw depth head on
+    the ground-truth foreground, the mask only BCE + Dice, and mask_iou reports the hard mask."""
+    from model.train import s2d_losses
+
+    g = torch.Generator().manual_seed(0)
+    fg = torch.zeros(2, 1, 32, 32)
+    fg[:, :, 8:24, 6:20] = 1
+    gt_d = torch.rand(2, 1, 32, 32, generator=g) * 0.5 + 0.2
+    batch = {"depth": torch.where(fg > 0, gt_d, torch.ones_like(gt_d)),
+             "normal": torch.zeros(2, 3, 32, 32)}
+    cfg = TrainConfig(category="chair", data=("x",), out="y")
+    d = torch.rand(2, 1, 32, 32, generator=g)
+    low = fg * 0.4 + 0.01  # the v2 solution: soft mask below 0.5 on the shape
+    good = fg * 0.98 + 0.01
+    lo, hi = s2d_losses(d, low, batch, cfg), s2d_losses(d, good, batch, cfg)
+    assert torch.isclose(lo["l1"], hi["l1"]) and torch.isclose(lo["normal"], hi["normal"])
+    assert lo["loss"] > hi["loss"]  # the mask terms prefer the mask that survives the 0.5 cut
+    assert float(lo["mask_iou"]) == 0.0 and float(hi["mask_iou"]) == 1.0
+    exact = s2d_losses(batch["depth"], good, batch, cfg)
+    assert float(exact["l1"]) == 0.0 and float(exact["l1_hard"]) < 1e-6

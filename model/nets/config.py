@@ -56,6 +56,13 @@ class NetConfig:
     """Padding mode of the 3D convolutions: ``zeros`` (fast, fused into oneDNN) or ``replicate``
     (the official code's choice; an extra copy per conv). Shapes never touch the cube's border."""
 
+    agg_residual: bool = False
+    """``ours``: A_i = A_{i-1} + agg(cat(A_{i-1}, V_i)) with the last block's BatchNorm scale
+    starting at zero, so an untrained agg returns A_{i-1} (the 1-view result) instead of noise.
+    A deviation from the paper (A_i = agg(...)) for this CPU's short training: with a few hundred
+    agg steps the plain module had not yet learnt to carry A_{i-1} through, and IoU fell with
+    every view. False (the paper's form) for bundles that predate the option."""
+
     updater_width: int = 32
     """Base width of the ``updater`` variant's 3D U-Net."""
 

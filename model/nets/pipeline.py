@@ -56,7 +56,7 @@ class GASketch(nn.Module):
         elif cfg.variant == "updater":
             self.agg = ResidualUpdater(cfg.feat_channels, cfg.updater_width, cfg.conv_padding, cl)
         else:
-            self.agg = Aggregator(cfg.feat_channels, cfg.conv_padding, cl)
+            self.agg = Aggregator(cfg.feat_channels, cfg.conv_padding, cl, residual=cfg.agg_residual)
         self.ifnet = IFNet(
             cfg.feat_channels, cfg.ifnet_channels, cfg.decoder_hidden, cfg.sampler, cfg.conv_padding, cl
         )

@@ -13,10 +13,14 @@ channels that are concatenated to the bottleneck, which makes the prediction vie
 
 Output: two heads from the last layer — a depth ``d in (0, 1)`` (sigmoid) and a foreground
 probability ``m`` (sigmoid). The depth map is ``D = 1 - m * (1 - d)``, i.e. ``d`` on the shape
-and the background sentinel 1.0 (``cameras.BG_DEPTH``) where ``m -> 0``; trained with an L1 loss
-against ground-truth depth (background 1) this pushes predicted background to 1 by itself, and
-``m`` can get its own BCE loss against the silhouette. ``hard=True`` snaps ``m`` to {0, 1} at 0.5
-(exact background 1.0 for inference).
+and the background sentinel 1.0 (``cameras.BG_DEPTH``) where ``m -> 0``. ``hard=True`` snaps ``m``
+to {0, 1} at 0.5 (exact background 1.0), which is how every caller runs it at inference.
+
+Training (``train.s2d_losses``) supervises the two heads separately: ``d`` with the L1 and normal
+losses on the ground-truth foreground only, ``m`` with BCE against the silhouette. (Versions up
+to 0.2 put the L1 loss on the soft composite ``D``; the net then learned ``m`` ~ 0.4 on the shape
+and a ``d`` that made up for it, so the hard mask at 0.5 was empty and every lifting saw a
+background-only depth map. Measured on the v2 bundles: hard-mask IoU 0.000 on airplane views.)
 
 Also here: ``PatchDiscriminator``, pix2pix's 70x70 PatchGAN, for the adversarial part of the
 pix2pix-style training (optional; it is never shipped).
@@ -109,12 +113,14 @@ class Sketch2Depth(nn.Module):
         ref_depth: torch.Tensor | None = None,
         hard: bool = False,
         return_mask: bool = False,
+        return_raw: bool = False,
     ):
         """sketch (B, 1, H, W) stroke 1 on 0; view_vec (B, 4); ref_depth (B, 1, H, W) in [0, 1]
         (required iff in_channels == 2) -> depth (B, 1, H, W) in [0, 1], background -> 1.
 
         With ``return_mask`` also returns the foreground probability m (B, 1, H, W) (for a
-        silhouette loss). ``hard`` snaps m at 0.5 (inference).
+        silhouette loss). ``hard`` snaps m at 0.5 (inference). ``return_raw`` returns
+        ``(depth, m, d)`` with the raw depth head ``d`` (B, 1, H, W) in (0, 1) (training).
         """
         side = 2**self.n_down
         if sketch.ndim != 4 or sketch.shape[1] != 1 or sketch.shape[-2:] != (side, side):
@@ -145,6 +151,8 @@ class Sketch2Depth(nn.Module):
         if hard:
             m = (m > 0.5).to(m.dtype)
         depth = BG_DEPTH - m * (BG_DEPTH - d)
+        if return_raw:
+            return depth, m, d
         return (depth, m) if return_mask else depth
 
 
