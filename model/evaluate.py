@@ -197,6 +197,27 @@ def score_views(rec: Reconstructor, sketches, vis, views, ref, n_metric: int, se
     return out
 
 
+def first_view_depth_check(rec: Reconstructor, sketch: np.ndarray, view: View, gt_depth: np.ndarray) -> dict | None:
+    """How Sketch2Depth t does on the first view (``None`` for variants without it): the IoU of
+    its hard foreground mask (as inference uses it) with the true silhouette and the mean
+    |D - depth| where both are foreground (None where they never are). A mask IoU near 0 means the lifting gets no depth at
+    all (the bug of the v2 bundles, which this check would have caught)."""
+    model = getattr(getattr(rec, "session", None), "model", None)
+    if model is None or not getattr(model.cfg, "uses_depth", False):
+        return None
+    from .cameras import BG_DEPTH
+    from .nets.common import autocast_context
+
+    dev = next(model.parameters()).device
+    with torch.inference_mode(), autocast_context(dev, model.cfg.bf16):
+        s = torch.from_numpy(np.asarray(sketch, np.float32)).to(dev)[None, None]
+        d = model.depth(s, [view], hard=True)[0, 0].float().cpu().numpy()
+    fp, fg = d < BG_DEPTH, gt_depth < BG_DEPTH
+    both = fp & fg
+    return {"mask_iou": float(both.sum() / max((fp | fg).sum(), 1)),
+            "depth_l1": float(np.abs(d - gt_depth)[both].mean()) if both.any() else None}
+
+
 def mean_scores(rows: list[dict], views) -> dict:
     """``{"k": {metric: mean}}`` over per-shape ``score_views`` results."""
     return {str(k): {m: float(np.mean([r[str(k)][m] for r in rows])) for m in ("iou", "cd", "nc")} for k in views}
@@ -221,6 +242,9 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
         vis = protocol_views(sid, max_v, seed, first_view)
         row = {"id": sid, "views": [VIEWS[i].as_tuple() for i in vis]}
         row.update(score_views(rec, [stored.sketch(i) for i in vis], vis, views, ref, n_metric, seed))
+        check = first_view_depth_check(rec, stored.sketch(vis[0]), VIEWS[vis[0]], stored.depth(vis[0]))
+        if check is not None:
+            row["s2d_first_view"] = check
         per_shape.append(row)
         log.info("%s %s: %s", variant, sid, {k: v for k, v in row.items() if k not in ("id", "views")})
     out = {
@@ -235,6 +259,14 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
         "seconds": round(time.time() - t0, 1),
         "per_shape": per_shape,
     }
+    checks = [r["s2d_first_view"] for r in per_shape if "s2d_first_view" in r]
+    if checks:
+        l1 = [c["depth_l1"] for c in checks if c["depth_l1"] is not None]
+        out["s2d_first_view"] = {"mask_iou": float(np.mean([c["mask_iou"] for c in checks])),
+                                 "depth_l1": float(np.mean(l1)) if l1 else None}
+        if out["s2d_first_view"]["mask_iou"] < 0.1:
+            log.warning("Sketch2Depth's foreground masks barely overlap the silhouettes (mean IoU %.3f): "
+                        "the lifting gets (almost) no depth; check the weights", out["s2d_first_view"]["mask_iou"])
     return out
 
 

@@ -460,13 +460,24 @@ def init_from_weights(model, path, device=None) -> dict:
     ``nets.transfer_weights``: every matching tensor is copied; the lifting's first conv, when
     its input channels grew (a sketch-only model -> ``lift_extra_channels = 1``), keeps the old
     channels and gets zeros for the new one, so the new model starts out equal to the old one.
-    The two network configs must agree except in ``lift_extra_channels`` and run-time options."""
+    The two network configs must agree except in ``lift_extra_channels`` and run-time options,
+    or, between ``ours``, ``avg`` and ``updater``, in the aggregation (variant, ``agg_residual``):
+    then all but ``agg`` is copied (the ``updater`` ablation trains only its ``agg`` stage on the
+    frozen networks of ``ours``, as the paper's Table 5 compares them)."""
     from .nets import transfer_weights
     from .nets.config import NetConfig
 
     state, net = read_weights(path)
     src = NetConfig.from_dict(net)
     runtime = {"lift_extra_channels", "bf16", "channels_last", "sampler", "conv_padding"}
+    # another aggregation on the same Sketch2Depth, lifting and IF-Net (ours -> updater / a
+    # residual agg): everything but agg is copied, agg starts from its own initialisation
+    agg_family = ("ours", "avg", "updater")
+    skip = ()
+    if src.variant in agg_family and model.cfg.variant in agg_family and (
+            src.variant != model.cfg.variant or src.agg_residual != model.cfg.agg_residual):
+        runtime |= {"variant", "agg_residual", "updater_width"}
+        skip = ("agg.",)
     diff = [f.name for f in dataclasses.fields(NetConfig)
             if f.name not in runtime and getattr(src, f.name) != getattr(model.cfg, f.name)]
     if diff:
@@ -475,7 +486,7 @@ def init_from_weights(model, path, device=None) -> dict:
     if src.lift_extra_channels > model.cfg.lift_extra_channels:
         raise ValueError(f"--init-from {path}: its lifting takes more extra channels ({src.lift_extra_channels}) "
                          f"than this network's ({model.cfg.lift_extra_channels})")
-    return transfer_weights(model, {k: v.to(device) if device is not None else v for k, v in state.items()})
+    return transfer_weights(model, {k: v.to(device) if device is not None else v for k, v in state.items()}, skip)
 
 
 def export_weights(run: Path, out: Path, description: dict) -> Path:

@@ -107,3 +107,21 @@ def test_precision_check_compares_fp32_bf16_and_int8_meshes(demo_bundle, tiny_da
         line = next(ln for ln in out.splitlines() if ln.startswith(key))
         iou = float(line.split("mean IoU ")[1].split(",")[0])
         assert 0.5 < iou <= 1.0, line  # the same shape, up to rounding
+
+
+def test_eval_reports_the_first_view_depth_check(demo_bundle, tiny_data, tmp_path):
+    """``ours`` results carry Sketch2Depth's hard-mask IoU and depth error on the first view, per
+    shape and on average; the visual hull (no Sketch2Depth) carries none."""
+    out = tmp_path / "ours.json"
+    assert main(["eval", "--category", "chair", "--data", str(tiny_data), "--variant", "ours",
+                 "--weights", str(demo_bundle), "--views", "1", "--json", str(out), "--limit", "1",
+                 "--split", "train", "--metric-points", "5000"]) == 0
+    res = json.loads(out.read_text())
+    check = res["s2d_first_view"]
+    assert 0.0 <= check["mask_iou"] <= 1.0
+    assert set(res["per_shape"][0]["s2d_first_view"]) == {"mask_iou", "depth_l1"}
+    hull = tmp_path / "vh.json"
+    assert main(["eval", "--category", "chair", "--data", str(tiny_data), "--variant", "visual-hull",
+                 "--views", "1", "--json", str(hull), "--limit", "1", "--split", "train",
+                 "--metric-points", "5000"]) == 0
+    assert "s2d_first_view" not in json.loads(hull.read_text())

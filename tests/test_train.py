@@ -207,3 +207,29 @@ def test_sketch2depth_losses_keep_the_mask_out_of_the_depth_terms():
     assert float(lo["mask_iou"]) == 0.0 and float(hi["mask_iou"]) == 1.0
     exact = s2d_losses(batch["depth"], good, batch, cfg)
     assert float(exact["l1"]) == 0.0 and float(exact["l1_hard"]) < 1e-6
+
+
+def test_init_from_ours_for_another_aggregation_copies_all_but_agg(tmp_path):
+    """Table 5's ablations share ours' Sketch2Depth, lifting and IF-Net: --init-from an ours run
+    into the updater (or a residual agg) copies everything except agg; no-dp cannot start there."""
+    from model.nets import GASketch
+    from model.train import init_from_weights
+    from model.trainutil import save_checkpoint
+
+    torch.manual_seed(2)
+    ours = GASketch(tiny_config())
+    run = tmp_path / "run"
+    save_checkpoint(run / "model.pt", model=ours.state_dict(), net_config=ours.cfg.to_dict(), stage="agg",
+                    stage_steps={"agg": 1}, category="chair")
+    for cfg in (tiny_config(variant="updater"), tiny_config(agg_residual=True)):
+        other = GASketch(cfg)
+        agg_before = {k: v.clone() for k, v in other.agg.state_dict().items()}
+        rep = init_from_weights(other, run)
+        assert rep["copied"] == sum(1 for k in ours.state_dict() if not k.startswith("agg."))
+        for k, v in ours.state_dict().items():
+            if not k.startswith("agg."):
+                assert torch.equal(other.state_dict()[k], v), k
+        for k, v in other.agg.state_dict().items():
+            assert torch.equal(v, agg_before[k]), k
+    with pytest.raises(ValueError, match="differs in variant"):
+        init_from_weights(GASketch(tiny_config(variant="no-dp")), run)

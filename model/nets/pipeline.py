@@ -188,16 +188,18 @@ GROWABLE = ("lifting.conv_0.weight",)
 conv, when extra volume channels such as a point cloud are added)."""
 
 
-def transfer_weights(model: nn.Module, state: dict) -> dict:
+def transfer_weights(model: nn.Module, state: dict, skip: tuple[str, ...] = ()) -> dict:
     """Initialise ``model`` from ``state``, the state dict of a model whose lifting encoder took
     fewer extra input channels (a sketch-only model -> a completion model with
     ``lift_extra_channels = 1``). Every tensor of the same name and shape is copied; in
     ``lifting.conv_0.weight`` (C_out, C_in, 3, 3, 3), whose C_in grew, the old input channels
     ([S, D, z]) are copied and the new ones set to zero, so the new model computes exactly what
     the old one did, whatever the extra volume holds. Missing, unexpected or otherwise mismatched
-    tensors (another architecture) are a ``ValueError`` and change nothing. Returns
-    ``{"copied": number of tensors copied as they are, "grown": [names]}``."""
-    own = model.state_dict()
+    tensors (another architecture) are a ``ValueError`` and change nothing. Tensors whose names
+    start with one of ``skip`` (e.g. ``"agg."``: another aggregation module) are left as they are
+    on both sides. Returns ``{"copied": number of tensors copied as they are, "grown": [names]}``."""
+    own = {k: t for k, t in model.state_dict().items() if not k.startswith(skip)}
+    state = {k: t for k, t in state.items() if not k.startswith(skip)}
     missing = sorted(set(own) - set(state))
     unexpected = sorted(set(state) - set(own))
     grown, bad = [], []
