@@ -38,6 +38,21 @@ def sketch_of(maps) -> np.ndarray:
     return sketch_lines(maps.depth, maps.normal)
 
 
+def restroke(sketch: np.ndarray, width: int) -> np.ndarray:
+    """The same drawing with every line ``width`` pixels wide, like a pen of one width: the
+    1-pixel skeleton of the strokes, dilated by a ``width`` x ``width`` square. (256, 256)
+    float32 {0, 1}. Training augmentation (``TrainConfig.stroke_aug``): the recipe draws 2-3 px
+    silhouettes and 1 px inner lines, the app a uniform pen (``app/sketch.py`` ``PEN_MIN_PX``)."""
+    from skimage.morphology import skeletonize
+
+    if width < 1:
+        raise ValueError(f"width must be >= 1 pixel, got {width}")
+    skel = skeletonize(np.asarray(sketch) > 0.5).astype(np.uint8)
+    if width > 1:
+        skel = cv2.dilate(skel, np.ones((width, width), np.uint8))
+    return skel.astype(np.float32)
+
+
 def stroke_polylines(sketch: np.ndarray, min_points: int = 4) -> list[np.ndarray]:
     """Pen strokes that redraw a sketch: the 1-pixel skeleton of its strokes traced into
     polylines, each an (N, 2) float array of (x, y) in normalized canvas coordinates (0..1, the

@@ -89,6 +89,9 @@ class TrainConfig:
     """Where the single-view stage draws its view: ``informative`` (elevation 15/30, azimuth not a
     multiple of 90, as the protocol's first view) or ``all`` (the whole 120-view grid, so that the
     lifted volumes of later views are in the IF-Net's training distribution too)."""
+    stroke_aug: float = 0.0
+    """Probability that a training sketch is redrawn with a uniform pen of 1, 2 or 3 px
+    (``data.dataset.augment_strokes``), so the models also know the app's strokes."""
     normal_weight: float = 1.0
     """Weight of the normal loss in the Sketch2Depth stages."""
     mask_weight: float = 1.0
@@ -292,12 +295,13 @@ class Trainer:
     def _loader(self, stage):
         cfg = self.cfg
         if stage in ("s2d", "s2d_ref"):
-            ds = SketchViews(cfg.data, "train")
+            ds = SketchViews(cfg.data, "train", stroke_aug=cfg.stroke_aug, seed=cfg.seed)
         else:
             ds = MultiViewShapes(cfg.data, "train", n_views=1 if stage == "single" else cfg.max_views,
                                  n_points=cfg.n_points, seed=cfg.seed,
                                  cloud_grid=0 if stage == "pifu" else self.cloud_grid,
-                                 first_views=cfg.single_first_views if stage == "single" else "informative")
+                                 first_views=cfg.single_first_views if stage == "single" else "informative",
+                                 stroke_aug=cfg.stroke_aug)
         if self.world > 1:
             sampler = DistributedSampler(ds, self.world, self.rank, shuffle=True, seed=cfg.seed)
         else:

@@ -233,3 +233,30 @@ def test_init_from_ours_for_another_aggregation_copies_all_but_agg(tmp_path):
             assert torch.equal(v, agg_before[k]), k
     with pytest.raises(ValueError, match="differs in variant"):
         init_from_weights(GASketch(tiny_config(variant="no-dp")), run)
+
+
+def test_stroke_width_augmentation_redraws_with_a_uniform_pen(tiny_data, tmp_path):
+    """lines.restroke: a 1 px skeleton inside the strokes, wider pens contain narrower ones;
+    the datasets redraw sketches only when asked, and a blank sketch stays blank."""
+    from model.data.dataset import MultiViewShapes, SketchViews, augment_strokes
+    from model.lines import restroke
+
+    plain = SketchViews([tiny_data], "train")
+    sk = plain[3]["sketch"][0].numpy()
+    w1, w2, w3 = (restroke(sk, w) for w in (1, 2, 3))
+    assert w1.sum() > 0 and np.all(sk[w1 > 0] > 0)  # the skeleton lies on the strokes
+    assert w1.sum() < w2.sum() < w3.sum() and np.all(w2[w1 > 0] > 0) and np.all(w3[w2 > 0] > 0)
+    with pytest.raises(ValueError):
+        restroke(sk, 0)
+    rng = np.random.default_rng(0)
+    assert augment_strokes(np.zeros_like(sk), 1.0, rng).sum() == 0
+    assert augment_strokes(sk, 0.0, rng) is sk
+    aug = SketchViews([tiny_data], "train", stroke_aug=1.0)
+    assert not torch.equal(aug[3]["sketch"], plain[3]["sketch"])
+    assert torch.equal(aug[3]["depth"], plain[3]["depth"])
+    a = MultiViewShapes([tiny_data], "train", n_views=2, n_points=10, stroke_aug=1.0)[0]
+    b = MultiViewShapes([tiny_data], "train", n_views=2, n_points=10)[0]
+    assert torch.equal(a["views"], b["views"]) and not torch.equal(a["sketch"], b["sketch"])
+    out = tmp_path / "run"
+    train(_cfg(tiny_data, out, stages=("s2d", "single"), steps=(2, 2), stroke_aug=0.5))
+    assert json.loads((out / "config.json").read_text())["stroke_aug"] == 0.5

@@ -47,12 +47,31 @@ def shape_ids(roots, split: str) -> list[tuple[str, str]]:
     return out
 
 
+STROKE_WIDTHS = (1, 2, 3)
+"""Pen widths (pixels at 256) that ``stroke_aug`` redraws a training sketch with, uniformly."""
+
+
+def augment_strokes(sketch: np.ndarray, p: float, rng: np.random.Generator) -> np.ndarray:
+    """With probability ``p``, ``lines.restroke`` the sketch at a random ``STROKE_WIDTHS`` width
+    (blank sketches stay blank); else the sketch as it is."""
+    if p <= 0 or rng.random() >= p or not sketch.any():
+        return sketch
+    from ..lines import restroke
+
+    return restroke(sketch, int(rng.choice(STROKE_WIDTHS)))
+
+
 class SketchViews(Dataset):
     """Every (shape, view) pair of a split: sketch (1, H, W), depth (1, H, W), normal (3, H, W),
-    view index."""
+    view index. ``stroke_aug``: the probability of redrawing a sketch with a uniform pen
+    (``augment_strokes``), seeded by ``seed``, the item and the epoch."""
 
-    def __init__(self, roots, split: str = "train"):
+    def __init__(self, roots, split: str = "train", stroke_aug: float = 0.0, seed: int = 0):
         self.items = shape_ids(roots, split)
+        self.stroke_aug, self.seed, self._epoch = float(stroke_aug), seed, 0
+
+    def set_epoch(self, epoch: int) -> None:
+        self._epoch = epoch
 
     def __len__(self) -> int:
         return len(self.items) * len(VIEWS)
@@ -61,8 +80,11 @@ class SketchViews(Dataset):
         root, sid = self.items[k // len(VIEWS)]
         vi = k % len(VIEWS)
         v = _views(root, sid)
+        sketch = v.sketch(vi)
+        if self.stroke_aug > 0:
+            sketch = augment_strokes(sketch, self.stroke_aug, np.random.default_rng((self.seed, k, self._epoch, 1)))
         return {
-            "sketch": torch.from_numpy(v.sketch(vi))[None],
+            "sketch": torch.from_numpy(sketch)[None],
             "depth": torch.from_numpy(v.depth(vi))[None],
             "normal": torch.from_numpy(v.normal(vi)).permute(2, 0, 1).contiguous(),
             "view": vi,
@@ -79,14 +101,16 @@ class MultiViewShapes(Dataset):
     depth maps of 1..3 random views (drawn from the same generator as the views). With
     probability ``empty_sketch`` every sketch of the item is blank (cloud-only completion; the
     first-view Sketch2Depth then sees an empty sketch), else with probability ``empty_cloud`` the
-    cloud is empty (sketch-only modeling)."""
+    cloud is empty (sketch-only modeling). ``stroke_aug``: per view, the probability of
+    redrawing its sketch with a uniform pen (``augment_strokes``)."""
 
     def __init__(self, roots, split: str = "train", n_views: int = 1, n_points: int = 5000, seed: int = 0,
                  fixed: bool = False, cloud_grid: int = 0, empty_sketch: float = 0.2, empty_cloud: float = 0.1,
-                 first_views: str = "informative"):
+                 first_views: str = "informative", stroke_aug: float = 0.0):
         if first_views not in ("informative", "all"):
             raise ValueError(f"first_views must be 'informative' or 'all', got {first_views!r}")
         self.first_views = first_views
+        self.stroke_aug = float(stroke_aug)
         self.items = shape_ids(roots, split)
         self.n_views, self.n_points, self.seed, self.fixed = n_views, n_points, seed, fixed
         self.cloud_grid, self.empty_sketch, self.empty_cloud = int(cloud_grid), float(empty_sketch), float(empty_cloud)
@@ -112,7 +136,8 @@ class MultiViewShapes(Dataset):
         pts, occ = _samples(root, sid)
         sel = rng.choice(len(pts), self.n_points, replace=False) if self.n_points < len(pts) else np.arange(len(pts))
         item = {
-            "sketch": torch.from_numpy(np.stack([v.sketch(i) for i in vis]))[:, None],
+            "sketch": torch.from_numpy(np.stack([augment_strokes(v.sketch(i), self.stroke_aug, rng)
+                                                 for i in vis]))[:, None],
             "depth": torch.from_numpy(np.stack([v.depth(i) for i in vis]))[:, None],
             "views": torch.tensor(vis),
             "points": torch.from_numpy(pts[sel]),
