@@ -92,6 +92,12 @@ class TrainConfig:
     stroke_aug: float = 0.0
     """Probability that a training sketch is redrawn with a uniform pen of 1, 2 or 3 px
     (``data.dataset.augment_strokes``), so the models also know the app's strokes."""
+    bn_calibration_batches: int = 100
+    """After each Sketch2Depth stage, recompute its BatchNorm running statistics as the plain
+    average over this many training batches (train-mode forwards, no gradients; 0: keep the
+    exponential averages). Measured on the v3 airplane run: the EMA statistics made the
+    eval-mode hard mask cover 71 % of the image (IoU 0.08 with the silhouette, against 0.85 in
+    train mode); 100 recalibration batches of 4 gave IoU 0.88."""
     normal_weight: float = 1.0
     """Weight of the normal loss in the Sketch2Depth stages."""
     mask_weight: float = 1.0
@@ -241,7 +247,8 @@ class Trainer:
                 raise ValueError(f"{self.ckpt_path} was trained with another network config; "
                                  f"use a new --out folder")
             self.model.load_state_dict(ck["model"])
-            self.state = {"stage_steps": dict(ck["stage_steps"]), "history": list(ck.get("history", []))}
+            self.state = {"stage_steps": dict(ck["stage_steps"]), "history": list(ck.get("history", [])),
+                          "bn_calibrated": list(ck.get("bn_calibrated", []))}
             self._resume = ck
             log.info("resumed from %s: %s", self.ckpt_path, self.state["stage_steps"])
             if cfg.init_from:
@@ -314,12 +321,14 @@ class Trainer:
         done = int(self.state["stage_steps"].get(stage, 0))
         if done >= steps:
             log.info("stage %s already done (%d steps)", stage, done)
+            if stage in ("s2d", "s2d_ref") and stage not in self.state.get("bn_calibrated", []):
+                self._calibrate_bn(stage)  # interrupted between the last step and the calibration
             return {"steps": done, "resumed": True}
         params = self._trainable(stage)
         trained = {n: self._groups()[n] for n in self.TRAINS[stage]}
         wrapped = {n: (DDP(m) if self.world > 1 else m) for n, m in trained.items()}
         opt = torch.optim.Adam(params, lr=cfg.lr)
-        if self._resume is not None and self._resume.get("stage") == stage and "optim" in self._resume:
+        if self._resume is not None and self._resume.get("stage") == stage and self._resume.get("optim"):
             opt.load_state_dict(self._resume["optim"])
         ds, sampler, loader = self._loader(stage)
         gen = torch.Generator().manual_seed(cfg.seed * 7919 + done + self.rank)
@@ -363,8 +372,35 @@ class Trainer:
             epoch += 1
         if self.rank == 0:
             logger.plot()
+        if stage in ("s2d", "s2d_ref"):
+            self._calibrate_bn(stage, opt)
         secs = time.time() - t0
         return {"steps": step, "seconds": round(secs, 1), "steps_per_second": round((step - done) / secs, 3)}
+
+    def _calibrate_bn(self, stage, opt=None):
+        """``bn_calibration_batches``: the Sketch2Depth net of ``stage`` gets BatchNorm running
+        statistics averaged over that many training batches; then a checkpoint."""
+        n = int(self.cfg.bn_calibration_batches)
+        if n > 0:
+            name = self.TRAINS[stage][0]
+            net = self._groups()[name]
+            _, _, loader = self._loader(stage)
+            gen = torch.Generator().manual_seed(self.cfg.seed * 104729 + 1)
+
+            def batches():
+                for batch in loader:
+                    yield {k: (v.to(self.device) if torch.is_tensor(v) else v) for k, v in batch.items()}
+
+            def forward(batch):
+                cams = as_cameras(_views_of(batch["view"]), self.device)
+                ref = simulate_reference(batch["depth"].cpu(), gen).to(self.device) if stage == "s2d_ref" else None
+                with autocast_context(self.device, self.cfg.bf16):
+                    net(batch["sketch"], cams.vectors, ref)
+
+            used = recalibrate_batchnorm(net, batches(), forward, n)
+            log.info("%s: BatchNorm statistics recalibrated over %d batches", stage, used)
+        self.state.setdefault("bn_calibrated", []).append(stage)
+        self._save(stage, int(self.state["stage_steps"].get(stage, 0)), opt)
 
     def _save(self, stage, step, opt):
         self.state["stage_steps"][stage] = step
@@ -372,7 +408,8 @@ class Trainer:
             return
         save_checkpoint(self.ckpt_path, model=self.model.state_dict(), net_config=self.cfg.net_config().to_dict(),
                         train_config=self.cfg.to_dict(), stage=stage, stage_steps=dict(self.state["stage_steps"]),
-                        optim=opt.state_dict(), category=self.cfg.category, history=self.state["history"])
+                        optim=opt.state_dict() if opt is not None else {}, category=self.cfg.category,
+                        history=self.state["history"], bn_calibrated=list(self.state.get("bn_calibrated", [])))
 
     # -- per-stage steps ------------------------------------------------------------------------
 
@@ -428,6 +465,32 @@ class Trainer:
         logits = mods["pifu"](batch["sketch"][:, :n_views], cams, batch["points"])
         loss = F.binary_cross_entropy_with_logits(logits.float(), batch["occ"])
         return {"loss": loss, "bce": loss.detach()}
+
+
+def recalibrate_batchnorm(net: torch.nn.Module, batches, forward, n: int) -> int:
+    """Reset the running statistics of every BatchNorm layer of ``net`` and recompute them as the
+    plain (cumulative) average over ``n`` items of ``batches``, each passed to ``forward(batch)``
+    with ``net`` in train mode and no gradients; ``net`` ends in eval mode. Returns the batches
+    used (fewer than ``n`` if ``batches`` runs out)."""
+    bns = [m for m in net.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
+    saved = [m.momentum for m in bns]
+    for m in bns:
+        m.reset_running_stats()
+        m.momentum = None  # cumulative average
+    net.train()
+    used = 0
+    try:
+        with torch.no_grad():
+            for batch in batches:
+                if used >= n:
+                    break
+                forward(batch)
+                used += 1
+    finally:
+        for m, mom in zip(bns, saved):
+            m.momentum = mom
+        net.eval()
+    return used
 
 
 def train(cfg: TrainConfig) -> dict:

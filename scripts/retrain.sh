@@ -22,8 +22,10 @@ esac
 
 $GA data build --category "$cat" --count 200 --out "data/$cat" --workers 2
 $GA train --category "$cat" --data "data/$cat" --out "$run" --stages s2d,s2d_ref,single,agg --steps "$steps" \
-    --lr 1e-3 --lr-min 5e-5 --points 10000 --threads 1 --ckpt-every 120 --first-views all \
+    --lr 1e-3 --lr-min 5e-5 --points 10000 --threads 1 --ckpt-every 120 --first-views all --bn-calibration 0 \
     --net '{"s2d_max_channels": 64, "agg_residual": true}'
+# --bn-calibration 0 reproduces the bundled v3 airplane, trained before the BatchNorm recalibration
+# existed (RESULTS.md: its eval-mode Sketch2Depth masks are poor); drop it for the next round.
 desc="$run/description.json"
 cat > "$desc" <<EOF
 {"data": "data/$cat: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0), train split (160)",

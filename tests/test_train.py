@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def _cfg(data, out, **kw):
     base = dict(category="chair", data=(str(data),), out=str(out), steps=(2, 2, 2, 2), batch=2, n_points=256,
-                log_every=1, bf16=False, net=tiny_config().to_dict())
+                log_every=1, bf16=False, net=tiny_config().to_dict(), bn_calibration_batches=3)
     base.update(kw)
     return TrainConfig(**base)
 
@@ -34,6 +34,7 @@ def test_every_stage_trains_two_steps_and_resumes(tiny_data, tmp_path):
         assert len(rows) == 3 and np.isfinite(float(rows[-1].split(",")[2]))
     ck = torch.load(out / "model.pt", weights_only=True)
     assert ck["stage_steps"] == {"s2d": 2, "s2d_ref": 2, "single": 2, "agg": 2}
+    assert ck["bn_calibrated"] == ["s2d", "s2d_ref"]  # Sketch2Depth's BatchNorm statistics recomputed
     before = {k: v.clone() for k, v in ck["model"].items()}
     # resume: only the extra steps of the last stage run, and only agg changes
     res2 = train(_cfg(tiny_data, out, steps=(2, 2, 2, 3)))
@@ -260,3 +261,18 @@ def test_stroke_width_augmentation_redraws_with_a_uniform_pen(tiny_data, tmp_pat
     out = tmp_path / "run"
     train(_cfg(tiny_data, out, stages=("s2d", "single"), steps=(2, 2), stroke_aug=0.5))
     assert json.loads((out / "config.json").read_text())["stroke_aug"] == 0.5
+
+
+def test_batchnorm_recalibration_is_the_plain_average_over_the_batches():
+    from model.train import recalibrate_batchnorm
+
+    torch.manual_seed(0)
+    net = torch.nn.Sequential(torch.nn.Conv2d(1, 3, 1), torch.nn.BatchNorm2d(3))
+    batches = [torch.randn(4, 1, 5, 5) * (i + 1) + i for i in range(5)]
+    with torch.no_grad():
+        means = [net[0](b).mean((0, 2, 3)) for b in batches[:3]]
+    assert recalibrate_batchnorm(net, iter(batches), net, 3) == 3
+    bn = net[1]
+    torch.testing.assert_close(bn.running_mean, torch.stack(means).mean(0))
+    assert bn.momentum == 0.1 and not net.training and int(bn.num_batches_tracked) == 3
+    assert recalibrate_batchnorm(net, iter(batches[:2]), net, 10) == 2  # runs out of batches
