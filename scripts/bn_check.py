@@ -3,7 +3,11 @@ protocol view of the first N test shapes, in eval mode (running statistics, as i
 it), in train mode (batch statistics over those N views) and in eval mode after
 ``train.recalibrate_batchnorm`` over 100 training batches of 4.
 
-    .venv/bin/python scripts/bn_check.py RUN_OR_BUNDLE CATEGORY TRAIN_DATA TEST_DATA [N]
+    .venv/bin/python scripts/bn_check.py RUN_OR_BUNDLE CATEGORY TRAIN_DATA TEST_DATA [N [OUT.pt]]
+
+With OUT.pt, also recalibrates t* (on simulated reference depths, as its training stage does) and
+writes the model with both recalibrated Sketch2Depth nets as a weights bundle (an experiment: the
+later stages were trained on the old statistics).
 """
 
 import sys
@@ -25,7 +29,8 @@ def main() -> None:
     from model.nets import build_model
     from model.nets.common import as_cameras
     from model.nets.config import NetConfig
-    from model.train import _views_of, read_weights, recalibrate_batchnorm
+    from model.train import _views_of, read_weights, recalibrate_batchnorm, simulate_reference
+    from model.weights import save_bundle
 
     src, _cat, train_data, test_data = sys.argv[1:5]
     n = int(sys.argv[5]) if len(sys.argv) > 5 else 8
@@ -56,6 +61,14 @@ def main() -> None:
                                                                             torch.device("cpu")).vectors), 100)
     print("eval mode after recalibration over 100 batches: hard-mask IoU %.3f, predicted foreground %.3f" % iou("eval"))
     print(f"(true foreground {G.mean():.3f} of the image)")
+    if len(sys.argv) > 6:
+        gen = torch.Generator().manual_seed(1)
+        recalibrate_batchnorm(model.s2d_ref, loader, lambda b: model.s2d_ref(
+            b["sketch"], as_cameras(_views_of(b["view"]), torch.device("cpu")).vectors,
+            simulate_reference(b["depth"], gen)), 100)
+        out = save_bundle(sys.argv[6], model.state_dict(), net,
+                          {"data": f"{src} with Sketch2Depth BatchNorm statistics recalibrated (scripts/bn_check.py)"})
+        print(f"wrote {out}")
 
 
 if __name__ == "__main__":
