@@ -200,8 +200,9 @@ def score_views(rec: Reconstructor, sketches, vis, views, ref, n_metric: int, se
 def first_view_depth_check(rec: Reconstructor, sketch: np.ndarray, view: View, gt_depth: np.ndarray) -> dict | None:
     """How Sketch2Depth t does on the first view (``None`` for variants without it): the IoU of
     its hard foreground mask (as inference uses it) with the true silhouette and the mean
-    |D - depth| where both are foreground (None where they never are). A mask IoU near 0 means the lifting gets no depth at
-    all (the bug of the v2 bundles, which this check would have caught)."""
+    |D - depth| where both are foreground (None where they never are). A mask IoU near 0 means
+    the lifting gets no depth at all (the bug of the v2 bundles, which this check would have
+    caught)."""
     model = getattr(getattr(rec, "session", None), "model", None)
     if model is None or not getattr(model.cfg, "uses_depth", False):
         return None
@@ -212,9 +213,11 @@ def first_view_depth_check(rec: Reconstructor, sketch: np.ndarray, view: View, g
     with torch.inference_mode(), autocast_context(dev, model.cfg.bf16):
         s = torch.from_numpy(np.asarray(sketch, np.float32)).to(dev)[None, None]
         d = model.depth(s, [view], hard=True)[0, 0].float().cpu().numpy()
+    from .metrics import mask_iou
+
     fp, fg = d < BG_DEPTH, gt_depth < BG_DEPTH
     both = fp & fg
-    return {"mask_iou": float(both.sum() / max((fp | fg).sum(), 1)),
+    return {"mask_iou": mask_iou(fp, fg),
             "depth_l1": float(np.abs(d - gt_depth)[both].mean()) if both.any() else None}
 
 

@@ -60,3 +60,9 @@ def evaluate_mesh(pred: trimesh.Trimesh, ref: trimesh.Trimesh, n: int = 100_000,
     """``{"iou", "cd", "nc"}`` of a prediction against a reference (cd unscaled)."""
     cd, nc = chamfer_nc(pred, ref, n, seed)
     return {"iou": volume_iou(pred, ref, n, seed), "cd": cd, "nc": nc}
+
+
+def mask_iou(pred, true) -> float:
+    """IoU of two boolean masks of one shape (1.0 when both are empty is not useful here: 0.0)."""
+    pred, true = np.asarray(pred, bool), np.asarray(true, bool)
+    return float((pred & true).sum() / max((pred | true).sum(), 1))

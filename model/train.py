@@ -95,13 +95,13 @@ class TrainConfig:
     bn_calibration_batches: int = 100
     """After each Sketch2Depth stage, recompute its BatchNorm running statistics as the plain
     average over this many training batches (train-mode forwards, no gradients; 0: keep the
-    exponential averages). Measured on the v3 airplane run: the EMA statistics made the
-    eval-mode hard mask cover 71 % of the image (IoU 0.08 with the silhouette, against 0.85 in
-    train mode); 100 recalibration batches of 4 gave IoU 0.88."""
+    exponential averages). Measured on the v3 airplane run (``scripts/bn_check.py``, 8 test
+    views): the EMA statistics made the eval-mode hard mask cover 71.5 % of the image (IoU 0.084
+    with the silhouette, against 0.881 in train mode); 100 recalibration batches of 4 gave 0.876."""
     normal_weight: float = 1.0
     """Weight of the normal loss in the Sketch2Depth stages."""
     mask_weight: float = 1.0
-    """Weight of the foreground-mask BCE in the Sketch2Depth stages."""
+    """Weight of the foreground-mask BCE + soft Dice in the Sketch2Depth stages."""
     bf16: bool = True
     """bf16 autocast for forward passes where the device runs it natively (AMX CPUs, CUDA)."""
     ckpt_every: float = 300.0
@@ -382,22 +382,9 @@ class Trainer:
         statistics averaged over that many training batches; then a checkpoint."""
         n = int(self.cfg.bn_calibration_batches)
         if n > 0:
-            name = self.TRAINS[stage][0]
-            net = self._groups()[name]
             _, _, loader = self._loader(stage)
-            gen = torch.Generator().manual_seed(self.cfg.seed * 104729 + 1)
-
-            def batches():
-                for batch in loader:
-                    yield {k: (v.to(self.device) if torch.is_tensor(v) else v) for k, v in batch.items()}
-
-            def forward(batch):
-                cams = as_cameras(_views_of(batch["view"]), self.device)
-                ref = simulate_reference(batch["depth"].cpu(), gen).to(self.device) if stage == "s2d_ref" else None
-                with autocast_context(self.device, self.cfg.bf16):
-                    net(batch["sketch"], cams.vectors, ref)
-
-            used = recalibrate_batchnorm(net, batches(), forward, n)
+            used = calibrate_sketch2depth(self.model, stage, loader, n, self.device, self.cfg.bf16,
+                                          seed=self.cfg.seed * 104729 + 1)
             log.info("%s: BatchNorm statistics recalibrated over %d batches", stage, used)
         self.state.setdefault("bn_calibrated", []).append(stage)
         self._save(stage, int(self.state["stage_steps"].get(stage, 0)), opt)
@@ -491,6 +478,22 @@ def recalibrate_batchnorm(net: torch.nn.Module, batches, forward, n: int) -> int
             m.momentum = mom
         net.eval()
     return used
+
+
+def calibrate_sketch2depth(model, stage: str, loader, n: int, device, bf16: bool = True, seed: int = 0) -> int:
+    """``recalibrate_batchnorm`` for a ``GASketch``'s Sketch2Depth net of ``stage`` (``s2d``: t,
+    ``s2d_ref``: t* on ``simulate_reference`` depths, as its training sees them) over ``n``
+    batches of ``loader`` (a ``SketchViews`` loader). Returns the batches used."""
+    net = model.s2d_first if stage == "s2d" else model.s2d_ref
+    gen = torch.Generator().manual_seed(seed)
+
+    def forward(batch):
+        cams = as_cameras(_views_of(batch["view"]), device)
+        ref = simulate_reference(batch["depth"].cpu(), gen).to(device) if stage == "s2d_ref" else None
+        with autocast_context(device, bf16):
+            net(batch["sketch"].to(device), cams.vectors, ref)
+
+    return recalibrate_batchnorm(net, loader, forward, n)
 
 
 def train(cfg: TrainConfig) -> dict:

@@ -26,10 +26,10 @@ def main() -> None:
     from model.data import store
     from model.data.dataset import SketchViews
     from model.evaluate import VIEWS, protocol_views
+    from model.metrics import mask_iou
     from model.nets import build_model
-    from model.nets.common import as_cameras
     from model.nets.config import NetConfig
-    from model.train import _views_of, read_weights, recalibrate_batchnorm, simulate_reference
+    from model.train import calibrate_sketch2depth, read_weights
     from model.weights import save_bundle
 
     src, _cat, train_data, test_data = sys.argv[1:5]
@@ -51,21 +51,18 @@ def main() -> None:
         getattr(s2d, mode)()
         with torch.no_grad():
             fp = model.depth(S, views, hard=True)[:, 0].numpy() < BG_DEPTH
-        return float((fp & G).sum() / max((fp | G).sum(), 1)), float(fp.mean())
+        return mask_iou(fp, G), float(fp.mean())
 
     for label, mode in (("eval mode (running statistics)", "eval"), ("train mode (batch statistics)", "train")):
         print(f"{label}: hard-mask IoU %.3f, predicted foreground %.3f of the image" % iou(mode))
     loader = DataLoader(SketchViews(train_data, "train"), batch_size=4, shuffle=True,
                         generator=torch.Generator().manual_seed(0))
-    recalibrate_batchnorm(s2d, loader, lambda b: s2d(b["sketch"], as_cameras(_views_of(b["view"]),
-                                                                            torch.device("cpu")).vectors), 100)
+    cpu = torch.device("cpu")
+    calibrate_sketch2depth(model, "s2d", loader, 100, cpu, bf16=False)
     print("eval mode after recalibration over 100 batches: hard-mask IoU %.3f, predicted foreground %.3f" % iou("eval"))
     print(f"(true foreground {G.mean():.3f} of the image)")
     if len(sys.argv) > 6:
-        gen = torch.Generator().manual_seed(1)
-        recalibrate_batchnorm(model.s2d_ref, loader, lambda b: model.s2d_ref(
-            b["sketch"], as_cameras(_views_of(b["view"]), torch.device("cpu")).vectors,
-            simulate_reference(b["depth"], gen)), 100)
+        calibrate_sketch2depth(model, "s2d_ref", loader, 100, cpu, bf16=False, seed=1)
         out = save_bundle(sys.argv[6], model.state_dict(), net,
                           {"data": f"{src} with Sketch2Depth BatchNorm statistics recalibrated (scripts/bn_check.py)"})
         print(f"wrote {out}")

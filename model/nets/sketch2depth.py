@@ -17,8 +17,8 @@ and the background sentinel 1.0 (``cameras.BG_DEPTH``) where ``m -> 0``. ``hard=
 to {0, 1} at 0.5 (exact background 1.0), which is how every caller runs it at inference.
 
 Training (``train.s2d_losses``) supervises the two heads separately: ``d`` with the L1 and normal
-losses on the ground-truth foreground only, ``m`` with BCE against the silhouette. (Versions up
-to 0.2 put the L1 loss on the soft composite ``D``; the net then learned ``m`` ~ 0.4 on the shape
+losses on the ground-truth foreground only, ``m`` with BCE + soft Dice against the silhouette.
+(The v1/v2 bundles' training put the L1 loss on the soft composite ``D``; the net then learned ``m`` ~ 0.4 on the shape
 and a ``d`` that made up for it, so the hard mask at 0.5 was empty and every lifting saw a
 background-only depth map. Measured on the v2 bundles: hard-mask IoU 0.000 on airplane views.)
 
