@@ -108,7 +108,7 @@ def _train(a) -> int:
     if a.variant:
         net["variant"] = a.variant
     cfg = TrainConfig(category=a.category, data=tuple(a.data), out=a.out, stages=stages, steps=steps,
-                      batch=a.batch, lr=a.lr, lr_min=a.lr_min, single_first_views=a.first_views, stroke_aug=a.stroke_aug, bn_calibration_batches=a.bn_calibration, n_points=a.points, bf16=not a.fp32, device=a.device,
+                      batch=a.batch, lr=a.lr, lr_min=a.lr_min, single_first_views=a.first_views, stroke_aug=a.stroke_aug, bn_calibration_batches=a.bn_calibration, occ_pos_weight=a.pos_weight, n_points=a.points, bf16=not a.fp32, device=a.device,
                       workers=a.workers, seed=a.seed, ckpt_every=a.ckpt_every, net=net,
                       threads=a.threads, init_from=a.init_from)
     bad = [s for s in stages if s not in STAGES]
@@ -246,6 +246,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="views of the single-view stage: the protocol's informative first views, or the whole grid")
     t.add_argument("--stroke-aug", type=float, default=0.0, metavar="P",
                    help="probability of redrawing a training sketch with a uniform 1-3 px pen (the app's strokes)")
+    t.add_argument("--pos-weight", type=float, default=1.0, metavar="W",
+                   help="weight of inside points in the occupancy BCE (1: the paper's plain BCE)")
     t.add_argument("--bn-calibration", type=int, default=100, metavar="N",
                    help="recompute Sketch2Depth's BatchNorm statistics over N batches after its stages (0: off)")
     t.add_argument("--lr-min", type=float, default=None,

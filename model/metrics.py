@@ -27,18 +27,25 @@ def surface_samples(mesh: trimesh.Trimesh, n: int, rng: np.random.Generator) -> 
     return np.asarray(pts), np.asarray(mesh.face_normals[fid])
 
 
-def chamfer_nc(pred: trimesh.Trimesh, ref: trimesh.Trimesh, n: int = 100_000, seed: int = 0) -> tuple[float, float]:
-    """``(chamfer_l2, normal_consistency)`` between two meshes."""
+def chamfer_terms(pred: trimesh.Trimesh, ref: trimesh.Trimesh, n: int = 100_000, seed: int = 0) -> dict:
+    """``{"acc2", "comp2", "nc"}``: accuracy^2 (prediction samples to the reference), completeness^2
+    (reference samples to the prediction) and normal consistency; Chamfer-L2 is their mean."""
     rng = np.random.default_rng(seed)
     rp, rn = surface_samples(ref, n, rng)
     if pred is None or len(pred.faces) == 0:
-        return float(0.5 * (np.sum(rp**2, 1).mean() + np.sum(rp**2, 1).min())), 0.0
+        far = float(np.sum(rp**2, 1).mean())
+        return {"acc2": float(np.sum(rp**2, 1).min()), "comp2": far, "nc": 0.0}
     pp, pn = surface_samples(pred, n, rng)
     d_acc, i_acc = cKDTree(rp).query(pp, workers=-1)
     d_com, i_com = cKDTree(pp).query(rp, workers=-1)
-    cd = 0.5 * (np.mean(d_acc**2) + np.mean(d_com**2))
     nc = 0.5 * (np.abs(np.sum(pn * rn[i_acc], 1)).mean() + np.abs(np.sum(rn * pn[i_com], 1)).mean())
-    return float(cd), float(nc)
+    return {"acc2": float(np.mean(d_acc**2)), "comp2": float(np.mean(d_com**2)), "nc": float(nc)}
+
+
+def chamfer_nc(pred: trimesh.Trimesh, ref: trimesh.Trimesh, n: int = 100_000, seed: int = 0) -> tuple[float, float]:
+    """``(chamfer_l2, normal_consistency)`` between two meshes."""
+    t = chamfer_terms(pred, ref, n, seed)
+    return 0.5 * (t["acc2"] + t["comp2"]), t["nc"]
 
 
 def volume_iou(pred: trimesh.Trimesh, ref: trimesh.Trimesh, n: int = 100_000, seed: int = 0,

@@ -324,6 +324,9 @@ class Session:
         self._lock = threading.RLock()
         self.decode_chunk = 65536
         self.clip_to_sphere = True
+        self.threshold = 0.5
+        """The occupancy level sigma of the surface (the paper's 0.5); only diagnostics such as
+        ``scripts/cd_split.py --threshold`` change it."""
         self._undo: deque[_State] = deque(maxlen=history)
         self._redo: list[_State] = []
         self._points: np.ndarray | None = None
@@ -561,7 +564,7 @@ class Session:
             timings["encode"] = time.perf_counter() - t
             t = time.perf_counter()
             radius = None if dense else self.clip_radius(scale)
-            ext = Extractor(self._occ_fn(feats, radius, counter), 0.5, batch=self.decode_chunk)
+            ext = Extractor(self._occ_fn(feats, radius, counter), self.threshold, batch=self.decode_chunk)
             base = min(self._base_res, res)
             levels = int(round(math.log2(res / base)))
             margin = (self.margin,) * (levels - 1) + (self.final_margin,) if levels else ()
@@ -572,7 +575,7 @@ class Session:
     def _mesh_of(self, a: torch.Tensor, timings: dict, scale: float) -> tuple[trimesh.Trimesh, int]:
         ext = self.extraction(a, timings=timings, scale=scale)
         t = time.perf_counter()
-        mesh = mesh_from_grid(ext.values, ext.resolution, 0.5)
+        mesh = mesh_from_grid(ext.values, ext.resolution, self.threshold)
         timings["marching_cubes"] = time.perf_counter() - t
         return mesh, ext.evaluated
 

@@ -98,6 +98,13 @@ class TrainConfig:
     exponential averages). Measured on the v3 airplane run (``scripts/bn_check.py``, 8 test
     views): the EMA statistics made the eval-mode hard mask cover 71.5 % of the image (IoU 0.084
     with the silhouette, against 0.881 in train mode); 100 recalibration batches of 4 gave 0.876."""
+    occ_pos_weight: float = 1.0
+    """Weight of the inside (occupied) query points in the occupancy BCE of the single, agg and
+    pifu stages (1: the paper's plain BCE). Measured on runs/chair_v3 (8 test chairs,
+    ``scripts/cd_split.py``): completeness^2 was ~10x accuracy^2, i.e. thin parts predicted at
+    p ~ 0.3-0.5 and cut off by the threshold sigma = 0.5; a weight w moves the decision
+    boundary of a perfectly fitted model to p = 1 / (1 + w) in unweighted terms while the
+    extraction keeps sigma = 0.5."""
     normal_weight: float = 1.0
     """Weight of the normal loss in the Sketch2Depth stages."""
     mask_weight: float = 1.0
@@ -190,6 +197,14 @@ def stage_lr(cfg: TrainConfig, step: int, steps: int) -> float:
 
 def _views_of(idx: torch.Tensor):
     return [VIEWS[int(i)] for i in idx.reshape(-1)]
+
+
+def occupancy_loss(logits: torch.Tensor, occ: torch.Tensor, cfg: TrainConfig) -> torch.Tensor:
+    """Mean BCE of (B, P) occupancy logits against (B, P) labels; inside points weighted by
+    ``cfg.occ_pos_weight``."""
+    w = float(cfg.occ_pos_weight)
+    pos = torch.tensor(w, device=logits.device) if w != 1.0 else None
+    return F.binary_cross_entropy_with_logits(logits.float(), occ, pos_weight=pos)
 
 
 def s2d_losses(d, m, batch, cfg: TrainConfig) -> dict:
@@ -421,7 +436,7 @@ class Trainer:
         d = self._predicted_depth(sk, views) if self.model.cfg.uses_depth else None
         v = mods["lifting"](sk, d, as_cameras(views, self.device).frames, batch.get("cloud"))
         logits = mods["ifnet"](v, batch["points"])
-        loss = F.binary_cross_entropy_with_logits(logits.float(), batch["occ"])
+        loss = occupancy_loss(logits, batch["occ"], self.cfg)
         return {"loss": loss, "bce": loss.detach()}
 
     def _step_agg(self, batch, mods, gen):
@@ -441,7 +456,7 @@ class Trainer:
         for i in range(1, n_views):
             a = mods["agg"](a, vs[i], i).float()
             logits = self.model.ifnet(a, batch["points"])
-            loss = loss + F.binary_cross_entropy_with_logits(logits.float(), batch["occ"])
+            loss = loss + occupancy_loss(logits, batch["occ"], self.cfg)
         loss = loss / (n_views - 1)
         return {"loss": loss, "bce": loss.detach()}
 
@@ -450,7 +465,7 @@ class Trainer:
         n_views = int(torch.randint(1, self.cfg.max_views + 1, (1,), generator=gen))
         cams = [as_cameras(_views_of(batch["views"][:, i]), self.device) for i in range(n_views)]
         logits = mods["pifu"](batch["sketch"][:, :n_views], cams, batch["points"])
-        loss = F.binary_cross_entropy_with_logits(logits.float(), batch["occ"])
+        loss = occupancy_loss(logits, batch["occ"], self.cfg)
         return {"loss": loss, "bce": loss.detach()}
 
 

@@ -27,3 +27,21 @@ def test_empty_prediction_is_finite_and_bad():
     ref = trimesh.creation.icosphere(3, 0.3)
     m = evaluate_mesh(trimesh.Trimesh(), ref, n=5_000)
     assert m["iou"] == 0.0 and m["nc"] == 0.0 and np.isfinite(m["cd"]) and m["cd"] > 0.01
+
+
+def test_chamfer_terms_separate_missing_parts_from_stray_ones():
+    """A prediction missing a part has a large completeness^2 and a zero accuracy^2; one with a
+    stray part the other way round (scripts/cd_split.py reads them apart)."""
+    from model.metrics import chamfer_terms
+
+    body = trimesh.creation.box(extents=(0.3, 0.3, 0.3))
+    leg = trimesh.creation.box(extents=(0.05, 0.3, 0.05))
+    leg.apply_translation((0, -0.3, 0))
+    whole = trimesh.util.concatenate([body, leg])
+    missing = chamfer_terms(body, whole, n=20_000)
+    stray = chamfer_terms(whole, body, n=20_000)
+    assert missing["acc2"] < 1e-5 < 1e-3 < missing["comp2"]
+    assert stray["comp2"] < 1e-5 < 1e-3 < stray["acc2"]
+    cd, nc = chamfer_nc(body, whole, n=20_000)
+    np.testing.assert_allclose(cd, 0.5 * (missing["acc2"] + missing["comp2"]))
+    assert nc == missing["nc"]

@@ -210,6 +210,23 @@ def test_sketch2depth_losses_keep_the_mask_out_of_the_depth_terms():
     assert float(exact["l1"]) == 0.0 and float(exact["l1_hard"]) < 1e-6
 
 
+def test_occupancy_loss_weights_inside_points():
+    """pos weight 1 is the plain BCE; w multiplies the inside points' terms only, so a model that
+    is unsure about a thin part (p = 0.4 inside) pays more, and an outside point's loss is unchanged."""
+    import torch.nn.functional as F
+
+    from model.train import occupancy_loss
+
+    logits = torch.tensor([[0.0, -0.4, 0.3, 1.0]])
+    occ = torch.tensor([[1.0, 1.0, 0.0, 0.0]])
+    plain = TrainConfig(category="chair", data=("x",), out="y")
+    w2 = TrainConfig(category="chair", data=("x",), out="y", occ_pos_weight=2.0)
+    assert torch.isclose(occupancy_loss(logits, occ, plain), F.binary_cross_entropy_with_logits(logits, occ))
+    per = F.binary_cross_entropy_with_logits(logits, occ, reduction="none")
+    expect = (per * torch.tensor([[2.0, 2.0, 1.0, 1.0]])).mean()
+    assert torch.isclose(occupancy_loss(logits, occ, w2), expect)
+
+
 def test_init_from_ours_for_another_aggregation_copies_all_but_agg(tmp_path):
     """Table 5's ablations share ours' Sketch2Depth, lifting and IF-Net: --init-from an ours run
     into the updater (or a residual agg) copies everything except agg; no-dp cannot start there."""
