@@ -9,7 +9,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cat="${1:?usage: retrain.sh chair|airplane|animal [RUN_DIR]}"
-run="${2:-runs/${cat}_v3}"
+run="${2:-runs/${cat}_v5}"
 export OMP_NUM_THREADS=1
 GA=.venv/bin/ga-sketching
 
@@ -22,13 +22,14 @@ esac
 
 $GA data build --category "$cat" --count 200 --out "data/$cat" --workers 2
 $GA train --category "$cat" --data "data/$cat" --out "$run" --stages s2d,s2d_ref,single,agg --steps "$steps" \
-    --lr 1e-3 --lr-min 5e-5 --points 10000 --threads 1 --ckpt-every 120 --first-views all --bn-calibration 0 \
+    --lr 1e-3 --lr-min 5e-5 --points 10000 --threads 1 --ckpt-every 120 --first-views all --pos-weight 2 \
     --net '{"s2d_max_channels": 64, "agg_residual": true}'
-# --bn-calibration 0 reproduces the bundled v3 airplane, trained before the BatchNorm recalibration
-# existed (RESULTS.md: its eval-mode Sketch2Depth masks are poor); drop it for the next round.
+# The v5 recipe: v3's (fixed Sketch2Depth losses, single-view stage on all 120 views, residual agg)
+# plus Sketch2Depth BatchNorm recalibration (the default) and inside points weighted 2 in the
+# occupancy BCE (RESULTS.md says why).
 desc="$run/description.json"
 cat > "$desc" <<EOF
 {"data": "data/$cat: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0), train split (160)",
- "recipe": "scripts/retrain.sh $cat: stages s2d,s2d_ref,single,agg, steps $steps, batch 4, lr 1e-3 cosine to 5e-5, 10000 points, single-view stage on all 120 views, residual agg, bf16 autocast, s2d_max_channels 64"}
+ "recipe": "scripts/retrain.sh $cat: stages s2d,s2d_ref,single,agg, steps $steps, batch 4, lr 1e-3 cosine to 5e-5, 10000 points, single-view stage on all 120 views, residual agg, Sketch2Depth BatchNorm recalibrated (100 batches), occupancy BCE pos weight 2, bf16 autocast, s2d_max_channels 64"}
 EOF
 $GA export-weights --run "$run" --out "$run/$cat.pt" --description "$desc"
