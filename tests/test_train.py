@@ -293,3 +293,17 @@ def test_batchnorm_recalibration_is_the_plain_average_over_the_batches():
     torch.testing.assert_close(bn.running_mean, torch.stack(means).mean(0))
     assert bn.momentum == 0.1 and not net.training and int(bn.num_batches_tracked) == 3
     assert recalibrate_batchnorm(net, iter(batches[:2]), net, 10) == 2  # runs out of batches
+
+
+def test_train_cli_passes_the_pos_weight_to_the_run(tiny_data, tmp_path):
+    """`train --pos-weight 2` reaches TrainConfig.occ_pos_weight (saved in config.json) and the
+    single stage trains with it."""
+    from model.cli import main
+
+    out = tmp_path / "run"
+    rc = main(["train", "--category", "chair", "--data", str(tiny_data), "--out", str(out), "--stages", "single",
+               "--steps", "1", "--batch", "2", "--points", "256", "--fp32", "--pos-weight", "2",
+               "--net", json.dumps(tiny_config().to_dict())])
+    assert rc in (0, None)
+    assert json.loads((out / "config.json").read_text())["occ_pos_weight"] == 2.0
+    assert torch.load(out / "model.pt", weights_only=True)["stage_steps"]["single"] == 1
