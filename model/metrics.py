@@ -33,8 +33,8 @@ def chamfer_terms(pred: trimesh.Trimesh, ref: trimesh.Trimesh, n: int = 100_000,
     rng = np.random.default_rng(seed)
     rp, rn = surface_samples(ref, n, rng)
     if pred is None or len(pred.faces) == 0:
-        far = float(np.sum(rp**2, 1).mean())
-        return {"acc2": float(np.sum(rp**2, 1).min()), "comp2": far, "nc": 0.0}
+        r2 = np.sum(rp**2, 1)  # the reference against a single point at the origin
+        return {"acc2": float(r2.min()), "comp2": float(r2.mean()), "nc": 0.0}
     pp, pn = surface_samples(pred, n, rng)
     d_acc, i_acc = cKDTree(rp).query(pp, workers=-1)
     d_com, i_com = cKDTree(pp).query(rp, workers=-1)
