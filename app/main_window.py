@@ -45,6 +45,7 @@ from PySide6 import QtCore, QtGui, QtWidgets
 
 from model.cameras import UI_ELEVATION_RANGE, View, project
 from model.recording import (
+    RULE_KEYS,
     AutosaveStore,
     Recorder,
     SessionFileError,
@@ -1128,7 +1129,7 @@ class MainWindow(QtWidgets.QMainWindow):
                         notes.append(f"recorded with {describe_weights(rec_id)}, now {describe_weights(cur)}: "
                                      "the shapes may differ")
             eng, now = sf.doc.get("engine") or {}, engine_settings(session)
-            diff = [k for k in ("resolution", "margin", "final_margin") if k in eng and eng[k] != now[k]]
+            diff = [k for k in ("resolution", *RULE_KEYS) if k in eng and eng[k] != now[k]]
             if diff:
                 notes.append("recorded with other engine settings (" + ", ".join(
                     f"{k} {eng[k]} vs {now[k]}" for k in diff) + "): the meshes may differ slightly")

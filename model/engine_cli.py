@@ -51,6 +51,7 @@ fitted for a few seconds to a procedural shape, so that the field has a real sur
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import math
@@ -361,7 +362,7 @@ def _stress(say) -> dict:
     """c2f vs dense IoU on the exact (binary) occupancy of procedural shapes: the worst case for
     coarse-to-fine evaluation (no smooth field to warn of thin parts)."""
     from .data.occupancy import inside
-    from .extract import Extractor
+    from .extract import DEFAULT_RULE, LEGACY_RULE, Extractor
     from .render import intersector
     from .shapes import generate
 
@@ -371,9 +372,10 @@ def _stress(say) -> dict:
         isect = intersector(mesh)
         e = Extractor(lambda p, m=mesh, i=isect: inside(m, p, i).astype(np.float32))
         dense = e.dense(128)
-        for margin in ((1, 0), (1, 1)):
-            c = e.coarse_to_fine(128, 32, margin=margin)
-            key = f"{cat}_{info.get('subtype')}_margin{margin[0]}{margin[1]}"
+        for name, rule in (("default", DEFAULT_RULE), ("legacy", LEGACY_RULE),
+                           ("legacy_margin11", dataclasses.replace(LEGACY_RULE, final_margin=1))):
+            c = e.extract(128, rule)
+            key = f"{cat}_{info.get('subtype')}_{name}"
             out[key] = {"iou": round(_iou(dense.values > 0.5, c.values > 0.5), 4), "points": c.evaluated,
                         "point_ratio": round(dense.evaluated / c.evaluated, 1)}
             say(f"stress {key}: IoU {out[key]['iou']}, {c.evaluated} points ({out[key]['point_ratio']}x fewer)")
@@ -387,6 +389,7 @@ def run_bench(category: str = "chair", repeats: int = 5, weights=None, device=No
     import torch
 
     from . import weights as W
+    from .extract import LEGACY_RULE
     from .lines import sketch_of
     from .render import Renderer
     from .session import Session, auto_threads, fit_demo_model, limit_malloc_fragmentation
@@ -471,10 +474,11 @@ def run_bench(category: str = "chair", repeats: int = 5, weights=None, device=No
     res["dense_128_s"] = float(statistics.median(dense_times))
     res["speedup_vs_dense"] = res["dense_128_s"] / c2f_s
     res["iou_vs_dense"] = _iou(dense.values > 0.5, c2f.values > 0.5)
-    session.final_margin = 1
-    c2f11_s, _ = _median_time(lambda: session.extraction(), repeats)
-    c2f11 = session.extraction()
-    session.final_margin = 0
+    # the baseline in the same run: the extraction rule before the near-miss cells (32^3 base)
+    rule, session.rule = session.rule, LEGACY_RULE
+    legacy_s, _ = _median_time(lambda: session.extraction(), repeats)
+    legacy = session.extraction()
+    session.rule = rule
     # memory of a long session: RSS growth per step while the history fills
     rss0 = _current_rss_mb()
     for i in range(history_steps):
@@ -501,9 +505,10 @@ def run_bench(category: str = "chair", repeats: int = 5, weights=None, device=No
         "c2f_extract_s": c2f_s,
         "c2f_points": c2f.evaluated,
         "dense_points": dense.evaluated,
-        "margin_11": {"extract_s": c2f11_s, "points": c2f11.evaluated,
-                      "speedup_vs_dense": res["dense_128_s"] / c2f11_s,
-                      "iou_vs_dense": _iou(dense.values > 0.5, c2f11.values > 0.5)},
+        "extraction": session.rule.settings(),
+        "legacy_extraction": {"settings": LEGACY_RULE.settings(), "extract_s": legacy_s, "points": legacy.evaluated,
+                              "speedup_vs_dense": res["dense_128_s"] / legacy_s,
+                              "iou_vs_dense": _iou(dense.values > 0.5, legacy.values > 0.5)},
         "faces_first": len(first_runs[-1].mesh.faces),
         "faces_next": len(next_runs[-1].mesh.faces),
         "edit_cells": int(edit_runs[-1].edit_mask.sum()),
@@ -527,8 +532,8 @@ def _print_table(res: dict, say=print) -> None:
         say(f"{k:<22}{v:>10.4g}{unit:<3} {TARGETS.get(k, '')}")
     say(f"{'scale_with_sketch_s':<22}{res['scale_with_sketch_s']:>10.4g} s")
     say(f"coarse-to-fine: {res['c2f_points']} of {res['dense_points']} points, {res['c2f_extract_s']:.3f} s; "
-        f"with final margin 1: {res['margin_11']['points']} points, speedup {res['margin_11']['speedup_vs_dense']:.1f}, "
-        f"IoU {res['margin_11']['iou_vs_dense']:.4f}")
+        f"legacy rule (32^3 base, no near misses): {res['legacy_extraction']['points']} points, "
+        f"speedup {res['legacy_extraction']['speedup_vs_dense']:.1f}, IoU {res['legacy_extraction']['iou_vs_dense']:.4f}")
     say(f"RSS growth while the history fills: {res['history_rss_per_step_mb']} MB per step "
         f"({res['history_steps']} steps; malloc mmap threshold {'4 MB' if res['malloc_limited'] else 'glibc default'})")
     say(f"weights: {res['weights']}; threads {res['threads']}, bf16 {res['bf16']}, load average "

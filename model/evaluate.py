@@ -39,7 +39,7 @@ import torch
 from .cameras import View, training_views
 from .data import store
 from .data.dataset import first_view_candidates
-from .extract import Extractor
+from .extract import DEFAULT_RULE, LEGACY_RULE, Extractor
 from .metrics import evaluate_mesh
 
 log = logging.getLogger(__name__)
@@ -91,7 +91,10 @@ class SessionReconstructor(Reconstructor):
 
 
 class _CarvingReconstructor(Reconstructor):
-    """Keeps every sketch so far; each added view re-extracts ``occupancy`` of all of them."""
+    """Keeps every sketch so far; each added view re-extracts ``occupancy`` of all of them with
+    ``rule`` (the app's ``DEFAULT_RULE`` for a learned field, as ``Session`` extracts ours)."""
+
+    rule = DEFAULT_RULE
 
     def __init__(self, resolution=128):
         self.res = resolution
@@ -108,7 +111,7 @@ class _CarvingReconstructor(Reconstructor):
         self.sketches.append(sketch)
         self.views.append(view)
         ex = Extractor(self.occupancy())
-        return ex.mesh(ex.coarse_to_fine(self.res))
+        return ex.mesh(ex.extract(self.res, self.rule))
 
 
 class PIFuReconstructor(_CarvingReconstructor):
@@ -136,7 +139,11 @@ class PIFuReconstructor(_CarvingReconstructor):
 
 
 class VisualHullReconstructor(_CarvingReconstructor):
-    """Non-learned: the intersection of the sketches' filled outlines, extracted at 128^3."""
+    """Non-learned: the intersection of the sketches' filled outlines, extracted at 128^3. Its
+    field is binary (no near misses to find), where ``LEGACY_RULE``'s 32^3 base gives the dense
+    result (BENCHMARKS.md)."""
+
+    rule = LEGACY_RULE
 
     def occupancy(self):
         from .nets.baselines import visual_hull_points

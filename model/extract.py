@@ -3,9 +3,14 @@
 The decoder is the bottleneck on a CPU (~100 k points/s): a dense 128^3 grid (2.1 M points, what
 the official code does) costs 17-40 s. ``Extractor.coarse_to_fine`` evaluates a coarse grid of
 cell corners, then repeatedly halves the cell size, evaluating exactly only the corners of cells
-near the surface (cells whose corners straddle the threshold, dilated by ``margin`` cells) and
-filling every other corner by trilinear interpolation of the level above (far from the surface,
-where the sign cannot change). ``Extractor.dense`` keeps the dense path for comparison.
+near the surface and filling every other corner by trilinear interpolation of the level above
+(far from the surface, where the sign cannot change). "Near the surface" is, per level: the cells
+whose corners straddle the threshold, dilated by ``margin`` cells, plus the *near misses*: cells
+with a corner value within ``band`` of the threshold that lie more than ``gap`` cells from a
+straddling cell. A near miss is where a part thinner than a cell (a leg, a wing, a fragment)
+can peak above the threshold between corners that all read just below it; next to a found
+surface the near values are only that surface's slope, which ``gap`` leaves alone.
+``Extractor.dense`` keeps the dense path for comparison.
 
 Grids here are corner grids over the cube [-0.5, 0.5]^3, indexed ``[ix, iy, iz]``: a grid of
 resolution ``r`` (cells per side) has ``(r + 1)^3`` values, value ``[i, j, k]`` at
@@ -42,6 +47,65 @@ def corner_points(res: int) -> np.ndarray:
     return np.stack([x, y, z], -1)
 
 
+def _three(value, kind, name: str) -> tuple:
+    """(coarsest, middle, finest) from a scalar (the same at every level) or three values."""
+    vals = (value,) * 3 if np.isscalar(value) else tuple(value)
+    if len(vals) != 3:
+        raise ValueError(f"{name} takes one value or three (coarsest, middle, finest level), got {value!r}")
+    return tuple(kind(v) for v in vals)
+
+
+def _per_level(rule: tuple, levels: int) -> list:
+    """A (coarsest, middle, finest) rule for ``levels`` refinement levels."""
+    return [rule[0] if j == 0 else rule[2] if j == levels - 1 else rule[1] for j in range(levels)]
+
+
+@dataclass(frozen=True)
+class Rule:
+    """A coarse-to-fine extraction rule: the coarse grid, the dilation of the straddling cells at
+    every level but the last / at the last, and the near misses' ``band`` and ``band_gap`` as
+    (coarsest, middle, finest) level values (a scalar: the same at every level; the first
+    refinement level takes the coarsest value, the last the finest, any between the middle)."""
+
+    base_resolution: int = 16
+    margin: int = 0
+    final_margin: int = 0
+    band: float | tuple = (0.45, 0.3, 0.15)
+    band_gap: int | tuple = (0, 0, 1)
+
+    def __post_init__(self):
+        band, gap = _three(self.band, float, "band"), _three(self.band_gap, int, "band_gap")
+        if not all(0.0 <= b < 0.5 for b in band) or min(gap) < 0:
+            raise ValueError(f"band must be in [0, 0.5) and band_gap >= 0, got {self.band}, {self.band_gap}")
+        if int(self.base_resolution) < 4 or min(self.margin, self.final_margin) < 0:
+            raise ValueError(f"base_resolution must be at least 4 and margins >= 0, got {self.base_resolution}, "
+                             f"{self.margin}, {self.final_margin}")
+        for k, v in (("band", band), ("band_gap", gap), ("base_resolution", int(self.base_resolution)),
+                     ("margin", int(self.margin)), ("final_margin", int(self.final_margin))):
+            object.__setattr__(self, k, v)
+
+    def settings(self) -> dict:
+        """JSON-able settings (``Rule(**settings)`` is this rule again)."""
+        return {"base_resolution": self.base_resolution, "margin": self.margin, "final_margin": self.final_margin,
+                "band": list(self.band), "band_gap": list(self.band_gap)}
+
+    def arguments(self, res: int) -> dict:
+        """``Extractor.coarse_to_fine`` keyword arguments for a ``res`` grid."""
+        base = min(self.base_resolution, res)
+        levels = int(round(np.log2(res / base)))
+        margin = (self.margin,) * (levels - 1) + (self.final_margin,) if levels else ()
+        band, gap = (tuple(_per_level(v, levels)) for v in (self.band, self.band_gap))
+        return {"res": res, "base": base, "margin": margin, "band": band, "gap": gap}
+
+
+DEFAULT_RULE = Rule()
+"""Tuned on trained fields against dense decoding (BENCHMARKS.md): a 16^3 base and wide near-miss
+bands keep the thin parts and fragments that a 32^3 base loses, for about as many decoded points."""
+LEGACY_RULE = Rule(base_resolution=32, margin=1, final_margin=0, band=0.0, band_gap=0)
+"""The rule before 2026-12-14 (a 32^3 base, no near misses); exact on binary fields such as the
+visual hull's, whose values say nothing of a part between two corners."""
+
+
 class Extractor:
     """Surface extraction from an occupancy function ``occ_fn``."""
 
@@ -61,23 +125,23 @@ class Extractor:
         pts = corner_points(res).reshape(-1, 3)
         return Extraction(self._eval(pts).reshape((res + 1,) * 3), res, len(pts))
 
-    def coarse_to_fine(self, res: int = 128, base: int = 32, margin: int | Sequence[int] = 1) -> Extraction:
+    def coarse_to_fine(self, res: int = 128, base: int = 32, margin: int | Sequence[int] = 1,
+                       band: float | Sequence[float] = 0.0, gap: int | Sequence[int] = 0) -> Extraction:
         """Evaluate the ``base`` grid densely, then refine near the surface up to ``res``
-        (``res = base * 2^k``). ``margin``: cells of dilation around the surface cells, one int
-        for every level or one per refinement level (e.g. ``(1, 0)``: dilate when going 32 -> 64,
-        refine only straddling cells when going 64 -> 128). Corners already evaluated exactly at
-        a coarser level are not evaluated again."""
+        (``res = base * 2^k``). ``margin``, ``band`` and ``gap`` (module docstring): one value for
+        every level or one per refinement level (e.g. ``margin=(1, 0)``: dilate when going
+        32 -> 64, refine only straddling cells when going 64 -> 128). Corners already evaluated
+        exactly at a coarser level are not evaluated again."""
         levels = int(round(np.log2(res / base)))
         if base * 2**levels != res:
             raise ValueError(f"res ({res}) must be base ({base}) times a power of two")
-        margins = [int(margin)] * levels if np.isscalar(margin) else [int(m) for m in margin]
-        if len(margins) != levels:
-            raise ValueError(f"margin needs one entry per refinement level ({levels}), got {len(margins)}")
+        margins, bands, gaps = (_level_values(v, levels, name, t) for v, name, t in
+                                ((margin, "margin", int), (band, "band", float), (gap, "gap", int)))
         ext = self.dense(base)
         vals, r, n = ext.values, base, ext.evaluated
         exact = np.ones(vals.shape, bool)  # corners whose value came from occ_fn, not interpolation
-        for m in margins:
-            active = self._surface_cells(vals, m)
+        for m, b, g in zip(margins, bands, gaps):
+            active = self._surface_cells(vals, m, b, g)
             r2 = 2 * r
             fine = _upsample_corners(vals)
             fine_exact = np.zeros((r2 + 1,) * 3, bool)
@@ -97,20 +161,30 @@ class Extractor:
             vals, r, exact = fine, r2, fine_exact | act_fine
         return Extraction(vals, r, n)
 
-    def _surface_cells(self, vals: np.ndarray, margin: int) -> np.ndarray:
-        """(r, r, r) bool: cells whose corners straddle the threshold, dilated by ``margin``."""
-        inside = vals > self.threshold
-        lo = np.ones(tuple(s - 1 for s in vals.shape), bool)
-        hi = np.zeros_like(lo)
+    def extract(self, res: int = 128, rule: Rule = DEFAULT_RULE) -> Extraction:
+        """``coarse_to_fine`` with the levels of ``rule``."""
+        return self.coarse_to_fine(**rule.arguments(res))
+
+    def _surface_cells(self, vals: np.ndarray, margin: int, band: float = 0.0, gap: int = 0) -> np.ndarray:
+        """(r, r, r) bool: cells whose corners straddle the threshold, dilated by ``margin``,
+        plus the near misses of ``band`` / ``gap`` (module docstring)."""
+        t = self.threshold
+        shape = tuple(s - 1 for s in vals.shape)
+        lo = np.full(shape, np.inf, np.float32)
+        hi = np.full(shape, -np.inf, np.float32)
         for dx in (0, 1):
             for dy in (0, 1):
                 for dz in (0, 1):
-                    c = inside[dx : dx + lo.shape[0], dy : dy + lo.shape[1], dz : dz + lo.shape[2]]
-                    lo &= c
-                    hi |= c
-        cells = hi & ~lo
-        if margin > 0:
-            cells = ndimage.binary_dilation(cells, iterations=margin)
+                    c = vals[dx : dx + shape[0], dy : dy + shape[1], dz : dz + shape[2]]
+                    np.minimum(lo, c, out=lo)
+                    np.maximum(hi, c, out=hi)
+        straddle = (hi > t) & (lo <= t)
+        cells = ndimage.binary_dilation(straddle, iterations=margin) if margin > 0 else straddle
+        if band > 0:
+            near = (hi > t - band) & (lo <= t + band) & ~cells
+            if gap > 0:
+                near &= ~ndimage.binary_dilation(straddle, iterations=gap)
+            cells = cells | near
         return cells
 
     def mesh(self, ext: Extraction) -> trimesh.Trimesh:
@@ -130,6 +204,16 @@ def mesh_from_grid(values: np.ndarray, res: int, level: float = 0.5) -> trimesh.
     verts = verts - 0.5 - 1.0 / res
     # skimage orients faces for "inside = below level"; we want outward normals for inside > level
     return trimesh.Trimesh(verts, faces[:, ::-1], process=True)
+
+
+def _level_values(value, levels: int, name: str, kind):
+    """One value per refinement level from a scalar or a sequence of ``levels`` values."""
+    if np.isscalar(value):
+        return [kind(value)] * levels
+    out = [kind(v) for v in value]
+    if len(out) != levels:
+        raise ValueError(f"{name} needs one entry per refinement level ({levels}), got {len(out)}")
+    return out
 
 
 def _upsample_corners(vals: np.ndarray) -> np.ndarray:

@@ -23,8 +23,9 @@ state is rebuilt by replaying the steps::
      "id": "20250301T101500Z-3f9a1c", "created": "2025-03-01T10:15:00.123Z", "modified": "...",
      "category": "chair",                         # the category at the start
      "weights": {"chair": {"kind": "bundle", "file": "chair.pt", "sha256": "9c1e...", "path": "..."}},
-     "engine": {"resolution": 128, "history": 32, "margin": 1, "final_margin": 0, "bf16": true,
-                "grid": 64, "clip_to_sphere": true},
+     "engine": {"resolution": 128, "history": 32, "margin": 0, "final_margin": 0, "base_resolution": 16,
+                "band": [0.45, 0.3, 0.15], "band_gap": [0, 0, 1], "bf16": true, "grid": 64, "clip_to_sphere": true},
+                                                  # no "band": made with extract.LEGACY_RULE
      "steps": [{"index": 0, "kind": "generate", "result": "first", "category": "chair",
                 "view": [30.0, 15.0], "scale": 1.0, "n_views": 1,
                 "started": "2025-03-01T10:15:20.480Z", "t": 20.36, "seconds": 0.84,
@@ -166,13 +167,16 @@ def describe_weights(ident: dict | None) -> str:
     return f"{ident.get('file')} (sha256 {str(ident.get('sha256'))[:12]}\u2026)"
 
 
+RULE_KEYS = ("margin", "final_margin", "base_resolution", "band", "band_gap")
+"""The engine settings of the extraction rule (``extract.Rule``)."""
+
+
 def engine_settings(session) -> dict:
     """The ``Session`` settings that shape its meshes (recorded so a replay uses the same)."""
     return {
         "resolution": int(session.resolution),
         "history": int(session.history),
-        "margin": int(session.margin),
-        "final_margin": int(session.final_margin),
+        **session.rule.settings(),
         "bf16": bool(session.bf16),
         "grid": int(session.grid),
         "clip_to_sphere": bool(getattr(session, "clip_to_sphere", True)),
@@ -842,6 +846,7 @@ def replay(path, out=None, weights=None, model_for: Callable[[str], object] | No
     sha256 differs). The sessions use the recorded engine settings. With ``out``, each step's
     mesh (``steps/0003_mesh.ply``), its input sketch (and mask) and ``replay.json`` (the report)
     are written there. The session file is read and validated before anything is written."""
+    from .extract import DEFAULT_RULE, LEGACY_RULE, Rule
     from .session import Session
     from .weights import load_model
 
@@ -867,7 +872,11 @@ def replay(path, out=None, weights=None, model_for: Callable[[str], object] | No
         model(c)
 
     def session_for(cat: str):
-        kw = {k: eng[k] for k in ("resolution", "history", "margin", "final_margin", "bf16") if k in eng}
+        kw = {k: eng[k] for k in ("resolution", "history", "bf16") if k in eng}
+        # a recording made before the near-miss extraction has no "band": it was made with the legacy rule
+        rule = LEGACY_RULE.settings() if "band" not in eng else DEFAULT_RULE.settings()
+        rule.update({k: eng[k] for k in RULE_KEYS if k in eng})
+        kw["rule"] = Rule(**rule)
         s = Session(cat, model=model(cat), device=device, **kw)
         if "clip_to_sphere" in eng:
             s.clip_to_sphere = bool(eng["clip_to_sphere"])

@@ -82,7 +82,7 @@ import trimesh
 
 from .cameras import BG_DEPTH, IMG, View, grid_points, project
 from .config import resolve_device
-from .extract import Extraction, Extractor, mesh_from_grid
+from .extract import DEFAULT_RULE, Extraction, Extractor, Rule, mesh_from_grid
 from .lines import sketch_of
 from .nets.common import as_cameras, autocast_context, bf16_available
 
@@ -92,6 +92,8 @@ EXPORT_FORMATS = {".obj": "obj", ".ply": "ply", ".stl": "stl", ".glb": "glb"}
 """Export suffix -> trimesh file type."""
 SCALE_RANGE = (0.25, 4.0)
 """Accepted accumulated scale factors (a shape scaled by more than ~2 leaves the unit cube)."""
+CLIP_PAD = 1.5 / 32
+"""How far beyond the shapes' sphere the extraction still decodes (1.5 cells of a 32^3 grid)."""
 MASK_DILATION = 5
 """k of the 3D mask's dilation (paper: 5)."""
 STATE_KIND = "ga-sketching-session"
@@ -290,13 +292,13 @@ class Session:
             given, else the configured default (CPU).
         history: how many past states undo can go back (>= 0).
         resolution: marching-cubes grid (cells per side); the coarse-to-fine extraction starts at
-            ``min(32, resolution)`` and doubles up to it (a power-of-two multiple).
+            ``min(base_resolution, resolution)`` and doubles up to it (a power-of-two multiple).
         bf16: use bf16 autocast where the device runs it natively *and* the model's config allows
             it (``NetConfig.bf16``); tensors kept between steps are float32 either way.
-        margin, final_margin: dilation (cells) of the surface cells when refining the occupancy
-            grid, at every level but the last / at the last (``Extractor.coarse_to_fine``). The
-            default (1, 0) is 1.4x faster than (1, 1) for the same result on smooth fields;
-            (1, 1) keeps more of very thin, sharp parts (see BENCHMARKS.md).
+        rule: the coarse-to-fine extraction (``extract.Rule``). The default, ``DEFAULT_RULE``,
+            was tuned on the trained fields, whose thin parts and fragments fall between the
+            corners of a 32^3 grid (BENCHMARKS.md); ``LEGACY_RULE`` is the rule before
+            2026-12-14, which replays of older recordings use.
         threads: if given, ``torch.set_num_threads(threads)`` (process-wide); ``"auto"`` picks
             ``auto_threads()``. On a CPU shared with other busy processes one thread can be several
             times faster than two (OpenMP waits for descheduled threads; see BENCHMARKS.md).
@@ -305,21 +307,19 @@ class Session:
     """
 
     def __init__(self, category: str, model=None, device=None, history: int = 32, resolution: int = 128,
-                 bf16: bool = True, margin: int = 1, final_margin: int = 0, threads: int | str | None = None,
-                 points=None):
+                 bf16: bool = True, rule: Rule = DEFAULT_RULE, threads: int | str | None = None, points=None):
         if not isinstance(history, int) or history < 0:
             raise ValueError(f"history must be an integer >= 0, got {history!r}")
-        base = min(32, int(resolution))
+        base = min(rule.base_resolution, int(resolution))
         levels = math.log2(int(resolution) / base) if resolution > 0 else -1
-        if resolution < 8 or levels != int(levels):
-            raise ValueError(f"resolution must be 8..32 or 32 times a power of two, got {resolution}")
+        if resolution < 4 or levels != int(levels):
+            raise ValueError(f"resolution must be 4..{rule.base_resolution} or {rule.base_resolution} "
+                             f"times a power of two, got {resolution}")
         if threads is not None:
             torch.set_num_threads(auto_threads() if threads == "auto" else max(1, int(threads)))
         self.history = history
-        self.margin = int(margin)
-        self.final_margin = int(final_margin)
         self.resolution = int(resolution)
-        self._base_res = base
+        self.rule = rule
         self._bf16_wanted = bool(bf16)
         self._lock = threading.RLock()
         self.decode_chunk = 65536
@@ -539,11 +539,11 @@ class Session:
     def clip_radius(self, scale: float | None = None) -> float | None:
         """Shapes are normalized into the sphere of radius 0.5 (DESIGN.md); at accumulated scale
         ``s`` they fit in radius 0.5 * max(1, s). Coarse-to-fine extraction does not ask the
-        decoder beyond that radius plus 1.5 coarse cells (those corners read "outside"), which
-        skips ~25 % of the coarse grid at scale 1 and drops floaters in the cube's corners. None
+        decoder beyond that radius plus ``CLIP_PAD`` (those corners read "outside"), which
+        skips ~25 % of the cube at scale 1 and drops floaters in the cube's corners. None
         when ``clip_to_sphere`` is off or the sphere covers the cube."""
         s = self.scale if scale is None else float(scale)
-        r = 0.5 * max(1.0, s) + 1.5 / self._base_res
+        r = 0.5 * max(1.0, s) + CLIP_PAD
         return r if self.clip_to_sphere and r < math.sqrt(3) / 2 else None
 
     def extraction(self, a: torch.Tensor | None = None, dense: bool = False, resolution: int | None = None,
@@ -565,10 +565,7 @@ class Session:
             t = time.perf_counter()
             radius = None if dense else self.clip_radius(scale)
             ext = Extractor(self._occ_fn(feats, radius, counter), self.threshold, batch=self.decode_chunk)
-            base = min(self._base_res, res)
-            levels = int(round(math.log2(res / base)))
-            margin = (self.margin,) * (levels - 1) + (self.final_margin,) if levels else ()
-            out = ext.dense(res) if dense else ext.coarse_to_fine(res, base, margin=margin)
+            out = ext.dense(res) if dense else ext.extract(res, self.rule)
             timings["extract"] = time.perf_counter() - t
         return Extraction(out.values, out.resolution, counter[0])
 

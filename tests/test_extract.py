@@ -35,3 +35,36 @@ def test_corner_layout_and_empty_field():
     assert len(mesh_from_grid(np.zeros((5, 5, 5)), 4).faces) == 0
     with pytest.raises(ValueError):
         Extractor(ball_and_plate).coarse_to_fine(100, base=32)
+
+
+def faint_blob(p):
+    """A broad region just below the threshold (0.42) with a small peak (0.65) between the corners
+    of a 16^3 grid: a part thinner than a cell whose neighbourhood reads 'almost inside'."""
+    plateau = 0.42 / (1 + np.exp((np.linalg.norm(p, axis=1) - 0.25) * 40))
+    peak = 0.23 * np.exp(-((np.linalg.norm(p - [0.031, 0.031, 0.031], axis=1) / 0.025) ** 2))
+    return (plateau + peak).astype(np.float32)
+
+
+def test_near_misses_keep_a_part_thinner_than_a_cell():
+    e = Extractor(faint_blob)
+    dense = e.dense(64)
+    assert (dense.values > 0.5).sum() > 10  # the peak is there at 64^3 ...
+    legacy = e.coarse_to_fine(64, base=16, margin=1)
+    assert (legacy.values > 0.5).sum() == 0  # ... but no coarse corner straddles 0.5: lost
+    near = e.coarse_to_fine(64, base=16, margin=0, band=0.15, gap=1)
+    a, b = dense.values > 0.5, near.values > 0.5
+    assert (a & b).sum() / (a | b).sum() > 0.99
+    assert near.evaluated < dense.evaluated / 2
+
+
+def test_band_gap_skips_the_slope_next_to_a_found_surface():
+    e = Extractor(ball_and_plate)
+    dense = e.dense(128)
+    no_gap = e.coarse_to_fine(128, base=16, margin=0, band=0.15, gap=0)
+    gap = e.coarse_to_fine(128, base=16, margin=0, band=0.15, gap=1)
+    for c in (no_gap, gap):
+        a, b = dense.values > 0.5, c.values > 0.5
+        assert (a & b).sum() / (a | b).sum() > 0.999
+    assert gap.evaluated < 0.9 * no_gap.evaluated
+    with pytest.raises(ValueError, match="band needs one entry per refinement level"):
+        e.coarse_to_fine(128, base=32, band=(0.1, 0.1, 0.1))

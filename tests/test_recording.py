@@ -381,3 +381,34 @@ def test_autosave_lock_marks_crashes(tmp_path):
     keep.prune()
     assert len([p for p in root.iterdir() if p.is_dir()]) == 1
     assert os.getpid() > 0
+
+
+def test_an_older_recording_replays_with_the_extraction_it_was_made_with(demo, tmp_path, monkeypatch):
+    import model.session as ms
+    from model.extract import DEFAULT_RULE, LEGACY_RULE
+
+    s = Session("chair", model=demo.model, resolution=64, history=4, rule=LEGACY_RULE)
+    eng = engine_settings(s)
+    assert eng["band"] == [0.0] * 3 and eng["base_resolution"] == 32 and eng["margin"] == 1
+    assert engine_settings(Session("chair", model=demo.model))["band"] == list(DEFAULT_RULE.band)
+    json.dumps(eng)  # plain JSON
+    rec = Recorder("chair", weights_identity(kind="demo"), eng)
+    sk0, sk1 = demo_sketches(demo.model)
+    rec.generate(s, sk0, V0)
+    rec.generate(s, sk1, V1)
+    path = rec.save(tmp_path / "old")
+    doc = json.loads((path / "session.json").read_text())
+    for k in ("base_resolution", "band", "band_gap"):  # what a file from before the near-miss rule holds
+        del doc["engine"][k]
+    (path / "session.json").write_text(json.dumps(doc))
+    seen = []
+
+    class Spy(ms.Session):
+        def __init__(self, *a, **k):
+            seen.append(k["rule"])
+            super().__init__(*a, **k)
+
+    monkeypatch.setattr(ms, "Session", Spy)
+    rep = replay(path, model_for=lambda cat: demo.model, n_points=20000)
+    assert rep.ok and rep.min_iou >= 0.99
+    assert seen and all(r == LEGACY_RULE for r in seen)

@@ -599,3 +599,19 @@ def test_extraction_stays_in_the_shapes_sphere_unless_zoomed():
     assert _contains(s.mesh, P_CENTER) and not _contains(s.mesh, (0.38, -0.38, -0.38))
     s.clip_to_sphere = False
     assert s.extraction().values[i, j, j] > 0.5
+
+
+def test_extraction_rule_per_level_and_bad_values():
+    from model.extract import DEFAULT_RULE, Rule
+
+    r = Rule(band=(0.45, 0.3, 0.15), band_gap=(0, 0, 1))
+    assert r.arguments(128) == {"res": 128, "base": 16, "margin": (0, 0, 0), "band": (0.45, 0.3, 0.15),
+                                "gap": (0, 0, 1)}
+    assert r.arguments(64)["band"] == (0.45, 0.15)  # 16 -> 32 -> 64: coarsest, finest
+    assert r.arguments(256)["band"] == (0.45, 0.3, 0.3, 0.15)
+    assert Rule(base_resolution=32, margin=1).arguments(128)["margin"] == (1, 0)
+    assert Rule(band=0.2).band == (0.2, 0.2, 0.2) and Rule(**r.settings()) == r
+    assert Session("chair", model=OracleNet("min")).rule == DEFAULT_RULE
+    for bad in ({"band": 0.5}, {"band": (0.1, 0.2)}, {"band_gap": -1}, {"base_resolution": 2}, {"margin": -1}):
+        with pytest.raises(ValueError, match="band|base_resolution"):
+            Rule(**bad)
