@@ -108,7 +108,7 @@ def test_ddp_two_cpu_processes(tiny_data, tmp_path):
     r = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port",
                         "29517", str(script), str(tmp_path / "cfg.json")], env=env, capture_output=True, text=True,
                        timeout=240, cwd=ROOT)
-    assert r.returncode == 0, r.stderr[-3000:]
+    assert r.returncode == 0, r.stderr[:3000] + "\n...\n" + r.stderr[-3000:]
     ck = torch.load(out / "model.pt", weights_only=True)
     assert ck["stage_steps"]["single"] == 2
 
