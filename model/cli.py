@@ -180,6 +180,20 @@ def _eval_table(a) -> int:
     return 0
 
 
+def _eval_compare(a) -> int:
+    from .evaluate import paired_difference
+
+    res = paired_difference(*(json.loads(Path(f).read_text()) for f in (a.a, a.b)))
+    print(f"B - A, B = {a.b}, A = {a.a}, paired over the shapes both hold (CD x1e-3)")
+    print(f"{'views':<6}{'metric':<7}{'mean':>9}{'95% interval':>22}  {'n':>4}  verdict")
+    for k, ms in res.items():
+        for m, r in ms.items():
+            f = 1e3 if m == "cd" else 1.0
+            verdict = "within noise" if r["within_noise"] else ("B higher" if r["mean"] > 0 else "B lower")
+            print(f"{k:<6}{m:<7}{r['mean'] * f:>9.4f}   [{r['lo'] * f:>8.4f}, {r['hi'] * f:>8.4f}]  {r['n']:>4}  {verdict}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="ga-sketching", description=__doc__.splitlines()[0])
     p.add_argument("-v", "--verbose", action="store_true", help="log more")
@@ -319,6 +333,12 @@ def build_parser() -> argparse.ArgumentParser:
     et.add_argument("--grid", choices=("iou", "cd", "nc"), default=None,
                     help="Table 1 layout: single-view METRIC by fixed first view (elevation x azimuth)")
     et.set_defaults(func=_eval_table)
+
+    ep = sub.add_parser("eval-compare", help="paired B - A differences of two eval JSON files, with 95 %% intervals "
+                        "(is a rerun within noise?)")
+    ep.add_argument("a", help="baseline eval JSON")
+    ep.add_argument("b", help="eval JSON compared with it")
+    ep.set_defaults(func=_eval_compare)
 
     from .engine_cli import add_commands
 

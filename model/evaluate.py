@@ -382,3 +382,24 @@ def first_view_grid(results: list[dict], metric: str = "iou") -> str:
         rows.append(f"| {e:g}° | " + " | ".join("–" if v is None else f"{v:.3f}" for v in vals)
                     + f" | {np.mean(got):.3f} |")
     return "\n".join(rows)
+
+
+def paired_difference(a: dict, b: dict) -> dict:
+    """Paired comparison of two ``evaluate`` results on the shapes both hold: per view count and
+    metric, the mean of B - A, its standard error, a 95 % interval (normal approximation) and
+    whether the difference is within noise (|mean| <= 1.96 SE): ``{k: {metric: {"mean", "se",
+    "lo", "hi", "within_noise", "n"}}}``."""
+    rows_a = {r["id"]: r for r in a["per_shape"]}
+    common = [r for r in b["per_shape"] if r["id"] in rows_a]
+    out = {}
+    for k in sorted(b["views"], key=int):
+        out[k] = {}
+        for m in ("iou", "cd", "nc"):
+            d = np.array([r[k][m] - rows_a[r["id"]][k][m] for r in common if k in r and k in rows_a[r["id"]]])
+            n = len(d)
+            mean = float(d.mean()) if n else float("nan")
+            se = float(d.std(ddof=1) / np.sqrt(n)) if n > 1 else float("nan")
+            out[k][m] = {"mean": mean, "se": se, "lo": mean - 1.96 * se, "hi": mean + 1.96 * se,
+                         "within_noise": bool(abs(mean) <= 1.96 * se), "n": n}
+    return out
+

@@ -3,7 +3,8 @@
 #   bash scripts/retrain.sh chair|airplane|animal [RUN_DIR]
 # builds the dataset if it is missing (200 procedural shapes: 160 train / 20 val / 20 test),
 # trains the four stages (resumable: rerun the same command after an interruption), and
-# exports the bundle to RUN_DIR/C.pt. Copy it to assets/weights/C.pt only if `ga-sketching eval`
+# exports the bundle to RUN_DIR/C.pt (RUN_DIR_agg/C.pt where a second agg stage follows, below).
+# Copy it to assets/weights/C.pt only if `ga-sketching eval`
 # says it is better than the bundled one. Wall times on the project's 2-core machine are in
 # RESULTS.md. One torch thread per run (OMP_NUM_THREADS=1): faster than two on a busy machine.
 set -euo pipefail
@@ -13,10 +14,13 @@ run="${2:-runs/${cat}_v5}"
 export OMP_NUM_THREADS=1
 GA=.venv/bin/ga-sketching
 
+# more_agg: steps of a second agg stage (lr 5e-4 cosine to 5e-5, everything else frozen) in RUN_DIR_agg,
+# which then holds the bundle; 0 = none. The airplane's 800 (v6) raised IoU at 2/3 views by 0.017 and
+# cut CD at 2 views by a third (RESULTS.md).
 case "$cat" in
-  chair)    steps=1200,800,1200,400 ;;
-  airplane) steps=1200,800,1200,400 ;;
-  animal)   steps=600,400,800,200 ;;
+  chair)    steps=1200,800,1200,400; more_agg=0 ;;
+  airplane) steps=1200,800,1200,400; more_agg=800 ;;
+  animal)   steps=600,400,800,200; more_agg=0 ;;
   *) echo "unknown category $cat" >&2; exit 2 ;;
 esac
 
@@ -33,3 +37,13 @@ cat > "$desc" <<EOF
  "recipe": "scripts/retrain.sh $cat: stages s2d,s2d_ref,single,agg, steps $steps, batch 4, lr 1e-3 cosine to 5e-5, 10000 points, single-view stage on all 120 views, residual agg, Sketch2Depth BatchNorm recalibrated (100 batches), occupancy BCE pos weight 2, bf16 autocast, s2d_max_channels 64"}
 EOF
 $GA export-weights --run "$run" --out "$run/$cat.pt" --description "$desc"
+if [ "$more_agg" -gt 0 ]; then
+  $GA train --category "$cat" --data "data/$cat" --out "${run}_agg" --stages agg --steps "$more_agg" \
+      --lr 5e-4 --lr-min 5e-5 --points 10000 --threads 1 --ckpt-every 120 --first-views all --pos-weight 2 \
+      --net '{"s2d_max_channels": 64, "agg_residual": true}' --init-from "$run/model.pt"
+  cat > "${run}_agg/description.json" <<EOF
+{"data": "data/$cat: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0), train split (160)",
+ "recipe": "scripts/retrain.sh $cat: stages s2d,s2d_ref,single,agg, steps $steps, batch 4, lr 1e-3 cosine to 5e-5, 10000 points, single-view stage on all 120 views, residual agg, Sketch2Depth BatchNorm recalibrated (100 batches), occupancy BCE pos weight 2, bf16 autocast, s2d_max_channels 64; then $more_agg more agg steps, lr 5e-4 cosine to 5e-5, everything else frozen"}
+EOF
+  $GA export-weights --run "${run}_agg" --out "${run}_agg/$cat.pt" --description "${run}_agg/description.json"
+fi

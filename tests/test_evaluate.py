@@ -1,5 +1,6 @@
 import json
 
+import numpy as np
 import pytest
 
 from model.cameras import View, training_views
@@ -125,3 +126,27 @@ def test_eval_reports_the_first_view_depth_check(demo_bundle, tiny_data, tmp_pat
                  "--views", "1", "--json", str(hull), "--limit", "1", "--split", "train",
                  "--metric-points", "5000"]) == 0
     assert "s2d_first_view" not in json.loads(hull.read_text())
+
+
+def test_paired_difference_known_answers(tmp_path, capsys):
+    from model.evaluate import paired_difference
+
+    def res(ious, extra=()):
+        rows = [{"id": f"s{i}", "1": {"iou": v, "cd": 0.001, "nc": 0.7}} for i, v in enumerate(ious)]
+        return {"views": {"1": {}}, "per_shape": rows + list(extra)}
+
+    a = res([0.5, 0.6, 0.7, 0.8])
+    same = paired_difference(a, a)["1"]["iou"]
+    assert same["mean"] == 0 and same["within_noise"] and same["n"] == 4
+    # B is A + 0.1 +- 0.01 on every shape: a clear, consistent gain; a shape only B holds is ignored
+    b = res([0.61, 0.69, 0.81, 0.89], [{"id": "new", "1": {"iou": 0.0, "cd": 1.0, "nc": 0.0}}])
+    up = paired_difference(a, b)["1"]["iou"]
+    assert up["n"] == 4 and abs(up["mean"] - 0.1) < 1e-9 and not up["within_noise"] and up["lo"] > 0
+    assert abs(up["se"] - np.std([0.11, 0.09, 0.11, 0.09], ddof=1) / 2) < 1e-9
+    # noisy differences that cancel: within noise
+    c = res([0.7, 0.4, 0.9, 0.6])
+    assert paired_difference(a, c)["1"]["iou"]["within_noise"]
+    (tmp_path / "a.json").write_text(json.dumps(a))
+    (tmp_path / "b.json").write_text(json.dumps(b))
+    assert main(["eval-compare", str(tmp_path / "a.json"), str(tmp_path / "b.json")]) == 0
+    assert "B higher" in capsys.readouterr().out
