@@ -19,5 +19,5 @@ for set in "${cat}_test" "realval_$cat"; do
     case "$v" in ours) w=(--weights "$weights") ;; pifu) w=(--weights "$pifu") ;; *) w=() ;; esac
     [ -s "$f" ] || $GA eval --category "$cat" --data "data/$set" --variant "$v" "${w[@]}" --json "$f"
   done
-  $GA eval-table "$out/${set}"_*.json
+  $GA eval-table "$out/${set}_ours.json" "$out/${set}_pifu.json" "$out/${set}_visual-hull.json"
 done
