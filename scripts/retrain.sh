@@ -15,10 +15,11 @@ export OMP_NUM_THREADS=1
 GA=.venv/bin/ga-sketching
 
 # more_agg: steps of a second agg stage (lr 5e-4 cosine to 5e-5, everything else frozen) in RUN_DIR_agg,
-# which then holds the bundle; 0 = none. The airplane's 800 (v6) raised IoU at 2/3 views by 0.017 and
-# cut CD at 2 views by a third (RESULTS.md).
+# which then holds the bundle; 0 = none. These made the v6 bundles: on 100 test shapes the airplane's 800
+# raised IoU at 2/3 views by 0.017 and cut CD at 2 views by a third, the chair's 400 raised IoU by
+# 0.016/0.027 and cut CD by 13-23 % (RESULTS.md).
 case "$cat" in
-  chair)    steps=1200,800,1200,400; more_agg=0 ;;
+  chair)    steps=1200,800,1200,400; more_agg=400 ;;
   airplane) steps=1200,800,1200,400; more_agg=800 ;;
   animal)   steps=600,400,800,200; more_agg=0 ;;
   *) echo "unknown category $cat" >&2; exit 2 ;;
