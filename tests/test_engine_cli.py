@@ -192,6 +192,13 @@ def test_bench_writes_every_key(bundle, tmp_path, capsys):
     assert all(isinstance(res[k], float) and res[k] > 0 for k in BENCH_KEYS)
     assert 0.0 < res["iou_vs_dense"] <= 1.0 and res["dense_points"] == 129**3
     assert str(bundle) in res["weights"] and res["threads"] == 1 and "history_rss_per_step_mb" in res
+    # the baseline in the same run: the legacy extraction rule on the same state
+    from model.extract import DEFAULT_RULE, LEGACY_RULE
+
+    legacy = res["legacy_extraction"]
+    assert legacy["settings"] == LEGACY_RULE.settings() and res["extraction"] == DEFAULT_RULE.settings()
+    assert legacy["points"] > 0 and 0.0 < legacy["iou_vs_dense"] <= 1.0 and legacy["speedup_vs_dense"] > 0
+    assert "legacy rule" in text
     for k in BENCH_KEYS:
         assert k in text
     assert engine_cli.TARGETS["generate_first_s"] in text
