@@ -47,12 +47,19 @@ def corner_points(res: int) -> np.ndarray:
     return np.stack([x, y, z], -1)
 
 
+def _level_values(value, levels: int, name: str, kind):
+    """One value per refinement level from a scalar or a sequence of ``levels`` values."""
+    if np.isscalar(value):
+        return [kind(value)] * levels
+    out = [kind(v) for v in value]
+    if len(out) != levels:
+        raise ValueError(f"{name} needs one entry per refinement level ({levels}), got {len(out)}")
+    return out
+
+
 def _three(value, kind, name: str) -> tuple:
     """(coarsest, middle, finest) from a scalar (the same at every level) or three values."""
-    vals = (value,) * 3 if np.isscalar(value) else tuple(value)
-    if len(vals) != 3:
-        raise ValueError(f"{name} takes one value or three (coarsest, middle, finest level), got {value!r}")
-    return tuple(kind(v) for v in vals)
+    return tuple(_level_values(value, 3, f"{name} (coarsest, middle, finest level)", kind))
 
 
 def _per_level(rule: tuple, levels: int) -> list:
@@ -100,7 +107,7 @@ class Rule:
 
 DEFAULT_RULE = Rule()
 """Tuned on trained fields against dense decoding (BENCHMARKS.md): a 16^3 base and wide near-miss
-bands keep the thin parts and fragments that a 32^3 base loses, for about as many decoded points."""
+bands keep the thin parts and fragments that a 32^3 base loses, for ~9 % more decoded points."""
 LEGACY_RULE = Rule(base_resolution=32, margin=1, final_margin=0, band=0.0, band_gap=0)
 """The rule before 2026-12-14 (a 32^3 base, no near misses); exact on binary fields such as the
 visual hull's, whose values say nothing of a part between two corners."""
@@ -204,16 +211,6 @@ def mesh_from_grid(values: np.ndarray, res: int, level: float = 0.5) -> trimesh.
     verts = verts - 0.5 - 1.0 / res
     # skimage orients faces for "inside = below level"; we want outward normals for inside > level
     return trimesh.Trimesh(verts, faces[:, ::-1], process=True)
-
-
-def _level_values(value, levels: int, name: str, kind):
-    """One value per refinement level from a scalar or a sequence of ``levels`` values."""
-    if np.isscalar(value):
-        return [kind(value)] * levels
-    out = [kind(v) for v in value]
-    if len(out) != levels:
-        raise ValueError(f"{name} needs one entry per refinement level ({levels}), got {len(out)}")
-    return out
 
 
 def _upsample_corners(vals: np.ndarray) -> np.ndarray:
