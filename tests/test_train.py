@@ -307,3 +307,26 @@ def test_train_cli_passes_the_pos_weight_to_the_run(tiny_data, tmp_path):
     assert rc in (0, None)
     assert json.loads((out / "config.json").read_text())["occ_pos_weight"] == 2.0
     assert torch.load(out / "model.pt", weights_only=True)["stage_steps"]["single"] == 1
+
+
+def test_same_weights_script_tells_identical_runs_from_different_ones(tmp_path):
+    import importlib.util
+
+    from model.trainutil import save_checkpoint
+
+    spec = importlib.util.spec_from_file_location("same_weights", ROOT / "scripts" / "same_weights.py")
+    sw = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(sw)
+    torch.manual_seed(0)
+    a = {"w": torch.randn(3, 4), "n": torch.tensor(5)}
+    b = {k: v.clone() for k, v in a.items()}
+    save_checkpoint(tmp_path / "a.pt", model=a)
+    save_checkpoint(tmp_path / "b.pt", model=b)
+    assert sw.main([str(tmp_path / "a.pt"), str(tmp_path / "b.pt")]) == 0
+    b["w"][1, 2] += 1e-6
+    r = sw.compare(a, b)
+    assert r["differ"] == ["w"] and r["equal"] == 1 and 0 < r["max_abs"] < 1e-5
+    save_checkpoint(tmp_path / "b.pt", model=b)
+    assert sw.main([str(tmp_path / "a.pt"), str(tmp_path / "b.pt")]) == 1
+    assert sw.compare(a, {"w": a["w"]})["only_a"] == ["n"]
+    assert sw.main([str(tmp_path / "a.pt"), str(tmp_path / "b.pt"), "--only", "n"]) == 0
