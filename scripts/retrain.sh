@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Retrain a category's bundled weights from scratch, exactly as the committed ones were made:
 #   bash scripts/retrain.sh chair|airplane|animal [RUN_DIR]
-# builds the dataset if it is missing (200 procedural shapes: 160 train / 20 val / 20 test),
+# builds the dataset if it is missing (200 procedural shapes, split about 80/10/10 % train/val/test
+# by a hash of the shape id: chair 160/21/19, airplane 169/13/18),
 # trains the four stages (resumable: rerun the same command after an interruption), and
 # exports the bundle to RUN_DIR/C.pt (RUN_DIR_agg/C.pt where a second agg stage follows, below).
 # Copy it to assets/weights/C.pt only if `ga-sketching eval`
@@ -26,6 +27,7 @@ case "$cat" in
 esac
 
 $GA data build --category "$cat" --count 200 --out "data/$cat" --workers 2
+ntrain=$(wc -w < "data/$cat/train.txt")
 $GA train --category "$cat" --data "data/$cat" --out "$run" --stages s2d,s2d_ref,single,agg --steps "$steps" \
     --lr 1e-3 --lr-min 5e-5 --points 10000 --threads 1 --ckpt-every 120 --first-views all --pos-weight 2 \
     --net '{"s2d_max_channels": 64, "agg_residual": true}'
@@ -34,7 +36,7 @@ $GA train --category "$cat" --data "data/$cat" --out "$run" --stages s2d,s2d_ref
 # occupancy BCE (RESULTS.md says why).
 desc="$run/description.json"
 cat > "$desc" <<EOF
-{"data": "data/$cat: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0), train split (160)",
+{"data": "data/$cat: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0), train split ($ntrain)",
  "recipe": "scripts/retrain.sh $cat: stages s2d,s2d_ref,single,agg, steps $steps, batch 4, lr 1e-3 cosine to 5e-5, 10000 points, single-view stage on all 120 views, residual agg, Sketch2Depth BatchNorm recalibrated (100 batches), occupancy BCE pos weight 2, bf16 autocast, s2d_max_channels 64"}
 EOF
 $GA export-weights --run "$run" --out "$run/$cat.pt" --description "$desc"
@@ -43,7 +45,7 @@ if [ "$more_agg" -gt 0 ]; then
       --lr 5e-4 --lr-min 5e-5 --points 10000 --threads 1 --ckpt-every 120 --first-views all --pos-weight 2 \
       --net '{"s2d_max_channels": 64, "agg_residual": true}' --init-from "$run/model.pt"
   cat > "${run}_agg/description.json" <<EOF
-{"data": "data/$cat: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0), train split (160)",
+{"data": "data/$cat: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0), train split ($ntrain)",
  "recipe": "scripts/retrain.sh $cat: stages s2d,s2d_ref,single,agg, steps $steps, batch 4, lr 1e-3 cosine to 5e-5, 10000 points, single-view stage on all 120 views, residual agg, Sketch2Depth BatchNorm recalibrated (100 batches), occupancy BCE pos weight 2, bf16 autocast, s2d_max_channels 64; then $more_agg more agg steps, lr 5e-4 cosine to 5e-5, everything else frozen"}
 EOF
   $GA export-weights --run "${run}_agg" --out "${run}_agg/$cat.pt" --description "${run}_agg/description.json"
