@@ -4,6 +4,7 @@ view count, on the evaluation protocol's views; ``--threshold`` re-extracts at a
 level than the paper's sigma = 0.5 (a diagnostic: the app and ``eval`` always use 0.5).
 
     .venv/bin/python scripts/cd_split.py --category chair --data data/chair_test --weights runs/chair_v3/chair.pt --limit 8
+    .venv/bin/python scripts/cd_split.py --category chair --data data/chair_test --variant no-dp --weights runs/chair_nodp_v6/chair_nodp.pt
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--category", required=True)
     ap.add_argument("--data", required=True)
+    ap.add_argument("--variant", default="ours", choices=("ours", "no-dp", "avg", "updater"),
+                    help="the model variant that --weights holds (default: ours)")
     ap.add_argument("--weights", default=None, help="a weights bundle (default: the bundled one)")
     ap.add_argument("--limit", type=int, default=8)
     ap.add_argument("--views", type=int, default=3)
@@ -30,7 +33,7 @@ def main() -> None:
     ap.add_argument("--points", type=int, default=30_000, help="samples for IoU and each Chamfer direction")
     a = ap.parse_args()
     torch.set_num_threads(1)
-    rec = make_reconstructor("ours", a.category, a.weights, resolve_device(None))
+    rec = make_reconstructor(a.variant, a.category, a.weights, resolve_device(None))
     rec.session.threshold = a.threshold
     rows = {k: [] for k in range(1, a.views + 1)}
     for sid in split_ids(a.category, a.data, "test", a.limit):
