@@ -180,6 +180,7 @@ def engine_settings(session) -> dict:
         "bf16": bool(session.bf16),
         "grid": int(session.grid),
         "clip_to_sphere": bool(getattr(session, "clip_to_sphere", True)),
+        "reference_depth": bool(getattr(session, "reference_depth", True)),
     }
 
 
@@ -880,6 +881,7 @@ def replay(path, out=None, weights=None, model_for: Callable[[str], object] | No
         s = Session(cat, model=model(cat), device=device, **kw)
         if "clip_to_sphere" in eng:
             s.clip_to_sphere = bool(eng["clip_to_sphere"])
+        s.reference_depth = bool(eng.get("reference_depth", True))
         return s
 
     out = Path(out) if out is not None else None

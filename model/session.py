@@ -327,6 +327,10 @@ class Session:
         self.threshold = 0.5
         """The occupancy level sigma of the surface (the paper's 0.5); only diagnostics such as
         ``scripts/cd_split.py --threshold`` change it."""
+        self.reference_depth = True
+        """Later views use t*(S, d, theta) with d rendered from the current shape (the paper's
+        Eq. 2); False uses the first-view t(S, theta) for every view (``eval --no-reference-depth``
+        measures it). Recorded with the session's engine settings."""
         self._undo: deque[_State] = deque(maxlen=history)
         self._redo: list[_State] = []
         self._points: np.ndarray | None = None
@@ -600,7 +604,7 @@ class Session:
         D = None
         t = time.perf_counter()
         if self.model.cfg.uses_depth:
-            if ref_mesh_maps is None and self._A is None:
+            if (ref_mesh_maps is None and self._A is None) or not self.reference_depth:
                 D = self.model.depth(S, cams, hard=True)
             else:
                 d = ref_mesh_maps.depth if ref_mesh_maps is not None else np.full((IMG, IMG), BG_DEPTH, np.float32)

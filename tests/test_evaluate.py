@@ -150,3 +150,18 @@ def test_paired_difference_known_answers(tmp_path, capsys):
     (tmp_path / "b.json").write_text(json.dumps(b))
     assert main(["eval-compare", str(tmp_path / "a.json"), str(tmp_path / "b.json")]) == 0
     assert "B higher" in capsys.readouterr().out
+
+
+def test_eval_no_reference_depth_is_recorded_and_needs_sketch2depth(demo_bundle, tiny_data, tmp_path):
+    out = tmp_path / "noref.json"
+    assert main(["eval", "--category", "chair", "--data", str(tiny_data), "--variant", "ours",
+                 "--weights", str(demo_bundle), "--views", "1,2", "--json", str(out), "--limit", "1",
+                 "--split", "train", "--metric-points", "5000", "--no-reference-depth"]) == 0
+    res = json.loads(out.read_text())
+    _check_schema(res, ("1", "2"))
+    assert res["reference_depth"] is False
+    bad = tmp_path / "vh.json"
+    assert main(["eval", "--category", "chair", "--data", str(tiny_data), "--variant", "visual-hull",
+                 "--views", "1", "--json", str(bad), "--limit", "1", "--split", "train",
+                 "--no-reference-depth"]) == 2
+    assert not bad.exists()

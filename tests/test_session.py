@@ -615,3 +615,21 @@ def test_extraction_rule_per_level_and_bad_values():
     for bad in ({"band": 0.5}, {"band": (0.1, 0.2)}, {"band_gap": -1}, {"base_resolution": 2}, {"margin": -1}):
         with pytest.raises(ValueError, match="band|base_resolution"):
             Rule(**bad)
+
+
+def test_reference_depth_setting_picks_t_or_t_star_for_later_views(demo, monkeypatch):
+    for flag in (True, False):
+        s = _session(demo)
+        s.reference_depth = flag
+        seen = []
+        depth = s.model.depth
+
+        def spy(sketch, views, ref_depth=None, **kw):
+            seen.append(ref_depth is not None)
+            return depth(sketch, views, ref_depth, **kw)
+
+        monkeypatch.setattr(s.model, "depth", spy)
+        s.generate(demo.sketches[0], V0)
+        s.generate(demo.sketches[1], V1)
+        monkeypatch.undo()
+        assert seen == [False, flag]  # the first view always uses t; later ones t* only when asked
