@@ -136,7 +136,7 @@ def _eval(a) -> int:
     first = View(*map(float, a.first_view.split(","))) if a.first_view else None
     res = evaluate(a.category, Path(a.data), a.variant, views, a.limit, a.weights, a.device, a.seed,
                    n_metric=a.metric_points, first_view=first, split=a.split,
-                   reference_depth=not a.no_reference_depth)
+                   later_depth=a.later_depth)
     write_json(res, a.json)
     print(f"{res['category']} {res['variant']} on {res['n_shapes']} shapes ({res['seconds']} s): "
           "IoU / CD x1e-3 / NC per view count")
@@ -296,9 +296,9 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--first-view", default=None, help="AZ,EL: fix the first view (Table 1)")
     e.add_argument("--split", default="test")
-    e.add_argument("--no-reference-depth", action="store_true",
-                   help="later views use the first-view Sketch2Depth t instead of t* with the depth "
-                        "rendered from the current shape (an ablation; ours, avg, updater)")
+    e.add_argument("--later-depth", choices=("reference", "sketch", "silhouette"), default="reference",
+                   help="Sketch2Depth on later views: t* with the depth rendered from the current shape "
+                        "(the paper), t alone, or t's silhouette with t*'s depths (ours, avg, updater)")
     e.add_argument("--metric-points", type=int, default=100_000,
                    help="uniform points for IoU and surface samples for CD/NC (protocol: 100k)")
     e.add_argument("--device", default=None)

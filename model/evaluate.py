@@ -236,19 +236,22 @@ def mean_scores(rows: list[dict], views) -> dict:
 def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: int | None = None,
              weights: str | None = None, device=None, seed: int = 0, n_metric: int = 100_000,
              first_view: View | None = None, resolution: int = 128, split: str = "test",
-             reference_depth: bool = True) -> dict:
-    """Run the protocol on ``data``'s ``split``; returns the JSON-able result. ``reference_depth``
-    False: later views use t instead of t* (``Session.reference_depth``; depth variants only)."""
+             later_depth: str = "reference") -> dict:
+    """Run the protocol on ``data``'s ``split``; returns the JSON-able result. ``later_depth``:
+    how Sketch2Depth reads the later views (``Session.later_depth``; depth variants only)."""
     from .config import resolve_device
 
     data = Path(data)
     ids = split_ids(category, data, split, limit)
     dev = resolve_device(device)
     rec = make_reconstructor(variant, category, weights, dev, resolution)
-    if not reference_depth:
+    if later_depth != "reference":
+        from .session import check_later_depth
+
+        check_later_depth(later_depth)
         if not getattr(getattr(rec, "session", None), "model", None) or not rec.session.model.cfg.uses_depth:
-            raise ValueError(f"reference_depth=False needs a variant with Sketch2Depth, not {variant!r}")
-        rec.session.reference_depth = False
+            raise ValueError(f"later_depth {later_depth!r} needs a variant with Sketch2Depth, not {variant!r}")
+        rec.session.later_depth = later_depth
     max_v = max(views)
     per_shape = []
     t0 = time.time()
@@ -272,7 +275,7 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
         "split": split,
         "seed": seed,
         "first_view": first_view.as_tuple() if first_view else None,
-        "reference_depth": bool(reference_depth),
+        "later_depth": later_depth,
         "seconds": round(time.time() - t0, 1),
         "per_shape": per_shape,
     }

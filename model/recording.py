@@ -180,7 +180,7 @@ def engine_settings(session) -> dict:
         "bf16": bool(session.bf16),
         "grid": int(session.grid),
         "clip_to_sphere": bool(getattr(session, "clip_to_sphere", True)),
-        "reference_depth": bool(getattr(session, "reference_depth", True)),
+        "later_depth": str(getattr(session, "later_depth", "reference")),
     }
 
 
@@ -848,7 +848,7 @@ def replay(path, out=None, weights=None, model_for: Callable[[str], object] | No
     mesh (``steps/0003_mesh.ply``), its input sketch (and mask) and ``replay.json`` (the report)
     are written there. The session file is read and validated before anything is written."""
     from .extract import DEFAULT_RULE, LEGACY_RULE, Rule
-    from .session import Session
+    from .session import Session, check_later_depth
     from .weights import load_model
 
     t0 = time.perf_counter()
@@ -881,7 +881,7 @@ def replay(path, out=None, weights=None, model_for: Callable[[str], object] | No
         s = Session(cat, model=model(cat), device=device, **kw)
         if "clip_to_sphere" in eng:
             s.clip_to_sphere = bool(eng["clip_to_sphere"])
-        s.reference_depth = bool(eng.get("reference_depth", True))
+        s.later_depth = check_later_depth(eng.get("later_depth", "reference"))
         return s
 
     out = Path(out) if out is not None else None

@@ -188,6 +188,17 @@ def check_sketch(sketch, allow_empty: bool = False) -> np.ndarray:
     return np.ascontiguousarray(s)
 
 
+LATER_DEPTH = ("reference", "sketch", "silhouette")
+"""``Session.later_depth`` modes: t* with the rendered reference (the paper), t alone, t's
+silhouette with t*'s depths."""
+
+
+def check_later_depth(mode) -> str:
+    if mode not in LATER_DEPTH:
+        raise ValueError(f"later_depth must be one of {', '.join(LATER_DEPTH)}, got {mode!r}")
+    return mode
+
+
 def check_view(view) -> View:
     """A ``View`` from a View or an (azimuth, elevation) pair; elevation in [-90, 90], no NaN."""
     if not isinstance(view, View):
@@ -327,10 +338,12 @@ class Session:
         self.threshold = 0.5
         """The occupancy level sigma of the surface (the paper's 0.5); only diagnostics such as
         ``scripts/cd_split.py --threshold`` change it."""
-        self.reference_depth = True
-        """Later views use t*(S, d, theta) with d rendered from the current shape (the paper's
-        Eq. 2); False uses the first-view t(S, theta) for every view (``eval --no-reference-depth``
-        measures it). Recorded with the session's engine settings."""
+        self.later_depth = "reference"
+        """How Sketch2Depth reads a sketch after the first view (``LATER_DEPTH``): "reference",
+        t*(S, d, theta) with d rendered from the current shape (the paper's Eq. 2); "sketch", the
+        first-view t(S, theta) for every view; "silhouette", t's silhouette filled with t*'s
+        depths (``GASketch.depth_in_silhouette``). ``eval --later-depth`` measures them.
+        Recorded with the session's engine settings."""
         self._undo: deque[_State] = deque(maxlen=history)
         self._redo: list[_State] = []
         self._points: np.ndarray | None = None
@@ -604,12 +617,16 @@ class Session:
         D = None
         t = time.perf_counter()
         if self.model.cfg.uses_depth:
-            if (ref_mesh_maps is None and self._A is None) or not self.reference_depth:
+            mode = check_later_depth(self.later_depth)
+            if (ref_mesh_maps is None and self._A is None) or mode == "sketch":
                 D = self.model.depth(S, cams, hard=True)
             else:
                 d = ref_mesh_maps.depth if ref_mesh_maps is not None else np.full((IMG, IMG), BG_DEPTH, np.float32)
                 ref = torch.from_numpy(np.ascontiguousarray(d, np.float32)).to(self.device).view(1, 1, IMG, IMG)
-                D = self.model.depth(S, cams, ref_depth=ref, hard=True)
+                if mode == "silhouette":
+                    D = self.model.depth_in_silhouette(S, cams, ref)
+                else:
+                    D = self.model.depth(S, cams, ref_depth=ref, hard=True)
         timings["depth"] = time.perf_counter() - t
         t = time.perf_counter()
         V = self.model.lift(S, D, cams, self._cloud_volume(self.scale if scale is None else scale))

@@ -152,16 +152,16 @@ def test_paired_difference_known_answers(tmp_path, capsys):
     assert "B higher" in capsys.readouterr().out
 
 
-def test_eval_no_reference_depth_is_recorded_and_needs_sketch2depth(demo_bundle, tiny_data, tmp_path):
+def test_eval_later_depth_is_recorded_and_needs_sketch2depth(demo_bundle, tiny_data, tmp_path):
     out = tmp_path / "noref.json"
     assert main(["eval", "--category", "chair", "--data", str(tiny_data), "--variant", "ours",
                  "--weights", str(demo_bundle), "--views", "1,2", "--json", str(out), "--limit", "1",
-                 "--split", "train", "--metric-points", "5000", "--no-reference-depth"]) == 0
+                 "--split", "train", "--metric-points", "5000", "--later-depth", "silhouette"]) == 0
     res = json.loads(out.read_text())
     _check_schema(res, ("1", "2"))
-    assert res["reference_depth"] is False
+    assert res["later_depth"] == "silhouette"
     bad = tmp_path / "vh.json"
     assert main(["eval", "--category", "chair", "--data", str(tiny_data), "--variant", "visual-hull",
                  "--views", "1", "--json", str(bad), "--limit", "1", "--split", "train",
-                 "--no-reference-depth"]) == 2
+                 "--later-depth", "sketch"]) == 2
     assert not bad.exists()

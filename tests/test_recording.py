@@ -414,13 +414,13 @@ def test_an_older_recording_replays_with_the_extraction_it_was_made_with(demo, t
     assert seen and all(r == LEGACY_RULE for r in seen)
 
 
-def test_reference_depth_setting_is_recorded_and_replayed(demo, tmp_path, monkeypatch):
+def test_later_depth_setting_is_recorded_and_replayed(demo, tmp_path, monkeypatch):
     import model.session as ms
 
     s = Session("chair", model=demo.model, resolution=64, history=4)
-    s.reference_depth = False
+    s.later_depth = "silhouette"
     eng = engine_settings(s)
-    assert eng["reference_depth"] is False
+    assert eng["later_depth"] == "silhouette"
     rec = Recorder("chair", weights_identity(kind="demo"), eng)
     sk0, sk1 = demo_sketches(demo.model)
     rec.generate(s, sk0, V0)
@@ -436,11 +436,11 @@ def test_reference_depth_setting_is_recorded_and_replayed(demo, tmp_path, monkey
     monkeypatch.setattr(ms, "Session", Spy)
     rep = replay(path, model_for=lambda cat: demo.model, n_points=20000)
     assert rep.ok and rep.min_iou >= 0.99
-    assert made and all(m.reference_depth is False for m in made)
+    assert made and all(m.later_depth == "silhouette" for m in made)
     # a file from before the setting existed replays with the paper's t*
     doc = json.loads((path / "session.json").read_text())
-    del doc["engine"]["reference_depth"]
+    del doc["engine"]["later_depth"]
     (path / "session.json").write_text(json.dumps(doc))
     made.clear()
     replay(path, model_for=lambda cat: demo.model, n_points=20000)
-    assert made and all(m.reference_depth is True for m in made)
+    assert made and all(m.later_depth == "reference" for m in made)

@@ -617,19 +617,44 @@ def test_extraction_rule_per_level_and_bad_values():
             Rule(**bad)
 
 
-def test_reference_depth_setting_picks_t_or_t_star_for_later_views(demo, monkeypatch):
-    for flag in (True, False):
+def test_later_depth_modes_pick_t_t_star_or_both_for_later_views(demo, monkeypatch):
+    seen = {}
+    for mode in ("reference", "sketch", "silhouette"):
         s = _session(demo)
-        s.reference_depth = flag
-        seen = []
-        depth = s.model.depth
+        s.later_depth = mode
+        calls = seen[mode] = []
+        for name in ("depth", "depth_in_silhouette"):
+            orig = getattr(s.model, name)
 
-        def spy(sketch, views, ref_depth=None, **kw):
-            seen.append(ref_depth is not None)
-            return depth(sketch, views, ref_depth, **kw)
+            def spy(*a, _orig=orig, _name=name, **kw):
+                calls.append((_name, kw.get("ref_depth") is not None or _name == "depth_in_silhouette"))
+                return _orig(*a, **kw)
 
-        monkeypatch.setattr(s.model, "depth", spy)
+            monkeypatch.setattr(s.model, name, spy)
         s.generate(demo.sketches[0], V0)
         s.generate(demo.sketches[1], V1)
         monkeypatch.undo()
-        assert seen == [False, flag]  # the first view always uses t; later ones t* only when asked
+    # the first view always uses t; later ones t*, t, or t's silhouette with t*'s depths
+    assert seen["reference"] == [("depth", False), ("depth", True)]
+    assert seen["sketch"] == [("depth", False), ("depth", False)]
+    assert seen["silhouette"] == [("depth", False), ("depth_in_silhouette", True)]
+    s = _session(demo)
+    s.later_depth = "bogus"
+    with pytest.raises(ValueError, match="later_depth"):
+        s.generate(demo.sketches[0], V0)
+
+
+def test_depth_in_silhouette_is_t_star_inside_t_s_silhouette(demo):
+    from model.nets.common import as_cameras
+
+    m = demo.model
+    S = torch.from_numpy(demo.sketches[1]).view(1, 1, IMG, IMG)
+    ref = torch.ones(1, 1, IMG, IMG)
+    with torch.inference_mode():
+        D = m.depth_in_silhouette(S, [V1], ref)
+        Dt = m.depth(S, [V1], hard=True)
+        raw = m.s2d_ref(S, as_cameras([V1]).vectors, ref, return_raw=True)[2]
+    inside = Dt < 1.0
+    assert inside.any() and (~inside).any()
+    assert torch.equal(D[~inside], torch.ones_like(D[~inside]))
+    torch.testing.assert_close(D[inside], raw[inside].float())

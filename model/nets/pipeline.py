@@ -97,6 +97,18 @@ class GASketch(nn.Module):
         out = net(sketch, cams.vectors, ref_depth, hard=hard, return_mask=return_mask)
         return tuple(o.float() for o in out) if return_mask else out.float()
 
+    def depth_in_silhouette(self, sketch: torch.Tensor, views: Cameras, ref_depth: torch.Tensor) -> torch.Tensor:
+        """Inference on a later view: t's hard silhouette of the sketch, filled with t*'s depth
+        head given the reference ``ref_depth`` (background 1 outside). t* alone follows the
+        reference's silhouette, which misses the parts the current shape lacks
+        (``scripts/ref_depth_check.py``); t's depths are the worse ones."""
+        if self.s2d_first is None:
+            raise RuntimeError(f"variant {self.cfg.variant!r} has no Sketch2Depth")
+        cams = as_cameras(views, sketch.device)
+        silhouette = self.s2d_first(sketch, cams.vectors, None, hard=True).float() < 1.0
+        raw = self.s2d_ref(sketch, cams.vectors, ref_depth, return_raw=True)[2].float()
+        return torch.where(silhouette, raw, torch.ones_like(raw))
+
     def lift(
         self,
         sketch: torch.Tensor,
