@@ -296,9 +296,10 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--first-view", default=None, help="AZ,EL: fix the first view (Table 1)")
     e.add_argument("--split", default="test")
-    e.add_argument("--later-depth", choices=("reference", "sketch", "silhouette"), default="reference",
+    e.add_argument("--later-depth", choices=("reference", "sketch", "silhouette"), default=None,
                    help="Sketch2Depth on later views: t* with the depth rendered from the current shape "
-                        "(the paper), t alone, or t's silhouette with t*'s depths (ours, avg, updater)")
+                        "(the paper), t alone, or t's silhouette with t*'s depths (ours, avg, updater; "
+                        "default: the weights' own, NetConfig.later_depth)")
     e.add_argument("--metric-points", type=int, default=100_000,
                    help="uniform points for IoU and surface samples for CD/NC (protocol: 100k)")
     e.add_argument("--device", default=None)

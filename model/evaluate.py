@@ -236,22 +236,22 @@ def mean_scores(rows: list[dict], views) -> dict:
 def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: int | None = None,
              weights: str | None = None, device=None, seed: int = 0, n_metric: int = 100_000,
              first_view: View | None = None, resolution: int = 128, split: str = "test",
-             later_depth: str = "reference") -> dict:
+             later_depth: str | None = None) -> dict:
     """Run the protocol on ``data``'s ``split``; returns the JSON-able result. ``later_depth``:
-    how Sketch2Depth reads the later views (``Session.later_depth``; depth variants only)."""
+    how Sketch2Depth reads the later views (``Session.later_depth``; depth variants only;
+    None: the weights' own)."""
     from .config import resolve_device
 
     data = Path(data)
     ids = split_ids(category, data, split, limit)
     dev = resolve_device(device)
     rec = make_reconstructor(variant, category, weights, dev, resolution)
-    if later_depth != "reference":
-        from .session import check_later_depth
-
-        check_later_depth(later_depth)
-        if not getattr(getattr(rec, "session", None), "model", None) or not rec.session.model.cfg.uses_depth:
+    session = getattr(rec, "session", None)
+    uses_depth = session is not None and getattr(session.model.cfg, "uses_depth", False)
+    if later_depth is not None:
+        if not uses_depth:
             raise ValueError(f"later_depth {later_depth!r} needs a variant with Sketch2Depth, not {variant!r}")
-        rec.session.later_depth = later_depth
+        session.later_depth = later_depth
     max_v = max(views)
     per_shape = []
     t0 = time.time()
@@ -275,7 +275,7 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
         "split": split,
         "seed": seed,
         "first_view": first_view.as_tuple() if first_view else None,
-        "later_depth": later_depth,
+        "later_depth": session.later_depth if uses_depth else None,
         "seconds": round(time.time() - t0, 1),
         "per_shape": per_shape,
     }

@@ -188,12 +188,9 @@ def check_sketch(sketch, allow_empty: bool = False) -> np.ndarray:
     return np.ascontiguousarray(s)
 
 
-LATER_DEPTH = ("reference", "sketch", "silhouette")
-"""``Session.later_depth`` modes: t* with the rendered reference (the paper), t alone, t's
-silhouette with t*'s depths."""
-
-
 def check_later_depth(mode) -> str:
+    from .nets.config import LATER_DEPTH
+
     if mode not in LATER_DEPTH:
         raise ValueError(f"later_depth must be one of {', '.join(LATER_DEPTH)}, got {mode!r}")
     return mode
@@ -338,12 +335,7 @@ class Session:
         self.threshold = 0.5
         """The occupancy level sigma of the surface (the paper's 0.5); only diagnostics such as
         ``scripts/cd_split.py --threshold`` change it."""
-        self.later_depth = "reference"
-        """How Sketch2Depth reads a sketch after the first view (``LATER_DEPTH``): "reference",
-        t*(S, d, theta) with d rendered from the current shape (the paper's Eq. 2); "sketch", the
-        first-view t(S, theta) for every view; "silhouette", t's silhouette filled with t*'s
-        depths (``GASketch.depth_in_silhouette``). ``eval --later-depth`` measures them.
-        Recorded with the session's engine settings."""
+        self._later_depth: str | None = None
         self._undo: deque[_State] = deque(maxlen=history)
         self._redo: list[_State] = []
         self._points: np.ndarray | None = None
@@ -352,6 +344,22 @@ class Session:
         self._set_current(_EMPTY, None, None)
         if points is not None:
             self.set_points(points)
+
+    @property
+    def later_depth(self) -> str:
+        """How Sketch2Depth reads a sketch after the first view (``nets.config.LATER_DEPTH``):
+        "reference", t*(S, d, theta) with d rendered from the current shape (the paper's Eq. 2);
+        "sketch", the first-view t(S, theta) for every view; "silhouette", t's silhouette filled
+        with t*'s depths (``GASketch.depth_in_silhouette``). Default: the weights' own
+        (``NetConfig.later_depth``, the mode their agg stage was trained with); setting it
+        overrides that (``eval --later-depth``). Recorded with the session's engine settings."""
+        if self._later_depth is not None:
+            return self._later_depth
+        return getattr(getattr(self.model, "cfg", None), "later_depth", "reference")
+
+    @later_depth.setter
+    def later_depth(self, mode: str | None) -> None:
+        self._later_depth = None if mode is None else check_later_depth(mode)
 
     # -- model -----------------------------------------------------------------------------------
 
@@ -617,7 +625,7 @@ class Session:
         D = None
         t = time.perf_counter()
         if self.model.cfg.uses_depth:
-            mode = check_later_depth(self.later_depth)
+            mode = self.later_depth
             if (ref_mesh_maps is None and self._A is None) or mode == "sketch":
                 D = self.model.depth(S, cams, hard=True)
             else:

@@ -14,7 +14,8 @@ Stages (``--stages``, run in order, each for its own number of steps):
 ``pifu``     the PIFu baseline (variant ``pifu`` only): image encoder + point MLP on 1..max_views
              views, multi-view by average pooling inside the MLP.
 ``agg``      the aggregation module on 2-3 views with everything else frozen: D_0 = t(S_0),
-             D_i = t*(S_i, d_i) with d_i simulated as above. Loss on every prefix of the views
+             D_i = t*(S_i, d_i) with d_i simulated as above (``NetConfig.later_depth``
+             "reference"; "sketch": t(S_i); "silhouette": t's silhouette with t*'s depths). Loss on every prefix of the views
              (A_1, A_2, ...), so it learns to improve each step.
 
 Point-cloud completion (paper Sec. 6.1; ``--net '{"lift_extra_channels": 1}'``): ``single`` and
@@ -258,7 +259,8 @@ class Trainer:
         self.state = {"stage_steps": {}, "history": []}
         if self.ckpt_path.exists():
             ck = load_checkpoint(self.ckpt_path, map_location=self.device)
-            if ck["net_config"] != cfg.net_config().to_dict():
+            # through from_dict, so that a key added since (with its default) is no mismatch
+            if NetConfig.from_dict(ck["net_config"]).to_dict() != cfg.net_config().to_dict():
                 raise ValueError(f"{self.ckpt_path} was trained with another network config; "
                                  f"use a new --out folder")
             self.model.load_state_dict(ck["model"])
@@ -448,8 +450,13 @@ class Trainer:
                 views = _views_of(batch["views"][:, i])
                 d = None
                 if self.model.cfg.uses_depth:
-                    ref = simulate_reference(batch["depth"][:, i].cpu(), gen).to(self.device) if i > 0 else None
-                    d = self._predicted_depth(sk, views, ref)
+                    mode = self.model.cfg.later_depth
+                    if i == 0 or mode == "sketch":
+                        d = self._predicted_depth(sk, views)
+                    else:
+                        ref = simulate_reference(batch["depth"][:, i].cpu(), gen).to(self.device)
+                        d = (self.model.depth_in_silhouette(sk, views, ref) if mode == "silhouette"
+                             else self._predicted_depth(sk, views, ref))
                 vs.append(self.model.lifting(sk, d, as_cameras(views, self.device).frames, batch.get("cloud")).float())
         a = vs[0]
         loss = 0.0

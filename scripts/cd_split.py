@@ -30,15 +30,16 @@ def main() -> None:
     ap.add_argument("--limit", type=int, default=8)
     ap.add_argument("--views", type=int, default=3)
     ap.add_argument("--threshold", type=float, default=0.5)
-    ap.add_argument("--later-depth", default="reference", choices=("reference", "sketch", "silhouette"),
+    ap.add_argument("--later-depth", default=None, choices=("reference", "sketch", "silhouette"),
                     help="Sketch2Depth on later views (Session.later_depth): t* with the rendered reference "
-                         "(the paper), t alone, or t's silhouette with t*'s depths")
+                         "(the paper), t alone, or t's silhouette with t*'s depths; default: the weights' own")
     ap.add_argument("--points", type=int, default=30_000, help="samples for IoU and each Chamfer direction")
     a = ap.parse_args()
     torch.set_num_threads(1)
     rec = make_reconstructor(a.variant, a.category, a.weights, resolve_device(None))
     rec.session.threshold = a.threshold
-    rec.session.later_depth = a.later_depth
+    if a.later_depth:
+        rec.session.later_depth = a.later_depth
     rows = {k: [] for k in range(1, a.views + 1)}
     for sid in split_ids(a.category, a.data, "test", a.limit):
         ref, stored = store.load_mesh(a.data, sid), store.Views(a.data, sid)

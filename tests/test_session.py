@@ -639,9 +639,18 @@ def test_later_depth_modes_pick_t_t_star_or_both_for_later_views(demo, monkeypat
     assert seen["sketch"] == [("depth", False), ("depth", False)]
     assert seen["silhouette"] == [("depth", False), ("depth_in_silhouette", True)]
     s = _session(demo)
-    s.later_depth = "bogus"
     with pytest.raises(ValueError, match="later_depth"):
-        s.generate(demo.sketches[0], V0)
+        s.later_depth = "bogus"
+    assert s.later_depth == demo.model.cfg.later_depth == "reference"  # the weights' own by default
+    s.model.cfg = s.model.cfg.replace(later_depth="silhouette")
+    try:
+        assert s.later_depth == "silhouette"
+        s.later_depth = "sketch"
+        assert s.later_depth == "sketch"
+        s.later_depth = None  # back to the weights' own
+        assert s.later_depth == "silhouette"
+    finally:
+        s.model.cfg = s.model.cfg.replace(later_depth="reference")
 
 
 def test_depth_in_silhouette_is_t_star_inside_t_s_silhouette(demo):

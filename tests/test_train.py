@@ -59,6 +59,38 @@ def test_mismatched_config_refuses_to_resume(tiny_data, tmp_path):
         train(_cfg(tiny_data, out, stages=("s2d",), steps=(2,), net=tiny_config(ngf=4).to_dict()))
 
 
+def test_a_checkpoint_from_before_a_new_config_key_still_resumes(tiny_data, tmp_path):
+    from model.trainutil import save_checkpoint
+
+    out = tmp_path / "run"
+    train(_cfg(tiny_data, out, stages=("s2d",), steps=(1,)))
+    ck = torch.load(out / "model.pt", weights_only=True)
+    del ck["net_config"]["later_depth"]  # as a run started before the key existed
+    ck.pop("format", None)
+    save_checkpoint(out / "model.pt", **ck)
+    res = train(_cfg(tiny_data, out, stages=("s2d",), steps=(2,)))
+    assert res["s2d"]["steps"] == 2
+
+
+@pytest.mark.parametrize("mode", ["sketch", "silhouette"])
+def test_agg_stage_trains_with_each_later_depth_mode(tiny_data, tmp_path, mode, monkeypatch):
+    from model.nets.pipeline import GASketch
+
+    calls = []
+    orig = GASketch.depth_in_silhouette
+
+    def spy(self, *a, **k):
+        calls.append(1)
+        return orig(self, *a, **k)
+
+    monkeypatch.setattr(GASketch, "depth_in_silhouette", spy)
+    out = tmp_path / mode
+    res = train(_cfg(tiny_data, out, stages=("agg",), steps=(2,), net=tiny_config(later_depth=mode).to_dict()))
+    assert res["agg"]["steps"] == 2
+    assert bool(calls) == (mode == "silhouette")
+    assert torch.load(out / "model.pt", weights_only=True)["net_config"]["later_depth"] == mode
+
+
 def test_export_and_safe_loading(tiny_data, tmp_path):
     from model.train import export_weights
 

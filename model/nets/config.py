@@ -10,6 +10,9 @@ from typing import Any
 log = logging.getLogger(__name__)
 
 VARIANTS = ("ours", "no-dp", "avg", "updater", "pifu")
+LATER_DEPTH = ("reference", "sketch", "silhouette")
+"""``NetConfig.later_depth`` / ``Session.later_depth``: t* with the rendered reference (the
+paper), t alone, t's silhouette with t*'s depths."""
 """Model variants: ``ours`` (the paper), ``no-dp`` (lifting without the Sketch2Depth prior: X is
 [S, z]), ``avg`` (A_i = mean of V_0..V_i instead of agg), ``updater`` (a Delanoy et al. 2018
 style residual updater in feature space instead of agg), ``pifu`` (PIFu pixel-aligned implicit
@@ -91,6 +94,12 @@ class NetConfig:
     channels_last: bool = True
     """Run the 3D convolutions in ``channels_last_3d`` memory format (faster with oneDNN)."""
 
+    later_depth: str = "reference"
+    """How Sketch2Depth reads the sketches after the first view, in the agg stage's training and,
+    by default, in a ``Session`` with these weights (``LATER_DEPTH``): ``reference``, t*(S, d)
+    with d rendered from the current shape (the paper's Eq. 2); ``sketch``, t(S) for every view;
+    ``silhouette``, t's hard silhouette filled with t*'s depths (``GASketch.depth_in_silhouette``)."""
+
     def __post_init__(self):
         if self.variant not in VARIANTS:
             raise ValueError(f"variant must be one of {VARIANTS}, got {self.variant!r}")
@@ -104,6 +113,8 @@ class NetConfig:
             raise ValueError(f"sampler must be 'gather' or 'grid_sample', got {self.sampler!r}")
         if self.pifu_in_channels not in (1, 2):
             raise ValueError("pifu_in_channels must be 1 or 2")
+        if self.later_depth not in LATER_DEPTH:
+            raise ValueError(f"later_depth must be one of {', '.join(LATER_DEPTH)}, got {self.later_depth!r}")
 
     @property
     def uses_depth(self) -> bool:
