@@ -552,7 +552,8 @@ def init_from_weights(model, path, device=None) -> dict:
     ``nets.transfer_weights``: every matching tensor is copied; the lifting's first conv, when
     its input channels grew (a sketch-only model -> ``lift_extra_channels = 1``), keeps the old
     channels and gets zeros for the new one, so the new model starts out equal to the old one.
-    The two network configs must agree except in ``lift_extra_channels`` and run-time options,
+    The two network configs must agree except in ``lift_extra_channels`` and run-time options
+    (``later_depth`` included: a second agg stage may train with another one),
     or, between ``ours``, ``avg`` and ``updater``, in the aggregation (variant, ``agg_residual``):
     then all but ``agg`` is copied (the ``updater`` ablation trains only its ``agg`` stage on the
     frozen networks of ``ours``, as the paper's Table 5 compares them)."""
@@ -561,7 +562,7 @@ def init_from_weights(model, path, device=None) -> dict:
 
     state, net = read_weights(path)
     src = NetConfig.from_dict(net)
-    runtime = {"lift_extra_channels", "bf16", "channels_last", "sampler", "conv_padding"}
+    runtime = {"lift_extra_channels", "bf16", "channels_last", "sampler", "conv_padding", "later_depth"}
     # another aggregation on the same Sketch2Depth, lifting and IF-Net (ours -> updater / a
     # residual agg): everything but agg is copied, agg starts from its own initialisation
     agg_family = ("ours", "avg", "updater")

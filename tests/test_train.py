@@ -362,3 +362,15 @@ def test_same_weights_script_tells_identical_runs_from_different_ones(tmp_path):
     assert sw.main([str(tmp_path / "a.pt"), str(tmp_path / "b.pt")]) == 1
     assert sw.compare(a, {"w": a["w"]})["only_a"] == ["n"]
     assert sw.main([str(tmp_path / "a.pt"), str(tmp_path / "b.pt"), "--only", "n"]) == 0
+
+
+def test_init_from_another_later_depth_copies_every_tensor(tiny_data, tmp_path):
+    src = tmp_path / "src"
+    train(_cfg(tiny_data, src, stages=("single",), steps=(1,)))
+    dst = tmp_path / "dst"
+    train(_cfg(tiny_data, dst, stages=("agg",), steps=(1,), init_from=str(src / "model.pt"),
+               net=tiny_config(later_depth="silhouette").to_dict()))
+    a = torch.load(src / "model.pt", weights_only=True)["model"]
+    b = torch.load(dst / "model.pt", weights_only=True)["model"]
+    same = {k.split(".")[0] for k in a if torch.equal(a[k], b[k])}
+    assert {"s2d_first", "s2d_ref", "lifting", "ifnet"} <= same  # frozen and copied; agg trained on
