@@ -123,7 +123,7 @@ def _export(a) -> int:
     from .train import export_weights
 
     desc = json.loads(Path(a.description).read_text()) if a.description else {}
-    p = export_weights(Path(a.run), Path(a.out), desc)
+    p = export_weights(Path(a.run), Path(a.out), desc, later_depth=a.later_depth)
     print(f"wrote {p} ({p.stat().st_size / 1e6:.1f} MB)")
     return 0
 
@@ -283,6 +283,9 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--run", required=True)
     x.add_argument("--out", required=True)
     x.add_argument("--description", default=None, help="JSON file describing the training data")
+    x.add_argument("--later-depth", choices=("reference", "sketch", "silhouette"), default=None,
+                   help="the bundle's default later-view depth (NetConfig.later_depth), where it differs "
+                        "from the mode the run trained with")
     x.set_defaults(func=_export)
 
     e = sub.add_parser("eval", help="evaluate a variant with the paper's protocol and metrics")

@@ -582,9 +582,12 @@ def init_from_weights(model, path, device=None) -> dict:
     return transfer_weights(model, {k: v.to(device) if device is not None else v for k, v in state.items()}, skip)
 
 
-def export_weights(run: Path, out: Path, description: dict) -> Path:
+def export_weights(run: Path, out: Path, description: dict, later_depth: str | None = None) -> Path:
     """Bundle a finished run's model into an app checkpoint: fp16 state dict (halves the size),
-    the network config, and a description of the data it was trained on."""
+    the network config, and a description of the data it was trained on. ``later_depth`` sets
+    the bundle's ``NetConfig.later_depth`` (the mode a ``Session`` uses by default) where the run
+    trained with another; the description records both."""
+    from .nets.config import NetConfig
     from .weights import save_bundle
 
     ck = load_checkpoint(Path(run) / "model.pt")
@@ -592,4 +595,8 @@ def export_weights(run: Path, out: Path, description: dict) -> Path:
     desc = dict(description, category=ck["category"], stage_steps=ck["stage_steps"])
     if init:
         desc.setdefault("init_from", init)
-    return save_bundle(out, ck["model"], ck["net_config"], desc)
+    net = NetConfig.from_dict(ck["net_config"])
+    if later_depth is not None and later_depth != net.later_depth:
+        desc["later_depth"] = f"{later_depth} (the run's agg stage trained with {net.later_depth})"
+        net = net.replace(later_depth=later_depth)
+    return save_bundle(out, ck["model"], net.to_dict(), desc)

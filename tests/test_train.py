@@ -12,6 +12,8 @@ import torch
 
 from model.nets.config import tiny_config
 from model.train import TrainConfig, simulate_reference, train
+from model.cli import main as main_cli
+from model.train import export_weights as export_weights_
 from model.weights import WeightsError, load_bundle, load_model
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -111,6 +113,20 @@ def test_export_and_safe_loading(tiny_data, tmp_path):
     torch.save(b, tmp_path / "mismatch.pt")
     with pytest.raises(WeightsError, match="does not match"):
         load_model(tmp_path / "mismatch.pt")
+
+
+def test_export_can_set_the_bundles_later_depth(tiny_data, tmp_path):
+    from model.session import Session
+
+    out = tmp_path / "run"
+    train(_cfg(tiny_data, out, stages=("s2d",), steps=(1,)))
+    assert main_cli(["export-weights", "--run", str(out), "--out", str(tmp_path / "w.pt"),
+                     "--later-depth", "silhouette"]) == 0
+    model, desc = load_model(tmp_path / "w.pt")
+    assert model.cfg.later_depth == "silhouette" and "trained with reference" in desc["later_depth"]
+    assert Session("chair", model=model).later_depth == "silhouette"
+    plain, desc = load_model(export_weights_(out, tmp_path / "p.pt", {}))
+    assert plain.cfg.later_depth == "reference" and "later_depth" not in desc
 
 
 def test_simulated_reference_depths_are_plausible():
