@@ -207,9 +207,10 @@ def score_views(rec: Reconstructor, sketches, vis, views, ref, n_metric: int, se
 def first_view_depth_check(rec: Reconstructor, sketch: np.ndarray, view: View, gt_depth: np.ndarray) -> dict | None:
     """How Sketch2Depth t does on the first view (``None`` for variants without it): the IoU of
     its hard foreground mask (as inference uses it) with the true silhouette and the mean
-    |D - depth| where both are foreground (None where they never are). A mask IoU near 0 means
-    the lifting gets no depth at all (the bug of the v2 bundles, which this check would have
-    caught)."""
+    |D - depth| where both are foreground (None where they never are), and, as a yardstick, the
+    error of the best constant depth there (the true mean). A mask IoU near 0 means the lifting
+    gets no depth at all (the bug of the v2 bundles, which this check would have caught); a depth
+    error near the constant's means t has learnt the silhouette but hardly any depth."""
     model = getattr(getattr(rec, "session", None), "model", None)
     if model is None or not getattr(model.cfg, "uses_depth", False):
         return None
@@ -224,8 +225,10 @@ def first_view_depth_check(rec: Reconstructor, sketch: np.ndarray, view: View, g
 
     fp, fg = d < BG_DEPTH, gt_depth < BG_DEPTH
     both = fp & fg
+    gt = gt_depth[both]
     return {"mask_iou": mask_iou(fp, fg),
-            "depth_l1": float(np.abs(d - gt_depth)[both].mean()) if both.any() else None}
+            "depth_l1": float(np.abs(d[both] - gt).mean()) if both.any() else None,
+            "constant_l1": float(np.abs(gt.mean() - gt).mean()) if both.any() else None}
 
 
 def mean_scores(rows: list[dict], views) -> dict:
@@ -282,8 +285,10 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
     checks = [r["s2d_first_view"] for r in per_shape if "s2d_first_view" in r]
     if checks:
         l1 = [c["depth_l1"] for c in checks if c["depth_l1"] is not None]
+        const = [c["constant_l1"] for c in checks if c["constant_l1"] is not None]
         out["s2d_first_view"] = {"mask_iou": float(np.mean([c["mask_iou"] for c in checks])),
-                                 "depth_l1": float(np.mean(l1)) if l1 else None}
+                                 "depth_l1": float(np.mean(l1)) if l1 else None,
+                                 "constant_l1": float(np.mean(const)) if const else None}
         if out["s2d_first_view"]["mask_iou"] < 0.1:
             log.warning("Sketch2Depth's foreground masks barely overlap the silhouettes (mean IoU %.3f): "
                         "the lifting gets (almost) no depth; check the weights", out["s2d_first_view"]["mask_iou"])

@@ -120,7 +120,7 @@ def test_eval_reports_the_first_view_depth_check(demo_bundle, tiny_data, tmp_pat
     res = json.loads(out.read_text())
     check = res["s2d_first_view"]
     assert 0.0 <= check["mask_iou"] <= 1.0
-    assert set(res["per_shape"][0]["s2d_first_view"]) == {"mask_iou", "depth_l1"}
+    assert set(res["per_shape"][0]["s2d_first_view"]) == {"mask_iou", "depth_l1", "constant_l1"}
     hull = tmp_path / "vh.json"
     assert main(["eval", "--category", "chair", "--data", str(tiny_data), "--variant", "visual-hull",
                  "--views", "1", "--json", str(hull), "--limit", "1", "--split", "train",
@@ -165,3 +165,31 @@ def test_eval_later_depth_is_recorded_and_needs_sketch2depth(demo_bundle, tiny_d
                  "--views", "1", "--json", str(bad), "--limit", "1", "--split", "train",
                  "--later-depth", "sketch"]) == 2
     assert not bad.exists()
+
+
+def test_first_view_depth_check_known_answer():
+    import types
+
+    import torch
+
+    from model.evaluate import first_view_depth_check
+
+    gt = np.ones((8, 8), np.float32)
+    gt[2:6, 2:6] = np.array([0.2, 0.4, 0.6, 0.8], np.float32)[None, :]  # a slope: mean 0.5
+    pred = np.ones((1, 1, 8, 8), np.float32)
+    pred[0, 0, 2:6, 2:6] = 0.5  # the right silhouette, a constant depth
+
+    class Stub(torch.nn.Module):
+        cfg = types.SimpleNamespace(uses_depth=True, bf16=False)
+
+        def __init__(self):
+            super().__init__()
+            self.p = torch.nn.Parameter(torch.zeros(1))
+
+        def depth(self, s, views, hard=True):
+            return torch.from_numpy(pred)
+
+    rec = types.SimpleNamespace(session=types.SimpleNamespace(model=Stub()))
+    c = first_view_depth_check(rec, np.zeros((8, 8), np.float32), View(30, 15), gt)
+    assert c["mask_iou"] == 1.0
+    assert abs(c["depth_l1"] - 0.2) < 1e-6 and abs(c["constant_l1"] - 0.2) < 1e-6  # no better than the constant
