@@ -19,10 +19,14 @@ GA=.venv/bin/ga-sketching
 # which then holds the bundle; 0 = none. These made the v6 bundles: on 100 test shapes the airplane's 800
 # raised IoU at 2/3 views by 0.017 and cut CD at 2 views by a third, the chair's 400 raised IoU by
 # 0.016/0.027 and cut CD by 13-23 % (RESULTS.md).
+# agg_mode: the later views' depth that second stage trains with (NetConfig.later_depth); use_mode: the
+# bundle's default (export-weights --later-depth). v7 chair: trained and used with "silhouette"; the
+# airplane bundle is v6 (trained with "reference", t*) used with "silhouette" (RESULTS.md: 2026-12-14,
+# second round).
 case "$cat" in
-  chair)    steps=1200,800,1200,400; more_agg=400 ;;
-  airplane) steps=1200,800,1200,400; more_agg=800 ;;
-  animal)   steps=600,400,800,200; more_agg=0 ;;
+  chair)    steps=1200,800,1200,400; more_agg=400; agg_mode=silhouette; use_mode=silhouette ;;
+  airplane) steps=1200,800,1200,400; more_agg=800; agg_mode=reference; use_mode=silhouette ;;
+  animal)   steps=600,400,800,200; more_agg=0; agg_mode=reference; use_mode=reference ;;
   *) echo "unknown category $cat" >&2; exit 2 ;;
 esac
 
@@ -43,10 +47,11 @@ $GA export-weights --run "$run" --out "$run/$cat.pt" --description "$desc"
 if [ "$more_agg" -gt 0 ]; then
   $GA train --category "$cat" --data "data/$cat" --out "${run}_agg" --stages agg --steps "$more_agg" \
       --lr 5e-4 --lr-min 5e-5 --points 10000 --threads 1 --ckpt-every 120 --first-views all --pos-weight 2 \
-      --net '{"s2d_max_channels": 64, "agg_residual": true}' --init-from "$run/model.pt"
+      --net "{\"s2d_max_channels\": 64, \"agg_residual\": true, \"later_depth\": \"$agg_mode\"}" --init-from "$run/model.pt"
   cat > "${run}_agg/description.json" <<EOF
 {"data": "data/$cat: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0), train split ($ntrain)",
- "recipe": "scripts/retrain.sh $cat: stages s2d,s2d_ref,single,agg, steps $steps, batch 4, lr 1e-3 cosine to 5e-5, 10000 points, single-view stage on all 120 views, residual agg, Sketch2Depth BatchNorm recalibrated (100 batches), occupancy BCE pos weight 2, bf16 autocast, s2d_max_channels 64; then $more_agg more agg steps, lr 5e-4 cosine to 5e-5, everything else frozen"}
+ "recipe": "scripts/retrain.sh $cat: stages s2d,s2d_ref,single,agg, steps $steps, batch 4, lr 1e-3 cosine to 5e-5, 10000 points, single-view stage on all 120 views, residual agg, Sketch2Depth BatchNorm recalibrated (100 batches), occupancy BCE pos weight 2, bf16 autocast, s2d_max_channels 64; then $more_agg more agg steps with the later views' depth '$agg_mode' (NetConfig.later_depth), lr 5e-4 cosine to 5e-5, everything else frozen; used with later_depth '$use_mode'"}
 EOF
-  $GA export-weights --run "${run}_agg" --out "${run}_agg/$cat.pt" --description "${run}_agg/description.json"
+  $GA export-weights --run "${run}_agg" --out "${run}_agg/$cat.pt" --description "${run}_agg/description.json" \
+      --later-depth "$use_mode"
 fi
