@@ -6,6 +6,7 @@ true mean) on 32 test views (8 test chairs x 4 views), L1 over the true foregrou
     .venv/bin/python scripts/s2d_probe.py fp32        # the same without bf16 autocast
     .venv/bin/python scripts/s2d_probe.py nonormal    # the same without the normal loss
     .venv/bin/python scripts/s2d_probe.py long        # 3000 more steps from runs/chair_v5's t
+    .venv/bin/python scripts/s2d_probe.py v5          # runs/chair_v5's t itself (1200 steps; no training)
 
 Runs go to runs/exp_s2d_NAME (resumable); prints one JSON line.
 """
@@ -36,6 +37,7 @@ SETTINGS = {
     "fp32": dict(steps=400, bf16=False),
     "nonormal": dict(steps=400, normal_weight=0.0),
     "long": dict(steps=3000, init_from=str(ROOT / "runs/chair_v5/model.pt")),
+    "v5": dict(steps=0),
 }
 
 
@@ -61,13 +63,14 @@ def main() -> None:
     a = ap.parse_args()
     kw = dict(SETTINGS[a.setting])
     steps = kw.pop("steps")
-    out = ROOT / "runs" / f"exp_s2d_{a.setting}"
+    out = ROOT / "runs" / (f"exp_s2d_{a.setting}" if steps else "chair_v5")
     torch.set_num_threads(1)
     cfg = TrainConfig(category="chair", data=(str(ROOT / "data/chair"),), out=str(out), stages=("s2d",),
                       steps=(steps,), lr=1e-3, lr_min=5e-5, n_points=10000, threads=1, ckpt_every=120,
                       single_first_views="all", occ_pos_weight=2.0,
                       net={"s2d_max_channels": 64, "agg_residual": True}, **kw)
-    train(cfg)
+    if steps:
+        train(cfg)
     ck = load_checkpoint(out / "model.pt", map_location="cpu")
     model = build_model(NetConfig.from_dict(ck["net_config"]))
     model.load_state_dict(ck["model"])
