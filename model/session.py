@@ -351,8 +351,9 @@ class Session:
         "reference", t*(S, d, theta) with d rendered from the current shape (the paper's Eq. 2);
         "sketch", the first-view t(S, theta) for every view; "silhouette", t's silhouette filled
         with t*'s depths (``GASketch.depth_in_silhouette``). Default: the weights' own
-        (``NetConfig.later_depth``, the mode their agg stage was trained with); setting it
-        overrides that (``eval --later-depth``). Recorded with the session's engine settings."""
+        (``NetConfig.later_depth``: the mode their agg stage trained with, unless
+        ``export-weights --later-depth`` gave the bundle another); setting it overrides that
+        (``eval --later-depth``), None returns to it. Recorded with the engine settings."""
         if self._later_depth is not None:
             return self._later_depth
         return getattr(getattr(self.model, "cfg", None), "later_depth", "reference")

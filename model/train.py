@@ -15,8 +15,9 @@ Stages (``--stages``, run in order, each for its own number of steps):
              views, multi-view by average pooling inside the MLP.
 ``agg``      the aggregation module on 2-3 views with everything else frozen: D_0 = t(S_0),
              D_i = t*(S_i, d_i) with d_i simulated as above (``NetConfig.later_depth``
-             "reference"; "sketch": t(S_i); "silhouette": t's silhouette with t*'s depths). Loss on every prefix of the views
-             (A_1, A_2, ...), so it learns to improve each step.
+             "reference"; "sketch": t(S_i); "silhouette": t's silhouette with t*'s depths).
+             Loss on every prefix of the views (A_1, A_2, ...), so it learns to improve
+             each step.
 
 Point-cloud completion (paper Sec. 6.1; ``--net '{"lift_extra_channels": 1}'``): ``single`` and
 ``agg`` also get a voxelized simulated partial scan of each shape (``MultiViewShapes(cloud_grid=

@@ -193,3 +193,13 @@ def test_first_view_depth_check_known_answer():
     c = first_view_depth_check(rec, np.zeros((8, 8), np.float32), View(30, 15), gt)
     assert c["mask_iou"] == 1.0
     assert abs(c["depth_l1"] - 0.2) < 1e-6 and abs(c["constant_l1"] - 0.2) < 1e-6  # no better than the constant
+
+
+def test_cli_later_depth_choices_are_the_configs():
+    from model.cli import build_parser
+    from model.nets.config import LATER_DEPTH
+
+    sub = next(a for a in build_parser()._actions if a.__class__.__name__ == "_SubParsersAction")
+    for cmd in ("eval", "export-weights"):
+        opt = next(a for a in sub.choices[cmd]._actions if "--later-depth" in a.option_strings)
+        assert tuple(opt.choices) == LATER_DEPTH
