@@ -214,13 +214,20 @@ def first_view_depth_check(rec: Reconstructor, sketch: np.ndarray, view: View, g
     model = getattr(getattr(rec, "session", None), "model", None)
     if model is None or not getattr(model.cfg, "uses_depth", False):
         return None
-    from .cameras import BG_DEPTH
     from .nets.common import autocast_context
 
     dev = next(model.parameters()).device
     with torch.inference_mode(), autocast_context(dev, model.cfg.bf16):
         s = torch.from_numpy(np.asarray(sketch, np.float32)).to(dev)[None, None]
         d = model.depth(s, [view], hard=True)[0, 0].float().cpu().numpy()
+    return depth_scores(d, gt_depth)
+
+
+def depth_scores(d: np.ndarray, gt_depth: np.ndarray) -> dict:
+    """A depth map ``d`` against the true one (background ``BG_DEPTH`` in both): the IoU of
+    their foregrounds, the mean |d - depth| where both are foreground, and the same for the
+    best constant depth there (the true mean); the errors are None where no pixel is in both."""
+    from .cameras import BG_DEPTH
     from .metrics import mask_iou
 
     fp, fg = d < BG_DEPTH, gt_depth < BG_DEPTH

@@ -20,15 +20,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from model.cameras import BG_DEPTH  # noqa: E402
 from model.config import resolve_device  # noqa: E402
 from model.data import store  # noqa: E402
-from model.evaluate import VIEWS, make_reconstructor, protocol_views, split_ids  # noqa: E402
-from model.metrics import mask_iou  # noqa: E402
+from model.evaluate import VIEWS, depth_scores, make_reconstructor, protocol_views, split_ids  # noqa: E402
 from model.nets.common import as_cameras, autocast_context  # noqa: E402
 
 
 def scores(d: np.ndarray, gt: np.ndarray) -> tuple[float, float]:
-    fp, fg = d < BG_DEPTH, gt < BG_DEPTH
-    both = fp & fg
-    return mask_iou(fp, fg), float(np.abs(d - gt)[both].mean()) if both.any() else float("nan")
+    r = depth_scores(d, gt)
+    return r["mask_iou"], r["depth_l1"] if r["depth_l1"] is not None else float("nan")
 
 
 def main() -> None:
