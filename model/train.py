@@ -388,6 +388,7 @@ class Trainer:
                 if step >= steps:
                     break
             epoch += 1
+        wrapped.clear()  # drop the DDP wrappers of this stage (``distributed`` collects them)
         if self.rank == 0:
             logger.plot()
         if stage in ("s2d", "s2d_ref"):

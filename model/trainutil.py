@@ -10,6 +10,7 @@ file + rename), so an interrupted save leaves the previous checkpoint intact.
 from __future__ import annotations
 
 import csv
+import gc
 import io
 import logging
 import os
@@ -118,6 +119,10 @@ def distributed(device: torch.device):
         yield rank, world
     finally:
         if started:
+            # DistributedDataParallel wrappers sit in reference cycles; free their reducers (and
+            # the work they hold) now, while the process group and the interpreter are alive,
+            # not in the interpreter's teardown, where gloo can abort the process
+            gc.collect()
             dist.barrier()
             dist.destroy_process_group()
 

@@ -2,8 +2,10 @@
 
 import json
 import os
+import shutil
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -152,13 +154,25 @@ def test_ddp_two_cpu_processes(tiny_data, tmp_path):
     )
     script = tmp_path / "run_ddp.py"
     script.write_text(code)
-    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=str(ROOT))
-    r = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port",
-                        "29517", str(script), str(tmp_path / "cfg.json")], env=env, capture_output=True, text=True,
-                       timeout=240, cwd=ROOT)
-    assert r.returncode == 0, r.stderr[:3000] + "\n...\n" + r.stderr[-3000:]
+    # --standalone: a free port. A gloo worker has aborted twice (SIGABRT, "terminate called
+    # without an active exception": once in a full local run under load, once in CI; not in 16
+    # runs under load on 2026-12-17). A failed attempt is reported
+    # as a warning and the run made again from scratch; two failures fail the test.
+    # PYTHONFAULTHANDLER prints the Python stack of a process that aborts.
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=str(ROOT), PYTHONFAULTHANDLER="1")
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2", str(script),
+           str(tmp_path / "cfg.json")]
+    for attempt in range(2):
+        r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=240, cwd=ROOT)
+        if r.returncode == 0:
+            break
+        warnings.warn(f"DDP smoke test, attempt {attempt + 1} failed (rc {r.returncode}):\n{r.stderr[-3000:]}")
+        shutil.rmtree(out, ignore_errors=True)
+    assert r.returncode == 0, r.stderr[:3000] + "\n...\n" + r.stderr[-3000:] + "\nstdout:\n" + r.stdout[-2000:]
     ck = torch.load(out / "model.pt", weights_only=True)
     assert ck["stage_steps"]["single"] == 2
+    rows = (out / "single.csv").read_text().strip().splitlines()
+    assert len(rows) == 3  # header + 2 steps, written once (by rank 0)
 
 
 def test_cosine_learning_rate_schedule():
