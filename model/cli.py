@@ -108,7 +108,7 @@ def _train(a) -> int:
     if a.variant:
         net["variant"] = a.variant
     cfg = TrainConfig(category=a.category, data=tuple(a.data), out=a.out, stages=stages, steps=steps,
-                      batch=a.batch, lr=a.lr, lr_min=a.lr_min, single_first_views=a.first_views, stroke_aug=a.stroke_aug, bn_calibration_batches=a.bn_calibration, occ_pos_weight=a.pos_weight, n_points=a.points, bf16=not a.fp32, device=a.device,
+                      batch=a.batch, lr=a.lr, lr_min=a.lr_min, single_first_views=a.first_views, single_depth=a.single_depth, stroke_aug=a.stroke_aug, bn_calibration_batches=a.bn_calibration, occ_pos_weight=a.pos_weight, n_points=a.points, bf16=not a.fp32, device=a.device,
                       workers=a.workers, seed=a.seed, ckpt_every=a.ckpt_every, net=net,
                       threads=a.threads, init_from=a.init_from)
     bad = [s for s in stages if s not in STAGES]
@@ -259,6 +259,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--lr", type=float, default=1e-4)
     t.add_argument("--first-views", choices=("informative", "all"), default="informative",
                    help="views of the single-view stage: the protocol's informative first views, or the whole grid")
+    t.add_argument("--single-depth", choices=("predicted", "true"), default="predicted",
+                   help="depth lifted by the single-view stage: t's (the paper's) or the true one (an oracle)")
     t.add_argument("--stroke-aug", type=float, default=0.0, metavar="P",
                    help="probability of redrawing a training sketch with a uniform 1-3 px pen (the app's strokes)")
     t.add_argument("--pos-weight", type=float, default=1.0, metavar="W",

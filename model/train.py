@@ -91,6 +91,11 @@ class TrainConfig:
     """Where the single-view stage draws its view: ``informative`` (elevation 15/30, azimuth not a
     multiple of 90, as the protocol's first view) or ``all`` (the whole 120-view grid, so that the
     lifted volumes of later views are in the IF-Net's training distribution too)."""
+    single_depth: str = "predicted"
+    """The depth the single-view stage lifts: ``predicted`` (t's, frozen: what inference gives it,
+    the paper's recipe) or ``true`` (the view's true depth map: an oracle, to measure how much
+    the lifting and IF-Net can get from depth at all; ``scripts/oracle_depth.py`` then feeds it
+    the true depth at test time too)."""
     stroke_aug: float = 0.0
     """Probability that a training sketch is redrawn with a uniform pen of 1, 2 or 3 px
     (``data.dataset.augment_strokes``), so the models also know the app's strokes."""
@@ -289,6 +294,8 @@ class Trainer:
         cfg = self.cfg
         if len(cfg.stages) != len(cfg.steps):
             raise ValueError("give one step count per stage")
+        if cfg.single_depth not in ("predicted", "true"):
+            raise ValueError(f"single_depth {cfg.single_depth!r}: use 'predicted' or 'true'")
         results = {}
         with distributed(self.device) as (rank, world):
             self.rank, self.world = rank, world
@@ -437,7 +444,9 @@ class Trainer:
     def _step_single(self, batch, mods, gen):
         sk = batch["sketch"][:, 0]
         views = _views_of(batch["views"][:, 0])
-        d = self._predicted_depth(sk, views) if self.model.cfg.uses_depth else None
+        d = None
+        if self.model.cfg.uses_depth:
+            d = batch["depth"][:, 0] if self.cfg.single_depth == "true" else self._predicted_depth(sk, views)
         v = mods["lifting"](sk, d, as_cameras(views, self.device).frames, batch.get("cloud"))
         logits = mods["ifnet"](v, batch["points"])
         loss = occupancy_loss(logits, batch["occ"], self.cfg)

@@ -404,3 +404,53 @@ def test_init_from_another_later_depth_copies_every_tensor(tiny_data, tmp_path):
     b = torch.load(dst / "model.pt", weights_only=True)["model"]
     same = {k.split(".")[0] for k in a if torch.equal(a[k], b[k])}
     assert {"s2d_first", "s2d_ref", "lifting", "ifnet"} <= same  # frozen and copied; agg trained on
+
+
+def test_single_stage_lifts_the_true_depth_when_asked(tiny_data, tmp_path, monkeypatch):
+    """`train --single-depth true` reaches TrainConfig.single_depth, and the single stage then lifts
+    the batch's true depth and never runs t; the default runs t."""
+    from model.train import Trainer
+
+    calls = []
+    real = Trainer._predicted_depth
+    monkeypatch.setattr(Trainer, "_predicted_depth", lambda self, *a, **k: calls.append(1) or real(self, *a, **k))
+    out = tmp_path / "oracle"
+    rc = main_cli(["train", "--category", "chair", "--data", str(tiny_data), "--out", str(out), "--stages", "single",
+                   "--steps", "2", "--batch", "2", "--points", "256", "--fp32", "--single-depth", "true",
+                   "--net", json.dumps(tiny_config().to_dict())])
+    assert rc in (0, None) and not calls
+    assert json.loads((out / "config.json").read_text())["single_depth"] == "true"
+    train(_cfg(tiny_data, tmp_path / "predicted", stages=("single",), steps=(2,)))
+    assert len(calls) == 2
+    with pytest.raises(ValueError, match="single_depth"):
+        train(_cfg(tiny_data, tmp_path / "bad", stages=("single",), steps=(1,), single_depth="gt"))
+
+
+def test_oracle_depth_script_feeds_the_asked_depth(demo):
+    """scripts/oracle_depth.py's override: 'gt' returns the true map, 'flat' one constant (the true
+    mean) inside t's silhouette, 't' and every later view (a reference given) are t's own."""
+    import importlib.util
+
+    from model.cameras import BG_DEPTH, View
+
+    spec = importlib.util.spec_from_file_location("oracle_depth", ROOT / "scripts" / "oracle_depth.py")
+    od = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(od)
+    model = demo.model
+    gt = np.full((256, 256), BG_DEPTH, np.float32)
+    gt[64:192, 96:160] = np.linspace(0.2, 0.6, 64, dtype=np.float32)[None]
+    sk = torch.zeros(1, 1, 256, 256)
+    sk[..., 64:192, 96] = sk[..., 64:192, 159] = 1.0
+    views = [View(30.0, 15.0)]
+    with torch.inference_mode():
+        own = model.depth(sk, views, hard=True)
+        assert torch.equal(od.depth_override(model, "gt", gt)(sk, views, hard=True)[0, 0], torch.from_numpy(gt))
+        assert torch.equal(od.depth_override(model, "t", gt)(sk, views, hard=True), own)
+        ref = torch.ones(1, 1, 256, 256)
+        assert torch.equal(od.depth_override(model, "gt", gt)(sk, views, ref, hard=True),
+                           model.depth(sk, views, ref, hard=True))
+        flat = od.depth_override(model, "flat", gt)(sk, views, hard=True)[0, 0]
+    sil = own[0, 0] < BG_DEPTH
+    assert torch.equal(flat < BG_DEPTH, sil)
+    if sil.any():
+        assert torch.allclose(flat[sil], torch.tensor(float(gt[gt < BG_DEPTH].mean())))
