@@ -8,7 +8,8 @@ one of these depths instead of Sketch2Depth t's:
                (an oracle for the silhouette only: a t that learnt no depth at all)
 
     .venv/bin/python scripts/oracle_depth.py --category airplane --data data/airplane_test \\
-        --limit 30 --json results/v8/airplane_oracle_depth.json
+        --limit 40 --json results/v8/airplane_oracle_depth.json \\
+        --compare results/v6/airplane_test_no-dp.json
 
 If ``gt`` scores far above ``t``, a better t (longer Sketch2Depth training) raises the 1-view
 figures even with the other networks frozen; if ``t`` scores like ``flat``, the network gets
@@ -54,6 +55,17 @@ def depth_override(model, mode: str, gt_depth: np.ndarray):
     return depth
 
 
+def one_view_means(path, ids) -> tuple[str, dict]:
+    """``(variant, {"iou", "cd", "nc"})``: the 1-view means of the ``eval`` JSON at ``path`` over
+    the shapes ``ids`` (all of which it must hold)."""
+    res = json.loads(Path(path).read_text())
+    rows = {r["id"]: r for r in res.get("per_shape", [])}
+    missing = [sid for sid in ids if sid not in rows]
+    if missing:
+        raise SystemExit(f"{path} lacks {len(missing)} of these shapes (e.g. {missing[0]})")
+    return res.get("variant", str(path)), mean_scores([rows[sid] for sid in ids], (1,))["1"]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--category", required=True)
@@ -63,6 +75,8 @@ def main() -> None:
     ap.add_argument("--modes", default=",".join(MODES))
     ap.add_argument("--points", type=int, default=100_000, help="metric points per shape (eval's default)")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--compare", action="append", default=[], metavar="EVAL_JSON",
+                    help="an `eval` JSON (per_shape rows) whose 1-view means over the same shapes are printed too")
     args = ap.parse_args()
     torch.set_num_threads(1)
     modes = [m for m in args.modes.split(",") if m]
@@ -89,6 +103,11 @@ def main() -> None:
         out["modes"][mode]["per_shape_iou"] = [r["1"]["iou"] for r in rows]
         m = out["modes"][mode]
         print(f"{mode:5s} n={len(rows)} iou {m['iou']:.3f} cd {m['cd'] * 1e3:.2f}e-3 nc {m['nc']:.3f}", flush=True)
+    for path in args.compare:
+        variant, m = one_view_means(path, ids)
+        out.setdefault("compared", {})[path] = m
+        print(f"{variant} ({path}) n={len(ids)} iou {m['iou']:.3f} cd {m['cd'] * 1e3:.2f}e-3 nc {m['nc']:.3f}",
+              flush=True)
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(out, indent=1))

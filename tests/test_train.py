@@ -426,9 +426,10 @@ def test_single_stage_lifts_the_true_depth_when_asked(tiny_data, tmp_path, monke
         train(_cfg(tiny_data, tmp_path / "bad", stages=("single",), steps=(1,), single_depth="gt"))
 
 
-def test_oracle_depth_script_feeds_the_asked_depth(demo):
+def test_oracle_depth_script_feeds_the_asked_depth(demo, tmp_path):
     """scripts/oracle_depth.py's override: 'gt' returns the true map, 'flat' one constant (the true
-    mean) inside t's silhouette, 't' and every later view (a reference given) are t's own."""
+    mean) inside t's silhouette, 't' and every later view (a reference given) are t's own; its
+    --compare means an eval JSON over the same shapes."""
     import importlib.util
 
     from model.cameras import BG_DEPTH, View
@@ -452,5 +453,14 @@ def test_oracle_depth_script_feeds_the_asked_depth(demo):
         flat = od.depth_override(model, "flat", gt)(sk, views, hard=True)[0, 0]
     sil = own[0, 0] < BG_DEPTH
     assert torch.equal(flat < BG_DEPTH, sil)
+    res = {"variant": "no-dp", "per_shape": [{"id": f"s{i}", "1": {"iou": i / 10, "cd": i, "nc": 1.0}} for i in range(4)]}
+    p = tmp_path / "r.json"
+    p.write_text(json.dumps(res))
+    variant, m = od.one_view_means(p, ["s1", "s3"])
+    assert variant == "no-dp" and m["iou"] == pytest.approx(0.2) and m["cd"] == pytest.approx(2.0)
+    with pytest.raises(SystemExit, match="lacks 1"):
+        od.one_view_means(p, ["s1", "s9"])
+    path = ROOT / "results" / "v6" / "airplane_test_no-dp.json"
+    assert path.exists()  # the file the docstring's example compares with is committed
     if sil.any():
         assert torch.allclose(flat[sil], torch.tensor(float(gt[gt < BG_DEPTH].mean())))
