@@ -30,8 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from model.cameras import BG_DEPTH  # noqa: E402
 from model.data import store  # noqa: E402
-from model.evaluate import (VIEWS, make_reconstructor, mean_scores, protocol_views, score_views,  # noqa: E402
-                            split_ids)
+from model.evaluate import make_reconstructor, mean_scores, protocol_views, score_views, split_ids  # noqa: E402
 
 MODES = ("t", "gt", "flat")
 

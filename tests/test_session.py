@@ -626,8 +626,8 @@ def test_later_depth_modes_pick_t_t_star_or_both_for_later_views(demo, monkeypat
         for name in ("depth", "depth_in_silhouette"):
             orig = getattr(s.model, name)
 
-            def spy(*a, _orig=orig, _name=name, **kw):
-                calls.append((_name, kw.get("ref_depth") is not None or _name == "depth_in_silhouette"))
+            def spy(*a, _orig=orig, _name=name, _calls=calls, **kw):
+                _calls.append((_name, kw.get("ref_depth") is not None or _name == "depth_in_silhouette"))
                 return _orig(*a, **kw)
 
             monkeypatch.setattr(s.model, name, spy)

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 import torch
 
+from model.cli import main as main_cli
 from model.nets.config import tiny_config
 from model.train import TrainConfig, simulate_reference, train
-from model.cli import main as main_cli
 from model.train import export_weights as export_weights_
 from model.weights import WeightsError, load_bundle, load_model
 
@@ -166,7 +166,7 @@ def test_ddp_two_cpu_processes(tiny_data, tmp_path):
         r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=240, cwd=ROOT)
         if r.returncode == 0:
             break
-        warnings.warn(f"DDP smoke test, attempt {attempt + 1} failed (rc {r.returncode}):\n{r.stderr[-3000:]}")
+        warnings.warn(f"DDP smoke test, attempt {attempt + 1} failed (rc {r.returncode}):\n{r.stderr[-3000:]}", stacklevel=1)
         shutil.rmtree(out, ignore_errors=True)
     assert r.returncode == 0, r.stderr[:3000] + "\n...\n" + r.stderr[-3000:] + "\nstdout:\n" + r.stdout[-2000:]
     ck = torch.load(out / "model.pt", weights_only=True)
