@@ -29,6 +29,7 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from model.cameras import BG_DEPTH  # noqa: E402
+from model.config import resolve_device  # noqa: E402
 from model.data import store  # noqa: E402
 from model.evaluate import make_reconstructor, mean_scores, protocol_views, score_views, split_ids  # noqa: E402
 
@@ -73,6 +74,7 @@ def main() -> None:
     ap.add_argument("--limit", type=int, default=30)
     ap.add_argument("--modes", default=",".join(MODES))
     ap.add_argument("--points", type=int, default=100_000, help="metric points per shape (eval's default)")
+    ap.add_argument("--device", default=None, help="cpu (default), cuda, cuda:N or auto")
     ap.add_argument("--json", default=None)
     ap.add_argument("--compare", action="append", default=[], metavar="EVAL_JSON",
                     help="an `eval` JSON (per_shape rows) whose 1-view means over the same shapes are printed too")
@@ -82,7 +84,7 @@ def main() -> None:
     bad = [m for m in modes if m not in MODES]
     if bad:
         raise SystemExit(f"unknown mode(s) {bad}; modes: {', '.join(MODES)}")
-    rec = make_reconstructor("ours", args.category, args.weights, torch.device("cpu"))
+    rec = make_reconstructor("ours", args.category, args.weights, resolve_device(args.device))
     model = rec.session.model
     own = model.depth
     ids = split_ids(args.category, Path(args.data), "test", args.limit)
