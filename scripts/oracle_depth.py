@@ -89,21 +89,21 @@ def main() -> None:
     own = model.depth
     ids = split_ids(args.category, Path(args.data), "test", args.limit)
     out = {"category": args.category, "data": args.data, "n_shapes": len(ids), "modes": {}}
-    for mode in modes:
-        rows = []
-        for sid in ids:
-            stored = store.Views(args.data, sid)
-            vis = protocol_views(sid, 1, 0)
+    rows = {mode: [] for mode in modes}
+    for sid in ids:  # each shape's data read once, every mode run on it
+        stored = store.Views(args.data, sid)
+        vis = protocol_views(sid, 1, 0)
+        sketch, ref = stored.sketch(vis[0]), store.load_mesh(args.data, sid)
+        for mode in modes:
             model.depth = depth_override(model, mode, stored.depth(vis[0]))
             try:
-                rows.append(score_views(rec, [stored.sketch(vis[0])], vis, (1,), store.load_mesh(args.data, sid),
-                                        args.points, 0))
+                rows[mode].append(score_views(rec, [sketch], vis, (1,), ref, args.points, 0))
             finally:
                 model.depth = own
-        out["modes"][mode] = mean_scores(rows, (1,))["1"]
-        out["modes"][mode]["per_shape_iou"] = [r["1"]["iou"] for r in rows]
-        m = out["modes"][mode]
-        print(f"{mode:5s} n={len(rows)} iou {m['iou']:.3f} cd {m['cd'] * 1e3:.2f}e-3 nc {m['nc']:.3f}", flush=True)
+    for mode in modes:
+        m = out["modes"][mode] = mean_scores(rows[mode], (1,))["1"]
+        m["per_shape_iou"] = [r["1"]["iou"] for r in rows[mode]]
+        print(f"{mode:5s} n={len(ids)} iou {m['iou']:.3f} cd {m['cd'] * 1e3:.2f}e-3 nc {m['nc']:.3f}", flush=True)
     for path in args.compare:
         variant, m = one_view_means(path, ids)
         out.setdefault("compared", {})[path] = m

@@ -452,7 +452,8 @@ def test_oracle_depth_script_feeds_the_asked_depth(demo, tmp_path):
                            model.depth(sk, views, ref, hard=True))
         flat = od.depth_override(model, "flat", gt)(sk, views, hard=True)[0, 0]
     sil = own[0, 0] < BG_DEPTH
-    assert torch.equal(flat < BG_DEPTH, sil)
+    assert sil.any() and torch.equal(flat < BG_DEPTH, sil)
+    assert torch.allclose(flat[sil], torch.tensor(float(gt[gt < BG_DEPTH].mean())))
     res = {"variant": "no-dp", "per_shape": [{"id": f"s{i}", "1": {"iou": i / 10, "cd": i, "nc": 1.0}} for i in range(4)]}
     p = tmp_path / "r.json"
     p.write_text(json.dumps(res))
@@ -462,5 +463,3 @@ def test_oracle_depth_script_feeds_the_asked_depth(demo, tmp_path):
         od.one_view_means(p, ["s1", "s9"])
     path = ROOT / "results" / "v6" / "airplane_test_no-dp.json"
     assert path.exists()  # the file the docstring's example compares with is committed
-    if sil.any():
-        assert torch.allclose(flat[sil], torch.tensor(float(gt[gt < BG_DEPTH].mean())))
