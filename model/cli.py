@@ -110,7 +110,8 @@ def _train(a) -> int:
     cfg = TrainConfig(category=a.category, data=tuple(a.data), out=a.out, stages=stages, steps=steps,
                       batch=a.batch, lr=a.lr, lr_min=a.lr_min, single_first_views=a.first_views, single_depth=a.single_depth, stroke_aug=a.stroke_aug, bn_calibration_batches=a.bn_calibration, occ_pos_weight=a.pos_weight, n_points=a.points, bf16=not a.fp32, device=a.device,
                       workers=a.workers, seed=a.seed, ckpt_every=a.ckpt_every, net=net,
-                      threads=a.threads, init_from=a.init_from)
+                      threads=a.threads, init_from=a.init_from,
+                      init_modules=tuple(a.init_modules.split(",")) if a.init_modules else None)
     bad = [s for s in stages if s not in STAGES]
     if bad:
         raise ValueError(f"unknown stages {bad}; stages: {', '.join(STAGES)}")
@@ -279,6 +280,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--init-from", default=None, metavar="PATH",
                    help="start a new run from these weights (a run folder, its model.pt, or a weights bundle); "
                    "a sketch-only model can seed a completion model (--net '{\"lift_extra_channels\": 1}')")
+    t.add_argument("--init-modules", default=None, metavar="NAMES",
+                   help="with --init-from: copy only these parts (s2d_first, s2d_ref, lifting, agg, ifnet; "
+                   "comma-separated), e.g. a from-scratch single-view network on the bundled Sketch2Depth")
     t.set_defaults(func=_train)
 
     x = sub.add_parser("export-weights", help="bundle a training run as app weights (fp16)")

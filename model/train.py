@@ -138,6 +138,11 @@ class TrainConfig:
     """Start a new run from these weights (a run folder, its ``model.pt``, or a weights bundle):
     ``init_from_weights``; a sketch-only model becomes a completion model that starts out
     computing exactly what it did. Ignored when the run resumes from its own checkpoint."""
+    init_modules: tuple[str, ...] | None = None
+    """With ``init_from``: copy only these parts (``GASketch.parameter_groups`` names, e.g.
+    ``("s2d_first", "s2d_ref")``); the others keep their fresh initialisation. The two network
+    configs may then differ in anything that leaves those parts' tensors alike (the grid, the
+    variant), e.g. to train a single-view network from scratch on the bundled Sketch2Depth."""
 
     def net_config(self) -> NetConfig:
         return NetConfig.from_dict(self.net)
@@ -247,6 +252,8 @@ class Trainer:
     """Runs the configured stages of one ``TrainConfig``."""
 
     def __init__(self, cfg: TrainConfig):
+        if cfg.init_modules is not None and not cfg.init_from:
+            raise ValueError("init_modules (--init-modules) needs init_from (--init-from)")
         self.cfg = cfg
         self.device = resolve_device(cfg.device)
         self.out = Path(cfg.out)
@@ -279,7 +286,7 @@ class Trainer:
         else:
             self._resume = None
             if cfg.init_from:
-                rep = init_from_weights(self.model, cfg.init_from, self.device)
+                rep = init_from_weights(self.model, cfg.init_from, self.device, cfg.init_modules)
                 log.info("initialised from %s: %d tensors copied, grown with zero channels: %s", cfg.init_from,
                          rep["copied"], rep["grown"] or "none")
 
@@ -558,7 +565,7 @@ def read_weights(path) -> tuple[dict, dict]:
     return ck["model"], ck["net_config"]
 
 
-def init_from_weights(model, path, device=None) -> dict:
+def init_from_weights(model, path, device=None, modules: tuple[str, ...] | None = None) -> dict:
     """Initialise ``model`` (a ``GASketch``) from the weights at ``path`` (``read_weights``) with
     ``nets.transfer_weights``: every matching tensor is copied; the lifting's first conv, when
     its input channels grew (a sketch-only model -> ``lift_extra_channels = 1``), keeps the old
@@ -567,11 +574,25 @@ def init_from_weights(model, path, device=None) -> dict:
     (``later_depth`` included: a second agg stage may train with another one),
     or, between ``ours``, ``avg`` and ``updater``, in the aggregation (variant, ``agg_residual``):
     then all but ``agg`` is copied (the ``updater`` ablation trains only its ``agg`` stage on the
-    frozen networks of ``ours``, as the paper's Table 5 compares them)."""
+    frozen networks of ``ours``, as the paper's Table 5 compares them).
+    ``modules`` (``TrainConfig.init_modules``): copy only these parts; the configs need not agree
+    then, the tensors of those parts must (``transfer_weights`` says which do not)."""
     from .nets import transfer_weights
     from .nets.config import NetConfig
 
     state, net = read_weights(path)
+    if modules is not None:
+        groups = model.parameter_groups()
+        unknown = [m for m in modules if m not in groups]
+        if unknown or not modules:
+            raise ValueError(f"--init-modules {','.join(modules)}: choose among {', '.join(groups)}")
+        absent = [m for m in modules if groups[m] is None]
+        if absent:
+            raise ValueError(f"--init-modules: this network has no {', '.join(absent)}")
+        skip = tuple(f"{g}." for g in groups if g not in modules)
+        if not any(k.startswith(tuple(f"{m}." for m in modules)) for k in state):
+            raise ValueError(f"--init-from {path} holds no {', '.join(modules)} weights")
+        return transfer_weights(model, {k: v.to(device) if device is not None else v for k, v in state.items()}, skip)
     src = NetConfig.from_dict(net)
     runtime = {"lift_extra_channels", "bf16", "channels_last", "sampler", "conv_padding", "later_depth"}
     # another aggregation on the same Sketch2Depth, lifting and IF-Net (ours -> updater / a

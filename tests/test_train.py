@@ -463,3 +463,43 @@ def test_oracle_depth_script_feeds_the_asked_depth(demo, tmp_path):
         od.one_view_means(p, ["s1", "s9"])
     path = ROOT / "results" / "v6" / "airplane_test_no-dp.json"
     assert path.exists()  # the file the docstring's example compares with is committed
+
+
+def test_init_modules_copies_only_the_named_parts_across_configs(tiny_data, tmp_path):
+    """`--init-from W --init-modules s2d_first,s2d_ref`: a single-view network from scratch on
+    W's Sketch2Depth, at another grid; the other parts keep their fresh initialisation. Parts the
+    network lacks, unknown names and a missing --init-from are refused."""
+    from model.nets import GASketch
+    from model.train import init_from_weights
+
+    src = tmp_path / "src"
+    train(_cfg(tiny_data, src, stages=("s2d", "single"), steps=(1, 1)))
+    a = torch.load(src / "model.pt", weights_only=True)["model"]
+    torch.manual_seed(5)
+    fresh = GASketch(tiny_config(grid=24))
+    before = {k: v.clone() for k, v in fresh.state_dict().items()}
+    with pytest.raises(ValueError, match="differs in grid"):
+        init_from_weights(fresh, src)
+    rep = init_from_weights(fresh, src, modules=("s2d_first", "s2d_ref"))
+    assert rep["copied"] == sum(1 for k in a if k.startswith(("s2d_first.", "s2d_ref.")))
+    for k, v in fresh.state_dict().items():
+        if k.startswith(("s2d_first.", "s2d_ref.")):
+            assert torch.equal(v, a[k]), k
+        else:
+            assert torch.equal(v, before[k]), k
+    assert not torch.equal(a["lifting.conv_0.weight"], before["lifting.conv_0.weight"])
+    with pytest.raises(ValueError, match="has no s2d_first"):
+        init_from_weights(GASketch(tiny_config(variant="no-dp")), src, modules=("s2d_first",))
+    with pytest.raises(ValueError, match="choose among"):
+        init_from_weights(GASketch(tiny_config()), src, modules=("unet",))
+    with pytest.raises(ValueError, match="needs init_from"):
+        train(_cfg(tiny_data, tmp_path / "bad", stages=("single",), steps=(1,), init_modules=("lifting",)))
+
+    out = tmp_path / "g24"
+    rc = main_cli(["train", "--category", "chair", "--data", str(tiny_data), "--out", str(out), "--stages", "single",
+                   "--steps", "1", "--batch", "2", "--points", "256", "--fp32", "--init-from", str(src),
+                   "--init-modules", "s2d_first,s2d_ref", "--net", json.dumps(tiny_config(grid=24).to_dict())])
+    assert rc in (0, None)
+    assert json.loads((out / "config.json").read_text())["init_modules"] == ["s2d_first", "s2d_ref"]
+    b = torch.load(out / "model.pt", weights_only=True)["model"]
+    assert all(torch.equal(b[k], a[k]) for k in a if k.startswith("s2d_first."))
