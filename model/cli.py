@@ -186,12 +186,17 @@ def _eval_compare(a) -> int:
     from .evaluate import paired_difference
 
     res = paired_difference(*(json.loads(Path(f).read_text()) for f in (a.a, a.b)))
+    if not res:
+        raise SystemExit(f"{a.a} and {a.b} share no view count")
     print(f"B - A, B = {a.b}, A = {a.a}, paired over the shapes both hold (CD x1e-3)")
     print(f"{'views':<6}{'metric':<7}{'mean':>9}{'95% interval':>22}  {'n':>4}  verdict")
     for k, ms in res.items():
         for m, r in ms.items():
             f = 1e3 if m == "cd" else 1.0
-            verdict = "within noise" if r["within_noise"] else ("B higher" if r["mean"] > 0 else "B lower")
+            if r["n"] < 2:
+                verdict = "too few shapes"
+            else:
+                verdict = "within noise" if r["within_noise"] else ("B higher" if r["mean"] > 0 else "B lower")
             print(f"{k:<6}{m:<7}{r['mean'] * f:>9.4f}   [{r['lo'] * f:>8.4f}, {r['hi'] * f:>8.4f}]  {r['n']:>4}  {verdict}")
     return 0
 

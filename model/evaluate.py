@@ -410,11 +410,12 @@ def paired_difference(a: dict, b: dict) -> dict:
     """Paired comparison of two ``evaluate`` results on the shapes both hold: per view count and
     metric, the mean of B - A, its standard error, a 95 % interval (normal approximation) and
     whether the difference is within noise (|mean| <= 1.96 SE): ``{k: {metric: {"mean", "se",
-    "lo", "hi", "within_noise", "n"}}}``."""
+    "lo", "hi", "within_noise", "n"}}}``, for the view counts both results hold (a 1-view run
+    against a 1/2/3-view one compares 1 view)."""
     rows_a = {r["id"]: r for r in a["per_shape"]}
     common = [r for r in b["per_shape"] if r["id"] in rows_a]
     out = {}
-    for k in sorted(b["views"], key=int):
+    for k in sorted(set(b["views"]) & set(a["views"]), key=int):
         out[k] = {}
         for m in ("iou", "cd", "nc"):
             d = np.array([r[k][m] - rows_a[r["id"]][k][m] for r in common if k in r and k in rows_a[r["id"]]])

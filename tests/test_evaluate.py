@@ -150,6 +150,13 @@ def test_paired_difference_known_answers(tmp_path, capsys):
     (tmp_path / "b.json").write_text(json.dumps(b))
     assert main(["eval-compare", str(tmp_path / "a.json"), str(tmp_path / "b.json")]) == 0
     assert "B higher" in capsys.readouterr().out
+    # only the view counts both hold; one common shape is too few for a verdict
+    multi = {"views": {"1": {}, "2": {}}, "per_shape": [dict(r, **{"2": r["1"]}) for r in b["per_shape"]]}
+    assert set(paired_difference(a, multi)) == {"1"} and set(paired_difference(multi, a)) == {"1"}
+    (tmp_path / "one.json").write_text(json.dumps(res([0.3])))
+    assert main(["eval-compare", str(tmp_path / "one.json"), str(tmp_path / "b.json")]) == 0
+    out = capsys.readouterr().out
+    assert "too few shapes" in out and "nan" in out and "B lower" not in out
 
 
 def test_eval_later_depth_is_recorded_and_needs_sketch2depth(demo_bundle, tiny_data, tmp_path):
