@@ -589,6 +589,11 @@ def init_from_weights(model, path, device=None, modules: tuple[str, ...] | None 
         absent = [m for m in modules if groups[m] is None]
         if absent:
             raise ValueError(f"--init-modules: this network has no {', '.join(absent)}")
+        if "lifting" in modules and NetConfig.from_dict(net).uses_depth != model.cfg.uses_depth:
+            inputs = {True: "[S, D, z]", False: "[S, z]"}
+            raise ValueError(f"--init-modules lifting: {path}'s lifting encoder reads "
+                             f"{inputs[not model.cfg.uses_depth]}, this one {inputs[model.cfg.uses_depth]}: "
+                             "its input channels mean other things")
         skip = tuple(f"{g}." for g in groups if g not in modules)
         if not any(k.startswith(tuple(f"{m}." for m in modules)) for k in state):
             raise ValueError(f"--init-from {path} holds no {', '.join(modules)} weights")

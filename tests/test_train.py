@@ -492,6 +492,8 @@ def test_init_modules_copies_only_the_named_parts_across_configs(tiny_data, tmp_
         init_from_weights(GASketch(tiny_config(variant="no-dp")), src, modules=("s2d_first",))
     with pytest.raises(ValueError, match="choose among"):
         init_from_weights(GASketch(tiny_config()), src, modules=("unet",))
+    with pytest.raises(ValueError, match=r"reads \[S, D, z\], this one \[S, z\]"):
+        init_from_weights(GASketch(tiny_config(variant="no-dp")), src, modules=("lifting", "ifnet"))
     with pytest.raises(ValueError, match="needs init_from"):
         train(_cfg(tiny_data, tmp_path / "bad", stages=("single",), steps=(1,), init_modules=("lifting",)))
 
