@@ -578,26 +578,42 @@ def init_from_weights(model, path, device=None, modules: tuple[str, ...] | None 
     ``modules`` (``TrainConfig.init_modules``): copy only these parts; the configs need not agree
     then, the tensors of those parts must (``transfer_weights`` says which do not)."""
     from .nets import transfer_weights
-    from .nets.config import NetConfig
 
     state, net = read_weights(path)
     if modules is not None:
-        groups = model.parameter_groups()
-        unknown = [m for m in modules if m not in groups]
-        if unknown or not modules:
-            raise ValueError(f"--init-modules {','.join(modules)}: choose among {', '.join(groups)}")
-        absent = [m for m in modules if groups[m] is None]
-        if absent:
-            raise ValueError(f"--init-modules: this network has no {', '.join(absent)}")
-        if "lifting" in modules and NetConfig.from_dict(net).uses_depth != model.cfg.uses_depth:
-            inputs = {True: "[S, D, z]", False: "[S, z]"}
-            raise ValueError(f"--init-modules lifting: {path}'s lifting encoder reads "
-                             f"{inputs[not model.cfg.uses_depth]}, this one {inputs[model.cfg.uses_depth]}: "
-                             "its input channels mean other things")
-        skip = tuple(f"{g}." for g in groups if g not in modules)
-        if not any(k.startswith(tuple(f"{m}." for m in modules)) for k in state):
-            raise ValueError(f"--init-from {path} holds no {', '.join(modules)} weights")
-        return transfer_weights(model, {k: v.to(device) if device is not None else v for k, v in state.items()}, skip)
+        skip = _init_modules_skip(model, path, state, net, modules)
+    else:
+        skip = _init_all_skip(model, path, net)
+    return transfer_weights(model, {k: v.to(device) if device is not None else v for k, v in state.items()}, skip)
+
+
+def _init_modules_skip(model, path, state: dict, net: dict, modules: tuple[str, ...]) -> tuple[str, ...]:
+    """``init_from_weights`` with ``modules``: check them; the prefixes of the other parts."""
+    from .nets.config import NetConfig
+
+    groups = model.parameter_groups()
+    unknown = [m for m in modules if m not in groups]
+    if unknown or not modules:
+        raise ValueError(f"--init-modules {','.join(modules)}: choose among {', '.join(groups)}")
+    absent = [m for m in modules if groups[m] is None]
+    if absent:
+        raise ValueError(f"--init-modules: this network has no {', '.join(absent)}")
+    if "lifting" in modules and NetConfig.from_dict(net).uses_depth != model.cfg.uses_depth:
+        inputs = {True: "[S, D, z]", False: "[S, z]"}
+        raise ValueError(f"--init-modules lifting: {path}'s lifting encoder reads "
+                         f"{inputs[not model.cfg.uses_depth]}, this one {inputs[model.cfg.uses_depth]}: "
+                         "its input channels mean other things")
+    skip = tuple(f"{g}." for g in groups if g not in modules)
+    if not any(k.startswith(tuple(f"{m}." for m in modules)) for k in state):
+        raise ValueError(f"--init-from {path} holds no {', '.join(modules)} weights")
+    return skip
+
+
+def _init_all_skip(model, path, net: dict) -> tuple[str, ...]:
+    """``init_from_weights`` of the whole network: check the two configs agree (but for the
+    run-time options and an ours-family aggregation); the prefixes not to copy."""
+    from .nets.config import NetConfig
+
     src = NetConfig.from_dict(net)
     runtime = {"lift_extra_channels", "bf16", "channels_last", "sampler", "conv_padding", "later_depth"}
     # another aggregation on the same Sketch2Depth, lifting and IF-Net (ours -> updater / a
@@ -616,7 +632,7 @@ def init_from_weights(model, path, device=None, modules: tuple[str, ...] | None 
     if src.lift_extra_channels > model.cfg.lift_extra_channels:
         raise ValueError(f"--init-from {path}: its lifting takes more extra channels ({src.lift_extra_channels}) "
                          f"than this network's ({model.cfg.lift_extra_channels})")
-    return transfer_weights(model, {k: v.to(device) if device is not None else v for k, v in state.items()}, skip)
+    return skip
 
 
 def export_weights(run: Path, out: Path, description: dict, later_depth: str | None = None) -> Path:
