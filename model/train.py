@@ -581,13 +581,13 @@ def init_from_weights(model, path, device=None, modules: tuple[str, ...] | None 
 
     state, net = read_weights(path)
     if modules is not None:
-        skip = _init_modules_skip(model, path, state, net, modules)
+        skip = _init_modules_skip(model, path, net, modules)
     else:
         skip = _init_all_skip(model, path, net)
     return transfer_weights(model, {k: v.to(device) if device is not None else v for k, v in state.items()}, skip)
 
 
-def _init_modules_skip(model, path, state: dict, net: dict, modules: tuple[str, ...]) -> tuple[str, ...]:
+def _init_modules_skip(model, path, net: dict, modules: tuple[str, ...]) -> tuple[str, ...]:
     """``init_from_weights`` with ``modules``: check them; the prefixes of the other parts."""
     from .nets.config import NetConfig
 
@@ -603,10 +603,7 @@ def _init_modules_skip(model, path, state: dict, net: dict, modules: tuple[str, 
         raise ValueError(f"--init-modules lifting: {path}'s lifting encoder reads "
                          f"{inputs[not model.cfg.uses_depth]}, this one {inputs[model.cfg.uses_depth]}: "
                          "its input channels mean other things")
-    skip = tuple(f"{g}." for g in groups if g not in modules)
-    if not any(k.startswith(tuple(f"{m}." for m in modules)) for k in state):
-        raise ValueError(f"--init-from {path} holds no {', '.join(modules)} weights")
-    return skip
+    return tuple(f"{g}." for g in groups if g not in modules)  # transfer_weights names what is missing
 
 
 def _init_all_skip(model, path, net: dict) -> tuple[str, ...]:

@@ -505,3 +505,7 @@ def test_init_modules_copies_only_the_named_parts_across_configs(tiny_data, tmp_
     assert json.loads((out / "config.json").read_text())["init_modules"] == ["s2d_first", "s2d_ref"]
     b = torch.load(out / "model.pt", weights_only=True)["model"]
     assert all(torch.equal(b[k], a[k]) for k in a if k.startswith("s2d_first."))
+    nodp = tmp_path / "nodp"  # a no-dp source has no Sketch2Depth to copy
+    train(_cfg(tiny_data, nodp, stages=("single",), steps=(1,), net=tiny_config(variant="no-dp").to_dict()))
+    with pytest.raises(ValueError, match="missing: s2d_first"):
+        init_from_weights(GASketch(tiny_config()), nodp, modules=("s2d_first",))
