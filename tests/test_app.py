@@ -483,7 +483,9 @@ def test_gui_stays_responsive_while_a_slow_generation_runs(make_window, factory)
     gaps = np.diff(ticks)
     print(f"timer ticks during the slow generation: {len(ticks)}, longest gap {gaps.max() * 1000:.0f} ms")
     assert len(ticks) >= 30, len(ticks)  # at least ~1 s of ticks
-    assert gaps.max() < 0.1, f"the GUI thread stalled for {gaps.max() * 1000:.0f} ms"
+    # a GUI thread blocked by the 1 s generation would show a gap of >= 1 s; 0.3 s leaves room for a
+    # loaded 2-core machine (135 ms was seen once on a CPU without AMX, in CI)
+    assert gaps.max() < 0.3, f"the GUI thread stalled for {gaps.max() * 1000:.0f} ms"
     # the autosave job that follows the step may keep the worker busy a moment longer
     deadline = time.monotonic() + 10
     while w.progress.isVisible() and time.monotonic() < deadline:
