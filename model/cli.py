@@ -135,12 +135,35 @@ def _eval(a) -> int:
 
     views = tuple(int(v) for v in a.views.split(","))
     first = View(*map(float, a.first_view.split(","))) if a.first_view else None
+    shard = None
+    if a.shard:
+        try:
+            shard = tuple(int(v) for v in a.shard.split("/"))
+        except ValueError:
+            shard = ()
+        if len(shard) != 2:
+            raise ValueError(f"--shard is K/N (for example 1/2), got {a.shard!r}")
     res = evaluate(a.category, Path(a.data), a.variant, views, a.limit, a.weights, a.device, a.seed,
                    n_metric=a.metric_points, first_view=first, split=a.split,
-                   later_depth=a.later_depth)
+                   later_depth=a.later_depth, shard=shard)
     write_json(res, a.json)
     print(f"{res['category']} {res['variant']} on {res['n_shapes']} shapes ({res['seconds']} s): "
           "IoU / CD x1e-3 / NC per view count")
+    print(format_row(res))
+    return 0
+
+
+def _eval_merge(a) -> int:
+    from .data import store
+    from .evaluate import format_row, merge_results, write_json
+
+    parts = [json.loads(Path(f).read_text()) for f in a.files]
+    data = Path(parts[0].get("data") or "")
+    order = store.read_split(data, parts[0].get("split") or "test") if (data / "meta.json").exists() else None
+    res = merge_results(parts, order)
+    write_json(res, a.json)
+    print(f"merged {len(parts)} shards: {res['category']} {res['variant']} on {res['n_shapes']} shapes "
+          f"({res['seconds']} s in all): IoU / CD x1e-3 / NC per view count")
     print(format_row(res))
     return 0
 
@@ -316,8 +339,16 @@ def build_parser() -> argparse.ArgumentParser:
                         "default: the weights' own, NetConfig.later_depth)")
     e.add_argument("--metric-points", type=int, default=100_000,
                    help="uniform points for IoU and surface samples for CD/NC (protocol: 100k)")
+    e.add_argument("--shard", default=None, metavar="K/N",
+                   help="only every N-th shape from the K-th, so that N processes share the cores; "
+                        "eval-merge joins the N files")
     e.add_argument("--device", default=None)
     e.set_defaults(func=_eval)
+
+    em = sub.add_parser("eval-merge", help="join the JSON files of eval --shard 1/N ... N/N into one")
+    em.add_argument("files", nargs="+")
+    em.add_argument("--json", required=True, help="the merged file")
+    em.set_defaults(func=_eval_merge)
 
     fg = sub.add_parser("figure", help="qualitative PNG: protocol sketches -> meshes after 1/2/3 views, and truth")
     fg.add_argument("--category", choices=CATEGORIES, required=True)

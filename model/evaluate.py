@@ -238,6 +238,56 @@ def depth_scores(d: np.ndarray, gt_depth: np.ndarray) -> dict:
             "constant_l1": float(np.abs(gt.mean() - gt).mean()) if both.any() else None}
 
 
+def _summarise_depth_checks(out: dict) -> None:
+    """Set ``out["s2d_first_view"]`` to the means of its shapes' first-view Sketch2Depth checks."""
+    checks = [r["s2d_first_view"] for r in out["per_shape"] if "s2d_first_view" in r]
+    if checks:
+        l1 = [c["depth_l1"] for c in checks if c["depth_l1"] is not None]
+        const = [c["constant_l1"] for c in checks if c["constant_l1"] is not None]
+        out["s2d_first_view"] = {"mask_iou": float(np.mean([c["mask_iou"] for c in checks])),
+                                 "depth_l1": float(np.mean(l1)) if l1 else None,
+                                 "constant_l1": float(np.mean(const)) if const else None}
+
+
+MERGE_KEYS = ("category", "variant", "data", "split", "seed", "first_view", "later_depth")
+"""What the shards of one evaluation must share."""
+
+
+def merge_results(parts: list[dict], order: list[str] | None = None) -> dict:
+    """Join the JSON results of ``eval --shard 1/N`` ... ``N/N`` into the result of the whole run:
+    the same settings, every shard once, no shape twice; shapes in ``order`` (the split's ids),
+    else in shard order."""
+    if not parts:
+        raise ValueError("nothing to merge")
+    for key in MERGE_KEYS:
+        vals = {json.dumps(p.get(key)) for p in parts}
+        if len(vals) > 1:
+            raise ValueError(f"the files differ in {key!r}: {sorted(vals)}")
+    shards = [tuple(p.get("shard") or ()) for p in parts]
+    if any(len(s) != 2 for s in shards):
+        raise ValueError("every file must come from eval --shard K/N")
+    n = {s[1] for s in shards}
+    if len(n) > 1 or sorted(s[0] for s in shards) != list(range(1, shards[0][1] + 1)):
+        raise ValueError(f"need shards 1..N of one N exactly once, got {sorted(shards)}")
+    views = {tuple(p["views"]) for p in parts}
+    if len(views) > 1:
+        raise ValueError(f"the files score different view counts: {sorted(views)}")
+    rows = [r for p in sorted(parts, key=lambda p: p["shard"][0]) for r in p["per_shape"]]
+    ids = [r["id"] for r in rows]
+    if len(set(ids)) != len(ids):
+        raise ValueError("a shape is in more than one file")
+    if order is not None:
+        rank = {sid: i for i, sid in enumerate(order)}
+        rows.sort(key=lambda r: rank.get(r["id"], len(rank)))
+    out = {key: parts[0].get(key) for key in ("category", "variant")}
+    out.update(n_shapes=len(rows), views=mean_scores(rows, [int(k) for k in parts[0]["views"]]))
+    out.update({key: parts[0].get(key) for key in MERGE_KEYS[2:]})
+    out.update(seconds=round(sum(p.get("seconds", 0.0) for p in parts), 1), per_shape=rows,
+               merged_from=len(parts))
+    _summarise_depth_checks(out)
+    return out
+
+
 def mean_scores(rows: list[dict], views) -> dict:
     """``{"k": {metric: mean}}`` over per-shape ``score_views`` results."""
     return {str(k): {m: float(np.mean([r[str(k)][m] for r in rows])) for m in ("iou", "cd", "nc")} for k in views}
@@ -246,14 +296,22 @@ def mean_scores(rows: list[dict], views) -> dict:
 def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: int | None = None,
              weights: str | None = None, device=None, seed: int = 0, n_metric: int = 100_000,
              first_view: View | None = None, resolution: int = 128, split: str = "test",
-             later_depth: str | None = None) -> dict:
+             later_depth: str | None = None, shard: tuple[int, int] | None = None) -> dict:
     """Run the protocol on ``data``'s ``split``; returns the JSON-able result. ``later_depth``:
     how Sketch2Depth reads the later views (``Session.later_depth``; depth variants only;
-    None: the weights' own)."""
+    None: the weights' own). ``shard`` (K, N): only every N-th shape from the K-th (1-based), so
+    that N processes can share the cores; ``merge_results`` joins their files."""
     from .config import resolve_device
 
     data = Path(data)
     ids = split_ids(category, data, split, limit)
+    if shard is not None:
+        k, n = shard
+        if not 1 <= k <= n:
+            raise ValueError(f"shard K/N needs 1 <= K <= N, got {k}/{n}")
+        ids = ids[k - 1::n]
+        if not ids:
+            raise ValueError(f"shard {k}/{n} of {data}'s {split} split holds no shape")
     dev = resolve_device(device)
     rec = make_reconstructor(variant, category, weights, dev, resolution)
     session = getattr(rec, "session", None)
@@ -289,13 +347,10 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
         "seconds": round(time.time() - t0, 1),
         "per_shape": per_shape,
     }
-    checks = [r["s2d_first_view"] for r in per_shape if "s2d_first_view" in r]
-    if checks:
-        l1 = [c["depth_l1"] for c in checks if c["depth_l1"] is not None]
-        const = [c["constant_l1"] for c in checks if c["constant_l1"] is not None]
-        out["s2d_first_view"] = {"mask_iou": float(np.mean([c["mask_iou"] for c in checks])),
-                                 "depth_l1": float(np.mean(l1)) if l1 else None,
-                                 "constant_l1": float(np.mean(const)) if const else None}
+    if shard is not None:
+        out["shard"] = list(shard)
+    _summarise_depth_checks(out)
+    if "s2d_first_view" in out:
         if out["s2d_first_view"]["mask_iou"] < 0.1:
             log.warning("Sketch2Depth's foreground masks barely overlap the silhouettes (mean IoU %.3f): "
                         "the lifting gets (almost) no depth; check the weights", out["s2d_first_view"]["mask_iou"])

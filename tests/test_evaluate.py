@@ -210,3 +210,31 @@ def test_cli_later_depth_choices_are_the_configs():
     for cmd in ("eval", "export-weights"):
         opt = next(a for a in sub.choices[cmd]._actions if "--later-depth" in a.option_strings)
         assert tuple(opt.choices) == LATER_DEPTH
+
+
+def test_eval_shards_merge_into_the_whole_run(tiny_data, tmp_path):
+    args = ["eval", "--category", "chair", "--data", str(tiny_data), "--variant", "visual-hull", "--split", "train",
+            "--views", "1,2", "--metric-points", "5000"]
+    assert main(args + ["--json", str(tmp_path / "all.json")]) == 0
+    for k in (1, 2):
+        assert main(args + ["--json", str(tmp_path / f"p{k}.json"), "--shard", f"{k}/2"]) == 0
+    p1, p2 = (json.loads((tmp_path / f"p{k}.json").read_text()) for k in (1, 2))
+    assert [r["id"] for r in p1["per_shape"]] == ["s0", "s2"] and [r["id"] for r in p2["per_shape"]] == ["s1"]
+    # given in either order, the merge restores the split's order and the whole run's figures
+    assert main(["eval-merge", str(tmp_path / "p2.json"), str(tmp_path / "p1.json"),
+                 "--json", str(tmp_path / "m.json")]) == 0
+    whole, merged = (json.loads((tmp_path / f).read_text()) for f in ("all.json", "m.json"))
+    assert merged["n_shapes"] == whole["n_shapes"] == 3
+    assert [r["id"] for r in merged["per_shape"]] == [r["id"] for r in whole["per_shape"]]
+    for k in ("1", "2"):
+        for m in ("iou", "cd", "nc"):
+            assert merged["views"][k][m] == pytest.approx(whole["views"][k][m], rel=1e-9)
+    # a missing shard, a shard twice, a file that is no shard, or other settings are refused
+    for files in (["p1.json"], ["p1.json", "p1.json"], ["p1.json", "all.json"]):
+        assert main(["eval-merge", *(str(tmp_path / f) for f in files), "--json", str(tmp_path / "bad.json")]) == 2
+    other = dict(p2, variant="ours")
+    (tmp_path / "other.json").write_text(json.dumps(other))
+    assert main(["eval-merge", str(tmp_path / "p1.json"), str(tmp_path / "other.json"),
+                 "--json", str(tmp_path / "bad.json")]) == 2
+    assert not (tmp_path / "bad.json").exists()
+    assert main(args + ["--json", str(tmp_path / "x.json"), "--shard", "3/2"]) == 2
