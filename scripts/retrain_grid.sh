@@ -1,0 +1,74 @@
+#!/usr/bin/env bash
+# The coarse-to-fine (32³ -> 64³ warm start) airplane chain of RESULTS.md (2026-12-17 rounds), as the
+# runs/g32* folders were made:
+#   bash scripts/retrain_grid.sh [ours|no-dp] [RUN_PREFIX] [S2D_FROM]
+# ours:  Sketch2Depth t and t* (1200 + 800 steps, skipped when S2D_FROM, a bundle or run whose
+#        s2d_first/s2d_ref tensors seed them, is given: the RESULTS runs took the v6 airplane bundle's,
+#        `git show d46b9bf:assets/weights/airplane.pt`), then the single-view stage at 32³ (700 steps,
+#        lr 1e-3), then at 64³ from the 32³ tensors (the conv kernels do not depend on the grid) in three
+#        legs (120 steps lr 5e-4 seed 0, 90 lr 3e-4 seed 1, 300 lr 3e-4 seed 2; each cosine to 5e-5),
+#        then agg (400 steps lr 1e-3, t* later depths) and a second agg stage (800 steps lr 5e-4 seed 1,
+#        silhouette later depths); the bundle is exported with --later-depth silhouette.
+# no-dp: the same schedule without the Sketch2Depth stages (the variant has no depth prior).
+# Every stage is resumable: rerun the same command after an interruption. Each stage's folder is
+# RUN_PREFIX_<stage> (default runs/grid_<variant>_...); the final bundle is ..._agg2/airplane.pt.
+# Copy it to assets/weights/airplane.pt only if `ga-sketching eval` says it is better than the
+# bundled one. Wall times on the project's 2-core machine are in RESULTS.md (per-step costs in each
+# run's CSV logs). One torch thread per run (OMP_NUM_THREADS=1); two runs (ours and no-dp) fit the
+# two cores side by side.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+variant="${1:-ours}"
+prefix="${2:-runs/grid_${variant}}"
+s2d_from="${3:-}"
+s2d_text=""
+case "$variant" in ours|no-dp) ;; *) echo "variant must be ours or no-dp, not $variant" >&2; exit 2 ;; esac
+export OMP_NUM_THREADS=1
+GA="${GA:-.venv/bin/ga-sketching}"   # GA=... runs the chain through another command (a dry run)
+cat=airplane
+common=(--category "$cat" --data "data/$cat" --points 10000 --threads 1 --ckpt-every 120 --first-views all
+        --pos-weight 2 --lr-min 5e-5 --variant "$variant")
+net64='{"s2d_max_channels": 64, "agg_residual": true}'
+net32='{"s2d_max_channels": 64, "agg_residual": true, "grid": 32}'
+
+$GA data build --category "$cat" --count 200 --out "data/$cat" --workers 2
+ntrain=$(wc -w < "data/$cat/train.txt")
+
+if [ "$variant" = ours ]; then
+  if [ -z "$s2d_from" ]; then
+    $GA train "${common[@]}" --out "${prefix}_s2d" --stages s2d,s2d_ref --steps 1200,800 --lr 1e-3 --net "$net64"
+    s2d_from="${prefix}_s2d/model.pt"; s2d_text="Sketch2Depth t and t* 1200 + 800 steps (lr 1e-3); "
+  else
+    s2d_text="Sketch2Depth t and t* seeded from $s2d_from; "
+  fi
+  $GA train "${common[@]}" --out "${prefix}_g32" --stages single --steps 700 --lr 1e-3 --net "$net32" \
+      --init-from "$s2d_from" --init-modules s2d_first,s2d_ref
+  carried=s2d_first,s2d_ref,lifting,ifnet
+else
+  $GA train "${common[@]}" --out "${prefix}_g32" --stages single --steps 700 --lr 1e-3 --net "$net32"
+  carried=lifting,ifnet
+fi
+$GA train "${common[@]}" --out "${prefix}_g64a" --stages single --steps 120 --lr 5e-4 --seed 0 --net "$net64" \
+    --init-from "${prefix}_g32/model.pt" --init-modules "$carried"
+$GA train "${common[@]}" --out "${prefix}_g64b" --stages single --steps 90 --lr 3e-4 --seed 1 --net "$net64" \
+    --init-from "${prefix}_g64a/model.pt" --init-modules "$carried"
+$GA train "${common[@]}" --out "${prefix}_g64c" --stages single --steps 300 --lr 3e-4 --seed 2 --net "$net64" \
+    --init-from "${prefix}_g64b/model.pt" --init-modules "$carried"
+$GA train "${common[@]}" --out "${prefix}_agg" --stages agg --steps 400 --lr 1e-3 --seed 0 --net "$net64" \
+    --init-from "${prefix}_g64c/model.pt"
+# the later views' depth (NetConfig.later_depth) means nothing to no-dp, which has no Sketch2Depth
+if [ "$variant" = ours ]; then
+  net_agg2='{"s2d_max_channels": 64, "agg_residual": true, "later_depth": "silhouette"}'
+  use=(--later-depth silhouette); use_text="; used with later_depth 'silhouette'"
+else
+  net_agg2="$net64"; use=(); use_text=""
+fi
+$GA train "${common[@]}" --out "${prefix}_agg2" --stages agg --steps 800 --lr 5e-4 --seed 1 --net "$net_agg2" \
+    --init-from "${prefix}_agg/model.pt"
+
+desc="${prefix}_agg2/description.json"; mkdir -p "${prefix}_agg2"
+cat > "$desc" <<EOF
+{"data": "data/$cat: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0), train split ($ntrain)",
+ "recipe": "scripts/retrain_grid.sh $variant: ${s2d_text}single-view stage 700 steps at a 32^3 grid (lr 1e-3), then 120+90+300 steps at 64^3 warm-started from it (lr 5e-4, 3e-4, 3e-4; seeds 0,1,2), agg 400 steps (lr 1e-3), a second agg stage 800 steps (lr 5e-4, seed 1${use_text:+, silhouette later depths}); every lr cosine to 5e-5, batch 4, 10000 points, single-view stage on all 120 views, residual agg, occupancy BCE pos weight 2, s2d_max_channels 64$use_text"}
+EOF
+$GA export-weights --run "${prefix}_agg2" --out "${prefix}_agg2/$cat.pt" --description "$desc" "${use[@]}"
