@@ -24,7 +24,7 @@ s2d_from="${3:-}"
 s2d_text=""
 case "$variant" in ours|no-dp) ;; *) echo "variant must be ours or no-dp, not $variant" >&2; exit 2 ;; esac
 export OMP_NUM_THREADS=1
-GA="${GA:-.venv/bin/ga-sketching}"   # GA=... runs the chain through another command (a dry run)
+GA="${GA:-.venv/bin/ga-sketching}"   # GA=scripts/ga_dry.sh: a dry run that only parses each command
 cat=airplane
 common=(--category "$cat" --data "data/$cat" --points 10000 --threads 1 --ckpt-every 120 --first-views all
         --pos-weight 2 --lr-min 5e-5 --variant "$variant")
@@ -32,7 +32,7 @@ net64='{"s2d_max_channels": 64, "agg_residual": true}'
 net32='{"s2d_max_channels": 64, "agg_residual": true, "grid": 32}'
 
 $GA data build --category "$cat" --count 200 --out "data/$cat" --workers 2
-ntrain=$(wc -w < "data/$cat/train.txt")
+ntrain=$(wc -w < "data/$cat/train.txt" 2>/dev/null || echo "?")   # "?" only in a dry run (GA=scripts/ga_dry.sh)
 
 if [ "$variant" = ours ]; then
   if [ -z "$s2d_from" ]; then

@@ -1,0 +1,38 @@
+"""The training-chain scripts' commands parse with the real CLI (a dry run through scripts/ga_dry.sh),
+so a renamed or removed flag breaks this test rather than hour nine of a retrain."""
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("variant,n_train", [("ours", 7), ("no-dp", 6)])
+def test_retrain_grid_chain_parses(tmp_path, variant, n_train):
+    env = dict(os.environ, GA=str(ROOT / "scripts/ga_dry.sh"), PYTHON=sys.executable)
+    prefix = tmp_path / "grid"
+    r = subprocess.run(["bash", str(ROOT / "scripts/retrain_grid.sh"), variant, str(prefix)],
+                       env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    trains = [ln for ln in lines if ln.startswith("ga-sketching train ")]
+    assert len(trains) == n_train, lines
+    assert all(f"--variant {variant}" in ln for ln in trains)
+    # each stage starts from the one before it
+    for before, after in zip(trains, trains[1:]):
+        out = before.split("--out ")[1].split()[0]
+        if "--init-from" in after:
+            assert f"--init-from {out}/model.pt" in after
+    assert lines[-1].startswith(f"ga-sketching export-weights --run {prefix}_agg2 ")
+    assert ("--later-depth silhouette" in lines[-1]) == (variant == "ours")
+    desc = json.loads((Path(f"{prefix}_agg2") / "description.json").read_text())
+    assert desc["recipe"].startswith(f"scripts/retrain_grid.sh {variant}:")
+
+
+def test_retrain_grid_rejects_an_unknown_variant():
+    r = subprocess.run(["bash", str(ROOT / "scripts/retrain_grid.sh"), "avg"], capture_output=True, text=True)
+    assert r.returncode == 2 and "variant must be ours or no-dp" in r.stderr
