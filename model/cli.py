@@ -195,12 +195,13 @@ def _eval_table(a) -> int:
         print(first_view_grid([json.loads(Path(f).read_text()) for f in a.files], a.grid))
         return 0
 
-    print("| variant | n | " + " | ".join(f"{m} ({k} view{'s' if k != '1' else ''})" for k in ("1", "2", "3")
+    results = [json.loads(Path(f).read_text()) for f in a.files]
+    views = sorted({k for res in results for k in res["views"]}, key=int)   # the columns: every file's view counts
+    print("| variant | n | " + " | ".join(f"{m} ({k} view{'s' if k != '1' else ''})" for k in views
                                           for m in ("IoU", "CD x1e-3", "NC")) + " |")
-    print("|---|---|" + "---|" * 9)
-    for f in a.files:
-        res = json.loads(Path(f).read_text())
-        row = format_row(res)
+    print("|---|---|" + "---|" * (3 * len(views)))
+    for res in results:
+        row = format_row(res, views)
         print(row.replace(f"| {res['variant']} |", f"| {res['variant']} | {res['n_shapes']} |", 1))
     return 0
 

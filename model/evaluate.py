@@ -424,12 +424,14 @@ def evaluate_completion(category: str, data: Path, weights: str, views=(1, 2), l
     }
 
 
-def format_row(res: dict) -> str:
-    """One markdown table row: variant, then IoU / CD x1e3 / NC per view count."""
+def format_row(res: dict, views: list[str] | None = None) -> str:
+    """One markdown table row: variant, then IoU / CD x1e3 / NC per view count: those of ``views``
+    (a file without one of them gets dashes, so rows of files with other view counts line up) or,
+    by default, the file's own."""
     cells = [res["variant"]]
-    for k in sorted(res["views"], key=int):
-        v = res["views"][k]
-        cells += [f"{v['iou']:.3f}", f"{v['cd'] * 1e3:.3f}", f"{v['nc']:.3f}"]
+    for k in views if views is not None else sorted(res["views"], key=int):
+        v = res["views"].get(k)
+        cells += ["–"] * 3 if v is None else [f"{v['iou']:.3f}", f"{v['cd'] * 1e3:.3f}", f"{v['nc']:.3f}"]
     return "| " + " | ".join(cells) + " |"
 
 

@@ -84,6 +84,24 @@ def test_first_view_table_runs_eval_with_fixed_views_and_lays_out_the_grid(tiny_
     assert main(["eval-table", "--grid", "iou", str(tmp_path / "nofirst.json")]) == 2
 
 
+def test_eval_table_lines_up_files_with_different_view_counts(tmp_path, capsys):
+    def res(variant, views):
+        return {"category": "airplane", "variant": variant, "n_shapes": 3,
+                "views": {k: {"iou": 0.1 * int(k), "cd": 0.001 * int(k), "nc": 0.5} for k in views}}
+    full, later = tmp_path / "full.json", tmp_path / "later.json"
+    full.write_text(json.dumps(res("ours", ("1", "2", "3"))))
+    later.write_text(json.dumps(res("no-dp", ("2", "3"))))
+    assert main(["eval-table", str(full), str(later)]) == 0
+    head, rule, row_full, row_later = capsys.readouterr().out.strip().splitlines()
+    assert head.count("IoU") == 3 and rule.count("---") == 2 + 9
+    cells = [c.strip() for c in row_later.strip("|").split("|")]
+    assert cells[:5] == ["no-dp", "3", "–", "–", "–"] and cells[5] == "0.200" and cells[8] == "0.300"
+    assert len(cells) == len([c for c in row_full.strip("|").split("|")]) == 11
+    assert main(["eval-table", str(later)]) == 0   # only the file's own view counts as columns
+    head, _, row = capsys.readouterr().out.strip().splitlines()
+    assert "1 view)" not in head and head.count("IoU") == 2 and row.split("|")[3].strip() == "0.200"
+
+
 def test_figure_writes_the_qualitative_sheet(tiny_data, tmp_path):
     import cv2
 
