@@ -191,11 +191,11 @@ def _eval_completion(a) -> int:
 def _eval_table(a) -> int:
     from .evaluate import first_view_grid, format_row
 
+    results = [json.loads(Path(f).read_text()) for f in a.files]
     if a.grid:
-        print(first_view_grid([json.loads(Path(f).read_text()) for f in a.files], a.grid))
+        print(first_view_grid(results, a.grid))
         return 0
 
-    results = [json.loads(Path(f).read_text()) for f in a.files]
     views = sorted({k for res in results for k in res["views"]}, key=int)   # the columns: every file's view counts
     print("| variant | n | " + " | ".join(f"{m} ({k} view{'s' if k != '1' else ''})" for k in views
                                           for m in ("IoU", "CD x1e-3", "NC")) + " |")
