@@ -9,6 +9,9 @@
 #        legs (120 steps lr 5e-4 seed 0, 90 lr 3e-4 seed 1, 300 lr 3e-4 seed 2; each cosine to 5e-5),
 #        then agg (400 steps lr 1e-3, t* later depths) and a second agg stage (800 steps lr 5e-4 seed 1,
 #        silhouette later depths); the bundle is exported with --later-depth silhouette.
+#        AGG2_DEPTH=reference trains that second stage with t* on the rendered reference depth instead
+#        (the v6 recipe; runs/g32to64e_agg_ours_ref), and USE_DEPTH=reference|silhouette sets the
+#        bundle's default later-view depth (export-weights --later-depth; default silhouette).
 # no-dp: the same schedule without the Sketch2Depth stages (the variant has no depth prior).
 # Every stage is resumable: rerun the same command after an interruption. Each stage's folder is
 # RUN_PREFIX_<stage> (default runs/grid_<variant>_...); the final bundle is ..._agg2/airplane.pt.
@@ -23,6 +26,10 @@ prefix="${2:-runs/grid_${variant}}"
 s2d_from="${3:-}"
 s2d_text=""
 case "$variant" in ours|no-dp) ;; *) echo "variant must be ours or no-dp, not $variant" >&2; exit 2 ;; esac
+agg2_depth="${AGG2_DEPTH:-silhouette}"; use_depth="${USE_DEPTH:-silhouette}"
+for m in "$agg2_depth" "$use_depth"; do
+  case "$m" in reference|silhouette) ;; *) echo "AGG2_DEPTH and USE_DEPTH must be reference or silhouette, not $m" >&2; exit 2 ;; esac
+done
 export OMP_NUM_THREADS=1
 GA="${GA:-.venv/bin/ga-sketching}"   # GA=scripts/ga_dry.sh: a dry run that only parses each command
 cat=airplane
@@ -58,10 +65,11 @@ $GA train "${common[@]}" --out "${prefix}_agg" --stages agg --steps 400 --lr 1e-
     --init-from "${prefix}_g64c/model.pt"
 # the later views' depth (NetConfig.later_depth) means nothing to no-dp, which has no Sketch2Depth
 if [ "$variant" = ours ]; then
-  net_agg2='{"s2d_max_channels": 64, "agg_residual": true, "later_depth": "silhouette"}'
-  use=(--later-depth silhouette); use_text="; used with later_depth 'silhouette'"
+  net_agg2="{\"s2d_max_channels\": 64, \"agg_residual\": true, \"later_depth\": \"$agg2_depth\"}"
+  use=(--later-depth "$use_depth"); use_text="; used with later_depth '$use_depth'"
+  agg2_text=", $agg2_depth later depths"
 else
-  net_agg2="$net64"; use=(); use_text=""
+  net_agg2="$net64"; use=(); use_text=""; agg2_text=""
 fi
 $GA train "${common[@]}" --out "${prefix}_agg2" --stages agg --steps 800 --lr 5e-4 --seed 1 --net "$net_agg2" \
     --init-from "${prefix}_agg/model.pt"
@@ -69,6 +77,6 @@ $GA train "${common[@]}" --out "${prefix}_agg2" --stages agg --steps 800 --lr 5e
 desc="${prefix}_agg2/description.json"; mkdir -p "${prefix}_agg2"
 cat > "$desc" <<EOF
 {"data": "data/$cat: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0), train split ($ntrain)",
- "recipe": "scripts/retrain_grid.sh $variant: ${s2d_text}single-view stage 700 steps at a 32^3 grid (lr 1e-3), then 120+90+300 steps at 64^3 warm-started from it (lr 5e-4, 3e-4, 3e-4; seeds 0,1,2), agg 400 steps (lr 1e-3), a second agg stage 800 steps (lr 5e-4, seed 1${use_text:+, silhouette later depths}); every lr cosine to 5e-5, batch 4, 10000 points, single-view stage on all 120 views, residual agg, occupancy BCE pos weight 2, s2d_max_channels 64$use_text"}
+ "recipe": "scripts/retrain_grid.sh $variant: ${s2d_text}single-view stage 700 steps at a 32^3 grid (lr 1e-3), then 120+90+300 steps at 64^3 warm-started from it (lr 5e-4, 3e-4, 3e-4; seeds 0,1,2), agg 400 steps (lr 1e-3), a second agg stage 800 steps (lr 5e-4, seed 1$agg2_text); every lr cosine to 5e-5, batch 4, 10000 points, single-view stage on all 120 views, residual agg, occupancy BCE pos weight 2, s2d_max_channels 64$use_text"}
 EOF
 $GA export-weights --run "${prefix}_agg2" --out "${prefix}_agg2/$cat.pt" --description "$desc" "${use[@]}"

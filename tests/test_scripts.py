@@ -36,3 +36,26 @@ def test_retrain_grid_chain_parses(tmp_path, variant, n_train):
 def test_retrain_grid_rejects_an_unknown_variant():
     r = subprocess.run(["bash", str(ROOT / "scripts/retrain_grid.sh"), "avg"], capture_output=True, text=True)
     assert r.returncode == 2 and "variant must be ours or no-dp" in r.stderr
+
+
+def test_retrain_grid_second_agg_depth_modes(tmp_path):
+    env = dict(os.environ, GA=str(ROOT / "scripts/ga_dry.sh"), PYTHON=sys.executable,
+               AGG2_DEPTH="reference", USE_DEPTH="reference")
+    prefix = tmp_path / "grid"
+    r = subprocess.run(["bash", str(ROOT / "scripts/retrain_grid.sh"), "ours", str(prefix)],
+                       env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    agg2 = [ln for ln in lines if ln.startswith("ga-sketching train ") and f"--out {prefix}_agg2 " in ln]
+    assert len(agg2) == 1 and '"later_depth": "reference"' in agg2[0]
+    assert "--later-depth reference" in lines[-1]
+    desc = json.loads((Path(f"{prefix}_agg2") / "description.json").read_text())
+    assert "seed 1, reference later depths" in desc["recipe"]
+    assert desc["recipe"].endswith("used with later_depth 'reference'")
+
+
+def test_retrain_grid_rejects_an_unknown_depth_mode():
+    env = dict(os.environ, AGG2_DEPTH="sketchy")
+    r = subprocess.run(["bash", str(ROOT / "scripts/retrain_grid.sh"), "ours"], env=env,
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "must be reference or silhouette, not sketchy" in r.stderr
