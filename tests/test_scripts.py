@@ -11,14 +11,19 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.parametrize("variant,n_train", [("ours", 7), ("no-dp", 6)])
-def test_retrain_grid_chain_parses(tmp_path, variant, n_train):
-    env = dict(os.environ, GA=str(ROOT / "scripts/ga_dry.sh"), PYTHON=sys.executable)
-    prefix = tmp_path / "grid"
+def _dry_chain(prefix: Path, variant: str, **env: str) -> list[str]:
+    """The commands ``retrain_grid.sh`` would run, parsed by the real CLI and not run."""
+    env = dict(os.environ, GA=str(ROOT / "scripts/ga_dry.sh"), PYTHON=sys.executable, **env)
     r = subprocess.run(["bash", str(ROOT / "scripts/retrain_grid.sh"), variant, str(prefix)],
                        env=env, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
-    lines = r.stdout.splitlines()
+    return r.stdout.splitlines()
+
+
+@pytest.mark.parametrize("variant,n_train", [("ours", 7), ("no-dp", 6)])
+def test_retrain_grid_chain_parses(tmp_path, variant, n_train):
+    prefix = tmp_path / "grid"
+    lines = _dry_chain(prefix, variant)
     trains = [ln for ln in lines if ln.startswith("ga-sketching train ")]
     assert len(trains) == n_train, lines
     assert all(f"--variant {variant}" in ln for ln in trains)
@@ -39,13 +44,8 @@ def test_retrain_grid_rejects_an_unknown_variant():
 
 
 def test_retrain_grid_second_agg_depth_modes(tmp_path):
-    env = dict(os.environ, GA=str(ROOT / "scripts/ga_dry.sh"), PYTHON=sys.executable,
-               AGG2_DEPTH="reference", USE_DEPTH="reference")
     prefix = tmp_path / "grid"
-    r = subprocess.run(["bash", str(ROOT / "scripts/retrain_grid.sh"), "ours", str(prefix)],
-                       env=env, capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
-    lines = r.stdout.splitlines()
+    lines = _dry_chain(prefix, "ours", AGG2_DEPTH="reference", USE_DEPTH="reference")
     agg2 = [ln for ln in lines if ln.startswith("ga-sketching train ") and f"--out {prefix}_agg2 " in ln]
     assert len(agg2) == 1 and '"later_depth": "reference"' in agg2[0]
     assert "--later-depth reference" in lines[-1]
