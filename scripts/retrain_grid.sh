@@ -12,6 +12,9 @@
 #        AGG2_DEPTH=reference trains that second stage with t* on the rendered reference depth instead
 #        (the v6 recipe; runs/g32to64e_agg_ours_ref), and USE_DEPTH=reference|silhouette sets the
 #        bundle's default later-view depth (export-weights --later-depth; default silhouette).
+#        G64D_STEPS=N adds a fourth 64³ leg of N steps (lr 3e-4 seed 3) into RUN_PREFIX_g64d, and agg
+#        starts from it (runs/g32to64f_ours was N=500: less stray surface from one view, RESULTS.md
+#        2026-12-18 third round); default 0, the chain as runs/g32to64[abc]_* were made.
 # no-dp: the same schedule without the Sketch2Depth stages (the variant has no depth prior).
 # Every stage is resumable: rerun the same command after an interruption. Each stage's folder is
 # RUN_PREFIX_<stage> (default runs/grid_<variant>_...); the final bundle is ..._agg2/airplane.pt.
@@ -26,7 +29,8 @@ prefix="${2:-runs/grid_${variant}}"
 s2d_from="${3:-}"
 s2d_text=""
 case "$variant" in ours|no-dp) ;; *) echo "variant must be ours or no-dp, not $variant" >&2; exit 2 ;; esac
-agg2_depth="${AGG2_DEPTH:-silhouette}"; use_depth="${USE_DEPTH:-silhouette}"
+agg2_depth="${AGG2_DEPTH:-silhouette}"; use_depth="${USE_DEPTH:-silhouette}"; g64d_steps="${G64D_STEPS:-0}"
+case "$g64d_steps" in ''|*[!0-9]*) echo "G64D_STEPS must be a whole number of steps, not $g64d_steps" >&2; exit 2 ;; esac
 for m in "$agg2_depth" "$use_depth"; do
   case "$m" in reference|silhouette) ;; *) echo "AGG2_DEPTH and USE_DEPTH must be reference or silhouette, not $m" >&2; exit 2 ;; esac
 done
@@ -61,8 +65,14 @@ $GA train "${common[@]}" --out "${prefix}_g64b" --stages single --steps 90 --lr 
     --init-from "${prefix}_g64a/model.pt" --init-modules "$carried"
 $GA train "${common[@]}" --out "${prefix}_g64c" --stages single --steps 300 --lr 3e-4 --seed 2 --net "$net64" \
     --init-from "${prefix}_g64b/model.pt" --init-modules "$carried"
+trunk="${prefix}_g64c"; leg4_text=""
+if [ "$g64d_steps" -gt 0 ]; then
+  $GA train "${common[@]}" --out "${prefix}_g64d" --stages single --steps "$g64d_steps" --lr 3e-4 --seed 3 --net "$net64" \
+      --init-from "${prefix}_g64c/model.pt" --init-modules "$carried"
+  trunk="${prefix}_g64d"; leg4_text=", then a fourth 64^3 leg of $g64d_steps steps (lr 3e-4, seed 3)"
+fi
 $GA train "${common[@]}" --out "${prefix}_agg" --stages agg --steps 400 --lr 1e-3 --seed 0 --net "$net64" \
-    --init-from "${prefix}_g64c/model.pt"
+    --init-from "$trunk/model.pt"
 # the later views' depth (NetConfig.later_depth) means nothing to no-dp, which has no Sketch2Depth
 if [ "$variant" = ours ]; then
   net_agg2="{\"s2d_max_channels\": 64, \"agg_residual\": true, \"later_depth\": \"$agg2_depth\"}"
@@ -77,6 +87,6 @@ $GA train "${common[@]}" --out "${prefix}_agg2" --stages agg --steps 800 --lr 5e
 desc="${prefix}_agg2/description.json"; mkdir -p "${prefix}_agg2"
 cat > "$desc" <<EOF
 {"data": "data/$cat: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0), train split ($ntrain)",
- "recipe": "scripts/retrain_grid.sh $variant: ${s2d_text}single-view stage 700 steps at a 32^3 grid (lr 1e-3), then 120+90+300 steps at 64^3 warm-started from it (lr 5e-4, 3e-4, 3e-4; seeds 0,1,2), agg 400 steps (lr 1e-3), a second agg stage 800 steps (lr 5e-4, seed 1$agg2_text); every lr cosine to 5e-5, batch 4, 10000 points, single-view stage on all 120 views, residual agg, occupancy BCE pos weight 2, s2d_max_channels 64$use_text"}
+ "recipe": "scripts/retrain_grid.sh $variant: ${s2d_text}single-view stage 700 steps at a 32^3 grid (lr 1e-3), then 120+90+300 steps at 64^3 warm-started from it (lr 5e-4, 3e-4, 3e-4; seeds 0,1,2)$leg4_text, agg 400 steps (lr 1e-3), a second agg stage 800 steps (lr 5e-4, seed 1$agg2_text); every lr cosine to 5e-5, batch 4, 10000 points, single-view stage on all 120 views, residual agg, occupancy BCE pos weight 2, s2d_max_channels 64$use_text"}
 EOF
 $GA export-weights --run "${prefix}_agg2" --out "${prefix}_agg2/$cat.pt" --description "$desc" "${use[@]}"

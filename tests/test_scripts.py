@@ -59,3 +59,19 @@ def test_retrain_grid_rejects_an_unknown_depth_mode():
     r = subprocess.run(["bash", str(ROOT / "scripts/retrain_grid.sh"), "ours"], env=env,
                        capture_output=True, text=True)
     assert r.returncode == 2 and "must be reference or silhouette, not sketchy" in r.stderr
+
+
+def test_retrain_grid_fourth_64_leg(tmp_path):
+    prefix = tmp_path / "grid"
+    lines = _dry_chain(prefix, "no-dp", G64D_STEPS="500")
+    trains = [ln for ln in lines if ln.startswith("ga-sketching train ")]
+    assert len(trains) == 7, lines
+    leg4 = [ln for ln in trains if f"--out {prefix}_g64d " in ln]
+    assert len(leg4) == 1 and "--steps 500 " in leg4[0] and f"--init-from {prefix}_g64c/model.pt" in leg4[0]
+    agg = [ln for ln in trains if f"--out {prefix}_agg " in ln]
+    assert len(agg) == 1 and f"--init-from {prefix}_g64d/model.pt" in agg[0]
+    desc = json.loads((Path(f"{prefix}_agg2") / "description.json").read_text())
+    assert "a fourth 64^3 leg of 500 steps (lr 3e-4, seed 3)" in desc["recipe"]
+    r = subprocess.run(["bash", str(ROOT / "scripts/retrain_grid.sh"), "ours"], capture_output=True, text=True,
+                       env=dict(os.environ, G64D_STEPS="five hundred"))
+    assert r.returncode == 2 and "G64D_STEPS must be a whole number of steps" in r.stderr
