@@ -30,7 +30,7 @@ s2d_from="${3:-}"
 s2d_text=""
 case "$variant" in ours|no-dp) ;; *) echo "variant must be ours or no-dp, not $variant" >&2; exit 2 ;; esac
 agg2_depth="${AGG2_DEPTH:-silhouette}"; use_depth="${USE_DEPTH:-silhouette}"; g64d_steps="${G64D_STEPS:-0}"
-case "$g64d_steps" in ''|*[!0-9]*) echo "G64D_STEPS must be a whole number of steps, not $g64d_steps" >&2; exit 2 ;; esac
+case "$g64d_steps" in *[!0-9]*) echo "G64D_STEPS must be a whole number of steps, not $g64d_steps" >&2; exit 2 ;; esac
 for m in "$agg2_depth" "$use_depth"; do
   case "$m" in reference|silhouette) ;; *) echo "AGG2_DEPTH and USE_DEPTH must be reference or silhouette, not $m" >&2; exit 2 ;; esac
 done

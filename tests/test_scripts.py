@@ -75,3 +75,30 @@ def test_retrain_grid_fourth_64_leg(tmp_path):
     r = subprocess.run(["bash", str(ROOT / "scripts/retrain_grid.sh"), "ours"], capture_output=True, text=True,
                        env=dict(os.environ, G64D_STEPS="five hundred"))
     assert r.returncode == 2 and "G64D_STEPS must be a whole number of steps" in r.stderr
+
+
+def test_table4_g32_pair_parses(tmp_path):
+    """Both variants of the 32³ Table 4 pair: the same schedule, ours with the bundle's Sketch2Depth
+    and silhouette later depths, each evaluated on both sets, then the paired comparison."""
+    prefix, out = tmp_path / "g32", tmp_path / "res"
+    env = dict(os.environ, GA=str(ROOT / "scripts/ga_dry.sh"), PYTHON=sys.executable, AGG_STEPS="300")
+    r = subprocess.run(["bash", str(ROOT / "scripts/table4_g32.sh"), str(prefix), str(out)],
+                       env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    for v in ("ours", "no-dp"):
+        trains = [ln for ln in lines if ln.startswith("ga-sketching train ") and f"--variant {v} " in ln]
+        assert len(trains) == 2 and all('"grid": 32' in ln for ln in trains)
+        assert f"--out {prefix}_agg_{v} " in trains[1] and "--steps 300 " in trains[1]
+        assert f"--init-from {prefix}_{v}/model.pt" in trains[1]
+        assert ("--init-modules s2d_first,s2d_ref" in trains[0]) == (v == "ours")
+        export = [ln for ln in lines if ln.startswith(f"ga-sketching export-weights --run {prefix}_agg_{v} ")]
+        assert len(export) == 1 and ("--later-depth silhouette" in export[0]) == (v == "ours")
+        evals = [ln for ln in lines if ln.startswith("ga-sketching eval ") and f"--variant {v} " in ln]
+        assert [e.split("--json ")[1] for e in evals] == [f"{out}/g32_agg_{v}_test.json", f"{out}/g32_agg_{v}_realval.json"]
+        desc = json.loads((Path(f"{prefix}_agg_{v}") / "description.json").read_text())
+        assert desc["recipe"].startswith(f"scripts/table4_g32.sh ({v}):") and "agg 300 steps" in desc["recipe"]
+    assert lines[-1] == f"ga-sketching eval-compare {out}/g32_agg_ours_realval.json {out}/g32_agg_no-dp_realval.json"
+    bad = subprocess.run(["bash", str(ROOT / "scripts/table4_g32.sh")], capture_output=True, text=True,
+                         env=dict(os.environ, AGG_STEPS="many"))
+    assert bad.returncode == 2 and "AGG_STEPS must be a whole number of steps" in bad.stderr
