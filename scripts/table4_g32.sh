@@ -14,7 +14,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 prefix="${1:-runs/g32}"; out="${2:-results/g32_pair}"; agg_steps="${AGG_STEPS:-400}"
-case "$agg_steps" in *[!0-9]*|'') echo "AGG_STEPS must be a whole number of steps, not $agg_steps" >&2; exit 2 ;; esac
+case "$agg_steps" in *[!0-9]*) echo "AGG_STEPS must be a whole number of steps, not $agg_steps" >&2; exit 2 ;; esac
 export OMP_NUM_THREADS=1
 GA="${GA:-.venv/bin/ga-sketching}"   # GA=scripts/ga_dry.sh: a dry run that only parses each command
 cat=airplane
