@@ -102,3 +102,25 @@ def test_table4_g32_pair_parses(tmp_path):
     bad = subprocess.run(["bash", str(ROOT / "scripts/table4_g32.sh")], capture_output=True, text=True,
                          env=dict(os.environ, AGG_STEPS="many"))
     assert bad.returncode == 2 and "AGG_STEPS must be a whole number of steps" in bad.stderr
+
+
+def test_table4_grid_pair_parses(tmp_path):
+    """The 64³ Table 4 pair: retrain_grid.sh for both variants with the fourth leg (ours seeded from the
+    bundle's Sketch2Depth), both bundles evaluated on both sets, compared with each other and the bundle."""
+    prefix, out = tmp_path / "grid", tmp_path / "res"
+    env = dict(os.environ, GA=str(ROOT / "scripts/ga_dry.sh"), PYTHON=sys.executable)
+    r = subprocess.run(["bash", str(ROOT / "scripts/table4_grid.sh"), str(prefix), str(out)],
+                       env=env, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    for v, n_train in (("ours", 7), ("no-dp", 7)):
+        trains = [ln for ln in lines if ln.startswith("ga-sketching train ") and f"--variant {v} " in ln]
+        assert len(trains) == n_train, lines
+        assert not any(f"--out {prefix}_{v}_s2d " in ln for ln in trains)   # ours: t and t* from the bundle
+        leg4 = [ln for ln in trains if f"--out {prefix}_{v}_g64d " in ln]
+        assert len(leg4) == 1 and "--steps 500 " in leg4[0]
+        assert ("--init-from assets/weights/airplane.pt" in trains[0]) == (v == "ours")
+        evals = [ln for ln in lines if ln.startswith("ga-sketching eval ") and f"--variant {v} " in ln]
+        assert [e.split("--json ")[1] for e in evals] == [f"{out}/grid_{v}_test.json", f"{out}/grid_{v}_realval.json"]
+        assert all(f"--weights {prefix}_{v}_agg2/airplane.pt " in e for e in evals)
+    assert lines[-1] == f"ga-sketching eval-compare results/realval_airplane_ours.json {out}/grid_ours_realval.json"

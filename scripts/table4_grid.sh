@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# Paper Table 4 (the depth prior) for airplanes at the app's 64³ grid, with a bundle candidate:
+# ours and no-dp trained by scripts/retrain_grid.sh with the same schedule, side by side with one
+# torch thread each, then evaluated at 1/2/3 views and compared with each other and with the bundle:
+#   bash scripts/table4_grid.sh [RUN_PREFIX] [OUT_DIR]
+# RUN_PREFIX_ours_* and RUN_PREFIX_no-dp_* are retrain_grid.sh's stage folders (ours seeds Sketch2Depth
+# t and t* from the bundled airplane weights, as the RESULTS.md runs did); G64D_STEPS (default 500,
+# here) is its fourth 64³ leg. Then `ga-sketching eval` of both bundles (..._agg2/airplane.pt) on
+# data/airplane_test (100 shapes) and data/realval_airplane into OUT_DIR/grid_V_{test,realval}.json,
+# the table and the paired differences (eval-table, eval-compare): no-dp against ours, and ours against
+# the bundle's own results (results/airplane_test_ours.json, results/realval_airplane_ours.json).
+# About ten hours of training on the project's 2-core machine (64³ single-view steps ~12 s, agg steps
+# ~20 s with both chains at once); every step is resumable: rerun the same command after an
+# interruption (finished stages and evaluations are skipped). Logs: RUN_PREFIX_V_chain.log.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+prefix="${1:-runs/grid64d}"; out="${2:-results/grid64d_pair}"
+export G64D_STEPS="${G64D_STEPS:-500}" OMP_NUM_THREADS=1
+GA="${GA:-.venv/bin/ga-sketching}"   # GA=scripts/ga_dry.sh: a dry run that only parses each command
+export GA
+cat=airplane
+# the data first, once: the two chains below would otherwise both build it at the same time
+$GA data build --category "$cat" --count 200 --out "data/$cat" --workers 2
+$GA data build --category "$cat" --seed 1 --count 100 --split test --out "data/${cat}_test" --workers 2
+$GA data import --category "$cat" --meshes "../shared/realval/$cat" --out "data/realval_$cat"
+mkdir -p "$out" "$(dirname "$prefix")"
+data_dir() { if [ "$1" = test ]; then echo "data/${cat}_test"; else echo "data/realval_$cat"; fi; }
+
+chain() {   # one variant: retrain_grid.sh, then the evaluations
+  local v=$1 s2d=() set f
+  [ "$v" = ours ] && s2d=(assets/weights/$cat.pt)
+  bash scripts/retrain_grid.sh "$v" "${prefix}_$v" "${s2d[@]}"
+  for set in test realval; do
+    f="$out/grid_${v}_$set.json"
+    [ -s "$f" ] || $GA eval --category "$cat" --data "$(data_dir $set)" --views 1,2,3 --variant "$v" \
+        --weights "${prefix}_${v}_agg2/$cat.pt" --json "$f"
+  done
+}
+
+chain ours > "${prefix}_ours_chain.log" 2>&1 & ours_pid=$!
+chain no-dp > "${prefix}_no-dp_chain.log" 2>&1 & nodp_pid=$!
+status=0
+wait "$ours_pid" || { echo "ours failed: see ${prefix}_ours_chain.log" >&2; status=1; }
+wait "$nodp_pid" || { echo "no-dp failed: see ${prefix}_no-dp_chain.log" >&2; status=1; }
+[ "$status" = 0 ] || exit 1
+cat "${prefix}_ours_chain.log" "${prefix}_no-dp_chain.log"
+for set in test realval; do
+  bundled="results/${cat}_test_ours.json"; [ "$set" = realval ] && bundled="results/realval_${cat}_ours.json"
+  $GA eval-table "$bundled" "$out/grid_ours_$set.json" "$out/grid_no-dp_$set.json"
+  $GA eval-compare "$out/grid_ours_$set.json" "$out/grid_no-dp_$set.json"
+  $GA eval-compare "$bundled" "$out/grid_ours_$set.json"
+done
