@@ -1,27 +1,29 @@
 #!/usr/bin/env bash
-# Paper Table 4 (the depth prior) for airplanes as a controlled pair that fits one session on the
+# Paper Table 4 (the depth prior) for airplanes (or chairs) as a controlled pair that fits one session on the
 # project's 2-core CPU: ours and no-dp trained alike on a 32³ grid (8x fewer voxels than the app's
 # 64³), side by side with one torch thread each, then evaluated at 1/2/3 views:
-#   bash scripts/table4_g32.sh [RUN_PREFIX] [OUT_DIR]
-# per variant V: the single-view stage (700 steps, lr 1e-3; ours lifts the v6 airplane bundle's
+#   bash scripts/table4_g32.sh [RUN_PREFIX] [OUT_DIR] [CATEGORY]
+# (CATEGORY airplane, the default, or chair; below, C)
+# per variant V: the single-view stage (700 steps, lr 1e-3; ours lifts the bundled weights'
 # Sketch2Depth, `--init-modules s2d_first,s2d_ref`), the agg stage on it (AGG_STEPS, default 400,
-# lr 1e-3, seed 0), the bundle RUN_PREFIX_agg_V/airplane.pt (ours used with later_depth silhouette,
-# as the bundles are), and `ga-sketching eval` on data/airplane_test (100 shapes) and on
-# data/realval_airplane (the imported ../shared/realval airplanes) into OUT_DIR/g32_agg_V_{test,realval}.json;
+# lr 1e-3, seed 0), the bundle RUN_PREFIX_agg_V/C.pt (ours used with later_depth silhouette,
+# as the bundles are), and `ga-sketching eval` on data/C_test (100 shapes) and on
+# data/realval_C (the imported ../shared/realval/C meshes) into OUT_DIR/g32_agg_V_{test,realval}.json;
 # then the table and the paired differences (eval-table, eval-compare). A diagnostic of the method,
 # not a bundle: the app and the paper use 64³. Wall time and results: RESULTS.md (2026-12-18, fourth
 # round). Every step is resumable: rerun the same command (finished evaluations are skipped).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-prefix="${1:-runs/g32}"; out="${2:-results/g32_pair}"; agg_steps="${AGG_STEPS:-400}"
+prefix="${1:-runs/g32}"; out="${2:-results/g32_pair}"; cat="${3:-airplane}"; agg_steps="${AGG_STEPS:-400}"
+case "$cat" in airplane|chair) ;; *) echo "category must be airplane or chair, not $cat" >&2; exit 2 ;; esac
 case "$agg_steps" in *[!0-9]*) echo "AGG_STEPS must be a whole number of steps, not $agg_steps" >&2; exit 2 ;; esac
 export OMP_NUM_THREADS=1
 GA="${GA:-.venv/bin/ga-sketching}"   # GA=scripts/ga_dry.sh: a dry run that only parses each command
-cat=airplane
 $GA data build --category "$cat" --count 200 --out "data/$cat" --workers 2
 $GA data build --category "$cat" --seed 1 --count 100 --split test --out "data/${cat}_test" --workers 2
 $GA data import --category "$cat" --meshes "../shared/realval/$cat" --out "data/realval_$cat"
 mkdir -p "$out" "$(dirname "$prefix")"
+bundle_commit() { git log -1 --format=%h -- "assets/weights/$cat.pt" 2>/dev/null || echo "?"; }
 data_dir() { if [ "$1" = test ]; then echo "data/${cat}_test"; else echo "data/realval_$cat"; fi; }
 
 chain() {   # one variant, start to end
@@ -30,8 +32,8 @@ chain() {   # one variant, start to end
   local common=(--category "$cat" --data "data/$cat" --points 10000 --threads 1 --ckpt-every 120 --first-views all
                 --pos-weight 2 --lr-min 5e-5 --variant "$v" --net "$net")
   if [ "$v" = ours ]; then
-    init=(--init-from assets/weights/airplane.pt --init-modules s2d_first,s2d_ref); use=(--later-depth silhouette)
-    s2d_text="; Sketch2Depth t and t* from the v6 airplane bundle; used with later_depth silhouette"
+    init=(--init-from "assets/weights/$cat.pt" --init-modules s2d_first,s2d_ref); use=(--later-depth silhouette)
+    s2d_text="; Sketch2Depth t and t* from the bundled $cat weights (assets/weights/$cat.pt of commit $(bundle_commit)); used with later_depth silhouette"
   fi
   $GA train "${common[@]}" --out "${prefix}_$v" --stages single --steps 700 --lr 1e-3 "${init[@]}"
   $GA train "${common[@]}" --out "${prefix}_agg_$v" --stages agg --steps "$agg_steps" --lr 1e-3 --seed 0 \

@@ -124,3 +124,24 @@ def test_table4_grid_pair_parses(tmp_path):
         assert [e.split("--json ")[1] for e in evals] == [f"{out}/grid_{v}_test.json", f"{out}/grid_{v}_realval.json"]
         assert all(f"--weights {prefix}_{v}_agg2/airplane.pt " in e for e in evals)
     assert lines[-1] == f"ga-sketching eval-compare results/realval_airplane_ours.json {out}/grid_ours_realval.json"
+
+
+def test_table4_g32_chair_pair(tmp_path):
+    """The same 32³ pair for chairs: chair data and sets, ours seeded from the chair bundle."""
+    prefix, out = tmp_path / "g32c", tmp_path / "res"
+    env = dict(os.environ, GA=str(ROOT / "scripts/ga_dry.sh"), PYTHON=sys.executable)
+    r = subprocess.run(["bash", str(ROOT / "scripts/table4_g32.sh"), str(prefix), str(out), "chair"],
+                       env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert not any("airplane" in ln for ln in lines), [ln for ln in lines if "airplane" in ln]
+    trains = [ln for ln in lines if ln.startswith("ga-sketching train ")]
+    assert len(trains) == 4 and all("--category chair --data data/chair " in ln for ln in trains)
+    assert "--init-from assets/weights/chair.pt --init-modules s2d_first,s2d_ref" in trains[0]
+    evals = [ln for ln in lines if ln.startswith("ga-sketching eval ")]
+    assert {e.split("--data ")[1].split()[0] for e in evals} == {"data/chair_test", "data/realval_chair"}
+    desc = json.loads((Path(f"{prefix}_agg_ours") / "description.json").read_text())
+    assert "bundled chair weights" in desc["recipe"]
+    bad = subprocess.run(["bash", str(ROOT / "scripts/table4_g32.sh"), str(prefix), str(out), "animal"],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "category must be airplane or chair, not animal" in bad.stderr
