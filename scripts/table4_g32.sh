@@ -19,12 +19,9 @@ case "$cat" in airplane|chair) ;; *) echo "category must be airplane or chair, n
 case "$agg_steps" in *[!0-9]*) echo "AGG_STEPS must be a whole number of steps, not $agg_steps" >&2; exit 2 ;; esac
 export OMP_NUM_THREADS=1
 GA="${GA:-.venv/bin/ga-sketching}"   # GA=scripts/ga_dry.sh: a dry run that only parses each command
-$GA data build --category "$cat" --count 200 --out "data/$cat" --workers 2
-$GA data build --category "$cat" --seed 1 --count 100 --split test --out "data/${cat}_test" --workers 2
-$GA data import --category "$cat" --meshes "../shared/realval/$cat" --out "data/realval_$cat"
-mkdir -p "$out" "$(dirname "$prefix")"
+. scripts/pair_lib.sh
+pair_data
 bundle_commit() { git log -1 --format=%h -- "assets/weights/$cat.pt" 2>/dev/null || echo "?"; }
-data_dir() { if [ "$1" = test ]; then echo "data/${cat}_test"; else echo "data/realval_$cat"; fi; }
 
 chain() {   # one variant, start to end
   local v=$1 init=() use=() s2d_text=""
@@ -45,21 +42,10 @@ chain() {   # one variant, start to end
 EOF
   $GA export-weights --run "${prefix}_agg_$v" --out "${prefix}_agg_$v/$cat.pt" \
       --description "${prefix}_agg_$v/description.json" "${use[@]}"
-  local set f
-  for set in test realval; do
-    f="$out/g32_agg_${v}_$set.json"
-    [ -s "$f" ] || $GA eval --category "$cat" --data "$(data_dir $set)" --views 1,2,3 --variant "$v" \
-        --weights "${prefix}_agg_$v/$cat.pt" --json "$f"
-  done
+  eval_sets "$v" "${prefix}_agg_$v/$cat.pt" "g32_agg_$v"
 }
 
-chain ours > "${prefix}_ours_chain.log" 2>&1 & ours_pid=$!
-chain no-dp > "${prefix}_no-dp_chain.log" 2>&1 & nodp_pid=$!
-status=0
-wait "$ours_pid" || { echo "ours failed: see ${prefix}_ours_chain.log" >&2; status=1; }
-wait "$nodp_pid" || { echo "no-dp failed: see ${prefix}_no-dp_chain.log" >&2; status=1; }
-[ "$status" = 0 ] || exit 1
-cat "${prefix}_ours_chain.log" "${prefix}_no-dp_chain.log"
+run_pair
 for set in test realval; do
   $GA eval-table "$out/g32_agg_ours_$set.json" "$out/g32_agg_no-dp_$set.json"
   $GA eval-compare "$out/g32_agg_ours_$set.json" "$out/g32_agg_no-dp_$set.json"

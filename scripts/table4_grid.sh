@@ -19,31 +19,17 @@ export G64D_STEPS="${G64D_STEPS:-500}" OMP_NUM_THREADS=1
 GA="${GA:-.venv/bin/ga-sketching}"   # GA=scripts/ga_dry.sh: a dry run that only parses each command
 export GA
 cat=airplane
-# the data first, once: the two chains below would otherwise both build it at the same time
-$GA data build --category "$cat" --count 200 --out "data/$cat" --workers 2
-$GA data build --category "$cat" --seed 1 --count 100 --split test --out "data/${cat}_test" --workers 2
-$GA data import --category "$cat" --meshes "../shared/realval/$cat" --out "data/realval_$cat"
-mkdir -p "$out" "$(dirname "$prefix")"
-data_dir() { if [ "$1" = test ]; then echo "data/${cat}_test"; else echo "data/realval_$cat"; fi; }
+. scripts/pair_lib.sh
+pair_data
 
 chain() {   # one variant: retrain_grid.sh, then the evaluations
-  local v=$1 s2d=() set f
+  local v=$1 s2d=()
   [ "$v" = ours ] && s2d=(assets/weights/$cat.pt)
   bash scripts/retrain_grid.sh "$v" "${prefix}_$v" "${s2d[@]}"
-  for set in test realval; do
-    f="$out/grid_${v}_$set.json"
-    [ -s "$f" ] || $GA eval --category "$cat" --data "$(data_dir $set)" --views 1,2,3 --variant "$v" \
-        --weights "${prefix}_${v}_agg2/$cat.pt" --json "$f"
-  done
+  eval_sets "$v" "${prefix}_${v}_agg2/$cat.pt" "grid_$v"
 }
 
-chain ours > "${prefix}_ours_chain.log" 2>&1 & ours_pid=$!
-chain no-dp > "${prefix}_no-dp_chain.log" 2>&1 & nodp_pid=$!
-status=0
-wait "$ours_pid" || { echo "ours failed: see ${prefix}_ours_chain.log" >&2; status=1; }
-wait "$nodp_pid" || { echo "no-dp failed: see ${prefix}_no-dp_chain.log" >&2; status=1; }
-[ "$status" = 0 ] || exit 1
-cat "${prefix}_ours_chain.log" "${prefix}_no-dp_chain.log"
+run_pair
 for set in test realval; do
   bundled="results/${cat}_test_ours.json"; [ "$set" = realval ] && bundled="results/realval_${cat}_ours.json"
   $GA eval-table "$bundled" "$out/grid_ours_$set.json" "$out/grid_no-dp_$set.json"
