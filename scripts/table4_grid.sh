@@ -9,8 +9,8 @@
 # data/airplane_test (100 shapes) and data/realval_airplane into OUT_DIR/grid_V_{test,realval}.json,
 # the table and the paired differences (eval-table, eval-compare): no-dp against ours, and ours against
 # the bundle's own results (results/airplane_test_ours.json, results/realval_airplane_ours.json).
-# About ten hours of training on the project's 2-core machine (64³ single-view steps ~12 s, agg steps
-# ~20 s with both chains at once); every step is resumable: rerun the same command after an
+# About ten hours of training on the project's 2-core machine (64³ single-view steps 12.4 s with both at once; agg steps
+# 25-28 s with two threads while CI shared the machine, RESULTS.md third round); every step is resumable: rerun the same command after an
 # interruption (finished stages and evaluations are skipped). Logs: RUN_PREFIX_V_chain.log.
 set -euo pipefail
 cd "$(dirname "$0")/.."
