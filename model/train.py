@@ -27,7 +27,9 @@ and pass it to every lifting call. ``--init-from`` starts from a trained sketch-
 ``agg`` need to run.
 
 Every stage checkpoints to ``OUT/model.pt`` (all modules, the stage's step and optimizer)
-every ``--ckpt-every`` seconds and at its end; rerunning the same command resumes. Losses go to
+every ``--ckpt-every`` seconds and at its end; rerunning the same command resumes, and carries on
+as if never cut (the same epoch's remaining batches, the per-step generator's saved state; on one
+process: tested to give the uncut run's tensors). Losses go to
 ``OUT/<stage>.csv`` and ``.png``. ``torchrun --nproc_per_node K -m model.cli train ...`` trains
 data-parallel (gloo on CPU, NCCL on CUDA); rank 0 writes the files.
 """
@@ -45,7 +47,7 @@ from pathlib import Path
 import torch
 import torch.nn.functional as F
 from torch.nn.parallel import DistributedDataParallel as DDP
-from torch.utils.data import DataLoader, DistributedSampler, RandomSampler
+from torch.utils.data import BatchSampler, DataLoader, DistributedSampler, RandomSampler, Sampler
 
 from .cameras import BG_DEPTH, normals_from_depth, training_views
 from .config import resolve_device
@@ -345,8 +347,9 @@ class Trainer:
             sampler = DistributedSampler(ds, self.world, self.rank, shuffle=True, seed=cfg.seed)
         else:
             sampler = RandomSampler(ds, generator=torch.Generator().manual_seed(cfg.seed))
-        return ds, sampler, DataLoader(ds, batch_size=cfg.batch, sampler=sampler, num_workers=cfg.workers,
-                                       drop_last=True, persistent_workers=cfg.workers > 0)
+        batches = _SkipFirst(BatchSampler(sampler, cfg.batch, drop_last=True))
+        return ds, sampler, DataLoader(ds, batch_sampler=batches, num_workers=cfg.workers,
+                                       persistent_workers=cfg.workers > 0)
 
     def _run_stage(self, stage: str, steps: int) -> dict:
         cfg = self.cfg
@@ -363,9 +366,20 @@ class Trainer:
         if self._resume is not None and self._resume.get("stage") == stage and self._resume.get("optim"):
             opt.load_state_dict(self._resume["optim"])
         ds, sampler, loader = self._loader(stage)
+        # a resumed stage carries on exactly where it was cut: the same epoch, the rest of that
+        # epoch's batches, and (from the checkpoint) the per-step random generator's state
+        epoch, into = divmod(done, max(len(loader), 1))
+        if done and isinstance(sampler, RandomSampler):
+            for _ in range(epoch):  # replay the draws the finished epochs took from its generator
+                for _ in sampler:
+                    pass
+        loader.batch_sampler.skip = into
         gen = torch.Generator().manual_seed(cfg.seed * 7919 + done + self.rank)
+        saved = self._resume.get("gen_state") if self._resume is not None and self._resume.get("stage") == stage else None
+        if saved is not None and self.rank == 0 and int(self._resume["stage_steps"].get(stage, -1)) == done:
+            gen.set_state(saved)  # other DDP ranks (and checkpoints from before this) reseed from the step
+        self._gen = gen
         logger = LossLog(self.out / f"{stage}.csv")
-        epoch = done * cfg.batch * self.world // max(len(ds), 1)
         t_last_ckpt = time.time()
         t0 = time.time()
         acc: dict[str, float] = {}
@@ -429,7 +443,8 @@ class Trainer:
         save_checkpoint(self.ckpt_path, model=self.model.state_dict(), net_config=self.cfg.net_config().to_dict(),
                         train_config=self.cfg.to_dict(), stage=stage, stage_steps=dict(self.state["stage_steps"]),
                         optim=opt.state_dict() if opt is not None else {}, category=self.cfg.category,
-                        history=self.state["history"], bn_calibrated=list(self.state.get("bn_calibrated", [])))
+                        history=self.state["history"], bn_calibrated=list(self.state.get("bn_calibrated", [])),
+                        gen_state=self._gen.get_state() if getattr(self, "_gen", None) is not None else None)
 
     # -- per-stage steps ------------------------------------------------------------------------
 
@@ -534,6 +549,24 @@ def calibrate_sketch2depth(model, stage: str, loader, n: int, device, bf16: bool
             net(batch["sketch"].to(device), cams.vectors, ref)
 
     return recalibrate_batchnorm(net, loader, forward, n)
+
+
+class _SkipFirst(Sampler):
+    """A batch sampler that leaves out the first ``skip`` batches of its next pass only: a resumed
+    stage starts inside the epoch it was cut in, not at that epoch's first batch. The indices of
+    the skipped batches are drawn (so the sampler's generator moves as it did) but not loaded."""
+
+    def __init__(self, batches: BatchSampler, skip: int = 0):
+        self.batches, self.skip = batches, skip
+
+    def __len__(self) -> int:
+        return len(self.batches)
+
+    def __iter__(self):
+        skip, self.skip = self.skip, 0
+        for i, b in enumerate(self.batches):
+            if i >= skip:
+                yield b
 
 
 def train(cfg: TrainConfig) -> dict:

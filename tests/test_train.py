@@ -509,3 +509,33 @@ def test_init_modules_copies_only_the_named_parts_across_configs(tiny_data, tmp_
     train(_cfg(tiny_data, nodp, stages=("single",), steps=(1,), net=tiny_config(variant="no-dp").to_dict()))
     with pytest.raises(ValueError, match="missing: s2d_first"):
         init_from_weights(GASketch(tiny_config()), nodp, modules=("s2d_first",))
+
+
+@pytest.mark.parametrize("stage", ["single", "agg"])
+def test_a_stage_cut_mid_epoch_resumes_as_if_never_cut(stage, tiny_data, tmp_path, monkeypatch):
+    """Three shapes at batch 1 make 3 steps an epoch: cut after step 4 (inside the second epoch),
+    the resumed run must give the very tensors of an uncut one (data order, views, points and the
+    agg stage's random view counts all carry on where they were)."""
+    from model.train import Trainer
+
+    kw = dict(stages=(stage,), steps=(8,), batch=1, ckpt_every=0.0, net=tiny_config(variant="no-dp").to_dict())
+    train(_cfg(tiny_data, tmp_path / "whole", **kw))
+    whole = torch.load(tmp_path / "whole" / "model.pt", weights_only=True)["model"]
+
+    step_fn, calls = getattr(Trainer, f"_step_{stage}"), []
+
+    def cut(self, *a):
+        calls.append(1)
+        if len(calls) == 5:
+            raise KeyboardInterrupt  # the session stops during step 5
+        return step_fn(self, *a)
+
+    monkeypatch.setattr(Trainer, f"_step_{stage}", cut)
+    with pytest.raises(KeyboardInterrupt):
+        train(_cfg(tiny_data, tmp_path / "cut", **kw))
+    assert torch.load(tmp_path / "cut" / "model.pt", weights_only=True)["stage_steps"][stage] == 4
+    monkeypatch.setattr(Trainer, f"_step_{stage}", step_fn)
+    res = train(_cfg(tiny_data, tmp_path / "cut", **kw))
+    assert res[stage]["steps"] == 8
+    resumed = torch.load(tmp_path / "cut" / "model.pt", weights_only=True)["model"]
+    assert [k for k in whole if not torch.equal(whole[k], resumed[k])] == []
