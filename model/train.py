@@ -376,7 +376,7 @@ class Trainer:
         loader.batch_sampler.skip = into
         gen = torch.Generator().manual_seed(cfg.seed * 7919 + done + self.rank)
         saved = self._resume.get("gen_state") if self._resume is not None and self._resume.get("stage") == stage else None
-        if saved is not None and self.rank == 0 and int(self._resume["stage_steps"].get(stage, -1)) == done:
+        if saved is not None and self.rank == 0:
             gen.set_state(saved)  # other DDP ranks (and checkpoints from before this) reseed from the step
         self._gen = gen
         logger = LossLog(self.out / f"{stage}.csv")
