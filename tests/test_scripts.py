@@ -145,3 +145,28 @@ def test_table4_g32_chair_pair(tmp_path):
     bad = subprocess.run(["bash", str(ROOT / "scripts/table4_g32.sh"), str(prefix), str(out), "animal"],
                          capture_output=True, text=True)
     assert bad.returncode == 2 and "category must be airplane or chair, not animal" in bad.stderr
+
+
+def test_table5_g32_parses(tmp_path):
+    """Table 5 on the 32³ pair's networks: the updater trained with ours' agg schedule on ours' frozen
+    single-view run, avg on ours' bundle, both on both sets, compared with ours; a clear error when
+    table4_g32.sh has not made ours' runs yet."""
+    prefix, out = tmp_path / "g32c", tmp_path / "res"
+    env = dict(os.environ, GA=str(ROOT / "scripts/ga_dry.sh"), PYTHON=sys.executable, AGG_STEPS="300")
+    r = subprocess.run(["bash", str(ROOT / "scripts/table5_g32.sh"), str(prefix), str(out), "chair"],
+                       env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    trains = [ln for ln in lines if ln.startswith("ga-sketching train ")]
+    assert len(trains) == 1 and "--variant updater " in trains[0] and "--stages agg --steps 300 " in trains[0]
+    assert f"--init-from {prefix}_ours/model.pt" in trains[0] and '"grid": 32' in trains[0]
+    evals = [ln for ln in lines if ln.startswith("ga-sketching eval ")]
+    assert [e.split("--json ")[1] for e in evals] == [f"{out}/g32_{n}_{s}.json" for n in ("agg_updater", "avg")
+                                                      for s in ("test", "realval")]
+    assert all(f"--weights {prefix}_agg_ours/chair.pt" in e for e in evals if "--variant avg " in e)
+    desc = json.loads((Path(f"{prefix}_agg_updater") / "description.json").read_text())
+    assert desc["recipe"].startswith("scripts/table5_g32.sh (updater):") and "300 agg-stage steps" in desc["recipe"]
+    assert lines[-1] == f"ga-sketching eval-compare {out}/g32_agg_ours_realval.json {out}/g32_avg_realval.json"
+    missing = subprocess.run(["bash", str(ROOT / "scripts/table5_g32.sh"), str(tmp_path / "none"), str(out), "chair"],
+                             capture_output=True, text=True)
+    assert missing.returncode == 2 and "none_ours/model.pt is missing: run bash scripts/table4_g32.sh" in missing.stderr
