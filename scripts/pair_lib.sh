@@ -1,5 +1,15 @@
-# Sourced by the Table 4 pair scripts (table4_g32.sh, table4_grid.sh); needs GA, cat, prefix and out set,
-# and a function `chain VARIANT` that trains one variant and leaves its bundle where `eval_sets` finds it.
+# Sourced by the Table 4 and 5 pair scripts (table4_g32.sh, table5_g32.sh, table4_grid.sh); pair_data and
+# eval_sets need GA, cat, prefix and out set (g32_args sets them for the 32³ scripts), run_pair a function
+# `chain VARIANT` that trains one variant and leaves its bundle where `eval_sets` finds it.
+
+# g32_args [RUN_PREFIX] [OUT_DIR] [CATEGORY]: the 32³ scripts' arguments and AGG_STEPS, checked
+g32_args() {
+  prefix="${1:-runs/g32}"; out="${2:-results/g32_pair}"; cat="${3:-airplane}"; agg_steps="${AGG_STEPS:-400}"
+  case "$cat" in airplane|chair) ;; *) echo "category must be airplane or chair, not $cat" >&2; exit 2 ;; esac
+  case "$agg_steps" in *[!0-9]*) echo "AGG_STEPS must be a whole number of steps, not $agg_steps" >&2; exit 2 ;; esac
+  export OMP_NUM_THREADS=1
+  GA="${GA:-.venv/bin/ga-sketching}"   # GA=scripts/ga_dry.sh: a dry run that only parses each command
+}
 
 # the training data, the test set and the imported real meshes, once, before the two chains fork
 pair_data() {

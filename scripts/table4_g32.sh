@@ -14,12 +14,8 @@
 # round). Every step is resumable: rerun the same command (finished evaluations are skipped).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-prefix="${1:-runs/g32}"; out="${2:-results/g32_pair}"; cat="${3:-airplane}"; agg_steps="${AGG_STEPS:-400}"
-case "$cat" in airplane|chair) ;; *) echo "category must be airplane or chair, not $cat" >&2; exit 2 ;; esac
-case "$agg_steps" in *[!0-9]*) echo "AGG_STEPS must be a whole number of steps, not $agg_steps" >&2; exit 2 ;; esac
-export OMP_NUM_THREADS=1
-GA="${GA:-.venv/bin/ga-sketching}"   # GA=scripts/ga_dry.sh: a dry run that only parses each command
 . scripts/pair_lib.sh
+g32_args "$@"
 pair_data
 bundle_commit() { git log -1 --format=%h -- "assets/weights/$cat.pt" 2>/dev/null || echo "?"; }
 

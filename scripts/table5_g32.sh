@@ -11,12 +11,8 @@
 # differences against ours. Resumable: rerun the same command.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-prefix="${1:-runs/g32}"; out="${2:-results/g32_pair}"; cat="${3:-airplane}"; agg_steps="${AGG_STEPS:-400}"
-case "$cat" in airplane|chair) ;; *) echo "category must be airplane or chair, not $cat" >&2; exit 2 ;; esac
-case "$agg_steps" in *[!0-9]*) echo "AGG_STEPS must be a whole number of steps, not $agg_steps" >&2; exit 2 ;; esac
-export OMP_NUM_THREADS=1
-GA="${GA:-.venv/bin/ga-sketching}"   # GA=scripts/ga_dry.sh: a dry run that only parses each command
 . scripts/pair_lib.sh
+g32_args "$@"
 need() {   # need FILE: what table4_g32.sh makes (skipped in a dry run)
   [ "${GA##*/}" = ga_dry.sh ] || [ -s "$1" ] ||
     { echo "$1 is missing: run bash scripts/table4_g32.sh $prefix $out $cat first" >&2; exit 2; }
