@@ -11,6 +11,13 @@ g32_args() {
   GA="${GA:-.venv/bin/ga-sketching}"   # GA=scripts/ga_dry.sh: a dry run that only parses each command
 }
 
+# g32_flags VARIANT: the 32³ scripts' common `ga-sketching train` flags for VARIANT, into the array `common`
+# (declare `local common` in the caller to keep it local)
+g32_flags() {
+  common=(--category "$cat" --data "data/$cat" --points 10000 --threads 1 --ckpt-every 120 --first-views all
+          --pos-weight 2 --lr-min 5e-5 --variant "$1" --net '{"s2d_max_channels": 64, "agg_residual": true, "grid": 32}')
+}
+
 # the training data, the test set and the imported real meshes, once, before the two chains fork
 pair_data() {
   $GA data build --category "$cat" --count 200 --out "data/$cat" --workers 2

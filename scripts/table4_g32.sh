@@ -20,10 +20,8 @@ pair_data
 bundle_commit() { git log -1 --format=%h -- "assets/weights/$cat.pt" 2>/dev/null || echo "?"; }
 
 chain() {   # one variant, start to end
-  local v=$1 init=() use=() s2d_text=""
-  local net='{"s2d_max_channels": 64, "agg_residual": true, "grid": 32}'
-  local common=(--category "$cat" --data "data/$cat" --points 10000 --threads 1 --ckpt-every 120 --first-views all
-                --pos-weight 2 --lr-min 5e-5 --variant "$v" --net "$net")
+  local v=$1 init=() use=() s2d_text="" common
+  g32_flags "$v"
   if [ "$v" = ours ]; then
     init=(--init-from "assets/weights/$cat.pt" --init-modules s2d_first,s2d_ref); use=(--later-depth silhouette)
     s2d_text="; Sketch2Depth t and t* from the bundled $cat weights (assets/weights/$cat.pt of commit $(bundle_commit)); used with later_depth silhouette"

@@ -20,9 +20,8 @@ need() {   # need FILE: what table4_g32.sh makes (skipped in a dry run)
 need "${prefix}_ours/model.pt"
 mkdir -p "$out" "${prefix}_agg_updater"
 
-$GA train --category "$cat" --data "data/$cat" --points 10000 --threads 1 --ckpt-every 120 --first-views all \
-    --pos-weight 2 --lr-min 5e-5 --variant updater --net '{"s2d_max_channels": 64, "agg_residual": true, "grid": 32}' \
-    --out "${prefix}_agg_updater" --stages agg --steps "$agg_steps" --lr 1e-3 --seed 0 --init-from "${prefix}_ours/model.pt"
+g32_flags updater
+$GA train "${common[@]}" --out "${prefix}_agg_updater" --stages agg --steps "$agg_steps" --lr 1e-3 --seed 0 --init-from "${prefix}_ours/model.pt"
 cat > "${prefix}_agg_updater/description.json" <<EOF
 {"data": "data/$cat: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0), train split",
  "recipe": "scripts/table5_g32.sh (updater): Delanoy et al.'s updater, $agg_steps agg-stage steps (lr 1e-3 cosine to 5e-5, seed 0, batch 4, 10000 points, all 120 views, occupancy BCE pos weight 2) on the frozen 32^3 single-view network ${prefix}_ours of scripts/table4_g32.sh; used with later_depth silhouette"}
