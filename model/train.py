@@ -30,7 +30,9 @@ Every stage checkpoints to ``OUT/model.pt`` (all modules, the stage's step and o
 every ``--ckpt-every`` seconds and at its end; rerunning the same command resumes, and carries on
 as if never cut (the same epoch's remaining batches, the per-step generator's saved state; on one
 process: tested to give the uncut run's tensors). Losses go to
-``OUT/<stage>.csv`` and ``.png``. ``torchrun --nproc_per_node K -m model.cli train ...`` trains
+``OUT/<stage>.csv`` and ``.png``, a row per ``log_every`` steps (the mean over them; 25 by default); its
+``seconds`` column is the stage's training time over all its runs (the checkpoint carries it, and a
+resumed stage drops the rows logged after its checkpoint, which it logs again). ``torchrun --nproc_per_node K -m model.cli train ...`` trains
 data-parallel (gloo on CPU, NCCL on CUDA); rank 0 writes the files.
 """
 
@@ -271,7 +273,7 @@ class Trainer:
                 raise ValueError("training supports lift_extra_channels 0 (sketches) or 1 (a voxelized point "
                                  f"cloud), got {self.model.cfg.lift_extra_channels}")
             self.cloud_grid = self.model.cfg.grid
-        self.state = {"stage_steps": {}, "history": []}
+        self.state = {"stage_steps": {}, "history": [], "stage_seconds": {}}
         if self.ckpt_path.exists():
             ck = load_checkpoint(self.ckpt_path, map_location=self.device)
             # through from_dict, so that a key added since (with its default) is no mismatch
@@ -280,7 +282,8 @@ class Trainer:
                                  f"use a new --out folder")
             self.model.load_state_dict(ck["model"])
             self.state = {"stage_steps": dict(ck["stage_steps"]), "history": list(ck.get("history", [])),
-                          "bn_calibrated": list(ck.get("bn_calibrated", []))}
+                          "bn_calibrated": list(ck.get("bn_calibrated", [])),
+                          "stage_seconds": dict(ck.get("stage_seconds", {}))}
             self._resume = ck
             log.info("resumed from %s: %s", self.ckpt_path, self.state["stage_steps"])
             if cfg.init_from:
@@ -380,8 +383,13 @@ class Trainer:
             gen.set_state(saved)  # other DDP ranks (and checkpoints from before this) reseed from the step
         self._gen = gen
         logger = LossLog(self.out / f"{stage}.csv")
-        t_last_ckpt = time.time()
-        t0 = time.time()
+        if self.rank == 0:
+            logger.truncate_after(done)  # rows logged after the checkpoint are logged again
+        t_last_ckpt = t_run = time.time()
+        # the CSV's seconds count this stage's training time over all its runs (the checkpoint carries
+        # it; a run cut between checkpoints loses the time since the last one, as it loses those steps)
+        t0 = t_run - float(self.state["stage_seconds"].get(stage, 0.0)) if done else t_run
+        self._clock = (stage, t0)
         acc: dict[str, float] = {}
         n_acc = 0
         step = done
@@ -421,8 +429,9 @@ class Trainer:
             logger.plot()
         if stage in ("s2d", "s2d_ref"):
             self._calibrate_bn(stage, opt)
-        secs = time.time() - t0
-        return {"steps": step, "seconds": round(secs, 1), "steps_per_second": round((step - done) / secs, 3)}
+        secs = time.time() - t_run
+        return {"steps": step, "seconds": round(secs, 1), "stage_seconds": round(time.time() - t0, 1),
+                "steps_per_second": round((step - done) / secs, 3)}
 
     def _calibrate_bn(self, stage, opt=None):
         """``bn_calibration_batches``: the Sketch2Depth net of ``stage`` gets BatchNorm running
@@ -438,12 +447,16 @@ class Trainer:
 
     def _save(self, stage, step, opt):
         self.state["stage_steps"][stage] = step
+        clock = getattr(self, "_clock", None)
+        if clock is not None and clock[0] == stage:
+            self.state["stage_seconds"][stage] = round(time.time() - clock[1], 1)
         if self.rank != 0:
             return
         save_checkpoint(self.ckpt_path, model=self.model.state_dict(), net_config=self.cfg.net_config().to_dict(),
                         train_config=self.cfg.to_dict(), stage=stage, stage_steps=dict(self.state["stage_steps"]),
                         optim=opt.state_dict() if opt is not None else {}, category=self.cfg.category,
                         history=self.state["history"], bn_calibrated=list(self.state.get("bn_calibrated", [])),
+                        stage_seconds=dict(self.state["stage_seconds"]),
                         gen_state=self._gen.get_state() if getattr(self, "_gen", None) is not None else None)
 
     # -- per-stage steps ------------------------------------------------------------------------

@@ -65,6 +65,21 @@ class LossLog:
                 w.writeheader()
             w.writerow(row)
 
+    def truncate_after(self, step: int) -> None:
+        """Drop the rows past ``step``: a stage resumed from a checkpoint at ``step`` logs them again."""
+        rows = self.read()
+        keep = [r for r in rows if int(r["step"]) <= step]
+        if len(keep) == len(rows):
+            return
+        if not keep:
+            self.path.unlink()
+            return
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(keep)
+        atomic_write_bytes(self.path, buf.getvalue().encode())
+
     def read(self) -> list[dict]:
         if not self.path.exists():
             return []

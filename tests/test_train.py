@@ -533,9 +533,19 @@ def test_a_stage_cut_mid_epoch_resumes_as_if_never_cut(stage, tiny_data, tmp_pat
     monkeypatch.setattr(Trainer, f"_step_{stage}", cut)
     with pytest.raises(KeyboardInterrupt):
         train(_cfg(tiny_data, tmp_path / "cut", **kw))
-    assert torch.load(tmp_path / "cut" / "model.pt", weights_only=True)["stage_steps"][stage] == 4
+    ck = torch.load(tmp_path / "cut" / "model.pt", weights_only=True)
+    assert ck["stage_steps"][stage] == 4 and ck["stage_seconds"][stage] > 0
+    # a row logged after the last checkpoint (the cut run got to step 5 before that save): logged again
+    csv_path = tmp_path / "cut" / f"{stage}.csv"
+    with open(csv_path, "a") as f:
+        f.write("5,1000000.0" + ",0.5" * (len(csv_path.read_text().splitlines()[0].split(",")) - 2) + "\n")
     monkeypatch.setattr(Trainer, f"_step_{stage}", step_fn)
     res = train(_cfg(tiny_data, tmp_path / "cut", **kw))
-    assert res[stage]["steps"] == 8
+    assert res[stage]["steps"] == 8 and res[stage]["stage_seconds"] >= res[stage]["seconds"] > 0
     resumed = torch.load(tmp_path / "cut" / "model.pt", weights_only=True)["model"]
     assert [k for k in whole if not torch.equal(whole[k], resumed[k])] == []
+    # the loss CSV has each step once, and its seconds go on from the cut run's instead of from 0
+    rows = [line.split(",") for line in csv_path.read_text().splitlines()[1:]]
+    assert [int(r[0]) for r in rows] == list(range(1, 9))
+    secs = [float(r[1]) for r in rows]
+    assert secs == sorted(secs) and secs[4] >= ck["stage_seconds"][stage] and secs[-1] < 1000000.0
