@@ -9,9 +9,10 @@
 # data/airplane_test (100 shapes) and data/realval_airplane into OUT_DIR/grid_V_{test,realval}.json,
 # the table and the paired differences (eval-table, eval-compare): no-dp against ours, and ours against
 # the bundle's own results (results/airplane_test_ours.json, results/realval_airplane_ours.json).
-# About ten hours of training on the project's 2-core machine (64³ single-view steps 12.4 s with both at once; agg steps
-# 25-28 s with two threads while CI shared the machine, RESULTS.md third round); every step is resumable: rerun the same command after an
-# interruption (finished stages and evaluations are skipped). Logs: RUN_PREFIX_V_chain.log.
+# About 4.5 hours of training per variant, the two side by side, on the 2-core machine of RESULTS.md's 2026-12-19/20
+# section (64³ single-view steps ~4 s, agg steps ~8 s, one thread each; an older machine of the 2026-12-18 rounds
+# took 11-12 s and 25-28 s), then about ten minutes of evaluations; every step is resumable: rerun the same
+# command after an interruption (finished stages and evaluations are skipped). Logs: RUN_PREFIX_V_chain.log.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 prefix="${1:-runs/grid64d}"; out="${2:-results/grid64d_pair}"
