@@ -192,6 +192,13 @@ def _eval_table(a) -> int:
     from .evaluate import first_view_grid, format_row
 
     results = [json.loads(Path(f).read_text()) for f in a.files]
+    if a.by_subtype:
+        from .evaluate import split_by_subtype
+
+        try:
+            results = [sub for res in results for sub in split_by_subtype(res, a.data)]
+        except (ValueError, OSError) as e:
+            raise SystemExit(f"eval-table --by-subtype: {e}") from e
     if a.grid:
         print(first_view_grid(results, a.grid))
         return 0
@@ -383,6 +390,10 @@ def build_parser() -> argparse.ArgumentParser:
     et.add_argument("files", nargs="+")
     et.add_argument("--grid", choices=("iou", "cd", "nc"), default=None,
                     help="Table 1 layout: single-view METRIC by fixed first view (elevation x azimuth)")
+    et.add_argument("--by-subtype", action="store_true",
+                    help="a row per generator sub-type of each file (the shapes' info.json), means over its shapes")
+    et.add_argument("--data", default=None,
+                    help="with --by-subtype: the dataset the files were measured on (default: each file's own)")
     et.set_defaults(func=_eval_table)
 
     ep = sub.add_parser("eval-compare", help="paired B - A differences of two eval JSON files, with 95 %% intervals "

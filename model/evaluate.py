@@ -293,6 +293,27 @@ def mean_scores(rows: list[dict], views) -> dict:
     return {str(k): {m: float(np.mean([r[str(k)][m] for r in rows])) for m in ("iou", "cd", "nc")} for k in views}
 
 
+def split_by_subtype(res: dict, data: Path | str | None = None) -> list[dict]:
+    """An eval result split by the shapes' generator sub-type (``info.json`` "subtype" under
+    ``data``/shapes/, by default the result's own ``data``; imported shapes have none and count
+    as "-"): one result-like dict per sub-type, ``{"variant": "VARIANT: SUBTYPE", "n_shapes",
+    "views"}``, in order of first appearance, means over that sub-type's shapes only."""
+    rows = res.get("per_shape")
+    if not rows:
+        raise ValueError(f"the {res.get('variant')} result has no per-shape scores to split")
+    root = Path(data if data is not None else res.get("data") or ".")
+    if not (root / "shapes").is_dir():
+        raise ValueError(f"{root} has no shapes/ folder: give the dataset the result was measured on")
+    groups: dict[str, list[dict]] = {}
+    for r in rows:
+        info = root / "shapes" / r["id"] / "info.json"
+        sub = json.loads(info.read_text()).get("subtype") if info.exists() else None
+        groups.setdefault(sub or "-", []).append(r)
+    views = sorted(res["views"], key=int)
+    return [{"variant": f"{res['variant']}: {sub}", "n_shapes": len(g), "views": mean_scores(g, views)}
+            for sub, g in groups.items()]
+
+
 def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: int | None = None,
              weights: str | None = None, device=None, seed: int = 0, n_metric: int = 100_000,
              first_view: View | None = None, resolution: int = 128, split: str = "test",

@@ -256,3 +256,31 @@ def test_eval_shards_merge_into_the_whole_run(tiny_data, tmp_path):
                  "--json", str(tmp_path / "bad.json")]) == 2
     assert not (tmp_path / "bad.json").exists()
     assert main(args + ["--json", str(tmp_path / "x.json"), "--shard", "3/2"]) == 2
+
+
+def test_eval_table_by_subtype_means_over_each_subtypes_shapes(tmp_path, capsys):
+    data = tmp_path / "data"
+    for sid, sub in (("a", "glider"), ("b", "airliner"), ("c", "glider")):
+        (data / "shapes" / sid).mkdir(parents=True)
+        (data / "shapes" / sid / "info.json").write_text(json.dumps({"id": sid, "subtype": sub}))
+    (data / "shapes" / "d").mkdir()   # an imported shape: no info.json sub-type
+
+    def row(sid, iou):
+        return {"id": sid, "1": {"iou": iou, "cd": 0.001, "nc": 0.5}}
+    res = {"category": "airplane", "variant": "ours", "n_shapes": 4, "data": str(data),
+           "views": {"1": {"iou": 0.4, "cd": 0.001, "nc": 0.5}},
+           "per_shape": [row("a", 0.2), row("b", 0.5), row("c", 0.4), row("d", 0.9)]}
+    f = tmp_path / "ours.json"
+    f.write_text(json.dumps(res))
+    assert main(["eval-table", "--by-subtype", str(f)]) == 0
+    rows = capsys.readouterr().out.strip().splitlines()[2:]
+    cells = [[c.strip() for c in r.strip("|").split("|")] for r in rows]
+    assert [c[:3] for c in cells] == [["ours: glider", "2", "0.300"], ["ours: airliner", "1", "0.500"],
+                                      ["ours: -", "1", "0.900"]]
+    other = tmp_path / "elsewhere"
+    with pytest.raises(SystemExit, match="no shapes/ folder"):
+        main(["eval-table", "--by-subtype", "--data", str(other), str(f)])
+    del res["per_shape"]
+    f.write_text(json.dumps(res))
+    with pytest.raises(SystemExit, match="no per-shape scores"):
+        main(["eval-table", "--by-subtype", str(f)])
