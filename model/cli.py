@@ -32,6 +32,17 @@ def _data_import(a) -> int:
     return 0 if s["made"] + s["skipped"] > 0 else 1
 
 
+def _data_resample(a) -> int:
+    from .data.build import resample
+
+    try:
+        s = resample(Path(a.data), Path(a.out), a.tight_frac, a.tight_sigma)
+    except (ValueError, FileNotFoundError) as e:
+        raise SystemExit(f"data resample: {e}") from e
+    _print_summary(s)
+    return 0 if s["made"] + s["skipped"] > 0 else 1
+
+
 def _data_check_import(a) -> int:
     from .shapes.importer import main as check
 
@@ -257,6 +268,14 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("--workers", type=int, default=2)
     i.set_defaults(func=_data_import)
 
+    rs = data.add_parser("resample", help="a copy of a dataset with its occupancy samples drawn again (tighter near "
+                         "the surface), the meshes and views hard-linked")
+    rs.add_argument("--data", required=True, help="the dataset to relabel")
+    rs.add_argument("--out", required=True, help="the new dataset folder (resumable)")
+    rs.add_argument("--tight-frac", type=float, required=True,
+                    help="fraction of the near-surface half drawn at --tight-sigma instead of 0.015")
+    rs.add_argument("--tight-sigma", type=float, default=None, help="default 0.004 (occupancy.TIGHT_SIGMA)")
+    rs.set_defaults(func=_data_resample)
     ck = data.add_parser("check-import", help="watertighting quality per mesh file (occupancy agreement, surface distance)")
     ck.add_argument("files", nargs="+")
     ck.add_argument("--up", choices=("y", "z"), default="y")

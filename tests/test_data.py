@@ -81,3 +81,47 @@ def _empty(tmp_path):
     d = tmp_path / "empty"
     d.mkdir()
     return d
+
+
+def test_resample_relinks_views_redraws_samples_and_resumes(tmp_path, capsys):
+    from model.cli import main
+    from model.data.occupancy import NEAR_SIGMA
+
+    src, out = tmp_path / "src", tmp_path / "out"
+    meshes = {"a": trimesh.creation.box(extents=(0.6, 0.02, 0.3)), "b": trimesh.creation.icosphere(3, 0.3)}
+    for i, (sid, m) in enumerate(meshes.items()):
+        pts, occ, sk, dp, nm = build.process_mesh(m, seed=10 + i)
+        store.write_shape(src, sid, m, pts, occ, sk[:2], dp[:2], nm[:2], {"seed": 10 + i, "subtype": "t"})
+    store.write_splits(src, {"train": ["a"], "test": ["b"]})
+    store.write_json(src / "meta.json", {"category": "airplane", "source": "procedural"})
+
+    # tight_frac 0 draws the build's own points again (same seed), up to the PLY round trip
+    s = build.resample(src, tmp_path / "same", 0.0)
+    assert s["made"] == 2 and s["failed"] == 0
+    for sid in meshes:
+        (p0, o0), (p1, o1) = store.load_samples(src, sid), store.load_samples(tmp_path / "same", sid)
+        assert np.abs(p0 - p1).max() < 1e-6 and (o0 == o1).mean() > 0.999
+
+    assert main(["data", "resample", "--data", str(src), "--out", str(out), "--tight-frac", "1.0"]) == 0
+    assert "made 2 shapes" in capsys.readouterr().out
+    meta = store.read_json(out / "meta.json")
+    assert meta["sampling"] == {"tight_frac": 1.0, "tight_sigma": 0.004} and meta["category"] == "airplane"
+    assert store.read_split(out, "train") == ["a"] and store.read_split(out, "test") == ["b"]
+    assert (out / "shapes/a/views.npz").read_bytes() == (src / "shapes/a/views.npz").read_bytes()
+    assert store.read_json(out / "shapes/a/info.json")["subtype"] == "t"
+    (p0, o0), (p1, o1) = store.load_samples(src, "a"), store.load_samples(out, "a")
+    half = len(p0) // 2
+    def off(p):   # distance from the slab's faces y = +-0.01 (most of its area)
+        return np.median(np.abs(np.abs(p[:half, 1]) - 0.01))
+    assert off(p1) < 0.5 * off(p0)
+    assert o1.mean() > 1.3 * o0.mean() and o1.mean() > 0.1                            # more inside labels
+    assert NEAR_SIGMA > 0.004
+
+    # resumable, and refuses to mix samplings in one folder or write over its source
+    assert build.resample(src, out, 1.0)["skipped"] == 2
+    with pytest.raises(SystemExit, match="resampled from"):
+        main(["data", "resample", "--data", str(src), "--out", str(out), "--tight-frac", "0.5"])
+    with pytest.raises(SystemExit, match="must differ"):
+        main(["data", "resample", "--data", str(src), "--out", str(src), "--tight-frac", "0.5"])
+    with pytest.raises(SystemExit, match="not a dataset"):
+        main(["data", "resample", "--data", str(tmp_path / "none"), "--out", str(out), "--tight-frac", "0.5"])

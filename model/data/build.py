@@ -202,3 +202,68 @@ def import_meshes(category: str, meshes: Path, out: Path, up: str = "y", split: 
     summary["failures"].update(rejected)
     summary["failed"] += len(rejected)
     return summary
+
+
+def _link_or_copy(src: Path, dst: Path) -> None:
+    """A hard link to ``src`` at ``dst`` (no second copy of the renders), a copy across file systems."""
+    import shutil
+
+    if dst.exists():
+        dst.unlink()
+    try:
+        import os
+
+        os.link(src, dst)
+    except OSError:
+        shutil.copy2(src, dst)
+
+
+def resample(src: Path, out: Path, tight_frac: float, tight_sigma: float | None = None) -> dict:
+    """Relabel dataset ``src``'s occupancy samples into ``out`` with ``tight_frac`` of the near
+    points at sigma ``tight_sigma`` (``occupancy.sample_queries``): each shape's mesh and 120
+    views are hard-linked (copied across file systems), its query points drawn again from the
+    shape's own seed and labelled. The splits are ``src``'s; ``meta.json`` records the sampling.
+    Resumable: shapes already in ``out`` are skipped. Returns a ``run_jobs``-style summary."""
+    from .occupancy import TIGHT_SIGMA, inside, sample_queries
+
+    src, out = Path(src), Path(out)
+    tight_sigma = TIGHT_SIGMA if tight_sigma is None else float(tight_sigma)
+    if not (src / "meta.json").exists():
+        raise FileNotFoundError(f"{src} is not a dataset (no meta.json)")
+    if src.resolve() == out.resolve():
+        raise ValueError("resample writes a new dataset: --out must differ from --data")
+    meta = store.read_json(src / "meta.json")
+    sampling = {"tight_frac": float(tight_frac), "tight_sigma": tight_sigma}
+    if (out / "meta.json").exists():
+        prev = store.read_json(out / "meta.json")
+        if prev.get("sampling") != sampling or prev.get("resampled_from") != str(src.resolve()):
+            raise ValueError(f"{out} was resampled from {prev.get('resampled_from')} with "
+                             f"{prev.get('sampling')}, not from {src.resolve()} with {sampling}")
+    out.mkdir(parents=True, exist_ok=True)
+    store.write_json(out / "meta.json", dict(meta, sampling=sampling, resampled_from=str(src.resolve())))
+    splits = {name: store.read_split(src, name) for name in store.SPLITS}
+    ids = [sid for name in store.SPLITS for sid in splits[name] if store.is_complete(src, sid)]
+    t0, made, failures = time.time(), 0, {}
+    for sid in ids:
+        if store.is_complete(out, sid):
+            continue
+        try:
+            info = store.read_json(store.shape_dir(src, sid) / "info.json")
+            mesh = store.load_mesh(src, sid)
+            rng = np.random.default_rng(int(info.get("seed", zlib.crc32(sid.encode()))))
+            pts = sample_queries(mesh, N_QUERY_POINTS, rng, tight_frac, tight_sigma)
+            occ = inside(mesh, pts)
+            d = store.shape_dir(out, sid)
+            d.mkdir(parents=True, exist_ok=True)
+            for name in ("mesh.ply", "views.npz"):
+                _link_or_copy(store.shape_dir(src, sid) / name, d / name)
+            store.write_samples(out, sid, pts, occ)
+            store.write_json(d / "info.json", dict(info, sampling=sampling))   # last: the completion marker
+            made += 1
+        except Exception as e:  # reported per shape; the rest goes on
+            failures[sid] = f"{type(e).__name__}: {e}"
+    store.write_splits(out, {name: [s for s in splits[name] if store.is_complete(out, s)] for name in store.SPLITS})
+    elapsed = time.time() - t0
+    return {"made": made, "skipped": len(ids) - made - len(failures), "failed": len(failures), "failures": failures,
+            "seconds": round(elapsed, 1), "shapes_per_minute": round(made / elapsed * 60, 2) if made and elapsed > 0 else 0.0,
+            "splits": {k: len(store.read_split(out, k)) for k in store.SPLITS}}

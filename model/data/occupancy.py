@@ -6,7 +6,10 @@ cannot flip a label on its own. With embree this labels ~1 M points/s here.
 
 ``sample_queries`` draws the training query points the way IF-Net and the paper's code do: half
 near the surface (surface samples + N(0, 0.015^2) noise) and half wider (N(0, 0.2^2)), all
-clipped to the cube [-0.5, 0.5]^3.
+clipped to the cube [-0.5, 0.5]^3. ``tight_frac`` > 0 draws that fraction of the near half with
+N(0, ``tight_sigma``^2) instead: a wing 0.0075 thick (the airplane generator's floor, half a 64³
+voxel) holds about 17 % of the near points that land around it at sigma 0.015, and about 47 % at
+0.004 (``data resample`` relabels a dataset so).
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from ..render import intersector
 
 NEAR_SIGMA = 0.015
 FAR_SIGMA = 0.2
+TIGHT_SIGMA = 0.004
 _DIRECTIONS = np.array(
     [[0.5773, 0.5774, 0.5774], [-0.7071, 0.1, 0.7], [0.1, -0.8, 0.59]], np.float64
 )
@@ -39,11 +43,21 @@ def inside(mesh: trimesh.Trimesh, points: np.ndarray, isect=None, chunk: int = 5
     return votes >= 2
 
 
-def sample_queries(mesh: trimesh.Trimesh, n: int, rng: np.random.Generator) -> np.ndarray:
-    """(n, 3) float32 query points: n/2 near the surface (sigma 0.015), n/2 wide (sigma 0.2)."""
+def sample_queries(mesh: trimesh.Trimesh, n: int, rng: np.random.Generator, tight_frac: float = 0.0,
+                   tight_sigma: float = TIGHT_SIGMA) -> np.ndarray:
+    """(n, 3) float32 query points: n/2 near the surface (sigma 0.015; the last ``tight_frac`` of
+    them at sigma ``tight_sigma``), n/2 wide (sigma 0.2). ``tight_frac`` 0 draws exactly what
+    earlier versions drew from the same ``rng``."""
+    if not 0.0 <= tight_frac <= 1.0 or tight_sigma <= 0:
+        raise ValueError(f"tight_frac must be in [0, 1] and tight_sigma > 0, not {tight_frac}, {tight_sigma}")
     n_near = n // 2
     surf, _ = trimesh.sample.sample_surface(mesh, n_near, seed=int(rng.integers(2**31)))
-    near = surf + rng.normal(0, NEAR_SIGMA, surf.shape)
+    if tight_frac > 0:
+        sigma = np.full((n_near, 1), NEAR_SIGMA)
+        sigma[n_near - int(round(n_near * tight_frac)):] = tight_sigma
+        near = surf + rng.standard_normal(surf.shape) * sigma
+    else:
+        near = surf + rng.normal(0, NEAR_SIGMA, surf.shape)
     surf2, _ = trimesh.sample.sample_surface(mesh, n - n_near, seed=int(rng.integers(2**31)))
     far = surf2 + rng.normal(0, FAR_SIGMA, surf2.shape)
     pts = np.vstack([near, far])

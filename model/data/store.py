@@ -78,15 +78,20 @@ def write_shape(root: Path, shape_id: str, mesh: trimesh.Trimesh, points: np.nda
     d = shape_dir(root, shape_id)
     d.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(d / "mesh.ply", mesh.export(file_type="ply"))
-    atomic_write_bytes(d / "samples.npz", _npz_bytes(points=points.astype(np.float32),
-                                                     occ=np.packbits(occ.astype(bool)),
-                                                     n=np.int64(len(points))))
+    write_samples(root, shape_id, points, occ)
     atomic_write_bytes(d / "views.npz", _npz_bytes(
         sketch=np.packbits(sketches > 0.5, axis=-1),
         depth=np.round(np.clip(depths, 0, 1) * 65535).astype(np.uint16),
         normal=np.round(np.clip(normals, -1, 1) * 127).astype(np.int8),
     ))
     write_json(d / "info.json", dict(info, id=shape_id, format=FORMAT_VERSION))
+
+
+def write_samples(root: Path, shape_id: str, points: np.ndarray, occ: np.ndarray) -> None:
+    """One shape's labelled query points, ``samples.npz`` (occupancy bit-packed)."""
+    atomic_write_bytes(shape_dir(root, shape_id) / "samples.npz",
+                       _npz_bytes(points=points.astype(np.float32), occ=np.packbits(occ.astype(bool)),
+                                  n=np.int64(len(points))))
 
 
 def load_mesh(root: Path, shape_id: str) -> trimesh.Trimesh:
