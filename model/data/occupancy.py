@@ -8,8 +8,9 @@ cannot flip a label on its own. With embree this labels ~1 M points/s here.
 near the surface (surface samples + N(0, 0.015^2) noise) and half wider (N(0, 0.2^2)), all
 clipped to the cube [-0.5, 0.5]^3. ``tight_frac`` > 0 draws that fraction of the near half with
 N(0, ``tight_sigma``^2) instead: a wing 0.0075 thick (the airplane generator's floor, half a 64³
-voxel) holds about 17 % of the near points that land around it at sigma 0.015, and about 47 % at
-0.004 (``data resample`` relabels a dataset so).
+voxel) holds about a fifth of the near points drawn from its faces at sigma 0.015 (the normal
+distribution's mass within one thickness inward: 19 %), and nearly half at 0.004 (47 %)
+(``data resample`` relabels a dataset so).
 """
 
 from __future__ import annotations
