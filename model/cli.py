@@ -73,7 +73,8 @@ def _figure(a) -> int:
 
     from .sheets import qualitative_sheet
 
-    img = qualitative_sheet(a.category, Path(a.data), a.variant, a.weights, limit=a.limit, device=a.device)
+    img = qualitative_sheet(a.category, Path(a.data), a.variant, a.weights, limit=a.limit, device=a.device,
+                            subtype=a.subtype, ids=_id_list(a.ids))
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     if not cv2.imwrite(str(out), img):
@@ -140,6 +141,10 @@ def _export(a) -> int:
     return 0
 
 
+def _id_list(text: str | None) -> list[str] | None:
+    return [t for t in text.split(",") if t] if text else None
+
+
 def _eval(a) -> int:
     from .cameras import View
     from .evaluate import evaluate, format_row, write_json
@@ -156,7 +161,7 @@ def _eval(a) -> int:
             raise ValueError(f"--shard is K/N (for example 1/2), got {a.shard!r}")
     res = evaluate(a.category, Path(a.data), a.variant, views, a.limit, a.weights, a.device, a.seed,
                    n_metric=a.metric_points, first_view=first, split=a.split,
-                   later_depth=a.later_depth, shard=shard)
+                   later_depth=a.later_depth, shard=shard, subtype=a.subtype, ids=_id_list(a.ids))
     write_json(res, a.json)
     print(f"{res['category']} {res['variant']} on {res['n_shapes']} shapes ({res['seconds']} s): "
           "IoU / CD x1e-3 / NC per view count")
@@ -357,6 +362,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--weights", default=None, help="a weights bundle (default: the bundled one)")
     e.add_argument("--json", required=True)
     e.add_argument("--limit", type=int, default=None)
+    e.add_argument("--subtype", default=None, help="only the shapes of this generator sub-type (info.json)")
+    e.add_argument("--ids", default=None, help="only these shapes, comma-separated ids")
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--first-view", default=None, help="AZ,EL: fix the first view (Table 1)")
     e.add_argument("--split", default="test")
@@ -384,6 +391,8 @@ def build_parser() -> argparse.ArgumentParser:
     fg.add_argument("--variant", choices=("ours", "no-dp", "avg", "updater", "pifu", "visual-hull"), default="ours")
     fg.add_argument("--weights", default=None)
     fg.add_argument("--limit", type=int, default=6, help="test shapes (rows)")
+    fg.add_argument("--subtype", default=None, help="only the shapes of this generator sub-type (info.json)")
+    fg.add_argument("--ids", default=None, help="only these shapes, comma-separated ids")
     fg.add_argument("--device", default=None)
     fg.set_defaults(func=_figure)
 

@@ -177,16 +177,29 @@ def make_reconstructor(variant: str, category: str, weights: str | None, device,
     return SessionReconstructor(category, model, device, resolution)
 
 
-def split_ids(category: str, data: Path, split: str = "test", limit: int | None = None) -> list[str]:
-    """The shape ids of ``data``'s ``split`` (the first ``limit``), checking the category."""
+def split_ids(category: str, data: Path, split: str = "test", limit: int | None = None,
+              subtype: str | None = None, ids: list[str] | None = None) -> list[str]:
+    """The shape ids of ``data``'s ``split`` (the first ``limit``), checking the category;
+    ``subtype``: only the shapes whose ``info.json`` names that generator sub-type; ``ids``: only
+    these shapes (each must be in the split), in the split's order."""
     data = Path(data)
     meta = store.read_json(data / "meta.json")
     if meta.get("category") != category:
         raise ValueError(f"{data} holds {meta.get('category')!r} shapes, not {category!r}")
-    ids = store.read_split(data, split)
-    if not ids:
+    out = store.read_split(data, split)
+    if not out:
         raise ValueError(f"{data} has no shapes in its {split} split")
-    return ids[:limit] if limit else ids
+    if ids:
+        missing = sorted(set(ids) - set(out))
+        if missing:
+            raise ValueError(f"not in {data}'s {split} split: {', '.join(missing)}")
+        out = [sid for sid in out if sid in set(ids)]
+    if subtype is not None:
+        out = [sid for sid in out
+               if store.read_json(store.shape_dir(data, sid) / "info.json").get("subtype") == subtype]
+        if not out:
+            raise ValueError(f"{data}'s {split} split has no {subtype!r} shapes")
+    return out[:limit] if limit else out
 
 
 def score_views(rec: Reconstructor, sketches, vis, views, ref, n_metric: int, seed: int, points=None) -> dict:
@@ -249,7 +262,7 @@ def _summarise_depth_checks(out: dict) -> None:
                                  "constant_l1": float(np.mean(const)) if const else None}
 
 
-MERGE_KEYS = ("category", "variant", "data", "split", "seed", "first_view", "later_depth")
+MERGE_KEYS = ("category", "variant", "data", "split", "seed", "first_view", "later_depth", "subset")
 """What the shards of one evaluation must share."""
 
 
@@ -317,15 +330,18 @@ def split_by_subtype(res: dict, data: Path | str | None = None) -> list[dict]:
 def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: int | None = None,
              weights: str | None = None, device=None, seed: int = 0, n_metric: int = 100_000,
              first_view: View | None = None, resolution: int = 128, split: str = "test",
-             later_depth: str | None = None, shard: tuple[int, int] | None = None) -> dict:
-    """Run the protocol on ``data``'s ``split``; returns the JSON-able result. ``later_depth``:
+             later_depth: str | None = None, shard: tuple[int, int] | None = None,
+             subtype: str | None = None, ids: list[str] | None = None) -> dict:
+    """Run the protocol on ``data``'s ``split`` (``subtype``, ``ids``: a subset, ``split_ids``;
+    recorded as "subset"); returns the JSON-able result. ``later_depth``:
     how Sketch2Depth reads the later views (``Session.later_depth``; depth variants only;
     None: the weights' own). ``shard`` (K, N): only every N-th shape from the K-th (1-based), so
     that N processes can share the cores; ``merge_results`` joins their files."""
     from .config import resolve_device
 
     data = Path(data)
-    ids = split_ids(category, data, split, limit)
+    subset = {k: v for k, v in (("subtype", subtype), ("ids", list(ids) if ids else None)) if v}
+    ids = split_ids(category, data, split, limit, subtype, ids)
     if shard is not None:
         k, n = shard
         if not 1 <= k <= n:
@@ -370,6 +386,8 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
     }
     if shard is not None:
         out["shard"] = list(shard)
+    if subset:
+        out["subset"] = subset
     _summarise_depth_checks(out)
     if "s2d_first_view" in out:
         if out["s2d_first_view"]["mask_iou"] < 0.1:

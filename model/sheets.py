@@ -132,18 +132,18 @@ def _shaded(mesh, view: View, size: int) -> np.ndarray:
 
 def qualitative_sheet(category: str, data: Path, variant: str = "ours", weights: str | None = None,
                       limit: int = 6, n_views: int = 3, device=None, seed: int = 0, size: int = 160,
-                      view: View = SHEET_VIEW, split: str = "test") -> np.ndarray:
+                      view: View = SHEET_VIEW, split: str = "test", subtype: str | None = None,
+                      ids: list[str] | None = None) -> np.ndarray:
     """One row per test shape: the protocol's sketches of views 1..n, the reconstruction after
     1..n views (shaded, from ``view``), and the ground truth: sketch -> mesh, as the evaluation
-    produces it (same views, same reconstructor)."""
+    produces it (same views, same reconstructor); ``subtype``, ``ids``: which shapes
+    (``evaluate.split_ids``)."""
     from .config import resolve_device
     from .data import store
-    from .evaluate import VIEWS, make_reconstructor, protocol_views
+    from .evaluate import VIEWS, make_reconstructor, protocol_views, split_ids
 
     data = Path(data)
-    ids = store.read_split(data, split)[:limit]
-    if not ids:
-        raise ValueError(f"{data} has no shapes in its {split} split")
+    ids = split_ids(category, data, split, limit, subtype, ids)
     rec = make_reconstructor(variant, category, weights, resolve_device(device))
     cells = []
     for sid in ids:

@@ -284,3 +284,19 @@ def test_eval_table_by_subtype_means_over_each_subtypes_shapes(tmp_path, capsys)
     f.write_text(json.dumps(res))
     with pytest.raises(SystemExit, match="no per-shape scores"):
         main(["eval-table", "--by-subtype", str(f)])
+
+
+def test_eval_subset_by_ids_or_subtype_is_recorded_and_checked(tiny_data, tmp_path):
+    from model.evaluate import split_ids
+
+    args = ["eval", "--category", "chair", "--data", str(tiny_data), "--variant", "visual-hull", "--split", "train",
+            "--views", "1", "--metric-points", "2000"]
+    assert main(args + ["--ids", "s2,s0", "--json", str(tmp_path / "ids.json")]) == 0
+    res = json.loads((tmp_path / "ids.json").read_text())
+    assert [r["id"] for r in res["per_shape"]] == ["s0", "s2"] and res["subset"] == {"ids": ["s2", "s0"]}
+    assert split_ids("chair", tiny_data, "train", subtype="test") == ["s0", "s1", "s2"]   # the fixture's sub-type
+    assert main(args + ["--subtype", "glider", "--json", str(tmp_path / "none.json")]) == 2
+    assert main(args + ["--ids", "s0,nope", "--json", str(tmp_path / "none.json")]) == 2
+    assert not (tmp_path / "none.json").exists()
+    with pytest.raises(ValueError, match="nope"):
+        split_ids("chair", tiny_data, "train", ids=["nope"])
