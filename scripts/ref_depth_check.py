@@ -5,6 +5,7 @@ mean |D - depth| where both are foreground; the same for t's silhouette filled w
 depth head, and for the reference d itself (how good the rendered reference was).
 
     .venv/bin/python scripts/ref_depth_check.py --category chair --data data/chair_test --limit 16
+    .venv/bin/python scripts/ref_depth_check.py --category airplane --data data/airplane_test --subtype glider
 """
 
 from __future__ import annotations
@@ -36,13 +37,16 @@ def main() -> None:
     ap.add_argument("--weights", default=None, help="a weights bundle (default: the bundled one)")
     ap.add_argument("--limit", type=int, default=16)
     ap.add_argument("--views", type=int, default=3)
+    ap.add_argument("--subtype", default=None, help="only the test shapes of this generator sub-type")
+    ap.add_argument("--ids", default=None, help="only these test shapes, comma-separated ids")
     a = ap.parse_args()
     torch.set_num_threads(1)
     rec = make_reconstructor("ours", a.category, a.weights, resolve_device(None))
     model = rec.session.model
     dev = next(model.parameters()).device
     rows = {k: [] for k in range(2, a.views + 1)}
-    for sid in split_ids(a.category, a.data, "test", a.limit):
+    ids = split_ids(a.category, a.data, "test", a.limit, a.subtype, a.ids.split(",") if a.ids else None)
+    for sid in ids:
         stored = store.Views(a.data, sid)
         vis = protocol_views(sid, a.views)
         rec.reset()
@@ -64,7 +68,7 @@ def main() -> None:
             rows[k].append(row)
             print(sid, f"view {k}:", "  ".join(f"{n} IoU {v[0]:.3f} L1 {v[1]:.4f}" for n, v in row.items()), flush=True)
             rec.add_view(sk, view)
-    print(f"means over {a.limit} shapes: mask IoU with the silhouette / depth L1 on the common foreground")
+    print(f"means over {len(ids)} shapes: mask IoU with the silhouette / depth L1 on the common foreground")
     for k, r in rows.items():
         print(f"  view {k}: " + "  ".join(
             f"{n} {np.mean([x[n][0] for x in r]):.3f} / {np.nanmean([x[n][1] for x in r]):.4f}" for n in r[0]))
