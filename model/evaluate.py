@@ -177,6 +177,12 @@ def make_reconstructor(variant: str, category: str, weights: str | None, device,
     return SessionReconstructor(category, model, device, resolution)
 
 
+def shape_subtype(data: Path, shape_id: str) -> str | None:
+    """The generator sub-type in a shape's ``info.json`` (None for imported shapes, which have none)."""
+    info = store.shape_dir(data, shape_id) / "info.json"
+    return store.read_json(info).get("subtype") if info.exists() else None
+
+
 def split_ids(category: str, data: Path, split: str = "test", limit: int | None = None,
               subtype: str | None = None, ids: list[str] | None = None) -> list[str]:
     """The shape ids of ``data``'s ``split`` (the first ``limit``), checking the category;
@@ -190,13 +196,13 @@ def split_ids(category: str, data: Path, split: str = "test", limit: int | None 
     if not out:
         raise ValueError(f"{data} has no shapes in its {split} split")
     if ids:
-        missing = sorted(set(ids) - set(out))
+        keep = set(ids)
+        missing = sorted(keep - set(out))
         if missing:
             raise ValueError(f"not in {data}'s {split} split: {', '.join(missing)}")
-        out = [sid for sid in out if sid in set(ids)]
+        out = [sid for sid in out if sid in keep]
     if subtype is not None:
-        out = [sid for sid in out
-               if store.read_json(store.shape_dir(data, sid) / "info.json").get("subtype") == subtype]
+        out = [sid for sid in out if shape_subtype(data, sid) == subtype]
         if not out:
             raise ValueError(f"{data}'s {split} split has no {subtype!r} shapes")
     return out[:limit] if limit else out
@@ -319,9 +325,7 @@ def split_by_subtype(res: dict, data: Path | str | None = None) -> list[dict]:
         raise ValueError(f"{root} has no shapes/ folder: give the dataset the result was measured on")
     groups: dict[str, list[dict]] = {}
     for r in rows:
-        info = root / "shapes" / r["id"] / "info.json"
-        sub = json.loads(info.read_text()).get("subtype") if info.exists() else None
-        groups.setdefault(sub or "-", []).append(r)
+        groups.setdefault(shape_subtype(root, r["id"]) or "-", []).append(r)
     views = sorted(res["views"], key=int)
     return [{"variant": f"{res['variant']}: {sub}", "n_shapes": len(g), "views": mean_scores(g, views)}
             for sub, g in groups.items()]

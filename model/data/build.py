@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import logging
 import multiprocessing as mp
+import os
 import re
+import shutil
 import time
 import zlib
 from dataclasses import dataclass
@@ -206,13 +208,9 @@ def import_meshes(category: str, meshes: Path, out: Path, up: str = "y", split: 
 
 def _link_or_copy(src: Path, dst: Path) -> None:
     """A hard link to ``src`` at ``dst`` (no second copy of the renders), a copy across file systems."""
-    import shutil
-
     if dst.exists():
         dst.unlink()
     try:
-        import os
-
         os.link(src, dst)
     except OSError:
         shutil.copy2(src, dst)
