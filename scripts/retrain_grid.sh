@@ -15,6 +15,8 @@
 #        G64D_STEPS=N adds a fourth 64³ leg of N steps (lr 3e-4 seed 3) into RUN_PREFIX_g64d, and agg
 #        starts from it (runs/g32to64f_ours was N=500: less stray surface from one view, RESULTS.md
 #        2026-12-18 third round); default 0, the chain as runs/g32to64[abc]_* were made.
+#        DATA=DIR trains every stage on DIR instead of data/airplane (a folder made by `data resample`
+#        from data/airplane, e.g. data/airplane_tight25; it must exist, the script does not build it).
 # no-dp: the same schedule without the Sketch2Depth stages (the variant has no depth prior).
 # Every stage is resumable: rerun the same command after an interruption. Each stage's folder is
 # RUN_PREFIX_<stage> (default runs/grid_<variant>_...); the final bundle is ..._agg2/airplane.pt.
@@ -37,13 +39,21 @@ done
 export OMP_NUM_THREADS=1
 GA="${GA:-.venv/bin/ga-sketching}"   # GA=scripts/ga_dry.sh: a dry run that only parses each command
 cat=airplane
-common=(--category "$cat" --data "data/$cat" --points 10000 --threads 1 --ckpt-every 120 --first-views all
+data="${DATA:-data/$cat}"
+common=(--category "$cat" --data "$data" --points 10000 --threads 1 --ckpt-every 120 --first-views all
         --pos-weight 2 --lr-min 5e-5 --variant "$variant")
 net64='{"s2d_max_channels": 64, "agg_residual": true}'
 net32='{"s2d_max_channels": 64, "agg_residual": true, "grid": 32}'
 
-$GA data build --category "$cat" --count 200 --out "data/$cat" --workers 2
-ntrain=$(wc -w < "data/$cat/train.txt" 2>/dev/null || echo "?")   # "?" only in a dry run (GA=scripts/ga_dry.sh)
+if [ -z "${DATA:-}" ]; then
+  $GA data build --category "$cat" --count 200 --out "$data" --workers 2
+  data_text="$data: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0)"
+elif [ -f "$data/train.txt" ]; then
+  data_text="$data: the 200 procedural $cat shapes of data/$cat (ga-sketching data build --count 200, seed 0), occupancy resampled (its meta.json says how)"
+else
+  echo "DATA=$data has no train.txt: make it first (ga-sketching data resample --data data/$cat --out $data ...)" >&2; exit 2
+fi
+ntrain=$(wc -w < "$data/train.txt" 2>/dev/null || echo "?")   # "?" only in a dry run (GA=scripts/ga_dry.sh)
 
 if [ "$variant" = ours ]; then
   if [ -z "$s2d_from" ]; then
@@ -86,7 +96,7 @@ $GA train "${common[@]}" --out "${prefix}_agg2" --stages agg --steps 800 --lr 5e
 
 desc="${prefix}_agg2/description.json"; mkdir -p "${prefix}_agg2"
 cat > "$desc" <<EOF
-{"data": "data/$cat: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0), train split ($ntrain)",
+{"data": "$data_text, train split ($ntrain)",
  "recipe": "scripts/retrain_grid.sh $variant: ${s2d_text}single-view stage 700 steps at a 32^3 grid (lr 1e-3), then 120+90+300 steps at 64^3 warm-started from it (lr 5e-4, 3e-4, 3e-4; seeds 0,1,2)$leg4_text, agg 400 steps (lr 1e-3), a second agg stage 800 steps (lr 5e-4, seed 1$agg2_text); every lr cosine to 5e-5, batch 4, 10000 points, single-view stage on all 120 views, residual agg, occupancy BCE pos weight 2, s2d_max_channels 64$use_text"}
 EOF
 $GA export-weights --run "${prefix}_agg2" --out "${prefix}_agg2/$cat.pt" --description "$desc" "${use[@]}"

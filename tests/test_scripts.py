@@ -77,6 +77,25 @@ def test_retrain_grid_fourth_64_leg(tmp_path):
     assert r.returncode == 2 and "G64D_STEPS must be a whole number of steps" in r.stderr
 
 
+def test_retrain_grid_other_data(tmp_path):
+    """DATA=DIR trains every stage on DIR (e.g. a `data resample` folder), builds nothing, and says so
+    in the bundle's description; a DIR without a split is refused before anything runs."""
+    data = tmp_path / "airplane_tight25"
+    data.mkdir()
+    (data / "train.txt").write_text("a\nb\nc\n")
+    prefix = tmp_path / "grid"
+    lines = _dry_chain(prefix, "ours", DATA=str(data))
+    assert not [ln for ln in lines if ln.startswith("ga-sketching data ")], lines
+    trains = [ln for ln in lines if ln.startswith("ga-sketching train ")]
+    assert trains and all(f"--data {data} " in ln for ln in trains)
+    desc = json.loads((Path(f"{prefix}_agg2") / "description.json").read_text())
+    assert desc["data"].startswith(f"{data}: ") and desc["data"].endswith("train split (3)")
+    env = dict(os.environ, GA=str(ROOT / "scripts/ga_dry.sh"), PYTHON=sys.executable, DATA=str(tmp_path / "none"))
+    r = subprocess.run(["bash", str(ROOT / "scripts/retrain_grid.sh"), "no-dp", str(prefix)], env=env,
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "has no train.txt" in r.stderr
+
+
 def test_table4_g32_pair_parses(tmp_path):
     """Both variants of the 32³ Table 4 pair: the same schedule, ours with the bundle's Sketch2Depth
     and silhouette later depths, each evaluated on both sets, then the paired comparison."""
