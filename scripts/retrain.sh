@@ -13,7 +13,7 @@ cd "$(dirname "$0")/.."
 cat="${1:?usage: retrain.sh chair|airplane|animal [RUN_DIR]}"
 run="${2:-runs/${cat}_v5}"
 export OMP_NUM_THREADS=1
-GA=.venv/bin/ga-sketching
+GA="${GA:-.venv/bin/ga-sketching}"   # GA=scripts/ga_dry.sh: a dry run that only parses each command
 
 # more_agg: steps of a second agg stage (lr 5e-4 cosine to 5e-5, everything else frozen) in RUN_DIR_agg,
 # which then holds the bundle; 0 = none. These made the v6 bundles: on 100 test shapes the airplane's 800
@@ -31,14 +31,14 @@ case "$cat" in
 esac
 
 $GA data build --category "$cat" --count 200 --out "data/$cat" --workers 2
-ntrain=$(wc -w < "data/$cat/train.txt")
+ntrain=$(wc -w < "data/$cat/train.txt" 2>/dev/null || echo "?")   # "?" only in a dry run
 $GA train --category "$cat" --data "data/$cat" --out "$run" --stages s2d,s2d_ref,single,agg --steps "$steps" \
     --lr 1e-3 --lr-min 5e-5 --points 10000 --threads 1 --ckpt-every 120 --first-views all --pos-weight 2 \
     --net '{"s2d_max_channels": 64, "agg_residual": true}'
 # The v5 recipe: v3's (fixed Sketch2Depth losses, single-view stage on all 120 views, residual agg)
 # plus Sketch2Depth BatchNorm recalibration (the default) and inside points weighted 2 in the
 # occupancy BCE (RESULTS.md says why).
-desc="$run/description.json"
+desc="$run/description.json"; mkdir -p "$run"
 cat > "$desc" <<EOF
 {"data": "data/$cat: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0), train split ($ntrain)",
  "recipe": "scripts/retrain.sh $cat: stages s2d,s2d_ref,single,agg, steps $steps, batch 4, lr 1e-3 cosine to 5e-5, 10000 points, single-view stage on all 120 views, residual agg, Sketch2Depth BatchNorm recalibrated (100 batches), occupancy BCE pos weight 2, bf16 autocast, s2d_max_channels 64"}
@@ -48,6 +48,7 @@ if [ "$more_agg" -gt 0 ]; then
   $GA train --category "$cat" --data "data/$cat" --out "${run}_agg" --stages agg --steps "$more_agg" \
       --lr 5e-4 --lr-min 5e-5 --points 10000 --threads 1 --ckpt-every 120 --first-views all --pos-weight 2 \
       --net "{\"s2d_max_channels\": 64, \"agg_residual\": true, \"later_depth\": \"$agg_mode\"}" --init-from "$run/model.pt"
+  mkdir -p "${run}_agg"
   cat > "${run}_agg/description.json" <<EOF
 {"data": "data/$cat: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0), train split ($ntrain)",
  "recipe": "scripts/retrain.sh $cat: stages s2d,s2d_ref,single,agg, steps $steps, batch 4, lr 1e-3 cosine to 5e-5, 10000 points, single-view stage on all 120 views, residual agg, Sketch2Depth BatchNorm recalibrated (100 batches), occupancy BCE pos weight 2, bf16 autocast, s2d_max_channels 64; then $more_agg more agg steps with the later views' depth '$agg_mode' (NetConfig.later_depth), lr 5e-4 cosine to 5e-5, everything else frozen; used with later_depth '$use_mode'"}

@@ -19,7 +19,9 @@
 #        from data/airplane, e.g. data/airplane_tight25; it must exist, the script does not build it).
 # no-dp: the same schedule without the Sketch2Depth stages (the variant has no depth prior).
 # Every stage is resumable: rerun the same command after an interruption. Each stage's folder is
-# RUN_PREFIX_<stage> (default runs/grid_<variant>_...); the final bundle is ..._agg2/airplane.pt.
+# RUN_PREFIX_<stage> (default runs/grid_<variant>_...); the final bundle is ..._agg2/airplane.pt
+# (..._agg/airplane.pt with AGG2_STEPS=0, which leaves the second agg stage out; default 800 steps:
+# the airplane v7 bundle is ours with AGG2_STEPS=0, scripts/retrain_airplane.sh).
 # Copy it to assets/weights/airplane.pt only if `ga-sketching eval` says it is better than the
 # bundled one. Wall times on the project's 2-core machine are in RESULTS.md (per-step costs in each
 # run's CSV logs). One torch thread per run (OMP_NUM_THREADS=1); two runs (ours and no-dp) fit the
@@ -32,7 +34,9 @@ s2d_from="${3:-}"
 s2d_text=""
 case "$variant" in ours|no-dp) ;; *) echo "variant must be ours or no-dp, not $variant" >&2; exit 2 ;; esac
 agg2_depth="${AGG2_DEPTH:-silhouette}"; use_depth="${USE_DEPTH:-silhouette}"; g64d_steps="${G64D_STEPS:-0}"
-case "$g64d_steps" in *[!0-9]*) echo "G64D_STEPS must be a whole number of steps, not $g64d_steps" >&2; exit 2 ;; esac
+agg2_steps="${AGG2_STEPS:-800}"
+case "$g64d_steps" in *[!0-9]*|"") echo "G64D_STEPS must be a whole number of steps, not $g64d_steps" >&2; exit 2 ;; esac
+case "$agg2_steps" in *[!0-9]*|"") echo "AGG2_STEPS must be a whole number of steps, not $agg2_steps" >&2; exit 2 ;; esac
 for m in "$agg2_depth" "$use_depth"; do
   case "$m" in reference|silhouette) ;; *) echo "AGG2_DEPTH and USE_DEPTH must be reference or silhouette, not $m" >&2; exit 2 ;; esac
 done
@@ -91,12 +95,17 @@ if [ "$variant" = ours ]; then
 else
   net_agg2="$net64"; use=(); use_text=""; agg2_text=""
 fi
-$GA train "${common[@]}" --out "${prefix}_agg2" --stages agg --steps 800 --lr 5e-4 --seed 1 --net "$net_agg2" \
-    --init-from "${prefix}_agg/model.pt"
+if [ "$agg2_steps" -gt 0 ]; then
+  $GA train "${common[@]}" --out "${prefix}_agg2" --stages agg --steps "$agg2_steps" --lr 5e-4 --seed 1 --net "$net_agg2" \
+      --init-from "${prefix}_agg/model.pt"
+  final="${prefix}_agg2"; agg2_text=", a second agg stage $agg2_steps steps (lr 5e-4, seed 1$agg2_text)"
+else
+  final="${prefix}_agg"; agg2_text=", no second agg stage"
+fi
 
-desc="${prefix}_agg2/description.json"; mkdir -p "${prefix}_agg2"
+desc="$final/description.json"; mkdir -p "$final"
 cat > "$desc" <<EOF
 {"data": "$data_text, train split ($ntrain)",
- "recipe": "scripts/retrain_grid.sh $variant: ${s2d_text}single-view stage 700 steps at a 32^3 grid (lr 1e-3), then 120+90+300 steps at 64^3 warm-started from it (lr 5e-4, 3e-4, 3e-4; seeds 0,1,2)$leg4_text, agg 400 steps (lr 1e-3), a second agg stage 800 steps (lr 5e-4, seed 1$agg2_text); every lr cosine to 5e-5, batch 4, 10000 points, single-view stage on all 120 views, residual agg, occupancy BCE pos weight 2, s2d_max_channels 64$use_text"}
+ "recipe": "scripts/retrain_grid.sh $variant: ${s2d_text}single-view stage 700 steps at a 32^3 grid (lr 1e-3), then 120+90+300 steps at 64^3 warm-started from it (lr 5e-4, 3e-4, 3e-4; seeds 0,1,2)$leg4_text, agg 400 steps (lr 1e-3)$agg2_text; every lr cosine to 5e-5, batch 4, 10000 points, single-view stage on all 120 views, residual agg, occupancy BCE pos weight 2, s2d_max_channels 64$use_text"}
 EOF
-$GA export-weights --run "${prefix}_agg2" --out "${prefix}_agg2/$cat.pt" --description "$desc" "${use[@]}"
+$GA export-weights --run "$final" --out "$final/$cat.pt" --description "$desc" "${use[@]}"

@@ -96,6 +96,43 @@ def test_retrain_grid_other_data(tmp_path):
     assert r.returncode == 2 and "has no train.txt" in r.stderr
 
 
+def test_retrain_grid_without_second_agg_stage(tmp_path):
+    prefix = tmp_path / "grid"
+    lines = _dry_chain(prefix, "ours", AGG2_STEPS="0")
+    assert not [ln for ln in lines if f"--out {prefix}_agg2 " in ln], lines
+    assert lines[-1].startswith(f"ga-sketching export-weights --run {prefix}_agg --out {prefix}_agg/airplane.pt ")
+    desc = json.loads((Path(f"{prefix}_agg") / "description.json").read_text())
+    assert "agg 400 steps (lr 1e-3), no second agg stage;" in desc["recipe"]
+    r = subprocess.run(["bash", str(ROOT / "scripts/retrain_grid.sh"), "ours"], capture_output=True, text=True,
+                       env=dict(os.environ, AGG2_STEPS="-1"))
+    assert r.returncode == 2 and "AGG2_STEPS must be a whole number of steps" in r.stderr
+
+
+def test_retrain_airplane_chain_parses(tmp_path):
+    """The airplane bundle's one command: v6, the 64³ chain on its t and t*, t and t* further, then the
+    single-view network and agg again on those, each step seeded from the one before."""
+    prefix = tmp_path / "air"
+    env = dict(os.environ, GA=str(ROOT / "scripts/ga_dry.sh"), PYTHON=sys.executable)
+    r = subprocess.run(["bash", str(ROOT / "scripts/retrain_airplane.sh"), str(prefix)], env=env,
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    exports = [ln for ln in lines if ln.startswith("ga-sketching export-weights ")]
+    assert [e.split("--run ")[1].split()[0] for e in exports] == [
+        f"{prefix}_v6", f"{prefix}_v6_agg", f"{prefix}_grid_agg2", f"{prefix}_v7_agg"]
+    trains = [ln for ln in lines if ln.startswith("ga-sketching train ")]
+    g32 = [ln for ln in trains if "--out " + f"{prefix}_grid_g32 " in ln]
+    assert len(g32) == 1 and f"--init-from {prefix}_v6_agg/airplane.pt" in g32[0]
+    s2d = [ln for ln in trains if f"--out {prefix}_s2d " in ln]
+    assert len(s2d) == 1 and "--stages s2d,s2d_ref --steps 3000,2000" in s2d[0]
+    assert f"--init-from {prefix}_grid_agg2/model.pt" in s2d[0]
+    v7 = [ln for ln in trains if f"--out {prefix}_v7_" in ln]
+    assert [ln.split("--out ")[1].split()[0].rsplit("_", 1)[1] for ln in v7] == [
+        "g32", "g64a", "g64b", "g64c", "g64d", "agg"]
+    assert f"--init-from {prefix}_s2d/model.pt" in v7[0]
+    assert lines[-1].endswith("--later-depth silhouette")
+
+
 def test_table4_g32_pair_parses(tmp_path):
     """Both variants of the 32³ Table 4 pair: the same schedule, ours with the bundle's Sketch2Depth
     and silhouette later depths, each evaluated on both sets, then the paired comparison."""
