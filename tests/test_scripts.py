@@ -20,6 +20,14 @@ def _dry_chain(prefix: Path, variant: str, **env: str) -> list[str]:
     return r.stdout.splitlines()
 
 
+def _refused(variant: str, message: str, **env: str) -> None:
+    """retrain_grid.sh stops with exit status 2 and ``message`` before it runs anything."""
+    env = dict(os.environ, GA=str(ROOT / "scripts/ga_dry.sh"), PYTHON=sys.executable, **env)
+    r = subprocess.run(["bash", str(ROOT / "scripts/retrain_grid.sh"), variant], env=env,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and message in r.stderr, r.stderr
+
+
 @pytest.mark.parametrize("variant,n_train", [("ours", 7), ("no-dp", 6)])
 def test_retrain_grid_chain_parses(tmp_path, variant, n_train):
     prefix = tmp_path / "grid"
@@ -39,8 +47,7 @@ def test_retrain_grid_chain_parses(tmp_path, variant, n_train):
 
 
 def test_retrain_grid_rejects_an_unknown_variant():
-    r = subprocess.run(["bash", str(ROOT / "scripts/retrain_grid.sh"), "avg"], capture_output=True, text=True)
-    assert r.returncode == 2 and "variant must be ours or no-dp" in r.stderr
+    _refused("avg", "variant must be ours or no-dp")
 
 
 def test_retrain_grid_second_agg_depth_modes(tmp_path):
@@ -55,10 +62,7 @@ def test_retrain_grid_second_agg_depth_modes(tmp_path):
 
 
 def test_retrain_grid_rejects_an_unknown_depth_mode():
-    env = dict(os.environ, AGG2_DEPTH="sketchy")
-    r = subprocess.run(["bash", str(ROOT / "scripts/retrain_grid.sh"), "ours"], env=env,
-                       capture_output=True, text=True)
-    assert r.returncode == 2 and "must be reference or silhouette, not sketchy" in r.stderr
+    _refused("ours", "must be reference or silhouette, not sketchy", AGG2_DEPTH="sketchy")
 
 
 def test_retrain_grid_fourth_64_leg(tmp_path):
@@ -72,9 +76,7 @@ def test_retrain_grid_fourth_64_leg(tmp_path):
     assert len(agg) == 1 and f"--init-from {prefix}_g64d/model.pt" in agg[0]
     desc = json.loads((Path(f"{prefix}_agg2") / "description.json").read_text())
     assert "a fourth 64^3 leg of 500 steps (lr 3e-4, seed 3)" in desc["recipe"]
-    r = subprocess.run(["bash", str(ROOT / "scripts/retrain_grid.sh"), "ours"], capture_output=True, text=True,
-                       env=dict(os.environ, G64D_STEPS="five hundred"))
-    assert r.returncode == 2 and "G64D_STEPS must be a whole number of steps" in r.stderr
+    _refused("ours", "G64D_STEPS must be a whole number of steps", G64D_STEPS="five hundred")
 
 
 def test_retrain_grid_other_data(tmp_path):
@@ -90,10 +92,7 @@ def test_retrain_grid_other_data(tmp_path):
     assert trains and all(f"--data {data} " in ln for ln in trains)
     desc = json.loads((Path(f"{prefix}_agg2") / "description.json").read_text())
     assert desc["data"].startswith(f"{data}: ") and desc["data"].endswith("train split (3)")
-    env = dict(os.environ, GA=str(ROOT / "scripts/ga_dry.sh"), PYTHON=sys.executable, DATA=str(tmp_path / "none"))
-    r = subprocess.run(["bash", str(ROOT / "scripts/retrain_grid.sh"), "no-dp", str(prefix)], env=env,
-                       capture_output=True, text=True)
-    assert r.returncode == 2 and "has no train.txt" in r.stderr
+    _refused("no-dp", "has no train.txt", DATA=str(tmp_path / "none"))
 
 
 def test_retrain_grid_without_second_agg_stage(tmp_path):
@@ -103,9 +102,7 @@ def test_retrain_grid_without_second_agg_stage(tmp_path):
     assert lines[-1].startswith(f"ga-sketching export-weights --run {prefix}_agg --out {prefix}_agg/airplane.pt ")
     desc = json.loads((Path(f"{prefix}_agg") / "description.json").read_text())
     assert "agg 400 steps (lr 1e-3), no second agg stage;" in desc["recipe"]
-    r = subprocess.run(["bash", str(ROOT / "scripts/retrain_grid.sh"), "ours"], capture_output=True, text=True,
-                       env=dict(os.environ, AGG2_STEPS="-1"))
-    assert r.returncode == 2 and "AGG2_STEPS must be a whole number of steps" in r.stderr
+    _refused("ours", "AGG2_STEPS must be a whole number of steps", AGG2_STEPS="-1")
 
 
 def test_retrain_airplane_chain_parses(tmp_path):
