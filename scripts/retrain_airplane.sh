@@ -11,11 +11,11 @@
 #      (runs/grid64d_ours_*).                                                     4.5 h (16254 s)
 #   3. t and t* alone trained further, 3000 + 2000 steps, everything else frozen (runs/s2dlong_air; that run
 #      had two torch threads alone on the machine, this one has one)              37 min (2222 s)
-#   4. G64D_STEPS=500 AGG2_STEPS=0 scripts/retrain_grid.sh ours RUN_PREFIX_v7 RUN_PREFIX_s2d/model.pt: the
-#      single-view network and agg trained again from scratch on the new t's depths, no second agg stage
-#      (runs/grid64s_*)                                                           2.9 h (10461 s)
-# about 10.7 hours of training on the project's 2-core machine (stage times from each run's CSV, one torch
-# thread, one other job beside it most of the time). The bundle is RUN_PREFIX_v7_agg/airplane.pt; copy it
+#   4. G64D_STEPS=500 scripts/retrain_grid.sh ours RUN_PREFIX_v7 RUN_PREFIX_s2d/model.pt: the single-view
+#      network and agg (both agg stages) trained again from scratch on the new t's depths
+#      (runs/grid64s_*)                                                           4.8 h (17312 s)
+# about 12.6 hours of training on the project's 2-core machine (stage times from each run's CSV, one torch
+# thread, one other job beside it most of the time). The bundle is RUN_PREFIX_v7_agg2/airplane.pt; copy it
 # to assets/weights/airplane.pt only if `ga-sketching eval` says it is better than the bundled one.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -29,4 +29,4 @@ $GA train --category airplane --data data/airplane --out "${prefix}_s2d" --stage
     --lr 1e-3 --lr-min 5e-5 --threads 1 --ckpt-every 120 \
     --net '{"s2d_max_channels": 64, "agg_residual": true, "later_depth": "silhouette"}' \
     --init-from "${prefix}_grid_agg2/model.pt"
-G64D_STEPS=500 AGG2_STEPS=0 bash scripts/retrain_grid.sh ours "${prefix}_v7" "${prefix}_s2d/model.pt"
+G64D_STEPS=500 bash scripts/retrain_grid.sh ours "${prefix}_v7" "${prefix}_s2d/model.pt"

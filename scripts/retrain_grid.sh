@@ -20,8 +20,8 @@
 # no-dp: the same schedule without the Sketch2Depth stages (the variant has no depth prior).
 # Every stage is resumable: rerun the same command after an interruption. Each stage's folder is
 # RUN_PREFIX_<stage> (default runs/grid_<variant>_...); the final bundle is ..._agg2/airplane.pt
-# (..._agg/airplane.pt with AGG2_STEPS=0, which leaves the second agg stage out; default 800 steps:
-# the airplane v7 bundle is ours with AGG2_STEPS=0, scripts/retrain_airplane.sh).
+# (..._agg/airplane.pt with AGG2_STEPS=0, which leaves the second agg stage out; default 800 steps,
+# as the airplane v7 bundle was made: scripts/retrain_airplane.sh).
 # Copy it to assets/weights/airplane.pt only if `ga-sketching eval` says it is better than the
 # bundled one. Wall times on the project's 2-core machine are in RESULTS.md (per-step costs in each
 # run's CSV logs). One torch thread per run (OMP_NUM_THREADS=1); two runs (ours and no-dp) fit the

@@ -116,7 +116,7 @@ def test_retrain_airplane_chain_parses(tmp_path):
     lines = r.stdout.splitlines()
     exports = [ln for ln in lines if ln.startswith("ga-sketching export-weights ")]
     assert [e.split("--run ")[1].split()[0] for e in exports] == [
-        f"{prefix}_v6", f"{prefix}_v6_agg", f"{prefix}_grid_agg2", f"{prefix}_v7_agg"]
+        f"{prefix}_v6", f"{prefix}_v6_agg", f"{prefix}_grid_agg2", f"{prefix}_v7_agg2"]
     trains = [ln for ln in lines if ln.startswith("ga-sketching train ")]
     g32 = [ln for ln in trains if "--out " + f"{prefix}_grid_g32 " in ln]
     assert len(g32) == 1 and f"--init-from {prefix}_v6_agg/airplane.pt" in g32[0]
@@ -125,7 +125,7 @@ def test_retrain_airplane_chain_parses(tmp_path):
     assert f"--init-from {prefix}_grid_agg2/model.pt" in s2d[0]
     v7 = [ln for ln in trains if f"--out {prefix}_v7_" in ln]
     assert [ln.split("--out ")[1].split()[0].rsplit("_", 1)[1] for ln in v7] == [
-        "g32", "g64a", "g64b", "g64c", "g64d", "agg"]
+        "g32", "g64a", "g64b", "g64c", "g64d", "agg", "agg2"]
     assert f"--init-from {prefix}_s2d/model.pt" in v7[0]
     assert lines[-1].endswith("--later-depth silhouette")
 
