@@ -53,7 +53,7 @@ if [ -z "${DATA:-}" ]; then
   $GA data build --category "$cat" --count 200 --out "$data" --workers 2
   data_text="$data: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0)"
 elif [ -f "$data/train.txt" ]; then
-  data_text="$data: the 200 procedural $cat shapes of data/$cat (ga-sketching data build --count 200, seed 0), occupancy resampled (its meta.json says how)"
+  data_text="$data (its meta.json says how it was made)"
 else
   echo "DATA=$data has no train.txt: make it first (ga-sketching data resample --data data/$cat --out $data ...)" >&2; exit 2
 fi

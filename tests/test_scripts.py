@@ -11,20 +11,23 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _dry_run(script: str, *args: str, **env: str) -> subprocess.CompletedProcess:
+    """``scripts/<script>`` run with GA=scripts/ga_dry.sh: every command parsed by the real CLI, none run."""
+    env = dict(os.environ, GA=str(ROOT / "scripts/ga_dry.sh"), PYTHON=sys.executable, **env)
+    return subprocess.run(["bash", str(ROOT / "scripts" / script), *args], env=env,
+                          capture_output=True, text=True, timeout=600)
+
+
 def _dry_chain(prefix: Path, variant: str, **env: str) -> list[str]:
     """The commands ``retrain_grid.sh`` would run, parsed by the real CLI and not run."""
-    env = dict(os.environ, GA=str(ROOT / "scripts/ga_dry.sh"), PYTHON=sys.executable, **env)
-    r = subprocess.run(["bash", str(ROOT / "scripts/retrain_grid.sh"), variant, str(prefix)],
-                       env=env, capture_output=True, text=True, timeout=300)
+    r = _dry_run("retrain_grid.sh", variant, str(prefix), **env)
     assert r.returncode == 0, r.stderr
     return r.stdout.splitlines()
 
 
 def _refused(variant: str, message: str, **env: str) -> None:
     """retrain_grid.sh stops with exit status 2 and ``message`` before it runs anything."""
-    env = dict(os.environ, GA=str(ROOT / "scripts/ga_dry.sh"), PYTHON=sys.executable, **env)
-    r = subprocess.run(["bash", str(ROOT / "scripts/retrain_grid.sh"), variant], env=env,
-                       capture_output=True, text=True, timeout=300)
+    r = _dry_run("retrain_grid.sh", variant, **env)
     assert r.returncode == 2 and message in r.stderr, r.stderr
 
 
@@ -91,7 +94,7 @@ def test_retrain_grid_other_data(tmp_path):
     trains = [ln for ln in lines if ln.startswith("ga-sketching train ")]
     assert trains and all(f"--data {data} " in ln for ln in trains)
     desc = json.loads((Path(f"{prefix}_agg2") / "description.json").read_text())
-    assert desc["data"].startswith(f"{data}: ") and desc["data"].endswith("train split (3)")
+    assert desc["data"] == f"{data} (its meta.json says how it was made), train split (3)"
     _refused("no-dp", "has no train.txt", DATA=str(tmp_path / "none"))
 
 
@@ -109,16 +112,14 @@ def test_retrain_airplane_chain_parses(tmp_path):
     """The airplane bundle's one command: v6, the 64³ chain on its t and t*, t and t* further, then the
     single-view network and agg again on those, each step seeded from the one before."""
     prefix = tmp_path / "air"
-    env = dict(os.environ, GA=str(ROOT / "scripts/ga_dry.sh"), PYTHON=sys.executable)
-    r = subprocess.run(["bash", str(ROOT / "scripts/retrain_airplane.sh"), str(prefix)], env=env,
-                       capture_output=True, text=True, timeout=600)
+    r = _dry_run("retrain_airplane.sh", str(prefix))
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
     exports = [ln for ln in lines if ln.startswith("ga-sketching export-weights ")]
     assert [e.split("--run ")[1].split()[0] for e in exports] == [
         f"{prefix}_v6", f"{prefix}_v6_agg", f"{prefix}_grid_agg2", f"{prefix}_v7_agg2"]
     trains = [ln for ln in lines if ln.startswith("ga-sketching train ")]
-    g32 = [ln for ln in trains if "--out " + f"{prefix}_grid_g32 " in ln]
+    g32 = [ln for ln in trains if f"--out {prefix}_grid_g32 " in ln]
     assert len(g32) == 1 and f"--init-from {prefix}_v6_agg/airplane.pt" in g32[0]
     s2d = [ln for ln in trains if f"--out {prefix}_s2d " in ln]
     assert len(s2d) == 1 and "--stages s2d,s2d_ref --steps 3000,2000" in s2d[0]
