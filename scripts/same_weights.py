@@ -1,8 +1,12 @@
 """Compare the model tensors of two training runs, tensor by tensor (the reproduction check):
 
     python scripts/same_weights.py runs/airplane_v5/model.pt runs/airplane_v6b/model.pt [--only s2d_first.]
+    python scripts/same_weights.py --chain runs/grid64s runs/grid64s_r
 
-Prints how many of the tensors are bit-for-bit equal, the largest absolute difference (inf where shapes or dtypes differ), and
+With --chain, A and B are the run prefixes of two runs of a chained script (scripts/retrain_grid.sh makes
+PREFIX_g32, PREFIX_g64a, ..., PREFIX_agg2): every stage folder A_<stage> with a model.pt is compared with
+B_<stage>, a line a stage with both runs' steps and stage times; a stage B has not reached, or is still training
+(fewer steps in its last checkpoint), says so and does not count as a difference. Otherwise it prints how many of the tensors are bit-for-bit equal, the largest absolute difference (inf where shapes or dtypes differ), and
 the tensors that differ (at most 10); exits 1 when any tensor differs or the key sets do not
 match, so a script can chain on it.
 """
@@ -35,20 +39,49 @@ def compare(a: dict, b: dict) -> dict:
             "only_a": sorted(set(a) - set(b)), "only_b": sorted(set(b) - set(a))}
 
 
+def _chain(a: Path, b: Path, tensors) -> int:
+    stages = sorted((d.name[len(a.name) + 1:] for d in a.parent.glob(a.name + "_*") if (d / "model.pt").exists() and "_" not in d.name[len(a.name) + 1:]),
+                    key=lambda s: (a.parent / f"{a.name}_{s}" / "model.pt").stat().st_mtime)
+    if not stages:
+        print(f"no stage folders {a}_<stage>/model.pt")
+        return 1
+    bad = 0
+    for s in stages:
+        pa, pb = a.parent / f"{a.name}_{s}" / "model.pt", b.parent / f"{b.name}_{s}" / "model.pt"
+        if not pb.exists():
+            print(f"{s}: {pb} not there yet")
+            continue
+        ca, cb = (load_checkpoint(p, map_location="cpu") for p in (pa, pb))
+        r = compare(tensors(ca), tensors(cb))
+        secs = [sum(ck.get("stage_seconds", {}).values()) for ck in (ca, cb)]
+        steps = [dict(ck.get("stage_steps", {})) for ck in (ca, cb)]
+        same = not r["differ"] and not r["only_a"] and not r["only_b"]
+        partial = steps[0] != steps[1]
+        print(f"{s}: {r['equal']}/{r['n']} tensors bit-for-bit equal; max |difference| {r['max_abs']:.3g}; "
+              f"steps {steps[0]} / {steps[1]}; {secs[0]:.0f} s / {secs[1]:.0f} s"
+              + (" (B still training)" if partial else ""))
+        bad += not same and not partial
+    return 1 if bad else 0
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("a", type=Path, help="a run's model.pt (training checkpoint)")
+    p.add_argument("a", type=Path, help="a run's model.pt (training checkpoint), or with --chain a run prefix")
     p.add_argument("b", type=Path)
+    p.add_argument("--chain", action="store_true", help="A and B are run prefixes: compare every stage")
     p.add_argument("--only", action="append", default=[], metavar="PREFIX",
                    help="compare only the tensors whose names start with PREFIX (repeatable), "
                         "e.g. s2d_first. while a run is still in its later stages")
     args = p.parse_args(argv)
 
-    def tensors(path):
-        sd = load_checkpoint(path, map_location="cpu")["model"]
+    def tensors(ck):
+        sd = ck["model"]
         return {k: v for k, v in sd.items() if not args.only or any(k.startswith(o) for o in args.only)}
 
-    r = compare(tensors(args.a), tensors(args.b))
+    if args.chain:
+        return _chain(args.a, args.b, tensors)
+
+    r = compare(*(tensors(load_checkpoint(p, map_location="cpu")) for p in (args.a, args.b)))
     print(f"{r['equal']}/{r['n']} tensors bit-for-bit equal; max |difference| {r['max_abs']:.3g}")
     for k in r["differ"][:10]:
         print("  differs:", k)

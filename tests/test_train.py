@@ -394,6 +394,35 @@ def test_same_weights_script_tells_identical_runs_from_different_ones(tmp_path):
     assert sw.main([str(tmp_path / "a.pt"), str(tmp_path / "b.pt"), "--only", "n"]) == 0
 
 
+def test_same_weights_chain_compares_every_stage_and_waits_for_unfinished_ones(tmp_path, capsys):
+    import importlib.util
+
+    from model.trainutil import save_checkpoint
+
+    spec = importlib.util.spec_from_file_location("same_weights", ROOT / "scripts" / "same_weights.py")
+    sw = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(sw)
+    torch.manual_seed(0)
+    w = {"w": torch.randn(3, 4)}
+
+    def stage(prefix, name, steps, model):
+        (tmp_path / f"{prefix}_{name}").mkdir(exist_ok=True)
+        save_checkpoint(tmp_path / f"{prefix}_{name}" / "model.pt", model=model, stage_steps={"single": steps},
+                        stage_seconds={"single": 10.0})
+
+    for prefix in ("a", "a_r"):
+        stage(prefix, "g32", 5, w)
+    stage("a", "agg", 4, w)
+    stage("a_r", "agg", 2, {"w": w["w"] + 1})  # still training: not a difference
+    assert sw.main(["--chain", str(tmp_path / "a"), str(tmp_path / "a_r")]) == 0
+    out = capsys.readouterr().out
+    assert "g32: 1/1 tensors bit-for-bit equal" in out and "B still training" in out
+    assert "r_g32" not in out  # B's folders are not A's stages
+    stage("a_r", "agg", 4, {"w": w["w"] + 1})
+    assert sw.main(["--chain", str(tmp_path / "a"), str(tmp_path / "a_r")]) == 1
+    assert sw.main(["--chain", str(tmp_path / "none"), str(tmp_path / "a_r")]) == 1
+
+
 def test_init_from_another_later_depth_copies_every_tensor(tiny_data, tmp_path):
     src = tmp_path / "src"
     train(_cfg(tiny_data, src, stages=("single",), steps=(1,)))
