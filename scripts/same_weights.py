@@ -39,6 +39,17 @@ def compare(a: dict, b: dict) -> dict:
             "only_a": sorted(set(a) - set(b)), "only_b": sorted(set(b) - set(a))}
 
 
+def _seconds(ck: dict, run: Path) -> str:
+    """A stage's training seconds: from the checkpoint, or (older checkpoints) the last row of its CSV logs."""
+    if ck.get("stage_seconds"):
+        return f"{sum(ck['stage_seconds'].values()):.0f}"
+    try:
+        rows = [f.read_text().split()[-1].split(",") for f in run.glob("*.csv")]
+        return f"{sum(float(r[1]) for r in rows):.0f}" if rows else "?"
+    except (OSError, ValueError, IndexError):
+        return "?"
+
+
 def _chain(a: Path, b: Path, tensors) -> int:
     stages = sorted((d.name[len(a.name) + 1:] for d in a.parent.glob(a.name + "_*") if (d / "model.pt").exists() and "_" not in d.name[len(a.name) + 1:]),
                     key=lambda s: (a.parent / f"{a.name}_{s}" / "model.pt").stat().st_mtime)
@@ -53,12 +64,12 @@ def _chain(a: Path, b: Path, tensors) -> int:
             continue
         ca, cb = (load_checkpoint(p, map_location="cpu") for p in (pa, pb))
         r = compare(tensors(ca), tensors(cb))
-        secs = [sum(ck.get("stage_seconds", {}).values()) for ck in (ca, cb)]
+        secs = [_seconds(ck, p.parent) for ck, p in ((ca, pa), (cb, pb))]
         steps = [dict(ck.get("stage_steps", {})) for ck in (ca, cb)]
         same = not r["differ"] and not r["only_a"] and not r["only_b"]
         partial = steps[0] != steps[1]
         print(f"{s}: {r['equal']}/{r['n']} tensors bit-for-bit equal; max |difference| {r['max_abs']:.3g}; "
-              f"steps {steps[0]} / {steps[1]}; {secs[0]:.0f} s / {secs[1]:.0f} s"
+              f"steps {steps[0]} / {steps[1]}; {secs[0]} s / {secs[1]} s"
               + (" (B still training)" if partial else ""))
         bad += not same and not partial
     return 1 if bad else 0
