@@ -40,14 +40,21 @@ def compare(a: dict, b: dict) -> dict:
 
 
 def _seconds(ck: dict, run: Path) -> str:
-    """A stage's training seconds: from the checkpoint, or (older checkpoints) the last row of its CSV logs."""
+    """A stage's training seconds: from the checkpoint, or (older checkpoints) its CSV logs, whose seconds
+    column then started again from 0 at each resume (the segments are added)."""
     if ck.get("stage_seconds"):
         return f"{sum(ck['stage_seconds'].values()):.0f}"
+    total, found = 0.0, False
     try:
-        rows = [f.read_text().split()[-1].split(",") for f in run.glob("*.csv")]
-        return f"{sum(float(r[1]) for r in rows):.0f}" if rows else "?"
+        for f in run.glob("*.csv"):
+            prev = 0.0
+            for line in f.read_text().split()[1:]:
+                t = float(line.split(",")[1])
+                total, prev = total + (prev if t < prev else 0.0), t
+            total, found = total + prev, True
     except (OSError, ValueError, IndexError):
         return "?"
+    return f"{total:.0f}" if found else "?"
 
 
 def _chain(a: Path, b: Path, tensors) -> int:

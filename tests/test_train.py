@@ -421,6 +421,10 @@ def test_same_weights_chain_compares_every_stage_and_waits_for_unfinished_ones(t
     stage("a_r", "agg", 4, {"w": w["w"] + 1})
     assert sw.main(["--chain", str(tmp_path / "a"), str(tmp_path / "a_r")]) == 1
     assert sw.main(["--chain", str(tmp_path / "none"), str(tmp_path / "a_r")]) == 1
+    # an older checkpoint without stage_seconds: its CSV's clock restarted at a resume, the segments add up
+    (tmp_path / "old").mkdir()
+    (tmp_path / "old" / "single.csv").write_text("step,seconds,loss\n25,100.0,1\n50,200.0,1\n50,10.0,1\n75,60.0,1\n")
+    assert sw._seconds({}, tmp_path / "old") == "260" and sw._seconds({}, tmp_path / "a_g32") == "?"
 
 
 def test_init_from_another_later_depth_copies_every_tensor(tiny_data, tmp_path):
