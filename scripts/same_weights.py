@@ -6,8 +6,10 @@
 With --chain, A and B are the run prefixes of two runs of a chained script (scripts/retrain_grid.sh makes
 PREFIX_g32, PREFIX_g64a, ..., PREFIX_agg2): every stage folder A_<stage> with a model.pt is compared with
 B_<stage>, a line a stage with both runs' steps and stage times; a stage B has not reached, or is still training
-(fewer steps in its last checkpoint), says so and does not count as a difference. Otherwise it prints how many of the tensors are bit-for-bit equal, the largest absolute difference (inf where shapes or dtypes differ), and
-the tensors that differ (at most 10); exits 1 when any tensor differs or the key sets do not
+(fewer steps in its last checkpoint), says so and does not count as a difference.
+
+Otherwise it prints how many of the tensors are bit-for-bit equal, the largest absolute difference (inf where
+shapes or dtypes differ), and the tensors that differ (at most 10); exits 1 when any tensor differs or the key sets do not
 match, so a script can chain on it.
 """
 from __future__ import annotations
@@ -58,8 +60,9 @@ def _seconds(ck: dict, run: Path) -> str:
 
 
 def _chain(a: Path, b: Path, tensors) -> int:
-    stages = sorted((d.name[len(a.name) + 1:] for d in a.parent.glob(a.name + "_*") if (d / "model.pt").exists() and "_" not in d.name[len(a.name) + 1:]),
-                    key=lambda s: (a.parent / f"{a.name}_{s}" / "model.pt").stat().st_mtime)
+    runs = [d for d in a.parent.glob(a.name + "_*") if (d / "model.pt").exists()]
+    runs = [d for d in runs if "_" not in d.name[len(a.name) + 1:]]  # B's folders when B is A_r: not stages
+    stages = [d.name[len(a.name) + 1:] for d in sorted(runs, key=lambda d: (d / "model.pt").stat().st_mtime)]
     if not stages:
         print(f"no stage folders {a}_<stage>/model.pt")
         return 1
