@@ -371,14 +371,19 @@ def test_train_cli_passes_the_pos_weight_to_the_run(tiny_data, tmp_path):
     assert torch.load(out / "model.pt", weights_only=True)["stage_steps"]["single"] == 1
 
 
-def test_same_weights_script_tells_identical_runs_from_different_ones(tmp_path):
+def _same_weights_script():
     import importlib.util
-
-    from model.trainutil import save_checkpoint
 
     spec = importlib.util.spec_from_file_location("same_weights", ROOT / "scripts" / "same_weights.py")
     sw = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(sw)
+    return sw
+
+
+def test_same_weights_script_tells_identical_runs_from_different_ones(tmp_path):
+    from model.trainutil import save_checkpoint
+
+    sw = _same_weights_script()
     torch.manual_seed(0)
     a = {"w": torch.randn(3, 4), "n": torch.tensor(5)}
     b = {k: v.clone() for k, v in a.items()}
@@ -395,13 +400,9 @@ def test_same_weights_script_tells_identical_runs_from_different_ones(tmp_path):
 
 
 def test_same_weights_chain_compares_every_stage_and_waits_for_unfinished_ones(tmp_path, capsys):
-    import importlib.util
-
     from model.trainutil import save_checkpoint
 
-    spec = importlib.util.spec_from_file_location("same_weights", ROOT / "scripts" / "same_weights.py")
-    sw = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(sw)
+    sw = _same_weights_script()
     torch.manual_seed(0)
     w = {"w": torch.randn(3, 4)}
 
