@@ -68,15 +68,22 @@ def dequantize(entry: dict) -> torch.Tensor:
     return (q.float().reshape(q.shape[0], -1) * entry["scale"].float()[:, None]).reshape(q.shape)
 
 
-def save_bundle(path: Path, state_dict: dict, net_config: dict, description: dict, quantized: bool = True) -> Path:
-    """Write a bundle (format ``BUNDLE_FORMAT``); ``quantized=False`` keeps every float tensor
-    fp16 (no int8)."""
+def bundle_tensors(state_dict: dict, quantized: bool = True) -> tuple[dict, dict]:
+    """The tensors a bundle stores for ``state_dict``: ``(state_dict, quantized)`` as in the
+    bundle's dict (fp16 / int8 + scale; other dtypes as they are)."""
     sd, qd = {}, {}
     for k, v in state_dict.items():
         if quantized and torch.is_floating_point(v) and v.ndim >= 2 and v.numel() >= QUANT_MIN:
             qd[k] = quantize(v)
         else:
             sd[k] = v.half() if torch.is_floating_point(v) else v
+    return sd, qd
+
+
+def save_bundle(path: Path, state_dict: dict, net_config: dict, description: dict, quantized: bool = True) -> Path:
+    """Write a bundle (format ``BUNDLE_FORMAT``); ``quantized=False`` keeps every float tensor
+    fp16 (no int8)."""
+    sd, qd = bundle_tensors(state_dict, quantized)
     buf = io.BytesIO()
     torch.save({"format": BUNDLE_FORMAT, "kind": KIND, "net_config": net_config, "state_dict": sd,
                 "quantized": qd, "description": description}, buf)

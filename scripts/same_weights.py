@@ -2,6 +2,12 @@
 
     python scripts/same_weights.py runs/airplane_v5/model.pt runs/airplane_v6b/model.pt [--only s2d_first.]
     python scripts/same_weights.py --chain runs/grid64s runs/grid64s_r
+    python scripts/same_weights.py runs/s2d_from_v6/model.pt assets/weights/airplane.pt --only s2d_
+
+Either file may be a weights bundle (export-weights): the other then goes through the bundle's storage first
+(model.weights.bundle_tensors: fp16, and int8 with an fp32 scale per output channel for the large kernels),
+and the stored tensors are compared, an int8 tensor as its two parts NAME#q and NAME#scale. The scale is the
+channel's largest |weight| / 127 in fp32, so a run that drifted even slightly shows there.
 
 With --chain, A and B are the run prefixes of two runs of a chained script (scripts/retrain_grid.sh makes
 PREFIX_g32, PREFIX_g64a, ..., PREFIX_agg2): every stage folder A_<stage> with a model.pt is compared with
@@ -22,6 +28,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from model.trainutil import load_checkpoint  # noqa: E402
+from model.weights import KIND, bundle_tensors  # noqa: E402
 
 
 def compare(a: dict, b: dict) -> dict:
@@ -85,9 +92,32 @@ def _chain(a: Path, b: Path, tensors) -> int:
     return 1 if bad else 0
 
 
+def _stored(sd: dict, quantized: bool) -> dict:
+    """A state dict as a bundle stores it, flat: NAME for fp16 (and non-float) tensors, NAME#q and NAME#scale
+    for int8 ones."""
+    plain, q = bundle_tensors(sd, quantized)
+    out = dict(plain)
+    for k, e in q.items():
+        out[f"{k}#q"], out[f"{k}#scale"] = e["q"], e["scale"]
+    return out
+
+
+def _read(path: Path) -> tuple[dict, bool | None]:
+    """``(state dict, quantized)``: a checkpoint's model tensors (quantized None), or a bundle's stored ones
+    (flat, as ``_stored`` names them; quantized whether it has int8 tensors, format 2)."""
+    raw = torch.load(path, map_location="cpu", weights_only=True) if path.exists() else None
+    if isinstance(raw, dict) and raw.get("kind") == KIND:
+        out = dict(raw["state_dict"])
+        for k, e in (raw.get("quantized") or {}).items():
+            out[f"{k}#q"], out[f"{k}#scale"] = e["q"], e["scale"]
+        return out, bool(raw.get("quantized"))
+    return load_checkpoint(path, map_location="cpu")["model"], None
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("a", type=Path, help="a run's model.pt (training checkpoint), or with --chain a run prefix")
+    p.add_argument("a", type=Path, help="a run's model.pt (training checkpoint) or a weights bundle, or with "
+                                         "--chain a run prefix")
     p.add_argument("b", type=Path)
     p.add_argument("--chain", action="store_true", help="A and B are run prefixes: compare every stage")
     p.add_argument("--only", action="append", default=[], metavar="PREFIX",
@@ -102,8 +132,15 @@ def main(argv=None) -> int:
     if args.chain:
         return _chain(args.a, args.b, tensors)
 
-    r = compare(*(tensors(load_checkpoint(p, map_location="cpu")) for p in (args.a, args.b)))
-    print(f"{r['equal']}/{r['n']} tensors bit-for-bit equal; max |difference| {r['max_abs']:.3g}")
+    (sa, qa), (sb, qb) = _read(args.a), _read(args.b)
+    if (qa is None) != (qb is None):  # a checkpoint against a bundle: the checkpoint as the bundle stores it
+        sa, sb = (_stored(sa, qb) if qa is None else sa), (_stored(sb, qa) if qb is None else sb)
+    elif qa is not None and qa != qb:
+        print("one bundle has int8 tensors (format 2), the other not: compare them with a checkpoint instead")
+        return 1
+    r = compare(*(tensors({"model": sd}) for sd in (sa, sb)))
+    stored = "" if qa is None and qb is None else " (as a bundle stores them: int8 tensors as NAME#q, NAME#scale)"
+    print(f"{r['equal']}/{r['n']} tensors bit-for-bit equal{stored}; max |difference| {r['max_abs']:.3g}")
     for k in r["differ"][:10]:
         print("  differs:", k)
     for side in ("only_a", "only_b"):

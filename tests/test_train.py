@@ -399,6 +399,33 @@ def test_same_weights_script_tells_identical_runs_from_different_ones(tmp_path):
     assert sw.main([str(tmp_path / "a.pt"), str(tmp_path / "b.pt"), "--only", "n"]) == 0
 
 
+def test_same_weights_compares_a_checkpoint_with_a_bundle_as_the_bundle_stores_it(tmp_path, capsys):
+    from model.trainutil import save_checkpoint
+    from model.weights import save_bundle
+
+    sw = _same_weights_script()
+    torch.manual_seed(0)
+    sd = {"k.weight": torch.randn(16, 8, 3, 3), "k.bias": torch.randn(16), "n": torch.tensor(3)}
+    save_checkpoint(tmp_path / "run.pt", model=sd)
+    save_bundle(tmp_path / "b.pt", sd, {}, {})
+    save_bundle(tmp_path / "b1.pt", sd, {}, {}, quantized=False)
+    for bundle in ("b.pt", "b1.pt"):  # format 2 (int8 kernel) and all-fp16, either order
+        assert sw.main([str(tmp_path / "run.pt"), str(tmp_path / bundle)]) == 0
+        assert sw.main([str(tmp_path / bundle), str(tmp_path / "run.pt")]) == 0
+    assert "k.weight#scale" in sw._read(tmp_path / "b.pt")[0]
+    capsys.readouterr()
+    # a drift far below the int8 step still moves a channel's scale (its largest |weight|), and fp16 biases
+    drift = {k: v.clone() for k, v in sd.items()}
+    i = drift["k.weight"][2].abs().argmax()
+    drift["k.weight"][2].view(-1)[i] *= 1.0 + 1e-3
+    save_checkpoint(tmp_path / "drift.pt", model=drift)
+    assert sw.main([str(tmp_path / "drift.pt"), str(tmp_path / "b.pt")]) == 1
+    out = capsys.readouterr().out
+    assert "differs: k.weight#scale" in out and "as a bundle stores them" in out
+    assert sw.main([str(tmp_path / "drift.pt"), str(tmp_path / "b.pt"), "--only", "k.bias"]) == 0
+    assert sw.main([str(tmp_path / "b.pt"), str(tmp_path / "b1.pt")]) == 1  # int8 against fp16: refused
+
+
 def test_same_weights_chain_compares_every_stage_and_waits_for_unfinished_ones(tmp_path, capsys):
     from model.trainutil import save_checkpoint
 
