@@ -345,7 +345,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "comma-separated), e.g. a from-scratch single-view network on the bundled Sketch2Depth")
     t.set_defaults(func=_train)
 
-    x = sub.add_parser("export-weights", help="bundle a training run as app weights (fp16)")
+    x = sub.add_parser("export-weights", help="bundle a training run as app weights (int8 kernels, fp16 for the rest)")
     x.add_argument("--run", required=True)
     x.add_argument("--out", required=True)
     x.add_argument("--description", default=None, help="JSON file describing the training data")

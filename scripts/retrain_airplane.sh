@@ -1,33 +1,50 @@
 #!/usr/bin/env bash
 # The bundled airplane weights (v7, 2026-12-20) from scratch, in one command:
 #   bash scripts/retrain_airplane.sh [RUN_PREFIX]        (default runs/air_v7)
-# The chain RESULTS.md's rounds took, one step after another (each resumable: rerun the same command after
-# an interruption; finished stages are skipped):
-#   1. scripts/retrain.sh airplane RUN_PREFIX_v6: the v6 recipe (four stages and a second agg stage; a second
-#      run reproduced v6 bit for bit). Only its Sketch2Depth t and t* are used below, as the RESULTS runs
-#      took them from the v6 bundle file.                                         161 min
-#   2. G64D_STEPS=500 scripts/retrain_grid.sh ours RUN_PREFIX_grid RUN_PREFIX_v6_agg/airplane.pt: the 64³
-#      chain (single-view network at 32³, four 64³ legs, agg, a second agg stage) on those t and t*
-#      (runs/grid64d_ours_*).                                                     4.5 h (16254 s)
-#   3. t and t* alone trained further, 3000 + 2000 steps, everything else frozen (runs/s2dlong_air), with
-#      two torch threads as that run had: the thread count changes the bits (a 5-step probe with 1 and 2
-#      threads gave different tensors)                                             37 min (2222 s)
-#   4. G64D_STEPS=500 scripts/retrain_grid.sh ours RUN_PREFIX_v7 RUN_PREFIX_s2d/model.pt: the single-view
-#      network and agg (both agg stages) trained again from scratch on the new t's depths
-#      (runs/grid64s_*)                                                           4.8 h (17312 s)
-# about 12.6 hours of training on the project's 2-core machine (stage times from each run's CSV, one torch
-# thread, one other job beside it most of the time). The bundle is RUN_PREFIX_v7_agg2/airplane.pt; copy it
-# to assets/weights/airplane.pt only if `ga-sketching eval` says it is better than the bundled one.
+# Three steps, one after another (each resumable: rerun the same command after an interruption; finished
+# stages are skipped):
+#   1. Sketch2Depth t and t* as the v6 recipe trains them (the first two stages of scripts/retrain.sh
+#      airplane, 1200 + 800 steps, one torch thread), exported as a bundle, RUN_PREFIX_t/airplane.pt. The
+#      v7 runs took t and t* from the v6 bundle file, whose storage rounds them (int8 kernels with an fp32
+#      scale per output channel, fp16 for the rest), so that rounding is part of the recipe. v6's later
+#      stages (single-view network, agg) leave t and t* as they are, so they are left out.   ~10 min
+#   2. t and t* trained further from that bundle, 3000 + 2000 steps (as runs/s2dlong_air was), with two
+#      torch threads as that run had: the thread count changes the bits.  37 min (49 on an AMX CPU)
+#   3. G64D_STEPS=500 scripts/retrain_grid.sh ours RUN_PREFIX_v7 RUN_PREFIX_s2d/model.pt: the single-view
+#      network (32³, then four 64³ legs) and agg (two agg stages) trained from scratch on the new t's
+#      depths (runs/grid64s_*).                                                   4.8 h (17312 s)
+# About 5.6 hours of training on the project's 2-core machine without AMX (stage times from each run's
+# CSV, one other job beside it most of the time), plus the data build (~10 min).
+# The bundle's description names the four-step form of this script that made v7: its steps 1, 3 and 4 are
+# the steps here; its step 2 (the 64³ chain on v6's t and t*, 4.5 h) fed only step 3, which takes t and t*
+# from it and nothing else, and that chain trains with t and t* frozen (tests/test_train.py checks a single
+# and an agg stage leave them bit for bit), so leaving it out changes no bit of the bundle.
+# The bits depend on the CPU: v6's stages ran on a CPU with AMX, where training runs in bf16 autocast (the
+# default; --fp32 turns it off), v7's later steps on one without (fp32). On the same kind of CPU each step
+# reran bit for bit (RESULTS.md, 2026-12-20 fourth round); on another kind expect the numbers within noise,
+# not the bits (RESULTS.md, 2026-12-21).
+# The bundle is RUN_PREFIX_v7_agg2/airplane.pt; copy it to assets/weights/airplane.pt only if
+# `ga-sketching eval` says it is better than the bundled one.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 prefix="${1:-runs/air_v7}"
 export OMP_NUM_THREADS=1
 GA="${GA:-.venv/bin/ga-sketching}"   # GA=scripts/ga_dry.sh: a dry run that only parses each command
 export GA
-bash scripts/retrain.sh airplane "${prefix}_v6"
-G64D_STEPS=500 bash scripts/retrain_grid.sh ours "${prefix}_grid" "${prefix}_v6_agg/airplane.pt"
-OMP_NUM_THREADS=2 $GA train --category airplane --data data/airplane --out "${prefix}_s2d" --stages s2d,s2d_ref \
+data=data/airplane
+$GA data build --category airplane --count 200 --out "$data" --workers 2
+ntrain=$(wc -w < "$data/train.txt" 2>/dev/null || echo "?")   # "?" only in a dry run
+$GA train --category airplane --data "$data" --out "${prefix}_t" --stages s2d,s2d_ref --steps 1200,800 \
+    --lr 1e-3 --lr-min 5e-5 --points 10000 --threads 1 --ckpt-every 120 --first-views all --pos-weight 2 \
+    --net '{"s2d_max_channels": 64, "agg_residual": true}'
+mkdir -p "${prefix}_t"
+cat > "${prefix}_t/description.json" <<EOF
+{"data": "$data: 200 procedural airplane shapes (ga-sketching data build --count 200, seed 0), train split ($ntrain)",
+ "recipe": "scripts/retrain_airplane.sh step 1: Sketch2Depth t and t* only (stages s2d,s2d_ref of scripts/retrain.sh airplane, steps 1200,800, batch 4, lr 1e-3 cosine to 5e-5, BatchNorm recalibrated, s2d_max_channels 64); the rest of the network untrained: a seed for step 2, not weights for the app"}
+EOF
+$GA export-weights --run "${prefix}_t" --out "${prefix}_t/airplane.pt" --description "${prefix}_t/description.json"
+OMP_NUM_THREADS=2 $GA train --category airplane --data "$data" --out "${prefix}_s2d" --stages s2d,s2d_ref \
     --steps 3000,2000 --lr 1e-3 --lr-min 5e-5 --threads 2 --ckpt-every 120 \
     --net '{"s2d_max_channels": 64, "agg_residual": true, "later_depth": "silhouette"}' \
-    --init-from "${prefix}_grid_agg2/model.pt"
+    --init-from "${prefix}_t/airplane.pt" --init-modules s2d_first,s2d_ref
 G64D_STEPS=500 bash scripts/retrain_grid.sh ours "${prefix}_v7" "${prefix}_s2d/model.pt"

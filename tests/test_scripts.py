@@ -109,26 +109,26 @@ def test_retrain_grid_without_second_agg_stage(tmp_path):
 
 
 def test_retrain_airplane_chain_parses(tmp_path):
-    """The airplane bundle's one command: v6, the 64³ chain on its t and t*, t and t* further, then the
-    single-view network and agg again on those, each step seeded from the one before."""
+    """The airplane bundle's one command: t and t* as the v6 recipe trains them, exported (the bundle's
+    rounding is part of the recipe), trained further from that file, then the single-view network and
+    agg on those, each step seeded from the one before."""
     prefix = tmp_path / "air"
     r = _dry_run("retrain_airplane.sh", str(prefix))
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
     exports = [ln for ln in lines if ln.startswith("ga-sketching export-weights ")]
-    assert [e.split("--run ")[1].split()[0] for e in exports] == [
-        f"{prefix}_v6", f"{prefix}_v6_agg", f"{prefix}_grid_agg2", f"{prefix}_v7_agg2"]
+    assert [e.split("--run ")[1].split()[0] for e in exports] == [f"{prefix}_t", f"{prefix}_v7_agg2"]
     trains = [ln for ln in lines if ln.startswith("ga-sketching train ")]
-    g32 = [ln for ln in trains if f"--out {prefix}_grid_g32 " in ln]
-    assert len(g32) == 1 and f"--init-from {prefix}_v6_agg/airplane.pt" in g32[0]
+    t = [ln for ln in trains if f"--out {prefix}_t " in ln]
+    assert len(t) == 1 and "--stages s2d,s2d_ref --steps 1200,800" in t[0] and "--threads 1" in t[0]
     s2d = [ln for ln in trains if f"--out {prefix}_s2d " in ln]
-    assert len(s2d) == 1 and "--stages s2d,s2d_ref --steps 3000,2000" in s2d[0]
-    assert f"--init-from {prefix}_grid_agg2/model.pt" in s2d[0]
+    assert len(s2d) == 1 and "--stages s2d,s2d_ref --steps 3000,2000" in s2d[0] and "--threads 2" in s2d[0]
+    assert f"--init-from {prefix}_t/airplane.pt --init-modules s2d_first,s2d_ref" in s2d[0]
     v7 = [ln for ln in trains if f"--out {prefix}_v7_" in ln]
     assert [ln.split("--out ")[1].split()[0].rsplit("_", 1)[1] for ln in v7] == [
         "g32", "g64a", "g64b", "g64c", "g64d", "agg", "agg2"]
     assert f"--init-from {prefix}_s2d/model.pt" in v7[0]
-    assert lines[-1].endswith("--later-depth silhouette")
+    assert len(trains) == 2 + len(v7) and lines[-1].endswith("--later-depth silhouette")
 
 
 def test_table4_g32_pair_parses(tmp_path):

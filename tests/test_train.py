@@ -467,6 +467,22 @@ def test_init_from_another_later_depth_copies_every_tensor(tiny_data, tmp_path):
     assert {"s2d_first", "s2d_ref", "lifting", "ifnet"} <= same  # frozen and copied; agg trained on
 
 
+def test_single_and_agg_stages_leave_sketch2depth_bit_for_bit(tiny_data, tmp_path):
+    """The single-view and agg stages run t and t* frozen, BatchNorm statistics included (scripts/
+    retrain_airplane.sh relies on it: a chain of those stages hands on t and t* exactly as it got them)."""
+    src = tmp_path / "src"
+    train(_cfg(tiny_data, src, stages=("s2d", "s2d_ref"), steps=(2, 2)))
+    dst = tmp_path / "dst"
+    train(_cfg(tiny_data, dst, stages=("single", "agg"), steps=(2, 2), init_from=str(src / "model.pt"),
+               init_modules=("s2d_first", "s2d_ref")))
+    a = torch.load(src / "model.pt", weights_only=True)["model"]
+    b = torch.load(dst / "model.pt", weights_only=True)["model"]
+    s2d = [k for k in a if k.startswith(("s2d_first.", "s2d_ref."))]
+    assert any("running_mean" in k for k in s2d)
+    assert all(torch.equal(a[k], b[k]) for k in s2d)
+    assert not all(torch.equal(a[k], b[k]) for k in a if k.startswith("ifnet."))  # the single stage trained
+
+
 def test_single_stage_lifts_the_true_depth_when_asked(tiny_data, tmp_path, monkeypatch):
     """`train --single-depth true` reaches TrainConfig.single_depth, and the single stage then lifts
     the batch's true depth and never runs t; the default runs t."""
