@@ -92,14 +92,18 @@ def _chain(a: Path, b: Path, tensors) -> int:
     return 1 if bad else 0
 
 
-def _stored(sd: dict, quantized: bool) -> dict:
-    """A state dict as a bundle stores it, flat: NAME for fp16 (and non-float) tensors, NAME#q and NAME#scale
-    for int8 ones."""
-    plain, q = bundle_tensors(sd, quantized)
+def _flat(plain: dict, quantized: dict) -> dict:
+    """A bundle's two tensor dicts as one: NAME for fp16 (and non-float) tensors, NAME#q and NAME#scale for
+    int8 ones."""
     out = dict(plain)
-    for k, e in q.items():
+    for k, e in quantized.items():
         out[f"{k}#q"], out[f"{k}#scale"] = e["q"], e["scale"]
     return out
+
+
+def _stored(sd: dict, quantized: bool) -> dict:
+    """A state dict as a bundle stores it, flat (``_flat``)."""
+    return _flat(*bundle_tensors(sd, quantized))
 
 
 def _read(path: Path) -> tuple[dict, bool | None]:
@@ -107,10 +111,7 @@ def _read(path: Path) -> tuple[dict, bool | None]:
     (flat, as ``_stored`` names them; quantized whether it has int8 tensors, format 2)."""
     raw = torch.load(path, map_location="cpu", weights_only=True) if path.exists() else None
     if isinstance(raw, dict) and raw.get("kind") == KIND:
-        out = dict(raw["state_dict"])
-        for k, e in (raw.get("quantized") or {}).items():
-            out[f"{k}#q"], out[f"{k}#scale"] = e["q"], e["scale"]
-        return out, bool(raw.get("quantized"))
+        return _flat(raw["state_dict"], raw.get("quantized") or {}), bool(raw.get("quantized"))
     return load_checkpoint(path, map_location="cpu")["model"], None
 
 
