@@ -21,8 +21,9 @@
 # and an agg stage leave them bit for bit), so leaving it out changes no bit of the bundle.
 # The bits depend on the CPU: v6's stages ran on a CPU with AMX, where training runs in bf16 autocast (the
 # default; --fp32 turns it off), v7's later steps on one without (fp32). On the same kind of CPU each step
-# reran bit for bit (RESULTS.md, 2026-12-20 fourth round); on another kind expect the numbers within noise,
-# not the bits (RESULTS.md, 2026-12-21).
+# reran bit for bit (RESULTS.md, 2026-12-20 fourth round); on another kind the bits differ, and so does the
+# network by more than the evaluation's interval (a rerun's single-view network from one view: IoU and NC
+# better, CD worse than v7's; RESULTS.md, 2026-12-21).
 # The bundle is RUN_PREFIX_v7_agg2/airplane.pt; copy it to assets/weights/airplane.pt only if
 # `ga-sketching eval` says it is better than the bundled one.
 set -euo pipefail

@@ -414,7 +414,7 @@ def test_same_weights_compares_a_checkpoint_with_a_bundle_as_the_bundle_stores_i
         assert sw.main([str(tmp_path / bundle), str(tmp_path / "run.pt")]) == 0
     assert "k.weight#scale" in sw._read(tmp_path / "b.pt")[0]
     capsys.readouterr()
-    # a drift far below the int8 step still moves a channel's scale (its largest |weight|), and fp16 biases
+    # a drift far below the int8 step still moves the channel's scale (its largest |weight|)
     drift = {k: v.clone() for k, v in sd.items()}
     i = drift["k.weight"][2].abs().argmax()
     drift["k.weight"][2].view(-1)[i] *= 1.0 + 1e-3
