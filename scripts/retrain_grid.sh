@@ -15,6 +15,9 @@
 #        G64D_STEPS=N adds a fourth 64³ leg of N steps (lr 3e-4 seed 3) into RUN_PREFIX_g64d, and agg
 #        starts from it (runs/g32to64f_ours was N=500: less stray surface from one view, RESULTS.md
 #        2026-12-18 third round); default 0, the chain as runs/g32to64[abc]_* were made.
+#        SEED_SHIFT=N adds N to every stage's seed (the 32³ stage's and the Sketch2Depth stages' 0 too):
+#        the same recipe with other initial weights, data order and query points, to measure the
+#        spread between training runs (RESULTS.md 2026-12-21 second round); default 0.
 #        DATA=DIR trains every stage on DIR instead of data/airplane (a folder made by `data resample`
 #        from data/airplane, e.g. data/airplane_tight25; it must exist, the script does not build it).
 # no-dp: the same schedule without the Sketch2Depth stages (the variant has no depth prior).
@@ -34,9 +37,11 @@ s2d_from="${3:-}"
 s2d_text=""
 case "$variant" in ours|no-dp) ;; *) echo "variant must be ours or no-dp, not $variant" >&2; exit 2 ;; esac
 agg2_depth="${AGG2_DEPTH:-silhouette}"; use_depth="${USE_DEPTH:-silhouette}"; g64d_steps="${G64D_STEPS:-0}"
-agg2_steps="${AGG2_STEPS:-800}"
+agg2_steps="${AGG2_STEPS:-800}"; shift_="${SEED_SHIFT:-0}"
 case "$g64d_steps" in *[!0-9]*|"") echo "G64D_STEPS must be a whole number of steps, not $g64d_steps" >&2; exit 2 ;; esac
 case "$agg2_steps" in *[!0-9]*|"") echo "AGG2_STEPS must be a whole number of steps, not $agg2_steps" >&2; exit 2 ;; esac
+case "$shift_" in *[!0-9]*|"") echo "SEED_SHIFT must be a whole number, not $shift_" >&2; exit 2 ;; esac
+seed() { echo $(($1 + shift_)); }   # a stage's seed under SEED_SHIFT
 for m in "$agg2_depth" "$use_depth"; do
   case "$m" in reference|silhouette) ;; *) echo "AGG2_DEPTH and USE_DEPTH must be reference or silhouette, not $m" >&2; exit 2 ;; esac
 done
@@ -61,31 +66,31 @@ ntrain=$(wc -w < "$data/train.txt" 2>/dev/null || echo "?")   # "?" only in a dr
 
 if [ "$variant" = ours ]; then
   if [ -z "$s2d_from" ]; then
-    $GA train "${common[@]}" --out "${prefix}_s2d" --stages s2d,s2d_ref --steps 1200,800 --lr 1e-3 --net "$net64"
+    $GA train "${common[@]}" --out "${prefix}_s2d" --stages s2d,s2d_ref --steps 1200,800 --lr 1e-3 --seed "$(seed 0)" --net "$net64"
     s2d_from="${prefix}_s2d/model.pt"; s2d_text="Sketch2Depth t and t* 1200 + 800 steps (lr 1e-3); "
   else
     s2d_text="Sketch2Depth t and t* seeded from $s2d_from; "
   fi
-  $GA train "${common[@]}" --out "${prefix}_g32" --stages single --steps 700 --lr 1e-3 --net "$net32" \
+  $GA train "${common[@]}" --out "${prefix}_g32" --stages single --steps 700 --lr 1e-3 --seed "$(seed 0)" --net "$net32" \
       --init-from "$s2d_from" --init-modules s2d_first,s2d_ref
   carried=s2d_first,s2d_ref,lifting,ifnet
 else
-  $GA train "${common[@]}" --out "${prefix}_g32" --stages single --steps 700 --lr 1e-3 --net "$net32"
+  $GA train "${common[@]}" --out "${prefix}_g32" --stages single --steps 700 --lr 1e-3 --seed "$(seed 0)" --net "$net32"
   carried=lifting,ifnet
 fi
-$GA train "${common[@]}" --out "${prefix}_g64a" --stages single --steps 120 --lr 5e-4 --seed 0 --net "$net64" \
+$GA train "${common[@]}" --out "${prefix}_g64a" --stages single --steps 120 --lr 5e-4 --seed "$(seed 0)" --net "$net64" \
     --init-from "${prefix}_g32/model.pt" --init-modules "$carried"
-$GA train "${common[@]}" --out "${prefix}_g64b" --stages single --steps 90 --lr 3e-4 --seed 1 --net "$net64" \
+$GA train "${common[@]}" --out "${prefix}_g64b" --stages single --steps 90 --lr 3e-4 --seed "$(seed 1)" --net "$net64" \
     --init-from "${prefix}_g64a/model.pt" --init-modules "$carried"
-$GA train "${common[@]}" --out "${prefix}_g64c" --stages single --steps 300 --lr 3e-4 --seed 2 --net "$net64" \
+$GA train "${common[@]}" --out "${prefix}_g64c" --stages single --steps 300 --lr 3e-4 --seed "$(seed 2)" --net "$net64" \
     --init-from "${prefix}_g64b/model.pt" --init-modules "$carried"
 trunk="${prefix}_g64c"; leg4_text=""
 if [ "$g64d_steps" -gt 0 ]; then
-  $GA train "${common[@]}" --out "${prefix}_g64d" --stages single --steps "$g64d_steps" --lr 3e-4 --seed 3 --net "$net64" \
+  $GA train "${common[@]}" --out "${prefix}_g64d" --stages single --steps "$g64d_steps" --lr 3e-4 --seed "$(seed 3)" --net "$net64" \
       --init-from "${prefix}_g64c/model.pt" --init-modules "$carried"
-  trunk="${prefix}_g64d"; leg4_text=", then a fourth 64^3 leg of $g64d_steps steps (lr 3e-4, seed 3)"
+  trunk="${prefix}_g64d"; leg4_text=", then a fourth 64^3 leg of $g64d_steps steps (lr 3e-4, seed $(seed 3))"
 fi
-$GA train "${common[@]}" --out "${prefix}_agg" --stages agg --steps 400 --lr 1e-3 --seed 0 --net "$net64" \
+$GA train "${common[@]}" --out "${prefix}_agg" --stages agg --steps 400 --lr 1e-3 --seed "$(seed 0)" --net "$net64" \
     --init-from "$trunk/model.pt"
 # the later views' depth (NetConfig.later_depth) means nothing to no-dp, which has no Sketch2Depth
 if [ "$variant" = ours ]; then
@@ -96,9 +101,9 @@ else
   net_agg2="$net64"; use=(); use_text=""; agg2_text=""
 fi
 if [ "$agg2_steps" -gt 0 ]; then
-  $GA train "${common[@]}" --out "${prefix}_agg2" --stages agg --steps "$agg2_steps" --lr 5e-4 --seed 1 --net "$net_agg2" \
+  $GA train "${common[@]}" --out "${prefix}_agg2" --stages agg --steps "$agg2_steps" --lr 5e-4 --seed "$(seed 1)" --net "$net_agg2" \
       --init-from "${prefix}_agg/model.pt"
-  final="${prefix}_agg2"; agg2_text=", a second agg stage $agg2_steps steps (lr 5e-4, seed 1$agg2_text)"
+  final="${prefix}_agg2"; agg2_text=", a second agg stage $agg2_steps steps (lr 5e-4, seed $(seed 1)$agg2_text)"
 else
   final="${prefix}_agg"; agg2_text=", no second agg stage"
 fi
@@ -106,6 +111,6 @@ fi
 desc="$final/description.json"; mkdir -p "$final"
 cat > "$desc" <<EOF
 {"data": "$data_text, train split ($ntrain)",
- "recipe": "scripts/retrain_grid.sh $variant: ${s2d_text}single-view stage 700 steps at a 32^3 grid (lr 1e-3), then 120+90+300 steps at 64^3 warm-started from it (lr 5e-4, 3e-4, 3e-4; seeds 0,1,2)$leg4_text, agg 400 steps (lr 1e-3)$agg2_text; every lr cosine to 5e-5, batch 4, 10000 points, single-view stage on all 120 views, residual agg, occupancy BCE pos weight 2, s2d_max_channels 64$use_text"}
+ "recipe": "scripts/retrain_grid.sh $variant: ${s2d_text}single-view stage 700 steps at a 32^3 grid (lr 1e-3, seed $(seed 0)), then 120+90+300 steps at 64^3 warm-started from it (lr 5e-4, 3e-4, 3e-4; seeds $(seed 0),$(seed 1),$(seed 2))$leg4_text, agg 400 steps (lr 1e-3, seed $(seed 0))$agg2_text; every lr cosine to 5e-5, batch 4, 10000 points, single-view stage on all 120 views, residual agg, occupancy BCE pos weight 2, s2d_max_channels 64$use_text"}
 EOF
 $GA export-weights --run "$final" --out "$final/$cat.pt" --description "$desc" "${use[@]}"

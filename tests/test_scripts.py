@@ -104,8 +104,24 @@ def test_retrain_grid_without_second_agg_stage(tmp_path):
     assert not [ln for ln in lines if f"--out {prefix}_agg2 " in ln], lines
     assert lines[-1].startswith(f"ga-sketching export-weights --run {prefix}_agg --out {prefix}_agg/airplane.pt ")
     desc = json.loads((Path(f"{prefix}_agg") / "description.json").read_text())
-    assert "agg 400 steps (lr 1e-3), no second agg stage;" in desc["recipe"]
+    assert "agg 400 steps (lr 1e-3, seed 0), no second agg stage;" in desc["recipe"]
     _refused("ours", "AGG2_STEPS must be a whole number of steps", AGG2_STEPS="-1")
+
+
+def test_retrain_grid_seed_shift(tmp_path):
+    """SEED_SHIFT=N moves every stage's seed by N (the 32³ and Sketch2Depth stages' default 0 too), and
+    the bundle's description says which seeds; without it the seeds are the ones the bundles were made with."""
+    def seeds(lines):
+        trains = [ln for ln in lines if ln.startswith("ga-sketching train ")]
+        return [int(ln.split("--seed ")[1].split()[0]) for ln in trains]
+    base = seeds(_dry_chain(tmp_path / "a", "ours", G64D_STEPS="500"))
+    assert base == [0, 0, 0, 1, 2, 3, 0, 1]  # s2d, g32, g64a-d, agg, agg2
+    shifted = seeds(_dry_chain(tmp_path / "b", "ours", G64D_STEPS="500", SEED_SHIFT="10"))
+    assert shifted == [s + 10 for s in base]
+    desc = json.loads((tmp_path / "b_agg2" / "description.json").read_text())
+    assert "(lr 1e-3, seed 10)" in desc["recipe"] and "seeds 10,11,12" in desc["recipe"]
+    assert "seed 13)" in desc["recipe"] and "seed 11, silhouette later depths" in desc["recipe"]
+    _refused("ours", "SEED_SHIFT must be a whole number", SEED_SHIFT="-3")
 
 
 def test_retrain_airplane_chain_parses(tmp_path):
