@@ -32,7 +32,8 @@ as if never cut (the same epoch's remaining batches, the per-step generator's sa
 process: tested to give the uncut run's tensors). Losses go to
 ``OUT/<stage>.csv`` and ``.png``, a row per ``log_every`` steps (the mean over them; 25 by default); its
 ``seconds`` column is the stage's training time over all its runs (the checkpoint carries it, and a
-resumed stage drops the rows logged after its checkpoint, which it logs again). ``torchrun --nproc_per_node K -m model.cli train ...`` trains
+resumed stage drops the rows logged after its checkpoint, which it logs again; the row in progress at
+the checkpoint is carried too, so a row after a resume still averages all its steps). ``torchrun --nproc_per_node K -m model.cli train ...`` trains
 data-parallel (gloo on CPU, NCCL on CUDA); rank 0 writes the files.
 """
 
@@ -390,8 +391,14 @@ class Trainer:
         # it; a run cut between checkpoints loses the time since the last one, as it loses those steps)
         t0 = t_run - float(self.state["stage_seconds"].get(stage, 0.0)) if done else t_run
         self._clock = (stage, t0)
-        acc: dict[str, float] = {}
-        n_acc = 0
+        # the running means of the CSV row being built: a checkpoint carries them, so the first row after
+        # a resume averages all its steps, not only the ones since the checkpoint
+        saved_acc = self._resume.get("log_acc") if self._resume is not None else None
+        if saved_acc and saved_acc.get("stage") == stage and int(saved_acc.get("step", -1)) == done:
+            acc, n_acc = {k: float(v) for k, v in saved_acc["sums"].items()}, int(saved_acc["n"])
+        else:
+            acc, n_acc = {}, 0
+        self._acc = {"stage": stage, "sums": acc, "n": n_acc}
         step = done
         while step < steps:
             if hasattr(sampler, "set_epoch"):
@@ -418,6 +425,7 @@ class Trainer:
                         logger.append(row)
                         log.info("%s step %d: %s", stage, step, {k: round(v, 4) for k, v in row.items()})
                     acc, n_acc = {}, 0
+                self._acc = {"stage": stage, "sums": acc, "n": n_acc}
                 if time.time() - t_last_ckpt > cfg.ckpt_every or step == steps:
                     self._save(stage, step, opt)
                     t_last_ckpt = time.time()
@@ -456,8 +464,17 @@ class Trainer:
                         train_config=self.cfg.to_dict(), stage=stage, stage_steps=dict(self.state["stage_steps"]),
                         optim=opt.state_dict() if opt is not None else {}, category=self.cfg.category,
                         history=self.state["history"], bn_calibrated=list(self.state.get("bn_calibrated", [])),
-                        stage_seconds=dict(self.state["stage_seconds"]),
+                        stage_seconds=dict(self.state["stage_seconds"]), log_acc=self._log_acc(stage, step),
                         gen_state=self._gen.get_state() if getattr(self, "_gen", None) is not None else None)
+
+    def _log_acc(self, stage, step):
+        """The CSV row in progress at ``step`` (loss sums and their count; rank 0's under DDP, which
+        every rank takes up on resume), or None."""
+        acc = getattr(self, "_acc", None)
+        if acc is None or acc["stage"] != stage:
+            return None
+        return {"stage": stage, "step": int(step), "sums": {k: float(v) for k, v in acc["sums"].items()},
+                "n": int(acc["n"])}
 
     # -- per-stage steps ------------------------------------------------------------------------
 

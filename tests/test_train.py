@@ -626,3 +626,41 @@ def test_a_stage_cut_mid_epoch_resumes_as_if_never_cut(stage, tiny_data, tmp_pat
     assert [int(r[0]) for r in rows] == list(range(1, 9))
     secs = [float(r[1]) for r in rows]
     assert secs == sorted(secs) and secs[4] >= ck["stage_seconds"][stage] and secs[-1] < 1000000.0
+
+
+def test_the_loss_row_in_progress_survives_a_cut(tiny_data, tmp_path, monkeypatch):
+    """A row averages ``log_every`` steps; cut inside it (checkpoint at step 2, cut in step 3), the
+    resumed run's row at step 4 is the uncut run's: the mean over steps 1-4, not only 3-4."""
+    import csv
+
+    from model.train import Trainer
+
+    kw = dict(stages=("single",), steps=(8,), batch=1, ckpt_every=0.0, log_every=4,
+              net=tiny_config(variant="no-dp").to_dict())
+    train(_cfg(tiny_data, tmp_path / "whole", **kw))
+    step_fn, calls = Trainer._step_single, []
+
+    def cut(self, *a):
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return step_fn(self, *a)
+
+    monkeypatch.setattr(Trainer, "_step_single", cut)
+    with pytest.raises(KeyboardInterrupt):
+        train(_cfg(tiny_data, tmp_path / "cut", **kw))
+    ck = torch.load(tmp_path / "cut" / "model.pt", weights_only=True)
+    assert ck["stage_steps"]["single"] == 2 and ck["log_acc"]["n"] == 2 and ck["log_acc"]["step"] == 2
+    monkeypatch.setattr(Trainer, "_step_single", step_fn)
+    train(_cfg(tiny_data, tmp_path / "cut", **kw))
+
+    def rows(run):
+        with open(tmp_path / run / "single.csv") as f:
+            return [{k: v for k, v in r.items() if k != "seconds"} for r in csv.DictReader(f)]
+
+    whole, resumed = rows("whole"), rows("cut")
+    assert [r["step"] for r in whole] == ["4", "8"]
+    assert len(resumed) == 2 and resumed[0]["step"] == "4"
+    for a, b in zip(whole, resumed):
+        for k in a:
+            assert float(a[k]) == pytest.approx(float(b[k]), rel=1e-6), (a["step"], k)
