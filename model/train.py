@@ -393,12 +393,10 @@ class Trainer:
         self._clock = (stage, t0)
         # the running means of the CSV row being built: a checkpoint carries them, so the first row after
         # a resume averages all its steps, not only the ones since the checkpoint
-        saved_acc = self._resume.get("log_acc") if self._resume is not None else None
-        if saved_acc and saved_acc.get("stage") == stage and int(saved_acc.get("step", -1)) == done:
-            acc, n_acc = {k: float(v) for k, v in saved_acc["sums"].items()}, int(saved_acc["n"])
-        else:
-            acc, n_acc = {}, 0
-        self._acc = {"stage": stage, "sums": acc, "n": n_acc}
+        acc = self._acc = {"stage": stage, "sums": {}, "n": 0}
+        saved = self._resume.get("log_acc") if self._resume is not None else None
+        if saved and saved.get("stage") == stage and int(saved.get("step", -1)) == done:
+            acc.update(sums={k: float(v) for k, v in saved["sums"].items()}, n=int(saved["n"]))
         step = done
         while step < steps:
             if hasattr(sampler, "set_epoch"):
@@ -416,16 +414,15 @@ class Trainer:
                 opt.step()
                 step += 1
                 for k, v in losses.items():
-                    acc[k] = acc.get(k, 0.0) + float(v.detach())
-                n_acc += 1
+                    acc["sums"][k] = acc["sums"].get(k, 0.0) + float(v.detach())
+                acc["n"] += 1
                 if step % cfg.log_every == 0 or step == steps:
                     row = {"step": step, "seconds": round(time.time() - t0, 1)}
-                    row.update({k: all_reduce_mean(v / n_acc) for k, v in acc.items()})
+                    row.update({k: all_reduce_mean(v / acc["n"]) for k, v in acc["sums"].items()})
                     if self.rank == 0:
                         logger.append(row)
                         log.info("%s step %d: %s", stage, step, {k: round(v, 4) for k, v in row.items()})
-                    acc, n_acc = {}, 0
-                self._acc = {"stage": stage, "sums": acc, "n": n_acc}
+                    acc.update(sums={}, n=0)
                 if time.time() - t_last_ckpt > cfg.ckpt_every or step == steps:
                     self._save(stage, step, opt)
                     t_last_ckpt = time.time()
@@ -471,10 +468,7 @@ class Trainer:
         """The CSV row in progress at ``step`` (loss sums and their count; rank 0's under DDP, which
         every rank takes up on resume), or None."""
         acc = getattr(self, "_acc", None)
-        if acc is None or acc["stage"] != stage:
-            return None
-        return {"stage": stage, "step": int(step), "sums": {k: float(v) for k, v in acc["sums"].items()},
-                "n": int(acc["n"])}
+        return dict(acc, sums=dict(acc["sums"]), step=int(step)) if acc and acc["stage"] == stage else None
 
     # -- per-stage steps ------------------------------------------------------------------------
 
