@@ -240,3 +240,42 @@ def test_table5_g32_parses(tmp_path):
     missing = subprocess.run(["bash", str(ROOT / "scripts/table5_g32.sh"), str(tmp_path / "none"), str(out), "chair"],
                              capture_output=True, text=True)
     assert missing.returncode == 2 and "none_ours/model.pt is missing: run bash scripts/table4_g32.sh" in missing.stderr
+
+
+def test_check_bundle_evaluates_both_bundles_paired(tmp_path):
+    """The reproduction check: the new bundle and the bundled one, each on the test set in two shards
+    (merged) and on the real meshes, then paired comparisons; finished files are skipped."""
+    new = tmp_path / "new.pt"
+    new.write_bytes(b"x")
+    out = tmp_path / "check"
+    r = _dry_run("check_bundle.sh", "airplane", str(new), str(out))
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    evals = [ln for ln in lines if ln.startswith("ga-sketching eval ")]
+    for w in ("assets/weights/airplane.pt", str(new)):  # the baseline by default: the bundled file
+        mine = [ln for ln in evals if f"--weights {w} " in ln]
+        assert sorted(ln.split("--shard ")[1] for ln in mine if "--shard" in ln) == ["1/2", "2/2"], evals
+        assert sum("--data data/realval_airplane " in ln for ln in mine) == 1, evals
+    assert all("--views 1,2,3 --variant ours" in ln for ln in evals)
+    merges = [ln for ln in lines if ln.startswith("ga-sketching eval-merge ")]
+    assert [m.split("--json ")[1].split()[0] for m in merges] == [f"{out}/baseline_test.json", f"{out}/bundle_test.json"]
+    assert [ln for ln in lines if ln.startswith("ga-sketching eval-compare ")] == [
+        f"ga-sketching eval-compare {out}/baseline_test.json {out}/bundle_test.json",
+        f"ga-sketching eval-compare {out}/baseline_realval.json {out}/bundle_realval.json"]
+    # a check cut after the baseline's test set carries on without evaluating it again
+    (out / "baseline_test.json").write_text("{}")
+    again = _dry_run("check_bundle.sh", "airplane", str(new), str(out)).stdout.splitlines()
+    assert not [ln for ln in again if ln.startswith(("ga-sketching eval ", "ga-sketching eval-merge "))
+                and "baseline_test" in ln]
+    assert sum(ln.startswith("ga-sketching eval ") for ln in again) == 4
+    # a smoke run (LIMIT) writes files of its own, which a full check does not take for its results
+    smoke = _dry_run("check_bundle.sh", "airplane", str(new), str(out), LIMIT="3").stdout.splitlines()
+    smoke_evals = [ln for ln in smoke if ln.startswith("ga-sketching eval ")]
+    assert len(smoke_evals) == 6 and all("--limit 3" in ln and "_first3_" in ln for ln in smoke_evals)
+
+
+@pytest.mark.parametrize("args,message", [(("plane", "x.pt"), "CATEGORY chair or airplane"),
+                                          (("chair", "/no/such.pt"), "no bundle file '/no/such.pt'")])
+def test_check_bundle_refuses_bad_arguments(args, message):
+    r = _dry_run("check_bundle.sh", *args)
+    assert r.returncode == 2 and message in r.stderr, r.stderr
