@@ -7,6 +7,8 @@
 # (data/realval_CATEGORY, both bundles side by side); then `eval-compare` prints BUNDLE - BASELINE per view count
 # and metric with paired 95 % intervals and a verdict ("within noise", "B higher", "B lower"). The baseline is
 # evaluated here too, not read from results/: a bundle's figures move slightly with the CPU's kernels.
+# REAL_MESHES=DIR takes the real meshes from DIR instead of ../shared/realval/CATEGORY; where there are none, the
+# check is the test set's alone (and says so).
 # The data are made first where missing (data build / data import skip the shapes they already hold).
 # Finished JSON files are kept and skipped, so an interrupted check carries on where it stopped.
 # LIMIT=N evaluates only the first N shapes of each set, into files named *_firstN*: a smoke run of the script,
@@ -24,7 +26,7 @@ limit="${LIMIT:-}"
 case "$limit" in *[!0-9]*) echo "LIMIT must be a whole number of shapes, not $limit" >&2; exit 2 ;; esac
 export OMP_NUM_THREADS=1
 GA="${GA:-.venv/bin/ga-sketching}"   # GA=scripts/ga_dry.sh: a dry run that only parses each command
-test_data="data/${cat}_test"; real_data="data/realval_${cat}"; real_meshes="../shared/realval/${cat}"
+test_data="data/${cat}_test"; real_data="data/realval_${cat}"; real_meshes="${REAL_MESHES:-../shared/realval/${cat}}"
 $GA data build --category "$cat" --seed 1 --count 100 --split test --out "$test_data" --workers 2
 if [ -d "$real_meshes" ]; then
   $GA data import --category "$cat" --meshes "$real_meshes" --out "$real_data"

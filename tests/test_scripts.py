@@ -248,7 +248,9 @@ def test_check_bundle_evaluates_both_bundles_paired(tmp_path):
     new = tmp_path / "new.pt"
     new.write_bytes(b"x")
     out = tmp_path / "check"
-    r = _dry_run("check_bundle.sh", "airplane", str(new), str(out))
+    meshes = tmp_path / "meshes"  # where the real meshes would be (../shared is not on every machine)
+    meshes.mkdir()
+    r = _dry_run("check_bundle.sh", "airplane", str(new), str(out), REAL_MESHES=str(meshes))
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
     evals = [ln for ln in lines if ln.startswith("ga-sketching eval ")]
@@ -264,14 +266,19 @@ def test_check_bundle_evaluates_both_bundles_paired(tmp_path):
         f"ga-sketching eval-compare {out}/baseline_realval.json {out}/bundle_realval.json"]
     # a check cut after the baseline's test set carries on without evaluating it again
     (out / "baseline_test.json").write_text("{}")
-    again = _dry_run("check_bundle.sh", "airplane", str(new), str(out)).stdout.splitlines()
+    again = _dry_run("check_bundle.sh", "airplane", str(new), str(out), REAL_MESHES=str(meshes)).stdout.splitlines()
     assert not [ln for ln in again if ln.startswith(("ga-sketching eval ", "ga-sketching eval-merge "))
                 and "baseline_test" in ln]
     assert sum(ln.startswith("ga-sketching eval ") for ln in again) == 4
     # a smoke run (LIMIT) writes files of its own, which a full check does not take for its results
-    smoke = _dry_run("check_bundle.sh", "airplane", str(new), str(out), LIMIT="3").stdout.splitlines()
+    smoke = _dry_run("check_bundle.sh", "airplane", str(new), str(out), LIMIT="3",
+                     REAL_MESHES=str(meshes)).stdout.splitlines()
     smoke_evals = [ln for ln in smoke if ln.startswith("ga-sketching eval ")]
     assert len(smoke_evals) == 6 and all("--limit 3" in ln and "_first3_" in ln for ln in smoke_evals)
+    # without real meshes the check is the test set's alone, and says so
+    r = _dry_run("check_bundle.sh", "airplane", str(new), str(tmp_path / "c2"), REAL_MESHES=str(tmp_path / "none"))
+    assert r.returncode == 0 and "the real-mesh check is left out" in r.stderr, r.stderr
+    assert not [ln for ln in r.stdout.splitlines() if "realval" in ln]
 
 
 @pytest.mark.parametrize("args,message", [(("plane", "x.pt"), "CATEGORY chair or airplane"),
