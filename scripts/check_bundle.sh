@@ -13,8 +13,9 @@
 # Finished JSON files are kept and skipped, so an interrupted check carries on where it stopped.
 # LIMIT=N evaluates only the first N shapes of each set, into files named *_firstN*: a smoke run of the script,
 # not a check (the intervals need all the shapes).
-# Measured for airplane bundles on the project's 2-core machine: the test set 389-394 s per bundle (two shards
-# side by side), the 16 real airplanes about 2 min (RESULTS.md, 2026-12-21).
+# Measured for airplane bundles on the project's 2-core machine (two shards side by side): the test set 188 s per
+# bundle alone on the machine (7.5 min for the whole check), 389-394 s with a training job beside it; the 16 real
+# airplanes 64 s alone, about 2 min beside (RESULTS.md, 2026-12-21).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cat="${1:-}"; bundle="${2:-}"; out="${3:-results/check_${cat}}"; base="${4:-assets/weights/${cat}.pt}"

@@ -5,8 +5,10 @@
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
 PYTHONPATH="$here${PYTHONPATH:+:$PYTHONPATH}" "${PYTHON:-$here/.venv/bin/python}" -c "
-import sys
+import os, sys
 from model.cli import build_parser
 build_parser().parse_args(sys.argv[1:])
-print('ga-sketching', *sys.argv[1:])
+# one write of the whole line: jobs run side by side share the pipe, and print() under PYTHONUNBUFFERED
+# writes each word apart, so their lines came out interleaved
+os.write(1, (' '.join(['ga-sketching', *sys.argv[1:]]) + '\n').encode())
 " "$@"

@@ -14,7 +14,10 @@
 #      network (32³, then four 64³ legs) and agg (two agg stages) trained from scratch on the new t's
 #      depths (runs/grid64s_*).                                                   4.8 h (17312 s)
 # About 5.6 hours of training on the project's 2-core machine without AMX (stage times from each run's
-# CSV, one other job beside it most of the time), plus the data build (~10 min).
+# CSV, one other job beside it most of the time), plus the data build (~10 min). Run whole on a 2-core CPU
+# with AMX (bf16): 4.0 hours of stage time (14474 s: steps 1/2/3 1228/3307/9939 s), plus the data build;
+# its bundle was within noise of v7 from three views and on the real airplanes (RESULTS.md, 2026-12-21
+# fourth round).
 # The bundle's description names the four-step form of this script that made v7: its steps 1, 3 and 4 are
 # the steps here; its step 2 (the 64³ chain on v6's t and t*, 4.5 h) fed only step 3, which takes t and t*
 # from it and nothing else, and that chain trains with t and t* frozen (tests/test_train.py checks a single
