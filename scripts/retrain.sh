@@ -8,10 +8,16 @@
 # Copy it to assets/weights/C.pt only if `ga-sketching eval`
 # says it is better than the bundled one. Wall times on the project's 2-core machine are in
 # RESULTS.md. One torch thread per run (OMP_NUM_THREADS=1): faster than two on a busy machine.
+# SEED_SHIFT=N trains both commands with seed N instead of 0 (other initial weights, data order and
+# query points; the dataset stays the same): the same recipe run again, to measure the spread between
+# training runs against the bundled one; default 0, as the bundles were made.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cat="${1:?usage: retrain.sh chair|airplane|animal [RUN_DIR]}"
 run="${2:-runs/${cat}_v5}"
+seed="${SEED_SHIFT:-0}"
+case "$seed" in *[!0-9]*|"") echo "SEED_SHIFT must be a whole number, not $seed" >&2; exit 2 ;; esac
+seed_text=""; [ "$seed" -ne 0 ] && seed_text=", seed $seed"
 export OMP_NUM_THREADS=1
 GA="${GA:-.venv/bin/ga-sketching}"   # GA=scripts/ga_dry.sh: a dry run that only parses each command
 
@@ -34,24 +40,24 @@ $GA data build --category "$cat" --count 200 --out "data/$cat" --workers 2
 ntrain=$(wc -w < "data/$cat/train.txt" 2>/dev/null || echo "?")   # "?" only in a dry run
 $GA train --category "$cat" --data "data/$cat" --out "$run" --stages s2d,s2d_ref,single,agg --steps "$steps" \
     --lr 1e-3 --lr-min 5e-5 --points 10000 --threads 1 --ckpt-every 120 --first-views all --pos-weight 2 \
-    --net '{"s2d_max_channels": 64, "agg_residual": true}'
+    --net '{"s2d_max_channels": 64, "agg_residual": true}' --seed "$seed"
 # The v5 recipe: v3's (fixed Sketch2Depth losses, single-view stage on all 120 views, residual agg)
 # plus Sketch2Depth BatchNorm recalibration (the default) and inside points weighted 2 in the
 # occupancy BCE (RESULTS.md says why).
 desc="$run/description.json"; mkdir -p "$run"
 cat > "$desc" <<EOF
 {"data": "data/$cat: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0), train split ($ntrain)",
- "recipe": "scripts/retrain.sh $cat: stages s2d,s2d_ref,single,agg, steps $steps, batch 4, lr 1e-3 cosine to 5e-5, 10000 points, single-view stage on all 120 views, residual agg, Sketch2Depth BatchNorm recalibrated (100 batches), occupancy BCE pos weight 2, bf16 autocast, s2d_max_channels 64"}
+ "recipe": "scripts/retrain.sh $cat: stages s2d,s2d_ref,single,agg, steps $steps, batch 4, lr 1e-3 cosine to 5e-5, 10000 points, single-view stage on all 120 views, residual agg, Sketch2Depth BatchNorm recalibrated (100 batches), occupancy BCE pos weight 2, bf16 autocast, s2d_max_channels 64$seed_text"}
 EOF
 $GA export-weights --run "$run" --out "$run/$cat.pt" --description "$desc"
 if [ "$more_agg" -gt 0 ]; then
   $GA train --category "$cat" --data "data/$cat" --out "${run}_agg" --stages agg --steps "$more_agg" \
       --lr 5e-4 --lr-min 5e-5 --points 10000 --threads 1 --ckpt-every 120 --first-views all --pos-weight 2 \
-      --net "{\"s2d_max_channels\": 64, \"agg_residual\": true, \"later_depth\": \"$agg_mode\"}" --init-from "$run/model.pt"
+      --net "{\"s2d_max_channels\": 64, \"agg_residual\": true, \"later_depth\": \"$agg_mode\"}" --init-from "$run/model.pt" --seed "$seed"
   mkdir -p "${run}_agg"
   cat > "${run}_agg/description.json" <<EOF
 {"data": "data/$cat: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0), train split ($ntrain)",
- "recipe": "scripts/retrain.sh $cat: stages s2d,s2d_ref,single,agg, steps $steps, batch 4, lr 1e-3 cosine to 5e-5, 10000 points, single-view stage on all 120 views, residual agg, Sketch2Depth BatchNorm recalibrated (100 batches), occupancy BCE pos weight 2, bf16 autocast, s2d_max_channels 64; then $more_agg more agg steps with the later views' depth '$agg_mode' (NetConfig.later_depth), lr 5e-4 cosine to 5e-5, everything else frozen; used with later_depth '$use_mode'"}
+ "recipe": "scripts/retrain.sh $cat: stages s2d,s2d_ref,single,agg, steps $steps, batch 4, lr 1e-3 cosine to 5e-5, 10000 points, single-view stage on all 120 views, residual agg, Sketch2Depth BatchNorm recalibrated (100 batches), occupancy BCE pos weight 2, bf16 autocast, s2d_max_channels 64$seed_text; then $more_agg more agg steps with the later views' depth '$agg_mode' (NetConfig.later_depth), lr 5e-4 cosine to 5e-5, everything else frozen; used with later_depth '$use_mode'"}
 EOF
   $GA export-weights --run "${run}_agg" --out "${run}_agg/$cat.pt" --description "${run}_agg/description.json" \
       --later-depth "$use_mode"

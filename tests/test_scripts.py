@@ -124,6 +124,41 @@ def test_retrain_grid_seed_shift(tmp_path):
     _refused("ours", "SEED_SHIFT must be a whole number", SEED_SHIFT="-3")
 
 
+@pytest.mark.parametrize("cat,more_agg", [("chair", True), ("airplane", True), ("animal", False)])
+def test_retrain_chain_parses(tmp_path, cat, more_agg):
+    """``retrain.sh C``: the dataset build, the four stages in one train command, its export, and (chair,
+    airplane) the second agg stage from that run's checkpoint and its export; seed 0 as the bundles were made."""
+    run = tmp_path / "r"
+    r = _dry_run("retrain.sh", cat, str(run))
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0] == f"ga-sketching data build --category {cat} --count 200 --out data/{cat} --workers 2"
+    trains = [ln for ln in lines if ln.startswith("ga-sketching train ")]
+    assert len(trains) == 1 + more_agg, lines
+    assert f"--out {run} --stages s2d,s2d_ref,single,agg " in trains[0]
+    assert all(ln.endswith("--seed 0") for ln in trains)
+    exports = [ln.split("--out ")[1].split()[0] for ln in lines if ln.startswith("ga-sketching export-weights ")]
+    assert exports == [f"{run}/{cat}.pt"] + ([f"{run}_agg/{cat}.pt"] if more_agg else [])
+    if more_agg:
+        assert f"--out {run}_agg --stages agg " in trains[1] and f"--init-from {run}/model.pt" in trains[1]
+    last = run.parent / (run.name + ("_agg" if more_agg else "")) / "description.json"
+    assert "seed" not in json.loads(last.read_text())["recipe"]
+
+
+def test_retrain_seed_shift(tmp_path):
+    """SEED_SHIFT=N seeds both of ``retrain.sh``'s train commands with N, and the descriptions say so."""
+    run = tmp_path / "s"
+    r = _dry_run("retrain.sh", "chair", str(run), SEED_SHIFT="10")
+    assert r.returncode == 0, r.stderr
+    trains = [ln for ln in r.stdout.splitlines() if ln.startswith("ga-sketching train ")]
+    assert len(trains) == 2 and all(ln.endswith("--seed 10") for ln in trains)
+    for d in (run, tmp_path / "s_agg"):
+        assert "s2d_max_channels 64, seed 10" in json.loads((d / "description.json").read_text())["recipe"]
+    bad = _dry_run("retrain.sh", "chair", str(run), SEED_SHIFT="x1")
+    assert bad.returncode == 2 and "SEED_SHIFT must be a whole number" in bad.stderr, bad.stderr
+    assert not bad.stdout
+
+
 def test_retrain_airplane_chain_parses(tmp_path):
     """The airplane bundle's one command: t and t* as the v6 recipe trains them, exported (the bundle's
     rounding is part of the recipe), trained further from that file, then the single-view network and
