@@ -41,7 +41,8 @@ one OpenMP thread per core is 10x slower than one thread (BENCHMARKS.md).
 
 Medians of ``--repeats`` runs of the first generate, a next-view generate, a masked edit, a
 reference sketch and a scale step, the coarse-to-fine vs dense 128^3 occupancy evaluation of the
-same state (time ratio and occupancy IoU), the peak RSS and the RSS growth per step while the
+same state (time ratio and occupancy IoU), that extraction with the point decoder called on 2048 to
+65536 points at a time (``decode_chunk_sweep``: time, and the largest difference from the default chunk), the peak RSS and the RSS growth per step while the
 undo history fills; a table is printed and the figures are written as JSON. ``--stress`` adds
 the coarse-to-fine IoU on exact (binary) occupancy of procedural shapes, the worst case. Without trained weights (``weights.weights_path(category)`` missing and no
 ``--weights``) it uses ``session.fit_demo_model``: seeded random networks with a point decoder
@@ -472,6 +473,15 @@ def run_bench(category: str = "chair", repeats: int = 5, weights=None, device=No
         dense = session.extraction(dense=True, resolution=128)
         dense_times.append(time.perf_counter() - t)
     res["dense_128_s"] = float(statistics.median(dense_times))
+    # the same extraction with other point-decoder chunk sizes (the default is the baseline, same run)
+    default_chunk, sweep = session.decode_chunk, {}
+    for chunk in sorted({2048, 4096, 8192, 16384, 32768, 65536, default_chunk}):
+        session.decode_chunk = chunk
+        t_chunk, _ = _median_time(lambda: session.extraction(), repeats)
+        diff = float(np.abs(session.extraction().values - c2f.values).max())
+        sweep[str(chunk)] = {"extract_s": t_chunk, "max_abs_diff": diff}
+        say(f"decode chunk {chunk}: extraction {t_chunk:.3f} s, largest difference from chunk {default_chunk}: {diff:.2g}")
+    session.decode_chunk = default_chunk
     res["speedup_vs_dense"] = res["dense_128_s"] / c2f_s
     res["iou_vs_dense"] = _iou(dense.values > 0.5, c2f.values > 0.5)
     # the baseline in the same run: the extraction rule before the near-miss cells (32^3 base)
@@ -503,6 +513,8 @@ def run_bench(category: str = "chair", repeats: int = 5, weights=None, device=No
         "history_rss_per_step_mb": round(rss_step, 1),
         "history_steps": history_steps,
         "c2f_extract_s": c2f_s,
+        "decode_chunk": default_chunk,
+        "decode_chunk_sweep": sweep,
         "c2f_points": c2f.evaluated,
         "dense_points": dense.evaluated,
         "extraction": session.rule.settings(),

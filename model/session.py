@@ -17,7 +17,7 @@ runs the paper's pipeline (Sec. 4):
   ``A'' = agg(A', V)``, ``A = where(M, A'', A)``: features outside the dilated mask are copied,
   so they stay bit-for-bit unchanged;
 * then ``encode(A)``, coarse-to-fine occupancy (``model.extract``: the 33^3 corners densely,
-  then only corners of cells near the surface at 64^3 and 128^3; decoder in chunks of 65536
+  then only corners of cells near the surface at 64^3 and 128^3; decoder in chunks of 8192
   points under bf16 autocast where the CPU runs it natively, ``torch.inference_mode``) and
   marching cubes at 0.5. The ray caster of each new mesh is built once, at the end of its step,
   and serves the next step's reference depth and every reference sketch.
@@ -96,6 +96,9 @@ CLIP_PAD = 1.5 / 32
 """How far beyond the shapes' sphere the extraction still decodes (1.5 cells of a 32^3 grid)."""
 MASK_DILATION = 5
 """k of the 3D mask's dilation (paper: 5)."""
+DECODE_CHUNK = 8192
+"""Points per point-decoder call during extraction (``Session.decode_chunk``); the values do not
+depend on it, only the time does (``bench`` times several chunk sizes in one run, BENCHMARKS.md)."""
 STATE_KIND = "ga-sketching-session"
 STATE_FORMAT = 1
 NO_POINTS = ("these weights do not take a point cloud; use completion weights (a model trained with "
@@ -330,7 +333,7 @@ class Session:
         self.rule = rule
         self._bf16_wanted = bool(bf16)
         self._lock = threading.RLock()
-        self.decode_chunk = 65536
+        self.decode_chunk = DECODE_CHUNK
         self.clip_to_sphere = True
         self.threshold = 0.5
         """The occupancy level sigma of the surface (the paper's 0.5); only diagnostics such as

@@ -199,6 +199,13 @@ def test_bench_writes_every_key(bundle, tmp_path, capsys):
     assert legacy["settings"] == LEGACY_RULE.settings() and res["extraction"] == DEFAULT_RULE.settings()
     assert legacy["points"] > 0 and 0.0 < legacy["iou_vs_dense"] <= 1.0 and legacy["speedup_vs_dense"] > 0
     assert "legacy rule" in text
+    # other decoder chunk sizes time the same extraction and give the same values
+    from model.session import DECODE_CHUNK
+
+    sweep = res["decode_chunk_sweep"]
+    assert res["decode_chunk"] == DECODE_CHUNK and str(DECODE_CHUNK) in sweep and "4096" in sweep
+    assert all(v["extract_s"] > 0 and v["max_abs_diff"] < 1e-5 for v in sweep.values())
+    assert "decode chunk 4096: extraction" in text
     for k in BENCH_KEYS:
         assert k in text
     assert engine_cli.TARGETS["generate_first_s"] in text
