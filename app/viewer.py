@@ -17,6 +17,11 @@ CLOUD_COLOR = (0.9, 0.35, 0.05)
 """Colour of the point cloud's points (orange, against the blue shape)."""
 MAX_CLOUD_POINTS = 30000
 """At most this many cloud points are drawn (a seeded random subset)."""
+AUTO_UPDATE: float | bool = False
+"""pyvistaqt's ``auto_update`` (renders per second from a timer, whether or not anything changed;
+its default is 5). Off: every change here asks for a repaint itself (``plotter.update()``) and
+VTK's interactor renders camera moves, so the timer only burned CPU; on a software OpenGL it took
+both cores of a 2-core machine while the engine worked (BENCHMARKS.md, ``scripts/gui_latency.py``)."""
 
 
 class MeshViewer(QtWidgets.QWidget):
@@ -28,7 +33,7 @@ class MeshViewer(QtWidgets.QWidget):
         self._pv = pv
         lay = QtWidgets.QVBoxLayout(self)
         lay.setContentsMargins(0, 0, 0, 0)
-        self.plotter = QtInteractor(self)
+        self.plotter = QtInteractor(self, auto_update=AUTO_UPDATE)
         self.plotter.set_background(BACKGROUND)
         self.plotter.enable_parallel_projection()
         lay.addWidget(self.plotter.interactor)

@@ -449,6 +449,31 @@ def test_screenshot_after_generation_is_not_blank(window):
     assert (canvas.sum(-1) < 200).sum() > 300  # dark strokes on the canvas
 
 
+def test_viewer_renders_when_the_shape_changes_and_not_when_idle(window):
+    """No timer re-renders the 3D view (pyvistaqt's default ``auto_update`` of 5 per second kept a
+    software OpenGL busy on both cores of a 2-core machine, idle or not); a new shape or view still
+    repaints it."""
+    w = window
+    plotter = w.viewer.plotter
+    assert not plotter.render_timer.isActive()
+    renders = []
+    tag = plotter.ren_win.AddObserver("EndEvent", lambda *args: renders.append(time.perf_counter()))
+    try:
+        QTest.qWait(300)
+        renders.clear()
+        QTest.qWait(1000)
+        assert renders == []  # idle: nothing renders (the 5 Hz timer would have rendered ~5 times)
+        generated(w)
+        QTest.qWait(200)
+        assert len(renders) >= 1  # the new mesh is drawn without anybody calling render()
+        n = len(renders)
+        w.viewer.set_view(w.view)
+        QTest.qWait(200)
+        assert len(renders) > n
+    finally:
+        plotter.ren_win.RemoveObserver(tag)
+
+
 # -- responsiveness ------------------------------------------------------------------------------
 
 def test_gui_stays_responsive_while_a_slow_generation_runs(make_window, factory):
