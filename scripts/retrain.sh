@@ -47,7 +47,7 @@ $GA train --category "$cat" --data "data/$cat" --out "$run" --stages s2d,s2d_ref
 desc="$run/description.json"; mkdir -p "$run"
 cat > "$desc" <<EOF
 {"data": "data/$cat: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0), train split ($ntrain)",
- "recipe": "scripts/retrain.sh $cat: stages s2d,s2d_ref,single,agg, steps $steps, batch 4, lr 1e-3 cosine to 5e-5, 10000 points, single-view stage on all 120 views, residual agg, Sketch2Depth BatchNorm recalibrated (100 batches), occupancy BCE pos weight 2, bf16 autocast, s2d_max_channels 64$seed_text"}
+ "recipe": "scripts/retrain.sh $cat: stages s2d,s2d_ref,single,agg, steps $steps, batch 4, lr 1e-3 cosine to 5e-5, 10000 points, single-view stage on all 120 views, residual agg, Sketch2Depth BatchNorm recalibrated (100 batches), occupancy BCE pos weight 2, bf16 autocast where the CPU has AMX (else fp32), s2d_max_channels 64$seed_text"}
 EOF
 $GA export-weights --run "$run" --out "$run/$cat.pt" --description "$desc"
 if [ "$more_agg" -gt 0 ]; then
@@ -57,7 +57,7 @@ if [ "$more_agg" -gt 0 ]; then
   mkdir -p "${run}_agg"
   cat > "${run}_agg/description.json" <<EOF
 {"data": "data/$cat: 200 procedural $cat shapes (ga-sketching data build --count 200, seed 0), train split ($ntrain)",
- "recipe": "scripts/retrain.sh $cat: stages s2d,s2d_ref,single,agg, steps $steps, batch 4, lr 1e-3 cosine to 5e-5, 10000 points, single-view stage on all 120 views, residual agg, Sketch2Depth BatchNorm recalibrated (100 batches), occupancy BCE pos weight 2, bf16 autocast, s2d_max_channels 64$seed_text; then $more_agg more agg steps with the later views' depth '$agg_mode' (NetConfig.later_depth), lr 5e-4 cosine to 5e-5, everything else frozen; used with later_depth '$use_mode'"}
+ "recipe": "scripts/retrain.sh $cat: stages s2d,s2d_ref,single,agg, steps $steps, batch 4, lr 1e-3 cosine to 5e-5, 10000 points, single-view stage on all 120 views, residual agg, Sketch2Depth BatchNorm recalibrated (100 batches), occupancy BCE pos weight 2, bf16 autocast where the CPU has AMX (else fp32), s2d_max_channels 64$seed_text; then $more_agg more agg steps with the later views' depth '$agg_mode' (NetConfig.later_depth), lr 5e-4 cosine to 5e-5, everything else frozen; used with later_depth '$use_mode'"}
 EOF
   $GA export-weights --run "${run}_agg" --out "${run}_agg/$cat.pt" --description "${run}_agg/description.json" \
       --later-depth "$use_mode"
