@@ -470,6 +470,18 @@ def test_viewer_renders_when_the_shape_changes_and_not_when_idle(window):
         w.viewer.set_view(w.view)
         QTest.qWait(200)
         assert len(renders) > n
+        # a left-drag in the viewer rotates the camera and renders, as before
+        n, pos0 = len(renders), tuple(plotter.camera.position)
+        widget = plotter.interactor
+        c = widget.rect().center()
+        L, no = Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier
+        QTest.mousePress(widget, L, no, c)
+        for dx in range(10, 120, 10):
+            QTest.mouseMove(widget, c + QtCore.QPoint(dx, dx // 3))
+            QTest.qWait(10)
+        QTest.mouseRelease(widget, L, no, c + QtCore.QPoint(110, 36))
+        QTest.qWait(200)
+        assert tuple(plotter.camera.position) != pos0 and len(renders) > n
     finally:
         plotter.ren_win.RemoveObserver(tag)
 
