@@ -111,8 +111,6 @@ def run_window(app, a, counts: list[int], auto_update: float) -> dict:
     win.set_view(*FIRST_VIEW)
     draw_polylines(win.canvas, [[tuple(q) for q in poly]
                                 for poly in shape_strokes(a.category, a.seed, View(*FIRST_VIEW))])
-    if a.no_progress:  # an experiment: the status bar's busy animation never shown
-        win.progress.setVisible = lambda visible: None
     measure(win, app, counts[0])  # warm-up: the first generate, untimed
     runs: dict[int, list[dict]] = {t: [] for t in counts}
     for r in range(a.repeats):
@@ -136,7 +134,6 @@ def main(argv=None) -> int:
     p.add_argument("--category", default="chair")
     p.add_argument("--seed", type=int, default=7, help="the procedural shape whose sketch is traced")
     p.add_argument("--json", help="also write the figures here")
-    p.add_argument("--no-progress", action="store_true", help="never show the status bar's busy animation")
     a = p.parse_args(argv)
     counts = [int(t) for t in a.threads.split(",")]
     from PySide6 import QtWidgets
