@@ -13,6 +13,8 @@
 # Finished JSON files are kept and skipped, so an interrupted check carries on where it stopped.
 # LIMIT=N evaluates only the first N shapes of each set, into files named *_firstN*: a smoke run of the script,
 # not a check (the intervals need all the shapes).
+# VIEWS=1 (or 1,2) evaluates only those view counts, into files named *_views1*: e.g. the first view of a run
+# whose single-view stage has finished while its agg stages still train (they leave the one-view result as it is).
 # Measured for airplane bundles on the project's 2-core machine (two shards side by side): the test set 188 s per
 # bundle alone on the machine (7.5 min for the whole check), 389-394 s with a training job beside it; the 16 real
 # airplanes 64 s alone, about 2 min beside (RESULTS.md, 2026-12-21).
@@ -25,6 +27,8 @@ for f in "$bundle" "$base"; do
 done
 limit="${LIMIT:-}"
 case "$limit" in *[!0-9]*) echo "LIMIT must be a whole number of shapes, not $limit" >&2; exit 2 ;; esac
+views="${VIEWS:-1,2,3}"
+[[ "$views" =~ ^[1-9](,[1-9])*$ ]] || { echo "VIEWS must be view counts like 1 or 1,2,3, not '$views'" >&2; exit 2; }
 export OMP_NUM_THREADS=1
 GA="${GA:-.venv/bin/ga-sketching}"   # GA=scripts/ga_dry.sh: a dry run that only parses each command
 test_data="data/${cat}_test"; real_data="data/realval_${cat}"; real_meshes="${REAL_MESHES:-../shared/realval/${cat}}"
@@ -47,9 +51,10 @@ run() {
 ev() {
   local f="$out/$1.json"; [ -n "${4:-}" ] && f="$out/$1.${4%/*}.json"
   [ -s "$f" ] && return 0
-  echo "$GA eval --category $cat --data $3 --views 1,2,3 --variant ours --weights '$2' --json '$f'${4:+ --shard $4}${limit:+ --limit $limit}"
+  echo "$GA eval --category $cat --data $3 --views $views --variant ours --weights '$2' --json '$f'${4:+ --shard $4}${limit:+ --limit $limit}"
 }
-tag="${limit:+_first$limit}"   # a smoke run's files are named apart, so a full check never takes them for its own
+# a smoke run's files (and those of other view counts) are named apart, so a full check never takes them for its own
+tag="${limit:+_first$limit}"; [ "$views" = 1,2,3 ] || tag="${tag}_views${views//,/}"
 for name in baseline bundle; do
   w="$base"; [ "$name" = bundle ] && w="$bundle"
   t="$name${tag}_test"

@@ -310,6 +310,14 @@ def test_check_bundle_evaluates_both_bundles_paired(tmp_path):
                      REAL_MESHES=str(meshes)).stdout.splitlines()
     smoke_evals = [ln for ln in smoke if ln.startswith("ga-sketching eval ")]
     assert len(smoke_evals) == 6 and all("--limit 3" in ln and "_first3_" in ln for ln in smoke_evals)
+    # VIEWS: only those view counts, into files of their own
+    one = _dry_run("check_bundle.sh", "airplane", str(new), str(out), VIEWS="1",
+                   REAL_MESHES=str(meshes)).stdout.splitlines()
+    one_evals = [ln for ln in one if ln.startswith("ga-sketching eval ")]
+    assert len(one_evals) == 6 and all("--views 1 --variant ours" in ln and "_views1_" in ln for ln in one_evals)
+    assert f"ga-sketching eval-compare {out}/baseline_views1_test.json {out}/bundle_views1_test.json" in one
+    bad = _dry_run("check_bundle.sh", "airplane", str(new), str(out), VIEWS="one")
+    assert bad.returncode == 2 and "VIEWS must be view counts" in bad.stderr, bad.stderr
     # without real meshes the check is the test set's alone, and says so
     r = _dry_run("check_bundle.sh", "airplane", str(new), str(tmp_path / "c2"), REAL_MESHES=str(tmp_path / "none"))
     assert r.returncode == 0 and "the real-mesh check is left out" in r.stderr, r.stderr
