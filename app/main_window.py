@@ -1133,6 +1133,9 @@ class MainWindow(QtWidgets.QMainWindow):
             if diff:
                 notes.append("recorded with other engine settings (" + ", ".join(
                     f"{k} {eng[k]} vs {now[k]}" for k in diff) + "): the meshes may differ slightly")
+            if eng.get("bf16") and not now["bf16"]:
+                notes.append("recorded under bf16 autocast (e.g. on a CPU with AMX), replayed in fp32 here: "
+                             "the meshes may differ slightly")
             holder.session, holder.category = session, session.category
             wrec.recorder = sf.recorder()
             step = last if last is not None else types.SimpleNamespace(kind="open", seconds=time.perf_counter() - t0)

@@ -98,6 +98,11 @@ FILE_FIELDS = ("sketch", "mask", "base", "mesh", "points")
 IMAGE_SIZE = 256
 IOU_OK = 0.99
 """A replayed mesh matches the recorded one when their IoU is at least this."""
+IOU_OK_ACROSS_PRECISION = 0.95
+"""The same, where the steps were recorded under bf16 autocast (a CPU with AMX or AVX512-BF16, or a
+GPU) and the replay runs in fp32 (a CPU without native bf16, where emulated bf16 would take minutes
+a step): rounding alone moves the meshes by a few percent (three two-step chair sessions, bundled
+weights: IoU 0.978-0.988, mean 0.983, ``scripts/replay_precision.py``; docs/user_study.md)."""
 _ID_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,80}$")
 
 
@@ -830,12 +835,14 @@ class ReplayReport:
     notes: list[str]
     min_iou: float | None
     ok: bool
-    """Every replayed mesh matches its recorded one (IoU >= ``IOU_OK``)."""
+    """Every replayed mesh matches its recorded one (IoU >= ``threshold``)."""
     seconds: float
+    threshold: float = IOU_OK
+    """``IOU_OK``, or ``IOU_OK_ACROSS_PRECISION`` where bf16-recorded steps replayed in fp32."""
 
     def as_dict(self) -> dict:
         return {"steps": self.steps, "notes": self.notes, "min_iou": self.min_iou, "ok": self.ok,
-                "threshold": IOU_OK, "seconds": round(self.seconds, 3)}
+                "threshold": self.threshold, "seconds": round(self.seconds, 3)}
 
 
 def replay(path, out=None, weights=None, model_for: Callable[[str], object] | None = None,
@@ -848,6 +855,7 @@ def replay(path, out=None, weights=None, model_for: Callable[[str], object] | No
     mesh (``steps/0003_mesh.ply``), its input sketch (and mask) and ``replay.json`` (the report)
     are written there. The session file is read and validated before anything is written."""
     from .extract import DEFAULT_RULE, LEGACY_RULE, Rule
+    from .nets.common import bf16_available
     from .session import Session, check_later_depth
     from .weights import load_model
 
@@ -856,6 +864,7 @@ def replay(path, out=None, weights=None, model_for: Callable[[str], object] | No
     eng = dict(sf.doc.get("engine") or {})
     notes: list[str] = []
     models: dict[str, object] = {}
+    other_precision: list[str] = []  # categories whose bf16-recorded steps run in fp32 here
 
     def model(cat: str):
         if cat not in models:
@@ -882,6 +891,13 @@ def replay(path, out=None, weights=None, model_for: Callable[[str], object] | No
         if "clip_to_sphere" in eng:
             s.clip_to_sphere = bool(eng["clip_to_sphere"])
         s.later_depth = check_later_depth(eng.get("later_depth", "reference"))
+        if bool(eng.get("bf16", False)) and not s.bf16 and cat not in other_precision:
+            other_precision.append(cat)
+            where = "this CPU" if s.device.type == "cpu" else str(s.device)
+            why = f"{where} has no native bf16" if not bf16_available(s.device) else "these weights run in fp32"
+            notes.append(f"{cat}: recorded under bf16 autocast, replayed in fp32 ({why}): "
+                         f"rounding moves the meshes a little, so each is judged against IoU >= "
+                         f"{IOU_OK_ACROSS_PRECISION} instead of {IOU_OK}")
         return s
 
     out = Path(out) if out is not None else None
@@ -910,7 +926,8 @@ def replay(path, out=None, weights=None, model_for: Callable[[str], object] | No
     replay_steps(sf, session_for, 0, on_step)
     ious = [r["iou"] for r in rows if r["iou"] is not None]
     mn = min(ious) if ious else None
-    rep = ReplayReport(rows, notes, mn, mn is None or mn >= IOU_OK, time.perf_counter() - t0)
+    threshold = IOU_OK_ACROSS_PRECISION if other_precision else IOU_OK
+    rep = ReplayReport(rows, notes, mn, mn is None or mn >= threshold, time.perf_counter() - t0, threshold)
     if out is not None:
         _write_bytes(out / "replay.json", _json_bytes(dict(rep.as_dict(), session=str(sf.path))))
     return rep

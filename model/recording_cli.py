@@ -13,8 +13,10 @@ category, and only if their sha256 matches: otherwise an error that says so; ``-
 replays with that bundle instead and says whether it matches). Writes each step's mesh
 (``DIR/steps/0003_mesh.ply``), its input sketch and mask, and ``DIR/replay.json``; prints the
 occupancy IoU of every replayed mesh against the recorded one (``--points`` uniform points,
-100k by default). Exit status 0 when every mesh matches (IoU >= 0.99), 1 when one does not, 2 on
-an error (a corrupt or newer session file, mismatched weights).
+100k by default). Exit status 0 when every mesh matches (IoU >= 0.99; >= 0.95 where steps
+recorded under bf16 autocast, e.g. on a CPU with AMX, replay in fp32 on a CPU without native bf16,
+which the output notes), 1 when one does not, 2 on an error (a corrupt or newer session file,
+mismatched weights).
 
 study report::
 
@@ -36,7 +38,7 @@ from pathlib import Path
 
 
 def _replay(a) -> int:
-    from .recording import IOU_OK, replay
+    from .recording import replay
 
     out = Path(a.out)
     print(f"replaying {a.session} \u2192 {out}")
@@ -46,7 +48,7 @@ def _replay(a) -> int:
         print(f"note: {n}")
     mn = "-" if rep.min_iou is None else f"{rep.min_iou:.4f}"
     print(f"{len(rep.steps)} steps in {rep.seconds:.1f} s; lowest IoU vs the recorded meshes {mn} "
-          f"({'all match' if rep.ok else f'MISMATCH: below {IOU_OK}'}); wrote {out / 'replay.json'}")
+          f"({'all match' if rep.ok else f'MISMATCH: below {rep.threshold}'}); wrote {out / 'replay.json'}")
     return 0 if rep.ok else 1
 
 

@@ -289,3 +289,24 @@ def test_study_menu_and_dialogs_exist(make_window, tmp_path, monkeypatch):
     dlg.pid.setText("P9")
     dlg._check()
     assert dlg.result() == QtWidgets.QDialog.DialogCode.Accepted and dlg.participant == "P9"
+
+
+def test_opening_a_bf16_recording_in_fp32_says_the_meshes_may_differ(make_window, tmp_path, monkeypatch):
+    """A session saved on a machine whose CPU runs bf16 natively, opened on one without (fp32)."""
+    import model.nets.common as common
+
+    monkeypatch.setattr(common, "cpu_bf16_supported", lambda: False)
+    w1 = make_window()
+    model_three_steps(w1, edit=False)
+    assert w1.save_session_to(tmp_path / "amx")
+    doc_path = tmp_path / "amx" / "session.json"
+    w2 = make_window()
+    assert w2.open_session(tmp_path / "amx", confirm=False)
+    assert "bf16" not in w2.last_message, w2.last_message
+    doc = json.loads(doc_path.read_text())
+    doc["engine"]["bf16"] = True  # as recorded where bf16 autocast ran
+    doc_path.write_text(json.dumps(doc))
+    w3 = make_window()
+    assert w3.open_session(tmp_path / "amx", confirm=False)
+    assert "recorded under bf16 autocast" in w3.last_message and "may differ slightly" in w3.last_message
+    same_shape(w2, w3)  # the same fp32 replay either way

@@ -444,3 +444,34 @@ def test_later_depth_setting_is_recorded_and_replayed(demo, tmp_path, monkeypatc
     made.clear()
     replay(path, model_for=lambda cat: demo.model, n_points=20000)
     assert made and all(m.later_depth == "reference" for m in made)
+
+
+def test_a_bf16_recording_replayed_in_fp32_is_judged_with_the_rounding_tolerance(demo, tmp_path, monkeypatch, capsys):
+    """A study recorded on a machine with AMX (bf16 autocast) and replayed on a CPU without native
+    bf16 (fp32): the replay says so and judges with IOU_OK_ACROSS_PRECISION, not IOU_OK (measured:
+    rounding alone gave IoU 0.978-0.988 on bundled-weights chair sessions)."""
+    import model.nets.common as common
+
+    monkeypatch.setattr(common, "cpu_bf16_supported", lambda: False)  # every CPU replays in fp32 here
+    s = Session("chair", model=demo.model, resolution=32, history=4)
+    sk0, _ = demo_sketches(demo.model)
+    paths = {}
+    for recorded_bf16 in (False, True):
+        rec = Recorder("chair", weights_identity(kind="demo"), dict(engine_settings(s), bf16=recorded_bf16))
+        rec.generate(s, sk0, V0)
+        paths[recorded_bf16] = rec.save(tmp_path / f"bf16_{recorded_bf16}")
+        s.reset()
+    same = replay(paths[False], model_for=lambda cat: demo.model, n_points=20000)
+    other = replay(paths[True], model_for=lambda cat: demo.model, n_points=20000)
+    assert same.threshold == recording.IOU_OK == 0.99 and same.ok
+    assert other.threshold == recording.IOU_OK_ACROSS_PRECISION == 0.95 and other.ok
+    assert not any("bf16" in n for n in same.notes)
+    assert any("recorded under bf16 autocast, replayed in fp32 (this CPU has no native bf16)" in n
+               and "0.95" in n for n in other.notes)
+    # a mesh that moved by rounding (IoU 0.97) fails the same-precision check and passes the other
+    monkeypatch.setattr(recording, "mesh_iou", lambda a, b, n=100_000, seed=0: 0.97)
+    assert not replay(paths[False], model_for=lambda cat: demo.model).ok
+    assert replay(paths[True], model_for=lambda cat: demo.model).ok
+    monkeypatch.setattr(recording, "mesh_iou", lambda a, b, n=100_000, seed=0: 0.9)
+    rep = replay(paths[True], model_for=lambda cat: demo.model, out=tmp_path / "o")
+    assert not rep.ok and json.loads((tmp_path / "o" / "replay.json").read_text())["threshold"] == 0.95
