@@ -52,6 +52,7 @@ from model.recording import (
     describe_weights,
     engine_settings,
     load_session,
+    recorded_bf16,
     replay_steps,
     resume_start,
     weights_identity,
@@ -1133,7 +1134,7 @@ class MainWindow(QtWidgets.QMainWindow):
             if diff:
                 notes.append("recorded with other engine settings (" + ", ".join(
                     f"{k} {eng[k]} vs {now[k]}" for k in diff) + "): the meshes may differ slightly")
-            if eng.get("bf16") and not now["bf16"]:
+            if not session.bf16_possible and any(recorded_bf16(sf, st) for st in sf.steps[start:]):
                 notes.append("recorded under bf16 autocast (e.g. on a CPU with AMX), replayed in fp32 here: "
                              "the meshes may differ slightly")
             holder.session, holder.category = session, session.category

@@ -34,7 +34,7 @@ state is rebuilt by replaying the steps::
                 "strokes": {"ink": [{"tool": "pen", "width": 0.0117,
                                      "points": [[0.31, 0.42], [0.33, 0.44]]}],
                             "mask": [], "base_kind": ""},
-                "can_undo": true, "can_redo": false}, ...],
+                "can_undo": true, "can_redo": false, "bf16": true}, ...],
      "canvas": {...} | null}                      # the app's canvas histories and drafts
 
 Step kinds: ``generate`` (first sketch), ``refine``, ``edit`` (masked), ``scale`` (with
@@ -47,7 +47,9 @@ them read as before); an older version refuses a file that has one ("no valid ki
 engine's own name of the step (``StepResult.kind``), which a replay checks. ``t`` is seconds
 since ``created``; ``seconds`` the engine's time for the step. ``weights`` maps each category used
 to the identity of its weights: a bundle's file name and sha256, or ``{"kind": "demo"}`` /
-``{"kind": "random"}`` for development models that cannot be re-created.
+``{"kind": "random"}`` for development models that cannot be re-created. A step's ``bf16`` says whether
+it ran under bf16 autocast (files from before it have only ``engine.bf16``, for every step); a replay
+runs each step so where the CPU or GPU can, and in fp32 where not (and says so: ``replay``).
 
 Writing is atomic: a folder is written into a temporary sibling and renamed into place (the old
 folder, if any, is renamed away first and deleted afterwards); a ``.zip`` is written to a temporary
@@ -323,6 +325,8 @@ class Recorder:
         if session is not None:
             step["can_undo"] = bool(session.can_undo)
             step["can_redo"] = bool(session.can_redo)
+            if hasattr(session, "bf16"):
+                step["bf16"] = bool(session.bf16)  # the precision this step ran in (a replay reproduces it)
         step.update(extra)
         self._steps.append(step)
         self.modified = utc_now()
@@ -743,29 +747,48 @@ def run_step(session, step: dict, sf: SessionFile):
     return res
 
 
+def recorded_bf16(sf: SessionFile, step: dict) -> bool:
+    """Whether ``step`` ran under bf16 autocast when it was recorded (its own ``bf16``, or for a
+    file from before steps recorded it, the session's ``engine.bf16``)."""
+    if "bf16" in step:
+        return bool(step["bf16"])
+    return bool((sf.doc.get("engine") or {}).get("bf16", False))
+
+
 def replay_steps(sf: SessionFile, session_for: Callable[[str], object], start: int = 0,
                  on_step: Callable | None = None):
     """Replay ``sf``'s steps from ``start`` into sessions from ``session_for(category)`` (which
     must return an empty session of that category: a fresh one, or one just reset). Returns
-    ``(session, last StepResult or None)``. ``on_step(step, result, session)`` after each step."""
+    ``(session, last StepResult or None)``. ``on_step(step, result, session)`` after each step
+    (``session.bf16`` then says the precision the step ran in). Each step runs in the precision it
+    was recorded in where the session can (``Session.use_bf16``: fp32 where it has no native
+    bf16); afterwards the returned session runs in its own default precision again."""
     steps = sf.steps
     cat = _category_at(sf.doc, start)
     session = session_for(cat)
+    default = getattr(session, "bf16", None)
     last = None
-    for step in steps[start:]:
-        try:
-            if step["kind"] == "category":
-                session = session_for(step["category"])
-                res = None
-            else:
-                res = run_step(session, step, sf)
-        except SessionFileError:
-            raise
-        except Exception as e:
-            raise SessionFileError(f"replaying step {step.get('index')} ({step['kind']}) failed: {e}") from e
-        last = res
-        if on_step is not None:
-            on_step(step, res, session)
+    try:
+        for step in steps[start:]:
+            try:
+                if step["kind"] == "category":
+                    session = session_for(step["category"])
+                    default = getattr(session, "bf16", None)
+                    res = None
+                else:
+                    if default is not None:
+                        session.use_bf16(recorded_bf16(sf, step))
+                    res = run_step(session, step, sf)
+            except SessionFileError:
+                raise
+            except Exception as e:
+                raise SessionFileError(f"replaying step {step.get('index')} ({step['kind']}) failed: {e}") from e
+            last = res
+            if on_step is not None:
+                on_step(step, res, session)
+    finally:
+        if default is not None:
+            session.use_bf16(default)
     return session, last
 
 
@@ -835,10 +858,11 @@ class ReplayReport:
     notes: list[str]
     min_iou: float | None
     ok: bool
-    """Every replayed mesh matches its recorded one (IoU >= ``threshold``)."""
+    """Every replayed mesh matches its recorded one (IoU >= its row's ``threshold``)."""
     seconds: float
     threshold: float = IOU_OK
-    """``IOU_OK``, or ``IOU_OK_ACROSS_PRECISION`` where bf16-recorded steps replayed in fp32."""
+    """``IOU_OK``, or ``IOU_OK_ACROSS_PRECISION`` where bf16-recorded steps replayed in fp32 (each
+    row's ``threshold`` says which one judged that step)."""
 
     def as_dict(self) -> dict:
         return {"steps": self.steps, "notes": self.notes, "min_iou": self.min_iou, "ok": self.ok,
@@ -891,13 +915,6 @@ def replay(path, out=None, weights=None, model_for: Callable[[str], object] | No
         if "clip_to_sphere" in eng:
             s.clip_to_sphere = bool(eng["clip_to_sphere"])
         s.later_depth = check_later_depth(eng.get("later_depth", "reference"))
-        if bool(eng.get("bf16", False)) and not s.bf16 and cat not in other_precision:
-            other_precision.append(cat)
-            where = "this CPU" if s.device.type == "cpu" else str(s.device)
-            why = f"{where} has no native bf16" if not bf16_available(s.device) else "these weights run in fp32"
-            notes.append(f"{cat}: recorded under bf16 autocast, replayed in fp32 ({why}): "
-                         f"rounding moves the meshes a little, so each is judged against IoU >= "
-                         f"{IOU_OK_ACROSS_PRECISION} instead of {IOU_OK}")
         return s
 
     out = Path(out) if out is not None else None
@@ -908,7 +925,18 @@ def replay(path, out=None, weights=None, model_for: Callable[[str], object] | No
     def on_step(step, res, session):
         i = step["index"]
         row = {"index": i, "kind": step["kind"], "view": step.get("view"), "iou": None,
-               "faces": None, "recorded_faces": step.get("faces")}
+               "faces": None, "recorded_faces": step.get("faces"), "threshold": IOU_OK}
+        cat = session.category
+        if step["kind"] != "category" and recorded_bf16(sf, step) and not session.bf16:
+            row["threshold"] = IOU_OK_ACROSS_PRECISION  # the step ran in fp32 here, in bf16 when recorded
+            if cat not in other_precision:
+                other_precision.append(cat)
+                where = "this CPU" if session.device.type == "cpu" else str(session.device)
+                why = (f"{where} has no native bf16" if not bf16_available(session.device)
+                       else "these weights run in fp32")
+                notes.append(f"{cat}: steps recorded under bf16 autocast are replayed in fp32 ({why}): "
+                             f"rounding moves their meshes a little, so each of them is judged against IoU >= "
+                             f"{IOU_OK_ACROSS_PRECISION} instead of {IOU_OK}")
         if res is not None:
             mesh = res.mesh
             row["faces"] = int(len(mesh.faces))
@@ -927,7 +955,8 @@ def replay(path, out=None, weights=None, model_for: Callable[[str], object] | No
     ious = [r["iou"] for r in rows if r["iou"] is not None]
     mn = min(ious) if ious else None
     threshold = IOU_OK_ACROSS_PRECISION if other_precision else IOU_OK
-    rep = ReplayReport(rows, notes, mn, mn is None or mn >= threshold, time.perf_counter() - t0, threshold)
+    ok = all(r["iou"] is None or r["iou"] >= r["threshold"] for r in rows)
+    rep = ReplayReport(rows, notes, mn, ok, time.perf_counter() - t0, threshold)
     if out is not None:
         _write_bytes(out / "replay.json", _json_bytes(dict(rep.as_dict(), session=str(sf.path))))
     return rep

@@ -47,8 +47,10 @@ def _replay(a) -> int:
     for n in rep.notes:
         print(f"note: {n}")
     mn = "-" if rep.min_iou is None else f"{rep.min_iou:.4f}"
+    bad = [f"step {r['index']} below {r['threshold']}" for r in rep.steps
+           if r["iou"] is not None and r["iou"] < r["threshold"]]
     print(f"{len(rep.steps)} steps in {rep.seconds:.1f} s; lowest IoU vs the recorded meshes {mn} "
-          f"({'all match' if rep.ok else f'MISMATCH: below {rep.threshold}'}); wrote {out / 'replay.json'}")
+          f"({'all match' if rep.ok else 'MISMATCH: ' + ', '.join(bad)}); wrote {out / 'replay.json'}")
     return 0 if rep.ok else 1
 
 

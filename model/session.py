@@ -394,6 +394,18 @@ class Session:
     def _autocast(self):
         return autocast_context(self.device, True) if self.bf16 else contextlib.nullcontext()
 
+    @property
+    def bf16_possible(self) -> bool:
+        """Whether this model on this device can run bf16 autocast natively (``NetConfig.bf16`` and
+        ``bf16_available``): what ``use_bf16(True)`` gives."""
+        return bool(self.model.cfg.bf16) and bf16_available(self.device)
+
+    def use_bf16(self, wanted: bool) -> bool:
+        """Run the next steps under bf16 autocast when ``wanted`` and ``bf16_possible``, else in fp32
+        (a replay reproducing each recorded step's precision); returns whether they will."""
+        self.bf16 = bool(wanted) and self.bf16_possible
+        return self.bf16
+
     @contextlib.contextmanager
     def _exclusive(self):
         if not self._lock.acquire(blocking=False):

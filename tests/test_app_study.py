@@ -304,7 +304,10 @@ def test_opening_a_bf16_recording_in_fp32_says_the_meshes_may_differ(make_window
     assert w2.open_session(tmp_path / "amx", confirm=False)
     assert "bf16" not in w2.last_message, w2.last_message
     doc = json.loads(doc_path.read_text())
-    doc["engine"]["bf16"] = True  # as recorded where bf16 autocast ran
+    assert [st["bf16"] for st in doc["steps"]] == [False, False]
+    for st in doc["steps"]:
+        st["bf16"] = True  # as recorded where bf16 autocast ran
+    doc["engine"]["bf16"] = True
     doc_path.write_text(json.dumps(doc))
     w3 = make_window()
     assert w3.open_session(tmp_path / "amx", confirm=False)

@@ -446,32 +446,68 @@ def test_later_depth_setting_is_recorded_and_replayed(demo, tmp_path, monkeypatc
     assert made and all(m.later_depth == "reference" for m in made)
 
 
-def test_a_bf16_recording_replayed_in_fp32_is_judged_with_the_rounding_tolerance(demo, tmp_path, monkeypatch, capsys):
+def _mark_bf16(path, flags):
+    """Say in ``path``'s session.json that its steps ran under bf16 autocast (``flags`` per step), as a
+    machine with native bf16 records them."""
+    doc = json.loads((path / "session.json").read_text())
+    for st, f in zip(doc["steps"], flags):
+        st["bf16"] = f
+    doc["engine"]["bf16"] = bool(flags[0])
+    (path / "session.json").write_text(json.dumps(doc))
+
+
+def test_a_bf16_recording_replayed_in_fp32_is_judged_with_the_rounding_tolerance(demo, bundle, tmp_path, monkeypatch,
+                                                                                    capsys):
     """A study recorded on a machine with AMX (bf16 autocast) and replayed on a CPU without native
-    bf16 (fp32): the replay says so and judges with IOU_OK_ACROSS_PRECISION, not IOU_OK (measured:
-    rounding alone gave IoU 0.978-0.988 on bundled-weights chair sessions)."""
+    bf16 (fp32): the replay says so and judges those steps with IOU_OK_ACROSS_PRECISION, not IOU_OK
+    (measured: rounding alone gave IoU 0.978-0.988 on bundled-weights chair sessions)."""
     import model.nets.common as common
+    import model.session as ms
 
     monkeypatch.setattr(common, "cpu_bf16_supported", lambda: False)  # every CPU replays in fp32 here
     s = Session("chair", model=demo.model, resolution=32, history=4)
-    sk0, _ = demo_sketches(demo.model)
-    paths = {}
-    for recorded_bf16 in (False, True):
-        rec = Recorder("chair", weights_identity(kind="demo"), dict(engine_settings(s), bf16=recorded_bf16))
-        rec.generate(s, sk0, V0)
-        paths[recorded_bf16] = rec.save(tmp_path / f"bf16_{recorded_bf16}")
-        s.reset()
-    same = replay(paths[False], model_for=lambda cat: demo.model, n_points=20000)
-    other = replay(paths[True], model_for=lambda cat: demo.model, n_points=20000)
+    sk0, sk1 = demo_sketches(demo.model)
+    rec = Recorder("chair", weights_identity(kind="demo"), engine_settings(s))
+    rec.generate(s, sk0, V0)
+    rec.generate(s, sk1, V1)
+    assert [st["bf16"] for st in rec.steps] == [False, False]  # each step records its precision
+    paths = {name: rec.save(tmp_path / name) for name in ("fp32", "bf16", "mixed")}
+    _mark_bf16(paths["bf16"], [True, True])
+    _mark_bf16(paths["mixed"], [True, False])  # opened on a machine without AMX and continued there
+    calls = []
+    real = ms.Session.use_bf16
+    monkeypatch.setattr(ms.Session, "use_bf16", lambda self, w: calls.append(w) or real(self, w))
+    same = replay(paths["fp32"], model_for=lambda cat: demo.model, n_points=20000)
+    other = replay(paths["bf16"], model_for=lambda cat: demo.model, n_points=20000)
+    # each step asks for its recorded precision, then the session's own (fp32 on this CPU) comes back
+    assert calls == [False, False, False, True, True, False]
+    mixed = replay(paths["mixed"], model_for=lambda cat: demo.model, n_points=20000)
     assert same.threshold == recording.IOU_OK == 0.99 and same.ok
     assert other.threshold == recording.IOU_OK_ACROSS_PRECISION == 0.95 and other.ok
+    assert [r["threshold"] for r in same.steps] == [0.99, 0.99]
+    assert [r["threshold"] for r in other.steps] == [0.95, 0.95]
+    assert [r["threshold"] for r in mixed.steps] == [0.95, 0.99]
     assert not any("bf16" in n for n in same.notes)
-    assert any("recorded under bf16 autocast, replayed in fp32 (this CPU has no native bf16)" in n
+    assert any("recorded under bf16 autocast are replayed in fp32 (this CPU has no native bf16)" in n
                and "0.95" in n for n in other.notes)
+    # a file from before steps recorded their precision: the session's engine.bf16 counts for every step
+    doc = json.loads((paths["bf16"] / "session.json").read_text())
+    for st in doc["steps"]:
+        del st["bf16"]
+    (paths["bf16"] / "session.json").write_text(json.dumps(doc))
+    assert [r["threshold"] for r in replay(paths["bf16"], model_for=lambda cat: demo.model, n_points=20000).steps] \
+        == [0.95, 0.95]
     # a mesh that moved by rounding (IoU 0.97) fails the same-precision check and passes the other
     monkeypatch.setattr(recording, "mesh_iou", lambda a, b, n=100_000, seed=0: 0.97)
-    assert not replay(paths[False], model_for=lambda cat: demo.model).ok
-    assert replay(paths[True], model_for=lambda cat: demo.model).ok
+    assert not replay(paths["fp32"], model_for=lambda cat: demo.model).ok
+    assert replay(paths["bf16"], model_for=lambda cat: demo.model).ok
+    assert not replay(paths["mixed"], model_for=lambda cat: demo.model).ok  # its fp32 step must match at 0.99
+    from model.cli import main
+
+    assert main(["session", "replay", str(paths["mixed"]), "--out", str(tmp_path / "cli"), "--weights",
+                 str(bundle[0]), "--points", "1000"]) == 1
+    text = capsys.readouterr().out
+    assert "MISMATCH: step 1 below 0.99" in text and "replayed in fp32" in text
     monkeypatch.setattr(recording, "mesh_iou", lambda a, b, n=100_000, seed=0: 0.9)
-    rep = replay(paths[True], model_for=lambda cat: demo.model, out=tmp_path / "o")
+    rep = replay(paths["bf16"], model_for=lambda cat: demo.model, out=tmp_path / "o")
     assert not rep.ok and json.loads((tmp_path / "o" / "replay.json").read_text())["threshold"] == 0.95
