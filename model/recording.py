@@ -755,6 +755,11 @@ def recorded_bf16(sf: SessionFile, step: dict) -> bool:
     return bool((sf.doc.get("engine") or {}).get("bf16", False))
 
 
+def _precision(session) -> bool | None:
+    """``session.bf16`` where the session can change it per step (``use_bf16``), else None."""
+    return bool(session.bf16) if hasattr(session, "use_bf16") else None
+
+
 def replay_steps(sf: SessionFile, session_for: Callable[[str], object], start: int = 0,
                  on_step: Callable | None = None):
     """Replay ``sf``'s steps from ``start`` into sessions from ``session_for(category)`` (which
@@ -766,14 +771,14 @@ def replay_steps(sf: SessionFile, session_for: Callable[[str], object], start: i
     steps = sf.steps
     cat = _category_at(sf.doc, start)
     session = session_for(cat)
-    default = getattr(session, "bf16", None)
+    default = _precision(session)
     last = None
     try:
         for step in steps[start:]:
             try:
                 if step["kind"] == "category":
                     session = session_for(step["category"])
-                    default = getattr(session, "bf16", None)
+                    default = _precision(session)
                     res = None
                 else:
                     if default is not None:
