@@ -749,7 +749,10 @@ def run_step(session, step: dict, sf: SessionFile):
 
 def recorded_bf16(sf: SessionFile, step: dict) -> bool:
     """Whether ``step`` ran under bf16 autocast when it was recorded (its own ``bf16``, or for a
-    file from before steps recorded it, the session's ``engine.bf16``)."""
+    file from before steps recorded it, the session's ``engine.bf16``); False for a ``category``
+    switch, which runs no network."""
+    if step["kind"] == "category":
+        return False
     if "bf16" in step:
         return bool(step["bf16"])
     return bool((sf.doc.get("engine") or {}).get("bf16", False))
@@ -932,7 +935,7 @@ def replay(path, out=None, weights=None, model_for: Callable[[str], object] | No
         row = {"index": i, "kind": step["kind"], "view": step.get("view"), "iou": None,
                "faces": None, "recorded_faces": step.get("faces"), "threshold": IOU_OK}
         cat = session.category
-        if step["kind"] != "category" and recorded_bf16(sf, step) and not session.bf16:
+        if recorded_bf16(sf, step) and not session.bf16:
             row["threshold"] = IOU_OK_ACROSS_PRECISION  # the step ran in fp32 here, in bf16 when recorded
             if cat not in other_precision:
                 other_precision.append(cat)
