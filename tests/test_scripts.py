@@ -159,6 +159,32 @@ def test_retrain_seed_shift(tmp_path):
     assert not bad.stdout
 
 
+def test_animal_agg_parses_and_starts_from_the_v2_bundle(tmp_path):
+    """``animal_agg.sh``: the data build, one agg-only train command with a residual agg from the v2
+    bundle (BASE here: a dry run reads no weights), its export; without BASE and without the git
+    history it stops with a clear message instead of training from something else."""
+    run, base = tmp_path / "a", tmp_path / "v2.pt"
+    r = _dry_run("animal_agg.sh", str(run), BASE=str(base))
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0] == "ga-sketching data build --category animal --count 200 --out data/animal --workers 2"
+    trains = [ln for ln in lines if ln.startswith("ga-sketching train ")]
+    assert len(trains) == 1 and f"--out {run} --stages agg --steps 120 " in trains[0]
+    assert f"--init-from {base}" in trains[0] and '"agg_residual": true' in trains[0]
+    assert lines[-1] == (f"ga-sketching export-weights --run {run} --out {run}/animal.pt "
+                         f"--description {run}/description.json")
+    recipe = json.loads((run / "description.json").read_text())["recipe"]
+    assert recipe.startswith("scripts/animal_agg.sh: the v2 animal bundle (commit 042c4d2") and "120 steps" in recipe
+    # a copy of the script outside any git repository cannot reach the v2 bundle
+    lone = tmp_path / "lone"
+    (lone / "scripts").mkdir(parents=True)
+    (lone / "scripts" / "animal_agg.sh").write_text((ROOT / "scripts" / "animal_agg.sh").read_text())
+    env = dict(os.environ, GA=str(ROOT / "scripts/ga_dry.sh"), PYTHON=sys.executable, GIT_CEILING_DIRECTORIES=str(tmp_path))
+    bad = subprocess.run(["bash", str(lone / "scripts" / "animal_agg.sh")], env=env, capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "needs this repository's git history" in bad.stderr, bad.stderr
+    assert not bad.stdout and not (lone / "runs" / "animal_v3" / "animal_v2.pt").exists()
+
+
 def test_retrain_airplane_chain_parses(tmp_path):
     """The airplane bundle's one command: t and t* as the v6 recipe trains them, exported (the bundle's
     rounding is part of the recipe), trained further from that file, then the single-view network and
