@@ -6,6 +6,7 @@
 # v2's own agg (150 steps, not residual) made heads worse from a second view on: IoU 0.808 from one view,
 # 0.544 and 0.527 from two and three (20 test heads, RESULTS.md "Cartoon animal heads", 2026-12-22).
 # The v2 bundle comes from git (the commit that added it) unless BASE=PATH names a copy of it.
+# STEPS=N trains N agg steps instead of 120 (v3's).
 # Resumable: rerun the same command. The bundle lands in RUN_DIR/animal.pt; copy it to
 # assets/weights/animal.pt only if `ga-sketching eval` says it is better than the bundled one.
 set -euo pipefail
