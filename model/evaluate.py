@@ -335,9 +335,12 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
              weights: str | None = None, device=None, seed: int = 0, n_metric: int = 100_000,
              first_view: View | None = None, resolution: int = 128, split: str = "test",
              later_depth: str | None = None, shard: tuple[int, int] | None = None,
-             subtype: str | None = None, ids: list[str] | None = None) -> dict:
+             subtype: str | None = None, ids: list[str] | None = None, sketch_transform=None) -> dict:
     """Run the protocol on ``data``'s ``split`` (``subtype``, ``ids``: a subset, ``split_ids``;
-    recorded as "subset"); returns the JSON-able result. ``later_depth``:
+    recorded as "subset"); returns the JSON-able result. ``sketch_transform``: a function
+    ``(256, 256) float32 -> (256, 256) float32`` applied to every stored sketch before the model
+    sees it (e.g. the stored sketches redrawn as the app's pen strokes:
+    ``scripts/line_width_check.py``), or None. ``later_depth``:
     how Sketch2Depth reads the later views (``Session.later_depth``; depth variants only;
     None: the weights' own). ``shard`` (K, N): only every N-th shape from the K-th (1-based), so
     that N processes can share the cores; ``merge_results`` joins their files."""
@@ -369,8 +372,11 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
         stored = store.Views(data, sid)
         vis = protocol_views(sid, max_v, seed, first_view)
         row = {"id": sid, "views": [VIEWS[i].as_tuple() for i in vis]}
-        row.update(score_views(rec, [stored.sketch(i) for i in vis], vis, views, ref, n_metric, seed))
-        check = first_view_depth_check(rec, stored.sketch(vis[0]), VIEWS[vis[0]], stored.depth(vis[0]))
+        sketches = [stored.sketch(i) for i in vis]
+        if sketch_transform is not None:
+            sketches = [np.asarray(sketch_transform(sk), np.float32) for sk in sketches]
+        row.update(score_views(rec, sketches, vis, views, ref, n_metric, seed))
+        check = first_view_depth_check(rec, sketches[0], VIEWS[vis[0]], stored.depth(vis[0]))
         if check is not None:
             row["s2d_first_view"] = check
         per_shape.append(row)

@@ -1,50 +1,107 @@
-"""Line width check: how the bundled models respond to the width of the strokes the app sends.
+"""Line width check: how the bundled models respond to the width of the pen strokes the app sends.
 
-    .venv/bin/python scripts/line_width_check.py
+    .venv/bin/python scripts/line_width_check.py [--categories chair,airplane,animal] [--px 1,2,3]
+        [--limit 20] [--out results/line_width] [--shard K/N] [--data CAT=DIR] [--weights PATH]
 
-For the first 8 test shapes of data/animal and data/chair_test, at the protocol's first view: the
-stored training-style sketch, and the same sketch traced into pen strokes
-(model.lines.stroke_polylines) and rasterized by the app's own drawing model (app.sketch) at
-1 px and at 2 px; prints the mean single-view IoU of each (30k points).
+For the first LIMIT test shapes of each category's test data (chair: data/chair_test, airplane:
+data/airplane_test, animal: data/animal's test split), at the protocol's first view (one view, the
+evaluation's metrics): the stored training-style sketch, and the same sketch traced into pen
+strokes (``model.lines.stroke_polylines``, a person tracing the drawing) and rasterized by the
+app's own drawing model (``app.sketch``) with every pen stroke PX pixels wide at 256 (the app
+itself draws ``app.sketch.PEN_MIN_PX``). Each run is written as an ``eval`` JSON
+(OUT/CATEGORY_stored.json, OUT/CATEGORY_2px.json, ...), so ``ga-sketching eval-compare`` pairs any
+two; the script prints the means and the paired differences against the app's current width.
+Finished files are skipped (resumable); ``--shard K/N`` runs every N-th (category, width) job from
+the K-th, so that N processes share the cores. ``--data CAT=DIR`` evaluates another folder's test
+split for CAT; ``--weights PATH`` another bundle (default: the bundled weights of each category).
 """
 
+import argparse
+import json
 import sys
 from pathlib import Path
 
 import numpy as np
-import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+DATA = {"chair": "data/chair_test", "airplane": "data/airplane_test", "animal": "data/animal"}
 
-def main() -> None:
-    from app.sketch import Sketch, Stroke, Tool
-    from model.cameras import training_views
-    from model.data import store
-    from model.evaluate import protocol_views
+
+def traced(sketch: np.ndarray, px: float) -> np.ndarray:
+    """``sketch`` traced into pen strokes and rasterized by the app's drawing model with every
+    stroke ``px`` pixels wide (the app's clamp set to ``px`` for this call)."""
+    from app import sketch as drawing
     from model.lines import stroke_polylines
-    from model.metrics import volume_iou
-    from model.session import Session
 
+    old = drawing.PEN_MIN_PX, drawing.PEN_MAX_PX
+    drawing.PEN_MIN_PX = drawing.PEN_MAX_PX = float(px)
+    try:
+        sk = drawing.Sketch()
+        for poly in stroke_polylines(sketch):
+            sk = sk.add(drawing.Stroke(drawing.Tool.PEN, tuple(map(tuple, poly)), px / drawing.SIZE))
+        return np.array(sk.raster())
+    finally:
+        drawing.PEN_MIN_PX, drawing.PEN_MAX_PX = old
+
+
+def label(px: float | None) -> str:
+    return "stored" if px is None else f"{px:g}px"
+
+
+def main(argv: list[str] | None = None) -> None:
+    import torch
+
+    from app.sketch import PEN_MIN_PX
+    from model.evaluate import evaluate, paired_difference, write_json
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--categories", default="chair,airplane,animal")
+    ap.add_argument("--px", default="1,1.5,2,2.5,3,4", help="pen widths in pixels at 256")
+    ap.add_argument("--limit", type=int, default=20)
+    ap.add_argument("--out", default="results/line_width")
+    ap.add_argument("--shard", default="1/1", help="K/N: every N-th job from the K-th")
+    ap.add_argument("--data", action="append", default=[], metavar="CAT=DIR", help="test data of CAT")
+    ap.add_argument("--weights", default=None, help="a weights bundle (default: the bundled ones)")
+    ap.add_argument("--metric-points", type=int, default=100_000, help="points per metric (the protocol's 100k)")
+    args = ap.parse_args(argv)
+    data = dict(DATA, **dict(v.split("=", 1) for v in args.data))
     torch.set_num_threads(1)
-    views = training_views()
-    for cat, data in (("animal", "data/animal"), ("chair", "data/chair_test")):
-        session = Session(cat, resolution=128)
-        res = {"stored": [], "1 px": [], "2 px": []}
-        for sid in store.read_split(Path(data), "test")[:8]:
-            vi = protocol_views(sid, 1)[0]
-            gt = store.load_mesh(Path(data), sid)
-            stored = store.Views(Path(data), sid).sketch(vi)
-            images = {"stored": stored}
-            for px in (1, 2):
-                sk = Sketch()
-                for poly in stroke_polylines(stored):
-                    sk = sk.add(Stroke(Tool.PEN, tuple(map(tuple, poly)), px / 256))
-                images[f"{px} px"] = sk.raster()
-            for key, img in images.items():
-                session.reset()
-                res[key].append(volume_iou(session.generate(img, views[vi]).mesh, gt, 30000, 0))
-        print(cat, {k: round(float(np.mean(v)), 3) for k, v in res.items()}, flush=True)
+    cats = [c for c in args.categories.split(",") if c]
+    widths = [None] + sorted({float(v) for v in args.px.split(",") if v} | {float(PEN_MIN_PX)})
+    k, n = (int(v) for v in args.shard.split("/"))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [(c, w) for c in cats for w in widths]
+    for i, (cat, px) in enumerate(jobs):
+        path = out / f"{cat}_{label(px)}.json"
+        if i % n != k - 1 or path.exists():
+            continue
+        fn = None if px is None else (lambda s, px=px: traced(s, px))
+        res = evaluate(cat, Path(data[cat]), "ours", views=(1,), limit=args.limit, weights=args.weights,
+                       n_metric=args.metric_points, sketch_transform=fn)
+        res["sketches"] = "stored" if px is None else f"traced into pen strokes, {px:g} px (app.sketch)"
+        write_json(res, str(path))
+        print(f"wrote {path} ({res['seconds']} s)", flush=True)
+    if n > 1 and k != 1:
+        return
+    for cat in cats:
+        app_path = out / f"{cat}_{label(float(PEN_MIN_PX))}.json"
+        if not app_path.exists():
+            continue
+        base = json.loads(app_path.read_text())
+        print(f"\n{cat}: 1 view, {base['n_shapes']} test shapes; paired difference against the app's "
+              f"{PEN_MIN_PX:g} px (95 % interval)")
+        print(f"{'sketches':<9}{'IoU':>7}{'CD e-3':>8}{'NC':>7}   {'IoU - app':>24}")
+        for px in widths:
+            path = out / f"{cat}_{label(px)}.json"
+            if not path.exists():
+                continue
+            res = json.loads(path.read_text())
+            m = res["views"]["1"]
+            d = paired_difference(base, res)["1"]["iou"]
+            print(f"{label(px):<9}{m['iou']:>7.3f}{m['cd'] * 1e3:>8.3f}{m['nc']:>7.3f}   "
+                  f"{d['mean']:+.3f} [{d['lo']:+.3f}, {d['hi']:+.3f}]")
 
 
 if __name__ == "__main__":

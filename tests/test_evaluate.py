@@ -300,3 +300,24 @@ def test_eval_subset_by_ids_or_subtype_is_recorded_and_checked(tiny_data, tmp_pa
     assert not (tmp_path / "none.json").exists()
     with pytest.raises(ValueError, match="nope"):
         split_ids("chair", tiny_data, "train", ids=["nope"])
+
+
+def test_eval_sketch_transform_is_applied_to_every_view(tiny_data):
+    from model.evaluate import evaluate
+
+    seen = []
+
+    def shrink(sk):
+        seen.append(sk.shape)
+        # the top half of every sketch erased: the carved hull loses what only that half showed
+        out = np.array(sk)
+        out[:128] = 0
+        return out
+
+    kw = dict(views=(1, 2), limit=2, split="train", n_metric=5000)
+    plain = evaluate("chair", tiny_data, "visual-hull", **kw)
+    cut = evaluate("chair", tiny_data, "visual-hull", sketch_transform=shrink, **kw)
+    assert seen == [(256, 256)] * 4  # 2 shapes x 2 views
+    assert [r["id"] for r in cut["per_shape"]] == [r["id"] for r in plain["per_shape"]]
+    for k in ("1", "2"):
+        assert cut["views"][k]["iou"] < plain["views"][k]["iou"] - 0.05

@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -355,3 +356,44 @@ def test_check_bundle_evaluates_both_bundles_paired(tmp_path):
 def test_check_bundle_refuses_bad_arguments(args, message):
     r = _dry_run("check_bundle.sh", *args)
     assert r.returncode == 2 and message in r.stderr, r.stderr
+
+
+def _line_width_module():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("line_width_check", ROOT / "scripts/line_width_check.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_line_width_check_traces_at_the_asked_width():
+    from app import sketch as drawing
+
+    lw = _line_width_module()
+    img = np.zeros((256, 256), np.float32)
+    img[100:102, 40:200] = 1  # a 2-px line
+    for px in (1, 3, 4):
+        rows = np.nonzero(lw.traced(img, px)[:, 120])[0]
+        assert abs(len(rows) - px) <= 1 and 98 <= rows.min() and rows.max() <= 104, (px, rows)
+    assert (drawing.PEN_MIN_PX, drawing.PEN_MAX_PX) == (2.0, 2.0)  # the app's clamp is left as it was
+
+
+def test_line_width_check_writes_paired_eval_files(tiny_data, demo_bundle, tmp_path):
+    out = tmp_path / "lw"
+    cmd = [sys.executable, str(ROOT / "scripts/line_width_check.py"), "--categories", "chair",
+           "--data", f"chair={tiny_data}", "--weights", str(demo_bundle), "--px", "1,3", "--limit", "1",
+           "--metric-points", "3000", "--out", str(out)]
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+    assert r.returncode == 0, r.stderr
+    names = {p.name for p in out.iterdir()}
+    assert names == {"chair_stored.json", "chair_1px.json", "chair_2px.json", "chair_3px.json"}  # 2 px: the app's
+    for name in names:
+        res = json.loads((out / name).read_text())
+        assert res["n_shapes"] == 1 and set(res["views"]) == {"1"} and 0 <= res["views"]["1"]["iou"] <= 1
+        assert res["sketches"] == "stored" if name == "chair_stored.json" else "traced" in res["sketches"]
+    rows = [line.split()[0] for line in r.stdout.splitlines() if line.endswith("]")]
+    assert "paired difference against the app's 2 px" in r.stdout and rows == ["stored", "1px", "2px", "3px"]
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+    assert again.returncode == 0 and "wrote" not in again.stdout  # finished files are kept
