@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 from PySide6 import QtCore, QtGui, QtWidgets
 
-from .sketch import Sketch, Stroke, Tool
+from .sketch import BAR_PX, PEN_MIN_PX, SIZE, Sketch, Stroke, Tool
 
 INK = QtGui.QColor(25, 25, 30)
 MASK_COLOR = QtGui.QColor(255, 120, 0)
@@ -159,7 +159,7 @@ class SketchCanvas(QtWidgets.QWidget):
         if e.button() == QtCore.Qt.MouseButton.LeftButton:
             self._current_tool = self._active_tool(e.modifiers())
             p = self.to_normalized(e.position())
-            self._current = [p, p] if self._current_tool is Tool.LINE else [p]
+            self._current = [p, p] if self._current_tool.straight else [p]
             self.update()
         elif e.button() == QtCore.Qt.MouseButton.RightButton:
             if self.view_locked:
@@ -172,7 +172,7 @@ class SketchCanvas(QtWidgets.QWidget):
         self._mouse = e.position()
         if self._current is not None:
             p = self.to_normalized(e.position())
-            if self._current_tool is Tool.LINE:
+            if self._current_tool.straight:
                 self._current[-1] = p
             else:
                 q = self._current[-1]
@@ -191,14 +191,17 @@ class SketchCanvas(QtWidgets.QWidget):
         if e.button() == QtCore.Qt.MouseButton.LeftButton and self._current is not None:
             pts, tool = self._current, self._current_tool
             self._current, self._current_tool = None, None
-            if tool is Tool.LINE:
+            if tool.straight:
                 pts[-1] = self.to_normalized(e.position())
                 if pts[0] == pts[1]:
                     pts = pts[:1]
             elif self.to_normalized(e.position()) != pts[-1]:
                 pts.append(self.to_normalized(e.position()))
-            px = self.pen_px if tool in (Tool.PEN, Tool.LINE) else self.brush_px
-            stroke = Stroke(tool, tuple(pts), px / self.area().width())
+            if tool is Tool.BAR:
+                width = BAR_PX / SIZE  # a band of the engine's size, whatever the widget's
+            else:
+                width = (self.pen_px if tool in (Tool.PEN, Tool.LINE) else self.brush_px) / self.area().width()
+            stroke = Stroke(tool, tuple(pts), width)
             self.update()
             self.strokeFinished.emit(stroke)
         elif e.button() == QtCore.Qt.MouseButton.RightButton:
@@ -272,12 +275,26 @@ class SketchCanvas(QtWidgets.QWidget):
 
     @staticmethod
     def _paint_stroke(p: QtGui.QPainter, tool: Tool, points, width_px: float, n: int, color) -> None:
+        pts = [QtCore.QPointF(x * n, y * n) for x, y in points]
+        if tool is Tool.BAR:
+            # the band's outline, in lines as wide as the engine's (what the model will see)
+            path = QtGui.QPainterPath(pts[0])
+            for q in pts[1:]:
+                path.lineTo(q)
+            stroker = QtGui.QPainterPathStroker()
+            stroker.setWidth(max(width_px, 1.0))
+            stroker.setCapStyle(QtCore.Qt.PenCapStyle.RoundCap)
+            line = max(1.0, PEN_MIN_PX * n / SIZE)
+            p.setPen(QtGui.QPen(color, line, QtCore.Qt.PenStyle.SolidLine, QtCore.Qt.PenCapStyle.RoundCap,
+                                QtCore.Qt.PenJoinStyle.RoundJoin))
+            p.setBrush(QtCore.Qt.BrushStyle.NoBrush)
+            p.drawPath(stroker.createStroke(path).simplified())
+            return
         pen = QtGui.QPen(color, max(width_px, 0.5), QtCore.Qt.PenStyle.SolidLine,
                          QtCore.Qt.PenCapStyle.RoundCap, QtCore.Qt.PenJoinStyle.RoundJoin)
         p.setCompositionMode(QtGui.QPainter.CompositionMode.CompositionMode_SourceOver if tool.adds
                              else QtGui.QPainter.CompositionMode.CompositionMode_Clear)
         p.setPen(pen)
-        pts = [QtCore.QPointF(x * n, y * n) for x, y in points]
         if len(pts) == 1:
             p.drawPoint(pts[0])
         else:
@@ -324,6 +341,11 @@ class SketchCanvas(QtWidgets.QWidget):
                                 QtCore.Qt.PenCapStyle.RoundCap, QtCore.Qt.PenJoinStyle.RoundJoin))
             p.drawPolyline([QtCore.QPointF(a.left() + x * a.width(), a.top() + y * a.height()) for x, y in cur])
         p.setOpacity(1.0)
+        if cur is not None and tool is Tool.BAR:
+            p.save()
+            p.translate(a.topLeft())
+            self._paint_stroke(p, tool, cur, BAR_PX / SIZE * a.width(), a.width(), INK)
+            p.restore()
         if cur is not None and tool in (Tool.PEN, Tool.LINE):
             p.setPen(QtGui.QPen(INK, self.pen_px, QtCore.Qt.PenStyle.SolidLine,
                                 QtCore.Qt.PenCapStyle.RoundCap, QtCore.Qt.PenJoinStyle.RoundJoin))

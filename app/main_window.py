@@ -98,6 +98,15 @@ def _article(word: str) -> str:
     return ("an " if word[:1] in "aeiou" else "a ") + word
 
 
+DRAWING_TIPS = {
+    "chair": "Draw legs and rungs with both their outlines, or with the Bar tool (B): the model reads "
+             "a single line as the edge of a solid block.",
+}
+"""Shown with the first-view hint. Chair: the README's wireframe chair with one line per leg came out
+with a solid block under the seat from 3 of 4 views, with outlined legs from none
+(``scripts/thin_parts_check.py``)."""
+
+
 class MainWindow(QtWidgets.QMainWindow):
     """The GA-Sketching window.
 
@@ -222,6 +231,8 @@ class MainWindow(QtWidgets.QMainWindow):
         for tool, text, key, tip in (
             (Tool.PEN, "Pen", "P", "Free-form pen: draw curves"),
             (Tool.LINE, "Line", "L", "Straight line: press, drag, release"),
+            (Tool.BAR, "Bar", "B", "Thin part: press, drag, release draws a leg, rung or strut as its two "
+             "outlines, as the model reads thin parts"),
             (Tool.ERASER, "Eraser", "E", "Eraser: erase strokes and the reference sketch"),
             (Tool.MASK, "Mask", "M", "Editing mask: paint the region to edit, then sketch inside it and "
              "Generate (Shift-drag removes from the mask)"),
@@ -829,7 +840,7 @@ class MainWindow(QtWidgets.QMainWindow):
                 mask = np.array(state.mask_raster(), bool)
             else:
                 self.notify("The mask is ignored: there is no shape to edit yet.", toast=False)
-        sketch = np.array(state.raster(), np.float32)
+        sketch = state.engine_image(self.category)
         view, hist = self.view, self.history
         strokes, base, wrec = sketch_strokes(state), state.base, self._wrec
 
@@ -1469,6 +1480,8 @@ class MainWindow(QtWidgets.QMainWindow):
             cur = self.history.current
             if not self.has_shape and cur.is_blank:
                 hint = f"Draw {_article(self.category)} as seen from this angle, then press Generate (G)."
+                if self.category in DRAWING_TIPS:
+                    hint += " " + DRAWING_TIPS[self.category]
             elif not self.has_shape and not self.engine.busy_on("shape") and cur.ink and len(cur.ink) >= 3:
                 hint = "When the sketch is done, press Generate (G)."
             elif self.has_shape and not self._rotated_since_first:

@@ -61,19 +61,31 @@ def save_window(window: QtWidgets.QWidget, path: str | Path) -> Path:
     return path
 
 
-def wireframe_chair(view) -> list[list[tuple[float, float]]]:
-    """Polylines in normalized canvas coordinates of a simple chair seen from ``view``."""
+LEG_SIDE = 0.025
+"""Side of the wireframe chair's square legs (object units; about 6 px at 256)."""
+
+
+def wireframe_chair(view, legs: str = "outlined") -> list[list[tuple[float, float]]]:
+    """Polylines in normalized canvas coordinates of a simple chair seen from ``view``: the seat's
+    outline, its front edge, the back's outline, a cross-bar, then the four legs. ``legs``:
+    ``"outlined"`` draws each leg as its outline seen from ``view`` (the 2D hull of a square post
+    of side ``LEG_SIDE``), as the training sketches show thin parts; ``"single"`` as one line
+    each, which the bundled chair model reads as the edge of a solid block
+    (``scripts/thin_parts_check.py``, README "Using the app")."""
     from model.cameras import project
 
+    if legs not in ("outlined", "single"):
+        raise ValueError(f"legs must be 'outlined' or 'single', got {legs!r}")
     s, h, b, f = 0.22, -0.02, 0.45, -0.42
     polys = [
         [(-s, h, -s), (s, h, -s), (s, h, s), (-s, h, s), (-s, h, -s)],
         [(-s, h - 0.05, s), (s, h - 0.05, s)],
         [(-s, h, -s), (-s, b, -s), (s, b, -s), (s, h, -s)],
         [(-s, 0.25, -s), (s, 0.25, -s)],
-    ] + [[(x, h, z), (x, f, z)] for x in (-s + 0.02, s - 0.02) for z in (-s + 0.02, s - 0.02)]
+    ]
+    feet = [(x, z) for x in (-s + 0.02, s - 0.02) for z in (-s + 0.02, s - 0.02)]
     out = []
-    for poly in polys:
+    for poly in polys + ([[(x, h, z), (x, f, z)] for x, z in feet] if legs == "single" else []):
         pts = np.asarray(poly, np.float64)
         dense = [pts[0]]
         for a, c in zip(pts[:-1], pts[1:]):
@@ -81,6 +93,16 @@ def wireframe_chair(view) -> list[list[tuple[float, float]]]:
             dense += [a + (c - a) * t for t in np.linspace(0, 1, n)[1:]]
         r, c, _ = project(np.asarray(dense), view)
         out.append([((cc + 0.5) / 256.0, (rr + 0.5) / 256.0) for rr, cc in zip(r, c)])
+    if legs == "outlined":
+        import cv2
+
+        w = LEG_SIDE / 2
+        for x, z in feet:
+            corners = np.array([(x + dx, y, z + dz) for dx in (-w, w) for dz in (-w, w) for y in (h, f)])
+            r, c, _ = project(corners, view)
+            hull = cv2.convexHull(np.column_stack([c, r]).astype(np.float32))[:, 0]
+            hull = np.vstack([hull, hull[:1]])
+            out.append([((cc + 0.5) / 256.0, (rr + 0.5) / 256.0) for cc, rr in hull])
     return out
 
 

@@ -25,7 +25,11 @@ about that width whatever the display size: ink strokes are drawn 4x supersample
 width of ``clamp(width * 256, PEN_MIN_PX, PEN_MAX_PX)`` pixels at 256, area-averaged down to
 256^2 and thresholded at ``INK_THRESHOLD`` (a little under half coverage, so that thin diagonal
 lines stay connected). The result is exactly (256, 256) float32 with values in {0, 1}. Eraser
-and mask strokes keep their full width (they cover areas, not lines).
+and mask strokes keep their full width (they cover areas, not lines). A bar stroke (a thin part
+in one straight stroke) is drawn as the outline of a band ``BAR_PX`` wide, in lines of
+``PEN_MIN_PX``. The engine gets ``Sketch.engine_image(category)``: the raster with, for the
+categories of ``OUTLINE_GROW_PX``, the outlines of closed regions wider outward
+(``grow_outline``), as the training sketches' silhouettes are wider than their inner lines.
 """
 
 from __future__ import annotations
@@ -47,13 +51,24 @@ PEN_MIN_PX = 2.0
 models almost nothing (animal IoU 0.00, chair 0.25 at one view), 2-px strokes 0.65 / 0.44; the
 models were trained on the recipe's lines, whose silhouettes are 2-3 px wide."""
 PEN_MAX_PX = 2.0
+BAR_PX = 6.0
+"""Width at 256 of the band whose outline the bar tool draws (a chair leg of side 0.025 is 6.4 px):
+one stroke gives a thin part both its outlines, as the training sketches show it; a single pen line
+there reads as the edge of a solid block (``scripts/thin_parts_check.py``)."""
 INK_THRESHOLD = 0.4
 MASK_THRESHOLD = 0.5
+OUTLINE_GROW_PX = {"animal": 1}
+"""Per category, how many pixels wider (outward) the outlines of the drawing's closed regions go to
+the engine (``Sketch.engine_image``): the recipe draws a silhouette wider than inner lines, and the
+animal model learned that. Measured (RESULTS.md, 2026-12-23; the stored test sketches traced into
+2-px pen strokes, one view, 20 shapes each): animal IoU 0.638 -> 0.786 with 1 px (the stored
+sketches: 0.808); airplane 0.522 -> 0.474, so 0 there; chair within noise (0)."""
 
 
 class Tool(str, enum.Enum):
     PEN = "pen"
     LINE = "line"
+    BAR = "bar"
     ERASER = "eraser"
     MASK = "mask"
     UNMASK = "unmask"
@@ -64,7 +79,12 @@ class Tool(str, enum.Enum):
 
     @property
     def adds(self) -> bool:
-        return self in (Tool.PEN, Tool.LINE, Tool.MASK)
+        return self in (Tool.PEN, Tool.LINE, Tool.BAR, Tool.MASK)
+
+    @property
+    def straight(self) -> bool:
+        """Press, drag, release: a straight segment."""
+        return self in (Tool.LINE, Tool.BAR)
 
 
 @dataclass(frozen=True)
@@ -88,10 +108,13 @@ class Stroke:
         return replace(self, points=pts, width=self.width * factor)
 
     def raster_width(self) -> float:
-        """Width in pixels at 256 used for the engine's image."""
+        """Width in pixels at 256 used for the engine's image (for a bar: its band's width, whose
+        outline is drawn with lines of ``PEN_MIN_PX``)."""
         px = self.width * SIZE
         if self.tool in (Tool.PEN, Tool.LINE):
             return float(min(max(px, PEN_MIN_PX), PEN_MAX_PX))
+        if self.tool is Tool.BAR:
+            return float(max(px, 2.0 * PEN_MIN_PX))
         return float(max(px, 1.0))
 
 
@@ -100,12 +123,43 @@ def _draw(canvas: np.ndarray, stroke: Stroke, value: float) -> None:
     n = canvas.shape[0]
     shift = 4
     pts = np.round(np.asarray(stroke.points, np.float64) * n * (1 << shift)).astype(np.int32)
-    thick = max(1, int(round(stroke.raster_width() * n / SIZE)))
-    if len(pts) == 1:
-        cv2.circle(canvas, tuple(int(v) for v in pts[0]), max(1, (thick * (1 << shift)) // 2), value, -1,
-                   cv2.LINE_8, shift)
+
+    def polyline(target: np.ndarray, width_px: float, v: float) -> None:
+        thick = max(1, int(round(width_px * n / SIZE)))
+        if len(pts) == 1:
+            cv2.circle(target, tuple(int(c) for c in pts[0]), max(1, (thick * (1 << shift)) // 2), v, -1,
+                       cv2.LINE_8, shift)
+        else:
+            cv2.polylines(target, [pts.reshape(-1, 1, 2)], False, v, thick, cv2.LINE_8, shift)
+
+    if stroke.tool is Tool.BAR:
+        # the outline of a band: the band widened by a pen line, less the band narrowed by one
+        ring = np.zeros_like(canvas)
+        polyline(ring, stroke.raster_width() + PEN_MIN_PX, 1.0)
+        polyline(ring, stroke.raster_width() - PEN_MIN_PX, 0.0)
+        np.maximum(canvas, ring * value, out=canvas)
     else:
-        cv2.polylines(canvas, [pts.reshape(-1, 1, 2)], False, value, thick, cv2.LINE_8, shift)
+        polyline(canvas, stroke.raster_width(), value)
+
+
+def grow_outline(img: np.ndarray, strokes: np.ndarray, px: int) -> np.ndarray:
+    """``img`` (bool, (H, W)) with the outlines of its closed regions ``px`` pixels wider, outward:
+    each time, the background pixels outside the drawing (connected to the image border through
+    background, 4-connected) that touch (8-connected) a pixel of ``strokes`` lying within 3 pixels
+    of an enclosed background region become ink. Open lines, inner lines and holes stay as they are."""
+    out = np.asarray(img, bool).copy()
+    strokes = np.asarray(strokes, bool) & out
+    k3, k7 = np.ones((3, 3), np.uint8), np.ones((7, 7), np.uint8)
+    for _ in range(int(px)):
+        _, lab = cv2.connectedComponents((~out).astype(np.uint8), connectivity=4)
+        edge = np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))
+        outside = np.isin(lab, edge[edge > 0]) & ~out
+        enclosed = ~out & ~outside
+        rim = strokes & (cv2.dilate(enclosed.astype(np.uint8), k7) > 0)
+        grown = outside & (cv2.dilate(rim.astype(np.uint8), k3) > 0)
+        out |= grown
+        strokes |= grown
+    return out
 
 
 def _downsample(big: np.ndarray) -> np.ndarray:
@@ -202,8 +256,24 @@ class Sketch:
         return _readonly((small >= INK_THRESHOLD).astype(np.float32))
 
     def raster(self) -> np.ndarray:
-        """(256, 256) float32 in {0, 1}, 1 = stroke: the engine's sketch image (read-only)."""
+        """(256, 256) float32 in {0, 1}, 1 = stroke: the canvas's image (read-only)."""
         return self._raster
+
+    def engine_image(self, category: str) -> np.ndarray:
+        """(256, 256) float32 in {0, 1}: what the engine gets for ``category``: ``raster`` with the
+        outlines that strokes draw around closed regions ``OUTLINE_GROW_PX[category]`` pixels wider
+        (``grow_outline``; the base layer, the engine's reference or a loaded image, stays as it is)."""
+        px = OUTLINE_GROW_PX.get(category, 0)
+        img = self.raster()
+        if not px or not any(s.tool.adds for s in self.ink):
+            return np.array(img)
+        strokes = img > 0
+        if self.base is not None:
+            only = np.zeros((SIZE * SUPERSAMPLE,) * 2, np.float32)
+            for s in self.ink:
+                _draw(only, s, 1.0 if s.tool.adds else 0.0)
+            strokes &= _downsample(only) >= INK_THRESHOLD
+        return grow_outline(img > 0, strokes, px).astype(np.float32)
 
     @functools.cached_property
     def _mask_raster(self) -> np.ndarray:

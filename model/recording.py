@@ -37,6 +37,11 @@ state is rebuilt by replaying the steps::
                 "can_undo": true, "can_redo": false, "bf16": true}, ...],
      "canvas": {...} | null}                      # the app's canvas histories and drafts
 
+A stroke's ``tool`` is one of the app's tools (``app.sketch.Tool``: pen, line, bar, eraser, mask,
+unmask); ``bar`` came after format 1 without changing it, and an older version refuses a canvas with
+one as a corrupt stroke. A step's ``sketch`` is the image the engine got (``Sketch.engine_image``),
+which a replay feeds as it is.
+
 Step kinds: ``generate`` (first sketch), ``refine``, ``edit`` (masked), ``scale`` (with
 ``target_scale`` and, optionally, the zoomed sketch and its view), ``undo``, ``redo``,
 ``reset``, ``category`` (a switch: ``category`` and its ``weights`` identity), ``points`` (the

@@ -112,6 +112,7 @@ def test_window_layout_controls_and_tooltips(window):
             assert b.toolTip(), b.text()
     assert w.engine_state == "ready"
     assert "Draw a chair" in w.canvas.hint  # first-run hint
+    assert "both their outlines" in w.canvas.hint  # the chair's drawing tip (scripts/thin_parts_check.py)
 
 
 def test_tool_shortcuts_and_sliders(window):
@@ -161,6 +162,53 @@ def test_strokes_are_resolution_independent(make_window):
 
     k = np.ones((3, 3), np.uint8)
     assert (r2 > cv2.dilate(r1, k)).sum() == 0 and (r1 > cv2.dilate(r2, k)).sum() == 0
+
+
+def test_bar_tool_draws_a_straight_thin_part_as_its_outline(window):
+    from app.sketch import BAR_PX, SIZE, Tool
+
+    w = window
+    key(w, Qt.Key.Key_B)
+    assert w.canvas.tool is Tool.BAR and w.tool_actions[Tool.BAR].isChecked()
+    draw(w.canvas, [[(0.5, 0.2), (0.55, 0.5), (0.5, 0.8)]])  # drag: only the end point counts
+    (bar,) = w.history.current.ink
+    assert bar.tool is Tool.BAR and len(bar.points) == 2 and bar.width == pytest.approx(BAR_PX / SIZE)
+    r = np.array(w.history.current.raster())
+    cols = np.nonzero(r[128])[0]
+    assert len(cols) == 4 and 5 <= cols.max() - cols.min() <= 9  # two 2-px lines across a vertical bar
+    # the canvas shows the outline too: dark pixels on both sides of the bar, white inside
+    img = w.canvas.grab().toImage()
+    a = w.canvas.area()
+    y = int(a.top() + 0.5 * a.height())
+    x0 = int(a.left() + 0.5 * a.width())
+    dark = [x for x in range(x0 - 20, x0 + 21) if QtGui.QColor(img.pixel(x, y)).lightness() < 128]
+    assert dark and min(dark) < x0 - 3 and max(dark) > x0 + 3
+    assert QtGui.QColor(img.pixel(x0, y)).lightness() > 200
+    key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    assert not w.history.current.has_ink
+
+
+@pytest.mark.parametrize("category,wider", [("animal", True), ("chair", False)])
+def test_the_engine_gets_the_categorys_engine_image(make_window, factory, category, wider):
+    from app.sketch import OUTLINE_GROW_PX
+
+    got = []
+
+    def fac(cat):
+        s = factory(cat)
+        generate = s.generate
+        s.generate = lambda sketch, view, mask=None: got.append(np.array(sketch)) or generate(sketch, view, mask)
+        return s
+
+    w = make_window(category=category, session_factory=fac)
+    ring = [(0.5 + 0.25 * np.cos(t), 0.5 + 0.25 * np.sin(t)) for t in np.linspace(0, 2 * np.pi, 80)]
+    draw(w.canvas, [ring])
+    state = w.history.current
+    assert w.generate() and len(got) == 1
+    np.testing.assert_array_equal(got[0], state.engine_image(category))
+    r = np.array(state.raster())
+    assert (OUTLINE_GROW_PX.get(category, 0) > 0) == wider
+    assert (got[0].sum() > r.sum() + 200) if wider else (got[0] == r).all()
 
 
 def test_line_and_eraser_and_canvas_undo_redo(window):
@@ -375,6 +423,7 @@ def test_category_switch_resets_after_confirmation(window):
     assert w.category == "airplane" and w.shape is None and w.viewer.n_faces == 0
     assert w.history.current.is_blank and len(w.drafts) == 0 and w.engine_state == "ready"
     assert "Draw an airplane" in w.canvas.hint and w.act_shadow.isChecked()
+    assert "outlines" not in w.canvas.hint  # the chair's tip is the chair's
     draw_chair(w)
     key(w, Qt.Key.Key_G)
     assert w.shape.n_views == 1 and w.shape.kind == "first"  # no features left from the chair

@@ -5,12 +5,16 @@ import numpy as np
 import pytest
 
 from app.sketch import (
+    BAR_PX,
+    OUTLINE_GROW_PX,
+    PEN_MIN_PX,
     SIZE,
     Drafts,
     Sketch,
     SketchHistory,
     Stroke,
     Tool,
+    grow_outline,
     load_sketch_image,
     view_key,
 )
@@ -41,6 +45,66 @@ def test_raster_follows_normalized_coordinates():
     rows, cols = np.nonzero(sk.raster())
     assert abs(rows.mean() - 127.5) <= 1.0
     assert cols.min() in range(62, 66) and cols.max() in range(190, 194)
+
+
+def test_bar_is_the_outline_of_a_band_whatever_the_width():
+    # a horizontal bar: two lines of the pen's width, BAR_PX apart (outer edges BAR_PX + PEN_MIN_PX),
+    # round ends; the inside stays empty, so the model sees a thin part's two outlines
+    for width in (BAR_PX / SIZE, 1.0 / SIZE):
+        sk = Sketch().add(Stroke(Tool.BAR, ((0.25, 0.5), (0.75, 0.5)), width))
+        r = sk.raster()
+        assert r.shape == (SIZE, SIZE) and set(np.unique(r)) <= {0.0, 1.0}
+        band = max(width * SIZE, 2 * PEN_MIN_PX)
+        rows = np.nonzero(r[:, 128])[0]
+        # two lines of PEN_MIN_PX across, spanning band + PEN_MIN_PX: hollow between them
+        assert len(rows) == 2 * PEN_MIN_PX and rows.max() - rows.min() + 1 == band + PEN_MIN_PX, rows
+        n, _ = cv2.connectedComponents(r.astype(np.uint8), connectivity=8)
+        assert n == 2  # one closed outline (the caps join the two lines)
+        cols = np.nonzero(r[127])[0]
+        assert cols.min() < 64 - band / 2 + 2 and cols.max() > 191 + band / 2 - 2  # the round caps
+    # a bar over earlier ink adds its outline and erases nothing
+    pen = Sketch().add(_line(a=(0.5, 0.2), b=(0.5, 0.8)))
+    both = pen.add(Stroke(Tool.BAR, ((0.25, 0.5), (0.75, 0.5)), BAR_PX / SIZE))
+    assert (both.raster() >= pen.raster()).all() and both.raster().sum() > pen.raster().sum()
+    assert Tool.BAR.adds and Tool.BAR.straight and not Tool.PEN.straight
+
+
+def test_grow_outline_widens_closed_outlines_outward_only():
+    img = np.zeros((64, 64), bool)
+    cv2.circle(img.view(np.uint8), (32, 32), 16, 1, 2)  # a closed outline, 2 px wide
+    img[30:32, 26:38] = True  # an inner line
+    img[5:7, 5:25] = True  # an open line outside it
+    grown = grow_outline(img, img, 1)
+    assert (grown >= img).all()
+    new = grown & ~img
+    d = np.hypot(*np.nonzero(new)[::-1] - np.array([[32], [32]]))
+    assert new.sum() > 80 and d.min() > 16  # the circle's outside only: a ring around its outer edge
+    assert not new[5:7].any() and not new[3:9, 3:27].any()  # the open line stays 2 px
+    inside = np.zeros_like(img)  # inside the circle, the inner line included: as drawn
+    cv2.circle(inside.view(np.uint8), (32, 32), 12, 1, -1)
+    assert (grown & inside).sum() == (img & inside).sum()
+    assert (grow_outline(img, img, 2).sum() > grown.sum()) and (grow_outline(img, img, 0) == img).all()
+    # only pixels of ``strokes`` grow: an outline of the base layer stays as it is
+    assert (grow_outline(img, np.zeros_like(img), 1) == img).all()
+
+
+def test_engine_image_grows_the_strokes_outlines_for_its_categories():
+    assert OUTLINE_GROW_PX.get("animal") == 1 and OUTLINE_GROW_PX.get("chair", 0) == 0
+    pts = tuple((0.5 + 0.2 * np.cos(t), 0.5 + 0.2 * np.sin(t)) for t in np.linspace(0, 2 * np.pi, 60))
+    sk = Sketch().add(Stroke(Tool.PEN, pts, 2 / SIZE))
+    r = sk.raster()
+    assert (sk.engine_image("chair") == r).all() and (sk.engine_image("airplane") == r).all()
+    a = sk.engine_image("animal")
+    assert a.dtype == np.float32 and a.shape == (SIZE, SIZE) and set(np.unique(a)) <= {0.0, 1.0}
+    assert (a >= r).all() and 250 < (a - r).sum() < 500  # a one-pixel ring around a 52-px radius
+    assert (a == grow_outline(r > 0, r > 0, 1)).all()
+    # over a base (a reference sketch): the base's own outline does not grow, the strokes' does
+    base = np.zeros((SIZE, SIZE), np.float32)
+    cv2.rectangle(base, (20, 20), (60, 60), 1.0, 2)
+    with_base = Sketch(base=base, base_kind="reference").add(Stroke(Tool.PEN, pts, 2 / SIZE))
+    grown = with_base.engine_image("animal") - with_base.raster()
+    assert grown[:70, :70].sum() == 0 and (grown > 0).sum() == (a - r).sum()
+    assert (Sketch(base=base).engine_image("animal") == base).all()  # no strokes: the base as it is
 
 
 def test_eraser_removes_base_and_earlier_strokes_only():

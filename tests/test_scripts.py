@@ -358,10 +358,11 @@ def test_check_bundle_refuses_bad_arguments(args, message):
     assert r.returncode == 2 and message in r.stderr, r.stderr
 
 
-def _line_width_module():
+def _script_module(name: str):
+    """``scripts/<name>.py`` imported as a module."""
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("line_width_check", ROOT / "scripts/line_width_check.py")
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
@@ -370,7 +371,7 @@ def _line_width_module():
 def test_line_width_check_traces_at_the_asked_width():
     from app import sketch as drawing
 
-    lw = _line_width_module()
+    lw = _script_module("line_width_check")
     img = np.zeros((256, 256), np.float32)
     img[100:102, 40:200] = 1  # a 2-px line
     for px in (1, 3, 4):
@@ -397,3 +398,38 @@ def test_line_width_check_writes_paired_eval_files(tiny_data, demo_bundle, tmp_p
     assert "paired difference against the app's 2 px" in r.stdout and rows == ["stored", "1px", "2px", "3px"]
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
     assert again.returncode == 0 and "wrote" not in again.stdout  # finished files are kept
+
+
+def test_wireframe_chair_draws_legs_outlined_or_as_single_lines():
+    from app.screenshot import wireframe_chair
+    from model.cameras import View
+
+    view = View(30.0, 15.0)
+    single, outlined = wireframe_chair(view, "single"), wireframe_chair(view, "outlined")
+    assert len(single) == len(outlined) == 8 and single[:4] == outlined[:4]  # seat, front edge, back, bar
+    for line, hull in zip(single[4:], outlined[4:]):
+        line, hull = np.asarray(line), np.asarray(hull)
+        assert np.allclose(hull[0], hull[-1])  # an outline is closed
+        # the outline is a thin band around the single line: as long, LEG_SIDE-ish wide
+        assert abs(np.ptp(hull[:, 1]) - np.ptp(line[:, 1])) < 0.05 and 0.005 < np.ptp(hull[:, 0]) < 0.06
+    with pytest.raises(ValueError, match="outlined"):
+        wireframe_chair(view, "double")
+
+
+def test_thin_parts_check_under_seat_fill_and_run(demo_bundle, tmp_path):
+    import trimesh
+
+    tp = _script_module("thin_parts_check")
+    block = trimesh.creation.box(extents=(0.44, 0.4, 0.44), transform=trimesh.transformations.translation_matrix((0, -0.22, 0)))
+    assert tp.under_seat_fill(block) == 1.0
+    legs = trimesh.util.concatenate([trimesh.creation.box(extents=(0.03, 0.4, 0.03), transform=trimesh.transformations.translation_matrix(
+        (x, -0.22, z))) for x in (-0.2, 0.2) for z in (-0.2, 0.2)])
+    assert tp.under_seat_fill(legs) == 0.0
+    out = tmp_path / "thin.json"
+    r = subprocess.run([sys.executable, str(ROOT / "scripts/thin_parts_check.py"), "--weights", str(demo_bundle),
+                        "--views", "30,15", "--resolution", "64", "--json", str(out)],
+                       capture_output=True, text=True, timeout=600, env=dict(os.environ, OMP_NUM_THREADS="1"))
+    assert r.returncode == 0, r.stderr
+    rows = json.loads(out.read_text())["rows"]
+    assert [row["legs"] for row in rows] == ["single", "outlined", "bar"] and all(0 <= row["under_seat_fill"] <= 1 for row in rows)
+    assert "mean under-seat fill, outlined legs" in r.stdout
