@@ -967,7 +967,7 @@ class MainWindow(QtWidgets.QMainWindow):
         factor = total / max(self.shape.scale, 1e-6)
         state = self.history.current
         # the canvas zoomed like the shape: applied with the scaling (paper Sec. 3.3)
-        zoomed = np.array(state.zoomed_raster(factor), np.float32)
+        zoomed = state.zoomed(factor).engine_image(self.category)
         sketch, view = (zoomed, self.view) if zoomed.any() else (None, None)
         key, ref_view = self.key, self.view
         strokes = sketch_strokes(state) if sketch is not None else None

@@ -47,9 +47,10 @@ SIZE = 256
 """Side of the engine's sketch image (``model.cameras.IMG``)."""
 SUPERSAMPLE = 4
 PEN_MIN_PX = 2.0
-"""Measured (RESULTS.md, "Line width"): 1-px strokes tracing the training sketches gave the bundled
-models almost nothing (animal IoU 0.00, chair 0.25 at one view), 2-px strokes 0.65 / 0.44; the
-models were trained on the recipe's lines, whose silhouettes are 2-3 px wide."""
+"""Measured (RESULTS.md 2026-12-23, ``scripts/line_width_check.py``: the stored test sketches traced
+into pen strokes, one view, 20 shapes): 1-px strokes gave the bundled models IoU 0.218 (chair),
+0.271 (airplane) and 0.000 (animal), 2-px strokes 0.396 / 0.522 / 0.638, and 2.5-3 px no more for
+chairs and airplanes; the recipe's lines, which the models learned, are 1-4 px wide."""
 PEN_MAX_PX = 2.0
 BAR_PX = 6.0
 """Width at 256 of the band whose outline the bar tool draws (a chair leg of side 0.025 is 6.4 px):
@@ -61,8 +62,8 @@ OUTLINE_GROW_PX = {"animal": 1}
 """Per category, how many pixels wider (outward) the outlines of the drawing's closed regions go to
 the engine (``Sketch.engine_image``): the recipe draws a silhouette wider than inner lines, and the
 animal model learned that. Measured (RESULTS.md, 2026-12-23; the stored test sketches traced into
-2-px pen strokes, one view, 20 shapes each): animal IoU 0.638 -> 0.786 with 1 px (the stored
-sketches: 0.808); airplane 0.522 -> 0.474, so 0 there; chair within noise (0)."""
+2-px pen strokes, one view, 20 shapes each): animal IoU 0.638 -> 0.788 with 1 px (the stored
+sketches: 0.808); airplane 0.522 -> 0.478, so 0 there; chair within noise (0)."""
 
 
 class Tool(str, enum.Enum):
@@ -213,18 +214,22 @@ class Sketch:
         return replace(self, ink=tuple(s.scaled(factor) for s in self.ink),
                        mask=tuple(s.scaled(factor) for s in self.mask))
 
-    def zoomed_raster(self, factor: float) -> np.ndarray:
-        """The engine image of this sketch zoomed by ``factor`` about the image centre (the
-        object origin): what the canvas shows while the wheel scales the shape."""
+    def zoomed(self, factor: float) -> Sketch:
+        """This sketch zoomed by ``factor`` about the image centre (the object origin), the base
+        layer resampled: what the canvas shows while the wheel scales the shape."""
         if factor == 1.0:
-            return self.raster()
+            return self
         c = (SIZE - 1) / 2.0  # pixel-centre coordinates of the image centre
         base = None
         if self.base is not None:
             m = np.array([[factor, 0, (1 - factor) * c], [0, factor, (1 - factor) * c]], np.float32)
             z = cv2.warpAffine(self.base, m, (SIZE, SIZE), flags=cv2.INTER_LINEAR, borderValue=0.0)
             base = (z >= 0.5 * min(1.0, factor)).astype(np.float32)
-        return replace(self, base=base).scaled(factor).raster()
+        return replace(self, base=base).scaled(factor)
+
+    def zoomed_raster(self, factor: float) -> np.ndarray:
+        """``zoomed(factor)``'s raster."""
+        return self.zoomed(factor).raster()
 
     # -- queries --------------------------------------------------------------------------------
 
