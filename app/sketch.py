@@ -63,7 +63,7 @@ OUTLINE_GROW_PX = {"animal": 1}
 the engine (``Sketch.engine_image``): the recipe draws a silhouette wider than inner lines, and the
 animal model learned that. Measured (RESULTS.md, 2026-12-23; the stored test sketches traced into
 2-px pen strokes, one view, 20 shapes each): animal IoU 0.638 -> 0.788 with 1 px (the stored
-sketches: 0.808); airplane 0.522 -> 0.478, so 0 there; chair within noise (0)."""
+sketches: 0.808); airplane 0.522 -> 0.478, so 0 there; chair IoU and CD within noise, NC +0.006 (0)."""
 
 
 class Tool(str, enum.Enum):
