@@ -389,13 +389,16 @@ def test_line_width_check_writes_paired_eval_files(tiny_data, demo_bundle, tmp_p
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
     assert r.returncode == 0, r.stderr
     names = {p.name for p in out.iterdir()}
-    assert names == {"chair_stored.json", "chair_1px.json", "chair_2px.json", "chair_3px.json"}  # 2 px: the app's
+    # 2 px: the app's pen; 2px_grow1: the app's pen with the outlines 1 px wider (--grow's default)
+    assert names == {"chair_stored.json", "chair_1px.json", "chair_2px.json", "chair_3px.json", "chair_2px_grow1.json"}
     for name in names:
         res = json.loads((out / name).read_text())
         assert res["n_shapes"] == 1 and set(res["views"]) == {"1"} and 0 <= res["views"]["1"]["iou"] <= 1
         assert res["sketches"] == "stored" if name == "chair_stored.json" else "traced" in res["sketches"]
+        assert ("outlines 1 px wider" in res["sketches"]) == name.endswith("grow1.json")
     rows = [line.split()[0] for line in r.stdout.splitlines() if line.endswith("]")]
-    assert "paired difference against the app's 2 px" in r.stdout and rows == ["stored", "1px", "2px", "3px"]
+    assert "against what the app sends (2px;" in r.stdout  # chairs: drawn as they are
+    assert rows == ["stored", "1px", "2px", "3px", "2px_grow1"]
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
     assert again.returncode == 0 and "wrote" not in again.stdout  # finished files are kept
 
