@@ -1,11 +1,12 @@
 """Line width check: how the bundled models respond to the width of the pen strokes the app sends.
 
     .venv/bin/python scripts/line_width_check.py [--categories chair,airplane,animal] [--px 1,2,3]
-        [--grow 1] [--limit 20] [--out results/line_width] [--shard K/N] [--data CAT=DIR] [--weights PATH]
+        [--grow 1] [--limit 20] [--views 1] [--out results/line_width] [--shard K/N] [--data CAT=DIR] [--weights PATH]
 
 For the first LIMIT test shapes of each category's test data (chair: data/chair_test, airplane:
 data/airplane_test, animal: data/animal's test split), at the protocol's first view (one view, the
-evaluation's metrics): the stored training-style sketch, and the same sketch traced into pen
+evaluation's metrics; ``--views 1,2,3``: the protocol's views, each view's sketch traced, as if
+the user redrew every view): the stored training-style sketch, and the same sketch traced into pen
 strokes (``model.lines.stroke_polylines``, a person tracing the drawing) and rasterized by the
 app's own drawing model (``app.sketch``) with every pen stroke PX pixels wide at 256 (the app
 itself draws ``app.sketch.PEN_MIN_PX``), and at the app's width with the outlines of closed regions
@@ -65,6 +66,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--px", default="1,1.5,2,2.5,3,4", help="pen widths in pixels at 256")
     ap.add_argument("--grow", type=int, default=1, help="also the app's pen width with the outlines this much wider")
     ap.add_argument("--limit", type=int, default=20)
+    ap.add_argument("--views", default="1", help="view counts, e.g. 1,2,3 (every view's sketch traced)")
     ap.add_argument("--out", default="results/line_width")
     ap.add_argument("--shard", default="1/1", help="K/N: every N-th job from the K-th")
     ap.add_argument("--data", action="append", default=[], metavar="CAT=DIR", help="test data of CAT")
@@ -72,6 +74,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--metric-points", type=int, default=100_000, help="points per metric (the protocol's 100k)")
     args = ap.parse_args(argv)
     data = dict(DATA, **dict(v.split("=", 1) for v in args.data))
+    views = tuple(sorted({int(v) for v in args.views.split(",") if v}))
     torch.set_num_threads(1)
     cats = [c for c in args.categories.split(",") if c]
     pen = float(PEN_MIN_PX)
@@ -91,7 +94,7 @@ def main(argv: list[str] | None = None) -> None:
         if i % n != k - 1 or path.exists():
             continue
         fn = None if px is None else (lambda s, px=px, grow=grow: traced(s, px, grow))
-        res = evaluate(cat, Path(data[cat]), "ours", views=(1,), limit=args.limit, weights=args.weights,
+        res = evaluate(cat, Path(data[cat]), "ours", views=views, limit=args.limit, weights=args.weights,
                        n_metric=args.metric_points, sketch_transform=fn)
         res["sketches"] = "stored" if px is None else (
             f"traced into pen strokes, {px:g} px (app.sketch)" + (f", outlines {grow} px wider" if grow else ""))
@@ -105,18 +108,21 @@ def main(argv: list[str] | None = None) -> None:
         if not app_path.exists():
             continue
         base = json.loads(app_path.read_text())
-        print(f"\n{cat}: 1 view, {base['n_shapes']} test shapes; paired difference against what the app sends "
-              f"({app}; 95 % interval)")
-        print(f"{'sketches':<12}{'IoU':>7}{'CD e-3':>8}{'NC':>7}   {'IoU - app':>24}")
-        for px, grow in settings(cat):
-            path = out / f"{cat}_{label(px, grow)}.json"
-            if not path.exists():
-                continue
-            res = json.loads(path.read_text())
-            m = res["views"]["1"]
-            d = paired_difference(base, res)["1"]["iou"]
-            print(f"{label(px, grow):<12}{m['iou']:>7.3f}{m['cd'] * 1e3:>8.3f}{m['nc']:>7.3f}   "
-                  f"{d['mean']:+.3f} [{d['lo']:+.3f}, {d['hi']:+.3f}]")
+        for k in sorted(base["views"], key=int):
+            print(f"\n{cat}: {k} view(s), {base['n_shapes']} test shapes; paired difference against what the app "
+                  f"sends ({app}; 95 % interval)")
+            print(f"{'sketches':<12}{'IoU':>7}{'CD e-3':>8}{'NC':>7}   {'IoU - app':>24}")
+            for px, grow in settings(cat):
+                path = out / f"{cat}_{label(px, grow)}.json"
+                if not path.exists():
+                    continue
+                res = json.loads(path.read_text())
+                if k not in res["views"]:
+                    continue
+                m = res["views"][k]
+                d = paired_difference(base, res)[k]["iou"]
+                print(f"{label(px, grow):<12}{m['iou']:>7.3f}{m['cd'] * 1e3:>8.3f}{m['nc']:>7.3f}   "
+                      f"{d['mean']:+.3f} [{d['lo']:+.3f}, {d['hi']:+.3f}]")
 
 
 if __name__ == "__main__":

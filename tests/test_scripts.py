@@ -401,6 +401,13 @@ def test_line_width_check_writes_paired_eval_files(tiny_data, demo_bundle, tmp_p
     assert rows == ["stored", "1px", "2px", "3px", "2px_grow1"]
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
     assert again.returncode == 0 and "wrote" not in again.stdout  # finished files are kept
+    multi = cmd[:cmd.index("--px")] + ["--px", "2", "--grow", "0", "--views", "1,2", "--limit", "1",
+                                       "--metric-points", "3000", "--out", str(tmp_path / "lw2")]
+    r = subprocess.run(multi, capture_output=True, text=True, timeout=600, env=env)
+    assert r.returncode == 0, r.stderr
+    assert {p.name for p in (tmp_path / "lw2").iterdir()} == {"chair_stored.json", "chair_2px.json"}
+    assert set(json.loads((tmp_path / "lw2" / "chair_2px.json").read_text())["views"]) == {"1", "2"}
+    assert "chair: 1 view(s)" in r.stdout and "chair: 2 view(s)" in r.stdout
 
 
 def test_wireframe_chair_draws_legs_outlined_or_as_single_lines():
