@@ -167,6 +167,16 @@ def _downsample(big: np.ndarray) -> np.ndarray:
     return cv2.resize(big, (SIZE, SIZE), interpolation=cv2.INTER_AREA)
 
 
+def _render(strokes, base: np.ndarray | None, threshold: float) -> np.ndarray:
+    """(SIZE, SIZE) bool: ``strokes`` drawn in order (adding tools 1, the others 0) over ``base``
+    (or nothing), supersampled, area-averaged down and thresholded at ``threshold``."""
+    n = SIZE * SUPERSAMPLE
+    big = np.zeros((n, n), np.float32) if base is None else cv2.resize(base, (n, n), interpolation=cv2.INTER_NEAREST)
+    for s in strokes:
+        _draw(big, s, 1.0 if s.tool.adds else 0.0)
+    return _downsample(big) >= threshold
+
+
 def _readonly(a: np.ndarray) -> np.ndarray:
     a = np.ascontiguousarray(a, np.float32)
     a.setflags(write=False)
@@ -227,10 +237,6 @@ class Sketch:
             base = (z >= 0.5 * min(1.0, factor)).astype(np.float32)
         return replace(self, base=base).scaled(factor)
 
-    def zoomed_raster(self, factor: float) -> np.ndarray:
-        """``zoomed(factor)``'s raster."""
-        return self.zoomed(factor).raster()
-
     # -- queries --------------------------------------------------------------------------------
 
     @property
@@ -250,15 +256,7 @@ class Sketch:
     def _raster(self) -> np.ndarray:
         if self.base is None and not self.ink:
             return _readonly(np.zeros((SIZE, SIZE), np.float32))
-        n = SIZE * SUPERSAMPLE
-        if self.base is not None:
-            big = cv2.resize(self.base, (n, n), interpolation=cv2.INTER_NEAREST)
-        else:
-            big = np.zeros((n, n), np.float32)
-        for s in self.ink:
-            _draw(big, s, 1.0 if s.tool.adds else 0.0)
-        small = _downsample(big)
-        return _readonly((small >= INK_THRESHOLD).astype(np.float32))
+        return _readonly(_render(self.ink, self.base, INK_THRESHOLD).astype(np.float32))
 
     def raster(self) -> np.ndarray:
         """(256, 256) float32 in {0, 1}, 1 = stroke: the canvas's image (read-only)."""
@@ -269,25 +267,15 @@ class Sketch:
         outlines that strokes draw around closed regions ``OUTLINE_GROW_PX[category]`` pixels wider
         (``grow_outline``; the base layer, the engine's reference or a loaded image, stays as it is)."""
         px = OUTLINE_GROW_PX.get(category, 0)
-        img = self.raster()
+        img = self.raster() > 0
         if not px or not any(s.tool.adds for s in self.ink):
-            return np.array(img)
-        strokes = img > 0
-        if self.base is not None:
-            only = np.zeros((SIZE * SUPERSAMPLE,) * 2, np.float32)
-            for s in self.ink:
-                _draw(only, s, 1.0 if s.tool.adds else 0.0)
-            strokes &= _downsample(only) >= INK_THRESHOLD
-        return grow_outline(img > 0, strokes, px).astype(np.float32)
+            return img.astype(np.float32)
+        strokes = img if self.base is None else img & _render(self.ink, None, INK_THRESHOLD)
+        return grow_outline(img, strokes, px).astype(np.float32)
 
     @functools.cached_property
     def _mask_raster(self) -> np.ndarray:
-        out = np.zeros((SIZE, SIZE), bool)
-        if self.mask:
-            big = np.zeros((SIZE * SUPERSAMPLE,) * 2, np.float32)
-            for s in self.mask:
-                _draw(big, s, 1.0 if s.tool.adds else 0.0)
-            out = _downsample(big) >= MASK_THRESHOLD
+        out = np.zeros((SIZE, SIZE), bool) if not self.mask else _render(self.mask, None, MASK_THRESHOLD)
         out.setflags(write=False)
         return out
 

@@ -153,14 +153,14 @@ def test_history_undo_redo_and_dirty():
     assert not f.can_undo and not f.dirty and f.current.base_kind == "reference"
 
 
-def test_scaling_strokes_and_zoomed_raster():
+def test_scaling_strokes_and_zoomed():
     sk = Sketch().add(Stroke(Tool.LINE, ((0.25, 0.5), (0.75, 0.5)), 2 / 512))
-    z = sk.zoomed_raster(1.5)
+    z = sk.zoomed(1.5).raster()
     cols = np.nonzero(z)[1]
     assert cols.min() in range(30, 36) and cols.max() in range(220, 226)
     base = np.zeros((SIZE, SIZE), np.float32)
     base[127:129, 64:192] = 1
-    zb = Sketch(base=base, base_kind="reference").zoomed_raster(0.5)
+    zb = Sketch(base=base, base_kind="reference").zoomed(0.5).raster()
     c = np.nonzero(zb)[1]
     assert c.min() in range(94, 98) and c.max() in range(158, 162)
 
