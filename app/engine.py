@@ -76,6 +76,8 @@ class ShapeState:
     """(V, 3) vertex normals for shading, computed in the worker."""
     cloud: np.ndarray | None = None
     """The session's point cloud (M, 3) (scale-1 frame; read-only), None without one."""
+    mirror: str | None = None
+    """The session's mirror symmetry setting after the step (``Session.mirror``)."""
 
     @property
     def n_faces(self) -> int:
@@ -113,6 +115,7 @@ def shape_state(session, step, n_points: int = CUE_POINTS) -> ShapeState:
         timings=dict(getattr(step, "timings", {}) or {}),
         normals=normals,
         cloud=getattr(session, "points", None),
+        mirror=getattr(session, "mirror", None),
     )
 
 

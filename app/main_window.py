@@ -44,6 +44,7 @@ import numpy as np
 from PySide6 import QtCore, QtGui, QtWidgets
 
 from model.cameras import UI_ELEVATION_RANGE, View, project
+from model.extract import MIRROR_DEFAULT, MIRRORS
 from model.recording import (
     RULE_KEYS,
     AutosaveStore,
@@ -150,6 +151,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.shape: ShapeState | None = None
         self.cloud: np.ndarray | None = None
         """The point cloud the engine's session holds (from the worker's replies), or None."""
+        self.mirror_mode: str | None = MIRROR_DEFAULT.get(category)
+        """The engine session's mirror symmetry setting (``Session.mirror``), as the Mirror action shows it."""
         self.engine_state = "loading"
         self.engine_error = ""
         self.last_message = ""
@@ -244,6 +247,11 @@ class MainWindow(QtWidgets.QMainWindow):
         self.act_clear = self._action("Clear", "C", "Clear the sketch (undoable)", self.clear_canvas,
                                       icon=S.SP_DialogResetButton)
         self.act_clear_mask = self._action("Clear mask", "Shift+C", "Clear the editing mask", self.clear_mask)
+        self.act_mirror = self._action(
+            "Mirror", "Y", "Mirror symmetry: make the shape symmetric left to right, as chairs and airplanes are "
+            "(the mean of the shape and its mirror image; a part drawn on one side only fades). Off: the "
+            "networks' shape as it is (the paper's method)", self._on_mirror, checkable=True,
+            checked=MIRROR_DEFAULT.get(self.category) is not None)
         self.act_lock = self._action("Lock view", "K", "Lock / unlock the canvas view", self._on_lock,
                                      checkable=True)
         self.act_generate = self._action("\u2605 Generate", ["G", "Ctrl+Return", "Ctrl+Enter"],
@@ -359,7 +367,7 @@ class MainWindow(QtWidgets.QMainWindow):
         for a in (self.act_undo, self.act_redo, self.act_undo_shape, self.act_redo_shape):
             tb.addAction(a)
         tb.addSeparator()
-        for a in (self.act_shadow, self.act_cue):
+        for a in (self.act_shadow, self.act_cue, self.act_mirror):
             tb.addAction(a)
         tb.addSeparator()
         for a in (self.act_load, self.act_export, self.act_new):
@@ -373,7 +381,7 @@ class MainWindow(QtWidgets.QMainWindow):
             m.addSeparator() if a is None else m.addAction(a)
         m = mb.addMenu("&Edit")
         for a in (self.act_undo, self.act_redo, None, self.act_undo_shape, self.act_redo_shape, None,
-                  self.act_clear, self.act_clear_mask, None, self.act_scale_up, self.act_scale_down):
+                  self.act_clear, self.act_clear_mask, None, self.act_mirror, self.act_scale_up, self.act_scale_down):
             m.addSeparator() if a is None else m.addAction(a)
         m = mb.addMenu("&Tools")
         for a in list(self.tool_actions.values()) + [None, self.act_pen_smaller, self.act_pen_bigger,
@@ -484,10 +492,12 @@ class MainWindow(QtWidgets.QMainWindow):
         self.engine_state = "loading"
         self.engine_error = ""
         factory, wrec, ident = self.factory, self._wrec, self._identity_fn
+        mirror = self._start_mirror(category)
 
         def load(holder, cat=category):
             holder.session = None
             holder.session = factory(cat)
+            holder.session.mirror = mirror
             holder.category = cat
             wrec.on_load(holder.session, cat, ident(cat))
             return cat
@@ -888,6 +898,7 @@ class MainWindow(QtWidgets.QMainWindow):
     def _set_shape(self, st: ShapeState) -> None:
         prev = self.shape
         self.shape = st
+        self._show_mirror(st.mirror)  # the session's: undo and redo bring back that of their state
         self.viewer.set_mesh(st.mesh if st.n_views > 0 else None,
                              "" if st.n_views == 0 or st.n_faces else "The shape is empty", normals=st.normals)
         self.cloud = st.cloud
@@ -932,6 +943,60 @@ class MainWindow(QtWidgets.QMainWindow):
         self._autosave()
 
     _reply_redo = _reply_undo
+
+    # -- mirror symmetry ----------------------------------------------------------------------
+
+    def _start_mirror(self, category: str) -> str | None:
+        """A new session of ``category`` starts with its default mirror setting (``MIRROR_DEFAULT``),
+        which the Mirror action then shows."""
+        mode = MIRROR_DEFAULT.get(category)
+        self._show_mirror(mode)
+        return mode
+
+    def _show_mirror(self, mode: str | None) -> None:
+        """The session's mirror setting, as the GUI knows it, on the Mirror action."""
+        self.mirror_mode = mode
+        self.act_mirror.blockSignals(True)
+        self.act_mirror.setChecked(mode is not None)
+        self.act_mirror.blockSignals(False)
+
+    def _on_mirror(self, on: bool) -> None:
+        """Mirror (Y): the setting for the next steps; a shape that exists is made symmetric (or
+        taken back to the networks' own) at once, as an undoable shape step."""
+        mode = MIRRORS[0] if on else None
+        if not self.ready or self.engine.busy_on("shape"):
+            self._show_mirror(self.mirror_mode)
+            self.notify(self._unavailable_text() if not self.ready else "Still working on the last step\u2026")
+            return
+        wrec = self._wrec
+
+        def job(holder):
+            s = holder.session
+            rec = wrec.recorder
+            step = rec.set_mirror(s, mode) if rec is not None else s.set_mirror(mode)
+            return None if step is None else shape_state(s, step)
+
+        self.statusBar().showMessage("Mirroring\u2026" if on else "Taking the mirror symmetry off\u2026")
+        self.engine.submit("mirror", job, channel="shape")
+
+    def _reply_mirror(self, r: Reply) -> None:
+        if r.error:
+            self._show_mirror(self.mirror_mode)
+            self.report_error(f"Could not change the mirror symmetry: {r.error}")
+            return
+        on = self.act_mirror.isChecked()
+        self.mirror_mode = MIRRORS[0] if on else None
+        if r.value is None:
+            self.notify("Mirror symmetry " + ("on: shapes come out symmetric left to right." if on
+                                              else "off: shapes come out as the networks make them."), toast=False)
+            self._autosave()
+            return
+        self._set_shape(r.value)
+        self.notify(("Made symmetric" if on else "Mirror symmetry off") + f" in {r.value.seconds:.2f} s "
+                    "(Ctrl+Alt+Z takes it back).", toast=False)
+        if self.has_shape and not self.history.dirty:
+            self._request_reference()
+        self._autosave()
 
     # -- global scaling (mouse wheel) ----------------------------------------------------------
 
@@ -1262,6 +1327,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.engine_state = "loading"
         self._fresh_callback = on_ready
         factory, wrec, ident = self.factory, self._wrec, self._identity_fn
+        mirror = self._start_mirror(category)
 
         def job(holder, cat=category):
             if holder.session is None or holder.category != cat:
@@ -1270,6 +1336,7 @@ class MainWindow(QtWidgets.QMainWindow):
                 holder.category = cat
             else:
                 holder.session.reset()
+            holder.session.mirror = mirror
             wrec.on_load(holder.session, cat, ident(cat), fresh=True)
             return cat
 

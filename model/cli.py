@@ -13,6 +13,7 @@ import logging
 import sys
 from pathlib import Path
 
+from .extract import MIRRORS
 from .shapes import CATEGORIES
 
 
@@ -161,7 +162,8 @@ def _eval(a) -> int:
             raise ValueError(f"--shard is K/N (for example 1/2), got {a.shard!r}")
     res = evaluate(a.category, Path(a.data), a.variant, views, a.limit, a.weights, a.device, a.seed,
                    n_metric=a.metric_points, first_view=first, split=a.split,
-                   later_depth=a.later_depth, shard=shard, subtype=a.subtype, ids=_id_list(a.ids))
+                   later_depth=a.later_depth, shard=shard, subtype=a.subtype, ids=_id_list(a.ids),
+                   mirror=a.mirror)
     write_json(res, a.json)
     print(f"{res['category']} {res['variant']} on {res['n_shapes']} shapes ({res['seconds']} s): "
           "IoU / CD x1e-3 / NC per view count")
@@ -373,6 +375,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "default: the weights' own, NetConfig.later_depth)")
     e.add_argument("--metric-points", type=int, default=100_000,
                    help="uniform points for IoU and surface samples for CD/NC (protocol: 100k)")
+    e.add_argument("--mirror", choices=MIRRORS, default=None,
+                   help="mirror symmetry about x = 0 (Session.mirror, the app's Mirror setting; ours, no-dp, "
+                        "avg, updater); default: off, the paper's method")
     e.add_argument("--shard", default=None, metavar="K/N",
                    help="only every N-th shape from the K-th, so that N processes share the cores; "
                         "eval-merge joins the N files")

@@ -66,6 +66,7 @@ from pathlib import Path
 import numpy as np
 
 from .cameras import IMG, UI_ELEVATION_RANGE, View
+from .extract import MIRRORS
 from .shapes import CATEGORIES
 
 log = logging.getLogger(__name__)
@@ -271,6 +272,15 @@ def _load_session(category, weights, device, resolution, threads, history=32):
         raise CliError(f"{e}{hint}") from e
 
 
+def _mirror_arg(value: str | None, category: str) -> str | None:
+    """``--mirror``: a mode of ``extract.MIRRORS``, "off", or None for the category's default (the app's)."""
+    from .extract import MIRROR_DEFAULT
+
+    if value is None:
+        return MIRROR_DEFAULT.get(category)
+    return None if value == "off" else value
+
+
 def reconstruct(args) -> int:
     """The ``reconstruct`` command (returns the exit status)."""
     try:
@@ -295,6 +305,7 @@ def reconstruct(args) -> int:
                 print(f"notice: {args.points}: {n}")
         session = _load_session(args.category, args.weights, args.device, args.resolution, args.threads,
                                 history=0)
+        session.mirror = _mirror_arg(getattr(args, "mirror", None), args.category)
         if points is not None:
             session.set_points(points)
             print(f"point cloud: {len(session.points)} points from {args.points} condition every step")
@@ -454,7 +465,14 @@ def run_bench(category: str = "chair", repeats: int = 5, weights=None, device=No
     edit_runs = []
     res["edit_s"], _ = _median_time(lambda: edit_runs.append(session.generate(s_edit, v0, mask)), repeats,
                                     before=lambda: session.undo() if session.n_views > 2 else None)
-    session.undo()  # back to the two-view state
+    # the same edit with mirror symmetry on (the app's default for chairs and airplanes): the edit is
+    # made a second time as seen in the mirror, and the extraction is symmetric
+    session.undo()
+    session.mirror = "mean"
+    mirror_edit_s, _ = _median_time(lambda: session.generate(s_edit, v0, mask), repeats,
+                                    before=lambda: session.undo() if session.n_views > 2 else None)
+    session.undo()  # back to the two-view state (extracted plain: the undo restores mirror None)
+    session.mirror = None
     views = iter([View(15.0 + 47.0 * i, 20.0 + 5.0 * (i % 3)) for i in range(repeats)])
     res["reference_sketch_s"], _ = _median_time(lambda: session.reference_sketch(next(views)), repeats)
     res["scale_s"], _ = _median_time(lambda: session.set_scale(1.2), repeats,
@@ -484,6 +502,11 @@ def run_bench(category: str = "chair", repeats: int = 5, weights=None, device=No
     session.decode_chunk = default_chunk
     res["speedup_vs_dense"] = res["dense_128_s"] / c2f_s
     res["iou_vs_dense"] = _iou(dense.values > 0.5, c2f.values > 0.5)
+    # mirror symmetry (the app's default for chairs and airplanes) against the plain extraction, same run
+    session.mirror = "mean"
+    mirror_s, _ = _median_time(lambda: session.extraction(), repeats)
+    mirror_points = session.extraction().evaluated
+    session.mirror = None
     # the baseline in the same run: the extraction rule before the near-miss cells (32^3 base)
     rule, session.rule = session.rule, LEGACY_RULE
     legacy_s, _ = _median_time(lambda: session.extraction(), repeats)
@@ -516,6 +539,7 @@ def run_bench(category: str = "chair", repeats: int = 5, weights=None, device=No
         "decode_chunk": default_chunk,
         "decode_chunk_sweep": sweep,
         "c2f_points": c2f.evaluated,
+        "mirror_extraction": {"extract_s": mirror_s, "points": mirror_points, "edit_s": mirror_edit_s},
         "dense_points": dense.evaluated,
         "extraction": session.rule.settings(),
         "legacy_extraction": {"settings": LEGACY_RULE.settings(), "extract_s": legacy_s, "points": legacy.evaluated,
@@ -546,6 +570,10 @@ def _print_table(res: dict, say=print) -> None:
     say(f"coarse-to-fine: {res['c2f_points']} of {res['dense_points']} points, {res['c2f_extract_s']:.3f} s; "
         f"legacy rule (32^3 base, no near misses): {res['legacy_extraction']['points']} points, "
         f"speedup {res['legacy_extraction']['speedup_vs_dense']:.1f}, IoU {res['legacy_extraction']['iou_vs_dense']:.4f}")
+    m = res["mirror_extraction"]
+    say(f"mirror symmetry (the app's default for chairs and airplanes): extraction {m['points']} points, "
+        f"{m['extract_s']:.3f} s (plain {res['c2f_points']} points, {res['c2f_extract_s']:.3f} s, same run); "
+        f"masked edit {m['edit_s']:.3f} s (plain {res['edit_s']:.3f} s)")
     say(f"RSS growth while the history fills: {res['history_rss_per_step_mb']} MB per step "
         f"({res['history_steps']} steps; malloc mmap threshold {'4 MB' if res['malloc_limited'] else 'glibc default'})")
     say(f"weights: {res['weights']}; threads {res['threads']}, bf16 {res['bf16']}, load average "
@@ -596,6 +624,9 @@ def add_commands(subparsers) -> None:
                    "shapes' frame that conditions every step (needs completion weights)")
     r.add_argument("--device", help="cpu (default), cuda, cuda:N or auto")
     r.add_argument("--resolution", type=int, default=128, help="marching-cubes resolution (default 128)")
+    r.add_argument("--mirror", choices=MIRRORS + ("off",), default=None,
+                   help="mirror symmetry about x = 0, as the app's Mirror button (default: the category's, "
+                        "on for chairs and airplanes; off: the networks' field as it is)")
     r.add_argument("--threads", type=_threads_arg, default="auto",
                    help="torch threads, or 'auto': the CPUs other processes leave idle (default)")
     r.set_defaults(func=reconstruct, steps=None)

@@ -268,7 +268,7 @@ def _summarise_depth_checks(out: dict) -> None:
                                  "constant_l1": float(np.mean(const)) if const else None}
 
 
-MERGE_KEYS = ("category", "variant", "data", "split", "seed", "first_view", "later_depth", "subset")
+MERGE_KEYS = ("category", "variant", "data", "split", "seed", "first_view", "later_depth", "subset", "mirror")
 """What the shards of one evaluation must share."""
 
 
@@ -335,7 +335,8 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
              weights: str | None = None, device=None, seed: int = 0, n_metric: int = 100_000,
              first_view: View | None = None, resolution: int = 128, split: str = "test",
              later_depth: str | None = None, shard: tuple[int, int] | None = None,
-             subtype: str | None = None, ids: list[str] | None = None, sketch_transform=None) -> dict:
+             subtype: str | None = None, ids: list[str] | None = None, sketch_transform=None,
+             mirror: str | None = None) -> dict:
     """Run the protocol on ``data``'s ``split`` (``subtype``, ``ids``: a subset, ``split_ids``;
     recorded as "subset"); returns the JSON-able result. ``sketch_transform``: a function
     ``(256, 256) float32 -> (256, 256) float32`` applied to every stored sketch before the model
@@ -343,7 +344,9 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
     ``scripts/line_width_check.py``), or None. ``later_depth``:
     how Sketch2Depth reads the later views (``Session.later_depth``; depth variants only;
     None: the weights' own). ``shard`` (K, N): only every N-th shape from the K-th (1-based), so
-    that N processes can share the cores; ``merge_results`` joins their files."""
+    that N processes can share the cores; ``merge_results`` joins their files. ``mirror``: the
+    session's ``Session.mirror`` (mirror symmetry about x = 0, the app's setting; the variants
+    that run a ``Session`` only); None, the paper's method."""
     from .config import resolve_device
 
     data = Path(data)
@@ -364,6 +367,10 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
         if not uses_depth:
             raise ValueError(f"later_depth {later_depth!r} needs a variant with Sketch2Depth, not {variant!r}")
         session.later_depth = later_depth
+    if mirror is not None:
+        if session is None:
+            raise ValueError(f"mirror symmetry is a setting of the modeling session; variant {variant!r} has none")
+        session.mirror = mirror
     max_v = max(views)
     per_shape = []
     t0 = time.time()
@@ -391,6 +398,7 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
         "seed": seed,
         "first_view": first_view.as_tuple() if first_view else None,
         "later_depth": session.later_depth if uses_depth else None,
+        "mirror": session.mirror if session is not None else None,
         "seconds": round(time.time() - t0, 1),
         "per_shape": per_shape,
     }

@@ -113,13 +113,46 @@ LEGACY_RULE = Rule(base_resolution=32, margin=1, final_margin=0, band=0.0, band_
 visual hull's, whose values say nothing of a part between two corners."""
 
 
-class Extractor:
-    """Surface extraction from an occupancy function ``occ_fn``."""
+MIRRORS = ("mean",)
+"""How ``Extractor`` makes a field mirror symmetric about the plane x = 0 (the symmetry plane of
+chairs and airplanes, DESIGN.md): "mean", the corner value at (x, y, z) becomes the mean of the
+field there and at (-x, y, z)."""
 
-    def __init__(self, occ_fn: OccFn, threshold: float = 0.5, batch: int = 200_000):
+MIRROR_DEFAULT = {"chair": "mean", "airplane": "mean"}
+"""The ``Session.mirror`` (``session.py``) the app and ``reconstruct`` start a category with
+(categories not listed: off). Chairs and airplanes are mirror symmetric about x = 0, and their
+symmetric extraction measured better on the procedural test shapes and on the real meshes of
+../shared/realval (RESULTS.md 2026-12-23, second round); the paper's method, and ``eval`` by
+default, extract the field as it is."""
+
+
+def check_mirror(mirror) -> str | None:
+    """``mirror`` if it is None or one of ``MIRRORS``, else a ValueError naming them."""
+    if mirror is not None and mirror not in MIRRORS:
+        raise ValueError(f"mirror must be None or one of {', '.join(MIRRORS)}, got {mirror!r}")
+    return mirror
+
+
+class Extractor:
+    """Surface extraction from an occupancy function ``occ_fn``.
+
+    ``mirror`` ("mean", ``MIRRORS``) extracts the field made mirror symmetric about x = 0 instead:
+    the corner grids are symmetric about their middle x index (corner ``i`` lies at ``-x`` of corner
+    ``r - i``, exactly in float32), so every level combines each evaluated corner with its mirror
+    image and refines a mirror-closed set of cells; the decoder sees each mirrored pair's two
+    points, and no more points than the refinement of a symmetric field needs."""
+
+    def __init__(self, occ_fn: OccFn, threshold: float = 0.5, batch: int = 200_000, mirror: str | None = None):
         self.occ_fn = occ_fn
         self.threshold = threshold
         self.batch = batch
+        self.mirror = check_mirror(mirror)
+
+    def _symmetric(self, vals: np.ndarray) -> np.ndarray:
+        """A corner grid (indexed [ix, iy, iz]) made mirror symmetric about x = 0 (``mirror``)."""
+        if self.mirror is None:
+            return vals
+        return 0.5 * (vals + vals[::-1])
 
     def _eval(self, pts: np.ndarray) -> np.ndarray:
         out = np.empty(len(pts), np.float32)
@@ -130,7 +163,7 @@ class Extractor:
     def dense(self, res: int = 128) -> Extraction:
         """Evaluate every corner of the ``res`` grid."""
         pts = corner_points(res).reshape(-1, 3)
-        return Extraction(self._eval(pts).reshape((res + 1,) * 3), res, len(pts))
+        return Extraction(self._symmetric(self._eval(pts).reshape((res + 1,) * 3)), res, len(pts))
 
     def coarse_to_fine(self, res: int = 128, base: int = 32, margin: int | Sequence[int] = 1,
                        band: float | Sequence[float] = 0.0, gap: int | Sequence[int] = 0) -> Extraction:
@@ -160,11 +193,14 @@ class Extractor:
                 for dy in range(3):
                     for dz in range(3):
                         act_fine[2 * idx[:, 0] + dx, 2 * idx[:, 1] + dy, 2 * idx[:, 2] + dz] = True
+            if self.mirror is not None:
+                act_fine |= act_fine[::-1]  # a symmetric field's cells are mirror-closed already
             sel = np.argwhere(act_fine & ~fine_exact)
             if len(sel):
                 pts = (-0.5 + sel / r2).astype(np.float32)
                 fine[sel[:, 0], sel[:, 1], sel[:, 2]] = self._eval(pts)
                 n += len(sel)
+                fine = self._symmetric(fine)
             vals, r, exact = fine, r2, fine_exact | act_fine
         return Extraction(vals, r, n)
 

@@ -48,7 +48,11 @@ Step kinds: ``generate`` (first sketch), ``refine``, ``edit`` (masked), ``scale`
 point cloud that conditions the later steps, ``Session.set_points``: ``"points"`` names its
 ``.npy`` file, null clears it; ``n_points``). A session with a cloud may hold blank sketches
 (cloud-only completion). ``points`` steps came after format 1 without changing it (files without
-them read as before); an older version refuses a file that has one ("no valid kind"). ``result`` is the
+them read as before); an older version refuses a file that has one ("no valid kind"). ``mirror``
+(``Session.set_mirror``: mirror symmetry about x = 0 turned on, ``"mirror": "mean"``, or off, null;
+with the current shape extracted again, when there was one) came after format 1 the same way, and
+so did every step's ``"mirror"``, the setting after the step (a replay runs each sketch and scale step
+with it; files without it, and ``engine.mirror``'s absence, mean off). ``result`` is the
 engine's own name of the step (``StepResult.kind``), which a replay checks. ``t`` is seconds
 since ``created``; ``seconds`` the engine's time for the step. ``weights`` maps each category used
 to the identity of its weights: a bundle's file name and sha256, or ``{"kind": "demo"}`` /
@@ -95,7 +99,7 @@ log = logging.getLogger(__name__)
 KIND = "ga-sketching-session"
 FORMAT_VERSION = 1
 SESSION_JSON = "session.json"
-STEP_KINDS = ("generate", "refine", "edit", "scale", "undo", "redo", "reset", "category", "points")
+STEP_KINDS = ("generate", "refine", "edit", "scale", "undo", "redo", "reset", "category", "points", "mirror")
 SKETCH_KINDS = ("generate", "refine", "edit")
 """Steps that send a sketch to the engine at a view (``scale`` may, too)."""
 RESULT_KIND = {"first": "generate"}
@@ -193,6 +197,7 @@ def engine_settings(session) -> dict:
         "grid": int(session.grid),
         "clip_to_sphere": bool(getattr(session, "clip_to_sphere", True)),
         "later_depth": str(getattr(session, "later_depth", "reference")),
+        "mirror": getattr(session, "mirror", None),
     }
 
 
@@ -332,6 +337,8 @@ class Recorder:
             step["can_redo"] = bool(session.can_redo)
             if hasattr(session, "bf16"):
                 step["bf16"] = bool(session.bf16)  # the precision this step ran in (a replay reproduces it)
+            if hasattr(session, "mirror"):
+                step["mirror"] = session.mirror  # the symmetry setting after the step
         step.update(extra)
         self._steps.append(step)
         self.modified = utc_now()
@@ -376,6 +383,16 @@ class Recorder:
         self.record("points", session=session, started=started, seconds=time.time() - started, points=rel,
                     n_points=0 if kept is None else int(len(kept)))
         return notes
+
+    def set_mirror(self, session, mode):
+        """``session.set_mirror`` (mirror symmetry on or off; the current shape extracted again),
+        recorded as a ``mirror`` step, with its mesh when the shape changed. Returns the
+        ``StepResult`` or None."""
+        started = time.time()
+        res = session.set_mirror(mode)
+        self.record("mirror", result=res, session=session, started=started, seconds=time.time() - started,
+                    **({} if res is not None else {"scale": float(session.scale), "n_views": int(session.n_views)}))
+        return res
 
     def undo(self, session):
         return self._run(lambda r: "undo", session.undo, session)
@@ -634,10 +651,19 @@ def _validate(doc, where: str) -> None:
             raise SessionFileError(f"{what} (category) needs a category")
         if k == "points" and s.get("points") is not None and not str(s.get("points")).lower().endswith(".npy"):
             raise SessionFileError(f"{what} (points) needs a .npy point cloud file or null")
+        if "mirror" in s and s["mirror"] is not None and s["mirror"] not in _mirrors():
+            raise SessionFileError(f"{what} has an unknown mirror setting {s['mirror']!r} (known: "
+                                   f"{', '.join(_mirrors())} or null)")
         for name in FILE_FIELDS:
             rel = s.get(name)
             if rel is not None and (not isinstance(rel, str) or not _safe_rel(rel)):
                 raise SessionFileError(f"{what} refers to a bad file name {rel!r}")
+
+
+def _mirrors() -> tuple:
+    from .extract import MIRRORS
+
+    return MIRRORS
 
 
 def _referenced(doc: dict) -> list[tuple[str, str]]:
@@ -743,6 +769,10 @@ def run_step(session, step: dict, sf: SessionFile):
     elif k == "points":
         session.set_points(sf.points(step["points"]) if step.get("points") else None)
         return None
+    elif k == "mirror":
+        res = session.set_mirror(step.get("mirror"))
+        if res is None:
+            return None
     else:
         raise ValueError(f"run_step does not run {k!r} steps")
     want = step.get("result")
@@ -768,6 +798,20 @@ def _precision(session) -> bool | None:
     return bool(session.bf16) if hasattr(session, "use_bf16") else None
 
 
+def mirror_at(sf: SessionFile, index: int):
+    """The ``Session.mirror`` setting in effect before step ``index``: that of the last earlier step
+    that recorded one, else ``engine.mirror`` (None, off, for files from before the setting)."""
+    for st in reversed(sf.steps[:index]):
+        if "mirror" in st:
+            return st["mirror"]
+    return (sf.doc.get("engine") or {}).get("mirror")
+
+
+def _set_mirror_setting(session, mode) -> None:
+    if hasattr(session, "mirror"):
+        session.mirror = mode
+
+
 def replay_steps(sf: SessionFile, session_for: Callable[[str], object], start: int = 0,
                  on_step: Callable | None = None):
     """Replay ``sf``'s steps from ``start`` into sessions from ``session_for(category)`` (which
@@ -775,22 +819,28 @@ def replay_steps(sf: SessionFile, session_for: Callable[[str], object], start: i
     ``(session, last StepResult or None)``. ``on_step(step, result, session)`` after each step
     (``session.bf16`` then says the precision the step ran in). Each step runs in the precision it
     was recorded in where the session can (``Session.use_bf16``: fp32 where it has no native
-    bf16); afterwards the returned session runs in its own default precision again."""
+    bf16); afterwards the returned session runs in its own default precision again. Every session
+    starts with the mirror setting the recording had at that point (``mirror_at``), and each sketch
+    and scale step runs with its own recorded one."""
     steps = sf.steps
     cat = _category_at(sf.doc, start)
     session = session_for(cat)
+    _set_mirror_setting(session, mirror_at(sf, start))
     default = _precision(session)
     last = None
     try:
-        for step in steps[start:]:
+        for i, step in enumerate(steps[start:], start):
             try:
                 if step["kind"] == "category":
                     session = session_for(step["category"])
+                    _set_mirror_setting(session, mirror_at(sf, i))
                     default = _precision(session)
                     res = None
                 else:
                     if default is not None:
                         session.use_bf16(recorded_bf16(sf, step))
+                    if "mirror" in step and step["kind"] in SKETCH_KINDS + ("scale",):
+                        _set_mirror_setting(session, step["mirror"])  # the setting the step ran with
                     res = run_step(session, step, sf)
             except SessionFileError:
                 raise

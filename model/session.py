@@ -82,7 +82,7 @@ import trimesh
 
 from .cameras import BG_DEPTH, IMG, View, grid_points, project
 from .config import resolve_device
-from .extract import DEFAULT_RULE, Extraction, Extractor, Rule, mesh_from_grid
+from .extract import DEFAULT_RULE, Extraction, Extractor, Rule, check_mirror, mesh_from_grid
 from .lines import sketch_of
 from .nets.common import as_cameras, autocast_context, bf16_available
 
@@ -113,7 +113,7 @@ class StepResult:
     mesh: trimesh.Trimesh
     """The current shape after the step (may be empty: 0 faces)."""
     kind: str
-    """'first' | 'refine' | 'edit' | 'scale' | 'undo' | 'redo' | 'reset'."""
+    """'first' | 'refine' | 'edit' | 'scale' | 'mirror' | 'undo' | 'redo' | 'reset'."""
     seconds: float
     """Wall time of the step."""
     n_views: int
@@ -153,6 +153,7 @@ class _State:
     verts: np.ndarray | None  # (V, 3) float64
     faces: np.ndarray | None  # (F, 3) int32
     n_views: int
+    mirror: str | None = None  # the Session.mirror its mesh was extracted with
 
 
 _EMPTY = _State(None, 1.0, 1.0, None, None, 0)
@@ -338,6 +339,7 @@ class Session:
         self.threshold = 0.5
         """The occupancy level sigma of the surface (the paper's 0.5); only diagnostics such as
         ``scripts/cd_split.py --threshold`` change it."""
+        self._mirror: str | None = None
         self._later_depth: str | None = None
         self._undo: deque[_State] = deque(maxlen=history)
         self._redo: list[_State] = []
@@ -364,6 +366,20 @@ class Session:
     @later_depth.setter
     def later_depth(self, mode: str | None) -> None:
         self._later_depth = None if mode is None else check_later_depth(mode)
+
+    @property
+    def mirror(self) -> str | None:
+        """Mirror symmetry of the extracted shapes about the plane x = 0 (``extract.MIRRORS``):
+        "mean", every step's mesh is the surface of the mean of the field at (x, y, z) and at
+        (-x, y, z); None (default, the paper's method): the field as the networks give it. The
+        feature tensor A is the same either way; only extraction changes. Setting it changes
+        the next steps; ``set_mirror`` also re-extracts the current shape as an undoable step.
+        Undo and redo bring back the setting of the state they restore. Recorded per step."""
+        return self._mirror
+
+    @mirror.setter
+    def mirror(self, mode: str | None) -> None:
+        self._mirror = check_mirror(mode)
 
     # -- model -----------------------------------------------------------------------------------
 
@@ -459,9 +475,11 @@ class Session:
         return len(self._undo), len(self._redo)
 
     def _set_current(self, state: _State, a: torch.Tensor | None, mesh: trimesh.Trimesh | None) -> float:
-        """Make ``state`` current with its (device) tensor and mesh; builds the ray caster.
-        Returns the seconds spent building it."""
+        """Make ``state`` current with its (device) tensor and mesh (and, for a shape, the mirror
+        setting it was extracted with); builds the ray caster. Returns the seconds spent building it."""
         self._cur = state
+        if state.base is not None:
+            self._mirror = state.mirror
         self._A = a
         self._mesh = mesh
         self._renderer = None
@@ -491,7 +509,7 @@ class Session:
                n_views: int) -> _State:
         return _State(base.detach().to("cpu"), float(base_scale), float(scale),
                       np.array(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int32).copy(),
-                      int(n_views))
+                      int(n_views), self._mirror)
 
     def _result(self, kind: str, t0: float, timings=None, evaluated=0, edit_mask=None) -> StepResult:
         mesh = self._mesh if self._mesh is not None else trimesh.Trimesh()
@@ -554,6 +572,21 @@ class Session:
         dil = ndimage.maximum_filter(m3, size=MASK_DILATION, mode="constant", cval=False)
         return m3, dil
 
+    def _masked_edit(self, prev: torch.Tensor, D, V: torch.Tensor, m2: np.ndarray, maps, view: View,
+                     timings: dict) -> tuple[torch.Tensor, np.ndarray]:
+        """The paper's replace, aggregate, replace (Eq. 4) of ``V`` into ``prev`` inside the dilated
+        3D mask of ``m2`` at ``view`` (``maps``: the current shape's depths there, or None).
+        Returns (A, the dilated mask); outside the mask A is ``prev`` copied exactly."""
+        df = maps.depth if maps is not None else np.full((IMG, IMG), BG_DEPTH, np.float32)
+        db = maps.back if maps is not None else df
+        tm = time.perf_counter()
+        _, dil_np = self.edit_mask_3d(m2, D, df, db, view)
+        dil = torch.from_numpy(dil_np).to(self.device).view(1, 1, *dil_np.shape)
+        timings["mask"] = timings.get("mask", 0.0) + time.perf_counter() - tm
+        a1 = torch.where(dil, V, prev)  # replace
+        a2 = self.model.aggregate(a1, V, n_prev=self.n_views)  # aggregate
+        return torch.where(dil, a2, prev), dil_np  # replace
+
     def _occ_fn(self, feats, radius: float | None, counter: list):
         """Occupancy probabilities of (M, 3) points; points farther than ``radius`` from the
         origin read 0 (outside) without a decoder call. ``counter[0]`` counts decoded points."""
@@ -605,7 +638,8 @@ class Session:
             timings["encode"] = time.perf_counter() - t
             t = time.perf_counter()
             radius = None if dense else self.clip_radius(scale)
-            ext = Extractor(self._occ_fn(feats, radius, counter), self.threshold, batch=self.decode_chunk)
+            ext = Extractor(self._occ_fn(feats, radius, counter), self.threshold, batch=self.decode_chunk,
+                            mirror=self._mirror)
             out = ext.dense(res) if dense else ext.extract(res, self.rule)
             timings["extract"] = time.perf_counter() - t
         return Extraction(out.values, out.resolution, counter[0])
@@ -651,10 +685,10 @@ class Session:
                     D = self.model.depth_in_silhouette(S, cams, ref)
                 else:
                     D = self.model.depth(S, cams, ref_depth=ref, hard=True)
-        timings["depth"] = time.perf_counter() - t
+        timings["depth"] = timings.get("depth", 0.0) + time.perf_counter() - t
         t = time.perf_counter()
         V = self.model.lift(S, D, cams, self._cloud_volume(self.scale if scale is None else scale))
-        timings["lift"] = time.perf_counter() - t
+        timings["lift"] = timings.get("lift", 0.0) + time.perf_counter() - t
         return S, D, V
 
     # -- public steps ---------------------------------------------------------------------------
@@ -690,17 +724,18 @@ class Session:
                 a = self.model.aggregate(self._A, V, n_prev=self.n_views)
             else:
                 kind = "edit"
-                df = maps.depth if maps is not None else np.full((IMG, IMG), BG_DEPTH, np.float32)
-                db = maps.back if maps is not None else df
-                tm = time.perf_counter()
-                _, dil_np = self.edit_mask_3d(m2, D, df, db, view)
-                dil = torch.from_numpy(dil_np).to(self.device).view(1, 1, *dil_np.shape)
-                timings["mask"] = time.perf_counter() - tm
-                prev = self._A
-                a1 = torch.where(dil, V, prev)  # replace
-                a2 = self.model.aggregate(a1, V, n_prev=self.n_views)  # aggregate
-                a = torch.where(dil, a2, prev)  # replace: outside the mask A is copied exactly
-                edit_mask = dil_np
+                a, edit_mask = self._masked_edit(self._A, D, V, m2, maps, view, timings)
+                if self._mirror is not None:
+                    # the same edit seen in the mirror (view (-az, el), images flipped left to right),
+                    # so that an edit on one side is made on both and the mean does not halve it
+                    vm = View(-view.azimuth, view.elevation)
+                    tm = time.perf_counter()
+                    maps_m = self._render(vm)
+                    timings["render"] = timings.get("render", 0.0) + time.perf_counter() - tm
+                    _, Dm, Vm = self._features(np.ascontiguousarray(s[:, ::-1]), vm, maps_m, timings)
+                    t += time.perf_counter() - tm  # rendering and features are not aggregation
+                    a, mirrored = self._masked_edit(a, Dm, Vm, np.ascontiguousarray(m2[:, ::-1]), maps_m, vm, timings)
+                    edit_mask = edit_mask | mirrored
             timings["aggregate"] = time.perf_counter() - t - timings.get("mask", 0.0)
             a = a.float()
         mesh, evaluated = self._mesh_of(a, timings, self.scale)
@@ -735,7 +770,7 @@ class Session:
         if s is None:
             mesh, evaluated = self._mesh_of(a_s, timings, total)
             st = _State(cur.base, cur.base_scale, total, np.array(mesh.vertices, np.float64),
-                        np.asarray(mesh.faces, np.int32).copy(), cur.n_views)
+                        np.asarray(mesh.faces, np.int32).copy(), cur.n_views, self._mirror)
             timings["bvh"] = self._commit(st, a_s, mesh)
             return self._result("scale", t0, timings, evaluated)
         with torch.inference_mode(), self._autocast():
@@ -752,6 +787,25 @@ class Session:
         st = self._state(a, total, total, mesh, cur.n_views + 1)
         timings["bvh"] = self._commit(st, a, mesh)
         return self._result("scale", t0, timings, evaluated)
+
+    @_one_thread
+    def set_mirror(self, mode: str | None) -> StepResult | None:
+        """Set ``mirror`` and, when there is a shape extracted with another setting, extract it
+        again with this one (the same A and scale): a step of kind "mirror" that undo takes back,
+        setting and all. Returns None when no shape changed."""
+        mode = check_mirror(mode)
+        if self._A is None or mode == self._cur.mirror:
+            self._mirror = mode
+            return None
+        t0 = time.perf_counter()
+        self._mirror = mode
+        cur = self._cur
+        timings: dict[str, float] = {}
+        mesh, evaluated = self._mesh_of(self._A, timings, cur.scale)
+        st = _State(cur.base, cur.base_scale, cur.scale, np.array(mesh.vertices, np.float64),
+                    np.asarray(mesh.faces, np.int32).copy(), cur.n_views, mode)
+        timings["bvh"] = self._commit(st, self._A, mesh)
+        return self._result("mirror", t0, timings, evaluated)
 
     @_one_thread
     def zoom(self, factor: float, sketch: np.ndarray | None = None, view: View | None = None) -> StepResult:
@@ -911,6 +965,7 @@ class Session:
             "base": None if cur.base is None else cur.base.clone(),
             "vertices": None if cur.verts is None else torch.from_numpy(cur.verts.copy()),
             "faces": None if cur.faces is None else torch.from_numpy(cur.faces.astype(np.int64)),
+            "mirror": cur.mirror,
         }
 
     @_one_thread
@@ -932,8 +987,10 @@ class Session:
                 raise ValueError(f"the state's feature tensor must be {shape}, got "
                                  f"{getattr(base, 'shape', type(base).__name__)}")
             scale, base_scale = float(d["scale"]), float(d["base_scale"])
+            mirror = check_mirror(d.get("mirror"))
             verts, faces = d.get("vertices"), d.get("faces")
             if verts is None or faces is None:
+                self._mirror = mirror
                 a = base.float() if scale == base_scale else resample_features(base.float(), scale / base_scale)
                 mesh, _ = self._mesh_of(a.to(self.device), {}, scale)
                 verts, faces = np.asarray(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int32)
@@ -941,7 +998,7 @@ class Session:
                 verts = np.asarray(verts, np.float64).reshape(-1, 3)
                 faces = np.asarray(faces, np.int64).astype(np.int32).reshape(-1, 3)
             st = _State(base.detach().float().cpu().clone(), base_scale, scale, verts, faces,
-                        int(d["n_views"]))
+                        int(d["n_views"]), mirror)
         self._undo.clear()
         self._redo.clear()
         self._restore(st)

@@ -1,7 +1,7 @@
 """Thin parts drawn as one line or as their outline: what the chair model makes of each.
 
     .venv/bin/python scripts/thin_parts_check.py [--weights PATH] [--views 30,15;60,15;330,15;300,30]
-        [--png docs/thin_parts_chair.png] [--json OUT]
+        [--mirror mean|off] [--png docs/thin_parts_chair.png] [--json OUT]
 
 The README screenshot's wireframe chair (``app.screenshot.wireframe_chair``: seat, back, a
 cross-bar and four legs) drawn as the app draws pen strokes (``app.sketch``), with each leg as a
@@ -10,6 +10,7 @@ view), and as one stroke of the app's bar tool along that single line, and gener
 weights (default: the bundled ones). Per view and leg style it prints the mesh's volume and the
 fraction of a box under the seat, between the legs (x, z in [-0.15, 0.15], y in [-0.35, -0.10]),
 that the mesh fills: a chair on four thin legs leaves that box empty, a solid base fills it.
+``--mirror``: the session's mirror symmetry (default: the app's for chairs, ``extract.MIRROR_DEFAULT``).
 ``--png`` writes a figure: a row per view, each style's sketch and mesh side by side.
 """
 
@@ -78,6 +79,7 @@ def main(argv: list[str] | None = None) -> None:
     import torch
 
     from model.cameras import View
+    from model.extract import MIRROR_DEFAULT, MIRRORS
     from model.session import Session
     from model.weights import load_model
 
@@ -85,12 +87,15 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--weights", default=None, help="chair weights (default: the bundled ones)")
     ap.add_argument("--views", default="30,15;60,15;330,15;300,30", help="first views AZ,EL;AZ,EL;...")
     ap.add_argument("--resolution", type=int, default=128)
+    ap.add_argument("--mirror", choices=MIRRORS + ("off",), default=MIRROR_DEFAULT.get("chair") or "off",
+                    help="mirror symmetry about x = 0 (default: the app's for chairs)")
     ap.add_argument("--png", type=Path, default=None, help="write a figure (a row per view: each style's sketch and mesh)")
     ap.add_argument("--json", type=Path, default=None, help="write the rows as JSON")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
     model = load_model(args.weights)[0] if args.weights else None
     session = Session("chair", model=model, resolution=args.resolution)
+    session.mirror = None if args.mirror == "off" else args.mirror
     rows, sketches, meshes = [], [], []
     for v in args.views.split(";"):
         view = View(*(float(x) for x in v.split(",")))
@@ -110,7 +115,8 @@ def main(argv: list[str] | None = None) -> None:
         print(f"mean under-seat fill, {legs} legs: {np.mean(f):.2f} over {len(f)} views")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"weights": args.weights or "bundled", "rows": rows}, indent=1))
+        args.json.write_text(json.dumps({"weights": args.weights or "bundled", "mirror": session.mirror, "rows": rows},
+                                        indent=1))
     if args.png:
         figure(rows, sketches, meshes, args.png)
         print(f"wrote {args.png}")

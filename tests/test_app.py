@@ -314,6 +314,35 @@ def test_refine_then_masked_edit_then_undo_redo(window):
     assert before[0] > 0
 
 
+def _mirror_iou(mesh, n=20000):
+    from model.data.occupancy import inside, iou, uniform_points
+
+    pts = uniform_points(n, np.random.default_rng(0))
+    return iou(inside(mesh, pts), inside(mesh, pts * [-1, 1, 1]))
+
+
+def test_mirror_toggle_makes_the_shape_symmetric_and_undo_takes_it_back(window):
+    w = window
+    assert w.act_mirror.isChecked() and w.mirror_mode == "mean"  # on for chairs from the start
+    first = generated(w)
+    assert first.mirror == "mean" and _mirror_iou(first.mesh) > 0.99
+    key(w, Qt.Key.Key_Y)  # off: the shape is extracted again as the networks make it
+    off = w.shape
+    assert off.kind == "mirror" and off.mirror is None and not w.act_mirror.isChecked()
+    assert _mirror_iou(off.mesh) < _mirror_iou(first.mesh)
+    assert "Mirror symmetry off" in w.last_message and off.n_views == 1
+    key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.AltModifier)
+    assert w.shape.kind == "undo" and w.act_mirror.isChecked() and w.mirror_mode == "mean"
+    np.testing.assert_allclose(np.asarray(w.shape.mesh.vertices), np.asarray(first.mesh.vertices), atol=1e-6)
+    steps = w._wrec.recorder.steps
+    assert [s["kind"] for s in steps] == ["generate", "mirror", "undo"]
+    assert [s["mirror"] for s in steps] == ["mean", None, "mean"]
+    w.switch_category("animal", confirm=False)  # animal heads start with it off
+    assert not w.act_mirror.isChecked() and w.mirror_mode is None
+    key(w, Qt.Key.Key_Y)  # no shape yet: only the setting changes, for the next steps
+    assert w.act_mirror.isChecked() and w.mirror_mode == "mean" and "Mirror symmetry on" in w.last_message
+
+
 def test_mouse_wheel_scales_with_reference_updated(window):
     w = window
     before = generated(w)

@@ -109,16 +109,19 @@ def test_parse_view_and_group_steps():
 # ----------------------------------------------------------------------------------------------
 
 
-def test_reconstruct_reproduces_the_session(demo, bundle, pngs, tmp_path, capsys):
+@pytest.mark.parametrize("mirror_args, mirror", [([], "mean"), (["--mirror", "off"], None)])
+def test_reconstruct_reproduces_the_session(demo, bundle, pngs, tmp_path, capsys, mirror_args, mirror):
+    """As the app does it: with the chair's default mirror symmetry, or with it off."""
     out = tmp_path / "shape.ply"
     rc = run_cli(["reconstruct", "--category", "chair", "--sketch", pngs / "a.png", "--view", "30,15",
                   "--sketch", pngs / "b.png", "--view", "120,15", "--mask", pngs / "m.png",
-                  "-o", out, "--weights", bundle, "--resolution", "64", "--threads", "1"])
+                  "-o", out, "--weights", bundle, "--resolution", "64", "--threads", "1", *mirror_args])
     text = capsys.readouterr().out
     assert rc == 0, text
     assert "step 1: first" in text and "step 2: edit" in text and f"wrote {out}" in text
     model, _ = weights.load_model(bundle)
     s = Session("chair", model=model, resolution=64)
+    s.mirror = mirror
     s.generate(demo.sketches[0], V0)
     s.generate(demo.sketches[1], V1, read_mask(pngs / "m.png"))
     got = trimesh.load(out, force="mesh")
@@ -199,6 +202,8 @@ def test_bench_writes_every_key(bundle, tmp_path, capsys):
     assert legacy["settings"] == LEGACY_RULE.settings() and res["extraction"] == DEFAULT_RULE.settings()
     assert legacy["points"] > 0 and 0.0 < legacy["iou_vs_dense"] <= 1.0 and legacy["speedup_vs_dense"] > 0
     assert "legacy rule" in text
+    mirror = res["mirror_extraction"]  # and mirror symmetry on the same state
+    assert mirror["points"] > 0 and mirror["extract_s"] > 0 and mirror["edit_s"] > 0 and "mirror symmetry" in text
     # other decoder chunk sizes time the same extraction and give the same values
     from model.session import DECODE_CHUNK
 

@@ -192,6 +192,22 @@ def test_eval_later_depth_is_recorded_and_needs_sketch2depth(demo_bundle, tiny_d
     assert not bad.exists()
 
 
+def test_eval_mirror_is_recorded_changes_the_meshes_and_needs_a_session(demo_bundle, tiny_data, tmp_path):
+    args = ["eval", "--category", "chair", "--data", str(tiny_data), "--variant", "ours", "--weights",
+            str(demo_bundle), "--views", "1", "--limit", "1", "--split", "train", "--metric-points", "5000"]
+    plain, mirrored = tmp_path / "plain.json", tmp_path / "mirror.json"
+    assert main(args + ["--json", str(plain)]) == 0
+    assert main(args + ["--json", str(mirrored), "--mirror", "mean"]) == 0
+    a, b = json.loads(plain.read_text()), json.loads(mirrored.read_text())
+    _check_schema(b, ("1",))
+    assert a["mirror"] is None and b["mirror"] == "mean"
+    assert a["per_shape"][0]["1"] != b["per_shape"][0]["1"]  # another mesh, other scores
+    bad = tmp_path / "vh.json"
+    assert main(["eval", "--category", "chair", "--data", str(tiny_data), "--variant", "visual-hull",
+                 "--views", "1", "--json", str(bad), "--limit", "1", "--split", "train", "--mirror", "mean"]) == 2
+    assert not bad.exists()
+
+
 def test_first_view_depth_check_known_answer():
     import types
 

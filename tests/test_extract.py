@@ -68,3 +68,37 @@ def test_band_gap_skips_the_slope_next_to_a_found_surface():
     assert gap.evaluated < 0.9 * no_gap.evaluated
     with pytest.raises(ValueError, match="band needs one entry per refinement level"):
         e.coarse_to_fine(128, base=32, band=(0.1, 0.1, 0.1))
+
+
+def test_mirror_extracts_the_mean_of_the_field_and_its_mirror_image():
+    """A ball a little off the symmetry plane: mirrored, the field is the mean of the ball and its
+    image, exactly symmetric; a part on one side only reads 0.5 at most and is gone."""
+    def ball(p, cx=0.05, r0=0.15):
+        r = np.linalg.norm(p - [cx, 0.0, 0.0], axis=1)
+        return (1 / (1 + np.exp(-(r0 - r) * 80))).astype(np.float32)
+
+    def flip(x):
+        return x * np.float32([-1, 1, 1])
+
+    mirror = Extractor(ball, mirror="mean")
+    dense = mirror.dense(64)
+    p = corner_points(64).reshape(-1, 3)
+    np.testing.assert_allclose(dense.values.ravel(), (ball(p) + ball(flip(p))) / 2, atol=1e-6)
+    c2f = mirror.coarse_to_fine(128, base=16, band=0.3)
+    np.testing.assert_array_equal(c2f.values, c2f.values[::-1])  # exactly symmetric
+    ref = Extractor(lambda x: (ball(x) + ball(flip(x))) / 2).dense(128).values
+    assert np.abs(c2f.values - ref)[np.abs(ref - 0.5) < 0.2].max() < 1e-5  # exact near the surface
+    inside = c2f.values > 0.5
+    plain = Extractor(ball).coarse_to_fine(128, base=16, band=0.3).values > 0.5
+    assert 0 < inside.sum() < plain.sum()  # the lens where the ball and its image overlap
+    assert inside[:64].sum() == inside[65:].sum()
+    one_side = Extractor(lambda x: ball(x, cx=0.3, r0=0.1), mirror="mean").coarse_to_fine(128, base=16)
+    assert one_side.values.max() <= 0.5
+    # a symmetric field's refinement asks for no more points mirrored than plain
+    def sym(x):
+        return (ball(x) + ball(flip(x))) / 2
+
+    assert Extractor(sym, mirror="mean").coarse_to_fine(128, base=16, band=0.3).evaluated == \
+        Extractor(sym).coarse_to_fine(128, base=16, band=0.3).evaluated
+    with pytest.raises(ValueError, match="mirror"):
+        Extractor(ball, mirror="max")

@@ -446,6 +446,40 @@ def test_later_depth_setting_is_recorded_and_replayed(demo, tmp_path, monkeypatc
     assert made and all(m.later_depth == "reference" for m in made)
 
 
+def test_mirror_steps_and_settings_are_recorded_and_replayed(demo, tmp_path):
+    """Mirror symmetry turned on mid-session (a step that extracts the shape again), a refine with
+    it, an undo back past it, and a refine without it: the replay rebuilds every mesh and state."""
+    s = Session("chair", model=demo.model, resolution=32, history=8)
+    rec = Recorder("chair", weights_identity(kind="demo"), engine_settings(s))
+    assert rec.engine["mirror"] is None
+    sk0, sk1 = demo_sketches(demo.model)
+    rec.generate(s, sk0, V0)
+    plain = np.asarray(s.mesh.vertices).copy()
+    assert rec.set_mirror(s, "mean").kind == "mirror"
+    rec.generate(s, sk1, V1)
+    rec.undo(s)
+    rec.undo(s)  # before the mirror step: off again
+    assert s.mirror is None
+    np.testing.assert_array_equal(np.asarray(s.mesh.vertices), plain)
+    rec.generate(s, sk1, V1)
+    assert rec.set_mirror(s, "mean").kind == "mirror"
+    assert [st.get("mirror") for st in rec.steps] == [None, "mean", "mean", "mean", None, None, "mean"]
+    assert rec.steps[1]["kind"] == "mirror" and rec.steps[1]["mesh"]
+    path = rec.save(tmp_path / "mirror")
+    rep = replay(path, model_for=lambda cat: demo.model, n_points=20000)
+    assert rep.ok and rep.min_iou >= 0.99 and len(rep.steps) == 7
+    assert [r["iou"] is not None for r in rep.steps] == [True] * 7
+    t, _ = replay_steps(load_session(path), fresh(demo.model))
+    same_state(s, t)
+    assert t.mirror == "mean"
+    # an unknown setting is refused when the file is opened
+    doc = json.loads((path / "session.json").read_text())
+    doc["steps"][2]["mirror"] = "left"
+    (path / "session.json").write_text(json.dumps(doc))
+    with pytest.raises(SessionFileError, match="mirror setting"):
+        load_session(path)
+
+
 def _mark_bf16(path, flags):
     """Say in ``path``'s session.json that its steps ran under bf16 autocast (``flags`` per step), as a
     machine with native bf16 records them."""

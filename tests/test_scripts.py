@@ -440,6 +440,8 @@ def test_thin_parts_check_under_seat_fill_and_run(demo_bundle, tmp_path):
                         "--views", "30,15", "--resolution", "64", "--json", str(out)],
                        capture_output=True, text=True, timeout=600, env=dict(os.environ, OMP_NUM_THREADS="1"))
     assert r.returncode == 0, r.stderr
-    rows = json.loads(out.read_text())["rows"]
+    doc = json.loads(out.read_text())
+    rows = doc["rows"]
     assert [row["legs"] for row in rows] == ["single", "outlined", "bar"] and all(0 <= row["under_seat_fill"] <= 1 for row in rows)
     assert "mean under-seat fill, outlined legs" in r.stdout
+    assert doc["mirror"] == "mean"  # the app's setting for chairs

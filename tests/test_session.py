@@ -265,6 +265,31 @@ def test_masked_edit_changes_no_feature_outside_the_dilated_mask(demo, monkeypat
     assert mask[np.floor(row + 0.5).astype(int), np.floor(col + 0.5).astype(int)].all()
 
 
+def test_masked_edit_with_mirror_is_made_on_both_sides(demo):
+    """With mirror symmetry on, an edit is also made as seen in the mirror (view (-az, el), sketch
+    and mask flipped left to right): a one-sided mask edits its mirror image too, and features
+    outside the two dilated masks stay bit-for-bit unchanged."""
+    mask = np.zeros((IMG, IMG), bool)
+    mask[120:, 30:110] = True  # the left part of the drawing only
+    plain = _session(demo)
+    plain.generate(demo.sketches[0], V0)
+    one_side = plain.generate(demo.sketches[0], V0, mask).edit_mask
+    s = _session(demo)
+    s.mirror = "mean"
+    s.generate(demo.sketches[0], V0)
+    prev = s.A
+    r = s.generate(demo.sketches[0], V0, mask)
+    both = r.edit_mask
+    assert r.kind == "edit" and r.n_views == 2
+    def symmetric_part(m):  # the share of a (Z, Y, X) mask that its mirror image (x -> -x) covers
+        return (m & m[:, :, ::-1]).sum() / m.sum()
+
+    assert symmetric_part(one_side) < 0.2  # without the mirror: a mask on one side ...
+    assert symmetric_part(both) > 0.95 and both.sum() > 1.5 * one_side.sum()  # ... with it: both sides
+    outside = ~torch.from_numpy(both).expand_as(s.A[0])
+    assert torch.equal(s.A[0][outside], prev[0][outside])
+
+
 def test_masked_edit_adds_a_part():
     net = OracleNet("min")
     s = Session("chair", model=net, resolution=64)
@@ -443,6 +468,46 @@ def test_undo_redo_exact_and_redo_branch_dropped(demo):
         s.redo()
     s.reset()
     assert s.A is None and not s.can_undo and not s.can_redo and s.scale == 1.0
+
+
+def _mirrored_volume_iou(mesh, n=20000):
+    """IoU of a mesh's inside with its own mirror image about x = 0 (1.0: symmetric)."""
+    from model.data.occupancy import inside, iou, uniform_points
+
+    pts = uniform_points(n, np.random.default_rng(0))
+    return iou(inside(mesh, pts), inside(mesh, pts * [-1, 1, 1]))
+
+
+def test_mirror_makes_the_shape_symmetric_as_an_undoable_step(demo):
+    s = _session(demo, history=8)
+    assert s.mirror is None and s.set_mirror(None) is None
+    s.generate(demo.sketches[0], V0)
+    a1, m1 = s.A, s.mesh
+    plain = _mirrored_volume_iou(m1)
+    assert plain < 0.98  # the demo field at this view is not symmetric
+    r = s.set_mirror("mean")
+    assert r.kind == "mirror" and s.mirror == "mean" and torch.equal(s.A, a1) and s.can_undo
+    assert _mirrored_volume_iou(r.mesh) > 0.99 > plain
+    assert s.set_mirror("mean") is None  # nothing to do
+    r2 = s.generate(demo.sketches[1], V1)  # later steps extract symmetric shapes
+    assert _mirrored_volume_iou(r2.mesh) > 0.99
+    s.undo()
+    s.undo()  # back before the mirror step: its setting too
+    assert s.mirror is None and torch.equal(s.A, a1)
+    np.testing.assert_array_equal(s.mesh.vertices, np.asarray(m1.vertices))
+    s.redo()
+    assert s.mirror == "mean" and _mirrored_volume_iou(s.mesh) > 0.99
+    st = s.state_dict()
+    assert st["mirror"] == "mean"
+    t = _session(demo)
+    t.load_state_dict(st)
+    assert t.mirror == "mean"
+    s.reset()  # a new shape keeps the setting
+    assert s.mirror == "mean" and _mirrored_volume_iou(s.generate(demo.sketches[0], V0).mesh) > 0.99
+    with pytest.raises(ValueError, match="mirror must be"):
+        s.set_mirror("left")
+    with pytest.raises(ValueError, match="mirror must be"):
+        s.mirror = True
 
 
 def test_100_steps_stay_within_the_bounded_history():
