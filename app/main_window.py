@@ -248,7 +248,7 @@ class MainWindow(QtWidgets.QMainWindow):
                                       icon=S.SP_DialogResetButton)
         self.act_clear_mask = self._action("Clear mask", "Shift+C", "Clear the editing mask", self.clear_mask)
         self.act_mirror = self._action(
-            "Mirror", "Y", "Mirror symmetry: make the shape symmetric left to right, as chairs and airplanes are "
+            "Mirror", "Y", "Mirror symmetry: make the shape symmetric left to right, as chairs, airplanes and animal heads are "
             "(the mean of the shape and its mirror image; a part drawn on one side only fades). Off: the "
             "networks' shape as it is (the paper's method)", self._on_mirror, checkable=True,
             checked=MIRROR_DEFAULT.get(self.category) is not None)
@@ -974,7 +974,7 @@ class MainWindow(QtWidgets.QMainWindow):
             s = holder.session
             rec = wrec.recorder
             step = rec.set_mirror(s, mode) if rec is not None else s.set_mirror(mode)
-            return None if step is None else shape_state(s, step)
+            return mode, None if step is None else shape_state(s, step)
 
         self.statusBar().showMessage("Mirroring\u2026" if on else "Taking the mirror symmetry off\u2026")
         self.engine.submit("mirror", job, channel="shape")
@@ -984,15 +984,16 @@ class MainWindow(QtWidgets.QMainWindow):
             self._show_mirror(self.mirror_mode)
             self.report_error(f"Could not change the mirror symmetry: {r.error}")
             return
-        on = self.act_mirror.isChecked()
-        self.mirror_mode = MIRRORS[0] if on else None
-        if r.value is None:
+        mode, st = r.value
+        self._show_mirror(mode)
+        on = mode is not None
+        if st is None:
             self.notify("Mirror symmetry " + ("on: shapes come out symmetric left to right." if on
                                               else "off: shapes come out as the networks make them."), toast=False)
             self._autosave()
             return
-        self._set_shape(r.value)
-        self.notify(("Made symmetric" if on else "Mirror symmetry off") + f" in {r.value.seconds:.2f} s "
+        self._set_shape(st)
+        self.notify(("Made symmetric" if on else "Mirror symmetry off") + f" in {st.seconds:.2f} s "
                     "(Ctrl+Alt+Z takes it back).", toast=False)
         if self.has_shape and not self.history.dirty:
             self._request_reference()

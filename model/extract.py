@@ -118,12 +118,13 @@ MIRRORS = ("mean",)
 chairs and airplanes, DESIGN.md): "mean", the corner value at (x, y, z) becomes the mean of the
 field there and at (-x, y, z)."""
 
-MIRROR_DEFAULT = {"chair": "mean", "airplane": "mean"}
+MIRROR_DEFAULT = {"chair": "mean", "airplane": "mean", "animal": "mean"}
 """The ``Session.mirror`` (``session.py``) the app and ``reconstruct`` start a category with
-(categories not listed: off). Chairs and airplanes are mirror symmetric about x = 0, and their
-symmetric extraction measured better on the procedural test shapes and on the real meshes of
-../shared/realval (RESULTS.md 2026-12-23, second round); the paper's method, and ``eval`` by
-default, extract the field as it is."""
+(categories not listed: off). Chairs, airplanes and cartoon animal heads are mirror symmetric about
+x = 0, and their symmetric extraction measured better on IoU and NC on the procedural test shapes
+(and for chairs and airplanes on the real meshes of ../shared/realval), CD within noise or better
+(RESULTS.md 2026-12-23, second round); the paper's method, and ``eval`` by default, extract the
+field as it is."""
 
 
 def check_mirror(mirror) -> str | None:

@@ -772,6 +772,9 @@ def run_step(session, step: dict, sf: SessionFile):
     elif k == "mirror":
         res = session.set_mirror(step.get("mirror"))
         if res is None:
+            if step.get("result") is not None:
+                raise SessionFileError(f"step {step.get('index')} (mirror) changed no shape in the replay, but did "
+                                       "when recorded: the replay diverged from the recording")
             return None
     else:
         raise ValueError(f"run_step does not run {k!r} steps")

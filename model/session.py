@@ -22,6 +22,13 @@ runs the paper's pipeline (Sec. 4):
   marching cubes at 0.5. The ray caster of each new mesh is built once, at the end of its step,
   and serves the next step's reference depth and every reference sketch.
 
+Mirror symmetry (``mirror = "mean"``, not in the paper; the app's default for chairs and airplanes,
+``extract.MIRROR_DEFAULT``): the extraction takes the mean of the field at (x, y, z) and (-x, y, z),
+so every mesh is symmetric about the plane x = 0, and a masked edit is made twice, as drawn and as
+seen in the mirror (view (-az, el), sketch and mask flipped left to right: the mirror image of the
+scene), so that features outside the mask and its mirror image stay bit-for-bit unchanged.
+``set_mirror`` turns it on or off and re-extracts the current shape as an undoable step.
+
 Global scaling (paper Sec. 3.3, Fig. 4d): the tensor is resampled trilinearly about the origin,
 ``A_s(p) = A_base(p / s)`` (border padding: the cube's border cells hold empty-space features),
 *always* from the last tensor a network produced (``A_base``) with one total factor, so zooming
@@ -798,10 +805,14 @@ class Session:
             self._mirror = mode
             return None
         t0 = time.perf_counter()
-        self._mirror = mode
+        old, self._mirror = self._mirror, mode
         cur = self._cur
         timings: dict[str, float] = {}
-        mesh, evaluated = self._mesh_of(self._A, timings, cur.scale)
+        try:
+            mesh, evaluated = self._mesh_of(self._A, timings, cur.scale)
+        except BaseException:
+            self._mirror = old  # nothing changed
+            raise
         st = _State(cur.base, cur.base_scale, cur.scale, np.array(mesh.vertices, np.float64),
                     np.asarray(mesh.faces, np.int32).copy(), cur.n_views, mode)
         timings["bvh"] = self._commit(st, self._A, mesh)

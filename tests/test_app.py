@@ -337,10 +337,15 @@ def test_mirror_toggle_makes_the_shape_symmetric_and_undo_takes_it_back(window):
     steps = w._wrec.recorder.steps
     assert [s["kind"] for s in steps] == ["generate", "mirror", "undo"]
     assert [s["mirror"] for s in steps] == ["mean", None, "mean"]
-    w.switch_category("animal", confirm=False)  # animal heads start with it off
-    assert not w.act_mirror.isChecked() and w.mirror_mode is None
+    key(w, Qt.Key.Key_Y)  # off again, then a category switch starts with the category's default
+    assert not w.act_mirror.isChecked()
+    w.switch_category("animal", confirm=False)
+    assert w.act_mirror.isChecked() and w.mirror_mode == "mean"
     key(w, Qt.Key.Key_Y)  # no shape yet: only the setting changes, for the next steps
-    assert w.act_mirror.isChecked() and w.mirror_mode == "mean" and "Mirror symmetry on" in w.last_message
+    assert not w.act_mirror.isChecked() and w.mirror_mode is None and "Mirror symmetry off" in w.last_message
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert w.shape.mirror is None and w._wrec.recorder.steps[-1]["mirror"] is None
 
 
 def test_mouse_wheel_scales_with_reference_updated(window):

@@ -400,6 +400,7 @@ def test_reconstruct_with_points(demo, completion_bundle, demo_bundle, tmp_path,
     assert rc == 0, text
     assert "dropped 1 of" in text and f"point cloud: {len(cloud) - 1} points" in text
     s = Session("chair", model=load_model(completion_bundle)[0], resolution=32, points=cloud[:-1])
+    s.mirror = "mean"  # reconstruct starts a chair as the app does, mirror symmetric
     s.generate(demo.sketches[0], V0)
     got = trimesh.load(out, force="mesh")
     assert len(got.faces) == len(s.mesh.faces)
