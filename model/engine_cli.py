@@ -465,12 +465,18 @@ def run_bench(category: str = "chair", repeats: int = 5, weights=None, device=No
     edit_runs = []
     res["edit_s"], _ = _median_time(lambda: edit_runs.append(session.generate(s_edit, v0, mask)), repeats,
                                     before=lambda: session.undo() if session.n_views > 2 else None)
-    # the same edit with mirror symmetry on (the app's default for chairs and airplanes): the edit is
+    # the same edit with mirror symmetry on (the app's default): the edit is
     # made a second time as seen in the mirror, and the extraction is symmetric
     session.undo()
-    session.mirror = "mean"
-    mirror_edit_s, _ = _median_time(lambda: session.generate(s_edit, v0, mask), repeats,
-                                    before=lambda: session.undo() if session.n_views > 2 else None)
+
+    def mirrored_two_view_state():
+        if session.n_views > 2:
+            session.undo()  # the two-view state, extracted plain: the undo brings back mirror None
+        session.mirror = "mean"
+
+    mirror_runs = []
+    mirror_edit_s, _ = _median_time(lambda: mirror_runs.append(session.generate(s_edit, v0, mask)), repeats,
+                                    before=mirrored_two_view_state)
     session.undo()  # back to the two-view state (extracted plain: the undo restores mirror None)
     session.mirror = None
     views = iter([View(15.0 + 47.0 * i, 20.0 + 5.0 * (i % 3)) for i in range(repeats)])
@@ -502,7 +508,7 @@ def run_bench(category: str = "chair", repeats: int = 5, weights=None, device=No
     session.decode_chunk = default_chunk
     res["speedup_vs_dense"] = res["dense_128_s"] / c2f_s
     res["iou_vs_dense"] = _iou(dense.values > 0.5, c2f.values > 0.5)
-    # mirror symmetry (the app's default for chairs and airplanes) against the plain extraction, same run
+    # mirror symmetry (the app's default) against the plain extraction, same run
     session.mirror = "mean"
     mirror_s, _ = _median_time(lambda: session.extraction(), repeats)
     mirror_points = session.extraction().evaluated
@@ -539,7 +545,9 @@ def run_bench(category: str = "chair", repeats: int = 5, weights=None, device=No
         "decode_chunk": default_chunk,
         "decode_chunk_sweep": sweep,
         "c2f_points": c2f.evaluated,
-        "mirror_extraction": {"extract_s": mirror_s, "points": mirror_points, "edit_s": mirror_edit_s},
+        "mirror_extraction": {"extract_s": mirror_s, "points": mirror_points, "edit_s": mirror_edit_s,
+                              "edit_cells": min(int(r_.edit_mask.sum()) for r_ in mirror_runs),
+                              "phases_edit": med_timings(mirror_runs)},
         "dense_points": dense.evaluated,
         "extraction": session.rule.settings(),
         "legacy_extraction": {"settings": LEGACY_RULE.settings(), "extract_s": legacy_s, "points": legacy.evaluated,
@@ -571,7 +579,7 @@ def _print_table(res: dict, say=print) -> None:
         f"legacy rule (32^3 base, no near misses): {res['legacy_extraction']['points']} points, "
         f"speedup {res['legacy_extraction']['speedup_vs_dense']:.1f}, IoU {res['legacy_extraction']['iou_vs_dense']:.4f}")
     m = res["mirror_extraction"]
-    say(f"mirror symmetry (the app's default for chairs and airplanes): extraction {m['points']} points, "
+    say(f"mirror symmetry (the app's default): extraction {m['points']} points, "
         f"{m['extract_s']:.3f} s (plain {res['c2f_points']} points, {res['c2f_extract_s']:.3f} s, same run); "
         f"masked edit {m['edit_s']:.3f} s (plain {res['edit_s']:.3f} s)")
     say(f"RSS growth while the history fills: {res['history_rss_per_step_mb']} MB per step "

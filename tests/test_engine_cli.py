@@ -186,7 +186,7 @@ def test_python_m_entry_point_and_argparse_errors(tmp_path):
 
 def test_bench_writes_every_key(bundle, tmp_path, capsys):
     out = tmp_path / "bench.json"
-    rc = run_cli(["bench", "--json", out, "--repeats", "1", "--weights", bundle, "--history-steps", "2",
+    rc = run_cli(["bench", "--json", out, "--repeats", "2", "--weights", bundle, "--history-steps", "2",
                   "--threads", "1"])
     text = capsys.readouterr().out
     assert rc == 0, text
@@ -204,6 +204,7 @@ def test_bench_writes_every_key(bundle, tmp_path, capsys):
     assert "legacy rule" in text
     mirror = res["mirror_extraction"]  # and mirror symmetry on the same state
     assert mirror["points"] > 0 and mirror["extract_s"] > 0 and mirror["edit_s"] > 0 and "mirror symmetry" in text
+    assert mirror["edit_cells"] > res["edit_cells"]  # every timed edit (2 repeats) was made on both sides
     # other decoder chunk sizes time the same extraction and give the same values
     from model.session import DECODE_CHUNK
 
