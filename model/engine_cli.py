@@ -633,8 +633,8 @@ def add_commands(subparsers) -> None:
     r.add_argument("--device", help="cpu (default), cuda, cuda:N or auto")
     r.add_argument("--resolution", type=int, default=128, help="marching-cubes resolution (default 128)")
     r.add_argument("--mirror", choices=MIRRORS + ("off",), default=None,
-                   help="mirror symmetry about x = 0, as the app's Mirror button (default: the category's, "
-                        "on for chairs and airplanes; off: the networks' field as it is)")
+                   help="mirror symmetry about x = 0, as the app's Mirror button (default: as the app starts the "
+                        "category, extract.MIRROR_DEFAULT: on; off: the networks' field as it is)")
     r.add_argument("--threads", type=_threads_arg, default="auto",
                    help="torch threads, or 'auto': the CPUs other processes leave idle (default)")
     r.set_defaults(func=reconstruct, steps=None)
