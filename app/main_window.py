@@ -151,8 +151,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self.shape: ShapeState | None = None
         self.cloud: np.ndarray | None = None
         """The point cloud the engine's session holds (from the worker's replies), or None."""
-        self.mirror_mode: str | None = MIRROR_DEFAULT.get(category)
-        """The engine session's mirror symmetry setting (``Session.mirror``), as the Mirror action shows it."""
+        self.mirror_mode: str | None = None
+        """The engine session's mirror symmetry setting (``Session.mirror``), as the Mirror action shows
+        it; every session load starts it at the category's default (``_start_mirror``)."""
         self.engine_state = "loading"
         self.engine_error = ""
         self.last_message = ""
@@ -250,8 +251,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.act_mirror = self._action(
             "Mirror", "Y", "Mirror symmetry: make the shape symmetric left to right, as chairs, airplanes and animal heads are "
             "(the mean of the shape and its mirror image; a part drawn on one side only fades). Off: the "
-            "networks' shape as it is (the paper's method)", self._on_mirror, checkable=True,
-            checked=MIRROR_DEFAULT.get(self.category) is not None)
+            "networks' shape as it is (the paper's method)", self._on_mirror, checkable=True)
         self.act_lock = self._action("Lock view", "K", "Lock / unlock the canvas view", self._on_lock,
                                      checkable=True)
         self.act_generate = self._action("\u2605 Generate", ["G", "Ctrl+Return", "Ctrl+Enter"],

@@ -63,6 +63,13 @@ def volume_iou(pred: trimesh.Trimesh, ref: trimesh.Trimesh, n: int = 100_000, se
     return iou(p, ref_occ)
 
 
+def mirror_iou(mesh: trimesh.Trimesh, n: int = 50_000, seed: int = 0) -> float:
+    """IoU of a watertight mesh's inside with its own mirror image about x = 0, on ``n`` uniform
+    points in the cube (1.0: mirror symmetric; the prior of ``Session.mirror``)."""
+    pts = uniform_points(n, np.random.default_rng(seed))
+    return iou(inside(mesh, pts), inside(mesh, pts * np.array([-1.0, 1.0, 1.0])))
+
+
 def evaluate_mesh(pred: trimesh.Trimesh, ref: trimesh.Trimesh, n: int = 100_000, seed: int = 0) -> dict:
     """``{"iou", "cd", "nc"}`` of a prediction against a reference (cd unscaled)."""
     cd, nc = chamfer_nc(pred, ref, n, seed)

@@ -25,8 +25,8 @@ runs the paper's pipeline (Sec. 4):
 Mirror symmetry (``mirror = "mean"``, not in the paper; the app's default for chairs and airplanes,
 ``extract.MIRROR_DEFAULT``): the extraction takes the mean of the field at (x, y, z) and (-x, y, z),
 so every mesh is symmetric about the plane x = 0, and a masked edit is made twice, as drawn and as
-seen in the mirror (view (-az, el), sketch and mask flipped left to right: the mirror image of the
-scene), so that features outside the mask and its mirror image stay bit-for-bit unchanged.
+seen in the mirror (view (-az, el), sketch and mask flipped left to right, a point cloud's volume
+too: the mirror image of the scene), so that features outside the mask and its mirror image stay bit-for-bit unchanged.
 ``set_mirror`` turns it on or off and re-extracts the current shape as an undoable step.
 
 Global scaling (paper Sec. 3.3, Fig. 4d): the tensor is resampled trilinearly about the origin,
@@ -674,9 +674,11 @@ class Session:
             self._cloud = (float(scale), vol.view(1, 1, n, n, n))
         return self._cloud[1]
 
-    def _features(self, s: np.ndarray, view: View, ref_mesh_maps, timings: dict, scale: float | None = None):
+    def _features(self, s: np.ndarray, view: View, ref_mesh_maps, timings: dict, scale: float | None = None,
+                  mirrored: bool = False):
         """(S, D, V) tensors of a sketch: D = t(S) without reference maps, else t*(S, d); the
-        lifting sees the point cloud at ``scale`` (default: the current scale), if one is set."""
+        lifting sees the point cloud at ``scale`` (default: the current scale), if one is set, and
+        its mirror image about x = 0 with ``mirrored`` (the scene of a mirrored edit)."""
         S = torch.from_numpy(s).to(self.device).view(1, 1, IMG, IMG)
         cams = as_cameras(view, self.device)
         D = None
@@ -694,7 +696,10 @@ class Session:
                     D = self.model.depth(S, cams, ref_depth=ref, hard=True)
         timings["depth"] = timings.get("depth", 0.0) + time.perf_counter() - t
         t = time.perf_counter()
-        V = self.model.lift(S, D, cams, self._cloud_volume(self.scale if scale is None else scale))
+        cloud = self._cloud_volume(self.scale if scale is None else scale)
+        if mirrored and cloud is not None:
+            cloud = cloud.flip(-1)  # (1, k, Z, Y, X) cells about x = 0: cell i <-> N - 1 - i
+        V = self.model.lift(S, D, cams, cloud)
         timings["lift"] = timings.get("lift", 0.0) + time.perf_counter() - t
         return S, D, V
 
@@ -739,7 +744,7 @@ class Session:
                     tm = time.perf_counter()
                     maps_m = self._render(vm)
                     timings["render"] = timings.get("render", 0.0) + time.perf_counter() - tm
-                    _, Dm, Vm = self._features(np.ascontiguousarray(s[:, ::-1]), vm, maps_m, timings)
+                    _, Dm, Vm = self._features(np.ascontiguousarray(s[:, ::-1]), vm, maps_m, timings, mirrored=True)
                     t += time.perf_counter() - tm  # rendering and features are not aggregation
                     a, mirrored = self._masked_edit(a, Dm, Vm, np.ascontiguousarray(m2[:, ::-1]), maps_m, vm, timings)
                     edit_mask = edit_mask | mirrored

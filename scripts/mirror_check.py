@@ -4,7 +4,8 @@
 
 For every shape of each data folder's split it prints the volume IoU of the mesh with itself mirrored
 (x -> -x) on uniform points of the unit cube (1.0: symmetric), then the folder's minimum, median and
-maximum: how far the prior of ``Session.mirror`` (the app's Mirror setting) holds for those shapes.
+maximum (``model.metrics.mirror_iou``): how far the prior of ``Session.mirror`` (the app's Mirror
+setting) holds for those shapes.
 """
 
 import argparse
@@ -16,23 +17,15 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 
-def mirror_iou(mesh, pts: np.ndarray) -> float:
-    """Volume IoU of ``mesh`` and its mirror image about x = 0 on the points ``pts`` (N, 3)."""
-    from model.data.occupancy import inside, iou
-
-    return float(iou(inside(mesh, pts), inside(mesh, pts * np.array([-1.0, 1.0, 1.0]))))
-
-
 def main(argv=None) -> int:
     from model.data import store
-    from model.data.occupancy import uniform_points
+    from model.metrics import mirror_iou
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("data", nargs="+", type=Path, help="data folders (data build / data import)")
     ap.add_argument("--split", default="test")
     ap.add_argument("--points", type=int, default=50_000)
     args = ap.parse_args(argv)
-    pts = uniform_points(args.points, np.random.default_rng(0))
     for d in args.data:
         ids = store.read_split(d, args.split)
         if not ids:
@@ -40,7 +33,7 @@ def main(argv=None) -> int:
             return 2
         vals = []
         for sid in ids:
-            vals.append(mirror_iou(store.load_mesh(d, sid), pts))
+            vals.append(mirror_iou(store.load_mesh(d, sid), args.points))
             print(f"{d.name} {sid}: mirror IoU {vals[-1]:.3f}")
         print(f"{d}: {len(vals)} shapes, mirror IoU min {min(vals):.3f}, median {np.median(vals):.3f}, "
               f"max {max(vals):.3f}")

@@ -314,11 +314,10 @@ def test_refine_then_masked_edit_then_undo_redo(window):
     assert before[0] > 0
 
 
-def _mirror_iou(mesh, n=20000):
-    from model.data.occupancy import inside, iou, uniform_points
+def _mirror_iou(mesh):
+    from model.metrics import mirror_iou
 
-    pts = uniform_points(n, np.random.default_rng(0))
-    return iou(inside(mesh, pts), inside(mesh, pts * [-1, 1, 1]))
+    return mirror_iou(mesh, 20000)
 
 
 def test_mirror_toggle_makes_the_shape_symmetric_and_undo_takes_it_back(window):

@@ -470,3 +470,28 @@ def test_eval_completion_writes_the_json_schema(tiny_data, completion_bundle, tm
     assert main(["eval-completion", "--category", "chair", "--data", str(tiny_data), "--weights", str(w),
                  "--json", str(tmp_path / "x.json"), "--split", "train"]) == 2
     assert not (tmp_path / "x.json").exists()
+
+
+def test_voxelized_mirror_image_is_the_volume_flipped_in_x():
+    """What a mirrored edit with a cloud relies on (``Session._features(mirrored=True)``)."""
+    from model.pointcloud import voxelize
+
+    p = np.random.default_rng(3).uniform(-0.49, 0.49, (500, 3))
+    np.testing.assert_array_equal(voxelize(p * [-1, 1, 1], 32), voxelize(p, 32)[..., ::-1])
+
+
+def test_mirrored_edit_with_a_cloud_lifts_the_clouds_mirror_image(demo, completion_bundle, monkeypatch):
+    from model.weights import load_model
+
+    model = load_model(completion_bundle)[0]
+    s = Session("chair", model=model, resolution=32, points=_scan_of_demo(demo))
+    s.mirror = "mean"
+    s.generate(demo.sketches[0], V0)
+    clouds = []
+    lift = model.lift
+    monkeypatch.setattr(model, "lift", lambda S, D, cams, extra=None: clouds.append(extra) or lift(S, D, cams, extra))
+    mask = np.zeros((256, 256), bool)
+    mask[150:, 40:120] = True
+    r = s.generate(demo.sketches[0], V0, mask)
+    assert r.kind == "edit" and len(clouds) == 2  # as drawn, and as seen in the mirror
+    assert clouds[0].sum() > 0 and torch.equal(clouds[1], clouds[0].flip(-1))

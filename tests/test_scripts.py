@@ -450,13 +450,12 @@ def test_thin_parts_check_under_seat_fill_and_run(demo_bundle, tmp_path):
 def test_mirror_check_known_answers_and_run(tiny_data, capsys):
     import trimesh
 
-    from model.data.occupancy import uniform_points
+    from model.metrics import mirror_iou
 
     mc = _script_module("mirror_check")
-    pts = uniform_points(20000, np.random.default_rng(0))
-    assert mc.mirror_iou(trimesh.creation.box(extents=(0.4, 0.3, 0.2)), pts) == 1.0  # centred: symmetric
+    assert mirror_iou(trimesh.creation.box(extents=(0.4, 0.3, 0.2)), 20000) == 1.0  # centred: symmetric
     off = trimesh.creation.box(extents=(0.2, 0.3, 0.2), transform=trimesh.transformations.translation_matrix((0.2, 0, 0)))
-    assert mc.mirror_iou(off, pts) == 0.0  # wholly on one side
+    assert mirror_iou(off, 20000) == 0.0  # wholly on one side
     assert mc.main([str(tiny_data), "--split", "train", "--points", "5000"]) == 0
     out = capsys.readouterr().out
     assert "3 shapes, mirror IoU min 1.000" in out  # a box, a sphere and a cylinder about the origin

@@ -470,12 +470,10 @@ def test_undo_redo_exact_and_redo_branch_dropped(demo):
     assert s.A is None and not s.can_undo and not s.can_redo and s.scale == 1.0
 
 
-def _mirrored_volume_iou(mesh, n=20000):
-    """IoU of a mesh's inside with its own mirror image about x = 0 (1.0: symmetric)."""
-    from model.data.occupancy import inside, iou, uniform_points
+def _mirrored_volume_iou(mesh):
+    from model.metrics import mirror_iou
 
-    pts = uniform_points(n, np.random.default_rng(0))
-    return iou(inside(mesh, pts), inside(mesh, pts * [-1, 1, 1]))
+    return mirror_iou(mesh, 20000)
 
 
 def test_mirror_makes_the_shape_symmetric_as_an_undoable_step(demo):
