@@ -376,8 +376,9 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--metric-points", type=int, default=100_000,
                    help="uniform points for IoU and surface samples for CD/NC (protocol: 100k)")
     e.add_argument("--mirror", choices=MIRRORS, default=None,
-                   help="mirror symmetry about x = 0 (Session.mirror, the app's Mirror setting; ours, no-dp, "
-                        "avg, updater); default: off, the paper's method")
+                   help="mirror symmetry about x = 0 (Session.mirror, the app's Mirror setting; pifu: the same "
+                        "extraction; visual-hull: each sketch carves its mirror image too); default: off, "
+                        "the paper's method")
     e.add_argument("--shard", default=None, metavar="K/N",
                    help="only every N-th shape from the K-th, so that N processes share the cores; "
                         "eval-merge joins the N files")

@@ -39,7 +39,7 @@ import torch
 from .cameras import View, training_views
 from .data import store
 from .data.dataset import first_view_candidates
-from .extract import DEFAULT_RULE, LEGACY_RULE, Extractor
+from .extract import DEFAULT_RULE, LEGACY_RULE, Extractor, check_mirror
 from .metrics import evaluate_mesh
 
 log = logging.getLogger(__name__)
@@ -92,12 +92,15 @@ class SessionReconstructor(Reconstructor):
 
 class _CarvingReconstructor(Reconstructor):
     """Keeps every sketch so far; each added view re-extracts ``occupancy`` of all of them with
-    ``rule`` (the app's ``DEFAULT_RULE`` for a learned field, as ``Session`` extracts ours)."""
+    ``rule`` (the app's ``DEFAULT_RULE`` for a learned field, as ``Session`` extracts ours).
+    ``mirror`` ("mean" or None, as ``Session.mirror``): the field made mirror symmetric about
+    x = 0 as the session's extraction makes it (``Extractor(mirror=...)``)."""
 
     rule = DEFAULT_RULE
 
     def __init__(self, resolution=128):
         self.res = resolution
+        self.mirror: str | None = None
         self.reset()
 
     def reset(self):
@@ -110,8 +113,11 @@ class _CarvingReconstructor(Reconstructor):
     def add_view(self, sketch, view):
         self.sketches.append(sketch)
         self.views.append(view)
-        ex = Extractor(self.occupancy())
+        ex = Extractor(self.occupancy(), mirror=self._extract_mirror())
         return ex.mesh(ex.extract(self.res, self.rule))
+
+    def _extract_mirror(self) -> str | None:
+        return check_mirror(self.mirror)
 
 
 class PIFuReconstructor(_CarvingReconstructor):
@@ -148,7 +154,18 @@ class VisualHullReconstructor(_CarvingReconstructor):
     def occupancy(self):
         from .nets.baselines import visual_hull_points
 
-        return lambda p: visual_hull_points(self.sketches, self.views, p).astype(np.float32)
+        sketches, views = list(self.sketches), list(self.views)
+        if self.mirror is not None:
+            # symmetric carving: each sketch also carves as seen in the mirror (view (-az, el), the
+            # image flipped left to right, as Session's mirrored edit sees it), so the hull is its
+            # own mirror image without a field mean (which on a binary field would sit at the level)
+            sketches += [np.ascontiguousarray(sk[:, ::-1]) for sk in self.sketches]
+            views += [View(-v.azimuth, v.elevation) for v in self.views]
+        return lambda p: visual_hull_points(sketches, views, p).astype(np.float32)
+
+    def _extract_mirror(self) -> str | None:
+        check_mirror(self.mirror)
+        return None  # the carving above is symmetric already
 
 
 def make_reconstructor(variant: str, category: str, weights: str | None, device, resolution=128) -> Reconstructor:
@@ -345,8 +362,9 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
     how Sketch2Depth reads the later views (``Session.later_depth``; depth variants only;
     None: the weights' own). ``shard`` (K, N): only every N-th shape from the K-th (1-based), so
     that N processes can share the cores; ``merge_results`` joins their files. ``mirror``: the
-    session's ``Session.mirror`` (mirror symmetry about x = 0, the app's setting; the variants
-    that run a ``Session`` only); None, the paper's method."""
+    session's ``Session.mirror`` (mirror symmetry about x = 0, the app's setting), for pifu the
+    same extraction of its field, for the visual hull carving with every sketch's mirror image
+    too (``VisualHullReconstructor``); None, the paper's method."""
     from .config import resolve_device
 
     data = Path(data)
@@ -368,9 +386,10 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
             raise ValueError(f"later_depth {later_depth!r} needs a variant with Sketch2Depth, not {variant!r}")
         session.later_depth = later_depth
     if mirror is not None:
-        if session is None:
-            raise ValueError(f"mirror symmetry is a setting of the modeling session; variant {variant!r} has none")
-        session.mirror = mirror
+        if session is not None:
+            session.mirror = mirror
+        else:  # pifu, visual-hull
+            rec.mirror = check_mirror(mirror)
     max_v = max(views)
     per_shape = []
     t0 = time.time()
@@ -398,7 +417,7 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
         "seed": seed,
         "first_view": first_view.as_tuple() if first_view else None,
         "later_depth": session.later_depth if uses_depth else None,
-        "mirror": session.mirror if session is not None else None,
+        "mirror": session.mirror if session is not None else getattr(rec, "mirror", None),
         "seconds": round(time.time() - t0, 1),
         "per_shape": per_shape,
     }

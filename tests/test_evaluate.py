@@ -192,7 +192,7 @@ def test_eval_later_depth_is_recorded_and_needs_sketch2depth(demo_bundle, tiny_d
     assert not bad.exists()
 
 
-def test_eval_mirror_is_recorded_changes_the_meshes_and_needs_a_session(demo_bundle, tiny_data, tmp_path):
+def test_eval_mirror_is_recorded_and_changes_the_meshes(demo_bundle, tiny_data, tmp_path):
     args = ["eval", "--category", "chair", "--data", str(tiny_data), "--variant", "ours", "--weights",
             str(demo_bundle), "--views", "1", "--limit", "1", "--split", "train", "--metric-points", "5000"]
     plain, mirrored = tmp_path / "plain.json", tmp_path / "mirror.json"
@@ -202,10 +202,37 @@ def test_eval_mirror_is_recorded_changes_the_meshes_and_needs_a_session(demo_bun
     _check_schema(b, ("1",))
     assert a["mirror"] is None and b["mirror"] == "mean"
     assert a["per_shape"][0]["1"] != b["per_shape"][0]["1"]  # another mesh, other scores
-    bad = tmp_path / "vh.json"
+    vh = tmp_path / "vh.json"
     assert main(["eval", "--category", "chair", "--data", str(tiny_data), "--variant", "visual-hull",
-                 "--views", "1", "--json", str(bad), "--limit", "1", "--split", "train", "--mirror", "mean"]) == 2
-    assert not bad.exists()
+                 "--views", "1", "--json", str(vh), "--limit", "1", "--split", "train", "--mirror", "mean"]) == 0
+    assert json.loads(vh.read_text())["mirror"] == "mean"
+
+
+def test_mirrored_visual_hull_carves_each_sketch_and_its_mirror_image():
+    """A disc drawn off-centre from the side (30 deg): the plain hull is a slanted cylinder far from
+    its own mirror image; mirrored it is the hull of both discs' views, symmetric and inside the
+    plain one, and carving the mirror image by hand gives the same mesh."""
+    from model.cameras import IMG, View
+    from model.evaluate import VisualHullReconstructor
+    from model.metrics import mirror_iou
+
+    yy, xx = np.mgrid[:IMG, :IMG]
+    disc = (np.hypot(yy - IMG / 2, xx - IMG * 0.62) < IMG * 0.2).astype(np.float32)
+    view = View(30, 15)
+    rec = VisualHullReconstructor(resolution=64)
+    plain = rec.add_view(disc, view)
+    rec.reset()
+    rec.mirror = "mean"
+    sym = rec.add_view(disc, view)
+    assert mirror_iou(plain, 20_000) < 0.6 < 0.97 < mirror_iou(sym, 20_000)
+    assert 0.2 * plain.volume < sym.volume < 0.95 * plain.volume
+    pts = sym.sample(2000, return_index=False) * 0.98  # just inside the mirrored hull's surface
+    assert plain.contains(pts).mean() > 0.98
+    rec.reset()
+    rec.mirror = None
+    rec.add_view(disc, view)
+    by_hand = rec.add_view(np.ascontiguousarray(disc[:, ::-1]), View(-30, 15))
+    np.testing.assert_allclose(by_hand.vertices, sym.vertices)
 
 
 def test_first_view_depth_check_known_answer():
