@@ -40,7 +40,8 @@ def near_weight(views, alpha: float) -> float:
 
 def symmetrise(vals: np.ndarray, mode: str, w_plus: float = 0.5) -> np.ndarray:
     """A corner grid (indexed [ix, iy, iz], symmetric about its middle x index) made mirror
-    symmetric by ``mode`` ("max" or "near" with the weight ``w_plus`` of the half x > 0)."""
+    symmetric by ``mode`` ("max" or "near" with the weight ``w_plus`` of the half x > 0; "near" up to
+    float32 rounding of the two weights)."""
     if mode == "max":
         return np.maximum(vals, vals[::-1])
     r = vals.shape[0] - 1

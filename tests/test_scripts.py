@@ -459,3 +459,25 @@ def test_mirror_check_known_answers_and_run(tiny_data, capsys):
     assert mc.main([str(tiny_data), "--split", "train", "--points", "5000"]) == 0
     out = capsys.readouterr().out
     assert "3 shapes, mirror IoU min 1.000" in out  # a box, a sphere and a cylinder about the origin
+
+
+def test_mirror_modes_known_answers():
+    """The symmetrisations scripts/mirror_modes.py measures against the app's mean: both give a
+    field that is its own mirror image; max is the union; near with one view facing +x copies that
+    half, with a view facing each side it is the mean."""
+    from model.cameras import View
+
+    mm = _script_module("mirror_modes")
+    rng = np.random.default_rng(0)
+    vals = rng.random((9, 5, 5)).astype(np.float32)  # a corner grid, x index 4 on the plane
+    np.testing.assert_array_equal(mm.symmetrise(vals, "max"), mm.symmetrise(vals, "max")[::-1])
+    near = mm.symmetrise(vals, "near", 0.8)
+    np.testing.assert_allclose(near, near[::-1], atol=1e-6)  # up to float32 rounding of the weights
+    np.testing.assert_array_equal(mm.symmetrise(vals, "max"), np.maximum(vals, vals[::-1]))
+    assert mm.near_weight([View(30, 15)], 1.0) == 1.0
+    assert mm.near_weight([View(-30, 15)], 1.0) == 0.0
+    assert mm.near_weight([View(30, 15), View(330, 15)], 1.0) == pytest.approx(0.5)
+    assert mm.near_weight([View(0, 15)], 1.0) == 0.5  # facing neither side
+    assert mm.near_weight([View(30, 15)], 0.5) == 0.75
+    np.testing.assert_array_equal(mm.symmetrise(vals, "near", 1.0)[5:], vals[5:])  # the seen half kept
+    np.testing.assert_allclose(mm.symmetrise(vals, "near", 0.5), (vals + vals[::-1]) / 2)
