@@ -94,9 +94,11 @@ class _CarvingReconstructor(Reconstructor):
     """Keeps every sketch so far; each added view re-extracts ``occupancy`` of all of them with
     ``rule`` (the app's ``DEFAULT_RULE`` for a learned field, as ``Session`` extracts ours).
     ``mirror`` ("mean" or None, as ``Session.mirror``): the field made mirror symmetric about
-    x = 0 as the session's extraction makes it (``Extractor(mirror=...)``)."""
+    x = 0 as the session's extraction makes it (``Extractor(mirror=...)``), where
+    ``mirror_in_extraction``; otherwise ``occupancy`` is symmetric itself."""
 
     rule = DEFAULT_RULE
+    mirror_in_extraction = True
 
     def __init__(self, resolution=128):
         self.res = resolution
@@ -113,11 +115,8 @@ class _CarvingReconstructor(Reconstructor):
     def add_view(self, sketch, view):
         self.sketches.append(sketch)
         self.views.append(view)
-        ex = Extractor(self.occupancy(), mirror=self._extract_mirror())
+        ex = Extractor(self.occupancy(), mirror=self.mirror if self.mirror_in_extraction else None)
         return ex.mesh(ex.extract(self.res, self.rule))
-
-    def _extract_mirror(self) -> str | None:
-        return check_mirror(self.mirror)
 
 
 class PIFuReconstructor(_CarvingReconstructor):
@@ -150,6 +149,7 @@ class VisualHullReconstructor(_CarvingReconstructor):
     result (BENCHMARKS.md)."""
 
     rule = LEGACY_RULE
+    mirror_in_extraction = False  # the carving below is symmetric already
 
     def occupancy(self):
         from .nets.baselines import visual_hull_points
@@ -162,10 +162,6 @@ class VisualHullReconstructor(_CarvingReconstructor):
             sketches += [np.ascontiguousarray(sk[:, ::-1]) for sk in self.sketches]
             views += [View(-v.azimuth, v.elevation) for v in self.views]
         return lambda p: visual_hull_points(sketches, views, p).astype(np.float32)
-
-    def _extract_mirror(self) -> str | None:
-        check_mirror(self.mirror)
-        return None  # the carving above is symmetric already
 
 
 def make_reconstructor(variant: str, category: str, weights: str | None, device, resolution=128) -> Reconstructor:
