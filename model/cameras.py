@@ -53,6 +53,11 @@ class View:
         """The same view with azimuth wrapped to [0, 360)."""
         return View(float(self.azimuth) % 360.0, float(self.elevation))
 
+    def mirrored(self) -> View:
+        """The view that sees the mirror image of the scene about the plane x = 0 as this view sees
+        the scene, flipped left to right (``mirror_image``): ``(-azimuth, elevation)``."""
+        return View(-self.azimuth, self.elevation)
+
     def as_tuple(self) -> tuple[float, float]:
         return (float(self.azimuth), float(self.elevation))
 
@@ -61,6 +66,12 @@ class View:
         (sin az, cos az, sin el, cos el)."""
         a, e = math.radians(self.azimuth), math.radians(self.elevation)
         return np.array([math.sin(a), math.cos(a), math.sin(e), math.cos(e)], np.float32)
+
+
+def mirror_image(img) -> np.ndarray:
+    """An image (sketch, mask, ...; last axis = columns) flipped left to right: what
+    ``View.mirrored`` sees of the scene's mirror image about x = 0."""
+    return np.ascontiguousarray(np.asarray(img)[..., ::-1])
 
 
 def training_views() -> list[View]:

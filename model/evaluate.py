@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .cameras import View, training_views
+from .cameras import View, mirror_image, training_views
 from .data import store
 from .data.dataset import first_view_candidates
 from .extract import DEFAULT_RULE, LEGACY_RULE, Extractor, check_mirror
@@ -159,8 +159,8 @@ class VisualHullReconstructor(_CarvingReconstructor):
             # symmetric carving: each sketch also carves as seen in the mirror (view (-az, el), the
             # image flipped left to right, as Session's mirrored edit sees it), so the hull is its
             # own mirror image without a field mean (which on a binary field would sit at the level)
-            sketches += [np.ascontiguousarray(sk[:, ::-1]) for sk in self.sketches]
-            views += [View(-v.azimuth, v.elevation) for v in self.views]
+            sketches += [mirror_image(sk) for sk in self.sketches]
+            views += [v.mirrored() for v in self.views]
         return lambda p: visual_hull_points(sketches, views, p).astype(np.float32)
 
 

@@ -87,7 +87,7 @@ import torch
 import torch.nn.functional as F
 import trimesh
 
-from .cameras import BG_DEPTH, IMG, View, grid_points, project
+from .cameras import BG_DEPTH, IMG, View, grid_points, mirror_image, project
 from .config import resolve_device
 from .extract import DEFAULT_RULE, Extraction, Extractor, Rule, check_mirror, mesh_from_grid
 from .lines import sketch_of
@@ -740,13 +740,13 @@ class Session:
                 if self._mirror is not None:
                     # the same edit seen in the mirror (view (-az, el), images flipped left to right),
                     # so that an edit on one side is made on both and the mean does not halve it
-                    vm = View(-view.azimuth, view.elevation)
+                    vm = view.mirrored()
                     tm = time.perf_counter()
                     maps_m = self._render(vm)
                     timings["render"] = timings.get("render", 0.0) + time.perf_counter() - tm
-                    _, Dm, Vm = self._features(np.ascontiguousarray(s[:, ::-1]), vm, maps_m, timings, mirrored=True)
+                    _, Dm, Vm = self._features(mirror_image(s), vm, maps_m, timings, mirrored=True)
                     t += time.perf_counter() - tm  # rendering and features are not aggregation
-                    a, mirrored = self._masked_edit(a, Dm, Vm, np.ascontiguousarray(m2[:, ::-1]), maps_m, vm, timings)
+                    a, mirrored = self._masked_edit(a, Dm, Vm, mirror_image(m2), maps_m, vm, timings)
                     edit_mask = edit_mask | mirrored
             timings["aggregate"] = time.perf_counter() - t - timings.get("mask", 0.0)
             a = a.float()

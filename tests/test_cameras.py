@@ -92,3 +92,21 @@ def test_normals_from_depth_match_rendered_normals():
     n = C.normals_from_depth(ramp)[0, :, 128, 128]
     # slope: depth rises 0.4 over the image width 1, so n ~ (0.4, 0, 1) normalized
     np.testing.assert_allclose(n.numpy(), np.array([0.4, 0.0, 1.0]) / np.hypot(0.4, 1.0), atol=2e-3)
+
+
+def test_mirrored_view_sees_the_mirror_image_flipped():
+    """A point's mirror image about x = 0, seen from ``View.mirrored``, lands on the pixel column
+    mirrored about the image's middle, at the same row and depth; ``mirror_image`` flips the columns."""
+    from model.cameras import IMG, mirror_image, project
+
+    rng = np.random.default_rng(3)
+    p = rng.uniform(-0.4, 0.4, (200, 3))
+    for view in (View(30, 15), View(300, 45), View(0, 0)):
+        r, c, d = project(p, view)
+        rm, cm, dm = project(p * [-1.0, 1.0, 1.0], view.mirrored())
+        np.testing.assert_allclose(rm, r, atol=1e-9)
+        np.testing.assert_allclose(cm, IMG - 1 - c, atol=1e-9)
+        np.testing.assert_allclose(dm, d, atol=1e-9)
+    img = np.arange(12.0).reshape(3, 4)
+    np.testing.assert_array_equal(mirror_image(img), img[:, ::-1])
+    assert mirror_image(img).flags["C_CONTIGUOUS"]
