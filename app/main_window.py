@@ -99,6 +99,15 @@ def _article(word: str) -> str:
     return ("an " if word[:1] in "aeiou" else "a ") + word
 
 
+def _about_rows(session, category: str, identity: dict | None) -> list[tuple[str, str]]:
+    """(label, text) rows naming what ``session`` runs on (``Session.about``), for Help > About and
+    the status bar's engine label; a session without ``about`` gets its category and weights."""
+    about = getattr(session, "about", None)
+    if callable(about):
+        return about(identity)
+    return [("category", category), ("weights", describe_weights(identity))]
+
+
 DRAWING_TIPS = {
     "chair": "Draw legs and rungs with both their outlines, or with the Bar tool (B): the model reads "
              "a single line as the edge of a solid block.",
@@ -156,6 +165,7 @@ class MainWindow(QtWidgets.QMainWindow):
         it; every session load starts it at the category's default (``_start_mirror``)."""
         self.engine_state = "loading"
         self.engine_error = ""
+        self.engine_about: list[tuple[str, str]] = []
         self.last_message = ""
         self.last_error = ""
         self._rotated_since_first = False
@@ -310,6 +320,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self.act_scale_down = self._action("Scale down", "-", "Scale the shape down (like the wheel)",
                                            lambda: self._on_wheel(-1))
         self.act_shortcuts = self._action("Keyboard shortcuts", "Ctrl+/", "List every shortcut", self.show_shortcuts)
+        self.act_about = self._action("About GA-Sketching\u2026", None, "The app's version and what the model "
+                                      "runs on: weights, their training data and recipe, device, precision",
+                                      self.show_about)
         self.act_save_session = self._action("Save session\u2026", "Ctrl+Shift+S",
                                              "Save the whole session (every step, the sketches and the canvas) "
                                              "as a session folder or .zip, to open and continue later",
@@ -401,6 +414,7 @@ class MainWindow(QtWidgets.QMainWindow):
             m.addAction(a)
         m = mb.addMenu("&Help")
         m.addAction(self.act_shortcuts)
+        m.addAction(self.act_about)
 
         # -- sliders ------------------------------------------------------------------------
         self.pen_slider = self._slider(1, 12, 3, "Pen size in canvas pixels ([ and ])", self._on_pen_size)
@@ -491,6 +505,7 @@ class MainWindow(QtWidgets.QMainWindow):
     def _load_session(self, category: str) -> None:
         self.engine_state = "loading"
         self.engine_error = ""
+        self.engine_about = []
         factory, wrec, ident = self.factory, self._wrec, self._identity_fn
         mirror = self._start_mirror(category)
 
@@ -499,8 +514,9 @@ class MainWindow(QtWidgets.QMainWindow):
             holder.session = factory(cat)
             holder.session.mirror = mirror
             holder.category = cat
-            wrec.on_load(holder.session, cat, ident(cat))
-            return cat
+            idn = ident(cat)
+            wrec.on_load(holder.session, cat, idn)
+            return _about_rows(holder.session, cat, idn)
 
         self.engine.submit("load", load, channel="load")
         self._refresh_all()
@@ -557,6 +573,7 @@ class MainWindow(QtWidgets.QMainWindow):
         return self.shape is not None and self.shape.n_views > 0
 
     def _reply_load(self, r: Reply) -> None:
+        self.engine_about = [] if r.error else list(r.value)
         if r.error:
             self.engine_state = "unavailable"
             self.engine_error = r.error
@@ -1326,6 +1343,7 @@ class MainWindow(QtWidgets.QMainWindow):
             self.category_box.blockSignals(False)
         self._reset_local()
         self.engine_state = "loading"
+        self.engine_about = []
         self._fresh_callback = on_ready
         factory, wrec, ident = self.factory, self._wrec, self._identity_fn
         mirror = self._start_mirror(category)
@@ -1338,14 +1356,16 @@ class MainWindow(QtWidgets.QMainWindow):
             else:
                 holder.session.reset()
             holder.session.mirror = mirror
-            wrec.on_load(holder.session, cat, ident(cat), fresh=True)
-            return cat
+            idn = ident(cat)
+            wrec.on_load(holder.session, cat, idn, fresh=True)
+            return _about_rows(holder.session, cat, idn)
 
         self.engine.submit("fresh", job, channel="load")
         self._refresh_all()
 
     def _reply_fresh(self, r: Reply) -> None:
         cb, self._fresh_callback = self._fresh_callback, None
+        self.engine_about = [] if r.error else list(r.value)
         if r.error:
             self.engine_state = "unavailable"
             self.engine_error = r.error
@@ -1495,6 +1515,44 @@ class MainWindow(QtWidgets.QMainWindow):
         return (f"Generation is unavailable: {self.engine_error} Drawing still works. Start the app with "
                 "--weights PATH (a trained bundle) or --random-weights (development).")
 
+    def about_rows(self) -> list[tuple[str, str]]:
+        """What Help > About lists: the engine's rows (``Session.about``) and the Mirror setting,
+        or why generation is unavailable."""
+        if self.engine_state == "unavailable":
+            return [("category", self.category), ("generation", f"unavailable: {self.engine_error}")]
+        if self.engine_state == "loading" or not self.engine_about:
+            return [("category", self.category), ("model", f"loading the {self.category} model\u2026")]
+        mirror = "on (the mean of the shape and its mirror image)" if self.act_mirror.isChecked() else "off"
+        return list(self.engine_about) + [("mirror", mirror)]
+
+    def show_about(self) -> None:
+        import html
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            ver = version("ga-sketching")
+        except PackageNotFoundError:
+            ver = "(not installed)"
+        rows = "".join(f"<tr><td valign='top'><b>{html.escape(k)}</b></td><td>{html.escape(v)}</td></tr>"
+                       for k, v in self.about_rows())
+        text = (f"<h3>GA-Sketching desktop {html.escape(ver)}</h3><p>Shape modeling from multi-view sketching "
+                "with geometry-aligned deep implicit functions (Zhou et al., Pacific Graphics 2023).</p>"
+                f"<table cellspacing=4>{rows}</table>")
+        box = QtWidgets.QDialog(self)
+        box.setWindowTitle("About GA-Sketching")
+        lay = QtWidgets.QVBoxLayout(box)
+        browser = QtWidgets.QTextBrowser()
+        browser.setObjectName("about")
+        browser.setHtml(text)
+        lay.addWidget(browser)
+        buttons = QtWidgets.QDialogButtonBox(QtWidgets.QDialogButtonBox.StandardButton.Ok)
+        buttons.accepted.connect(box.accept)
+        lay.addWidget(buttons)
+        box.resize(680, 520)
+        box.setWindowModality(QtCore.Qt.WindowModality.NonModal)
+        box.open()
+        self._about_box = box
+
     def show_shortcuts(self) -> None:
         rows = []
         for a in self.actions():
@@ -1601,7 +1659,10 @@ class MainWindow(QtWidgets.QMainWindow):
         else:
             self.engine_label.setText(self.category)
             self.engine_label.setStyleSheet("")
-            self.engine_label.setToolTip(f"Category: {self.category}")
+            about = dict(self.engine_about)
+            tip = [f"Category: {self.category}"] + [f"{k.capitalize()}: {about[k]}" for k in ("weights", "device")
+                                                    if k in about]
+            self.engine_label.setToolTip("\n".join(tip + ["(Help > About: the training data, recipe and network)"]))
         st = self.shape
         if st is None or st.n_views == 0:
             self.info_label.setText("no shape yet")

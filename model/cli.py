@@ -142,6 +142,25 @@ def _export(a) -> int:
     return 0
 
 
+def _weights_info(a) -> int:
+    from . import weights as W
+
+    infos = []
+    for item in a.weights or list(W.REGISTRY):
+        if not a.weights and not W.weights_path(item).exists():
+            print(f"{item}: {W.bundled_status()[item]}")
+            continue
+        info = W.bundle_info(item)
+        infos.append(info)
+        if not a.json:
+            print(f"{item}:" if item in W.REGISTRY else f"{Path(item).name}:")
+            for label, text in W.bundle_rows(info):
+                print(f"  {label}: {text}")
+    if a.json:
+        print(json.dumps(infos, indent=1))
+    return 0
+
+
 def _id_list(text: str | None) -> list[str] | None:
     return [t for t in text.split(",") if t] if text else None
 
@@ -355,6 +374,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the bundle's default later-view depth (NetConfig.later_depth), where it differs "
                         "from the mode the run trained with")
     x.set_defaults(func=_export)
+
+    wi = sub.add_parser("weights", help="what a weights file holds: sha256, format, network, training data "
+                        "and recipe (default: every category's bundled file)")
+    wi.add_argument("weights", nargs="*", metavar="CATEGORY|PATH",
+                    help="a category (its bundled file) or a weights file; none: every category")
+    wi.add_argument("--json", action="store_true", help="print the entries as JSON")
+    wi.set_defaults(func=_weights_info)
 
     e = sub.add_parser("eval", help="evaluate a variant with the paper's protocol and metrics")
     e.add_argument("--category", choices=CATEGORIES, required=True)

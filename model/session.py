@@ -429,6 +429,28 @@ class Session:
         self.bf16 = bool(wanted) and self.bf16_possible
         return self.bf16
 
+    def about(self, identity: dict | None = None) -> list[tuple[str, str]]:
+        """What this session runs on, as (label, text) rows for an About box: the category, the
+        weights (``identity`` as ``recording.weights_identity`` gives it) with their description
+        (training data, recipe), the network's size, the device, precision and torch threads, the
+        feature grid, the mesh resolution and the later views' depth."""
+        from .recording import describe_weights
+        from .weights import description_rows
+
+        rows = [("category", self.category), ("weights", describe_weights(identity))]
+        if identity and identity.get("path"):
+            rows.append(("path", str(identity["path"])))
+        rows += [r for r in description_rows(self.description) if r[0] != "category"]
+        sd = self.model.state_dict()
+        threads = torch.get_num_threads()
+        values = sum(v.numel() for v in sd.values())
+        rows += [("network", f"{self.model.cfg.variant}, {len(sd)} tensors, {values:,} values"),
+                 ("device", f"{self.device}, {'bf16 autocast' if self.bf16 else 'fp32'}, "
+                            f"{threads} torch thread{'s' if threads != 1 else ''}"),
+                 ("grid", f"{self.grid}\u00b3 features, meshes at {self.resolution}\u00b3"),
+                 ("later views' depth", self.later_depth)]
+        return rows
+
     @contextlib.contextmanager
     def _exclusive(self):
         if not self._lock.acquire(blocking=False):

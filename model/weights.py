@@ -13,7 +13,9 @@ its file under ``assets/weights/``.
 from __future__ import annotations
 
 import io
+import json
 import logging
+import warnings
 from pathlib import Path
 
 import torch
@@ -49,8 +51,8 @@ def bundled_status() -> dict[str, str]:
     out = {}
     for cat in REGISTRY:
         p = weights_path(cat)
-        out[cat] = f"weights at {p.relative_to(ASSETS.parent)}" if p.exists() else (
-            f"no trained weights yet (expected {p.relative_to(ASSETS.parent)})")
+        shown = p.relative_to(ASSETS.parent) if p.is_relative_to(ASSETS.parent) else p
+        out[cat] = f"weights at {shown}" if p.exists() else f"no trained weights yet (expected {shown})"
     return out
 
 
@@ -91,28 +93,84 @@ def save_bundle(path: Path, state_dict: dict, net_config: dict, description: dic
     return Path(path)
 
 
+def _load_error(e: Exception) -> str:
+    """torch.load's reason in one line: the safe unpickler's own reason without torch's advice to
+    load with ``weights_only=False`` (never done here: a weights file is data, not code)."""
+    text = str(e)
+    if "WeightsUnpickler error:" in text:
+        reason = text.split("WeightsUnpickler error:", 1)[1].strip().splitlines()
+        return "refused by the safe loader (weights_only=True)" + (f": {reason[0]}" if reason else "")
+    return text.strip().splitlines()[0] if text.strip() else type(e).__name__
+
+
 def load_bundle(path: Path, map_location=None) -> dict:
     """Read a bundle, checking it is one and of this version; fp16 tensors come back as fp32."""
     path = Path(path)
     if not path.exists():
         raise WeightsError(f"weights file {path} does not exist")
     try:
-        b = torch.load(path, map_location=map_location or DEFAULT_DEVICE, weights_only=True)
+        with warnings.catch_warnings():  # a plain pickle: the refusal below says it
+            warnings.filterwarnings("ignore", message="Detected pickle protocol")
+            b = torch.load(path, map_location=map_location or DEFAULT_DEVICE, weights_only=True)
     except Exception as e:
         raise WeightsError(f"weights file {path} is corrupt or not a GA-Sketching weights file "
-                           f"(expected format {BUNDLE_FORMAT}): {e}") from e
+                           f"(expected format {BUNDLE_FORMAT}): {_load_error(e)}") from e
     if not isinstance(b, dict) or b.get("kind") != KIND:
         raise WeightsError(f"{path} is not a GA-Sketching weights file (expected kind {KIND!r}, format {BUNDLE_FORMAT})")
     if b.get("format") not in READABLE_FORMATS:
         raise WeightsError(f"{path} has weights format {b.get('format')}; this version reads formats "
                            f"{', '.join(map(str, READABLE_FORMATS))}")
     sd = {k: (v.float() if torch.is_floating_point(v) else v) for k, v in b["state_dict"].items()}
+    quantized = b.pop("quantized", {})
     try:
-        sd.update({k: dequantize(e) for k, e in b.pop("quantized", {}).items()})
+        sd.update({k: dequantize(e) for k, e in quantized.items()})
     except (KeyError, TypeError, RuntimeError, AttributeError) as e:
         raise WeightsError(f"weights file {path} has a corrupt quantized tensor: {e}") from e
     b["state_dict"] = sd
+    b["n_int8"] = len(quantized)
     return b
+
+
+def _bundle_path(path_or_category) -> Path:
+    return weights_path(str(path_or_category)) if str(path_or_category) in REGISTRY else Path(path_or_category)
+
+
+def bundle_info(path_or_category) -> dict:
+    """What a weights file (a path, or a category's bundled file) holds, read as ``load_model``
+    reads it but without building the network: its path, sha256 and size, format, how many
+    tensors are int8, the network (kind, tensors and their values, feature grid, later views' depth) and the
+    description of the data and recipe it was trained with. A missing, corrupt or foreign file is
+    a ``WeightsError`` naming it."""
+    from .nets.config import NetConfig
+    from .recording import file_sha256
+
+    p = _bundle_path(path_or_category)
+    b = load_bundle(p)
+    try:
+        cfg = NetConfig.from_dict(b["net_config"])
+    except (KeyError, TypeError, ValueError) as e:
+        raise WeightsError(f"weights file {p} has a network config this version cannot read: {e}") from e
+    sd = b["state_dict"]
+    return {"path": str(p), "sha256": file_sha256(p), "size_mb": p.stat().st_size / 1e6, "format": b["format"],
+            "n_tensors": len(sd), "n_int8": b["n_int8"], "values": int(sum(v.numel() for v in sd.values())),
+            "network": cfg.variant, "grid": int(cfg.grid), "later_depth": cfg.later_depth,
+            "description": b.get("description") or {}}
+
+
+def description_rows(description: dict) -> list[tuple[str, str]]:
+    """A bundle description's entries as (label, text) rows, strings as they are and anything
+    else as JSON."""
+    return [(str(k), v if isinstance(v, str) else json.dumps(v)) for k, v in (description or {}).items()]
+
+
+def bundle_rows(info: dict) -> list[tuple[str, str]]:
+    """``bundle_info`` as (label, text) rows, for ``ga-sketching weights``."""
+    return [("file", info["path"]), ("sha256", info["sha256"]),
+            ("size", f"{info['size_mb']:.1f} MB, format {info['format']}: {info['n_int8']} tensors int8, "
+                     "the rest fp16"),
+            ("network", f"{info['network']}, {info['n_tensors']} tensors, {info['values']:,} values, "
+                        f"{info['grid']}\u00b3 feature grid, "
+                        f"later views' depth {info['later_depth']!r}")] + description_rows(info["description"])
 
 
 def load_model(path_or_category, device=None):
@@ -121,7 +179,7 @@ def load_model(path_or_category, device=None):
     from .nets import build_model
     from .nets.config import NetConfig
 
-    p = Path(path_or_category) if str(path_or_category) not in REGISTRY else weights_path(str(path_or_category))
+    p = _bundle_path(path_or_category)
     b = load_bundle(p, map_location=device)
     try:
         model = build_model(NetConfig.from_dict(b["net_config"]))

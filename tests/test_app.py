@@ -480,6 +480,34 @@ def test_missing_weights_keep_drawing_usable(make_window):
     assert "unavailable" in w.last_message and w.history.current.has_ink
 
 
+def test_help_about_names_the_weights_device_and_settings(window, make_window):
+    from model.weights import WeightsError
+
+    assert window.ready
+    rows = dict(window.about_rows())
+    assert rows["category"] == "chair" and rows["weights"] == "demo weights (development model)"
+    assert rows["device"].startswith("cpu, ") and "torch thread" in rows["device"] and "fp32" in rows["device"]
+    assert rows["grid"] == "32\u00b3 features, meshes at 32\u00b3" and rows["mirror"].startswith("on")
+    tip = window.engine_label.toolTip()
+    assert "Weights: demo weights (development model)" in tip and f"Device: {rows['device']}" in tip
+    window.act_mirror.trigger()
+    assert dict(window.about_rows())["mirror"] == "off"
+    help_menu = next(a.menu() for a in window.menuBar().actions() if a.text() == "&Help")
+    assert window.act_about in help_menu.actions()
+    window.act_about.trigger()
+    box = window._about_box
+    assert box.isVisible() and box.windowTitle() == "About GA-Sketching"
+    text = box.findChild(QtWidgets.QTextBrowser, "about").toPlainText()
+    assert "GA-Sketching desktop" in text and "demo weights (development model)" in text and rows["device"] in text
+    box.accept()
+
+    def no_weights(category):
+        raise WeightsError(f"no bundled weights for {category} yet (expected assets/weights/{category}.pt)")
+
+    w = make_window(session_factory=no_weights)
+    assert dict(w.about_rows())["generation"].startswith("unavailable: no bundled weights for chair")
+
+
 def test_shadow_backdrop_before_first_generation(make_window, tmp_path):
     import cv2
 

@@ -730,3 +730,26 @@ def test_depth_in_silhouette_is_t_star_inside_t_s_silhouette(demo):
     assert inside.any() and (~inside).any()
     assert torch.equal(D[~inside], torch.ones_like(D[~inside]))
     torch.testing.assert_close(D[inside], raw[inside].float())
+
+
+def test_about_names_the_weights_device_precision_and_settings(demo, tmp_path):
+    from model.recording import weights_identity
+    from model.weights import load_model, save_bundle
+
+    demo_bundle = save_bundle(tmp_path / "tiny.pt", demo.model.state_dict(), demo.model.cfg.to_dict(),
+                              {"note": "test demo model"})
+    model, desc = load_model(demo_bundle)
+    s = Session("chair", model=model, resolution=32)
+    s.description = desc
+    n = torch.get_num_threads()
+    rows = dict(s.about(weights_identity(demo_bundle)))
+    assert rows["weights"].startswith("tiny.pt (sha256 ") and rows["path"] == str(demo_bundle.resolve())
+    assert rows["note"] == "test demo model"
+    assert rows["device"] == f"cpu, {'bf16 autocast' if s.bf16 else 'fp32'}, {n} torch thread{'s' if n != 1 else ''}"
+    assert rows["grid"] == "32\u00b3 features, meshes at 32\u00b3" and rows["later views' depth"] == s.later_depth
+    s.use_bf16(False)
+    s.later_depth = "sketch"
+    rows = dict(s.about(None))
+    assert "fp32" in rows["device"] and rows["later views' depth"] == "sketch"
+    assert rows["weights"] == "unknown weights" and "path" not in rows
+    assert rows["network"].startswith(f"ours, {len(model.state_dict())} tensors, ")

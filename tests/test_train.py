@@ -117,6 +117,39 @@ def test_export_and_safe_loading(tiny_data, tmp_path):
         load_model(tmp_path / "mismatch.pt")
 
 
+def test_weights_command_names_a_bundle_and_refuses_bad_files_clearly(demo_bundle, tmp_path, capsys, monkeypatch):
+    import hashlib
+    import pickle
+
+    from model import weights
+
+    info = weights.bundle_info(demo_bundle)
+    b = load_bundle(demo_bundle)
+    assert info["sha256"] == hashlib.sha256(demo_bundle.read_bytes()).hexdigest()
+    assert info["n_tensors"] == len(b["state_dict"]) and 0 < info["n_int8"] < info["n_tensors"]
+    assert info["values"] == sum(v.numel() for v in b["state_dict"].values())
+    assert info["grid"] == 32 and info["description"] == {"note": "test demo model"}
+    assert main_cli(["weights", str(demo_bundle)]) == 0
+    out = capsys.readouterr().out
+    assert f"tiny.pt:\n  file: {demo_bundle}" in out and info["sha256"] in out
+    assert "note: test demo model" in out and "32\u00b3 feature grid" in out
+    assert main_cli(["weights", "--json", str(demo_bundle)]) == 0
+    assert json.loads(capsys.readouterr().out)[0]["sha256"] == info["sha256"]
+    # bad files: one line naming the file and why, never the advice to load it unsafely
+    (tmp_path / "plain.pt").write_bytes(pickle.dumps({"a": 1}))
+    for name, why in (("missing.pt", "does not exist"), ("plain.pt", "refused by the safe loader")):
+        assert main_cli(["weights", str(tmp_path / name)]) == 2
+        err = capsys.readouterr().err
+        assert name in err and why in err and "weights_only=False" not in err and len(err.splitlines()) == 1
+    # no argument: every category's bundled file, and a line for a category without one
+    shutil.copy(demo_bundle, tmp_path / "chair.pt")
+    monkeypatch.setattr(weights, "WEIGHTS_DIR", tmp_path)
+    assert main_cli(["weights"]) == 0
+    out = capsys.readouterr().out
+    assert "chair:\n  file:" in out and info["sha256"] in out
+    assert f"airplane: no trained weights yet (expected {tmp_path / 'airplane.pt'})" in out
+
+
 def test_export_can_set_the_bundles_later_depth(tiny_data, tmp_path):
     from model.session import Session
 
