@@ -64,6 +64,7 @@ from .canvas import SketchCanvas
 from .engine import Engine, Reply, ShapeState, shape_state
 from .session_io import autosave_root, canvas_restore, canvas_snapshot, sketch_strokes
 from .sessions import SessionFactory, SessionOptions, make_factory
+from .settings import Preferences
 from .shadows import ShadowLibrary
 from .sketch import Drafts, Sketch, SketchHistory, Stroke, Tool, load_sketch_image, view_key
 
@@ -128,13 +129,16 @@ class MainWindow(QtWidgets.QMainWindow):
     ``autosave_dir``: where autosaves go (None: ``$GA_SKETCHING_AUTOSAVE_DIR`` or the AppData
     folder; False: no autosave). ``weights_identity(category) -> dict`` names the weights a
     custom ``session_factory`` uses (default: from ``options``; ``{"kind": "demo"}`` for a custom
-    factory). ``study_dir`` / ``tasks``: the study folder and task list of study mode."""
+    factory). ``study_dir`` / ``tasks``: the study folder and task list of study mode.
+    ``settings``: the preferences file (``app.settings``; None: ``$GA_SKETCHING_SETTINGS`` or the
+    per-user default; False: none); in study mode only the window's layout is kept, so that every
+    participant starts with the same tools."""
 
     def __init__(self, category: str = "chair", session_factory: SessionFactory | None = None,
                  options: SessionOptions | None = None, sync: bool | None = None,
                  shadows_root: str | Path | None = None, dialogs: bool = True,
                  autosave_dir: str | Path | bool | None = None, weights_identity=None,
-                 study_dir: str | Path | None = None, tasks=None):
+                 study_dir: str | Path | None = None, tasks=None, settings: str | Path | bool | None = None):
         super().__init__()
         if category not in CATEGORIES:
             raise ValueError(f"category must be one of {CATEGORIES}, got {category!r}")
@@ -147,6 +151,9 @@ class MainWindow(QtWidgets.QMainWindow):
             (lambda cat: {"kind": "demo", "file": None, "sha256": None}) if session_factory is not None
             else self._options_identity)
         self.dialogs = dialogs
+        self.prefs = Preferences(settings)
+        self._keep_tools = study_dir is None
+        self._prefs_warned = False
         self.shadows = ShadowLibrary(shadows_root) if shadows_root else ShadowLibrary()
         self.engine = Engine(self, sync=sync)
         self.engine.replied.connect(self._on_reply)
@@ -193,6 +200,7 @@ class MainWindow(QtWidgets.QMainWindow):
         from .study import StudyController
 
         self._build_ui()
+        self._restore_prefs()
         self.study = StudyController(self, root=study_dir, tasks=tasks)
         self._apply_view(initial=True)
         self._refresh_all()
@@ -389,9 +397,14 @@ class MainWindow(QtWidgets.QMainWindow):
         # -- menus --------------------------------------------------------------------------
         mb = self.menuBar()
         m = mb.addMenu("&File")
-        for a in (self.act_new, self.act_open_session, self.act_save_session, None, self.act_load,
+        for a in (self.act_new, self.act_open_session, "recent", self.act_save_session, None, self.act_load,
                   self.act_load_points, self.act_clear_points, self.act_export, None, self.act_autosave, self.act_recover, None, self.act_quit):
-            m.addSeparator() if a is None else m.addAction(a)
+            if a == "recent":
+                self.recent_menu = m.addMenu("Open recent")
+                self.recent_menu.setToolTipsVisible(True)
+                self.recent_menu.aboutToShow.connect(self._fill_recent_menu)
+            else:
+                m.addSeparator() if a is None else m.addAction(a)
         m = mb.addMenu("&Edit")
         for a in (self.act_undo, self.act_redo, None, self.act_undo_shape, self.act_redo_shape, None,
                   self.act_clear, self.act_clear_mask, None, self.act_mirror, self.act_scale_up, self.act_scale_down):
@@ -626,8 +639,10 @@ class MainWindow(QtWidgets.QMainWindow):
             self._refresh_all()
 
     def load_sketch_dialog(self) -> None:
-        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Load a sketch image", "", IMAGE_FILTER)
+        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Load a sketch image", self.prefs.start("sketch"),
+                                                        IMAGE_FILTER)
         if path:
+            self.prefs.remember("sketch", path)
             self.load_sketch(path)
 
     def load_sketch(self, path: str | Path) -> bool:
@@ -647,8 +662,10 @@ class MainWindow(QtWidgets.QMainWindow):
     def load_points_dialog(self) -> None:
         from model.pointcloud import FILE_FILTER
 
-        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Load a point cloud", "", FILE_FILTER)
+        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Load a point cloud", self.prefs.start("points"),
+                                                        FILE_FILTER)
         if path:
+            self.prefs.remember("points", path)
             self.load_points(path)
 
     def load_points(self, path: str | Path) -> bool:
@@ -792,6 +809,73 @@ class MainWindow(QtWidgets.QMainWindow):
             a.setEnabled(not locked)
         self.notify("View locked." if locked else "View unlocked.", toast=False)
         self.canvas.update()
+
+    def _fill_recent_menu(self) -> None:
+        self.recent_menu.clear()
+        items = self.prefs.recent()
+        for i, path in enumerate(items):
+            a = self.recent_menu.addAction(f"&{i + 1} {Path(path).name}")
+            a.setToolTip(path)
+            a.triggered.connect(lambda _=False, p=path: self.open_recent(p))
+        if not items:
+            self.recent_menu.addAction("(none)").setEnabled(False)
+        else:
+            self.recent_menu.addSeparator()
+            self.recent_menu.addAction("Clear the list", self._clear_recent)
+        enabled = self.act_open_session.isEnabled()
+        for a in self.recent_menu.actions():
+            if a.toolTip() in items:
+                a.setEnabled(enabled)
+
+    def open_recent(self, path: str | Path) -> bool:
+        """File > Open recent: open ``path``, or, when it has gone, say so and drop it from the list."""
+        if not Path(path).exists():
+            self.prefs.remove_recent(path)
+            self._sync_prefs()
+            self.report_error(f"{path} no longer exists; it was removed from the recent sessions.")
+            return False
+        return self.open_session(path)
+
+    def _clear_recent(self) -> None:
+        self.prefs.clear_recent()
+        self._sync_prefs()
+
+    # -- preferences (app.settings) ---------------------------------------------------------------
+
+    def _restore_prefs(self) -> None:
+        p = self.prefs
+        geo = p.bytes("window/geometry")
+        if geo is not None:
+            self.restoreGeometry(geo)
+        split = p.bytes("window/splitter")
+        if split is not None:
+            self.splitter.restoreState(split)
+        if not self._keep_tools:
+            return
+        for slider, key in ((self.pen_slider, "tools/pen"), (self.brush_slider, "tools/brush")):
+            slider.setValue(p.int(key, slider.value(), slider.minimum(), slider.maximum()))
+        for act, key in ((self.act_cue, "canvas/points"), (self.act_hints, "canvas/hints"),
+                         (self.act_follow, "canvas/follow")):
+            act.setChecked(p.bool(key, act.isChecked()))
+
+    def _save_prefs(self) -> None:
+        p = self.prefs
+        p.set("window/geometry", self.saveGeometry())
+        p.set("window/splitter", self.splitter.saveState())
+        if self._keep_tools:
+            p.set("tools/pen", self.pen_slider.value())
+            p.set("tools/brush", self.brush_slider.value())
+            p.set("canvas/points", self.act_cue.isChecked())
+            p.set("canvas/hints", self.act_hints.isChecked())
+            p.set("canvas/follow", self.act_follow.isChecked())
+        self._sync_prefs()
+
+    def _sync_prefs(self) -> None:
+        why = self.prefs.sync()
+        if why and not self._prefs_warned:
+            self._prefs_warned = True
+            log.warning("%s", why)
+            self.notify(f"Preferences are not kept: {why}.", toast=False)
 
     def _fill_drafts_menu(self) -> None:
         self.drafts_menu.clear()
@@ -1099,9 +1183,10 @@ class MainWindow(QtWidgets.QMainWindow):
         if not self.has_shape:
             self.notify("There is no shape to export yet.")
             return
-        path, filt = QtWidgets.QFileDialog.getSaveFileName(self, "Export the shape", f"{self.category}.obj",
-                                                           EXPORT_FILTER)
+        path, filt = QtWidgets.QFileDialog.getSaveFileName(
+            self, "Export the shape", self.prefs.start("export", f"{self.category}.obj"), EXPORT_FILTER)
         if path:
+            self.prefs.remember("export", path)
             if not Path(path).suffix:
                 path += "." + filt.split("*.")[1].split(")")[0] if "*." in filt else ".obj"
             self.export_to(path)
@@ -1129,9 +1214,10 @@ class MainWindow(QtWidgets.QMainWindow):
         if not self.ready:
             self.notify(self._unavailable_text())
             return
-        path, filt = QtWidgets.QFileDialog.getSaveFileName(self, "Save the session", f"{self.category}-session",
-                                                           SESSION_SAVE_FILTER)
+        path, filt = QtWidgets.QFileDialog.getSaveFileName(
+            self, "Save the session", self.prefs.start("session", f"{self.category}-session"), SESSION_SAVE_FILTER)
         if path:
+            self.prefs.remember("session", path)
             if "zip" in filt and not path.lower().endswith(".zip"):
                 path += ".zip"
             self.save_session_to(path)
@@ -1159,6 +1245,8 @@ class MainWindow(QtWidgets.QMainWindow):
         else:
             path, n = r.value
             self.notify(f"Saved the session ({n} step{'s' if n != 1 else ''}) to {path}.", toast=False)
+            self.prefs.add_recent(path)
+            self._sync_prefs()
 
     def _autosave(self) -> None:
         """Autosave the recording and the canvas (in the worker; see ``AutosaveStore.save``)."""
@@ -1181,8 +1269,10 @@ class MainWindow(QtWidgets.QMainWindow):
             self.notify(self.last_error, toast=False)
 
     def open_session_dialog(self) -> None:
-        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Open a session", "", SESSION_OPEN_FILTER)
+        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Open a session", self.prefs.start("session"),
+                                                        SESSION_OPEN_FILTER)
         if path:
+            self.prefs.remember("session", path)
             self.open_session(path)
 
     def open_session(self, path: str | Path, confirm: bool = True, restored_slot: Path | None = None) -> bool:
@@ -1272,6 +1362,9 @@ class MainWindow(QtWidgets.QMainWindow):
                     + ("" if not notes else " Note: " + "; ".join(notes)), toast=True)
         if slot is not None and self.autosave is not None:
             self.autosave.discard(slot)
+        if slot is None and path is not None:
+            self.prefs.add_recent(path)
+            self._sync_prefs()
         self._autosave()
 
     def _offer_restore(self) -> None:
@@ -1681,6 +1774,7 @@ class MainWindow(QtWidgets.QMainWindow):
     # ================================================================= lifetime =============
 
     def closeEvent(self, e: QtGui.QCloseEvent) -> None:
+        self._save_prefs()
         self.engine.invalidate()
         self.engine.shutdown()
         if self.autosave is not None:

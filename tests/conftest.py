@@ -37,6 +37,14 @@ def _autosave_in_temp(tmp_path_factory):
         os.environ["GA_SKETCHING_AUTOSAVE_DIR"] = old
 
 
+@pytest.fixture(autouse=True)
+def _own_preferences(tmp_path, monkeypatch):
+    """Every test's windows keep their preferences (app.settings) in a file of the test's own,
+    never in the user's."""
+    monkeypatch.setenv("GA_SKETCHING_SETTINGS", str(tmp_path / "preferences.ini"))
+    return tmp_path / "preferences.ini"
+
+
 @pytest.fixture(scope="module")
 def one_thread():
     """Pin torch to one thread for a module (on a shared CPU one thread is faster, and the GUI

@@ -508,6 +508,47 @@ def test_help_about_names_the_weights_device_and_settings(window, make_window):
     assert dict(w.about_rows())["generation"].startswith("unavailable: no bundled weights for chair")
 
 
+def test_preferences_persist_between_runs_and_bad_values_are_defaults(make_window, tmp_path, _own_preferences):
+    w = make_window()
+    defaults = (w.pen_slider.value(), w.brush_slider.value(), w.act_cue.isChecked(), w.act_follow.isChecked())
+    w.pen_slider.setValue(7)
+    w.brush_slider.setValue(44)
+    w.act_cue.setChecked(False)
+    w.act_follow.setChecked(False)
+    w.splitter.setSizes([700, 500])
+    sizes = w.splitter.sizes()
+    w.prefs.remember("export", tmp_path / "out" / "x.obj")
+    (tmp_path / "out").mkdir()
+    w.close()
+    assert _own_preferences.exists()
+    w2 = make_window()
+    assert (w2.pen_slider.value(), w2.brush_slider.value(), w2.act_cue.isChecked(), w2.act_follow.isChecked()) \
+        == (7, 44, False, False)
+    assert w2.canvas.pen_px == 7.0 and w2.splitter.sizes() == sizes
+    assert w2.prefs.start("export", "chair.obj") == str((tmp_path / "out" / "chair.obj").resolve())
+    assert w2.prefs.start("sketch") == ""  # never used: the current folder
+    w2.close()
+    # a study window's tools start from the defaults for every participant (the layout is kept)
+    w3 = make_window(study_dir=tmp_path / "study")
+    assert (w3.pen_slider.value(), w3.brush_slider.value(), w3.act_cue.isChecked(), w3.act_follow.isChecked()) \
+        == defaults
+    assert w3.splitter.sizes() == sizes
+    w3.close()
+    # a hand-edited file: unreadable values are their defaults, an out-of-range size too
+    _own_preferences.write_text("[tools]\npen=abc\nbrush=9999\n[canvas]\npoints=maybe\n[window]\ngeometry=xyz\n")
+    w4 = make_window()
+    assert (w4.pen_slider.value(), w4.brush_slider.value(), w4.act_cue.isChecked()) == defaults[:3]
+    # a preferences file that cannot be written: said once, nothing else lost
+    (tmp_path / "a-file").write_text("")
+    w5 = make_window(settings=tmp_path / "a-file" / "preferences.ini")
+    w5.pen_slider.setValue(5)
+    w5._save_prefs()
+    assert "Preferences are not kept: could not write the preferences file" in w5.last_message
+    w5.notify("something else")
+    w5._save_prefs()
+    assert w5.last_message == "something else" and w5.pen_slider.value() == 5
+
+
 def test_shadow_backdrop_before_first_generation(make_window, tmp_path):
     import cv2
 

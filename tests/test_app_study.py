@@ -122,6 +122,30 @@ def test_save_open_continue_in_the_app(make_window, tmp_path):
     assert [s["kind"] for s in doc["steps"]] == ["generate", "refine", "edit", "scale", "refine", "undo"]
 
 
+def test_open_recent_lists_saved_and_opened_sessions_and_drops_gone_ones(make_window, tmp_path):
+    w1 = make_window()
+    model_three_steps(w1, edit=False)
+    a, b = tmp_path / "a.zip", tmp_path / "b"
+    assert w1.save_session_to(a) and w1.save_session_to(b)
+    assert w1.prefs.recent() == [str(b.resolve()), str(a.resolve())]
+    w1._fill_recent_menu()
+    names = [x.text() for x in w1.recent_menu.actions() if not x.isSeparator()]
+    assert names == ["&1 b", "&2 a.zip", "Clear the list"]
+    w1.close()  # the list is in the preferences file: a new window has it
+    w2 = make_window(category="airplane")
+    assert w2.prefs.recent() == [str(b.resolve()), str(a.resolve())]
+    w2._fill_recent_menu()
+    next(x for x in w2.recent_menu.actions() if x.text() == "&2 a.zip").trigger()
+    assert "Opened a.zip: 2 steps replayed" in w2.last_message, w2.last_error
+    assert w2.category == "chair" and w2.prefs.recent()[0] == str(a.resolve())  # opened: to the top
+    shutil.rmtree(b)
+    assert not w2.open_recent(b) and "no longer exists" in w2.last_error
+    assert w2.prefs.recent() == [str(a.resolve())]
+    w2._clear_recent()
+    w2._fill_recent_menu()
+    assert [x.text() for x in w2.recent_menu.actions()] == ["(none)"]
+
+
 def test_autosave_after_every_step_and_restore_after_a_crash(make_window, tmp_path, monkeypatch):
     from app.main_window import MainWindow
     from model.recording import AutosaveStore, load_session

@@ -1,0 +1,110 @@
+"""Preferences kept between runs of the app: the window's size, position and splitter, the pen
+and brush sizes, the canvas toggles (Points, Hints, Viewer follows), the folder each kind of file
+dialog last used, and the recent session files (File > Open recent).
+
+They are an INI file written by ``QSettings``: ``$GA_SKETCHING_SETTINGS`` when it is set, else
+Qt's per-user place for it (``~/.config/GA-Sketching/ga-sketching.ini`` on Linux). A value that
+cannot be read (a hand-edited or foreign file) is its default; a file that cannot be written loses
+only the preferences, which the app says once. ``Preferences(False)`` keeps nothing (a study
+window's tools start from the defaults for every participant)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from PySide6 import QtCore
+
+ENV = "GA_SKETCHING_SETTINGS"
+RECENT_MAX = 8
+FOLDER_KINDS = ("sketch", "points", "export", "session")
+
+
+class Preferences:
+    def __init__(self, path: str | Path | bool | None = None):
+        """``path``: the INI file (None: ``$GA_SKETCHING_SETTINGS`` or the per-user default;
+        False: nothing is read or written)."""
+        self.enabled = path is not False
+        self._mem: dict[str, object] = {}
+        if not self.enabled:
+            self.q = None
+            return
+        path = path or os.environ.get(ENV)
+        Ini = QtCore.QSettings.Format.IniFormat
+        self.q = (QtCore.QSettings(str(path), Ini) if path else
+                  QtCore.QSettings(Ini, QtCore.QSettings.Scope.UserScope, "GA-Sketching", "ga-sketching"))
+
+    @property
+    def path(self) -> str | None:
+        return self.q.fileName() if self.q is not None else None
+
+    def _get(self, key: str):
+        return self.q.value(key) if self.q is not None else self._mem.get(key)
+
+    def set(self, key: str, value) -> None:
+        if self.q is not None:
+            self.q.setValue(key, value)
+        else:
+            self._mem[key] = value
+
+    def sync(self) -> str | None:
+        """Write to disk; returns why it could not be written, or None."""
+        if self.q is None:
+            return None
+        self.q.sync()
+        if self.q.status() != QtCore.QSettings.Status.NoError:
+            return f"could not write the preferences file {self.q.fileName()}"
+        return None
+
+    # -- typed reads: anything unreadable is the default ------------------------------------------
+
+    def int(self, key: str, default: int, lo: int, hi: int) -> int:
+        try:
+            v = int(str(self._get(key)))
+        except (TypeError, ValueError):
+            return default
+        return v if lo <= v <= hi else default
+
+    def bool(self, key: str, default: bool) -> bool:
+        v = self._get(key)
+        if isinstance(v, bool):
+            return v
+        return {"true": True, "false": False}.get(str(v).lower(), default)
+
+    def bytes(self, key: str) -> QtCore.QByteArray | None:
+        v = self._get(key)
+        return v if isinstance(v, QtCore.QByteArray) and not v.isEmpty() else None
+
+    # -- file dialogs ----------------------------------------------------------------------------
+
+    def folder(self, kind: str) -> str:
+        """The folder the ``kind`` dialog last used, if it still exists ('' : the current folder)."""
+        v = self._get(f"folders/{kind}")
+        return str(v) if isinstance(v, str) and v and Path(v).is_dir() else ""
+
+    def start(self, kind: str, name: str = "") -> str:
+        """Where a ``kind`` file dialog opens: its last folder, with ``name`` as the suggested file."""
+        d = self.folder(kind)
+        return str(Path(d) / name) if d and name else (d or name)
+
+    def remember(self, kind: str, path: str | Path) -> None:
+        """A ``kind`` dialog chose ``path``: open its next dialog in that file's folder."""
+        self.set(f"folders/{kind}", str(Path(path).resolve().parent))
+
+    # -- recent sessions -------------------------------------------------------------------------
+
+    def recent(self) -> list[str]:
+        v = self._get("recent/sessions")
+        items = [v] if isinstance(v, str) else (v if isinstance(v, list) else [])
+        return [s for s in items if isinstance(s, str) and s][:RECENT_MAX]
+
+    def add_recent(self, path: str | Path) -> None:
+        p = str(Path(path).resolve())
+        self.set("recent/sessions", ([p] + [s for s in self.recent() if s != p])[:RECENT_MAX])
+
+    def remove_recent(self, path: str | Path) -> None:
+        p = str(Path(path).resolve())
+        self.set("recent/sessions", [s for s in self.recent() if s != p])
+
+    def clear_recent(self) -> None:
+        self.set("recent/sessions", [])
