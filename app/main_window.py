@@ -78,7 +78,8 @@ WHEEL_DEBOUNCE_MS = 200
 DRAG_DEG_PER_PX = (0.5, 0.3)
 """Right-drag: degrees of azimuth and elevation per logical pixel."""
 EXPORT_FILTER = "Wavefront OBJ (*.obj);;Stanford PLY (*.ply);;STL (*.stl);;glTF binary (*.glb)"
-IMAGE_FILTER = "Sketch images (*.png *.jpg *.jpeg *.bmp);;All files (*)"
+SKETCH_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp")
+IMAGE_FILTER = "Sketch images (" + " ".join(f"*{s}" for s in SKETCH_SUFFIXES) + ");;All files (*)"
 SESSION_OPEN_FILTER = "GA-Sketching sessions (session.json *.zip);;All files (*)"
 SESSION_SAVE_FILTER = "Session folder (*);;Session archive (*.zip)"
 
@@ -201,6 +202,8 @@ class MainWindow(QtWidgets.QMainWindow):
 
         self._build_ui()
         self._restore_prefs()
+        self.setAcceptDrops(True)
+        self._saved_marker = None
         self.study = StudyController(self, root=study_dir, tasks=tasks)
         self._apply_view(initial=True)
         self._refresh_all()
@@ -1229,12 +1232,12 @@ class MainWindow(QtWidgets.QMainWindow):
             self.notify(self._unavailable_text())
             return False
         canvas, images = self._canvas_snapshot()
-        p, wrec = Path(path), self._wrec
+        p, wrec, marker = Path(path), self._wrec, self._work_marker()
 
         def job(holder):
             if wrec.recorder is None:
                 raise ValueError("there is no session to save yet")
-            return wrec.recorder.save(p, canvas, images), len(wrec.recorder)
+            return wrec.recorder.save(p, canvas, images), len(wrec.recorder), marker
 
         self.engine.submit("save", job, channel="save")
         return True
@@ -1243,7 +1246,7 @@ class MainWindow(QtWidgets.QMainWindow):
         if r.error:
             self.report_error(f"Could not save the session: {r.error}")
         else:
-            path, n = r.value
+            path, n, self._saved_marker = r.value
             self.notify(f"Saved the session ({n} step{'s' if n != 1 else ''}) to {path}.", toast=False)
             self.prefs.add_recent(path)
             self._sync_prefs()
@@ -1297,7 +1300,7 @@ class MainWindow(QtWidgets.QMainWindow):
             if restored_slot is not None and self.autosave is not None:
                 self.autosave.forget(restored_slot)
             return False
-        if confirm and self.unsaved_work and not self.ask(
+        if confirm and self.unsaved_since_save and not self.ask(
                 f"Open {Path(path).name}? The current shape and the sketches that are not saved will be lost."):
             return False
         factory, wrec, ident = self.factory, self._wrec, self._identity_fn
@@ -1498,6 +1501,65 @@ class MainWindow(QtWidgets.QMainWindow):
     def unsaved_work(self) -> bool:
         return self.has_shape or self.history.dirty or len(self.drafts) > 0
 
+    def _work_marker(self) -> tuple:
+        """What the work is now: the shape step, the canvas history and its state (the objects
+        themselves, held, so that no new one can take an old one's place) and the kept drafts."""
+        return self.shape, self.history, self.history.current, tuple(sorted(self.drafts.keys()))
+
+    @property
+    def unsaved_since_save(self) -> bool:
+        """Work that no session file holds: ``unsaved_work`` changed since the last Save session."""
+        if not self.unsaved_work:
+            return False
+        saved, now = self._saved_marker, self._work_marker()
+        return saved is None or any(a is not b for a, b in zip(saved[:3], now[:3])) or saved[3] != now[3]
+
+    # -- files dropped on the window --------------------------------------------------------------
+
+    def open_dropped(self, path: str | Path) -> bool:
+        """A file dropped on the window: a session (its folder, ``session.json`` or ``.zip``) is
+        opened, a sketch image loaded onto the canvas, a point cloud loaded; anything else is said
+        and changes nothing."""
+        from model.pointcloud import SUFFIXES as CLOUD_SUFFIXES
+
+        p = Path(path)
+        suffix = p.suffix.lower()
+        if (p.is_dir() and (p / "session.json").is_file()) or p.name == "session.json" or suffix == ".zip":
+            return self.open_session(p)
+        if suffix in SKETCH_SUFFIXES:
+            return self.load_sketch(p)
+        if suffix in CLOUD_SUFFIXES:
+            return self.load_points(p)
+        self.report_error(f"Cannot open {p.name} here: drop a sketch image ({', '.join(SKETCH_SUFFIXES)}), a saved "
+                          f"session (its folder, session.json or .zip) or a point cloud ({', '.join(CLOUD_SUFFIXES)}).")
+        return False
+
+    @staticmethod
+    def _dropped_files(mime: QtCore.QMimeData) -> list[str]:
+        return [u.toLocalFile() for u in mime.urls() if u.isLocalFile()] if mime.hasUrls() else []
+
+    def dragEnterEvent(self, e: QtGui.QDragEnterEvent) -> None:
+        if self._dropped_files(e.mimeData()):
+            e.acceptProposedAction()
+
+    def dragMoveEvent(self, e: QtGui.QDragMoveEvent) -> None:
+        if self._dropped_files(e.mimeData()):
+            e.acceptProposedAction()
+
+    def dropEvent(self, e: QtGui.QDropEvent) -> None:
+        files = self._dropped_files(e.mimeData())
+        if not files:
+            return
+        e.acceptProposedAction()
+        if len(files) > 1:
+            self.notify(f"One file at a time: opening {Path(files[0]).name} only.")
+        self.open_dropped(files[0])
+
+    def _quit_question(self) -> str:
+        keep = (" The last autosave (after the last shape step) stays for File > Recover autosave."
+                if self.autosave is not None and self.act_autosave.isChecked() else "")
+        return f"Quit GA-Sketching? The current shape and sketches are not saved in a session file.{keep}"
+
     def ask(self, question: str) -> bool:
         """Ask the user to confirm (tests replace this)."""
         b = QtWidgets.QMessageBox.question(self, "GA-Sketching", question,
@@ -1521,7 +1583,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self._apply_view()
 
     def new_session(self, confirm: bool = True) -> bool:
-        if confirm and self.unsaved_work and not self.ask("Start a new session? The shape and the sketches "
+        if confirm and self.unsaved_since_save and not self.ask("Start a new session? The shape and the sketches "
                                                           "that are not exported will be lost."):
             return False
         self.engine.invalidate()
@@ -1566,7 +1628,7 @@ class MainWindow(QtWidgets.QMainWindow):
         if self.study.locks_category:
             self.notify(f"The category is fixed during a study task ({self.category}).")
             return False
-        if confirm and self.unsaved_work and not self.ask(f"Switch to {cat}s? This starts a fresh session; "
+        if confirm and self.unsaved_since_save and not self.ask(f"Switch to {cat}s? This starts a fresh session; "
                                                           "the current shape and sketches will be lost."):
             return False
         self.engine.invalidate()
@@ -1774,6 +1836,9 @@ class MainWindow(QtWidgets.QMainWindow):
     # ================================================================= lifetime =============
 
     def closeEvent(self, e: QtGui.QCloseEvent) -> None:
+        if self.dialogs and self.unsaved_since_save and not self.ask(self._quit_question()):
+            e.ignore()
+            return
         self._save_prefs()
         self.engine.invalidate()
         self.engine.shutdown()

@@ -549,6 +549,75 @@ def test_preferences_persist_between_runs_and_bad_values_are_defaults(make_windo
     assert w5.last_message == "something else" and w5.pen_slider.value() == 5
 
 
+def _drag_events(w, paths):
+    mime = QtCore.QMimeData()
+    mime.setUrls([QtCore.QUrl.fromLocalFile(str(p)) for p in paths])
+    at = w.canvas.mapTo(w, w.canvas.rect().center())
+    enter = QtGui.QDragEnterEvent(QtCore.QPointF(at), Qt.DropAction.CopyAction, mime, Qt.MouseButton.NoButton,
+                                  Qt.KeyboardModifier.NoModifier)
+    drop = QtGui.QDropEvent(QtCore.QPointF(at), Qt.DropAction.CopyAction, mime, Qt.MouseButton.NoButton,
+                            Qt.KeyboardModifier.NoModifier)
+    return mime, enter, drop
+
+
+def test_dropped_files_open_by_kind_and_others_are_refused(window, tmp_path):
+    import cv2
+
+    w = window
+    draw_chair(w)
+    drawn = w.history.current.raster()
+    png = tmp_path / "chair.png"
+    cv2.imwrite(str(png), (255 * (1 - drawn)).astype(np.uint8))  # dark lines on white paper
+    w.clear_canvas()
+    mime, enter, drop = _drag_events(w, [png])
+    w.dragEnterEvent(enter)
+    assert enter.isAccepted()
+    text = QtCore.QMimeData()
+    text.setText("not a file")
+    plain = QtGui.QDragEnterEvent(enter.position(), Qt.DropAction.CopyAction, text,
+                                  Qt.MouseButton.NoButton, Qt.KeyboardModifier.NoModifier)
+    plain.ignore()
+    w.dragEnterEvent(plain)
+    assert not plain.isAccepted()
+    w.dropEvent(drop)
+    assert "Loaded chair.png" in w.last_message and w.history.current.has_ink
+    got = w.history.current.raster() > 0.5
+    assert (got & (drawn > 0.5)).sum() > 0.5 * got.sum()  # the drawing came back (thinned to ~2 px)
+    # a saved session: opened (the work is saved, so nothing is asked)
+    key(w, Qt.Key.Key_G)
+    assert w.shape is not None and w.save_session_to(tmp_path / "s.zip")
+    w.ask = lambda q: pytest.fail(f"asked {q!r} with everything saved")
+    mime2, _, drop2 = _drag_events(w, [tmp_path / "s.zip", png])  # (the event holds the mime data: keep it)
+    w.dropEvent(drop2)
+    assert "Opened s.zip: 1 step replayed" in w.last_message, w.last_error
+    # a point cloud on sketch-only weights, and a file of no known kind: said, nothing changes
+    np.savetxt(tmp_path / "scan.xyz", np.zeros((10, 3)))
+    faces = w.shape.n_faces
+    assert not w.open_dropped(tmp_path / "scan.xyz") or "do not take a point cloud" in w.last_error
+    (tmp_path / "notes.docx").write_text("x")
+    assert not w.open_dropped(tmp_path / "notes.docx")
+    assert "Cannot open notes.docx here: drop a sketch image" in w.last_error and w.shape.n_faces == faces
+
+
+def test_quit_asks_only_while_work_is_unsaved(window, tmp_path):
+    w = window
+    w.dialogs = True
+    asked = []
+    w.ask = lambda q: asked.append(q) or False
+    assert not w.unsaved_since_save  # nothing drawn: closing asks nothing
+    generated(w)
+    assert not w.close() and w.isVisible() and "not saved in a session file" in asked[-1]
+    assert "Recover autosave" in asked[-1]
+    assert w.save_session_to(tmp_path / "s")
+    n = len(asked)
+    w.new_session()  # saved: a new session needs no confirmation either
+    assert len(asked) == n and w.shape is None
+    draw_chair(w)
+    assert not w.close() and len(asked) == n + 1  # new strokes since the save
+    w.ask = lambda q: True
+    assert w.close() and not w.isVisible()
+
+
 def test_shadow_backdrop_before_first_generation(make_window, tmp_path):
     import cv2
 
