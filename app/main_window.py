@@ -297,6 +297,11 @@ class MainWindow(QtWidgets.QMainWindow):
                                              self.clear_points)
         self.act_export = self._action("Export\u2026", ["Ctrl+E", "Ctrl+S"], "Export the shape (OBJ, PLY, STL, GLB)",
                                        self.export_dialog, icon=S.SP_DialogSaveButton)
+        self.act_save_sketch_image = self._action(
+            "Save sketch image\u2026", None, "Save the canvas's sketch at this view as a PNG (256\u00b2, dark lines on "
+            "white, the reference sketch included): Load sketch reads it back", self.save_sketch_image_dialog)
+        self.act_save_view_image = self._action("Save 3D view image\u2026", None,
+                                                "Save the 3D viewer's picture as a PNG", self.save_view_image_dialog)
         self.act_new = self._action("New session", "Ctrl+N", "Start over with an empty canvas and no shape",
                                     self.new_session, icon=S.SP_FileIcon)
         self.act_shadow = self._action("Shadow", "S", "Show the shadow backdrop (ShadowDraw) for this view",
@@ -401,7 +406,8 @@ class MainWindow(QtWidgets.QMainWindow):
         mb = self.menuBar()
         m = mb.addMenu("&File")
         for a in (self.act_new, self.act_open_session, "recent", self.act_save_session, None, self.act_load,
-                  self.act_load_points, self.act_clear_points, self.act_export, None, self.act_autosave, self.act_recover, None, self.act_quit):
+                  self.act_load_points, self.act_clear_points, self.act_export, self.act_save_sketch_image,
+                  self.act_save_view_image, None, self.act_autosave, self.act_recover, None, self.act_quit):
             if a == "recent":
                 self.recent_menu = m.addMenu("Open recent")
                 self.recent_menu.setToolTipsVisible(True)
@@ -1207,6 +1213,54 @@ class MainWindow(QtWidgets.QMainWindow):
             self.report_error(f"Could not export: {r.error}")
         else:
             self.notify(f"Saved {r.value}.", toast=False)
+
+    # -- pictures ------------------------------------------------------------------------------
+
+    def _image_dialog(self, title: str, name: str) -> str:
+        path, _ = QtWidgets.QFileDialog.getSaveFileName(self, title, self.prefs.start("image", name),
+                                                        "PNG images (*.png);;JPEG images (*.jpg);;All files (*)")
+        if path:
+            self.prefs.remember("image", path)
+        return path
+
+    def save_sketch_image_dialog(self) -> None:
+        path = self._image_dialog("Save the sketch image", f"{self.category}-sketch-{self.key[0]}-{self.key[1]}.png")
+        if path:
+            self.save_sketch_image(path)
+
+    def save_view_image_dialog(self) -> None:
+        path = self._image_dialog("Save the 3D view image", f"{self.category}-3d.png")
+        if path:
+            self.save_view_image(path)
+
+    def save_sketch_image(self, path: str | Path) -> bool:
+        """The canvas's image at this view (256\u00b2, dark lines on white) as a picture file."""
+        img = self.history.current.raster() > 0.5
+        if not img.any():
+            self.notify("The canvas is empty: there is no sketch to save.")
+            return False
+        return self._save_picture(np.where(img, 0, 255).astype(np.uint8), path, "sketch")
+
+    def save_view_image(self, path: str | Path) -> bool:
+        """What the 3D viewer shows, at its size, as a picture file."""
+        return self._save_picture(np.asarray(self.viewer.screenshot())[..., :3], path, "3D view")
+
+    def _save_picture(self, arr: np.ndarray, path: str | Path, what: str) -> bool:
+        p = Path(path)
+        if not p.suffix:
+            p = p.with_suffix(".png")
+        arr = np.ascontiguousarray(arr)
+        fmt = QtGui.QImage.Format.Format_Grayscale8 if arr.ndim == 2 else QtGui.QImage.Format.Format_RGB888
+        img = QtGui.QImage(arr.data, arr.shape[1], arr.shape[0], arr.strides[0], fmt).copy()
+        if not p.parent.is_dir():
+            self.report_error(f"Could not save the {what} image: the folder {p.parent} does not exist.")
+            return False
+        if not img.save(str(p)):
+            self.report_error(f"Could not save the {what} image to {p}: it cannot be written there "
+                              "(a folder without write permission, or an unknown picture type).")
+            return False
+        self.notify(f"Saved the {what} image to {p}.", toast=False)
+        return True
 
     # -- session files, autosave, crash recovery ------------------------------------------------
 

@@ -17,7 +17,7 @@ from PySide6 import QtCore
 
 ENV = "GA_SKETCHING_SETTINGS"
 RECENT_MAX = 8
-FOLDER_KINDS = ("sketch", "points", "export", "session")
+FOLDER_KINDS = ("sketch", "points", "export", "session", "image")
 
 
 class Preferences:
@@ -77,9 +77,15 @@ class Preferences:
 
     # -- file dialogs ----------------------------------------------------------------------------
 
+    @staticmethod
+    def _kind(kind: str) -> str:
+        if kind not in FOLDER_KINDS:
+            raise ValueError(f"unknown file dialog kind {kind!r} (known: {', '.join(FOLDER_KINDS)})")
+        return kind
+
     def folder(self, kind: str) -> str:
         """The folder the ``kind`` dialog last used, if it still exists ('' : the current folder)."""
-        v = self._get(f"folders/{kind}")
+        v = self._get(f"folders/{self._kind(kind)}")
         return str(v) if isinstance(v, str) and v and Path(v).is_dir() else ""
 
     def start(self, kind: str, name: str = "") -> str:
@@ -89,7 +95,7 @@ class Preferences:
 
     def remember(self, kind: str, path: str | Path) -> None:
         """A ``kind`` dialog chose ``path``: open its next dialog in that file's folder."""
-        self.set(f"folders/{kind}", str(Path(path).resolve().parent))
+        self.set(f"folders/{self._kind(kind)}", str(Path(path).resolve().parent))
 
     # -- recent sessions -------------------------------------------------------------------------
 

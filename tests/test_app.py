@@ -618,6 +618,32 @@ def test_quit_asks_only_while_work_is_unsaved(window, tmp_path):
     assert w.close() and not w.isVisible()
 
 
+def test_sketch_and_3d_view_images_are_saved_and_the_sketch_reads_back(window, tmp_path):
+    import cv2
+
+    w = window
+    assert not w.save_sketch_image(tmp_path / "empty.png") and "canvas is empty" in w.last_message
+    generated(w)
+    drawn = w.history.current.raster() > 0.5
+    assert w.save_sketch_image(tmp_path / "sketch") and "Saved the sketch image" in w.last_message
+    img = cv2.imread(str(tmp_path / "sketch.png"), cv2.IMREAD_UNCHANGED)
+    assert img.shape == (256, 256) and set(np.unique(img)) == {0, 255}
+    np.testing.assert_array_equal(img == 0, drawn)
+    w.clear_canvas()
+    assert w.load_sketch(tmp_path / "sketch.png")
+    back = w.history.current.raster() > 0.5
+    assert (back & drawn).sum() > 0.9 * back.sum()  # Load sketch reads the saved picture back
+    assert w.save_view_image(tmp_path / "view.png")
+    view = cv2.imread(str(tmp_path / "view.png"))
+    assert min(view.shape[:2]) > 100
+    assert view.reshape(-1, 3).std(0).max() > 5  # a shape, not a blank picture
+    assert not w.save_view_image(tmp_path / "missing" / "view.png")
+    assert "folder" in w.last_error and "does not exist" in w.last_error
+    assert not w.save_sketch_image(tmp_path / "s.weird") and "cannot be written there" in w.last_error
+    assert not (tmp_path / "s.weird").exists()
+    assert w.act_save_sketch_image in next(a.menu() for a in w.menuBar().actions() if a.text() == "&File").actions()
+
+
 def test_shadow_backdrop_before_first_generation(make_window, tmp_path):
     import cv2
 
