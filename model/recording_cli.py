@@ -1,4 +1,5 @@
-"""Headless commands for session files and user studies: ``session replay`` and ``study report``.
+"""Headless commands for session files and user studies: ``session replay``, ``session
+storyboard`` and ``study report``.
 
 ``add_commands(subparsers)`` registers both on the ``ga-sketching`` sub-parser set
 (``model/cli.py`` calls it); ``python -m model.recording_cli ...`` runs them stand-alone.
@@ -18,6 +19,14 @@ recorded under bf16 autocast, e.g. on a CPU with AMX, replay in fp32 on a CPU wi
 which the output notes), 1 when one does not, 2 on an error (a corrupt or newer session file,
 mismatched weights).
 
+session storyboard::
+
+    ga-sketching session storyboard SESSION --out BOARD.png [--size PX]
+
+One PNG of the session step by step, from the file alone (no network runs): per step the sketch
+the engine got (the editing mask tinted), the mesh after it from the step's view and from an
+overview, labelled (``model.storyboard``).
+
 study report::
 
     ga-sketching study report DIR --out OUT [--error std|sem]
@@ -26,8 +35,8 @@ Aggregates every participant under ``DIR`` (``DIR/<participant>/study.json``, wr
 app's study mode) into ``OUT/study.csv`` (one row per participant and task: time, views, edits,
 SUS score and items, NASA-TLX items), ``OUT/questions.csv`` (mean, s.d., s.e.m. per question),
 ``OUT/sus.png`` and ``OUT/tlx.png`` (bar charts of the mean score per question with error bars,
-like the paper's Fig. 11-12), ``OUT/gallery.png`` (the final shapes, labelled) and
-``OUT/summary.json``.
+like the paper's Fig. 11-12), ``OUT/gallery.png`` (the final shapes, labelled), a storyboard per
+task (``OUT/storyboards/<participant>_<task>.png``) and ``OUT/summary.json``.
 """
 
 from __future__ import annotations
@@ -54,6 +63,16 @@ def _replay(a) -> int:
     return 0 if rep.ok else 1
 
 
+def _storyboard(a) -> int:
+    from .recording import load_session
+    from .storyboard import storyboard
+
+    sf = load_session(a.session)
+    p = storyboard(sf, a.out, size=a.size)
+    print(f"wrote {p} ({len(sf.steps)} steps)")
+    return 0
+
+
 def _report(a) -> int:
     from .study import report
 
@@ -66,7 +85,7 @@ def _report(a) -> int:
 
 
 def add_commands(subparsers) -> None:
-    s = subparsers.add_parser("session", help="session files: replay").add_subparsers(dest="session_cmd", required=True)
+    s = subparsers.add_parser("session", help="session files: replay, storyboard").add_subparsers(dest="session_cmd", required=True)
     r = s.add_parser("replay", help="re-run a saved session headlessly; per-step IoU vs the recorded meshes")
     r.add_argument("session", metavar="SESSION", help="a session folder, its session.json, or a .zip")
     r.add_argument("--out", required=True, metavar="DIR", help="where the replayed meshes and replay.json go")
@@ -75,6 +94,12 @@ def add_commands(subparsers) -> None:
     r.add_argument("--points", type=int, default=100_000, help="uniform points for the IoU (default 100k)")
     r.add_argument("--device", default=None)
     r.set_defaults(func=_replay)
+    sb = s.add_parser("storyboard", help="one PNG of a session step by step: sketch, mesh from the step's view "
+                      "and from an overview (from the file alone)")
+    sb.add_argument("session", metavar="SESSION", help="a session folder, its session.json, or a .zip")
+    sb.add_argument("--out", required=True, metavar="PNG")
+    sb.add_argument("--size", type=int, default=192, help="cell size in pixels (default 192)")
+    sb.set_defaults(func=_storyboard)
 
     st = subparsers.add_parser("study", help="user studies: report").add_subparsers(dest="study_cmd", required=True)
     rp = st.add_parser("report", help="aggregate a study folder: CSV, SUS/TLX bar charts, gallery")

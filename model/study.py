@@ -431,6 +431,26 @@ def gallery(records: list[dict], path, size: int = 200) -> Path:
     return path
 
 
+def storyboards(records: list[dict], out: Path) -> tuple[list[Path], list[str]]:
+    """A storyboard PNG (``model.storyboard``) per recorded task session, as
+    ``out/<participant>_<session>.png``; a session that cannot be read is a warning."""
+    from .recording import load_session
+    from .storyboard import storyboard
+
+    files, warns = [], []
+    for r in records:
+        for t in r.get("tasks") or []:
+            name = t.get("session")
+            if not name:
+                continue
+            try:
+                sf = load_session(Path(r["_dir"]) / name)
+                files.append(storyboard(sf, Path(out) / f"{r.get('participant')}_{name}.png"))
+            except (ValueError, OSError) as e:
+                warns.append(f"{r.get('participant')} {name}: no storyboard ({e})")
+    return files, warns
+
+
 def _write_csv(path: Path, rows: list[dict], columns) -> Path:
     import io
 
@@ -467,6 +487,9 @@ def report(root, out, error: str = "std") -> dict:
                            legend=[(good, "Q4 Performance: higher is better"), (bad, "others: lower is better")],
                            xlabels=[f"Q{i + 1}\n{t.title.split()[0]}" for i, t in enumerate(TLX_ITEMS)]))
     files.append(gallery(records, out / "gallery.png"))
+    boards, board_warns = storyboards(records, out / "storyboards")
+    files += boards
+    warns = warns + board_warns
     sus_scores = [r["sus"]["score"] for r in records if r.get("sus")]
     work = [r["tlx"]["workload"] for r in records if r.get("tlx")]
     summary = {

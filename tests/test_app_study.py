@@ -287,6 +287,9 @@ def test_study_two_participants_then_report(make_window, tmp_path):
     for name in ("sus.png", "tlx.png", "gallery.png"):
         img = cv2.imread(str(out / name))
         assert img is not None and img.std() > 10 and (img.min(-1) < 128).mean() > 0.005, name
+    boards = sorted(p.name for p in (out / "storyboards").iterdir())
+    assert boards == ["P1_task1_chair.png", "P1_task2_airplane.png", "P2_task1_chair.png", "P2_task2_airplane.png"]
+    assert cv2.imread(str(out / "storyboards" / "P1_task1_chair.png")).shape[0] > 3 * 192  # a row per step
 
 
 def test_study_menu_and_dialogs_exist(make_window, tmp_path, monkeypatch):

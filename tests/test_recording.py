@@ -291,6 +291,44 @@ def test_replay_command_reproduces_every_mesh(bundle, tmp_path, capsys):
     assert (out / "steps/0002_mask.png").exists()
 
 
+def test_storyboard_draws_every_step_from_the_file_alone(demo, tmp_path, capsys):
+    import cv2
+
+    from model.cli import main
+    from model.storyboard import LABEL_H, MASK_TINT
+
+    _, rec = record(demo.model)
+    sess = rec.save(tmp_path / "s.zip")
+    size, gap = 96, 4
+    assert main(["session", "storyboard", str(sess), "--out", str(tmp_path / "b.png"), "--size", str(size)]) == 0
+    assert "wrote" in capsys.readouterr().out
+    img = cv2.imread(str(tmp_path / "b.png"))
+    kinds = [st["kind"] for st in load_session(sess).steps]
+    assert kinds == ["generate", "refine", "edit", "scale", "scale", "undo", "undo", "redo"]
+    row_h = LABEL_H + size + gap
+    assert img.shape == (LABEL_H + 6 + len(kinds) * row_h, 3 * size + 4 * gap, 3)
+
+    def cell(step, col):
+        y, x = LABEL_H + 6 + step * row_h + LABEL_H, gap + col * (size + gap)
+        return img[y : y + size, x : x + size].astype(int)
+
+    tint = (0.65 * 255 + 0.35 * MASK_TINT).astype(int)
+    for i, kind in enumerate(kinds):
+        sketch, here, overview = cell(i, 0), cell(i, 1), cell(i, 2)
+        for c in (here, overview):  # a shaded shape after every step
+            assert (c.min(-1) < 200).mean() > 0.05, (i, kind)
+        has_tint = (np.abs(sketch - tint).max(-1) < 20).mean() > 0.05
+        assert has_tint == (kind == "edit"), (i, kind)  # the mask is tinted in the edit's sketch only
+        dark = (sketch.max(-1) < 100).mean()
+        assert (dark > 0.005) == (kind in ("generate", "refine", "edit") or i == 4), (i, kind, dark)
+    # bad input: a cell size too small, a file that is not a session
+    assert main(["session", "storyboard", str(sess), "--out", str(tmp_path / "c.png"), "--size", "8"]) == 2
+    assert "at least 64" in capsys.readouterr().err and not (tmp_path / "c.png").exists()
+    (tmp_path / "x.zip").write_text("no")
+    assert main(["session", "storyboard", str(tmp_path / "x.zip"), "--out", str(tmp_path / "c.png")]) == 2
+    assert "not a session folder" in capsys.readouterr().err
+
+
 def test_replay_refuses_other_weights_unless_given(bundle, tmp_path, capsys):
     path, model = bundle
     mine = tmp_path / "mine.pt"

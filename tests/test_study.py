@@ -107,6 +107,7 @@ def test_report_csv_plots_and_gallery(tmp_path, capsys):
     assert main(["study", "report", str(root), "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert "4 participants, 8 task rows" in text and "P3 did not complete" in text
+    assert "warning: P1 task1_chair: no storyboard (" in text  # (this fake study kept no session files)
     rows = list(csv.DictReader(open(out / "study.csv")))
     assert list(rows[0]) == CSV_COLUMNS and len(rows) == 8
     assert [r["participant"] for r in rows[::2]] == ["P1", "P2", "P3", "P10"]  # natural order
