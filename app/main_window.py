@@ -174,6 +174,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.engine_state = "loading"
         self.engine_error = ""
         self.engine_about: list[tuple[str, str]] = []
+        self._ghost_of = None  # the shape before the last step (View > Ghost of the previous shape)
         self.last_message = ""
         self.last_error = ""
         self._rotated_since_first = False
@@ -308,6 +309,11 @@ class MainWindow(QtWidgets.QMainWindow):
                                        self._refresh_canvas_state, checkable=True, checked=True)
         self.act_cue = self._action("Points", "D", "Show colorful points sampled from the shape over the canvas",
                                     self._refresh_canvas_state, checkable=True, checked=True)
+        self.act_edges = self._action("Show edges", "W", "Draw the 3D shape's triangle edges", self._on_edges,
+                                      checkable=True)
+        self.act_ghost = self._action("Ghost of the previous shape", "Shift+G",
+                                      "Show the shape before the last step grey and see-through in the 3D viewer, "
+                                      "to see what the step changed", self._on_ghost, checkable=True)
         self.act_follow = self._action("Viewer follows", "F", "The 3D viewer follows the canvas view",
                                        self._on_follow, checkable=True, checked=True)
         self.act_reference = self._action("Refresh reference", "R",
@@ -426,7 +432,7 @@ class MainWindow(QtWidgets.QMainWindow):
         m = mb.addMenu("&View")
         for a in (self.act_az_left, self.act_az_right, self.act_el_up, self.act_el_down, self.act_lock, None,
                   self.act_reference, self.act_shadow, self.act_cue, self.act_hints, None, self.act_follow,
-                  self.act_viewer_home):
+                  self.act_viewer_home, self.act_edges, self.act_ghost):
             m.addSeparator() if a is None else m.addAction(a)
         self.drafts_menu = m.addMenu("Kept drafts")
         self.drafts_menu.setToolTipsVisible(True)
@@ -806,6 +812,13 @@ class MainWindow(QtWidgets.QMainWindow):
         if self.act_follow.isChecked() or initial:
             self.viewer.set_view(self.view)
 
+    def _on_edges(self, on: bool) -> None:
+        self.viewer.set_edges(on)
+
+    def _on_ghost(self, on: bool) -> None:
+        prev = self._ghost_of
+        self.viewer.set_ghost(prev.mesh if on and prev is not None else None)
+
     def _on_follow(self, on: bool) -> None:
         if on:
             self.viewer.set_view(self.view)
@@ -864,7 +877,8 @@ class MainWindow(QtWidgets.QMainWindow):
         for slider, key in ((self.pen_slider, "tools/pen"), (self.brush_slider, "tools/brush")):
             slider.setValue(p.int(key, slider.value(), slider.minimum(), slider.maximum()))
         for act, key in ((self.act_cue, "canvas/points"), (self.act_hints, "canvas/hints"),
-                         (self.act_follow, "canvas/follow")):
+                         (self.act_follow, "canvas/follow"), (self.act_edges, "viewer/edges"),
+                         (self.act_ghost, "viewer/ghost")):
             act.setChecked(p.bool(key, act.isChecked()))
 
     def _save_prefs(self) -> None:
@@ -877,6 +891,8 @@ class MainWindow(QtWidgets.QMainWindow):
             p.set("canvas/points", self.act_cue.isChecked())
             p.set("canvas/hints", self.act_hints.isChecked())
             p.set("canvas/follow", self.act_follow.isChecked())
+            p.set("viewer/edges", self.act_edges.isChecked())
+            p.set("viewer/ghost", self.act_ghost.isChecked())
         self._sync_prefs()
 
     def _sync_prefs(self) -> None:
@@ -1008,6 +1024,8 @@ class MainWindow(QtWidgets.QMainWindow):
     def _set_shape(self, st: ShapeState) -> None:
         prev = self.shape
         self.shape = st
+        self._ghost_of = prev if prev is not None and prev.n_views > 0 and st.n_views > 0 else None
+        self._on_ghost(self.act_ghost.isChecked())
         self._show_mirror(st.mirror)  # the session's: undo and redo bring back that of their state
         self.viewer.set_mesh(st.mesh if st.n_views > 0 else None,
                              "" if st.n_views == 0 or st.n_faces else "The shape is empty", normals=st.normals)
@@ -1631,6 +1649,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.shape = None
         self._rotated_since_first = False
         self.viewer.set_mesh(None)
+        self._ghost_of = None
+        self.viewer.set_ghost(None)
         self.cloud = None  # a reset, a category switch and an opened session start without one
         self.viewer.set_points(None)
         self.act_shadow.setChecked(True)

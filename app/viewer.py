@@ -3,7 +3,9 @@
 ``set_view`` puts the camera where the canvas's camera is (``model.cameras.camera_frame``:
 position along ``back``, view-up ``up``, orthographic with the 256^2 image's [-0.5, 0.5]^2
 framing), so the viewer starts at the canvas view; the user can then rotate it freely.
-``set_points`` draws a point cloud (sketch-guided completion) as orange points with the shape.
+``set_points`` draws a point cloud (sketch-guided completion) as orange points with the shape;
+``set_ghost`` the previous shape, grey and see-through, to compare a step's result with what it
+changed; ``set_edges`` shows the mesh's triangle edges.
 """
 
 from __future__ import annotations
@@ -13,6 +15,9 @@ from PySide6 import QtWidgets
 
 SHAPE_COLOR = (0.55, 0.7, 0.95)
 BACKGROUND = (1.0, 1.0, 1.0)
+GHOST_COLOR = (0.55, 0.55, 0.55)
+GHOST_OPACITY = 0.25
+"""The previous shape (``set_ghost``): grey and see-through, under the current one."""
 CLOUD_COLOR = (0.9, 0.35, 0.05)
 """Colour of the point cloud's points (orange, against the blue shape)."""
 MAX_CLOUD_POINTS = 30000
@@ -42,6 +47,7 @@ class MeshViewer(QtWidgets.QWidget):
         self.n_faces = 0
         self.n_vertices = 0
         self.n_points = 0
+        self.ghost_faces = 0
         self._cloud_key = None
         self._view = None
         self._placeholder = "Your 3D shape appears here"
@@ -90,6 +96,37 @@ class MeshViewer(QtWidgets.QWidget):
             self.n_faces, self.n_vertices = len(faces), len(v)
             self._show_text("")
         self.plotter.update()  # render on the next paint, not inside this call
+
+    def set_edges(self, on: bool) -> None:
+        """Draw the shape's triangle edges (a designer checking the mesh) or not."""
+        self._actor.prop.show_edges = bool(on)
+        self._actor.prop.edge_color = (0.2, 0.25, 0.35)
+        self.plotter.update()
+
+    @property
+    def shows_edges(self) -> bool:
+        return bool(self._actor.prop.show_edges)
+
+    def set_ghost(self, mesh) -> None:
+        """Show ``mesh`` (the previous step's shape) grey and see-through with the current one;
+        None or empty removes it."""
+        faces = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))))
+        if mesh is None or len(faces) == 0:
+            if self.ghost_faces:
+                self.plotter.remove_actor("ghost")
+                self.plotter.update()
+            self.ghost_faces = 0
+            return
+        f = np.hstack([np.full((len(faces), 1), 3, np.int64), faces.astype(np.int64)]).ravel()
+        poly = self._pv.PolyData(np.asarray(mesh.vertices, np.float64), f)
+        self.plotter.add_mesh(poly, color=GHOST_COLOR, opacity=GHOST_OPACITY, name="ghost", reset_camera=False,
+                              show_scalar_bar=False, pickable=False)
+        self.ghost_faces = len(faces)
+        self.plotter.update()
+
+    @property
+    def shows_ghost(self) -> bool:
+        return self.ghost_faces > 0
 
     def set_points(self, points: np.ndarray | None, scale: float = 1.0) -> None:
         """Draw a point cloud (N, 3) as points, scaled by ``scale`` like the shape (the cloud is

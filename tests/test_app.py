@@ -644,6 +644,31 @@ def test_sketch_and_3d_view_images_are_saved_and_the_sketch_reads_back(window, t
     assert w.act_save_sketch_image in next(a.menu() for a in w.menuBar().actions() if a.text() == "&File").actions()
 
 
+def test_viewer_edges_and_the_ghost_of_the_previous_shape(window):
+    w = window
+    key(w, Qt.Key.Key_W)
+    assert w.act_edges.isChecked() and w.viewer.shows_edges
+    key(w, Qt.Key.Key_G, Qt.KeyboardModifier.ShiftModifier)
+    assert w.act_ghost.isChecked() and not w.viewer.shows_ghost  # no earlier shape yet
+    first = generated(w)
+    assert not w.viewer.shows_ghost  # the first shape has no predecessor
+    w.set_view(120, 15)
+    draw(w.canvas, [[(0.3, 0.8), (0.7, 0.8)]])
+    key(w, Qt.Key.Key_G)
+    assert w.shape.kind == "refine" and w.viewer.ghost_faces == first.n_faces
+    before = w.viewer.screenshot().astype(int)
+    w.act_ghost.setChecked(False)
+    assert not w.viewer.shows_ghost
+    assert np.abs(w.viewer.screenshot().astype(int) - before).max() > 0  # the ghost was drawn
+    w.act_ghost.setChecked(True)
+    assert w.viewer.ghost_faces == first.n_faces
+    w.undo_shape()
+    assert w.shape.kind == "undo" and w.viewer.shows_ghost  # undo's ghost: the refined shape
+    w.act_edges.setChecked(False)
+    assert not w.viewer.shows_edges
+    assert w.new_session(confirm=False) and not w.viewer.shows_ghost
+
+
 def test_shadow_backdrop_before_first_generation(make_window, tmp_path):
     import cv2
 
