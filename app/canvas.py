@@ -23,6 +23,10 @@ MASK_OPACITY = 0.35
 SHADOW_OPACITY = 0.45
 CUE_OPACITY = 0.8
 BACKGROUND = QtGui.QColor(226, 228, 232)
+ZOOM_MAX = 4.0
+"""The canvas's largest zoom (the image then spans 4x the frame: ~2400 px layers on a 600 px canvas)."""
+ZOOM_STEP = 1.25
+"""Zoom factor per wheel notch or Ctrl++ / Ctrl+-."""
 
 
 def _base_image(base: np.ndarray, n: int) -> QtGui.QImage:
@@ -51,6 +55,8 @@ class SketchCanvas(QtWidgets.QWidget):
     wheelSteps = QtCore.Signal(float)
     """Mouse wheel: steps (+1 per notch away from the user)."""
     lockedDragAttempt = QtCore.Signal()
+    zoomChanged = QtCore.Signal(float)
+    """The canvas's own zoom (Ctrl+wheel, Ctrl++ / Ctrl+-, Ctrl+0): the factor now."""
 
     def __init__(self, parent: QtWidgets.QWidget | None = None):
         super().__init__(parent)
@@ -60,7 +66,8 @@ class SketchCanvas(QtWidgets.QWidget):
         self.setFocusPolicy(QtCore.Qt.FocusPolicy.StrongFocus)
         self.setSizePolicy(QtWidgets.QSizePolicy.Policy.Expanding, QtWidgets.QSizePolicy.Policy.Expanding)
         self.setToolTip("Left-drag: draw with the current tool. Right-drag: rotate the view.\n"
-                        "Mouse wheel: scale the shape. Shift + mask brush: remove from the mask.")
+                        "Mouse wheel: scale the shape. Ctrl + wheel: zoom the canvas, middle-drag: pan it.\n"
+                        "Shift + mask brush: remove from the mask.")
         self.tool = Tool.PEN
         self.pen_px = 3.0
         self.brush_px = 24.0
@@ -85,7 +92,10 @@ class SketchCanvas(QtWidgets.QWidget):
         self._current: list[tuple[float, float]] | None = None
         self._current_tool: Tool | None = None
         self._drag_last: QtCore.QPointF | None = None
+        self._pan_last: QtCore.QPointF | None = None
         self._mouse: QtCore.QPointF | None = None
+        self.zoom = 1.0
+        self._center = (0.5, 0.5)  # the normalized point at the frame's centre
 
     def sizeHint(self) -> QtCore.QSize:
         return QtCore.QSize(560, 560)
@@ -133,11 +143,46 @@ class SketchCanvas(QtWidgets.QWidget):
 
     # -- geometry -------------------------------------------------------------------------------
 
-    def area(self) -> QtCore.QRectF:
-        """The square drawing area in logical widget coordinates."""
+    def frame(self) -> QtCore.QRectF:
+        """The square the canvas shows, in logical widget coordinates (the whole image at zoom 1)."""
         m = 8.0
         side = max(16.0, min(self.width(), self.height()) - 2 * m)
         return QtCore.QRectF((self.width() - side) / 2, (self.height() - side) / 2, side, side)
+
+    def area(self) -> QtCore.QRectF:
+        """The whole image's square in logical widget coordinates: the frame at zoom 1, larger
+        (and partly outside the frame) when zoomed in."""
+        f = self.frame()
+        side = f.width() * self.zoom
+        c = f.center()
+        return QtCore.QRectF(c.x() - self._center[0] * side, c.y() - self._center[1] * side, side, side)
+
+    def _clamp_center(self, cx: float, cy: float) -> tuple[float, float]:
+        h = 0.5 / self.zoom  # the frame stays inside the image
+        return min(max(cx, h), 1.0 - h), min(max(cy, h), 1.0 - h)
+
+    def set_zoom(self, zoom: float, anchor: QtCore.QPointF | None = None) -> None:
+        """Zoom the canvas to ``zoom`` (1 to ``ZOOM_MAX``; 1 shows the whole image), keeping the
+        image point under ``anchor`` (a widget position; default the frame's centre) where it is."""
+        zoom = float(min(max(zoom, 1.0), ZOOM_MAX))
+        if zoom == self.zoom:
+            return
+        f = self.frame()
+        anchor = QtCore.QPointF(anchor) if anchor is not None else f.center()
+        x, y = self.to_normalized(anchor)
+        self.zoom = zoom
+        side = f.width() * zoom
+        self._center = self._clamp_center(x - (anchor.x() - f.center().x()) / side,
+                                           y - (anchor.y() - f.center().y()) / side)
+        self._cache_key = None
+        self.update()
+        self.zoomChanged.emit(self.zoom)
+
+    def pan_by(self, dx: float, dy: float) -> None:
+        """Move the zoomed image by (dx, dy) logical pixels."""
+        side = self.area().width()
+        self._center = self._clamp_center(self._center[0] - dx / side, self._center[1] - dy / side)
+        self.update()
 
     def to_normalized(self, pos: QtCore.QPointF) -> tuple[float, float]:
         a = self.area()
@@ -166,6 +211,8 @@ class SketchCanvas(QtWidgets.QWidget):
                 self.lockedDragAttempt.emit()
             else:
                 self._drag_last = e.position()
+        elif e.button() == QtCore.Qt.MouseButton.MiddleButton:
+            self._pan_last = e.position()
         e.accept()
 
     def mouseMoveEvent(self, e: QtGui.QMouseEvent) -> None:
@@ -184,6 +231,10 @@ class SketchCanvas(QtWidgets.QWidget):
             self._drag_last = e.position()
             if d.x() or d.y():
                 self.viewDragged.emit(d.x(), d.y())
+        elif self._pan_last is not None:
+            d = e.position() - self._pan_last
+            self._pan_last = e.position()
+            self.pan_by(d.x(), d.y())
         self.update()
         e.accept()
 
@@ -206,11 +257,15 @@ class SketchCanvas(QtWidgets.QWidget):
             self.strokeFinished.emit(stroke)
         elif e.button() == QtCore.Qt.MouseButton.RightButton:
             self._drag_last = None
+        elif e.button() == QtCore.Qt.MouseButton.MiddleButton:
+            self._pan_last = None
         e.accept()
 
     def wheelEvent(self, e: QtGui.QWheelEvent) -> None:
         steps = e.angleDelta().y() / 120.0
-        if steps:
+        if steps and e.modifiers() & QtCore.Qt.KeyboardModifier.ControlModifier:
+            self.set_zoom(self.zoom * ZOOM_STEP ** steps, e.position())
+        elif steps:
             self.wheelSteps.emit(steps)
         e.accept()
 
@@ -306,14 +361,14 @@ class SketchCanvas(QtWidgets.QWidget):
         p.setRenderHint(QtGui.QPainter.RenderHint.Antialiasing)
         p.setRenderHint(QtGui.QPainter.RenderHint.SmoothPixmapTransform)
         p.fillRect(self.rect(), BACKGROUND)
-        a = self.area()
-        p.fillRect(a, QtCore.Qt.GlobalColor.white)
+        a, frame = self.area(), self.frame()
+        p.fillRect(frame, QtCore.Qt.GlobalColor.white)
+        p.save()
+        p.setClipRect(frame)
         if self.show_shadow and self._shadow is not None:
             p.setOpacity(SHADOW_OPACITY)
             p.drawImage(a, self._shadow)
             p.setOpacity(1.0)
-        p.save()
-        p.setClipRect(a)
         if self.preview_zoom != 1.0:
             c = a.center()
             p.translate(c)
@@ -359,9 +414,9 @@ class SketchCanvas(QtWidgets.QWidget):
         p.restore()
         p.setPen(QtGui.QPen(QtGui.QColor(150, 150, 160), 1))
         p.setBrush(QtCore.Qt.BrushStyle.NoBrush)
-        p.drawRect(a)
-        self._paint_texts(p, a)
-        if self._mouse is not None and self.tool in (Tool.ERASER, Tool.MASK) and a.contains(self._mouse):
+        p.drawRect(frame)
+        self._paint_texts(p, frame)
+        if self._mouse is not None and self.tool in (Tool.ERASER, Tool.MASK) and frame.contains(self._mouse):
             p.setPen(QtGui.QPen(QtGui.QColor(90, 90, 90), 1, QtCore.Qt.PenStyle.DashLine))
             p.drawEllipse(self._mouse, self.brush_px / 2, self.brush_px / 2)
         p.end()
@@ -370,10 +425,11 @@ class SketchCanvas(QtWidgets.QWidget):
         f = p.font()
         f.setPointSizeF(max(8.0, f.pointSizeF()))
         p.setFont(f)
-        if self.view_label:
+        label = self.view_label + (f"  \u00b7  zoom {self.zoom * 100:.0f} %" if self.zoom != 1.0 else "")
+        if label:
             p.setPen(QtGui.QColor(80, 80, 90))
             p.drawText(a.adjusted(8, 6, -8, -6), QtCore.Qt.AlignmentFlag.AlignLeft | QtCore.Qt.AlignmentFlag.AlignTop,
-                       self.view_label)
+                       label)
         for text, where, bg in ((self.banner, "top", QtGui.QColor(255, 235, 200, 235)),
                                 (self.hint, "bottom", QtGui.QColor(40, 60, 110, 215)),
                                 (self._toast, "middle", QtGui.QColor(30, 30, 30, 220))):

@@ -60,7 +60,7 @@ from model.recording import (
 )
 from model.shapes import CATEGORIES
 
-from .canvas import SketchCanvas
+from .canvas import ZOOM_STEP, SketchCanvas
 from .engine import Engine, Reply, ShapeState, shape_state
 from .session_io import autosave_root, canvas_restore, canvas_snapshot, sketch_strokes
 from .sessions import SessionFactory, SessionOptions, make_factory
@@ -309,6 +309,13 @@ class MainWindow(QtWidgets.QMainWindow):
                                        self._refresh_canvas_state, checkable=True, checked=True)
         self.act_cue = self._action("Points", "D", "Show colorful points sampled from the shape over the canvas",
                                     self._refresh_canvas_state, checkable=True, checked=True)
+        self.act_zoom_in = self._action("Zoom canvas in", ["Ctrl++", "Ctrl+="], "Zoom the canvas in to draw details "
+                                        "(Ctrl + wheel; middle-drag pans)",
+                                        lambda: self.canvas.set_zoom(self.canvas.zoom * ZOOM_STEP))
+        self.act_zoom_out = self._action("Zoom canvas out", "Ctrl+-", "Zoom the canvas out",
+                                         lambda: self.canvas.set_zoom(self.canvas.zoom / ZOOM_STEP))
+        self.act_zoom_fit = self._action("Whole canvas", "Ctrl+0", "Show the whole canvas (zoom 100 %)",
+                                         lambda: self.canvas.set_zoom(1.0))
         self.act_edges = self._action("Show edges", "W", "Draw the 3D shape's triangle edges", self._on_edges,
                                       checkable=True)
         self.act_ghost = self._action("Ghost of the previous shape", "Shift+G",
@@ -431,6 +438,7 @@ class MainWindow(QtWidgets.QMainWindow):
             m.addSeparator() if a is None else m.addAction(a)
         m = mb.addMenu("&View")
         for a in (self.act_az_left, self.act_az_right, self.act_el_up, self.act_el_down, self.act_lock, None,
+                  self.act_zoom_in, self.act_zoom_out, self.act_zoom_fit, None,
                   self.act_reference, self.act_shadow, self.act_cue, self.act_hints, None, self.act_follow,
                   self.act_viewer_home, self.act_edges, self.act_ghost):
             m.addSeparator() if a is None else m.addAction(a)

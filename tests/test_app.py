@@ -669,6 +669,51 @@ def test_viewer_edges_and_the_ghost_of_the_previous_shape(window):
     assert w.new_session(confirm=False) and not w.viewer.shows_ghost
 
 
+def test_canvas_zoom_and_pan_draw_in_image_coordinates(window):
+    w = window
+    c = w.canvas
+    f = c.frame()
+    key(w, Qt.Key.Key_Equal, Qt.KeyboardModifier.ControlModifier)
+    assert c.zoom == pytest.approx(1.25)
+    c.set_zoom(2.0)
+    assert c.area().width() == pytest.approx(2 * f.width()) and c.to_normalized(f.center()) == (0.5, 0.5)
+    # a line across the middle 80 % of the frame is 40 % of the image wide at zoom 2
+    y = f.center().y()
+    p0 = QtCore.QPoint(round(f.left() + 0.1 * f.width()), round(y))
+    p1 = QtCore.QPoint(round(f.right() - 0.1 * f.width()), round(y))
+    QTest.mousePress(c, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, p0)
+    QTest.mouseMove(c, p1)
+    QTest.mouseRelease(c, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, p1)
+    (stroke,) = w.history.current.ink
+    xs = [x for x, _ in stroke.points]
+    assert max(xs) - min(xs) == pytest.approx(0.4, abs=0.01) and min(xs) == pytest.approx(0.3, abs=0.01)
+    cols = np.nonzero(w.history.current.raster()[128])[0]
+    assert abs(cols.min() - 0.3 * 256) <= 3 and abs(cols.max() - 0.7 * 256) <= 3
+    # Ctrl + wheel zooms about the cursor: the image point under it stays
+    at = QtCore.QPointF(f.center().x() + 30, f.center().y() - 20)
+    before = c.to_normalized(at)
+    ev = QtGui.QWheelEvent(at, c.mapToGlobal(at), QtCore.QPoint(0, 0), QtCore.QPoint(0, 120), Qt.MouseButton.NoButton,
+                           Qt.KeyboardModifier.ControlModifier, Qt.ScrollPhase.NoScrollPhase, False)
+    QtWidgets.QApplication.sendEvent(c, ev)
+    assert c.zoom == pytest.approx(2.5) and c.to_normalized(at) == pytest.approx(before, abs=1e-6)
+    assert w.shape is None  # the canvas zoom is not the shape's scale
+    # middle-drag pans; the image never leaves the frame
+    x0 = c.to_normalized(f.center())[0]
+    QTest.mousePress(c, Qt.MouseButton.MiddleButton, Qt.KeyboardModifier.NoModifier, f.center().toPoint())
+    QTest.mouseMove(c, f.center().toPoint() + QtCore.QPoint(50, 0))
+    QTest.mouseRelease(c, Qt.MouseButton.MiddleButton, Qt.KeyboardModifier.NoModifier,
+                       f.center().toPoint() + QtCore.QPoint(50, 0))
+    assert c.to_normalized(f.center())[0] == pytest.approx(x0 - 50 / c.area().width(), abs=1e-6)
+    assert len(w.history.current.ink) == 1  # panning draws nothing
+    c.pan_by(10000, -10000)
+    a = c.area()
+    assert a.left() == pytest.approx(f.left()) and a.bottom() == pytest.approx(f.bottom())
+    c.set_zoom(100)
+    assert c.zoom == 4.0
+    key(w, Qt.Key.Key_0, Qt.KeyboardModifier.ControlModifier)
+    assert c.zoom == 1.0 and c.area() == f
+
+
 def test_shadow_backdrop_before_first_generation(make_window, tmp_path):
     import cv2
 
