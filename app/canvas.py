@@ -25,6 +25,8 @@ CUE_OPACITY = 0.8
 BACKGROUND = QtGui.QColor(226, 228, 232)
 ZOOM_MAX = 4.0
 """The canvas's largest zoom (the image then spans 4x the frame: ~2400 px layers on a 600 px canvas)."""
+SNAP_DEGREES = 15.0
+"""Shift with the Line or Bar tool: the stroke's angle snaps to multiples of this."""
 ZOOM_STEP = 1.25
 """Zoom factor per wheel notch or Ctrl++ / Ctrl+-."""
 
@@ -67,7 +69,7 @@ class SketchCanvas(QtWidgets.QWidget):
         self.setSizePolicy(QtWidgets.QSizePolicy.Policy.Expanding, QtWidgets.QSizePolicy.Policy.Expanding)
         self.setToolTip("Left-drag: draw with the current tool. Right-drag: rotate the view.\n"
                         "Mouse wheel: scale the shape. Ctrl + wheel: zoom the canvas, middle-drag: pan it.\n"
-                        "Shift + mask brush: remove from the mask.")
+                        "Shift + mask brush: remove from the mask. Shift + line or bar: angles in 15\u00b0 steps.")
         self.tool = Tool.PEN
         self.pen_px = 3.0
         self.brush_px = 24.0
@@ -215,12 +217,26 @@ class SketchCanvas(QtWidgets.QWidget):
             self._pan_last = e.position()
         e.accept()
 
+    def _straight_end(self, start: tuple[float, float], pos: QtCore.QPointF, modifiers) -> tuple[float, float]:
+        """The end of a straight stroke from ``start`` at the mouse's ``pos``; with Shift its angle
+        snaps to a multiple of ``SNAP_DEGREES`` (the length kept)."""
+        x, y = self.to_normalized(pos)
+        if not modifiers & QtCore.Qt.KeyboardModifier.ShiftModifier:
+            return x, y
+        dx, dy = x - start[0], y - start[1]
+        r = math.hypot(dx, dy)
+        if r == 0:
+            return x, y
+        step = math.radians(SNAP_DEGREES)
+        ang = round(math.atan2(dy, dx) / step) * step
+        return start[0] + r * math.cos(ang), start[1] + r * math.sin(ang)
+
     def mouseMoveEvent(self, e: QtGui.QMouseEvent) -> None:
         self._mouse = e.position()
         if self._current is not None:
             p = self.to_normalized(e.position())
             if self._current_tool.straight:
-                self._current[-1] = p
+                self._current[-1] = self._straight_end(self._current[0], e.position(), e.modifiers())
             else:
                 q = self._current[-1]
                 side = self.area().width()
@@ -243,7 +259,7 @@ class SketchCanvas(QtWidgets.QWidget):
             pts, tool = self._current, self._current_tool
             self._current, self._current_tool = None, None
             if tool.straight:
-                pts[-1] = self.to_normalized(e.position())
+                pts[-1] = self._straight_end(pts[0], e.position(), e.modifiers())
                 if pts[0] == pts[1]:
                     pts = pts[:1]
             elif self.to_normalized(e.position()) != pts[-1]:

@@ -256,9 +256,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self.tool_actions: dict[Tool, QtGui.QAction] = {}
         for tool, text, key, tip in (
             (Tool.PEN, "Pen", "P", "Free-form pen: draw curves"),
-            (Tool.LINE, "Line", "L", "Straight line: press, drag, release"),
+            (Tool.LINE, "Line", "L", "Straight line: press, drag, release (Shift: angles in 15\u00b0 steps)"),
             (Tool.BAR, "Bar", "B", "Thin part: press, drag, release draws a leg, rung or strut as its two "
-             "outlines, as the model reads thin parts"),
+             "outlines, as the model reads thin parts (Shift: angles in 15\u00b0 steps)"),
             (Tool.ERASER, "Eraser", "E", "Eraser: erase strokes and the reference sketch"),
             (Tool.MASK, "Mask", "M", "Editing mask: paint the region to edit, then sketch inside it and "
              "Generate (Shift-drag removes from the mask)"),

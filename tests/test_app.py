@@ -714,6 +714,30 @@ def test_canvas_zoom_and_pan_draw_in_image_coordinates(window):
     assert c.zoom == 1.0 and c.area() == f
 
 
+def test_shift_snaps_straight_strokes_to_15_degree_steps(window):
+    import math
+
+    w = window
+    c = w.canvas
+    key(w, Qt.Key.Key_L)
+    a = c.area()
+    start = QtCore.QPoint(round(a.left() + 0.3 * a.width()), round(a.top() + 0.5 * a.height()))
+    d = 0.3 * a.width()
+    for mods, deg_in, deg_out in ((Qt.KeyboardModifier.ShiftModifier, 9.0, 15.0),
+                                  (Qt.KeyboardModifier.ShiftModifier, 4.0, 0.0),
+                                  (Qt.KeyboardModifier.ShiftModifier, -50.0, -45.0),
+                                  (Qt.KeyboardModifier.NoModifier, 9.0, None)):
+        rad = math.radians(deg_in)
+        end = start + QtCore.QPoint(round(d * math.cos(rad)), round(d * math.sin(rad)))
+        QTest.mousePress(c, Qt.MouseButton.LeftButton, mods, start)
+        QTest.mouseMove(c, end)
+        QTest.mouseRelease(c, Qt.MouseButton.LeftButton, mods, end)
+        (x0, y0), (x1, y1) = w.history.current.ink[-1].points
+        got = math.degrees(math.atan2(y1 - y0, x1 - x0))
+        assert got == pytest.approx(deg_in if deg_out is None else deg_out, abs=0.5 if deg_out is None else 1e-6)
+        assert math.hypot(x1 - x0, y1 - y0) == pytest.approx(0.3, abs=0.01)  # the length is kept
+
+
 def test_shadow_backdrop_before_first_generation(make_window, tmp_path):
     import cv2
 
