@@ -57,8 +57,6 @@ class SketchCanvas(QtWidgets.QWidget):
     wheelSteps = QtCore.Signal(float)
     """Mouse wheel: steps (+1 per notch away from the user)."""
     lockedDragAttempt = QtCore.Signal()
-    zoomChanged = QtCore.Signal(float)
-    """The canvas's own zoom (Ctrl+wheel, Ctrl++ / Ctrl+-, Ctrl+0): the factor now."""
 
     def __init__(self, parent: QtWidgets.QWidget | None = None):
         super().__init__(parent)
@@ -178,7 +176,6 @@ class SketchCanvas(QtWidgets.QWidget):
                                            y - (anchor.y() - f.center().y()) / side)
         self._cache_key = None
         self.update()
-        self.zoomChanged.emit(self.zoom)
 
     def pan_by(self, dx: float, dy: float) -> None:
         """Move the zoomed image by (dx, dy) logical pixels."""

@@ -1448,6 +1448,7 @@ class MainWindow(QtWidgets.QMainWindow):
         if slot is None and path is not None:
             self.prefs.add_recent(path)
             self._sync_prefs()
+            self._saved_marker = self._work_marker()  # the work is that file's
         self._autosave()
 
     def _offer_restore(self) -> None:
@@ -1582,17 +1583,34 @@ class MainWindow(QtWidgets.QMainWindow):
         return self.has_shape or self.history.dirty or len(self.drafts) > 0
 
     def _work_marker(self) -> tuple:
-        """What the work is now: the shape step, the canvas history and its state (the objects
-        themselves, held, so that no new one can take an old one's place) and the kept drafts."""
-        return self.shape, self.history, self.history.current, tuple(sorted(self.drafts.keys()))
+        """What the work is now: the shape step (the object itself, held, so that no new one can
+        take its place) and the strokes, mask and loaded image of the current canvas and every kept
+        draft that were not generated yet (``SketchHistory.dirty``; generated ones are in the
+        shape's steps). The view and a reference sketch are not work: both come back from the shape."""
+
+        def content(h: SketchHistory) -> tuple:
+            cur = h.current
+            if not h.dirty:
+                return (), (), None
+            return cur.ink, cur.mask, cur.base if cur.base_kind == "image" else None
+
+        return (self.shape, content(self.history)) + tuple((k, content(h)) for k, h in self.drafts.items())
 
     @property
     def unsaved_since_save(self) -> bool:
-        """Work that no session file holds: ``unsaved_work`` changed since the last Save session."""
+        """Work that no session file holds: ``unsaved_work`` changed since the last Save session
+        (or since the session file was opened)."""
         if not self.unsaved_work:
             return False
         saved, now = self._saved_marker, self._work_marker()
-        return saved is None or any(a is not b for a, b in zip(saved[:3], now[:3])) or saved[3] != now[3]
+        if saved is None or len(saved) != len(now) or saved[0] is not now[0]:
+            return True
+
+        def same(a, b) -> bool:  # (ink, mask, image): strokes by value, an image by identity
+            return a[0] == b[0] and a[1] == b[1] and a[2] is b[2]
+
+        return not same(saved[1], now[1]) or not all(ka == kb and same(a, b)
+                                                     for (ka, a), (kb, b) in zip(saved[2:], now[2:]))
 
     # -- files dropped on the window --------------------------------------------------------------
 
@@ -1666,7 +1684,7 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def new_session(self, confirm: bool = True) -> bool:
         if confirm and self.unsaved_since_save and not self.ask("Start a new session? The shape and the sketches "
-                                                          "that are not exported will be lost."):
+                                                          "that are not saved in a session file will be lost."):
             return False
         self.engine.invalidate()
         self._reset_local()

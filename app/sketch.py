@@ -372,6 +372,9 @@ class Drafts:
     def keys(self) -> list[tuple[int, int]]:
         return sorted(self._by_view)
 
+    def items(self) -> list[tuple[tuple[int, int], SketchHistory]]:
+        return sorted(self._by_view.items(), key=lambda kv: kv[0])
+
     def clear(self) -> None:
         self._by_view.clear()
 

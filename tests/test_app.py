@@ -615,7 +615,11 @@ def test_quit_asks_only_while_work_is_unsaved(window, tmp_path):
     draw_chair(w)
     assert not w.close() and len(asked) == n + 1  # new strokes since the save
     w.ask = lambda q: True
-    assert w.close() and not w.isVisible()
+    assert w.open_session(tmp_path / "s")  # an opened file is saved work, its reference sketch too
+    w.ask = lambda q: asked.append(q) or False
+    w.set_view(200, 15)  # (a reference sketch arrives for the new view)
+    assert w.history.current.base is not None and not w.unsaved_since_save
+    assert w.close() and not w.isVisible() and len(asked) == n + 1
 
 
 def test_sketch_and_3d_view_images_are_saved_and_the_sketch_reads_back(window, tmp_path):
