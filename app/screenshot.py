@@ -178,7 +178,8 @@ def main(argv: list[str] | None = None) -> int:
     else:
         factory = make_factory(SessionOptions(weights=args.weights, resolution=args.resolution))
     w, h = (int(v) for v in args.size.lower().split("x"))
-    win = MainWindow(args.category, session_factory=factory, sync=True, dialogs=False)
+    win = MainWindow(args.category, session_factory=factory, sync=True, dialogs=False,
+                     settings=False)  # the default tools, whatever the user's preferences
     win.resize(w, h)
     win.show()
     t = time.monotonic()

@@ -102,7 +102,7 @@ def run_window(app, a, counts: list[int], auto_update: float) -> dict:
 
     viewer.AUTO_UPDATE = auto_update if auto_update > 0 else False
     win = MainWindow(a.category, session_factory=make_factory(SessionOptions(threads=None)), sync=False,
-                     dialogs=False)
+                     dialogs=False, settings=False)
     win.resize(1280, 760)
     win.show()
     _wait(app, lambda: win.ready or bool(win.engine_error))
