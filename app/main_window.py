@@ -175,6 +175,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.engine_error = ""
         self.engine_about: list[tuple[str, str]] = []
         self._ghost_of = None  # the shape before the last step (View > Ghost of the previous shape)
+        self._playbacks: list = []  # File > Play back session windows
         self.last_message = ""
         self.last_error = ""
         self._rotated_since_first = False
@@ -359,6 +360,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self.act_open_session = self._action("Open session\u2026", "Ctrl+Shift+O",
                                              "Open a saved session: its steps are replayed and you continue "
                                              "where it ended", self.open_session_dialog)
+        self.act_playback = self._action("Play back session\u2026", None,
+                                         "Watch a saved session step by step in a window of its own (its sketches "
+                                         "and meshes; the current session is not touched)", self.playback_dialog)
         self.act_recover = self._action("Recover autosave\u2026", None,
                                         "Open the most recent autosave of an earlier run of the app",
                                         self.recover_autosave)
@@ -418,7 +422,8 @@ class MainWindow(QtWidgets.QMainWindow):
         # -- menus --------------------------------------------------------------------------
         mb = self.menuBar()
         m = mb.addMenu("&File")
-        for a in (self.act_new, self.act_open_session, "recent", self.act_save_session, None, self.act_load,
+        for a in (self.act_new, self.act_open_session, "recent", self.act_save_session, self.act_playback, None,
+                  self.act_load,
                   self.act_load_points, self.act_clear_points, self.act_export, self.act_save_sketch_image,
                   self.act_save_view_image, None, self.act_autosave, self.act_recover, None, self.act_quit):
             if a == "recent":
@@ -856,6 +861,27 @@ class MainWindow(QtWidgets.QMainWindow):
         for a in self.recent_menu.actions():
             if a.toolTip() in items:
                 a.setEnabled(enabled)
+
+    def playback_dialog(self) -> None:
+        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Play back a session", self.prefs.start("session"),
+                                                        SESSION_OPEN_FILTER)
+        if path:
+            self.prefs.remember("session", path)
+            self.play_back(path)
+
+    def play_back(self, path: str | Path):
+        """Open a window that plays ``path`` back step by step (``app.playback``); a file that is
+        not a readable session is said, and nothing opens. Returns the window or None."""
+        from .playback import PlaybackWindow
+
+        try:
+            win = PlaybackWindow(load_session(path), self)
+        except (SessionFileError, ValueError) as e:
+            self.report_error(f"Could not play back the session: {e}")
+            return None
+        self._playbacks = [w for w in self._playbacks if w.isVisible()] + [win]
+        win.show()
+        return win
 
     def open_recent(self, path: str | Path) -> bool:
         """File > Open recent: open ``path``, or, when it has gone, say so and drop it from the list."""
@@ -1940,6 +1966,8 @@ class MainWindow(QtWidgets.QMainWindow):
             e.ignore()
             return
         self._save_prefs()
+        for win in self._playbacks:
+            win.close()
         self.engine.invalidate()
         self.engine.shutdown()
         if self.autosave is not None:

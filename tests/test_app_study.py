@@ -146,6 +146,39 @@ def test_open_recent_lists_saved_and_opened_sessions_and_drops_gone_ones(make_wi
     assert [x.text() for x in w2.recent_menu.actions()] == ["(none)"]
 
 
+def test_play_back_shows_each_recorded_step_without_touching_the_session(make_window, tmp_path):
+    from app.playback import PlaybackWindow
+    from model.recording import load_session
+
+    w = make_window()
+    model_three_steps(w)
+    path = tmp_path / "s.zip"
+    assert w.save_session_to(path)
+    sf = load_session(path)
+    state = (w.shape, w.history.current)
+    pb = w.play_back(path)
+    assert isinstance(pb, PlaybackWindow) and pb.isVisible() and pb.index == 0
+    assert "#0 generate" in pb.step_label.text() and "step 1 of 3" in pb.step_label.text()
+    for i, st in enumerate(sf.steps):
+        pb.slider.setValue(i)
+        assert pb.index == i and f"#{i} {st['kind']}" in pb.step_label.text()
+        assert pb.viewer.n_faces == len(sf.mesh(st["mesh"]).faces) > 0
+        assert not pb.sketch_label.pixmap().isNull()
+    assert pb.viewer._view.as_tuple() == tuple(sf.steps[-1]["view"])  # the viewer is put at each step's view
+    pb.slider.setValue(0)
+    assert pb.viewer._view.as_tuple() == tuple(sf.steps[0]["view"]) != tuple(sf.steps[-1]["view"])
+    pb.play_button.setChecked(True)
+    pb._tick()
+    pb._tick()
+    assert pb.index == 2
+    pb._tick()  # past the last step: stops
+    assert not pb.play_button.isChecked() and not pb.timer.isActive()
+    assert (w.shape, w.history.current) == state  # the window's own session is untouched
+    (tmp_path / "bad.zip").write_text("no")
+    assert w.play_back(tmp_path / "bad.zip") is None and "Could not play back the session" in w.last_error
+    pb.close()
+
+
 def test_autosave_after_every_step_and_restore_after_a_crash(make_window, tmp_path, monkeypatch):
     from app.main_window import MainWindow
     from model.recording import AutosaveStore, load_session

@@ -1,0 +1,121 @@
+"""Play back a saved session in a window of its own (File > Play back session…): how a shape was
+modeled, step by step, from the session file alone (the recorded sketches, masks and meshes; no
+network runs, and the window's own session is not touched).
+
+A slider (or Left/Right, Home/End) picks the step; Play steps through them once a second. The left
+side shows the sketch the engine got at the step's view (the editing mask of a masked edit tinted
+orange), the right side the mesh after the step in a 3D viewer of its own, put at the step's view
+(rotate it freely). The label gives the step's number, kind, view, duration and Mirror setting, as
+the storyboard does (``model.storyboard``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from PySide6 import QtCore, QtGui, QtWidgets
+
+PLAY_INTERVAL_MS = 1000
+
+
+class PlaybackWindow(QtWidgets.QWidget):
+    def __init__(self, session_file, parent: QtWidgets.QWidget | None = None):
+        """``session_file``: a loaded ``model.recording.SessionFile`` (``load_session``)."""
+        super().__init__(parent, QtCore.Qt.WindowType.Window)
+        from .viewer import MeshViewer
+
+        self.sf = session_file
+        self.steps = session_file.steps
+        if not self.steps:
+            raise ValueError(f"{session_file.path} has no steps to play back")
+        self.setWindowTitle(f"Play back {Path(session_file.path).name}")
+        self.resize(1000, 560)
+        self.sketch_label = QtWidgets.QLabel()
+        self.sketch_label.setMinimumSize(256, 256)
+        self.sketch_label.setAlignment(QtCore.Qt.AlignmentFlag.AlignCenter)
+        self.sketch_label.setStyleSheet("background: white; border: 1px solid #bbb;")
+        self.viewer = MeshViewer()
+        self.step_label = QtWidgets.QLabel()
+        self.slider = QtWidgets.QSlider(QtCore.Qt.Orientation.Horizontal)
+        self.slider.setRange(0, len(self.steps) - 1)
+        self.slider.valueChanged.connect(self.show_step)
+        self.play_button = QtWidgets.QPushButton("Play")
+        self.play_button.setCheckable(True)
+        self.play_button.toggled.connect(self._on_play)
+        self.timer = QtCore.QTimer(self, interval=PLAY_INTERVAL_MS)
+        self.timer.timeout.connect(self._tick)
+        top = QtWidgets.QHBoxLayout()
+        top.addWidget(self.sketch_label, 1)
+        top.addWidget(self.viewer, 1)
+        bar = QtWidgets.QHBoxLayout()
+        bar.addWidget(self.play_button)
+        bar.addWidget(self.slider, 1)
+        lay = QtWidgets.QVBoxLayout(self)
+        lay.addLayout(top, 1)
+        lay.addWidget(self.step_label)
+        lay.addLayout(bar)
+        for keys, fn in (("Right", lambda: self.slider.setValue(self.slider.value() + 1)),
+                         ("Left", lambda: self.slider.setValue(self.slider.value() - 1)),
+                         ("Home", lambda: self.slider.setValue(0)),
+                         ("End", lambda: self.slider.setValue(self.slider.maximum())),
+                         ("Space", self.play_button.toggle)):
+            QtGui.QShortcut(QtGui.QKeySequence(keys), self, fn)
+        self.index = -1
+        self.show_step(0)
+
+    def show_step(self, i: int) -> None:
+        from model.cameras import View
+        from model.storyboard import sketch_cell, step_label
+
+        i = int(min(max(i, 0), len(self.steps) - 1))
+        if self.slider.value() != i:
+            self.slider.setValue(i)  # comes back here
+            return
+        self.index = i
+        step = self.steps[i]
+        sketch = self.sf.sketch(step["sketch"]) if step.get("sketch") else None
+        mask = self.sf.mask(step["mask"]) if step.get("mask") else None
+        cell = sketch_cell(sketch, mask, 256, f"({step.get('kind', '?')}: no sketch)")
+        rgb = np.ascontiguousarray(cell[..., ::-1])  # OpenCV's BGR -> RGB
+        img = QtGui.QImage(rgb.data, 256, 256, rgb.strides[0], QtGui.QImage.Format.Format_RGB888).copy()
+        side = max(256, min(self.sketch_label.width(), self.sketch_label.height()) - 4)
+        self.sketch_label.setPixmap(QtGui.QPixmap.fromImage(img).scaled(
+            side, side, QtCore.Qt.AspectRatioMode.KeepAspectRatio, QtCore.Qt.TransformationMode.SmoothTransformation))
+        text = step_label(i, step) + f"   (step {i + 1} of {len(self.steps)})"
+        try:
+            mesh = self.sf.mesh(step.get("mesh"))
+        except ValueError as e:
+            mesh, text = None, text + f"  \u2014 {e}"
+        self.viewer.set_mesh(mesh, "no shape after this step")
+        view = self._view_at(i)
+        if view is not None:
+            self.viewer.set_view(View(*view))
+        self.step_label.setText(text)
+
+    def _view_at(self, i: int):
+        """The view of step ``i``, or of the last step before it that had one."""
+        for step in reversed(self.steps[: i + 1]):
+            v = step.get("view")
+            if isinstance(v, (list, tuple)) and len(v) == 2:
+                return float(v[0]), float(v[1])
+        return None
+
+    def _on_play(self, on: bool) -> None:
+        self.play_button.setText("Pause" if on else "Play")
+        if on:
+            if self.index >= len(self.steps) - 1:
+                self.slider.setValue(0)
+            self.timer.start()
+        else:
+            self.timer.stop()
+
+    def _tick(self) -> None:
+        if self.index >= len(self.steps) - 1:
+            self.play_button.setChecked(False)
+            return
+        self.slider.setValue(self.index + 1)
+
+    def closeEvent(self, e: QtGui.QCloseEvent) -> None:
+        self.timer.stop()
+        self.viewer.close_viewer()
+        super().closeEvent(e)
