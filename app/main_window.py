@@ -666,11 +666,16 @@ class MainWindow(QtWidgets.QMainWindow):
             self.history.redo()
             self._refresh_all()
 
-    def load_sketch_dialog(self) -> None:
-        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Load a sketch image", self.prefs.start("sketch"),
-                                                        IMAGE_FILTER)
+    def _open_dialog(self, title: str, kind: str, filt: str) -> str:
+        """A file-open dialog in the folder that ``kind``'s dialogs last used ('' when cancelled)."""
+        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, title, self.prefs.start(kind), filt)
         if path:
-            self.prefs.remember("sketch", path)
+            self.prefs.remember(kind, path)
+        return path
+
+    def load_sketch_dialog(self) -> None:
+        path = self._open_dialog("Load a sketch image", "sketch", IMAGE_FILTER)
+        if path:
             self.load_sketch(path)
 
     def load_sketch(self, path: str | Path) -> bool:
@@ -690,10 +695,8 @@ class MainWindow(QtWidgets.QMainWindow):
     def load_points_dialog(self) -> None:
         from model.pointcloud import FILE_FILTER
 
-        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Load a point cloud", self.prefs.start("points"),
-                                                        FILE_FILTER)
+        path = self._open_dialog("Load a point cloud", "points", FILE_FILTER)
         if path:
-            self.prefs.remember("points", path)
             self.load_points(path)
 
     def load_points(self, path: str | Path) -> bool:
@@ -863,10 +866,8 @@ class MainWindow(QtWidgets.QMainWindow):
                 a.setEnabled(enabled)
 
     def playback_dialog(self) -> None:
-        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Play back a session", self.prefs.start("session"),
-                                                        SESSION_OPEN_FILTER)
+        path = self._open_dialog("Play back a session", "session", SESSION_OPEN_FILTER)
         if path:
-            self.prefs.remember("session", path)
             self.play_back(path)
 
     def play_back(self, path: str | Path):
@@ -1378,10 +1379,8 @@ class MainWindow(QtWidgets.QMainWindow):
             self.notify(self.last_error, toast=False)
 
     def open_session_dialog(self) -> None:
-        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Open a session", self.prefs.start("session"),
-                                                        SESSION_OPEN_FILTER)
+        path = self._open_dialog("Open a session", "session", SESSION_OPEN_FILTER)
         if path:
-            self.prefs.remember("session", path)
             self.open_session(path)
 
     def open_session(self, path: str | Path, confirm: bool = True, restored_slot: Path | None = None) -> bool:

@@ -742,6 +742,28 @@ def test_shift_snaps_straight_strokes_to_15_degree_steps(window):
         assert math.hypot(x1 - x0, y1 - y0) == pytest.approx(0.3, abs=0.01)  # the length is kept
 
 
+def test_file_dialogs_open_in_the_folder_their_kind_last_used(window, tmp_path, monkeypatch):
+    import cv2
+
+    w = window
+    (tmp_path / "sketches").mkdir()
+    png = tmp_path / "sketches" / "a.png"
+    img = np.full((256, 256), 255, np.uint8)
+    cv2.line(img, (40, 200), (220, 60), 0, 3)
+    cv2.imwrite(str(png), img)
+    starts = []
+    monkeypatch.setattr(QtWidgets.QFileDialog, "getOpenFileName",
+                        lambda parent, title, start, filt: starts.append((title, start)) or (str(png), ""))
+    w.load_sketch_dialog()
+    assert "Loaded a.png" in w.last_message and starts[-1] == ("Load a sketch image", "")
+    w.load_sketch_dialog()
+    assert starts[-1][1] == str((tmp_path / "sketches").resolve())
+    monkeypatch.setattr(QtWidgets.QFileDialog, "getOpenFileName",
+                        lambda parent, title, start, filt: starts.append((title, start)) or ("", ""))
+    w.open_session_dialog()  # another kind: its own folder (none yet); cancelled: nothing happens
+    assert starts[-1] == ("Open a session", "") and w.prefs.folder("session") == ""
+
+
 def test_shadow_backdrop_before_first_generation(make_window, tmp_path):
     import cv2
 
