@@ -22,6 +22,8 @@ class PlaybackWindow(QtWidgets.QWidget):
     def __init__(self, session_file, parent: QtWidgets.QWidget | None = None):
         """``session_file``: a loaded ``model.recording.SessionFile`` (``load_session``)."""
         super().__init__(parent, QtCore.Qt.WindowType.Window)
+        from model.storyboard import step_views
+
         from .viewer import MeshViewer
 
         self.sf = session_file
@@ -60,11 +62,11 @@ class PlaybackWindow(QtWidgets.QWidget):
                          ("End", lambda: self.slider.setValue(self.slider.maximum())),
                          ("Space", self.play_button.toggle)):
             QtGui.QShortcut(QtGui.QKeySequence(keys), self, fn)
+        self.views = step_views(self.steps)
         self.index = -1
         self.show_step(0)
 
     def show_step(self, i: int) -> None:
-        from model.cameras import View
         from model.storyboard import sketch_cell, step_label
 
         i = int(min(max(i, 0), len(self.steps) - 1))
@@ -87,18 +89,8 @@ class PlaybackWindow(QtWidgets.QWidget):
         except ValueError as e:
             mesh, text = None, text + f"  \u2014 {e}"
         self.viewer.set_mesh(mesh, "no shape after this step")
-        view = self._view_at(i)
-        if view is not None:
-            self.viewer.set_view(View(*view))
+        self.viewer.set_view(self.views[i])
         self.step_label.setText(text)
-
-    def _view_at(self, i: int):
-        """The view of step ``i``, or of the last step before it that had one."""
-        for step in reversed(self.steps[: i + 1]):
-            v = step.get("view")
-            if isinstance(v, (list, tuple)) and len(v) == 2:
-                return float(v[0]), float(v[1])
-        return None
 
     def _on_play(self, on: bool) -> None:
         self.play_button.setText("Pause" if on else "Play")

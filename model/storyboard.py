@@ -75,6 +75,18 @@ def step_label(i: int, step: dict) -> str:
     return text
 
 
+def step_views(steps: list[dict]) -> list[View]:
+    """The view of every step: its own, or for a step without one (undo, a Mirror toggle) the
+    last earlier step's (``OVERVIEW`` before any)."""
+    out, view = [], OVERVIEW
+    for step in steps:
+        v = step.get("view")
+        if isinstance(v, (list, tuple)) and len(v) == 2:
+            view = View(float(v[0]), float(v[1]))
+        out.append(view)
+    return out
+
+
 def storyboard(sf, path, size: int = 192) -> Path:
     """Write the storyboard PNG of ``sf`` (a ``recording.SessionFile``) to ``path``. A step whose
     mesh file cannot be read gets a cell saying so; the rest of the board is drawn."""
@@ -88,11 +100,7 @@ def storyboard(sf, path, size: int = 192) -> Path:
     gap = 4
     width = 3 * size + 4 * gap
     rows = []
-    view = OVERVIEW
-    for i, step in enumerate(steps):
-        v = step.get("view")
-        if isinstance(v, (list, tuple)) and len(v) == 2:
-            view = View(float(v[0]), float(v[1]))  # a step without one (undo, mirror) keeps the last
+    for i, (step, view) in enumerate(zip(steps, step_views(steps))):
         sketch = sf.sketch(step["sketch"]) if step.get("sketch") else None
         mask = sf.mask(step["mask"]) if step.get("mask") else None
         try:
