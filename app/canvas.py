@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 from PySide6 import QtCore, QtGui, QtWidgets
 
-from .sketch import BAR_PX, PEN_MIN_PX, SIZE, Sketch, Stroke, Tool
+from .sketch import BAR_PX, PEN_MIN_PX, SIZE, Selection, Sketch, Stroke, Tool, point_in_polygon
 
 INK = QtGui.QColor(25, 25, 30)
 MASK_COLOR = QtGui.QColor(255, 120, 0)
@@ -29,6 +29,13 @@ SNAP_DEGREES = 15.0
 """Shift with the Line or Bar tool: the stroke's angle snaps to multiples of this."""
 ZOOM_STEP = 1.25
 """Zoom factor per wheel notch or Ctrl++ / Ctrl+-."""
+
+
+def _polygon_area(pts) -> float:
+    """Area of a polygon of normalized points (shoelace)."""
+    xy = np.asarray(pts, np.float64)
+    x, y = xy[:, 0], xy[:, 1]
+    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
 
 
 def _base_image(base: np.ndarray, n: int) -> QtGui.QImage:
@@ -57,6 +64,10 @@ class SketchCanvas(QtWidgets.QWidget):
     wheelSteps = QtCore.Signal(float)
     """Mouse wheel: steps (+1 per notch away from the user)."""
     lockedDragAttempt = QtCore.Signal()
+    selectionMade = QtCore.Signal(object)
+    """Select tool: a closed lasso (tuple of normalized points) was drawn."""
+    selectionEdited = QtCore.Signal(str, object)
+    """Select tool: (op, offset): the selection was dragged (``"move"``, the offset normalized)."""
 
     def __init__(self, parent: QtWidgets.QWidget | None = None):
         super().__init__(parent)
@@ -96,6 +107,13 @@ class SketchCanvas(QtWidgets.QWidget):
         self._mouse: QtCore.QPointF | None = None
         self.zoom = 1.0
         self._center = (0.5, 0.5)  # the normalized point at the frame's centre
+        self.selection: Selection | None = None
+        """The selected part of the drawing (``Tool.SELECT``; ``Sketch.select``), or None."""
+        self._sel_from: tuple[float, float] | None = None  # where a drag of the selection began
+        self._sel_offset = (0.0, 0.0)
+        self._ants = 0
+        self._ants_timer = QtCore.QTimer(self, interval=200)
+        self._ants_timer.timeout.connect(self._march)
 
     def sizeHint(self) -> QtCore.QSize:
         return QtCore.QSize(560, 560)
@@ -107,10 +125,29 @@ class SketchCanvas(QtWidgets.QWidget):
         return self._sketch
 
     def set_sketch(self, sketch: Sketch) -> None:
+        """Show ``sketch``; a selection made on another sketch is dropped (``set_selection``)."""
         if sketch is not self._sketch:
             self._sketch = sketch
             self._cache_key = None
+            self.set_selection(None)
             self.update()
+
+    def set_selection(self, selection: Selection | None) -> None:
+        """Show ``selection`` (a part of the sketch shown now) with marching ants, or none."""
+        self.selection = selection
+        self._sel_from, self._sel_offset = None, (0.0, 0.0)
+        if self.selection is None:
+            self._ants_timer.stop()
+        elif not self._ants_timer.isActive():
+            self._ants_timer.start()
+        self.update()
+
+    def _march(self) -> None:
+        self._ants = (self._ants + 1) % 8
+        self.update()
+
+    def over_selection(self, pos: QtCore.QPointF) -> bool:
+        return self.selection is not None and point_in_polygon(self.selection.lasso, self.to_normalized(pos))
 
     def set_shadow(self, image: QtGui.QImage | None) -> None:
         self._shadow = image
@@ -200,7 +237,15 @@ class SketchCanvas(QtWidgets.QWidget):
         return self.tool
 
     def mousePressEvent(self, e: QtGui.QMouseEvent) -> None:
-        if e.button() == QtCore.Qt.MouseButton.LeftButton:
+        if e.button() == QtCore.Qt.MouseButton.LeftButton and self.tool is Tool.SELECT:
+            p = self.to_normalized(e.position())
+            if self.over_selection(e.position()):
+                self._sel_from, self._sel_offset = p, (0.0, 0.0)
+            else:
+                self.set_selection(None)
+                self._current_tool, self._current = Tool.SELECT, [p]
+            self.update()
+        elif e.button() == QtCore.Qt.MouseButton.LeftButton:
             self._current_tool = self._active_tool(e.modifiers())
             p = self.to_normalized(e.position())
             self._current = [p, p] if self._current_tool.straight else [p]
@@ -230,7 +275,13 @@ class SketchCanvas(QtWidgets.QWidget):
 
     def mouseMoveEvent(self, e: QtGui.QMouseEvent) -> None:
         self._mouse = e.position()
-        if self._current is not None:
+        if self.tool is Tool.SELECT and self._current is None and self._sel_from is None:
+            over = self.over_selection(e.position())
+            self.setCursor(QtCore.Qt.CursorShape.SizeAllCursor if over else QtCore.Qt.CursorShape.CrossCursor)
+        if self._sel_from is not None:
+            p = self.to_normalized(e.position())
+            self._sel_offset = (p[0] - self._sel_from[0], p[1] - self._sel_from[1])
+        elif self._current is not None:
             p = self.to_normalized(e.position())
             if self._current_tool.straight:
                 self._current[-1] = self._straight_end(self._current[0], e.position(), e.modifiers())
@@ -252,7 +303,20 @@ class SketchCanvas(QtWidgets.QWidget):
         e.accept()
 
     def mouseReleaseEvent(self, e: QtGui.QMouseEvent) -> None:
-        if e.button() == QtCore.Qt.MouseButton.LeftButton and self._current is not None:
+        if e.button() == QtCore.Qt.MouseButton.LeftButton and self._sel_from is not None:
+            p = self.to_normalized(e.position())
+            off = (p[0] - self._sel_from[0], p[1] - self._sel_from[1])
+            self._sel_from, self._sel_offset = None, (0.0, 0.0)
+            self.update()
+            if round(off[0] * SIZE) or round(off[1] * SIZE):
+                self.selectionEdited.emit("move", off)
+        elif e.button() == QtCore.Qt.MouseButton.LeftButton and self._current_tool is Tool.SELECT:
+            pts = self._current + [self.to_normalized(e.position())]
+            self._current, self._current_tool = None, None
+            self.update()
+            if len(pts) >= 3 and _polygon_area(pts) * SIZE * SIZE >= 16.0:
+                self.selectionMade.emit(tuple(pts))
+        elif e.button() == QtCore.Qt.MouseButton.LeftButton and self._current is not None:
             pts, tool = self._current, self._current_tool
             self._current, self._current_tool = None, None
             if tool.straight:
@@ -401,7 +465,23 @@ class SketchCanvas(QtWidgets.QWidget):
                 ink = target
             else:
                 mask = target
-        p.drawImage(a, ink)
+        if self.selection is not None and self._sel_offset != (0.0, 0.0):
+            # dragging the selection: what the lasso holds follows the mouse (pixels of the layer;
+            # the sketch itself changes on release)
+            lasso = self._lasso_path(self.selection.lasso, a)
+            rest = QtGui.QPainterPath()
+            rest.addRect(a)
+            p.save()
+            p.setClipPath(rest.subtracted(lasso), QtCore.Qt.ClipOperation.IntersectClip)
+            p.drawImage(a, ink)
+            p.restore()
+            p.save()
+            p.translate(self._sel_offset[0] * a.width(), self._sel_offset[1] * a.height())
+            p.setClipPath(lasso, QtCore.Qt.ClipOperation.IntersectClip)
+            p.drawImage(a, ink)
+            p.restore()
+        else:
+            p.drawImage(a, ink)
         p.setOpacity(MASK_OPACITY)
         p.drawImage(a, mask)
         if cur is not None and tool is Tool.MASK:
@@ -424,6 +504,13 @@ class SketchCanvas(QtWidgets.QWidget):
                 p.drawPolyline(pts)
         if self.show_cue and self._cue is not None:
             p.drawImage(a, self._cue_layer(n, a.width()))
+        if cur is not None and tool is Tool.SELECT:
+            self._paint_lasso(p, self._lasso_path(cur, a, close=False))
+        elif self.selection is not None:
+            p.save()
+            p.translate(self._sel_offset[0] * a.width(), self._sel_offset[1] * a.height())
+            self._paint_lasso(p, self._lasso_path(self.selection.lasso, a))
+            p.restore()
         p.restore()
         p.setPen(QtGui.QPen(QtGui.QColor(150, 150, 160), 1))
         p.setBrush(QtCore.Qt.BrushStyle.NoBrush)
@@ -433,6 +520,27 @@ class SketchCanvas(QtWidgets.QWidget):
             p.setPen(QtGui.QPen(QtGui.QColor(90, 90, 90), 1, QtCore.Qt.PenStyle.DashLine))
             p.drawEllipse(self._mouse, self.brush_px / 2, self.brush_px / 2)
         p.end()
+
+    @staticmethod
+    def _lasso_path(points, a: QtCore.QRectF, close: bool = True) -> QtGui.QPainterPath:
+        pts = [QtCore.QPointF(a.left() + x * a.width(), a.top() + y * a.height()) for x, y in points]
+        path = QtGui.QPainterPath(pts[0])
+        for q in pts[1:]:
+            path.lineTo(q)
+        if close:
+            path.closeSubpath()
+        return path
+
+    def _paint_lasso(self, p: QtGui.QPainter, path: QtGui.QPainterPath) -> None:
+        """A lasso as marching ants: white under black dashes that move."""
+        p.setBrush(QtCore.Qt.BrushStyle.NoBrush)
+        p.setPen(QtGui.QPen(QtCore.Qt.GlobalColor.white, 1.5))
+        p.drawPath(path)
+        pen = QtGui.QPen(QtGui.QColor(20, 20, 20), 1.5, QtCore.Qt.PenStyle.CustomDashLine)
+        pen.setDashPattern([4, 4])
+        pen.setDashOffset(self._ants)
+        p.setPen(pen)
+        p.drawPath(path)
 
     def _paint_texts(self, p: QtGui.QPainter, a: QtCore.QRectF) -> None:
         f = p.font()

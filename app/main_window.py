@@ -70,6 +70,9 @@ from .sketch import Drafts, Sketch, SketchHistory, Stroke, Tool, load_sketch_ima
 
 log = logging.getLogger(__name__)
 
+DUPLICATE_OFFSET = (12 / 256, 12 / 256)
+"""Where Duplicate selection puts the copy (normalized: 12 pixels right and down at 256)."""
+
 START_VIEW = View(30.0, 15.0)
 WHEEL_FACTOR = 1.1
 """Scale change per wheel notch."""
@@ -251,6 +254,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.canvas.viewDragged.connect(self._on_view_drag)
         self.canvas.wheelSteps.connect(self._on_wheel)
         self.canvas.lockedDragAttempt.connect(lambda: self.notify("The view is locked: press K to unlock it."))
+        self.canvas.selectionMade.connect(self._on_selection_made)
+        self.canvas.selectionEdited.connect(self.edit_selection)
 
         # -- actions ------------------------------------------------------------------------
         self.tool_group = QtGui.QActionGroup(self)
@@ -263,6 +268,8 @@ class MainWindow(QtWidgets.QMainWindow):
             (Tool.ERASER, "Eraser", "E", "Eraser: erase strokes and the reference sketch"),
             (Tool.MASK, "Mask", "M", "Editing mask: paint the region to edit, then sketch inside it and "
              "Generate (Shift-drag removes from the mask)"),
+            (Tool.SELECT, "Select", "V", "Select: draw a lasso around a part of the drawing, then drag it to move "
+             "it; Delete removes it, Ctrl+D copies it, H mirrors it left to right (Ctrl+A: all, Esc: none)"),
         ):
             a = self._action(text, key, tip, checkable=True, checked=tool is Tool.PEN)
             a.toggled.connect(lambda on, t=tool: on and self.set_tool(t))
@@ -271,6 +278,17 @@ class MainWindow(QtWidgets.QMainWindow):
         self.act_clear = self._action("Clear", "C", "Clear the sketch (undoable)", self.clear_canvas,
                                       icon=S.SP_DialogResetButton)
         self.act_clear_mask = self._action("Clear mask", "Shift+C", "Clear the editing mask", self.clear_mask)
+        self.act_select_all = self._action("Select all", "Ctrl+A", "Select the whole drawing (the Select tool)",
+                                           self.select_all)
+        self.act_deselect = self._action("Deselect", "Esc", "Drop the selection", lambda: self.canvas.set_selection(None))
+        self.act_sel_delete = self._action("Delete selection", ["Delete", "Backspace"],
+                                           "Remove the selected part of the drawing (undoable)",
+                                           lambda: self.edit_selection("delete"))
+        self.act_sel_duplicate = self._action("Duplicate selection", "Ctrl+D", "Copy the selected part beside "
+                                              "itself; drag the copy where it belongs (e.g. a second leg)",
+                                              lambda: self.edit_selection("duplicate"))
+        self.act_sel_flip = self._action("Flip selection", "H", "Mirror the selected part left to right in place",
+                                         lambda: self.edit_selection("flip"))
         self.act_mirror = self._action(
             "Mirror", "Y", "Mirror symmetry: make the shape symmetric left to right, as chairs, airplanes and animal heads are "
             "(the mean of the shape and its mirror image; a part drawn on one side only fades). Off: the "
@@ -434,7 +452,9 @@ class MainWindow(QtWidgets.QMainWindow):
                 m.addSeparator() if a is None else m.addAction(a)
         m = mb.addMenu("&Edit")
         for a in (self.act_undo, self.act_redo, None, self.act_undo_shape, self.act_redo_shape, None,
-                  self.act_clear, self.act_clear_mask, None, self.act_mirror, self.act_scale_up, self.act_scale_down):
+                  self.act_clear, self.act_clear_mask, None, self.act_select_all, self.act_deselect,
+                  self.act_sel_delete, self.act_sel_duplicate, self.act_sel_flip, None,
+                  self.act_mirror, self.act_scale_up, self.act_scale_down):
             m.addSeparator() if a is None else m.addAction(a)
         m = mb.addMenu("&Tools")
         for a in list(self.tool_actions.values()) + [None, self.act_pen_smaller, self.act_pen_bigger,
@@ -632,6 +652,11 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def set_tool(self, tool: Tool) -> None:
         self.canvas.tool = tool
+        if tool is Tool.SELECT:
+            self.canvas.setCursor(QtCore.Qt.CursorShape.CrossCursor)
+        else:
+            self.canvas.set_selection(None)
+            self.canvas.unsetCursor()
         if not self.tool_actions[tool if tool is not Tool.UNMASK else Tool.MASK].isChecked():
             self.tool_actions[tool].setChecked(True)
         self.canvas.update()
@@ -644,6 +669,41 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def _on_stroke(self, stroke: Stroke) -> None:
         self._set_sketch(self.history.current.add(stroke))
+
+    # -- the selection (Select tool) -------------------------------------------------------------
+
+    def _on_selection_made(self, lasso) -> None:
+        sel = self.history.current.select(lasso)
+        if sel is None:
+            self.notify("Nothing is drawn inside the lasso.")
+            return
+        self.canvas.set_selection(sel)
+        self.notify("Selected: drag it to move it; Delete removes it, Ctrl+D copies it, H mirrors it.", toast=False)
+
+    def select_all(self) -> None:
+        self.set_tool(Tool.SELECT)
+        whole = ((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0))
+        self._on_selection_made(whole)
+
+    def edit_selection(self, op: str, offset: tuple[float, float] | None = None) -> None:
+        """Move (by ``offset``), duplicate (the copy ``DUPLICATE_OFFSET`` away unless ``offset``
+        says), delete or flip the selected part of the drawing: one undoable canvas edit, the
+        selection following the part (``Sketch.edit_selection``)."""
+        sel = self.canvas.selection
+        if sel is None:
+            self.notify("Nothing is selected: draw a lasso around a part with the Select tool (V).")
+            return
+        if offset is None:
+            offset = DUPLICATE_OFFSET if op == "duplicate" else (0.0, 0.0)
+        try:
+            new, after = self.history.current.edit_selection(sel, op, offset)
+        except ValueError as e:
+            self.notify(f"The selection cannot be edited: {e}")
+            return
+        self._set_sketch(new)
+        self.canvas.set_selection(after)
+        if op == "duplicate":
+            self.notify("Copied: drag the copy where it belongs.", toast=False)
 
     def clear_canvas(self) -> None:
         cur = self.history.current

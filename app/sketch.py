@@ -14,6 +14,9 @@ Model
   and from earlier strokes), plus an ordered tuple of ``mask`` strokes (the mask brush adds to
   the editing mask, the un-mask brush removes from it). Editing returns a new ``Sketch``; states
   share their arrays, so keeping every state for undo is cheap.
+* A ``Selection`` (``Sketch.select(lasso)``) is a part of one state taken by a lasso: the strokes
+  wholly inside it and the other pixels inside it. ``Sketch.edit_selection`` moves, copies, mirrors
+  or deletes that part and returns the new state with the part's selection at its new place.
 * A ``SketchHistory`` is the undo/redo stack of one view's canvas, with a *clean* marker: the
   state that was last generated from or that came from the engine. ``dirty`` means the canvas
   holds strokes the shape has not seen yet; the app never drops a dirty history silently (it keeps
@@ -73,6 +76,8 @@ class Tool(str, enum.Enum):
     ERASER = "eraser"
     MASK = "mask"
     UNMASK = "unmask"
+    SELECT = "select"
+    """Not a stroke: the lasso that selects a part of the drawing (``Sketch.edit_selection``)."""
 
     @property
     def is_mask(self) -> bool:
@@ -282,6 +287,215 @@ class Sketch:
     def mask_raster(self) -> np.ndarray:
         """(256, 256) bool editing mask (read-only)."""
         return self._mask_raster
+
+    # -- a selected part of the drawing -----------------------------------------------------------
+
+    def select(self, lasso) -> Selection | None:
+        """What the lasso ``lasso`` (normalized points, at least 3) takes of this sketch, or None
+        when nothing is drawn inside it: the strokes whose every point lies inside it (whole, as
+        vectors) and every other pixel of the drawing inside it (the reference sketch or loaded
+        image, and the inside part of a stroke that crosses the lasso)."""
+        poly = _polygon(lasso)
+        region = polygon_region(poly)
+        strokes = tuple(s for s in self.ink if s.tool.adds and _inside(poly, s))
+        if not strokes and not (self.raster() > 0)[region].any():
+            return None
+        return Selection(tuple(map(tuple, poly.tolist())), strokes, _readonly_bool(region))
+
+    def edit_selection(self, selection: Selection, op: str,
+                       offset: tuple[float, float] = (0.0, 0.0)) -> tuple[Sketch, Selection | None]:
+        """``(sketch, selection)``: this sketch with the selected part moved by ``offset``
+        (``op="move"``; normalized, rounded to whole pixels at 256), copied there
+        (``"duplicate"``), removed (``"delete"``) or mirrored left to right about the vertical line
+        through the middle of the lasso's bounds (``"flip"``), and the selection of the part at its
+        new place (of the copy after a duplicate; None after a delete), which takes just that part
+        and not what lies under it there.
+
+        Everything else keeps its pixels: outside the part's old and new places (grown by a pixel)
+        the engine image is unchanged. An eraser works on the strokes drawn before it, so the
+        strokes that an eraser drew over near the part, and the strokes that cross its outline, are
+        merged with that eraser into the base layer first (as pixels, what the canvas showed), and
+        that base becomes ``base_kind="image"``: the user's drawing, no longer the engine's
+        reference. The whole strokes taken stay vectors unless merged so. The editing mask is not
+        touched."""
+        if op not in SELECTION_OPS:
+            raise ValueError(f"unknown selection edit {op!r}; one of {', '.join(SELECTION_OPS)}")
+        poly = _polygon(selection.lasso)
+        move = _selection_transform(poly, op, offset)
+        inside = [any(s is t for t in selection.strokes) for s in self.ink]
+        cut = np.array(selection.pixels, bool)  # the pixels taken (whole strokes move as vectors)
+        zone = cut | (move.pixels(cut) if move is not None else False)
+        reach = [_reach(s) for s in self.ink]
+        moved_reach = [move.pixels(r) if (move is not None and ok) else None for r, ok in zip(reach, inside)]
+        bake = set()
+        for i, s in enumerate(self.ink):
+            if not s.tool.adds and (reach[i] & zone).any():
+                bake.add(i)  # an eraser where the pixels leave or land
+            elif s.tool.adds and not inside[i] and (reach[i] & cut).any():
+                bake.add(i)  # a stroke that crosses the lasso: its inside part is taken as pixels
+        for i, s in enumerate(self.ink):  # an eraser later than a whole stroke taken, where it is or goes
+            if s.tool.adds or i in bake:
+                continue
+            for j in range(i):
+                if inside[j] and ((reach[i] & reach[j]).any()
+                                  or (moved_reach[j] is not None and (reach[i] & moved_reach[j]).any())):
+                    bake.add(i)
+                    break
+        changed = True
+        while changed:  # an eraser and a stroke drawn before it that it overlaps are merged together
+            changed = False
+            for i, s in enumerate(self.ink):
+                if i in bake:
+                    continue
+                for j in list(bake):
+                    if i < j and s.tool.adds != self.ink[j].tool.adds and (reach[i] & reach[j]).any():
+                        bake.add(i)
+                        changed = True
+                        break
+        for i in bake:
+            if inside[i]:
+                cut |= _footprint(self.ink[i])  # a whole stroke merged: taken as its pixels
+        layer = np.zeros((SIZE, SIZE), bool) if self.base is None else self.base >= 0.5
+        if bake:
+            # where a merged stroke reaches, the base takes the canvas's image itself: drawn over it,
+            # the strokes that stay vectors give back exactly the image they gave (a pixel's block of
+            # the base is 1 only where the image was)
+            # (less the whole strokes that move as vectors: they leave nothing behind)
+            near = np.logical_or.reduce([reach[i] for i in bake])
+            going = [i for i, ok in enumerate(inside) if ok and i not in bake]
+            image = self.raster() > 0 if not going else _render(
+                [s for i, s in enumerate(self.ink) if i not in going], self.base, INK_THRESHOLD)
+            layer = np.where(near, image, layer)
+        taken = layer & cut
+        if op == "delete":
+            out = layer & ~cut
+        elif op == "duplicate":
+            out = layer | move.pixels(taken)
+        else:
+            out = (layer & ~cut) | move.pixels(taken)
+        ink, moved = [], []
+        for i, s in enumerate(self.ink):
+            if i in bake or (inside[i] and op == "delete"):
+                continue
+            if inside[i] and op in ("move", "flip"):
+                s = move.stroke(s)
+                moved.append(s)
+            ink.append(s)
+        if op == "duplicate":
+            moved = [move.stroke(s) for i, s in enumerate(self.ink) if inside[i] and i not in bake]
+            ink += moved
+        if not bake and not taken.any():
+            base, kind = self.base, self.base_kind  # only whole strokes moved: the base layer as it was
+        elif out.any() or self.base is not None:
+            base, kind = out.astype(np.float32), "image"
+        else:
+            base, kind = None, ""
+        sketch = replace(self, base=base, base_kind=kind, ink=tuple(ink))
+        if move is None:
+            return sketch, None
+        lasso = move.stroke(Stroke(Tool.PEN, selection.lasso, 1.0)).points
+        return sketch, Selection(lasso, tuple(moved), _readonly_bool(move.pixels(taken)))
+
+
+def _readonly_bool(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a, bool)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class Selection:
+    """A selected part of one sketch state (``Sketch.select``): the lasso shown around it (normalized
+    points), the whole strokes it takes (by identity: the state's own ``Stroke`` objects) and the
+    pixels it takes besides them ((SIZE, SIZE) bool; any ink the state has there)."""
+
+    lasso: tuple[tuple[float, float], ...]
+    strokes: tuple[Stroke, ...]
+    pixels: np.ndarray
+
+
+SELECTION_OPS = ("move", "duplicate", "delete", "flip")
+
+
+def _polygon(polygon) -> np.ndarray:
+    poly = np.asarray(polygon, np.float64).reshape(-1, 2)
+    if len(poly) < 3 or not np.isfinite(poly).all():
+        raise ValueError("a selection needs a polygon of at least 3 finite points")
+    return poly
+
+
+def polygon_region(polygon) -> np.ndarray:
+    """(SIZE, SIZE) bool: the pixels at 256 whose centres lie inside ``polygon`` (normalized points)."""
+    poly = _polygon(polygon)
+    out = np.zeros((SIZE, SIZE), np.uint8)
+    shift = 4
+    pts = np.round((poly * SIZE - 0.5) * (1 << shift)).astype(np.int32)  # pixel-centre coordinates
+    cv2.fillPoly(out, [pts.reshape(-1, 1, 2)], 1, cv2.LINE_8, shift)
+    return out.astype(bool)
+
+
+def point_in_polygon(polygon, point) -> bool:
+    return cv2.pointPolygonTest(np.asarray(polygon, np.float32).reshape(-1, 1, 2),
+                                (float(point[0]), float(point[1])), False) >= 0
+
+
+def _inside(poly: np.ndarray, s: Stroke) -> bool:
+    c = np.asarray(poly, np.float32).reshape(-1, 1, 2)
+    return all(cv2.pointPolygonTest(c, (float(x), float(y)), False) >= 0 for x, y in s.points)
+
+
+def _footprint(s: Stroke) -> np.ndarray:
+    """(SIZE, SIZE) bool: the pixels that ``s`` alone gives the canvas's image."""
+    return _coverage(s) >= INK_THRESHOLD
+
+
+def _coverage(s: Stroke) -> np.ndarray:
+    """(SIZE, SIZE) float: how much of each pixel ``s`` covers (an eraser as wide as it erases)."""
+    big = np.zeros((SIZE * SUPERSAMPLE, SIZE * SUPERSAMPLE), np.float32)
+    _draw(big, s, 1.0)
+    return _downsample(big)
+
+
+def _reach(s: Stroke) -> np.ndarray:
+    """(SIZE, SIZE) bool: every pixel ``s`` touches at all, and its neighbours (where two strokes
+    can change each other's pixels)."""
+    return cv2.dilate((_coverage(s) > 0).astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+
+
+@dataclass(frozen=True)
+class _Move:
+    """A selection edit's map, in whole pixels at 256: a shift by (dx, dy), or with ``flip2`` the
+    mirror image about the column line x = flip2 / 2 (pixel edges at integers)."""
+
+    dx: int = 0
+    dy: int = 0
+    flip2: int | None = None
+
+    def pixels(self, img: np.ndarray) -> np.ndarray:
+        out = np.zeros_like(img)
+        rows, cols = np.nonzero(img)
+        if self.flip2 is not None:
+            cols = self.flip2 - 1 - cols
+        rows, cols = rows + self.dy, cols + self.dx
+        ok = (rows >= 0) & (rows < SIZE) & (cols >= 0) & (cols < SIZE)
+        out[rows[ok], cols[ok]] = True
+        return out
+
+    def stroke(self, s: Stroke) -> Stroke:
+        fx = (lambda x: self.flip2 / SIZE - x) if self.flip2 is not None else (lambda x: x)
+        pts = tuple((fx(x) + self.dx / SIZE, y + self.dy / SIZE) for x, y in s.points)
+        return replace(s, points=pts)
+
+
+def _selection_transform(poly: np.ndarray, op: str, offset) -> _Move | None:
+    if op == "delete":
+        return None
+    if op == "flip":
+        return _Move(flip2=int(round((poly[:, 0].min() + poly[:, 0].max()) * SIZE)))
+    dx, dy = (float(v) for v in offset)
+    if not (math.isfinite(dx) and math.isfinite(dy)):
+        raise ValueError(f"a selection offset must be finite, got {offset}")
+    return _Move(int(round(dx * SIZE)), int(round(dy * SIZE)))
 
 
 @dataclass

@@ -742,6 +742,85 @@ def test_shift_snaps_straight_strokes_to_15_degree_steps(window):
         assert math.hypot(x1 - x0, y1 - y0) == pytest.approx(0.3, abs=0.01)  # the length is kept
 
 
+def test_select_tool_moves_copies_mirrors_and_deletes_a_part_of_the_drawing(window):
+    from app.sketch import Tool
+
+    w = window
+    c = w.canvas
+    leg = [(0.2, 0.3), (0.22, 0.5), (0.25, 0.7)]
+    seat = [(0.5, 0.2), (0.8, 0.25)]
+    draw(c, [leg, seat])
+    before = np.array(w.history.current.raster())
+    key(w, Qt.Key.Key_V)
+    assert c.tool is Tool.SELECT and w.tool_actions[Tool.SELECT].isChecked()
+    draw(c, [[(0.6, 0.6), (0.9, 0.6), (0.9, 0.9), (0.6, 0.9), (0.6, 0.61)]])  # nothing there
+    assert c.selection is None and "Nothing is drawn" in w.last_message
+    draw(c, [[(0.1, 0.2), (0.35, 0.2), (0.35, 0.8), (0.1, 0.8), (0.1, 0.21)]])
+    assert c.selection is not None and "Selected" in w.last_message
+    n = len(w.history.states)
+    # drag it: while the button is down the canvas shows it at the mouse, on release the sketch changes
+    QTest.mousePress(c, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, c.to_widget(0.22, 0.5))
+    QTest.mouseMove(c, c.to_widget(0.42, 0.5))
+    QTest.mouseMove(c, c.to_widget(0.52, 0.5))
+    img = c.grab().toImage()
+    at = c.to_widget(0.52, 0.5)
+    assert min(QtGui.QColor(img.pixel(at.x() + dx, at.y())).lightness() for dx in range(-4, 5)) < 128
+    assert len(w.history.states) == n  # not yet
+    QTest.mouseRelease(c, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, c.to_widget(0.52, 0.5))
+    cur = w.history.current
+    moved = np.asarray(cur.ink[0].points) - np.asarray(leg)
+    assert len(cur.ink) == 2 and np.allclose(moved[:, 0], 0.3, atol=0.01) and np.allclose(moved[:, 1], 0, atol=0.01)
+    assert cur.ink[1].points[0] == pytest.approx(seat[0], abs=0.01)
+    assert c.selection is not None and c.selection.lasso[0][0] == pytest.approx(0.1 + 0.3, abs=0.01)  # it follows
+    assert w.history.dirty
+    # copy (a second leg), mirror, delete: each one undoable step
+    key(w, Qt.Key.Key_D, Qt.KeyboardModifier.ControlModifier)
+    assert len(w.history.current.ink) == 3 and "Copied" in w.last_message
+    assert w.history.current.ink[1] is cur.ink[1] and w.history.current.base is None  # the seat untouched
+    copy = np.asarray(w.history.current.ink[2].points)
+    key(w, Qt.Key.Key_H)
+    flipped = np.asarray(w.history.current.ink[2].points)
+    assert np.allclose(flipped[:, 1], copy[:, 1]) and flipped[0, 0] > flipped[-1, 0] and copy[0, 0] < copy[-1, 0]
+    key(w, Qt.Key.Key_Delete)
+    assert len(w.history.current.ink) == 2 and c.selection is None
+    # undo goes back one edit at a time and drops the selection; all of it gives the first drawing
+    for _ in range(4):
+        key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    assert np.array_equal(np.array(w.history.current.raster()), before) and c.selection is None
+    # Ctrl+A takes everything, Esc lets go, another tool drops the selection
+    key(w, Qt.Key.Key_A, Qt.KeyboardModifier.ControlModifier)
+    assert c.selection is not None and c.tool is Tool.SELECT
+    key(w, Qt.Key.Key_Escape)
+    assert c.selection is None
+    key(w, Qt.Key.Key_A, Qt.KeyboardModifier.ControlModifier)
+    key(w, Qt.Key.Key_P)
+    assert c.selection is None and c.tool is Tool.PEN
+    key(w, Qt.Key.Key_Delete)  # nothing selected: said, nothing lost
+    assert "Nothing is selected" in w.last_message and len(w.history.current.ink) == 2
+
+
+def test_a_selected_part_of_the_reference_sketch_becomes_the_users_drawing(window):
+    w = window
+    generated(w)
+    w.az_slider.setValue(120)
+    ref = w.history.current
+    assert ref.base_kind == "reference" and not w.history.dirty and ref.raster().sum() > 200
+    key(w, Qt.Key.Key_A, Qt.KeyboardModifier.ControlModifier)
+    key(w, Qt.Key.Key_Delete)
+    assert not w.history.current.has_ink and w.history.dirty
+    key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    assert w.history.current is ref
+    lasso = [(0.0, 0.0), (0.5, 0.0), (0.5, 1.0), (0.0, 1.0)]  # the left half, moved up
+    w.canvas.set_selection(ref.select(lasso))
+    w.edit_selection("move", (0.0, -0.05))
+    cur = w.history.current
+    assert cur.base_kind == "image" and w.history.dirty
+    r0, r1 = np.array(ref.raster()) > 0, np.array(cur.raster()) > 0
+    assert np.array_equal(r0[:, 130:], r1[:, 130:])  # the right half as it was
+    assert np.array_equal(r1[:-13, :126], r0[13:, :126])
+    assert w.generate() and w.shape.n_views == 2  # the edited reference refines the shape
+
+
 def test_file_dialogs_open_in_the_folder_their_kind_last_used(window, tmp_path, monkeypatch):
     import cv2
 

@@ -209,3 +209,211 @@ def test_load_sketch_image_errors(tmp_path):
     blank = _write(tmp_path / "blank.png", np.full((64, 64), 255, np.uint8))
     with pytest.raises(ValueError, match="no visible lines"):
         load_sketch_image(blank)
+
+
+# -- the lasso selection (Sketch.select, Sketch.edit_selection) -------------------------------------
+
+from app.sketch import _reach, point_in_polygon, polygon_region  # noqa: E402
+
+
+def _box(x0, y0, x1, y1):
+    return ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
+
+
+def _shift(img, dx, dy):
+    out = np.zeros_like(img)
+    h, w = img.shape
+    out[max(dy, 0):h + min(dy, 0), max(dx, 0):w + min(dx, 0)] = img[max(-dy, 0):h + min(-dy, 0),
+                                                                    max(-dx, 0):w + min(-dx, 0)]
+    return out
+
+
+def _grow(a):
+    return cv2.dilate(a.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+
+
+def _edit(sk, lasso, op, offset=(0.0, 0.0)):
+    sel = sk.select(lasso)
+    assert sel is not None
+    return sk.edit_selection(sel, op, offset)
+
+
+def test_selection_region_and_polygon_helpers():
+    r = polygon_region(_box(0.25, 0.25, 0.5, 0.75))
+    assert r.shape == (SIZE, SIZE) and r.dtype == bool
+    assert r[100, 100] and not r[100, 140] and not r[40, 100]
+    assert abs(int(r.sum()) - 64 * 128) <= 2 * (64 + 128)
+    assert point_in_polygon(_box(0.2, 0.2, 0.4, 0.4), (0.3, 0.3))
+    assert not point_in_polygon(_box(0.2, 0.2, 0.4, 0.4), (0.5, 0.3))
+    sk = Sketch(ink=(_line(),))
+    with pytest.raises(ValueError, match="at least 3"):
+        sk.select(((0.1, 0.1), (0.2, 0.2)))
+    sel = sk.select(_box(0, 0, 1, 1))
+    with pytest.raises(ValueError, match="unknown selection edit"):
+        sk.edit_selection(sel, "rotate")
+    with pytest.raises(ValueError, match="finite"):
+        sk.edit_selection(sel, "move", (float("nan"), 0))
+    assert sk.select(_box(0.85, 0.05, 0.95, 0.15)) is None  # nothing drawn there
+    out, after = sk.edit_selection(sel, "move", (0.1, 0.0))
+    assert np.allclose(after.lasso, _box(26 / SIZE, 0, 1 + 26 / SIZE, 1))  # whole pixels
+    assert after.strokes == out.ink and not after.pixels.any()  # the moved stroke, no base pixels
+    assert sk.edit_selection(sel, "delete")[1] is None
+
+
+def test_moving_whole_strokes_keeps_them_vectors_and_the_reference_untouched():
+    ref = np.zeros((SIZE, SIZE), np.float32)
+    ref[200:204, 20:230] = 1.0
+    leg = _line(a=(0.2, 0.2), b=(0.3, 0.6))
+    other = _line(a=(0.7, 0.1), b=(0.9, 0.3))
+    sk = Sketch(base=ref, base_kind="reference", ink=(leg, other), mask=(_line(Tool.MASK, width=0.05),))
+    lasso = _box(0.15, 0.15, 0.35, 0.65)
+    assert sk.select(lasso) is not None and sk.select(_box(0.4, 0.3, 0.6, 0.5)) is None
+    out, after = _edit(sk, lasso, "move", (0.2, 0.05))
+    assert out.base is sk.base and out.base_kind == "reference" and out.mask == sk.mask
+    assert len(out.ink) == 2 and out.ink[1] is other and after.strokes == (out.ink[0],)
+    assert np.allclose(np.asarray(out.ink[0].points) - np.asarray(leg.points), (51 / SIZE, 13 / SIZE))
+    alone = Sketch(ink=(leg,)).raster()
+    expect = np.maximum(_shift(alone, 51, 13), Sketch(base=ref, ink=(other,)).raster())
+    assert np.array_equal(out.raster(), expect)
+    # duplicate: the original stays, the copy is a stroke more; delete takes it away
+    dup, copy = _edit(sk, lasso, "duplicate", (0.2, 0.0))
+    assert len(dup.ink) == 3 and dup.ink[:2] == sk.ink and copy.strokes == (dup.ink[2],)
+    assert np.array_equal(dup.raster(), np.maximum(sk.raster(), _shift(alone, 51, 0)))
+    gone, none = _edit(sk, lasso, "delete")
+    assert gone.ink == (other,) and gone.base is sk.base and none is None
+
+
+def test_a_moved_part_is_selected_alone_at_its_new_place():
+    leg = _line(a=(0.2, 0.3), b=(0.25, 0.7))
+    seat = _line(a=(0.45, 0.22), b=(0.8, 0.25))
+    sk = Sketch(ink=(leg, seat))
+    out, after = _edit(sk, _box(0.1, 0.2, 0.35, 0.8), "move", (0.3, 0.0))
+    assert point_in_polygon(after.lasso, seat.points[0])  # the lasso now covers the seat's end ...
+    dup, _ = out.edit_selection(after, "duplicate", (0.05, 0.05))
+    assert dup.ink[:2] == out.ink and out.ink[1] is seat and len(dup.ink) == 3  # ... but takes the leg only
+    assert dup.base is None
+
+
+def test_a_selected_whole_stroke_leaves_the_strokes_it_crosses_whole():
+    from app.sketch import Selection
+
+    across = _line(a=(0.2, 0.5), b=(0.8, 0.5))
+    leg = _line(a=(0.5, 0.3), b=(0.52, 0.7))
+    sk = Sketch(ink=(across, leg))
+    sel = Selection(_box(0.45, 0.25, 0.57, 0.75), (leg,), np.zeros((SIZE, SIZE), bool))  # as after a move
+    for op in ("delete", "move", "flip"):
+        out, _ = sk.edit_selection(sel, op, (0.0, 0.1))
+        assert out.ink[0] is across and out.base is None, op
+    assert np.array_equal(sk.edit_selection(sel, "delete")[0].raster(), Sketch(ink=(across,)).raster())
+
+
+def test_moving_part_of_the_reference_and_a_crossing_stroke_leaves_the_rest_unchanged():
+    ref = np.zeros((SIZE, SIZE), np.float32)
+    ref[60:62, 30:220] = 1.0  # a long line the lasso cuts
+    ref[150:190, 100] = 1.0
+    crossing = _line(a=(0.1, 0.8), b=(0.9, 0.8))
+    sk = Sketch(base=ref, base_kind="reference", ink=(crossing,))
+    lasso = _box(0.3, 0.15, 0.5, 0.9)
+    cut = polygon_region(lasso)
+    out, after = _edit(sk, lasso, "move", (0.0, -0.1))
+    assert out.base_kind == "image" and out.ink == ()  # the crossing stroke became pixels
+    before, now = sk.raster() > 0, out.raster() > 0
+    dest = _shift(cut, 0, -26)
+    keep = ~_grow(cut | dest)
+    assert np.array_equal(before[keep], now[keep])
+    assert np.array_equal(now[dest & ~cut], _shift(before & cut, 0, -26)[dest & ~cut])
+    assert not now[cut & ~dest].any()
+    assert np.array_equal(after.pixels, _shift(before & cut, 0, -26))  # what moved, not the place
+    # the same lasso deletes: nothing inside, the rest as it was
+    gone = _edit(sk, lasso, "delete")[0].raster() > 0
+    assert not gone[cut].any() and np.array_equal(gone[~_grow(cut)], before[~_grow(cut)])
+
+
+def test_an_erased_gap_moves_with_its_stroke_and_erasers_elsewhere_keep_working():
+    stroke = _line(a=(0.2, 0.3), b=(0.45, 0.3))
+    eraser = Stroke(Tool.ERASER, ((0.33, 0.25), (0.33, 0.35)), 10 / SIZE)
+    far = _line(a=(0.6, 0.6), b=(0.9, 0.9))
+    far_eraser = Stroke(Tool.ERASER, ((0.75, 0.7), (0.75, 0.8)), 10 / SIZE)
+    late = _line(a=(0.7, 0.9), b=(0.8, 0.6))  # drawn over far_eraser: must not be erased
+    sk = Sketch(ink=(stroke, eraser, far, far_eraser, late))
+    before = sk.raster() > 0
+    assert not before[77, 84]  # the gap
+    lasso = _box(0.15, 0.2, 0.5, 0.4)
+    out, _ = _edit(sk, lasso, "move", (0.0, 0.3))
+    now = out.raster() > 0
+    dy = int(round(0.3 * SIZE))
+    cut = polygon_region(lasso)
+    dest = _shift(cut, 0, dy)
+    assert np.array_equal(now[dest], _shift(before & cut, 0, dy)[dest])  # gap included
+    keep = ~_grow(cut | dest)
+    assert np.array_equal(before[keep], now[keep])
+    assert far in out.ink and far_eraser in out.ink and late in out.ink  # untouched strokes stay vectors
+    # a whole stroke with a later eraser beside (not over) the lasso: deleted, the eraser kept working
+    gone, _ = _edit(Sketch(ink=(stroke, Stroke(Tool.ERASER, ((0.47, 0.2), (0.47, 0.4)), 8 / SIZE), far)),
+                    _box(0.15, 0.27, 0.455, 0.33), "delete")
+    assert not (gone.raster() > 0)[:128].any() and far in gone.ink
+
+
+def test_flip_mirrors_the_part_in_place_and_twice_is_the_original():
+    s = Stroke(Tool.PEN, ((0.2, 0.2), (0.3, 0.25), (0.3, 0.6)), 3 / 512)
+    sk = Sketch(ink=(s,))
+    once, sel = _edit(sk, _box(0.1, 0.1, 0.4, 0.7), "flip")
+    xs = np.asarray(once.ink[0].points)[:, 0]
+    assert np.allclose(xs, np.array([0.3, 0.2, 0.2]))  # about x = 0.25
+    back, _ = once.edit_selection(sel, "flip")
+    assert np.allclose(np.asarray(back.ink[0].points), np.asarray(s.points))
+
+
+def _random_sketch(rng, trial):
+    ink = []
+    for _ in range(int(rng.integers(3, 9))):
+        tool = Tool.ERASER if rng.random() < 0.3 else (Tool.BAR if rng.random() < 0.2 else Tool.PEN)
+        pts = tuple(map(tuple, rng.uniform(0.05, 0.95, (int(rng.integers(2, 6)), 2)).tolist()))
+        width = 12 / SIZE if tool is Tool.ERASER else (BAR_PX / SIZE if tool is Tool.BAR else 3 / 512)
+        ink.append(Stroke(tool, pts[:2] if tool is Tool.BAR else pts, width))
+    base = (rng.random((SIZE, SIZE)) < 0.02).astype(np.float32) if trial % 2 else None
+    return Sketch(base=base, base_kind="reference" if base is not None else "", ink=tuple(ink))
+
+
+def _moved(op, lasso, offset, region):
+    """Where ``region`` lands under the edit (as ``Sketch.edit_selection`` maps whole pixels)."""
+    if op == "delete":
+        return np.zeros_like(region)
+    if op == "flip":
+        poly = np.asarray(lasso)
+        f2 = int(round((poly[:, 0].min() + poly[:, 0].max()) * SIZE))
+        rows, cols = np.nonzero(region)
+        out = np.zeros_like(region)
+        ok = (f2 - 1 - cols >= 0) & (f2 - 1 - cols < SIZE)
+        out[rows[ok], (f2 - 1 - cols)[ok]] = True
+        return out
+    return _shift(region, int(round(offset[0] * SIZE)), int(round(offset[1] * SIZE)))
+
+
+@pytest.mark.parametrize("op", ["move", "duplicate", "delete", "flip"])
+def test_random_sketches_change_only_where_the_selection_leaves_or_lands(op):
+    rng = np.random.default_rng({"move": 1, "duplicate": 2, "delete": 3, "flip": 4}[op])
+    for trial in range(12):
+        sk = _random_sketch(rng, trial)
+        x0, y0 = rng.uniform(0.1, 0.5, 2)
+        lasso = _box(x0, y0, x0 + 0.35, y0 + 0.35)
+        offset = tuple(rng.uniform(-0.2, 0.2, 2))
+        sel = sk.select(lasso)
+        if sel is None:
+            assert not (sk.raster() > 0)[polygon_region(lasso)].any()
+            continue
+        out, after = sk.edit_selection(sel, op, offset)
+        before, now = sk.raster() > 0, out.raster() > 0
+        cut = polygon_region(lasso)
+        for s in sel.strokes:
+            cut |= _reach(s)
+        keep = ~_grow(cut | _moved(op, lasso, offset, cut))
+        assert np.array_equal(before[keep], now[keep]), (op, trial)
+        if op == "delete":
+            assert not (now & polygon_region(lasso)).any() and after is None, (op, trial)
+        if op == "duplicate":
+            assert (now | ~before).all(), (op, trial)  # nothing of the original is lost
+        if op in ("move", "duplicate"):  # what the lasso held is at its new place, and selected there
+            held = _moved(op, lasso, offset, before & polygon_region(lasso))
+            assert (now | ~held).all(), (op, trial)
+            assert (after.pixels | (Sketch(ink=after.strokes).raster() > 0))[held].all(), (op, trial)
