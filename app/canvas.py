@@ -27,6 +27,8 @@ ZOOM_MAX = 4.0
 """The canvas's largest zoom (the image then spans 4x the frame: ~2400 px layers on a 600 px canvas)."""
 SNAP_DEGREES = 15.0
 """Shift with the Line or Bar tool: the stroke's angle snaps to multiples of this."""
+SELECTION_SCALE_STEP = 1.1
+"""The Select tool: the wheel over the selection (or , and .) scales it by this per notch."""
 ZOOM_STEP = 1.25
 """Zoom factor per wheel notch or Ctrl++ / Ctrl+-."""
 
@@ -67,7 +69,8 @@ class SketchCanvas(QtWidgets.QWidget):
     selectionMade = QtCore.Signal(object)
     """Select tool: a closed lasso (tuple of normalized points) was drawn."""
     selectionEdited = QtCore.Signal(str, object)
-    """Select tool: (op, offset): the selection was dragged (``"move"``, the offset normalized)."""
+    """Select tool: ``("move", offset)``: the selection was dragged (normalized offset);
+    ``("scale", factor)``: the wheel turned over it."""
 
     def __init__(self, parent: QtWidgets.QWidget | None = None):
         super().__init__(parent)
@@ -342,6 +345,8 @@ class SketchCanvas(QtWidgets.QWidget):
         steps = e.angleDelta().y() / 120.0
         if steps and e.modifiers() & QtCore.Qt.KeyboardModifier.ControlModifier:
             self.set_zoom(self.zoom * ZOOM_STEP ** steps, e.position())
+        elif steps and self.tool is Tool.SELECT and self.over_selection(e.position()) and self._sel_from is None:
+            self.selectionEdited.emit("scale", SELECTION_SCALE_STEP ** steps)
         elif steps:
             self.wheelSteps.emit(steps)
         e.accept()

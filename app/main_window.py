@@ -60,7 +60,7 @@ from model.recording import (
 )
 from model.shapes import CATEGORIES
 
-from .canvas import ZOOM_STEP, SketchCanvas
+from .canvas import SELECTION_SCALE_STEP, ZOOM_STEP, SketchCanvas
 from .engine import Engine, Reply, ShapeState, shape_state
 from .session_io import autosave_root, canvas_restore, canvas_snapshot, sketch_strokes
 from .sessions import SessionFactory, SessionOptions, make_factory
@@ -255,7 +255,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.canvas.wheelSteps.connect(self._on_wheel)
         self.canvas.lockedDragAttempt.connect(lambda: self.notify("The view is locked: press K to unlock it."))
         self.canvas.selectionMade.connect(self._on_selection_made)
-        self.canvas.selectionEdited.connect(self.edit_selection)
+        self.canvas.selectionEdited.connect(
+            lambda op, arg: self.edit_selection(op, factor=arg) if op == "scale" else self.edit_selection(op, arg))
 
         # -- actions ------------------------------------------------------------------------
         self.tool_group = QtGui.QActionGroup(self)
@@ -269,7 +270,8 @@ class MainWindow(QtWidgets.QMainWindow):
             (Tool.MASK, "Mask", "M", "Editing mask: paint the region to edit, then sketch inside it and "
              "Generate (Shift-drag removes from the mask)"),
             (Tool.SELECT, "Select", "V", "Select: draw a lasso around a part of the drawing, then drag it to move "
-             "it; Delete removes it, Ctrl+D copies it, H mirrors it left to right (Ctrl+A: all, Esc: none)"),
+             "it; the wheel over it scales it; Delete removes it, Ctrl+D copies it, H mirrors it left to right "
+             "(Ctrl+A: all, Esc: none)"),
         ):
             a = self._action(text, key, tip, checkable=True, checked=tool is Tool.PEN)
             a.toggled.connect(lambda on, t=tool: on and self.set_tool(t))
@@ -289,6 +291,11 @@ class MainWindow(QtWidgets.QMainWindow):
                                               lambda: self.edit_selection("duplicate"))
         self.act_sel_flip = self._action("Flip selection", "H", "Mirror the selected part left to right in place",
                                          lambda: self.edit_selection("flip"))
+        self.act_sel_bigger = self._action("Enlarge selection", ".", "Scale the selected part up about its middle "
+                                           "(or the mouse wheel over it with the Select tool)",
+                                           lambda: self.edit_selection("scale", factor=SELECTION_SCALE_STEP))
+        self.act_sel_smaller = self._action("Shrink selection", ",", "Scale the selected part down about its middle",
+                                            lambda: self.edit_selection("scale", factor=1 / SELECTION_SCALE_STEP))
         self.act_mirror = self._action(
             "Mirror", "Y", "Mirror symmetry: make the shape symmetric left to right, as chairs, airplanes and animal heads are "
             "(the mean of the shape and its mirror image; a part drawn on one side only fades). Off: the "
@@ -453,7 +460,8 @@ class MainWindow(QtWidgets.QMainWindow):
         m = mb.addMenu("&Edit")
         for a in (self.act_undo, self.act_redo, None, self.act_undo_shape, self.act_redo_shape, None,
                   self.act_clear, self.act_clear_mask, None, self.act_select_all, self.act_deselect,
-                  self.act_sel_delete, self.act_sel_duplicate, self.act_sel_flip, None,
+                  self.act_sel_delete, self.act_sel_duplicate, self.act_sel_flip, self.act_sel_bigger,
+                  self.act_sel_smaller, None,
                   self.act_mirror, self.act_scale_up, self.act_scale_down):
             m.addSeparator() if a is None else m.addAction(a)
         m = mb.addMenu("&Tools")
@@ -678,17 +686,18 @@ class MainWindow(QtWidgets.QMainWindow):
             self.notify("Nothing is drawn inside the lasso.")
             return
         self.canvas.set_selection(sel)
-        self.notify("Selected: drag it to move it; Delete removes it, Ctrl+D copies it, H mirrors it.", toast=False)
+        self.notify("Selected: drag it to move it, the wheel over it scales it; Delete removes it, Ctrl+D copies it, "
+                    "H mirrors it.", toast=False)
 
     def select_all(self) -> None:
         self.set_tool(Tool.SELECT)
         whole = ((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0))
         self._on_selection_made(whole)
 
-    def edit_selection(self, op: str, offset: tuple[float, float] | None = None) -> None:
+    def edit_selection(self, op: str, offset: tuple[float, float] | None = None, factor: float = 1.0) -> None:
         """Move (by ``offset``), duplicate (the copy ``DUPLICATE_OFFSET`` away unless ``offset``
-        says), delete or flip the selected part of the drawing: one undoable canvas edit, the
-        selection following the part (``Sketch.edit_selection``)."""
+        says), delete, flip or scale (by ``factor``) the selected part of the drawing: one undoable
+        canvas edit, the selection following the part (``Sketch.edit_selection``)."""
         sel = self.canvas.selection
         if sel is None:
             self.notify("Nothing is selected: draw a lasso around a part with the Select tool (V).")
@@ -696,7 +705,7 @@ class MainWindow(QtWidgets.QMainWindow):
         if offset is None:
             offset = DUPLICATE_OFFSET if op == "duplicate" else (0.0, 0.0)
         try:
-            new, after = self.history.current.edit_selection(sel, op, offset)
+            new, after = self.history.current.edit_selection(sel, op, offset, factor)
         except ValueError as e:
             self.notify(f"The selection cannot be edited: {e}")
             return

@@ -302,12 +302,14 @@ class Sketch:
             return None
         return Selection(tuple(map(tuple, poly.tolist())), strokes, _readonly_bool(region))
 
-    def edit_selection(self, selection: Selection, op: str,
-                       offset: tuple[float, float] = (0.0, 0.0)) -> tuple[Sketch, Selection | None]:
+    def edit_selection(self, selection: Selection, op: str, offset: tuple[float, float] = (0.0, 0.0),
+                       factor: float = 1.0) -> tuple[Sketch, Selection | None]:
         """``(sketch, selection)``: this sketch with the selected part moved by ``offset``
         (``op="move"``; normalized, rounded to whole pixels at 256), copied there
         (``"duplicate"``), removed (``"delete"``) or mirrored left to right about the vertical line
-        through the middle of the lasso's bounds (``"flip"``), and the selection of the part at its
+        through the middle of the lasso's bounds (``"flip"``) or scaled by ``factor`` about the
+        middle of those bounds (``"scale"``: strokes keep their width, pixels are resampled), and
+        the selection of the part at its
         new place (of the copy after a duplicate; None after a delete), which takes just that part
         and not what lies under it there.
 
@@ -321,7 +323,7 @@ class Sketch:
         if op not in SELECTION_OPS:
             raise ValueError(f"unknown selection edit {op!r}; one of {', '.join(SELECTION_OPS)}")
         poly = _polygon(selection.lasso)
-        move = _selection_transform(poly, op, offset)
+        move = _selection_transform(poly, op, offset, factor)
         inside = [any(s is t for t in selection.strokes) for s in self.ink]
         cut = np.array(selection.pixels, bool)  # the pixels taken (whole strokes move as vectors)
         zone = cut | (move.pixels(cut) if move is not None else False)
@@ -377,7 +379,7 @@ class Sketch:
         for i, s in enumerate(self.ink):
             if i in bake or (inside[i] and op == "delete"):
                 continue
-            if inside[i] and op in ("move", "flip"):
+            if inside[i] and op in ("move", "flip", "scale"):
                 s = move.stroke(s)
                 moved.append(s)
             ink.append(s)
@@ -414,7 +416,9 @@ class Selection:
     pixels: np.ndarray
 
 
-SELECTION_OPS = ("move", "duplicate", "delete", "flip")
+SELECTION_OPS = ("move", "duplicate", "delete", "flip", "scale")
+SCALE_RANGE = (0.25, 4.0)
+"""How much one selection edit may scale a part (``Sketch.edit_selection(..., "scale", factor=k)``)."""
 
 
 def _polygon(polygon) -> np.ndarray:
@@ -464,14 +468,25 @@ def _reach(s: Stroke) -> np.ndarray:
 
 @dataclass(frozen=True)
 class _Move:
-    """A selection edit's map, in whole pixels at 256: a shift by (dx, dy), or with ``flip2`` the
-    mirror image about the column line x = flip2 / 2 (pixel edges at integers)."""
+    """A selection edit's map, in pixels at 256 (pixel edges at integers): a shift by whole pixels
+    (dx, dy), or with ``flip2`` the mirror image about the column line x = flip2 / 2, or with
+    ``scale`` != 1 a scaling about ``centre``."""
 
     dx: int = 0
     dy: int = 0
     flip2: int | None = None
+    scale: float = 1.0
+    centre: tuple[float, float] = (0.0, 0.0)
 
     def pixels(self, img: np.ndarray) -> np.ndarray:
+        if self.scale != 1.0:
+            # resampled 4x supersampled and area-averaged down, so that shrunk lines stay connected
+            k, n = self.scale, SUPERSAMPLE
+            cx, cy = (c * n for c in self.centre)
+            m = np.array([[k, 0, (1 - k) * (cx - 0.5)], [0, k, (1 - k) * (cy - 0.5)]], np.float32)
+            big = cv2.resize(img.astype(np.float32), (SIZE * n, SIZE * n), interpolation=cv2.INTER_NEAREST)
+            big = cv2.warpAffine(big, m, (SIZE * n, SIZE * n), flags=cv2.INTER_LINEAR, borderValue=0.0)
+            return _downsample(big) >= INK_THRESHOLD
         out = np.zeros_like(img)
         rows, cols = np.nonzero(img)
         if self.flip2 is not None:
@@ -482,16 +497,26 @@ class _Move:
         return out
 
     def stroke(self, s: Stroke) -> Stroke:
+        if self.scale != 1.0:
+            cx, cy = (c / SIZE for c in self.centre)
+            k = self.scale
+            return replace(s, points=tuple((cx + k * (x - cx), cy + k * (y - cy)) for x, y in s.points))
         fx = (lambda x: self.flip2 / SIZE - x) if self.flip2 is not None else (lambda x: x)
         pts = tuple((fx(x) + self.dx / SIZE, y + self.dy / SIZE) for x, y in s.points)
         return replace(s, points=pts)
 
 
-def _selection_transform(poly: np.ndarray, op: str, offset) -> _Move | None:
+def _selection_transform(poly: np.ndarray, op: str, offset, factor: float) -> _Move | None:
     if op == "delete":
         return None
     if op == "flip":
         return _Move(flip2=int(round((poly[:, 0].min() + poly[:, 0].max()) * SIZE)))
+    if op == "scale":
+        k = float(factor)
+        if not (math.isfinite(k) and SCALE_RANGE[0] <= k <= SCALE_RANGE[1]):
+            raise ValueError(f"a selection scales by {SCALE_RANGE[0]} to {SCALE_RANGE[1]} at a time, got {factor}")
+        centre = ((poly[:, 0].min() + poly[:, 0].max()) / 2 * SIZE, (poly[:, 1].min() + poly[:, 1].max()) / 2 * SIZE)
+        return _Move(scale=k, centre=centre)
     dx, dy = (float(v) for v in offset)
     if not (math.isfinite(dx) and math.isfinite(dy)):
         raise ValueError(f"a selection offset must be finite, got {offset}")

@@ -781,10 +781,22 @@ def test_select_tool_moves_copies_mirrors_and_deletes_a_part_of_the_drawing(wind
     key(w, Qt.Key.Key_H)
     flipped = np.asarray(w.history.current.ink[2].points)
     assert np.allclose(flipped[:, 1], copy[:, 1]) and flipped[0, 0] > flipped[-1, 0] and copy[0, 0] < copy[-1, 0]
+    # the wheel over the selection scales it (not the shape), "," and "." too
+    ys = np.asarray(w.history.current.ink[2].points)[:, 1]
+    at = c.to_widget(*np.asarray(c.selection.lasso).mean(0))
+    ev = QtGui.QWheelEvent(QtCore.QPointF(at), QtCore.QPointF(c.mapToGlobal(at)), QtCore.QPoint(0, 0),
+                           QtCore.QPoint(0, 240), Qt.MouseButton.NoButton, Qt.KeyboardModifier.NoModifier,
+                           Qt.ScrollPhase.NoScrollPhase, False)
+    QtWidgets.QApplication.sendEvent(c, ev)
+    ys2 = np.asarray(w.history.current.ink[2].points)[:, 1]
+    assert np.ptp(ys2) == pytest.approx(np.ptp(ys) * 1.21, rel=1e-6) and w.shape is None
+    key(w, Qt.Key.Key_Comma)
+    key(w, Qt.Key.Key_Comma)
+    assert np.ptp(np.asarray(w.history.current.ink[2].points)[:, 1]) == pytest.approx(np.ptp(ys), rel=1e-6)
     key(w, Qt.Key.Key_Delete)
     assert len(w.history.current.ink) == 2 and c.selection is None
-    # undo goes back one edit at a time and drops the selection; all of it gives the first drawing
-    for _ in range(4):
+    # undo goes back one edit at a time (move, copy, flip, wheel, two shrinks, delete) and drops the selection
+    for _ in range(7):
         key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
     assert np.array_equal(np.array(w.history.current.raster()), before) and c.selection is None
     # Ctrl+A takes everything, Esc lets go, another tool drops the selection

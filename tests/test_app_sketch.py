@@ -232,10 +232,10 @@ def _grow(a):
     return cv2.dilate(a.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
 
 
-def _edit(sk, lasso, op, offset=(0.0, 0.0)):
+def _edit(sk, lasso, op, offset=(0.0, 0.0), factor=1.0):
     sel = sk.select(lasso)
     assert sel is not None
-    return sk.edit_selection(sel, op, offset)
+    return sk.edit_selection(sel, op, offset, factor)
 
 
 def test_selection_region_and_polygon_helpers():
@@ -364,6 +364,29 @@ def test_flip_mirrors_the_part_in_place_and_twice_is_the_original():
     assert np.allclose(np.asarray(back.ink[0].points), np.asarray(s.points))
 
 
+def test_scale_resizes_the_part_about_its_middle_and_keeps_shrunk_lines_whole():
+    ref = np.zeros((SIZE, SIZE), np.float32)
+    ref[100:102, 60:160] = 1.0  # a 100-px line of the reference
+    ref[60:140, 110] = 1.0
+    leg = _line(a=(0.3, 0.3), b=(0.3, 0.5))
+    sk = Sketch(base=ref, base_kind="reference", ink=(leg,))
+    lasso = _box(0.2, 0.2, 0.7, 0.6)  # middle (0.45, 0.4)
+    small, sel = _edit(sk, lasso, "scale", factor=0.5)
+    assert np.allclose(np.asarray(small.ink[0].points), (np.asarray(leg.points) - (0.45, 0.4)) * 0.5 + (0.45, 0.4))
+    assert small.ink[0].width == leg.width
+    r = np.asarray(small.base) > 0
+    cols = np.nonzero(r[100:104].any(0))[0]  # the line (x 60..160), now 87.6..137.6 about x = 115.2
+    assert 47 <= cols.max() - cols.min() + 1 <= 53 and abs((cols.min() + cols.max() + 1) / 2 - 112.6) <= 1.5
+    n, _ = cv2.connectedComponents(r.astype(np.uint8))
+    assert n == 2  # one piece (and the background): shrunk lines stay connected
+    big, _ = small.edit_selection(sel, "scale", factor=2.0)
+    cols = np.nonzero((np.asarray(big.base) > 0)[99:103].any(0))[0]
+    assert 96 <= cols.max() - cols.min() + 1 <= 104 and abs(cols.min() - 60) <= 2
+    assert np.allclose(np.asarray(big.ink[0].points), np.asarray(leg.points))
+    with pytest.raises(ValueError, match="scales by"):
+        _edit(sk, lasso, "scale", factor=10.0)
+
+
 def _random_sketch(rng, trial):
     ink = []
     for _ in range(int(rng.integers(3, 9))):
@@ -379,6 +402,10 @@ def _moved(op, lasso, offset, region):
     """Where ``region`` lands under the edit (as ``Sketch.edit_selection`` maps whole pixels)."""
     if op == "delete":
         return np.zeros_like(region)
+    if op == "scale":
+        from app.sketch import _selection_transform
+
+        return _selection_transform(np.asarray(lasso), op, offset, SCALE).pixels(region)
     if op == "flip":
         poly = np.asarray(lasso)
         f2 = int(round((poly[:, 0].min() + poly[:, 0].max()) * SIZE))
@@ -390,9 +417,12 @@ def _moved(op, lasso, offset, region):
     return _shift(region, int(round(offset[0] * SIZE)), int(round(offset[1] * SIZE)))
 
 
-@pytest.mark.parametrize("op", ["move", "duplicate", "delete", "flip"])
+SCALE = 1.3
+
+
+@pytest.mark.parametrize("op", ["move", "duplicate", "delete", "flip", "scale"])
 def test_random_sketches_change_only_where_the_selection_leaves_or_lands(op):
-    rng = np.random.default_rng({"move": 1, "duplicate": 2, "delete": 3, "flip": 4}[op])
+    rng = np.random.default_rng({"move": 1, "duplicate": 2, "delete": 3, "flip": 4, "scale": 5}[op])
     for trial in range(12):
         sk = _random_sketch(rng, trial)
         x0, y0 = rng.uniform(0.1, 0.5, 2)
@@ -402,7 +432,7 @@ def test_random_sketches_change_only_where_the_selection_leaves_or_lands(op):
         if sel is None:
             assert not (sk.raster() > 0)[polygon_region(lasso)].any()
             continue
-        out, after = sk.edit_selection(sel, op, offset)
+        out, after = sk.edit_selection(sel, op, offset, SCALE)
         before, now = sk.raster() > 0, out.raster() > 0
         cut = polygon_region(lasso)
         for s in sel.strokes:
