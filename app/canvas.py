@@ -81,7 +81,8 @@ class SketchCanvas(QtWidgets.QWidget):
         self.setSizePolicy(QtWidgets.QSizePolicy.Policy.Expanding, QtWidgets.QSizePolicy.Policy.Expanding)
         self.setToolTip("Left-drag: draw with the current tool. Right-drag: rotate the view.\n"
                         "Mouse wheel: scale the shape. Ctrl + wheel: zoom the canvas, middle-drag: pan it.\n"
-                        "Shift + mask brush: remove from the mask. Shift + line or bar: angles in 15\u00b0 steps.")
+                        "Shift + mask brush: remove from the mask; Ctrl + mask: a lasso fills a region.\n"
+                        "Shift + line or bar: angles in 15\u00b0 steps. Select tool: lasso, then drag.")
         self.tool = Tool.PEN
         self.pen_px = 3.0
         self.brush_px = 24.0
@@ -235,8 +236,11 @@ class SketchCanvas(QtWidgets.QWidget):
     # -- mouse ----------------------------------------------------------------------------------
 
     def _active_tool(self, modifiers) -> Tool:
-        if self.tool is Tool.MASK and modifiers & QtCore.Qt.KeyboardModifier.ShiftModifier:
-            return Tool.UNMASK
+        if self.tool is Tool.MASK:
+            shift = bool(modifiers & QtCore.Qt.KeyboardModifier.ShiftModifier)
+            if modifiers & QtCore.Qt.KeyboardModifier.ControlModifier:
+                return Tool.UNMASK_AREA if shift else Tool.MASK_AREA
+            return Tool.UNMASK if shift else Tool.MASK
         return self.tool
 
     def mousePressEvent(self, e: QtGui.QMouseEvent) -> None:
@@ -328,7 +332,12 @@ class SketchCanvas(QtWidgets.QWidget):
                     pts = pts[:1]
             elif self.to_normalized(e.position()) != pts[-1]:
                 pts.append(self.to_normalized(e.position()))
-            if tool is Tool.BAR:
+            if tool.area:
+                if len(pts) < 3 or _polygon_area(pts) * SIZE * SIZE < 16.0:
+                    self.update()
+                    return
+                width = 1.0 / SIZE  # unused: the region inside the outline is the stroke
+            elif tool is Tool.BAR:
                 width = BAR_PX / SIZE  # a band of the engine's size, whatever the widget's
             else:
                 width = (self.pen_px if tool in (Tool.PEN, Tool.LINE) else self.brush_px) / self.area().width()
@@ -413,6 +422,15 @@ class SketchCanvas(QtWidgets.QWidget):
     @staticmethod
     def _paint_stroke(p: QtGui.QPainter, tool: Tool, points, width_px: float, n: int, color) -> None:
         pts = [QtCore.QPointF(x * n, y * n) for x, y in points]
+        if tool.area:
+            p.setCompositionMode(QtGui.QPainter.CompositionMode.CompositionMode_SourceOver if tool.adds
+                                 else QtGui.QPainter.CompositionMode.CompositionMode_Clear)
+            p.setPen(QtCore.Qt.PenStyle.NoPen)
+            p.setBrush(color)
+            p.drawPolygon(QtGui.QPolygonF(pts))
+            p.setBrush(QtCore.Qt.BrushStyle.NoBrush)
+            p.setCompositionMode(QtGui.QPainter.CompositionMode.CompositionMode_SourceOver)
+            return
         if tool is Tool.BAR:
             # the band's outline, in lines as wide as the engine's (what the model will see)
             path = QtGui.QPainterPath(pts[0])
@@ -509,7 +527,7 @@ class SketchCanvas(QtWidgets.QWidget):
                 p.drawPolyline(pts)
         if self.show_cue and self._cue is not None:
             p.drawImage(a, self._cue_layer(n, a.width()))
-        if cur is not None and tool is Tool.SELECT:
+        if cur is not None and (tool is Tool.SELECT or tool.area):
             self._paint_lasso(p, self._lasso_path(cur, a, close=False))
         elif self.selection is not None:
             p.save()

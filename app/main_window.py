@@ -268,7 +268,7 @@ class MainWindow(QtWidgets.QMainWindow):
              "outlines, as the model reads thin parts (Shift: angles in 15\u00b0 steps)"),
             (Tool.ERASER, "Eraser", "E", "Eraser: erase strokes and the reference sketch"),
             (Tool.MASK, "Mask", "M", "Editing mask: paint the region to edit, then sketch inside it and "
-             "Generate (Shift-drag removes from the mask)"),
+             "Generate (Shift-drag removes from the mask; with Ctrl a lasso adds, or removes, the region inside it)"),
             (Tool.SELECT, "Select", "V", "Select: draw a lasso around a part of the drawing, then drag it to move "
              "it; the wheel over it scales it; Delete removes it, Ctrl+D copies it, H mirrors it left to right "
              "(Ctrl+A: all, Esc: none)"),

@@ -76,16 +76,24 @@ class Tool(str, enum.Enum):
     ERASER = "eraser"
     MASK = "mask"
     UNMASK = "unmask"
+    MASK_AREA = "mask_area"
+    """The mask tool with Ctrl: the region inside a lasso is added to the mask (points: its outline)."""
+    UNMASK_AREA = "unmask_area"
     SELECT = "select"
     """Not a stroke: the lasso that selects a part of the drawing (``Sketch.edit_selection``)."""
 
     @property
     def is_mask(self) -> bool:
-        return self in (Tool.MASK, Tool.UNMASK)
+        return self in (Tool.MASK, Tool.UNMASK, Tool.MASK_AREA, Tool.UNMASK_AREA)
 
     @property
     def adds(self) -> bool:
-        return self in (Tool.PEN, Tool.LINE, Tool.BAR, Tool.MASK)
+        return self in (Tool.PEN, Tool.LINE, Tool.BAR, Tool.MASK, Tool.MASK_AREA)
+
+    @property
+    def area(self) -> bool:
+        """A filled lasso (its points are the outline), not a line."""
+        return self in (Tool.MASK_AREA, Tool.UNMASK_AREA)
 
     @property
     def straight(self) -> bool:
@@ -138,6 +146,10 @@ def _draw(canvas: np.ndarray, stroke: Stroke, value: float) -> None:
         else:
             cv2.polylines(target, [pts.reshape(-1, 1, 2)], False, v, thick, cv2.LINE_8, shift)
 
+    if stroke.tool.area:
+        if len(pts) >= 3:
+            cv2.fillPoly(canvas, [pts.reshape(-1, 1, 2)], value, cv2.LINE_8, shift)
+        return
     if stroke.tool is Tool.BAR:
         # the outline of a band: the band widened by a pen line, less the band narrowed by one
         ring = np.zeros_like(canvas)

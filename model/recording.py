@@ -38,8 +38,9 @@ state is rebuilt by replaying the steps::
      "canvas": {...} | null}                      # the app's canvas histories and drafts
 
 A stroke's ``tool`` is one of the app's tools (``app.sketch.Tool``: pen, line, bar, eraser, mask,
-unmask); ``bar`` came after format 1 without changing it, and an older version refuses a canvas with
-one as a corrupt stroke. A step's ``sketch`` is the image the engine got (``Sketch.engine_image``),
+unmask, mask_area, unmask_area: a lasso's region added to or removed from the mask, its points the
+outline); ``bar``, ``mask_area`` and ``unmask_area`` came after format 1 without changing it, and an
+older version refuses a canvas with one as a corrupt stroke. A step's ``sketch`` is the image the engine got (``Sketch.engine_image``),
 which a replay feeds as it is.
 
 Step kinds: ``generate`` (first sketch), ``refine``, ``edit`` (masked), ``scale`` (with

@@ -314,6 +314,33 @@ def test_refine_then_masked_edit_then_undo_redo(window):
     assert before[0] > 0
 
 
+def test_mask_tool_with_ctrl_fills_a_lasso_and_the_edit_uses_it(window):
+    from app.sketch import Tool
+
+    w = window
+    generated(w)
+    w.set_view(120, 15)
+    key(w, Qt.Key.Key_M)
+    ctrl, shift = Qt.KeyboardModifier.ControlModifier, Qt.KeyboardModifier.ShiftModifier
+    draw(w.canvas, [[(0.3, 0.2), (0.7, 0.2), (0.7, 0.5), (0.3, 0.5), (0.3, 0.21)]], modifiers=ctrl)
+    (area,) = w.history.current.mask
+    assert area.tool is Tool.MASK_AREA
+    m = w.history.current.mask_raster()
+    assert m[90, 128] and not m[150, 128] and 0.9 < m.sum() / (0.4 * 0.3 * 256 * 256) < 1.1
+    a = grab_array(w.canvas).astype(int)  # shown as the brush's mask is: translucent orange
+    orange = (a[..., 0] > 200) & (a[..., 1] > 150) & (a[..., 1] < 225) & (a[..., 2] < 190)
+    assert orange.sum() > 5000, orange.sum()
+    draw(w.canvas, [[(0.45, 0.25), (0.55, 0.25), (0.55, 0.35), (0.45, 0.35)]], modifiers=ctrl | shift)
+    m2 = w.history.current.mask_raster()
+    assert w.history.current.mask[-1].tool is Tool.UNMASK_AREA and not m2[77, 128] and m2[115, 90]
+    draw(w.canvas, [[(0.1, 0.9), (0.11, 0.9)]], modifiers=ctrl)  # too small to be a region: nothing
+    assert len(w.history.current.mask) == 2
+    key(w, Qt.Key.Key_P)
+    draw(w.canvas, [[(0.35, 0.25), (0.65, 0.3)]])
+    key(w, Qt.Key.Key_G)
+    assert w.shape.kind == "edit", w.last_message
+
+
 def _mirror_iou(mesh):
     from model.metrics import mirror_iou
 

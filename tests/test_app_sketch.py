@@ -447,3 +447,17 @@ def test_random_sketches_change_only_where_the_selection_leaves_or_lands(op):
             held = _moved(op, lasso, offset, before & polygon_region(lasso))
             assert (now | ~held).all(), (op, trial)
             assert (after.pixels | (Sketch(ink=after.strokes).raster() > 0))[held].all(), (op, trial)
+
+
+def test_a_mask_lasso_fills_its_region_and_an_unmask_lasso_clears_one():
+    from app.session_io import stroke_from_json, stroke_json
+
+    area = Stroke(Tool.MASK_AREA, _box(0.2, 0.2, 0.6, 0.6), 1 / SIZE)
+    hole = Stroke(Tool.UNMASK_AREA, _box(0.3, 0.3, 0.4, 0.4), 1 / SIZE)
+    assert area.tool.is_mask and area.tool.area and area.tool.adds and not hole.tool.adds
+    sk = Sketch().add(area)
+    m = sk.mask_raster()
+    assert abs(int(m.sum()) - 102 * 102) <= 2 * 205 and m[100, 100] and not m[40, 40] and not sk.ink
+    m2 = sk.add(hole).mask_raster()
+    assert not m2[90, 90] and m2[140, 140] and abs(int(m.sum() - m2.sum()) - 26 * 26) <= 2 * 52
+    assert stroke_from_json(stroke_json(hole)) == hole  # session files keep them
