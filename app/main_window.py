@@ -58,6 +58,7 @@ from model.recording import (
     resume_start,
     weights_identity,
 )
+from model.session import ExportOptions
 from model.shapes import CATEGORIES
 
 from .canvas import SELECTION_SCALE_STEP, ZOOM_STEP, SketchCanvas
@@ -205,6 +206,8 @@ class MainWindow(QtWidgets.QMainWindow):
 
         from .study import StudyController
 
+        self.export_options = ExportOptions()
+        """How Export writes the shape (File > Export options; kept between runs)."""
         self._build_ui()
         self._restore_prefs()
         self.setAcceptDrops(True)
@@ -324,6 +327,9 @@ class MainWindow(QtWidgets.QMainWindow):
                                              self.clear_points)
         self.act_export = self._action("Export\u2026", ["Ctrl+E", "Ctrl+S"], "Export the shape (OBJ, PLY, STL, GLB)",
                                        self.export_dialog, icon=S.SP_DialogSaveButton)
+        self.act_export_options = self._action(
+            "Export options\u2026", None, "How Export writes the shape: a finer surface, smoothing, its real height, "
+            "standing on the ground, Z up", self.export_options_dialog)
         self.act_save_sketch_image = self._action(
             "Save sketch image\u2026", None, "Save the canvas's sketch at this view as a PNG (256\u00b2, dark lines on "
             "white, the reference sketch included): Load sketch reads it back", self.save_sketch_image_dialog)
@@ -449,7 +455,8 @@ class MainWindow(QtWidgets.QMainWindow):
         m = mb.addMenu("&File")
         for a in (self.act_new, self.act_open_session, "recent", self.act_save_session, self.act_playback, None,
                   self.act_load,
-                  self.act_load_points, self.act_clear_points, self.act_export, self.act_save_sketch_image,
+                  self.act_load_points, self.act_clear_points, self.act_export, self.act_export_options,
+                  self.act_save_sketch_image,
                   self.act_save_view_image, None, self.act_autosave, self.act_recover, None, self.act_quit):
             if a == "recent":
                 self.recent_menu = m.addMenu("Open recent")
@@ -978,6 +985,10 @@ class MainWindow(QtWidgets.QMainWindow):
             self.splitter.restoreState(split)
         if not self._keep_tools:
             return
+        try:
+            self.export_options = ExportOptions(**p.export_options()).check()
+        except ValueError:
+            self.export_options = ExportOptions()
         for slider, key in ((self.pen_slider, "tools/pen"), (self.brush_slider, "tools/brush")):
             slider.setValue(p.int(key, slider.value(), slider.minimum(), slider.maximum()))
         for act, key in ((self.act_cue, "canvas/points"), (self.act_hints, "canvas/hints"),
@@ -997,6 +1008,7 @@ class MainWindow(QtWidgets.QMainWindow):
             p.set("canvas/follow", self.act_follow.isChecked())
             p.set("viewer/edges", self.act_edges.isChecked())
             p.set("viewer/ghost", self.act_ghost.isChecked())
+            p.set_export_options(self.export_options)
         self._sync_prefs()
 
     def _sync_prefs(self) -> None:
@@ -1323,18 +1335,33 @@ class MainWindow(QtWidgets.QMainWindow):
             self.export_to(path)
 
     def export_to(self, path: str | Path) -> bool:
+        """Export the shape to ``path`` as File > Export options say (``self.export_options``)."""
         if not self.ready or not self.has_shape:
             self.notify("There is no shape to export yet.")
             return False
-        p = Path(path)
-        self.engine.submit("export", lambda h: h.session.export(p), channel="export")
+        p, opt = Path(path), self.export_options
+        if opt.resolution:
+            self.notify(f"Exporting at {opt.resolution}\u00b3\u2026", toast=False)
+        self.engine.submit("export", lambda h: (h.session.export(p, opt), opt), channel="export")
         return True
 
     def _reply_export(self, r: Reply) -> None:
         if r.error:
             self.report_error(f"Could not export: {r.error}")
         else:
-            self.notify(f"Saved {r.value}.", toast=False)
+            path, opt = r.value
+            self.notify(f"Saved {path} ({opt.describe()}).", toast=False)
+
+    def export_options_dialog(self) -> None:
+        from .export_options import ExportOptionsDialog
+
+        dlg = ExportOptionsDialog(self.export_options, self)
+        if dlg.exec() == QtWidgets.QDialog.DialogCode.Accepted:
+            self.set_export_options(dlg.options())
+
+    def set_export_options(self, options: ExportOptions) -> None:
+        self.export_options = options.check()
+        self.notify(f"Export: {options.describe()}.", toast=False)
 
     # -- pictures ------------------------------------------------------------------------------
 

@@ -75,6 +75,36 @@ class Preferences:
         v = self._get(key)
         return v if isinstance(v, QtCore.QByteArray) and not v.isEmpty() else None
 
+    def float(self, key: str, default: float | None, lo: float, hi: float) -> float | None:
+        try:
+            v = float(str(self._get(key)))
+        except (TypeError, ValueError):
+            return default
+        return v if lo <= v <= hi else default
+
+    def choice(self, key: str, default: str, choices) -> str:
+        v = self._get(key)
+        return v if isinstance(v, str) and v in choices else default
+
+    # -- export options ---------------------------------------------------------------------------
+
+    def export_options(self) -> dict:
+        """The keyword arguments of ``model.session.ExportOptions`` that File > Export options last
+        chose (anything unreadable is its default)."""
+        res = self.int("export/resolution", 0, 0, 512)
+        return {"resolution": res or None, "smooth": self.int("export/smooth", 0, 0, 100),
+                "height": self.float("export/height", None, 1e-3, 1e5),
+                "unit": self.choice("export/unit", "cm", ("mm", "cm", "m")),
+                "ground": self.bool("export/ground", False), "z_up": self.bool("export/z_up", False)}
+
+    def set_export_options(self, o) -> None:
+        self.set("export/resolution", int(o.resolution or 0))
+        self.set("export/smooth", int(o.smooth))
+        self.set("export/height", "" if o.height is None else repr(float(o.height)))
+        self.set("export/unit", o.unit)
+        self.set("export/ground", bool(o.ground))
+        self.set("export/z_up", bool(o.z_up))
+
     # -- file dialogs ----------------------------------------------------------------------------
 
     @staticmethod

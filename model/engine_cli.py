@@ -281,10 +281,38 @@ def _mirror_arg(value: str | None, category: str) -> str | None:
     return None if value == "off" else value
 
 
+def _height_arg(text: str) -> tuple[float, str]:
+    """'90cm' -> (90.0, 'cm')."""
+    from .session import UNITS
+
+    t = text.strip().lower().replace(" ", "")
+    for unit in sorted(UNITS, key=len, reverse=True):
+        if t.endswith(unit):
+            try:
+                v = float(t[: -len(unit)])
+            except ValueError:
+                break
+            if math.isfinite(v) and v > 0:
+                return v, unit
+            break
+    raise argparse.ArgumentTypeError(f"a height is a positive length with its unit ({', '.join(UNITS)}), "
+                                     f"e.g. 90cm, not {text!r}")
+
+
+def _export_options(args):
+    from .session import ExportOptions
+
+    h = getattr(args, "height", None)
+    return ExportOptions(resolution=getattr(args, "export_resolution", None), smooth=getattr(args, "smooth", 0),
+                         height=h[0] if h else None, unit=h[1] if h else "cm",
+                         ground=bool(getattr(args, "ground", False)), z_up=bool(getattr(args, "z_up", False))).check()
+
+
 def reconstruct(args) -> int:
     """The ``reconstruct`` command (returns the exit status)."""
     try:
         out = _check_output(args.out)
+        options = _export_options(args)
         steps = group_steps(args.steps)
         inputs = []
         for st in steps:
@@ -316,8 +344,11 @@ def reconstruct(args) -> int:
                   f"{len(res.mesh.vertices)} vertices, {len(res.mesh.faces)} faces")
         if session.mesh is None or not len(session.mesh.faces):
             raise CliError("the reconstruction is empty (the occupancy field has no surface); nothing written")
-        session.export(out)
-        print(f"wrote {out} ({len(session.mesh.vertices)} vertices, {len(session.mesh.faces)} faces)")
+        from .session import write_mesh
+
+        written = session.export_mesh(options, glb=out.suffix.lower() == ".glb")
+        write_mesh(written, out)
+        print(f"wrote {out} ({len(written.vertices)} vertices, {len(written.faces)} faces; {options.describe()})")
         return 0
     except (ValueError, OSError, RuntimeError) as e:
         print(f"error: {e}", file=sys.stderr)
@@ -637,6 +668,15 @@ def add_commands(subparsers) -> None:
                         "category, extract.MIRROR_DEFAULT: on; off: the networks' field as it is)")
     r.add_argument("--threads", type=_threads_arg, default="auto",
                    help="torch threads, or 'auto': the CPUs other processes leave idle (default)")
+    x = r.add_argument_group("export (as the app's File > Export options)")
+    x.add_argument("--export-resolution", type=int, default=None, metavar="N",
+                   help="extract the written mesh again at N cells per side (e.g. 256; default: --resolution)")
+    x.add_argument("--smooth", type=int, default=0, metavar="K", help="Taubin smoothing iterations (0-100)")
+    x.add_argument("--height", type=_height_arg, default=None, metavar="LENGTH",
+                   help="the shape's height with its unit, e.g. 90cm, 900mm, 0.9m (a .glb is written in metres, "
+                        "other formats in that unit)")
+    x.add_argument("--ground", action="store_true", help="lowest point at 0: the shape stands on the ground")
+    x.add_argument("--z-up", action="store_true", help="+Z up (3D printing, CAD, Blender) instead of +Y")
     r.set_defaults(func=reconstruct, steps=None)
 
     b = subparsers.add_parser("bench", help="time the modeling session's steps",

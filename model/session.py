@@ -97,6 +97,77 @@ log = logging.getLogger(__name__)
 
 EXPORT_FORMATS = {".obj": "obj", ".ply": "ply", ".stl": "stl", ".glb": "glb"}
 """Export suffix -> trimesh file type."""
+UNITS = {"mm": 0.001, "cm": 0.01, "m": 1.0}
+"""Export lengths: the unit's size in metres (glTF files are in metres by its specification)."""
+
+
+def export_format(path) -> str:
+    """The trimesh file type of an export ``path``, or ValueError / FileNotFoundError saying why it
+    cannot be written there."""
+    path = Path(path)
+    ftype = EXPORT_FORMATS.get(path.suffix.lower())
+    if ftype is None:
+        raise ValueError(f"cannot export to {path}: unknown format {path.suffix!r} "
+                         f"(use one of {', '.join(EXPORT_FORMATS)})")
+    if not path.parent.is_dir():
+        raise FileNotFoundError(f"cannot export to {path}: the folder {path.parent} does not exist")
+    return ftype
+
+
+def write_mesh(mesh: trimesh.Trimesh, path) -> Path:
+    """Write ``mesh`` to ``path`` (format by suffix) atomically."""
+    from .data.store import atomic_write_bytes
+
+    path = Path(path)
+    data = mesh.export(file_type=export_format(path))
+    if isinstance(data, str):
+        data = data.encode()
+    try:
+        atomic_write_bytes(path, data)
+    except OSError as e:
+        raise OSError(e.errno, f"cannot write {path}: {e.strerror or e}") from e
+    return path
+
+
+@dataclass(frozen=True)
+class ExportOptions:
+    """How ``Session.export`` writes the current shape. The defaults write the mesh as it is shown:
+    the shapes' frame (Y up, front +Z, a bounding-box diagonal of about 1 at scale 1)."""
+
+    resolution: int | None = None
+    """Marching-cubes cells per side (e.g. 256 for a finer surface than the session's 128: the field
+    is extracted again, a few seconds); None: the current mesh."""
+    smooth: int = 0
+    """Taubin smoothing iterations (0-100; volume-keeping, takes off marching cubes' facets)."""
+    height: float | None = None
+    """The shape's height (its extent along up) in ``unit``; None: as modelled."""
+    unit: str = "cm"
+    """Of ``height``: mm, cm or m. A .glb file is written in metres (glTF's unit), other formats in
+    this unit."""
+    ground: bool = False
+    """Move the shape up so that its lowest point is at 0 (it stands on the ground plane)."""
+    z_up: bool = False
+    """+Z up (3D printing, CAD, Blender's convention; the front then faces -Y) instead of +Y."""
+
+    def check(self) -> ExportOptions:
+        """Itself, or ValueError saying which option is wrong."""
+        if self.resolution is not None and int(self.resolution) != self.resolution:
+            raise ValueError(f"export resolution must be a whole number, got {self.resolution}")
+        if not (isinstance(self.smooth, int) and 0 <= self.smooth <= 100):
+            raise ValueError(f"export smoothing must be 0 to 100 iterations, got {self.smooth}")
+        if self.height is not None and not (math.isfinite(self.height) and self.height > 0):
+            raise ValueError(f"export height must be a positive length, got {self.height}")
+        if self.unit not in UNITS:
+            raise ValueError(f"export unit must be one of {', '.join(UNITS)}, got {self.unit!r}")
+        return self
+
+    def describe(self) -> str:
+        """A few words for the user, e.g. "256³, smoothed 10x, 90 cm tall, on the ground, Z up"."""
+        parts = [f"{self.resolution}\u00b3" if self.resolution else "",
+                 f"smoothed {self.smooth}x" if self.smooth else "",
+                 f"{self.height:g} {self.unit} tall" if self.height else "",
+                 "on the ground" if self.ground else "", "Z up" if self.z_up else ""]
+        return ", ".join(p for p in parts if p) or "as modelled"
 SCALE_RANGE = (0.25, 4.0)
 """Accepted accumulated scale factors (a shape scaled by more than ~2 leaves the unit cube)."""
 CLIP_PAD = 1.5 / 32
@@ -960,30 +1031,43 @@ class Session:
         return pts.astype(np.float32), np.clip(rgb, 0.0, 1.0).astype(np.float32)
 
     @_one_thread
-    def export(self, path) -> Path:
-        """Write the current mesh to ``path`` (.obj .ply .stl .glb by suffix) atomically."""
-        from .data.store import atomic_write_bytes
-
-        path = Path(path)
-        ftype = EXPORT_FORMATS.get(path.suffix.lower())
-        if ftype is None:
-            raise ValueError(f"cannot export to {path}: unknown format {path.suffix!r} "
-                             f"(use one of {', '.join(EXPORT_FORMATS)})")
+    def export_mesh(self, options: ExportOptions | None = None, glb: bool = False) -> trimesh.Trimesh:
+        """The current shape as ``export`` writes it with ``options`` (``glb``: lengths in metres)."""
+        opt = (options or ExportOptions()).check()
         mesh = self._mesh
         if mesh is None or not len(mesh.faces):
             raise ValueError("there is no shape to export (the current shape is empty)")
-        if not path.parent.is_dir():
-            raise FileNotFoundError(f"cannot export to {path}: the folder {path.parent} does not exist")
-        data = mesh.export(file_type=ftype)
-        if isinstance(data, str):
-            data = data.encode()
-        try:
-            atomic_write_bytes(path, data)
-        except OSError as e:
-            raise OSError(e.errno, f"cannot write {path}: {e.strerror or e}") from e
-        return path
+        if opt.resolution and int(opt.resolution) != self.resolution:
+            res = int(opt.resolution)
+            base = min(self.rule.base_resolution, res)
+            if res < 4 or res > 512 or math.log2(res / base) != int(math.log2(res / base)):
+                raise ValueError(f"export resolution must be {self.rule.base_resolution} times a power of two, "
+                                 f"at most 512 (e.g. 128 or 256), got {res}")
+            ext = self.extraction(resolution=res, scale=self.scale)
+            mesh = mesh_from_grid(ext.values, ext.resolution, self.threshold)
+            if not len(mesh.faces):
+                raise ValueError(f"the shape has no surface at {res}\u00b3; export it at the session's resolution")
+        mesh = trimesh.Trimesh(np.array(mesh.vertices, np.float64), np.array(mesh.faces), process=False)
+        if opt.smooth:
+            trimesh.smoothing.filter_taubin(mesh, iterations=int(opt.smooth))
+        if opt.height:
+            lo, hi = mesh.bounds
+            tall = float(hi[1] - lo[1])
+            if tall <= 0:
+                raise ValueError("the shape has no height to scale to")
+            k = opt.height / tall * (UNITS[opt.unit] if glb else 1.0)
+            mesh.apply_scale(k)
+        if opt.ground:
+            mesh.apply_translation((0.0, -float(mesh.bounds[0][1]), 0.0))
+        if opt.z_up:  # (x, y, z) -> (x, -z, y): up becomes +Z, the front (+Z) faces -Y
+            mesh.apply_transform(np.array([[1, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]], np.float64))
+        return mesh
 
-
+    def export(self, path, options: ExportOptions | None = None) -> Path:
+        """Write the current mesh to ``path`` (.obj .ply .stl .glb by suffix) atomically, as
+        ``options`` say (default: as shown)."""
+        ftype = export_format(path)
+        return write_mesh(self.export_mesh(options, glb=ftype == "glb"), path)
 
     # -- session files ---------------------------------------------------------------------------
 

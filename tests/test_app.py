@@ -414,6 +414,39 @@ def test_export_writes_meshes_trimesh_loads(window, tmp_path):
         assert "Saved" in w.last_message
 
 
+def test_export_options_are_chosen_in_their_dialog_kept_between_runs_and_applied(make_window, tmp_path):
+    import trimesh
+
+    from app.export_options import ExportOptionsDialog
+    from model.session import ExportOptions
+
+    w = make_window()
+    generated(w)
+    assert w.export_options == ExportOptions()
+    dlg = ExportOptionsDialog(w.export_options, w)
+    assert not dlg.height.isEnabled()  # no height: as modelled
+    dlg.sized.setChecked(True)
+    dlg.height.setValue(45.0)
+    dlg.unit.setCurrentText("cm")
+    dlg.ground.setChecked(True)
+    dlg.z_up.setChecked(True)
+    dlg.smooth.setValue(3)
+    w.set_export_options(dlg.options())
+    assert "3x, 45 cm tall, on the ground, Z up" in w.last_message
+    out = tmp_path / "chair.stl"
+    assert w.export_to(out)
+    assert "45 cm tall" in w.last_message and out.is_file()
+    m = trimesh.load(out, force="mesh")
+    assert m.extents[2] == pytest.approx(45.0, rel=1e-4) and m.bounds[0][2] == pytest.approx(0.0, abs=1e-4)
+    w.close()  # the choice is kept for the next run
+    w2 = make_window()
+    assert w2.export_options == ExportOptions(smooth=3, height=45.0, unit="cm", ground=True, z_up=True)
+    back = ExportOptionsDialog(w2.export_options, w2)
+    assert back.sized.isChecked() and back.height.value() == 45.0 and back.z_up.isChecked()
+    back.surface.setCurrentIndex(1)
+    assert back.options().resolution == 256
+
+
 def test_bad_inputs_give_clear_messages_and_lose_nothing(window, tmp_path):
     w = window
     # generate on an empty canvas

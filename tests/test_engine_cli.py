@@ -131,6 +131,26 @@ def test_reconstruct_reproduces_the_session(demo, bundle, pngs, tmp_path, capsys
     assert sorted(os.listdir(tmp_path)) == ["shape.ply"]
 
 
+def test_reconstruct_export_options_size_and_orient_the_written_mesh(bundle, pngs, tmp_path, capsys):
+    plain, sized = tmp_path / "plain.obj", tmp_path / "sized.stl"
+    base = ["reconstruct", "--category", "chair", "--sketch", pngs / "a.png", "--view", "30,15", "--weights", bundle,
+            "--resolution", "32", "--threads", "1"]
+    assert run_cli(base + ["-o", plain]) == 0
+    assert run_cli(base + ["-o", sized, "--height", "90cm", "--ground", "--z-up", "--smooth", "5"]) == 0, \
+        capsys.readouterr()
+    text = capsys.readouterr().out
+    assert "smoothed 5x, 90 cm tall, on the ground, Z up" in text
+    a, b = trimesh.load(plain, force="mesh"), trimesh.load(sized, force="mesh")
+    assert b.bounds[0][2] == pytest.approx(0.0, abs=1e-4) and b.extents[2] == pytest.approx(90.0, rel=1e-4)
+    assert b.extents[0] / b.extents[2] == pytest.approx(a.extents[0] / a.extents[1], rel=0.05)
+    with pytest.raises(SystemExit) as e:  # argparse's own refusal, exit 2
+        run_cli(base + ["-o", tmp_path / "x.obj", "--height", "tall"])
+    assert e.value.code == 2 and "a height is a positive length" in capsys.readouterr().err
+    rc = run_cli(base + ["-o", tmp_path / "x.obj", "--export-resolution", "48"])
+    assert rc == 2 and "power of two" in capsys.readouterr().err
+    assert sorted(os.listdir(tmp_path)) == ["plain.obj", "sized.stl"]
+
+
 @pytest.fixture
 def no_bundled_weights(monkeypatch, tmp_path):
     monkeypatch.setattr(weights, "WEIGHTS_DIR", tmp_path / "none")

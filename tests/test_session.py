@@ -612,6 +612,36 @@ def test_export_errors_are_clear_and_leave_nothing(demo, tmp_path):
     assert sorted(os.listdir(tmp_path)) == ["file", "ro"]
 
 
+def test_export_options_size_place_orient_smooth_and_refine_the_mesh(demo, tmp_path):
+    from model.session import ExportOptions
+
+    s = _session(demo, resolution=32)
+    s.generate(demo.sketches[0], V0)
+    m0 = s.mesh
+    tall = float(m0.bounds[1][1] - m0.bounds[0][1])
+    m = s.export_mesh(ExportOptions(height=90, unit="cm", ground=True))
+    assert m.bounds[0][1] == pytest.approx(0.0, abs=1e-9) and m.bounds[1][1] == pytest.approx(90.0)
+    np.testing.assert_allclose(m.extents, m0.extents * 90 / tall, rtol=1e-9)
+    glb = s.export(tmp_path / "a.glb", ExportOptions(height=90, unit="cm"))  # glTF is in metres
+    assert trimesh.load(glb, force="mesh").extents[1] == pytest.approx(0.9, rel=1e-5)
+    z = s.export_mesh(ExportOptions(z_up=True))
+    np.testing.assert_allclose(z.bounds[:, 2], m0.bounds[:, 1], atol=1e-12)  # up is +Z
+    np.testing.assert_allclose(z.bounds[:, 1], -m0.bounds[::-1, 2], atol=1e-12)  # the front faces -Y
+    smooth = s.export_mesh(ExportOptions(smooth=10))
+    assert len(smooth.faces) == len(m0.faces) and not np.allclose(smooth.vertices, m0.vertices)
+    assert abs(smooth.volume / m0.volume - 1) < 0.1  # Taubin keeps the volume
+    fine = s.export_mesh(ExportOptions(resolution=64))
+    assert len(fine.faces) > 2 * len(m0.faces) and s.mesh is m0  # extracted again; the session's mesh stays
+    np.testing.assert_allclose(fine.bounds, m0.bounds, atol=2.5 / 32)
+    assert ExportOptions(resolution=256, smooth=10, height=90, ground=True, z_up=True).describe() == (
+        "256\u00b3, smoothed 10x, 90 cm tall, on the ground, Z up")
+    for bad, msg in ((ExportOptions(height=-1), "positive"), (ExportOptions(unit="in"), "unit"),
+                     (ExportOptions(smooth=-2), "smoothing"), (ExportOptions(resolution=48), "power of two")):
+        with pytest.raises(ValueError, match=msg):
+            s.export(tmp_path / "bad.obj", bad)
+    assert sorted(os.listdir(tmp_path)) == ["a.glb"]
+
+
 def test_state_dict_round_trip(demo, tmp_path):
     s = _session(demo)
     s.generate(demo.sketches[0], V0)

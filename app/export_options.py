@@ -1,0 +1,72 @@
+"""File > Export options: how Export writes the shape (``model.session.ExportOptions``): the surface's
+resolution, smoothing, the real height and its unit, standing on the ground, and which axis is up.
+The choices are kept between runs (``app.settings.Preferences.export_options``)."""
+
+from __future__ import annotations
+
+from PySide6 import QtWidgets
+
+from model.session import UNITS, ExportOptions
+
+RESOLUTIONS = ((None, "As shown (the session's mesh)"), (256, "Finer: 256\u00b3 (extracted again, a few seconds)"))
+
+
+class ExportOptionsDialog(QtWidgets.QDialog):
+    def __init__(self, options: ExportOptions, parent=None):
+        super().__init__(parent)
+        self.setWindowTitle("Export options")
+        form = QtWidgets.QFormLayout()
+        self.surface = QtWidgets.QComboBox()
+        for value, text in RESOLUTIONS:
+            self.surface.addItem(text, value)
+        self.smooth = QtWidgets.QSpinBox()
+        self.smooth.setRange(0, 100)
+        self.smooth.setSpecialValueText("none")
+        self.smooth.setSuffix(" iterations")
+        self.smooth.setToolTip("Taubin smoothing: takes off the facets of marching cubes and keeps the volume")
+        self.sized = QtWidgets.QCheckBox("Height")
+        self.height = QtWidgets.QDoubleSpinBox()
+        self.height.setRange(0.001, 100000.0)
+        self.height.setDecimals(3)
+        self.unit = QtWidgets.QComboBox()
+        self.unit.addItems(list(UNITS))
+        self.unit.setToolTip("A .glb file is written in metres (glTF's unit), other formats in this unit")
+        row = QtWidgets.QHBoxLayout()
+        row.addWidget(self.sized)
+        row.addWidget(self.height, 1)
+        row.addWidget(self.unit)
+        self.sized.toggled.connect(self.height.setEnabled)
+        self.sized.toggled.connect(self.unit.setEnabled)
+        self.ground = QtWidgets.QCheckBox("Stand on the ground (lowest point at 0)")
+        self.z_up = QtWidgets.QCheckBox("Z up (3D printing, CAD, Blender); otherwise Y up")
+        form.addRow("Surface", self.surface)
+        form.addRow("Smoothing", self.smooth)
+        form.addRow("Size", row)
+        form.addRow("", self.ground)
+        form.addRow("", self.z_up)
+        buttons = QtWidgets.QDialogButtonBox(QtWidgets.QDialogButtonBox.StandardButton.Ok
+                                             | QtWidgets.QDialogButtonBox.StandardButton.Cancel)
+        buttons.accepted.connect(self.accept)
+        buttons.rejected.connect(self.reject)
+        box = QtWidgets.QVBoxLayout(self)
+        box.addLayout(form)
+        box.addWidget(buttons)
+        self.set_options(options)
+
+    def set_options(self, o: ExportOptions) -> None:
+        i = self.surface.findData(o.resolution)
+        self.surface.setCurrentIndex(max(i, 0))
+        self.smooth.setValue(int(o.smooth))
+        self.sized.setChecked(o.height is not None)
+        self.height.setValue(o.height if o.height is not None else 90.0)
+        self.unit.setCurrentText(o.unit)
+        self.height.setEnabled(o.height is not None)
+        self.unit.setEnabled(o.height is not None)
+        self.ground.setChecked(o.ground)
+        self.z_up.setChecked(o.z_up)
+
+    def options(self) -> ExportOptions:
+        return ExportOptions(resolution=self.surface.currentData(), smooth=self.smooth.value(),
+                             height=self.height.value() if self.sized.isChecked() else None,
+                             unit=self.unit.currentText(), ground=self.ground.isChecked(),
+                             z_up=self.z_up.isChecked()).check()
