@@ -2092,21 +2092,27 @@ def build_parser() -> argparse.ArgumentParser:
                    "results go to DIR/<participant>/ (docs/user_study.md)")
     p.add_argument("--tasks", metavar="FILE", help="study task list (JSON; default: a chair, then an airplane)")
     p.add_argument("--open", metavar="SESSION", help="open a saved session (folder or .zip) at start")
+    p.add_argument("file", nargs="?", metavar="FILE", help="open FILE at start as if dropped on the window: a session "
+                   "(folder, session.json or .zip), a sketch image or a point cloud")
     p.add_argument("--no-autosave", action="store_true", help="do not autosave (default: after every shape "
                    "step, to $GA_SKETCHING_AUTOSAVE_DIR or the user's data folder)")
-    p.add_argument("--quit-after", type=float, default=0, help="close after N seconds (smoke tests)")
+    p.add_argument("--quit-after", type=float, default=0, help="close after N seconds without asking (smoke tests)")
     p.add_argument("-v", "--verbose", action="store_true", help="log more")
     return p
 
 
-def _open_when_ready(w: MainWindow, path: str) -> None:
-    """Open ``path`` once the engine has loaded (polls; gives up when loading failed)."""
+def _open_when_ready(w: MainWindow, path: str, session: bool = True) -> None:
+    """Open ``path`` once the engine has loaded (polls): a session (given up when loading failed),
+    or with ``session=False`` whatever ``open_dropped`` opens (which says why when it cannot; a
+    sketch image goes onto the canvas even without a model: drawing needs none)."""
 
     def attempt():
-        if w.ready:
-            w.open_session(path, confirm=False)
-        elif w.engine_state == "loading":
+        if w.engine_state == "loading":
             QtCore.QTimer.singleShot(100, attempt)
+        elif not session:
+            w.open_dropped(path)
+        elif w.ready:
+            w.open_session(path, confirm=False)
 
     QtCore.QTimer.singleShot(0, attempt)
 
@@ -2135,7 +2141,13 @@ def run(argv: list[str]) -> int:
         QtCore.QTimer.singleShot(0, w.study.start_dialog)
     if args.open:
         _open_when_ready(w, args.open)
+    elif args.file:
+        _open_when_ready(w, args.file, session=False)
     if args.quit_after:
-        QtCore.QTimer.singleShot(int(args.quit_after * 1000), w.close)
+        def quit_now():  # a smoke test's close asks nothing (the autosave keeps the work)
+            w.dialogs = False
+            w.close()
+
+        QtCore.QTimer.singleShot(int(args.quit_after * 1000), quit_now)
     return app.exec()
 

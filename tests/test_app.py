@@ -1093,6 +1093,37 @@ def test_cli_opens_and_says_when_weights_are_missing(qtbot, monkeypatch, tmp_pat
     assert "weights" in seen["label"]
 
 
+def test_cli_opens_a_file_given_on_the_command_line(qtbot, monkeypatch, tmp_path):
+    """``ga-sketching app FILE`` opens FILE as a drop would: a sketch image goes onto the canvas
+    (even without weights: drawing needs no model); a file it cannot open is said."""
+    import cv2
+
+    import model.weights as mw
+    from app import cli
+
+    monkeypatch.setattr(mw, "WEIGHTS_DIR", tmp_path)
+    img = np.full((256, 256), 255, np.uint8)
+    cv2.line(img, (40, 60), (200, 180), 0, 2)
+    cv2.imwrite(str(tmp_path / "mine.png"), img)
+    (tmp_path / "notes.doc").write_text("x")
+    for name, want in (("mine.png", "ink"), ("notes.doc", "Cannot open notes.doc")):
+        seen = {"messages": set(), "done": False}
+
+        def check(seen=seen):  # the window's state until it closes (it opens the file once its engine loaded)
+            if seen["done"]:
+                return
+            for top in QtWidgets.QApplication.topLevelWidgets():
+                if top.isVisible() and hasattr(top, "engine_state") and hasattr(top, "history"):
+                    seen["ink"] = top.history.current.has_ink
+                    seen["messages"].update({top.last_message, getattr(top, "last_error", "")})
+            QtCore.QTimer.singleShot(100, check)
+
+        QtCore.QTimer.singleShot(100, check)
+        assert cli.main(["app", str(tmp_path / name), "--quit-after", "4"]) == 0
+        seen["done"] = True
+        assert (seen.get("ink") is True) if want == "ink" else any(want in m for m in seen["messages"]), seen
+
+
 def test_traced_session_redraws_a_generated_sketch_at_two_views(window):
     """The screenshot script's traced session: pen strokes copying a generated animal head's
     sketch at two views, each generated (the README's animal screenshot)."""
