@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 from PySide6 import QtCore, QtGui, QtWidgets
 
-from .sketch import BAR_PX, PEN_MIN_PX, SIZE, Selection, Sketch, Stroke, Tool, point_in_polygon
+from .sketch import BAR_PX, PEN_MIN_PX, SIZE, Selection, Sketch, Stroke, Tool, point_in_polygon, smooth_points
 
 INK = QtGui.QColor(25, 25, 30)
 MASK_COLOR = QtGui.QColor(255, 120, 0)
@@ -85,6 +85,8 @@ class SketchCanvas(QtWidgets.QWidget):
                         "Shift + line or bar: angles in 15\u00b0 steps. Select tool: lasso, then drag.")
         self.tool = Tool.PEN
         self.pen_px = 3.0
+        self.smoothing = 0.0
+        """Pen strokes are smoothed by this many pixels at 256 (``smooth_points``; 0: as drawn)."""
         self.brush_px = 24.0
         self.view_locked = False
         self._sketch = Sketch()
@@ -332,6 +334,8 @@ class SketchCanvas(QtWidgets.QWidget):
                     pts = pts[:1]
             elif self.to_normalized(e.position()) != pts[-1]:
                 pts.append(self.to_normalized(e.position()))
+            if tool is Tool.PEN and self.smoothing > 0:
+                pts = list(smooth_points(pts, self.smoothing))
             if tool.area:
                 if len(pts) < 3 or _polygon_area(pts) * SIZE * SIZE < 16.0:
                     self.update()
@@ -520,7 +524,8 @@ class SketchCanvas(QtWidgets.QWidget):
         if cur is not None and tool in (Tool.PEN, Tool.LINE):
             p.setPen(QtGui.QPen(INK, self.pen_px, QtCore.Qt.PenStyle.SolidLine,
                                 QtCore.Qt.PenCapStyle.RoundCap, QtCore.Qt.PenJoinStyle.RoundJoin))
-            pts = [QtCore.QPointF(a.left() + x * a.width(), a.top() + y * a.height()) for x, y in cur]
+            shown = smooth_points(cur, self.smoothing) if tool is Tool.PEN and self.smoothing > 0 else cur
+            pts = [QtCore.QPointF(a.left() + x * a.width(), a.top() + y * a.height()) for x, y in shown]
             if len(pts) == 1:
                 p.drawPoint(pts[0])
             else:

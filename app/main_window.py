@@ -67,7 +67,7 @@ from .session_io import autosave_root, canvas_restore, canvas_snapshot, sketch_s
 from .sessions import SessionFactory, SessionOptions, make_factory
 from .settings import Preferences
 from .shadows import ShadowLibrary
-from .sketch import Drafts, Sketch, SketchHistory, Stroke, Tool, load_sketch_image, view_key
+from .sketch import SMOOTHING_MAX, Drafts, Sketch, SketchHistory, Stroke, Tool, load_sketch_image, view_key
 
 log = logging.getLogger(__name__)
 
@@ -496,6 +496,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.pen_slider = self._slider(1, 12, 3, "Pen size in canvas pixels ([ and ])", self._on_pen_size)
         self.brush_slider = self._slider(4, 120, 28, "Eraser and mask brush size in canvas pixels (Shift+[ and Shift+])",
                                          self._on_brush_size)
+        self.smooth_slider = self._slider(0, SMOOTHING_MAX, 0, "Pen smoothing: takes the jitter of the hand out of "
+                                          "free-form strokes (0: as drawn)", self._on_smoothing)
         self.az_slider = self._slider(0, 359, int(self.view.azimuth),
                                       "Azimuth of the canvas view, full circle (Left/Right arrows, right-drag)",
                                       self._on_view_sliders)
@@ -509,7 +511,8 @@ class MainWindow(QtWidgets.QMainWindow):
         grid.setHorizontalSpacing(8)
         for i, (name, s, unit) in enumerate((("Pen", self.pen_slider, "px"), ("Eraser/Mask", self.brush_slider, "px"),
                                               ("Azimuth", self.az_slider, "\u00b0"),
-                                              ("Elevation", self.el_slider, "\u00b0"))):
+                                              ("Elevation", self.el_slider, "\u00b0"),
+                                              ("Smoothing", self.smooth_slider, ""))):
             r, c = divmod(i, 2)
             lab = QtWidgets.QLabel(name)
             lab.setToolTip(s.toolTip())
@@ -989,7 +992,8 @@ class MainWindow(QtWidgets.QMainWindow):
             self.export_options = ExportOptions(**p.export_options()).check()
         except ValueError:
             self.export_options = ExportOptions()
-        for slider, key in ((self.pen_slider, "tools/pen"), (self.brush_slider, "tools/brush")):
+        for slider, key in ((self.pen_slider, "tools/pen"), (self.brush_slider, "tools/brush"),
+                            (self.smooth_slider, "tools/smoothing")):
             slider.setValue(p.int(key, slider.value(), slider.minimum(), slider.maximum()))
         for act, key in ((self.act_cue, "canvas/points"), (self.act_hints, "canvas/hints"),
                          (self.act_follow, "canvas/follow"), (self.act_edges, "viewer/edges"),
@@ -1003,6 +1007,7 @@ class MainWindow(QtWidgets.QMainWindow):
         if self._keep_tools:
             p.set("tools/pen", self.pen_slider.value())
             p.set("tools/brush", self.brush_slider.value())
+            p.set("tools/smoothing", self.smooth_slider.value())
             p.set("canvas/points", self.act_cue.isChecked())
             p.set("canvas/hints", self.act_hints.isChecked())
             p.set("canvas/follow", self.act_follow.isChecked())
@@ -1952,6 +1957,10 @@ class MainWindow(QtWidgets.QMainWindow):
     def _on_brush_size(self, v: int) -> None:
         self.canvas.brush_px = float(v)
         self._update_slider_label(self.brush_slider)
+
+    def _on_smoothing(self, v: int) -> None:
+        self.canvas.smoothing = float(v)
+        self._update_slider_label(self.smooth_slider)
         self.canvas.update()
 
     @staticmethod

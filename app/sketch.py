@@ -160,6 +160,42 @@ def _draw(canvas: np.ndarray, stroke: Stroke, value: float) -> None:
         polyline(canvas, stroke.raster_width(), value)
 
 
+SMOOTHING_MAX = 10
+"""The pen's strongest smoothing (``smooth_points``)."""
+
+
+def smooth_points(points, strength: float) -> tuple[tuple[float, float], ...]:
+    """A freehand polyline (normalized points) with the jitter of the hand taken out: resampled
+    every half pixel at 256 along its length and averaged with a Gaussian of ``strength`` pixels
+    (0: the points as they are; at most ``SMOOTHING_MAX``), its two ends kept where they were
+    (and a closed stroke stays closed)."""
+    pts = np.asarray(points, np.float64).reshape(-1, 2)
+    if strength <= 0 or len(pts) < 3:
+        return tuple(map(tuple, pts.tolist()))
+    sigma = float(min(strength, SMOOTHING_MAX)) / SIZE
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    length = float(seg.sum())
+    if length <= 0:
+        return tuple(map(tuple, pts.tolist()))
+    at = np.concatenate([[0.0], np.cumsum(seg)])
+    step = 0.5 / SIZE
+    t = np.linspace(0.0, length, max(3, int(math.ceil(length / step)) + 1))
+    xy = np.stack([np.interp(t, at, pts[:, 0]), np.interp(t, at, pts[:, 1])], 1)
+    half = max(1, int(math.ceil(3 * sigma / step)))
+    k = np.exp(-0.5 * (np.arange(-half, half + 1) * step / sigma) ** 2)
+    k /= k.sum()
+    # the ends are fixed: pad by point reflection through them, so a straight end stays straight
+    pad = min(half, len(xy) - 1)
+    head = 2 * xy[0] - xy[pad:0:-1]
+    tail = 2 * xy[-1] - xy[-2:-pad - 2:-1]
+    ext = np.concatenate([head, xy, tail])
+    ext = np.concatenate([np.repeat(ext[:1], half - pad, 0), ext, np.repeat(ext[-1:], half - pad, 0)])
+    out = np.stack([np.convolve(ext[:, i], k, mode="valid") for i in range(2)], 1)
+    out[0], out[-1] = pts[0], pts[-1]
+    keep = np.unique(np.concatenate([np.arange(0, len(out), 2), [len(out) - 1]]))  # every pixel or so
+    return tuple(map(tuple, out[keep].tolist()))
+
+
 def grow_outline(img: np.ndarray, strokes: np.ndarray, px: int) -> np.ndarray:
     """``img`` (bool, (H, W)) with the outlines of its closed regions ``px`` pixels wider, outward:
     each time, the background pixels outside the drawing (connected to the image border through

@@ -573,6 +573,7 @@ def test_preferences_persist_between_runs_and_bad_values_are_defaults(make_windo
     defaults = (w.pen_slider.value(), w.brush_slider.value(), w.act_cue.isChecked(), w.act_follow.isChecked())
     w.pen_slider.setValue(7)
     w.brush_slider.setValue(44)
+    w.smooth_slider.setValue(4)
     w.act_cue.setChecked(False)
     w.act_follow.setChecked(False)
     w.splitter.setSizes([700, 500])
@@ -585,6 +586,7 @@ def test_preferences_persist_between_runs_and_bad_values_are_defaults(make_windo
     assert (w2.pen_slider.value(), w2.brush_slider.value(), w2.act_cue.isChecked(), w2.act_follow.isChecked()) \
         == (7, 44, False, False)
     assert w2.canvas.pen_px == 7.0 and w2.splitter.sizes() == sizes
+    assert w2.smooth_slider.value() == 4 and w2.canvas.smoothing == 4.0
     assert w2.prefs.start("export", "chair.obj") == str((tmp_path / "out" / "chair.obj").resolve())
     assert w2.prefs.start("sketch") == ""  # never used: the current folder
     w2.close()
@@ -776,6 +778,22 @@ def test_canvas_zoom_and_pan_draw_in_image_coordinates(window):
     assert c.zoom == 4.0
     key(w, Qt.Key.Key_0, Qt.KeyboardModifier.ControlModifier)
     assert c.zoom == 1.0 and c.area() == f
+
+
+def test_pen_smoothing_slider_smooths_free_form_strokes_only(window):
+    w = window
+    zigzag = [(0.2 + 0.005 * i, 0.5 + (0.006 if i % 2 else -0.006)) for i in range(120)]
+    draw(w.canvas, [zigzag])
+    raw = np.asarray(w.history.current.ink[-1].points)
+    w.smooth_slider.setValue(6)
+    assert w.canvas.smoothing == 6 and w._slider_labels[w.smooth_slider].text() == "6"
+    draw(w.canvas, [zigzag])
+    smooth = np.asarray(w.history.current.ink[-1].points)
+    assert np.abs(smooth[1:-1, 1] - 0.5).mean() < 0.35 * np.abs(raw[1:-1, 1] - 0.5).mean()
+    assert np.allclose(smooth[0], raw[0]) and np.allclose(smooth[-1], raw[-1])
+    key(w, Qt.Key.Key_L)
+    draw(w.canvas, [[(0.2, 0.7), (0.6, 0.75)]])
+    assert len(w.history.current.ink[-1].points) == 2  # a straight line is as drawn
 
 
 def test_shift_snaps_straight_strokes_to_15_degree_steps(window):

@@ -461,3 +461,24 @@ def test_a_mask_lasso_fills_its_region_and_an_unmask_lasso_clears_one():
     m2 = sk.add(hole).mask_raster()
     assert not m2[90, 90] and m2[140, 140] and abs(int(m.sum() - m2.sum()) - 26 * 26) <= 2 * 52
     assert stroke_from_json(stroke_json(hole)) == hole  # session files keep them
+
+
+def test_pen_smoothing_takes_out_jitter_keeps_the_ends_and_zero_changes_nothing():
+    from app.sketch import SMOOTHING_MAX, smooth_points
+
+    rng = np.random.default_rng(0)
+    x = np.linspace(0.2, 0.8, 200)
+    pts = list(zip(x.tolist(), (0.5 + rng.normal(0, 0.004, 200)).tolist()))
+    assert smooth_points(pts, 0) == tuple(pts)
+    dev = [np.abs(np.asarray(smooth_points(pts, k))[:, 1] - 0.5).mean() for k in (0, 2, 5, SMOOTHING_MAX)]
+    assert dev[0] > 1.8 * dev[1] and dev[1] > dev[2] > dev[3]  # stronger smooths more
+    for k in (2, SMOOTHING_MAX, 50):
+        out = smooth_points(pts, k)
+        assert out[0] == pts[0] and out[-1] == pts[-1]
+    # a corner of a deliberate shape survives light smoothing; a straight line stays straight
+    line = [(0.1 + 0.6 * t, 0.3) for t in np.linspace(0, 1, 50)]
+    assert np.allclose(np.asarray(smooth_points(line, 5))[:, 1], 0.3)
+    ell = [(0.2, 0.2 + 0.4 * t) for t in np.linspace(0, 1, 40)] + [(0.2 + 0.4 * t, 0.6) for t in np.linspace(0, 1, 40)[1:]]
+    corner = np.asarray(smooth_points(ell, 1))
+    assert np.min(np.hypot(corner[:, 0] - 0.2, corner[:, 1] - 0.6)) < 2 / SIZE
+    assert smooth_points([(0.5, 0.5), (0.5, 0.5), (0.5, 0.5)], 3) == ((0.5, 0.5),) * 3  # no length: as it is
