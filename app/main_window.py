@@ -353,6 +353,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self.act_ghost = self._action("Ghost of the previous shape", "Shift+G",
                                       "Show the shape before the last step grey and see-through in the 3D viewer, "
                                       "to see what the step changed", self._on_ghost, checkable=True)
+        self.act_region = self._action(
+            "Preview the edit region", "Shift+M", "Show in the 3D viewer, orange, the region that Generate will "
+            "change with this mask and sketch (everything outside it stays as it is)", self.preview_edit_region)
         self.act_follow = self._action("Viewer follows", "F", "The 3D viewer follows the canvas view",
                                        self._on_follow, checkable=True, checked=True)
         self.act_reference = self._action("Refresh reference", "R",
@@ -480,7 +483,7 @@ class MainWindow(QtWidgets.QMainWindow):
         for a in (self.act_az_left, self.act_az_right, self.act_el_up, self.act_el_down, self.act_lock, None,
                   self.act_zoom_in, self.act_zoom_out, self.act_zoom_fit, None,
                   self.act_reference, self.act_shadow, self.act_cue, self.act_hints, None, self.act_follow,
-                  self.act_viewer_home, self.act_edges, self.act_ghost):
+                  self.act_viewer_home, self.act_edges, self.act_ghost, self.act_region):
             m.addSeparator() if a is None else m.addAction(a)
         self.drafts_menu = m.addMenu("Kept drafts")
         self.drafts_menu.setToolTipsVisible(True)
@@ -1141,6 +1144,49 @@ class MainWindow(QtWidgets.QMainWindow):
         if hist is not self.history and not self.history.dirty and self.has_shape:
             self._request_reference()
         self._autosave()
+
+    # -- the region a masked edit will change ------------------------------------------------------
+
+    def preview_edit_region(self) -> bool:
+        """Ask the engine which 3D region an edit with the current mask and sketch would change
+        (``Session.edit_region``) and show it in the viewer until the canvas or the shape changes."""
+        if not self.ready:
+            self.notify(self._unavailable_text())
+            return False
+        state = self.history.current
+        if not self.has_shape or not state.has_mask:
+            self.notify("Paint a mask (M) over the part to edit first: the preview shows the region of the shape "
+                        "that the edit will change.")
+            return False
+        sketch, mask, view = state.engine_image(self.category), np.array(state.mask_raster(), bool), self.view
+        shape = self.shape
+
+        def job(holder):
+            from model.session import region_mesh
+
+            cells = holder.session.edit_region(sketch, view, mask)
+            return state, shape, region_mesh(cells), float(cells.mean())
+
+        self.engine.submit("region", job, channel="preview")
+        return True
+
+    def _reply_region(self, r: Reply) -> None:
+        if r.error:
+            self.report_error(f"No edit region: {r.error}")
+            return
+        state, shape, mesh, share = r.value
+        if state is not self.history.current or shape is not self.shape:
+            return  # the canvas or the shape changed meanwhile
+        self.viewer.set_region(mesh)
+        self._region_for = (state, shape)
+        self.notify(f"Orange: the region the edit will change ({share * 100:.1f} % of the grid); the rest stays "
+                    "as it is.", toast=False)
+
+    def _drop_stale_region(self) -> None:
+        made_for = getattr(self, "_region_for", None)
+        if self.viewer.shows_region and (made_for is None or made_for[0] is not self.history.current
+                                         or made_for[1] is not self.shape):
+            self.viewer.set_region(None)
 
     def _set_shape(self, st: ShapeState) -> None:
         prev = self.shape
@@ -2059,6 +2105,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.drafts_label.setVisible(bool(n))
 
     def _refresh_all(self) -> None:
+        self._drop_stale_region()
         self._refresh_canvas_state()
         self._refresh_actions()
         self._refresh_status()

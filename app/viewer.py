@@ -5,7 +5,8 @@ position along ``back``, view-up ``up``, orthographic with the 256^2 image's [-0
 framing), so the viewer starts at the canvas view; the user can then rotate it freely.
 ``set_points`` draws a point cloud (sketch-guided completion) as orange points with the shape;
 ``set_ghost`` the previous shape, grey and see-through, to compare a step's result with what it
-changed; ``set_edges`` shows the mesh's triangle edges.
+changed; ``set_region`` the region a masked edit will change, orange and see-through;
+``set_edges`` shows the mesh's triangle edges.
 """
 
 from __future__ import annotations
@@ -18,6 +19,9 @@ BACKGROUND = (1.0, 1.0, 1.0)
 GHOST_COLOR = (0.55, 0.55, 0.55)
 GHOST_OPACITY = 0.25
 """The previous shape (``set_ghost``): grey and see-through, under the current one."""
+REGION_COLOR = (1.0, 0.47, 0.0)
+REGION_OPACITY = 0.3
+"""The region a masked edit will change (``set_region``): the mask's orange, see-through."""
 CLOUD_COLOR = (0.9, 0.35, 0.05)
 """Colour of the point cloud's points (orange, against the blue shape)."""
 MAX_CLOUD_POINTS = 30000
@@ -48,6 +52,7 @@ class MeshViewer(QtWidgets.QWidget):
         self.n_vertices = 0
         self.n_points = 0
         self.ghost_faces = 0
+        self.region_faces = 0
         self._cloud_key = None
         self._view = None
         self._placeholder = "Your 3D shape appears here"
@@ -127,6 +132,27 @@ class MeshViewer(QtWidgets.QWidget):
     @property
     def shows_ghost(self) -> bool:
         return self.ghost_faces > 0
+
+    def set_region(self, mesh) -> None:
+        """Show ``mesh`` (the surface of the cells an edit will change) orange and see-through with
+        the shape; None or empty removes it."""
+        faces = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))))
+        if mesh is None or len(faces) == 0:
+            if self.region_faces:
+                self.plotter.remove_actor("region")
+                self.plotter.update()
+            self.region_faces = 0
+            return
+        f = np.hstack([np.full((len(faces), 1), 3, np.int64), faces.astype(np.int64)]).ravel()
+        poly = self._pv.PolyData(np.asarray(mesh.vertices, np.float64), f)
+        self.plotter.add_mesh(poly, color=REGION_COLOR, opacity=REGION_OPACITY, name="region", reset_camera=False,
+                              show_scalar_bar=False, pickable=False)
+        self.region_faces = len(faces)
+        self.plotter.update()
+
+    @property
+    def shows_region(self) -> bool:
+        return self.region_faces > 0
 
     def set_points(self, points: np.ndarray | None, scale: float = 1.0) -> None:
         """Draw a point cloud (N, 3) as points, scaled by ``scale`` like the shape (the cloud is

@@ -101,6 +101,23 @@ UNITS = {"mm": 0.001, "cm": 0.01, "m": 1.0}
 """Export lengths: the unit's size in metres (glTF files are in metres by its specification)."""
 
 
+def region_mesh(cells: np.ndarray) -> trimesh.Trimesh:
+    """The surface around the True cells of an (N, N, N) (Z, Y, X) grid over [-0.5, 0.5]^3 (e.g.
+    ``Session.edit_region``), in the shapes' frame; empty when no cell is set."""
+    from skimage.measure import marching_cubes
+
+    c = np.asarray(cells, bool)
+    if c.ndim != 3 or len(set(c.shape)) != 1:
+        raise ValueError(f"cells must be an (N, N, N) grid, got shape {c.shape}")
+    if not c.any():
+        return trimesh.Trimesh()
+    n = c.shape[0]
+    vol = np.pad(c.astype(np.float32), 1)
+    verts, faces, _, _ = marching_cubes(vol, 0.5)
+    xyz = (verts[:, ::-1] - 0.5) / n - 0.5  # padded index -> cell centre coordinates, (z, y, x) -> (x, y, z)
+    return trimesh.Trimesh(xyz, faces[:, ::-1], process=False)
+
+
 def export_format(path) -> str:
     """The trimesh file type of an export ``path``, or ValueError / FileNotFoundError saying why it
     cannot be written there."""
@@ -849,6 +866,32 @@ class Session:
         res = self._result(kind, t0, timings, evaluated, edit_mask)
         log.debug("%s step in %.3f s: %s", kind, res.seconds, timings)
         return res
+
+    @_one_thread
+    def edit_region(self, sketch: np.ndarray, view: View, mask: np.ndarray) -> np.ndarray:
+        """The (N, N, N) bool cells, (Z, Y, X), that ``generate(sketch, view, mask)`` would change:
+        the dilated 3D mask of the edit (with mirror symmetry on, its mirror image's too), from the
+        same Sketch2Depth depths and current mesh. Nothing of the session changes."""
+        s = check_sketch(sketch, allow_empty=True)
+        view = check_view(view)
+        m2 = check_mask(mask)
+        if self._A is None:
+            raise ValueError("an edit mask needs an existing shape; generate from a sketch first")
+        if not self.model.cfg.uses_depth:
+            raise ValueError(f"masked editing needs the Sketch2Depth prior (variant {self.model.cfg.variant!r} has none)")
+        region = None
+        with torch.inference_mode(), self._autocast():
+            sides = [(s, view, m2, False)]
+            if self._mirror is not None:
+                sides.append((mirror_image(s), view.mirrored(), mirror_image(m2), True))
+            for img, v, m, mirrored in sides:
+                maps = self._render(v)
+                _, D, _ = self._features(img, v, maps, {}, mirrored=mirrored)
+                df = maps.depth if maps is not None else np.full((IMG, IMG), BG_DEPTH, np.float32)
+                db = maps.back if maps is not None else df
+                _, dil = self.edit_mask_3d(m, D, df, db, v)
+                region = dil if region is None else region | dil
+        return region
 
     @_one_thread
     def set_scale(self, total: float, sketch: np.ndarray | None = None, view: View | None = None) -> StepResult:

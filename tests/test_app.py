@@ -341,6 +341,28 @@ def test_mask_tool_with_ctrl_fills_a_lasso_and_the_edit_uses_it(window):
     assert w.shape.kind == "edit", w.last_message
 
 
+def test_preview_of_the_edit_region_shows_what_generate_will_change(window):
+    w = window
+    key(w, Qt.Key.Key_M, Qt.KeyboardModifier.ShiftModifier)
+    assert not w.viewer.shows_region and "Paint a mask" in w.last_message  # no shape, no mask: said
+    generated(w)
+    w.set_view(120, 15)
+    key(w, Qt.Key.Key_M)
+    draw(w.canvas, [[(0.3, 0.6), (0.7, 0.6), (0.7, 0.9)]])
+    key(w, Qt.Key.Key_M, Qt.KeyboardModifier.ShiftModifier)
+    assert w.viewer.shows_region and "region the edit will change" in w.last_message
+    a = w.viewer.screenshot().astype(int)
+    orange = (a[..., 0] > 200) & (a[..., 1] > 100) & (a[..., 1] < 220) & (a[..., 2] < 170)
+    assert orange.sum() > 100, orange.sum()
+    key(w, Qt.Key.Key_P)
+    draw(w.canvas, [[(0.35, 0.7), (0.6, 0.75)]])  # the canvas changed: the preview is stale, gone
+    assert not w.viewer.shows_region
+    key(w, Qt.Key.Key_M, Qt.KeyboardModifier.ShiftModifier)
+    assert w.viewer.shows_region
+    key(w, Qt.Key.Key_G)
+    assert w.shape.kind == "edit" and not w.viewer.shows_region
+
+
 def _mirror_iou(mesh):
     from model.metrics import mirror_iou
 

@@ -290,6 +290,33 @@ def test_masked_edit_with_mirror_is_made_on_both_sides(demo):
     assert torch.equal(s.A[0][outside], prev[0][outside])
 
 
+@pytest.mark.parametrize("mirror", [None, "mean"])
+def test_edit_region_is_the_region_the_edit_then_changes_and_changes_nothing(demo, mirror):
+    from model.session import region_mesh
+
+    mask = np.zeros((IMG, IMG), bool)
+    mask[120:, 30:110] = True
+    s = _session(demo)
+    s.mirror = mirror
+    with pytest.raises(ValueError, match="existing shape"):
+        s.edit_region(demo.sketches[0], V0, mask)
+    s.generate(demo.sketches[0], V0)
+    a, mesh, n, sizes = s.A.clone(), s.mesh, s.n_views, s.history_sizes
+    region = s.edit_region(demo.sketches[1], V0, mask)
+    assert torch.equal(s.A, a) and s.mesh is mesh and s.n_views == n and s.history_sizes == sizes
+    r = s.generate(demo.sketches[1], V0, mask)
+    assert np.array_equal(region, r.edit_mask) and region.any()
+    m = region_mesh(region)
+    n3 = region.shape[0]
+    zyx = np.argwhere(region)
+    lo = (zyx.min(0)[::-1] + 0.5) / n3 - 0.5  # the set cells' centres, (x, y, z)
+    hi = (zyx.max(0)[::-1] + 0.5) / n3 - 0.5
+    np.testing.assert_allclose(m.bounds, [lo - 0.5 / n3, hi + 0.5 / n3], atol=1e-6)
+    assert len(region_mesh(np.zeros_like(region)).faces) == 0
+    with pytest.raises(ValueError, match="N, N, N"):
+        region_mesh(np.zeros((4, 4), bool))
+
+
 def test_masked_edit_adds_a_part():
     net = OracleNet("min")
     s = Session("chair", model=net, resolution=64)
