@@ -283,6 +283,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.act_clear = self._action("Clear", "C", "Clear the sketch (undoable)", self.clear_canvas,
                                       icon=S.SP_DialogResetButton)
         self.act_clear_mask = self._action("Clear mask", "Shift+C", "Clear the editing mask", self.clear_mask)
+        self.act_invert_mask = self._action("Invert mask", "Ctrl+I", "Turn the editing mask inside out: edit "
+                                            "everything but the painted region", self.invert_mask)
         self.act_select_all = self._action("Select all", "Ctrl+A", "Select the whole drawing (the Select tool)",
                                            self.select_all)
         self.act_deselect = self._action("Deselect", "Esc", "Drop the selection", lambda: self.canvas.set_selection(None))
@@ -469,7 +471,7 @@ class MainWindow(QtWidgets.QMainWindow):
                 m.addSeparator() if a is None else m.addAction(a)
         m = mb.addMenu("&Edit")
         for a in (self.act_undo, self.act_redo, None, self.act_undo_shape, self.act_redo_shape, None,
-                  self.act_clear, self.act_clear_mask, None, self.act_select_all, self.act_deselect,
+                  self.act_clear, self.act_clear_mask, self.act_invert_mask, None, self.act_select_all, self.act_deselect,
                   self.act_sel_delete, self.act_sel_duplicate, self.act_sel_flip, self.act_sel_bigger,
                   self.act_sel_smaller, None,
                   self.act_mirror, self.act_scale_up, self.act_scale_down):
@@ -737,6 +739,12 @@ class MainWindow(QtWidgets.QMainWindow):
     def clear_mask(self) -> None:
         if self.history.current.mask:
             self._set_sketch(self.history.current.mask_cleared())
+
+    def invert_mask(self) -> None:
+        cur = self.history.current
+        self._set_sketch(cur.mask_inverted())
+        self.notify("Mask inverted: the edit changes everything but the region painted before (Ctrl+Z undoes)."
+                    if cur.has_mask else "Mask inverted: the whole canvas is masked.", toast=False)
 
     def undo_stroke(self) -> None:
         if self.history.can_undo:

@@ -267,6 +267,14 @@ class Sketch:
     def mask_cleared(self) -> Sketch:
         return replace(self, mask=())
 
+    def mask_inverted(self) -> Sketch:
+        """The editing mask turned inside out: the whole canvas, then each mask stroke with the
+        opposite effect (what added now removes and the other way round)."""
+        flip = {Tool.MASK: Tool.UNMASK, Tool.UNMASK: Tool.MASK, Tool.MASK_AREA: Tool.UNMASK_AREA,
+                Tool.UNMASK_AREA: Tool.MASK_AREA}
+        whole = Stroke(Tool.MASK_AREA, ((-0.01, -0.01), (1.01, -0.01), (1.01, 1.01), (-0.01, 1.01)), 1.0 / SIZE)
+        return replace(self, mask=(whole,) + tuple(replace(m, tool=flip[m.tool]) for m in self.mask))
+
     def with_base(self, base: np.ndarray | None, kind: str, keep_ink: bool = True) -> Sketch:
         return replace(self, base=base, base_kind=kind if base is not None else "",
                        ink=self.ink if keep_ink else ())

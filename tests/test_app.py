@@ -335,6 +335,11 @@ def test_mask_tool_with_ctrl_fills_a_lasso_and_the_edit_uses_it(window):
     assert w.history.current.mask[-1].tool is Tool.UNMASK_AREA and not m2[77, 128] and m2[115, 90]
     draw(w.canvas, [[(0.1, 0.9), (0.11, 0.9)]], modifiers=ctrl)  # too small to be a region: nothing
     assert len(w.history.current.mask) == 2
+    key(w, Qt.Key.Key_I, ctrl)  # inverted: all but the region; twice: as it was
+    m3 = w.history.current.mask_raster()
+    assert m3[77, 128] and not m3[115, 90] and m3[200, 30] and "inverted" in w.last_message
+    key(w, Qt.Key.Key_I, ctrl)
+    assert w.history.current.mask_raster()[115, 90] and not w.history.current.mask_raster()[200, 30]
     key(w, Qt.Key.Key_P)
     draw(w.canvas, [[(0.35, 0.25), (0.65, 0.3)]])
     key(w, Qt.Key.Key_G)

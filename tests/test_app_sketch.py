@@ -482,3 +482,16 @@ def test_pen_smoothing_takes_out_jitter_keeps_the_ends_and_zero_changes_nothing(
     corner = np.asarray(smooth_points(ell, 1))
     assert np.min(np.hypot(corner[:, 0] - 0.2, corner[:, 1] - 0.6)) < 2 / SIZE
     assert smooth_points([(0.5, 0.5), (0.5, 0.5), (0.5, 0.5)], 3) == ((0.5, 0.5),) * 3  # no length: as it is
+
+
+def test_an_inverted_mask_is_the_complement_and_twice_is_the_mask():
+    brush = Stroke(Tool.MASK, ((0.2, 0.3), (0.7, 0.4)), 0.08)
+    hole = Stroke(Tool.UNMASK_AREA, _box(0.4, 0.25, 0.5, 0.5), 1 / SIZE)
+    lasso = Stroke(Tool.MASK_AREA, _box(0.6, 0.6, 0.9, 0.9), 1 / SIZE)
+    sk = Sketch().add(brush).add(hole).add(lasso)
+    m = sk.mask_raster()
+    inv = sk.mask_inverted()
+    edge = _grow(m) & _grow(~m)  # the mask's outline: pixels it half covers may be on both sides
+    assert inv.ink == sk.ink and np.array_equal(inv.mask_raster()[~edge], ~m[~edge])
+    assert np.array_equal(inv.mask_inverted().mask_raster()[~edge], m[~edge])
+    assert Sketch().mask_inverted().mask_raster().all()
