@@ -386,6 +386,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.act_scale_down = self._action("Scale down", "-", "Scale the shape down (like the wheel)",
                                            lambda: self._on_wheel(-1))
         self.act_shortcuts = self._action("Keyboard shortcuts", "Ctrl+/", "List every shortcut", self.show_shortcuts)
+        self.act_guide = self._action("Quick guide", None, "The modeling loop in nine steps", self.show_guide)
         self.act_about = self._action("About GA-Sketching\u2026", None, "The app's version and what the model "
                                       "runs on: weights, their training data and recipe, device, precision",
                                       self.show_about)
@@ -494,6 +495,7 @@ class MainWindow(QtWidgets.QMainWindow):
         for a in (self.act_study_start, self.act_study_done, self.act_study_abort):
             m.addAction(a)
         m = mb.addMenu("&Help")
+        m.addAction(self.act_guide)
         m.addAction(self.act_shortcuts)
         m.addAction(self.act_about)
 
@@ -1988,6 +1990,27 @@ class MainWindow(QtWidgets.QMainWindow):
         box.open()
         self._about_box = box
 
+    def show_guide(self) -> QtWidgets.QMessageBox:
+        from .guide import guide_html
+
+        box = QtWidgets.QMessageBox(QtWidgets.QMessageBox.Icon.Information, "Quick guide", guide_html(self.category),
+                                    QtWidgets.QMessageBox.StandardButton.Ok, self)
+        box.setTextFormat(QtCore.Qt.TextFormat.RichText)
+        box.setWindowModality(QtCore.Qt.WindowModality.NonModal)
+        box.open()
+        self._guide_box = box
+        return box
+
+    def first_run_guide(self) -> bool:
+        """Show the quick guide if this user has never seen it (not in study windows, whose
+        participants are instructed by the study, nor without dialogs); returns whether it did."""
+        if not self.dialogs or not self._keep_tools or self.prefs.bool("help/guide_shown", False):
+            return False
+        self.prefs.set("help/guide_shown", True)
+        self._sync_prefs()
+        self.show_guide()
+        return True
+
     def show_shortcuts(self) -> None:
         rows = []
         for a in self.actions():
@@ -2201,6 +2224,7 @@ def run(argv: list[str]) -> int:
     w = MainWindow(args.category, options=opts, sync=True if args.sync else None,
                    autosave_dir=False if args.no_autosave else None, study_dir=args.study, tasks=tasks)
     w.show()
+    QtCore.QTimer.singleShot(0, w.first_run_guide)
     if args.study:
         QtCore.QTimer.singleShot(0, w.study.start_dialog)
     if args.open:

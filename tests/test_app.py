@@ -595,6 +595,24 @@ def test_help_about_names_the_weights_device_and_settings(window, make_window):
     assert dict(w.about_rows())["generation"].startswith("unavailable: no bundled weights for chair")
 
 
+def test_quick_guide_is_in_help_and_shown_once_at_the_first_start(make_window):
+    w = make_window()
+    box = w.show_guide()
+    assert box.isVisible() and "Generate (G)" in box.text() and "Mask (M)" in box.text() and "chair" in box.text()
+    box.close()
+    assert not w.first_run_guide()  # no dialogs (tests): never
+    w.dialogs = True
+    assert w.first_run_guide() and w._guide_box.isVisible()
+    w._guide_box.close()
+    assert not w.first_run_guide()  # seen once: not again, nor in the next run
+    w.dialogs = False
+    w.close()
+    w2 = make_window()
+    w2.dialogs = True
+    assert not w2.first_run_guide()
+    w2.dialogs = False
+
+
 def test_preferences_persist_between_runs_and_bad_values_are_defaults(make_window, tmp_path, _own_preferences):
     w = make_window()
     defaults = (w.pen_slider.value(), w.brush_slider.value(), w.act_cue.isChecked(), w.act_follow.isChecked())
