@@ -78,6 +78,8 @@ class ShapeState:
     """The session's point cloud (M, 3) (scale-1 frame; read-only), None without one."""
     mirror: str | None = None
     """The session's mirror symmetry setting after the step (``Session.mirror``)."""
+    timeline: tuple = ()
+    """The session's shape history after the step (``Session.timeline``: a dict per state)."""
 
     @property
     def n_faces(self) -> int:
@@ -116,6 +118,7 @@ def shape_state(session, step, n_points: int = CUE_POINTS) -> ShapeState:
         normals=normals,
         cloud=getattr(session, "points", None),
         mirror=getattr(session, "mirror", None),
+        timeline=tuple(session.timeline()) if hasattr(session, "timeline") else (),
     )
 
 

@@ -456,6 +456,23 @@ class MainWindow(QtWidgets.QMainWindow):
         for a in (self.act_load, self.act_export, self.act_new):
             tb.addAction(a)
 
+        # -- the shape history panel (a dock, hidden until asked for) ------------------------------
+        self.timeline_list = QtWidgets.QListWidget()
+        self.timeline_list.setToolTip("Every shape step you can go back or forward to: click one to go there "
+                                      "(undo and redo, as often as it takes)")
+        # (after the click's own handling: going there refills this list)
+        self.timeline_list.itemClicked.connect(
+            lambda item: QtCore.QTimer.singleShot(0, lambda row=self.timeline_list.row(item): self.goto_shape(row)))
+        self.timeline_dock = QtWidgets.QDockWidget("Shape history", self)
+        self.timeline_dock.setObjectName("shape_history")
+        self.timeline_dock.setWidget(self.timeline_list)
+        self.addDockWidget(QtCore.Qt.DockWidgetArea.RightDockWidgetArea, self.timeline_dock)
+        self.timeline_dock.hide()
+        toggle = self.timeline_dock.toggleViewAction()
+        toggle.setShortcut(QtGui.QKeySequence("Ctrl+H"))
+        toggle.setStatusTip("Show the shape history: every step, to go back or forward to any")
+        self.addAction(toggle)
+
         # -- menus --------------------------------------------------------------------------
         mb = self.menuBar()
         m = mb.addMenu("&File")
@@ -488,6 +505,7 @@ class MainWindow(QtWidgets.QMainWindow):
                   self.act_reference, self.act_shadow, self.act_cue, self.act_hints, None, self.act_follow,
                   self.act_viewer_home, self.act_edges, self.act_ghost, self.act_region):
             m.addSeparator() if a is None else m.addAction(a)
+        m.addAction(self.timeline_dock.toggleViewAction())
         self.drafts_menu = m.addMenu("Kept drafts")
         self.drafts_menu.setToolTipsVisible(True)
         self.drafts_menu.aboutToShow.connect(self._fill_drafts_menu)
@@ -1201,6 +1219,7 @@ class MainWindow(QtWidgets.QMainWindow):
     def _set_shape(self, st: ShapeState) -> None:
         prev = self.shape
         self.shape = st
+        self._fill_timeline()
         self._ghost_of = prev if prev is not None and prev.n_views > 0 and st.n_views > 0 else None
         self._on_ghost(self.act_ghost.isChecked())
         self._show_mirror(st.mirror)  # the session's: undo and redo bring back that of their state
@@ -1236,6 +1255,46 @@ class MainWindow(QtWidgets.QMainWindow):
             return shape_state(s, getattr(rec, which)(s) if rec is not None else getattr(s, which)())
 
         self.engine.submit(which, job, channel="shape")
+
+    def goto_shape(self, index: int) -> None:
+        """Go to the ``index``-th state of the shape history (the Shape history panel): undo or redo
+        as often as it takes, each step recorded as such."""
+        if not self.ready or self.shape is None or self.engine.busy_on("shape"):
+            return
+        wrec = self._wrec
+
+        def job(holder):
+            s = holder.session
+            rec = wrec.recorder
+            step = s.goto(index, step=(lambda which: getattr(rec, which)(s)) if rec is not None else None)
+            return None if step is None else shape_state(s, step)
+
+        self.engine.submit("goto", job, channel="shape")
+
+    def _reply_goto(self, r: Reply) -> None:
+        if r.error:
+            self.report_error(f"Could not go there in the shape history: {r.error}")
+        elif r.value is not None:
+            self._reply_undo(r)
+
+    def _fill_timeline(self) -> None:
+        lst = self.timeline_list
+        lst.clear()
+        entries = self.shape.timeline if self.shape is not None else ()
+        here = next((i for i, e in enumerate(entries) if e["current"]), -1)
+        for i, e in enumerate(entries):
+            item = QtWidgets.QListWidgetItem(f"{i}. {_timeline_text(e)}")
+            f = item.font()
+            if i == here:
+                f.setBold(True)
+            elif i > here:
+                f.setItalic(True)
+                item.setForeground(QtGui.QColor(120, 120, 120))
+                item.setToolTip("Undone: click to redo up to here")
+            item.setFont(f)
+            lst.addItem(item)
+        if here >= 0:
+            lst.setCurrentRow(here)
 
     def _reply_undo(self, r: Reply) -> None:
         if r.error:
@@ -1855,6 +1914,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.drafts.clear()
         self.history = SketchHistory()
         self.shape = None
+        self._fill_timeline()
         self._rotated_since_first = False
         self.viewer.set_mesh(None)
         self._ghost_of = None
@@ -2186,6 +2246,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quit-after", type=float, default=0, help="close after N seconds without asking (smoke tests)")
     p.add_argument("-v", "--verbose", action="store_true", help="log more")
     return p
+
+
+def _timeline_text(e: dict) -> str:
+    """One entry of the shape history (``Session.timeline``) in words."""
+    at = f" at {e['view'][0]:g}\u00b0, {e['view'][1]:g}\u00b0" if e.get("view") else ""
+    views = f" \u00b7 {e['n_views']} view{'s' if e['n_views'] != 1 else ''}" if e["n_views"] else ""
+    text = {"empty": "No shape", "first": f"First sketch{at}", "refine": f"Refined{at}", "edit": f"Edited{at}",
+            "scale": f"Scaled to {e['scale']:.2f}" + (f" with a sketch{at}" if at else ""),
+            "mirror": f"Mirror {'on' if e.get('mirror') else 'off'}", "loaded": "Opened"}.get(e["kind"], e["kind"])
+    return text + views
 
 
 def _open_when_ready(w: MainWindow, path: str, session: bool = True) -> None:

@@ -249,9 +249,11 @@ class _State:
     faces: np.ndarray | None  # (F, 3) int32
     n_views: int
     mirror: str | None = None  # the Session.mirror its mesh was extracted with
+    kind: str = ""  # the step that made it: first, refine, edit, scale, mirror, points, loaded
+    view: tuple[float, float] | None = None  # (azimuth, elevation) of that step's sketch, if it had one
 
 
-_EMPTY = _State(None, 1.0, 1.0, None, None, 0)
+_EMPTY = _State(None, 1.0, 1.0, None, None, 0, kind="empty")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -623,10 +625,10 @@ class Session:
         self._set_current(state, a, mesh)
 
     def _state(self, base: torch.Tensor, base_scale: float, scale: float, mesh: trimesh.Trimesh,
-               n_views: int) -> _State:
+               n_views: int, kind: str = "", view: View | None = None) -> _State:
         return _State(base.detach().to("cpu"), float(base_scale), float(scale),
                       np.array(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int32).copy(),
-                      int(n_views), self._mirror)
+                      int(n_views), self._mirror, kind, None if view is None else view.as_tuple())
 
     def _result(self, kind: str, t0: float, timings=None, evaluated=0, edit_mask=None) -> StepResult:
         mesh = self._mesh if self._mesh is not None else trimesh.Trimesh()
@@ -861,7 +863,7 @@ class Session:
             timings["aggregate"] = time.perf_counter() - t - timings.get("mask", 0.0)
             a = a.float()
         mesh, evaluated = self._mesh_of(a, timings, self.scale)
-        st = self._state(a, self.scale, self.scale, mesh, self.n_views + 1)
+        st = self._state(a, self.scale, self.scale, mesh, self.n_views + 1, kind, view)
         timings["bvh"] = self._commit(st, a, mesh)
         res = self._result(kind, t0, timings, evaluated, edit_mask)
         log.debug("%s step in %.3f s: %s", kind, res.seconds, timings)
@@ -918,7 +920,7 @@ class Session:
         if s is None:
             mesh, evaluated = self._mesh_of(a_s, timings, total)
             st = _State(cur.base, cur.base_scale, total, np.array(mesh.vertices, np.float64),
-                        np.asarray(mesh.faces, np.int32).copy(), cur.n_views, self._mirror)
+                        np.asarray(mesh.faces, np.int32).copy(), cur.n_views, self._mirror, "scale")
             timings["bvh"] = self._commit(st, a_s, mesh)
             return self._result("scale", t0, timings, evaluated)
         with torch.inference_mode(), self._autocast():
@@ -932,7 +934,7 @@ class Session:
             a = self.model.aggregate(a_s, V, n_prev=cur.n_views).float()
             timings["aggregate"] = time.perf_counter() - t
         mesh, evaluated = self._mesh_of(a, timings, total)
-        st = self._state(a, total, total, mesh, cur.n_views + 1)
+        st = self._state(a, total, total, mesh, cur.n_views + 1, "scale", view)
         timings["bvh"] = self._commit(st, a, mesh)
         return self._result("scale", t0, timings, evaluated)
 
@@ -955,7 +957,7 @@ class Session:
             self._mirror = old  # nothing changed
             raise
         st = _State(cur.base, cur.base_scale, cur.scale, np.array(mesh.vertices, np.float64),
-                    np.asarray(mesh.faces, np.int32).copy(), cur.n_views, mode)
+                    np.asarray(mesh.faces, np.int32).copy(), cur.n_views, mode, "mirror")
         timings["bvh"] = self._commit(st, self._A, mesh)
         return self._result("mirror", t0, timings, evaluated)
 
@@ -984,6 +986,30 @@ class Session:
         self._undo.append(self._cur)
         self._restore(self._redo.pop())
         return self._result("redo", t0)
+
+    def timeline(self) -> list[dict]:
+        """The shape history as a user sees it, oldest first: every state undo can reach, the
+        current one and those redo can reach, each ``{"kind", "view", "n_views", "scale", "mirror",
+        "current"}`` (``view`` (azimuth, elevation) or None). ``goto(i)`` goes to the i-th."""
+        states = list(self._undo) + [self._cur] + list(reversed(self._redo))
+        here = len(self._undo)
+        return [{"kind": st.kind or ("empty" if st.base is None else "step"), "view": st.view,
+                 "n_views": int(st.n_views), "scale": float(st.scale), "mirror": st.mirror, "current": i == here}
+                for i, st in enumerate(states)]
+
+    def goto(self, index: int, step=None) -> StepResult | None:
+        """Undo or redo until the ``index``-th state of ``timeline()`` is the current one; ``step``
+        (default: this session's ``undo`` / ``redo``) is called with "undo" or "redo" for each, e.g.
+        a recorder's, so that every one is recorded. Returns the last step's result (None when
+        already there); IndexError for an index the history does not hold."""
+        here, n = len(self._undo), len(self._undo) + 1 + len(self._redo)
+        if not 0 <= int(index) < n:
+            raise IndexError(f"the shape history holds states 0 to {n - 1}, not {index}")
+        run = step or (lambda which: getattr(self, which)())
+        res = None
+        for _ in range(abs(int(index) - here)):
+            res = run("undo" if index < here else "redo")
+        return res
 
     @_one_thread
     def reset(self) -> None:
@@ -1163,7 +1189,7 @@ class Session:
                 verts = np.asarray(verts, np.float64).reshape(-1, 3)
                 faces = np.asarray(faces, np.int64).astype(np.int32).reshape(-1, 3)
             st = _State(base.detach().float().cpu().clone(), base_scale, scale, verts, faces,
-                        int(d["n_views"]), mirror)
+                        int(d["n_views"]), mirror, "loaded")
         self._undo.clear()
         self._redo.clear()
         self._restore(st)

@@ -368,6 +368,32 @@ def test_preview_of_the_edit_region_shows_what_generate_will_change(window):
     assert w.shape.kind == "edit" and not w.viewer.shows_region
 
 
+def test_shape_history_panel_lists_the_steps_and_a_click_goes_there(window):
+    w = window
+    assert not w.timeline_dock.isVisible()
+    key(w, Qt.Key.Key_H, Qt.KeyboardModifier.ControlModifier)
+    assert w.timeline_dock.isVisible()
+    first = generated(w)
+    w.set_view(120, 15)
+    key(w, Qt.Key.Key_G)
+    texts = [w.timeline_list.item(i).text() for i in range(w.timeline_list.count())]
+    assert texts == ["0. No shape", "1. First sketch at 30\u00b0, 15\u00b0 \u00b7 1 view",
+                     "2. Refined at 120\u00b0, 15\u00b0 \u00b7 2 views"], texts
+    assert w.timeline_list.currentRow() == 2 and w.timeline_list.item(2).font().bold()
+    rect = w.timeline_list.visualItemRect(w.timeline_list.item(1))
+    QTest.mouseClick(w.timeline_list.viewport(), Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier,
+                     rect.center())
+    QTest.qWait(50)
+    assert w.shape.n_views == 1 and w.viewer.n_faces == first.n_faces
+    assert w.timeline_list.currentRow() == 1 and w.timeline_list.item(2).font().italic()  # undone, redoable
+    w.goto_shape(2)
+    assert w.shape.n_views == 2 and w.timeline_list.count() == 3
+    steps = [st["kind"] for st in w._wrec.recorder.steps]
+    assert steps[-2:] == ["undo", "redo"]  # recorded as the undo and redo they are
+    w.new_session(confirm=False)
+    assert w.timeline_list.count() in (0, 1)
+
+
 def _mirror_iou(mesh):
     from model.metrics import mirror_iou
 

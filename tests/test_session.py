@@ -810,3 +810,31 @@ def test_about_names_the_weights_device_precision_and_settings(demo, tmp_path):
     assert "fp32" in rows["device"] and rows["later views' depth"] == "sketch"
     assert rows["weights"] == "unknown weights" and "path" not in rows
     assert rows["network"].startswith(f"ours, {len(model.state_dict())} tensors, ")
+
+
+def test_timeline_lists_the_reachable_states_and_goto_moves_along_it(demo):
+    s = _session(demo)
+    assert s.timeline() == [{"kind": "empty", "view": None, "n_views": 0, "scale": 1.0, "mirror": None,
+                             "current": True}]
+    s.generate(demo.sketches[0], V0)
+    s.generate(demo.sketches[1], V1)
+    s.set_scale(1.2)
+    t = s.timeline()
+    assert [e["kind"] for e in t] == ["empty", "first", "refine", "scale"] and t[-1]["current"]
+    assert t[1]["view"] == V0.as_tuple() and t[2]["view"] == V1.as_tuple() and t[3]["scale"] == 1.2
+    meshes = {}
+    for i in (1, 2):
+        s.goto(i)
+        meshes[i] = np.array(s.mesh.vertices)
+    assert s.n_views == 2 and [e["current"] for e in s.timeline()] == [False, False, True, False]
+    calls = []
+    res = s.goto(0, step=lambda which: calls.append(which) or getattr(s, which)())
+    assert calls == ["undo", "undo"] and res.kind == "undo" and s.mesh is None and s.n_views == 0
+    s.goto(3)
+    assert s.scale == 1.2 and s.goto(3) is None
+    s.goto(1)
+    np.testing.assert_array_equal(s.mesh.vertices, meshes[1])  # exact, as undo is
+    with pytest.raises(IndexError, match="states 0 to 3"):
+        s.goto(4)
+    s.generate(demo.sketches[1], V1)  # a new step drops the redo branch
+    assert [e["kind"] for e in s.timeline()] == ["empty", "first", "refine"]
