@@ -112,22 +112,27 @@ class MeshViewer(QtWidgets.QWidget):
     def shows_edges(self) -> bool:
         return bool(self._actor.prop.show_edges)
 
+    def _overlay(self, name: str, mesh, color, opacity: float) -> int:
+        """Show ``mesh`` as the see-through actor ``name`` with the shape (None or empty removes
+        it); returns its number of faces."""
+        faces = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))))
+        if mesh is None or len(faces) == 0:
+            self.plotter.remove_actor(name)
+            self.plotter.update()
+            return 0
+        f = np.hstack([np.full((len(faces), 1), 3, np.int64), faces.astype(np.int64)]).ravel()
+        poly = self._pv.PolyData(np.asarray(mesh.vertices, np.float64), f)
+        self.plotter.add_mesh(poly, color=color, opacity=opacity, name=name, reset_camera=False,
+                              show_scalar_bar=False, pickable=False)
+        self.plotter.update()
+        return len(faces)
+
     def set_ghost(self, mesh) -> None:
         """Show ``mesh`` (the previous step's shape) grey and see-through with the current one;
         None or empty removes it."""
-        faces = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))))
-        if mesh is None or len(faces) == 0:
-            if self.ghost_faces:
-                self.plotter.remove_actor("ghost")
-                self.plotter.update()
-            self.ghost_faces = 0
+        if mesh is None and not self.ghost_faces:
             return
-        f = np.hstack([np.full((len(faces), 1), 3, np.int64), faces.astype(np.int64)]).ravel()
-        poly = self._pv.PolyData(np.asarray(mesh.vertices, np.float64), f)
-        self.plotter.add_mesh(poly, color=GHOST_COLOR, opacity=GHOST_OPACITY, name="ghost", reset_camera=False,
-                              show_scalar_bar=False, pickable=False)
-        self.ghost_faces = len(faces)
-        self.plotter.update()
+        self.ghost_faces = self._overlay("ghost", mesh, GHOST_COLOR, GHOST_OPACITY)
 
     @property
     def shows_ghost(self) -> bool:
@@ -136,19 +141,9 @@ class MeshViewer(QtWidgets.QWidget):
     def set_region(self, mesh) -> None:
         """Show ``mesh`` (the surface of the cells an edit will change) orange and see-through with
         the shape; None or empty removes it."""
-        faces = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))))
-        if mesh is None or len(faces) == 0:
-            if self.region_faces:
-                self.plotter.remove_actor("region")
-                self.plotter.update()
-            self.region_faces = 0
+        if mesh is None and not self.region_faces:
             return
-        f = np.hstack([np.full((len(faces), 1), 3, np.int64), faces.astype(np.int64)]).ravel()
-        poly = self._pv.PolyData(np.asarray(mesh.vertices, np.float64), f)
-        self.plotter.add_mesh(poly, color=REGION_COLOR, opacity=REGION_OPACITY, name="region", reset_camera=False,
-                              show_scalar_bar=False, pickable=False)
-        self.region_faces = len(faces)
-        self.plotter.update()
+        self.region_faces = self._overlay("region", mesh, REGION_COLOR, REGION_OPACITY)
 
     @property
     def shows_region(self) -> bool:
