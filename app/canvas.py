@@ -10,6 +10,7 @@ or on the device-pixel ratio (layers are rendered at device resolution for crisp
 from __future__ import annotations
 
 import math
+import time
 
 import cv2
 import numpy as np
@@ -107,6 +108,9 @@ class SketchCanvas(QtWidgets.QWidget):
         self._cue_img: QtGui.QImage | None = None
         self._cue_key = None
         self._current: list[tuple[float, float]] | None = None
+        self._stroke_started = 0.0
+        self.last_stroke_seconds = 0.0
+        """How long the last finished stroke took, press to release (the study's interaction log)."""
         self._current_tool: Tool | None = None
         self._drag_last: QtCore.QPointF | None = None
         self._pan_last: QtCore.QPointF | None = None
@@ -255,6 +259,7 @@ class SketchCanvas(QtWidgets.QWidget):
                 self._current_tool, self._current = Tool.SELECT, [p]
             self.update()
         elif e.button() == QtCore.Qt.MouseButton.LeftButton:
+            self._stroke_started = time.monotonic()
             self._current_tool = self._active_tool(e.modifiers())
             p = self.to_normalized(e.position())
             self._current = [p, p] if self._current_tool.straight else [p]
@@ -346,6 +351,7 @@ class SketchCanvas(QtWidgets.QWidget):
             else:
                 width = (self.pen_px if tool in (Tool.PEN, Tool.LINE) else self.brush_px) / self.area().width()
             stroke = Stroke(tool, tuple(pts), width)
+            self.last_stroke_seconds = time.monotonic() - self._stroke_started
             self.update()
             self.strokeFinished.emit(stroke)
         elif e.button() == QtCore.Qt.MouseButton.RightButton:

@@ -710,8 +710,16 @@ class MainWindow(QtWidgets.QMainWindow):
             self.history.mark_clean()
         self._refresh_all()
 
+    def _log(self, kind: str, **data) -> None:
+        """An event of the session's interaction log (``Recorder.log``), with the canvas view."""
+        rec = self._wrec.recorder
+        if rec is not None:
+            rec.log(kind, view=[int(self.key[0]), int(self.key[1])], **data)
+
     def _on_stroke(self, stroke: Stroke) -> None:
         self._set_sketch(self.history.current.add(stroke))
+        self._log("stroke", tool=stroke.tool.value, points=len(stroke.points),
+                  seconds=round(self.canvas.last_stroke_seconds, 3))
 
     # -- the selection (Select tool) -------------------------------------------------------------
 
@@ -746,6 +754,7 @@ class MainWindow(QtWidgets.QMainWindow):
             return
         self._set_sketch(new)
         self.canvas.set_selection(after)
+        self._log("selection", op=op)
         if op == "duplicate":
             self.notify("Copied: drag the copy where it belongs.", toast=False)
 
@@ -754,26 +763,31 @@ class MainWindow(QtWidgets.QMainWindow):
         if cur.base is None and not cur.ink:
             return
         self._set_sketch(cur.cleared())
+        self._log("clear")
         self.notify("Canvas cleared (Ctrl+Z brings it back).")
 
     def clear_mask(self) -> None:
         if self.history.current.mask:
             self._set_sketch(self.history.current.mask_cleared())
+            self._log("clear_mask")
 
     def invert_mask(self) -> None:
         cur = self.history.current
         self._set_sketch(cur.mask_inverted())
+        self._log("invert_mask")
         self.notify("Mask inverted: the edit changes everything but the region painted before (Ctrl+Z undoes)."
                     if cur.has_mask else "Mask inverted: the whole canvas is masked.", toast=False)
 
     def undo_stroke(self) -> None:
         if self.history.can_undo:
             self.history.undo()
+            self._log("undo_stroke")
             self._refresh_all()
 
     def redo_stroke(self) -> None:
         if self.history.can_redo:
             self.history.redo()
+            self._log("redo_stroke")
             self._refresh_all()
 
     def _open_dialog(self, title: str, kind: str, filt: str) -> str:
@@ -797,6 +811,7 @@ class MainWindow(QtWidgets.QMainWindow):
             self.report_error(f"Could not load the sketch: {e}")
             return False
         self._set_sketch(self.history.current.with_base(img, "image", keep_ink=False))
+        self._log("load_sketch")
         self.notify(f"Loaded {Path(path).name}. Press Generate (G) to build the shape.")
         return True
 
@@ -905,6 +920,7 @@ class MainWindow(QtWidgets.QMainWindow):
                         "continue them (View > Kept drafts).")
         self.key = key
         self.view = View(float(key[0]), float(key[1]))
+        self._log("view")
         restored = self.drafts.take(key)
         if restored is not None:
             self.history = restored
@@ -1798,7 +1814,7 @@ class MainWindow(QtWidgets.QMainWindow):
         """In the worker, after the steps asked for: save the recording to ``folder``, the current
         mesh to ``mesh_path`` (when there is a shape) and return the task's metrics;
         ``callback(result, error)`` on the GUI thread (result: views, edits, steps, mesh)."""
-        from model.study import task_metrics
+        from model.study import interaction_metrics, task_metrics
 
         canvas, images = self._canvas_snapshot()
         wrec = self._wrec
@@ -1813,7 +1829,7 @@ class MainWindow(QtWidgets.QMainWindow):
             has_mesh = s.mesh is not None and len(s.mesh.faces) > 0
             if has_mesh:
                 s.export(mesh_path)
-            return dict(task_metrics(rec.steps), mesh=has_mesh)
+            return dict(task_metrics(rec.steps), **interaction_metrics(rec.events), mesh=has_mesh)
 
         self._call(job, callback)
 

@@ -30,6 +30,7 @@ from PySide6 import QtCore, QtWidgets
 from model.recording import utc_now
 from model.study import (
     DEFAULT_TASKS,
+    INTERACTION_KEYS,
     STUDY_JSON,
     SUS_ANCHORS,
     SUS_ITEMS,
@@ -367,6 +368,7 @@ class StudyController(QtCore.QObject):
             return
         entry.update({"views": res["views"], "edits": res["edits"], "steps": res["steps"], "session": name,
                       "mesh": f"{name}.ply" if res["mesh"] else None})
+        entry.update({k: res[k] for k in INTERACTION_KEYS if k in res})
         self.record["tasks"].append(entry)
         try:
             write_record(self.root, self.record)

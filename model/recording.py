@@ -35,6 +35,8 @@ state is rebuilt by replaying the steps::
                                      "points": [[0.31, 0.42], [0.33, 0.44]]}],
                             "mask": [], "base_kind": ""},
                 "can_undo": true, "can_redo": false, "bf16": true}, ...],
+     "events": [{"t": 12.5, "kind": "stroke", "tool": "pen", "points": 41, "seconds": 1.2,
+                 "view": [30, 15]}, ...],        # the interaction log (below)
      "canvas": {...} | null}                      # the app's canvas histories and drafts
 
 A stroke's ``tool`` is one of the app's tools (``app.sketch.Tool``: pen, line, bar, eraser, mask,
@@ -42,6 +44,13 @@ unmask, mask_area, unmask_area: a lasso's region added to or removed from the ma
 outline); ``bar``, ``mask_area`` and ``unmask_area`` came after format 1 without changing it, and an
 older version refuses a canvas with one as a corrupt stroke. A step's ``sketch`` is the image the engine got (``Sketch.engine_image``),
 which a replay feeds as it is.
+
+``events`` is the interaction log of a user study (``Recorder.log``; it came after format 1 without
+changing it, and files without it read as before): what the user did on the canvas between the
+steps, each with ``t`` (seconds since ``created``) and ``kind``: ``stroke`` (``tool``, ``points``,
+``seconds`` the stroke took, ``view``), ``undo_stroke`` / ``redo_stroke``, ``clear``, ``clear_mask``,
+``invert_mask``, ``selection`` (``op``: move, duplicate, delete, flip, scale), ``view`` (the canvas
+view after a rotation; consecutive ones are one event), ``load_sketch``. A replay does not use it.
 
 Step kinds: ``generate`` (first sketch), ``refine``, ``edit`` (masked), ``scale`` (with
 ``target_scale`` and, optionally, the zoomed sketch and its view), ``undo``, ``redo``,
@@ -83,6 +92,7 @@ import os
 import re
 import shutil
 import socket
+import threading
 import time
 import uuid
 import zipfile
@@ -104,6 +114,10 @@ STEP_KINDS = ("generate", "refine", "edit", "scale", "undo", "redo", "reset", "c
 SKETCH_KINDS = ("generate", "refine", "edit")
 """Steps that send a sketch to the engine at a view (``scale`` may, too)."""
 RESULT_KIND = {"first": "generate"}
+MAX_EVENTS = 100_000
+"""The interaction log keeps at most this many events (the newest)."""
+MERGED_EVENTS = ("view",)
+"""Events of these kinds right after one of the same kind replace it."""
 """``StepResult.kind`` -> step kind where they differ."""
 FILE_FIELDS = ("sketch", "mask", "base", "mesh", "points")
 """Step fields that name a file of the session folder."""
@@ -278,6 +292,8 @@ class Recorder:
         self._steps: list[dict] = []
         self._files: dict[str, bytes] = {}
         self._by_hash: dict[str, str] = {}
+        self._events: list[dict] = []
+        self._events_lock = threading.Lock()  # events come from the GUI thread, steps from the worker
 
     # -- state ----------------------------------------------------------------------------------
 
@@ -288,6 +304,27 @@ class Recorder:
 
     def __len__(self) -> int:
         return len(self._steps)
+
+    @property
+    def events(self) -> list[dict]:
+        """The interaction log (copies): what the user did on the canvas between the steps."""
+        with self._events_lock:
+            return [dict(e) for e in self._events]
+
+    def log(self, kind: str, **data) -> None:
+        """Add ``{"t": seconds since created, "kind": kind, **data}`` to the interaction log (JSON
+        values only; at most ``MAX_EVENTS``, then the oldest go). Safe from any thread."""
+        if not isinstance(kind, str) or not kind:
+            raise ValueError("an event needs a kind")
+        e = {"t": round(time.time() - self._t0, 3), "kind": kind, **data}
+        json.dumps(e)  # JSON values only: fails here, not when saving
+        with self._events_lock:
+            if kind in MERGED_EVENTS and self._events and self._events[-1]["kind"] == kind:
+                self._events[-1] = e  # a drag's views are one event: where it ended
+                return
+            self._events.append(e)
+            if len(self._events) > MAX_EVENTS:
+                del self._events[: len(self._events) - MAX_EVENTS]
 
     def __bool__(self) -> bool:  # a recorder without steps is still a recorder
         return True
@@ -437,6 +474,7 @@ class Recorder:
             "weights": {k: dict(v) for k, v in self.weights.items()},
             "engine": dict(self.engine),
             "steps": self.steps,
+            "events": self.events,
             "canvas": canvas,
         }
 
@@ -465,6 +503,7 @@ class Recorder:
         r.weights = {k: dict(v) for k, v in (d.get("weights") or {}).items()}
         r.category = d.get("final_category") or _category_at(d, len(d["steps"]))
         r._steps = [dict(s) for s in d["steps"]]
+        r._events = [dict(e) for e in d.get("events") or []]
         for rel, data in sf.files.items():
             if rel.startswith("steps/"):
                 r._files[rel] = data
@@ -632,6 +671,11 @@ def _validate(doc, where: str) -> None:
             raise SessionFileError(f"{where} is corrupt: \"{key}\" is missing or not a {typ.__name__}")
     if doc.get("engine") is not None and not isinstance(doc["engine"], dict):
         raise SessionFileError(f"{where} is corrupt: \"engine\" is not an object")
+    events = doc.get("events")
+    if events is not None and not (isinstance(events, list) and all(
+            isinstance(e, dict) and isinstance(e.get("kind"), str) and isinstance(e.get("t"), (int, float))
+            for e in events)):
+        raise SessionFileError(f"{where} is corrupt: \"events\" is not a list of {{\"t\", \"kind\", ...}} objects")
     for i, s in enumerate(doc["steps"]):
         what = f"{where} is corrupt: step {i}"
         if not isinstance(s, dict) or s.get("kind") not in STEP_KINDS:

@@ -31,7 +31,11 @@ Scoring:
 
 Task metrics (``task_metrics``, from the task's recorded steps): ``views`` = distinct views of
 the sketch steps (generate, refine, edit, and scale steps that carried a sketch), ``edits`` =
-masked edit steps, ``steps`` = every recorded shape step.
+masked edit steps, ``steps`` = every recorded shape step. Interaction metrics
+(``interaction_metrics``, from the session's interaction log, ``model.recording``): ``strokes``
+(pen, line, bar), ``erasures`` (eraser strokes), ``mask_strokes``, ``stroke_undos``,
+``selection_edits`` (moves, copies, ... of a selected part), ``draw_seconds`` (the strokes' press
+to release, summed); files from before the log leave them empty.
 
 The task list is configurable by a JSON file (``load_tasks``)::
 
@@ -214,6 +218,31 @@ def task_metrics(steps: list[dict]) -> dict:
     return {"views": len(views), "edits": edits, "steps": shape_steps}
 
 
+INTERACTION_KEYS = ("strokes", "erasures", "mask_strokes", "stroke_undos", "selection_edits", "draw_seconds")
+
+
+def interaction_metrics(events: list[dict]) -> dict:
+    """``{"strokes", "erasures", "mask_strokes", "stroke_undos", "selection_edits", "draw_seconds"}``
+    of a task's interaction log (``Recorder.events``, see the module docstring)."""
+    out = dict.fromkeys(INTERACTION_KEYS, 0)
+    out["draw_seconds"] = 0.0
+    for e in events:
+        k = e.get("kind")
+        if k == "stroke":
+            tool = e.get("tool")
+            key = ("erasures" if tool == "eraser" else "mask_strokes" if "mask" in str(tool) else "strokes")
+            out[key] += 1
+            sec = e.get("seconds")
+            if isinstance(sec, (int, float)) and math.isfinite(sec) and sec >= 0:
+                out["draw_seconds"] += float(sec)
+        elif k == "undo_stroke":
+            out["stroke_undos"] += 1
+        elif k == "selection":
+            out["selection_edits"] += 1
+    out["draw_seconds"] = round(out["draw_seconds"], 3)
+    return out
+
+
 def task_folder_name(index: int, task: Task) -> str:
     return f"task{index + 1}_{re.sub(r'[^A-Za-z0-9_-]+', '-', task.name)}"
 
@@ -302,7 +331,7 @@ def _natural(s: str):
 # ----------------------------------------------------------------------------------------------
 
 CSV_COLUMNS = (["participant", "task", "name", "category", "practice", "seconds", "views", "edits", "steps",
-                "sus_score"] + [f"sus_q{i}" for i in range(1, 11)] + [f"tlx_{k}" for k in TLX_KEYS]
+                *INTERACTION_KEYS, "sus_score"] + [f"sus_q{i}" for i in range(1, 11)] + [f"tlx_{k}" for k in TLX_KEYS]
                + ["tlx_workload", "completed", "session", "mesh"])
 
 
@@ -321,6 +350,7 @@ def rows_of(records: list[dict]) -> list[dict]:
                         "practice": int(bool(t.get("practice"))), "seconds": t.get("seconds"),
                         "views": t.get("views"), "edits": t.get("edits"), "steps": t.get("steps"),
                         "session": t.get("session"), "mesh": t.get("mesh")})
+            row.update({k: t.get(k) for k in INTERACTION_KEYS})
             rows.append(row)
     return rows
 

@@ -315,6 +315,14 @@ def test_study_two_participants_then_report(make_window, tmp_path):
     assert float(rows[0]["sus_score"]) == 85.0 and float(rows[2]["sus_score"]) == 50.0
     assert rows[0]["tlx_performance"] == "4" and rows[3]["tlx_mental"] == "3"
     assert all(float(r["seconds"]) > 0 for r in rows)
+    # the interaction log: the airplane task drew the chair wireframe's strokes and nothing else
+    from model.cameras import View
+
+    n = len(chair_strokes(View(30.0, 15.0)))
+    assert (rows[1]["strokes"], rows[1]["erasures"], rows[1]["stroke_undos"]) == (str(n), "0", "0")
+    assert float(rows[1]["draw_seconds"]) > 0 and int(rows[0]["strokes"]) > 0
+    events = load_session(root / "P1" / "task2_airplane").doc["events"]
+    assert [e["kind"] for e in events].count("stroke") == n and all(e["view"] == [30, 15] for e in events)
     import cv2
 
     for name in ("sus.png", "tlx.png", "gallery.png"):

@@ -583,3 +583,38 @@ def test_a_bf16_recording_replayed_in_fp32_is_judged_with_the_rounding_tolerance
     monkeypatch.setattr(recording, "mesh_iou", lambda a, b, n=100_000, seed=0: 0.9)
     rep = replay(paths["bf16"], model_for=lambda cat: demo.model, out=tmp_path / "o")
     assert not rep.ok and json.loads((tmp_path / "o" / "replay.json").read_text())["threshold"] == 0.95
+
+
+def test_the_interaction_log_is_saved_loaded_continued_and_checked(demo, tmp_path):
+    from model.recording import MAX_EVENTS, Recorder
+
+    _, rec = record(demo.model)
+    rec.log("stroke", tool="pen", points=12, seconds=0.8, view=[30, 15])
+    rec.log("view", view=[45, 15])
+    rec.log("view", view=[60, 15])  # a drag's views: one event, where it ended
+    rec.log("undo_stroke", view=[60, 15])
+    assert [e["kind"] for e in rec.events] == ["stroke", "view", "undo_stroke"]
+    assert rec.events[1]["view"] == [60, 15] and all(e["t"] >= 0 for e in rec.events)
+    with pytest.raises(TypeError):
+        rec.log("stroke", tool=object())  # JSON values only
+    with pytest.raises(ValueError, match="kind"):
+        rec.log("")
+    p = rec.save(tmp_path / "s.zip")
+    sf = load_session(p)
+    assert [e["kind"] for e in sf.doc["events"]] == ["stroke", "view", "undo_stroke"]
+    again = Recorder.from_session(sf)
+    again.log("clear", view=[60, 15])
+    assert [e["kind"] for e in again.events] == ["stroke", "view", "undo_stroke", "clear"]
+    doc = json.loads((rec.save(tmp_path / "f") / "session.json").read_text())
+    doc["events"] = [{"kind": "stroke"}]  # no time
+    (tmp_path / "f" / "session.json").write_text(json.dumps(doc))
+    with pytest.raises(SessionFileError, match="events"):
+        load_session(tmp_path / "f")
+    del doc["events"]  # files from before the log read as before
+    (tmp_path / "f" / "session.json").write_text(json.dumps(doc))
+    assert Recorder.from_session(load_session(tmp_path / "f")).events == []
+    small = Recorder("chair")
+    for i in range(MAX_EVENTS + 5):
+        small._events.append({"t": 0.0, "kind": "x", "i": i})
+    small.log("last")
+    assert len(small.events) == MAX_EVENTS and small.events[-1]["kind"] == "last"

@@ -147,3 +147,18 @@ def test_record_round_trip(tmp_path):
     back = json.loads(p.read_text())
     assert back["sus"] == {"answers": [4] * 10, "score": 50.0} and back["completed"]
     assert back["tlx"]["items"] == ["mental", "physical", "temporal", "performance", "effort", "frustration"]
+
+
+def test_interaction_metrics_count_what_the_log_says():
+    from model.study import INTERACTION_KEYS, interaction_metrics
+
+    events = [{"t": 1.0, "kind": "stroke", "tool": "pen", "seconds": 1.5},
+              {"t": 2.0, "kind": "stroke", "tool": "bar", "seconds": 0.5},
+              {"t": 3.0, "kind": "stroke", "tool": "eraser", "seconds": 0.25},
+              {"t": 4.0, "kind": "stroke", "tool": "mask_area", "seconds": 2.0},
+              {"t": 5.0, "kind": "undo_stroke"}, {"t": 6.0, "kind": "selection", "op": "move"},
+              {"t": 7.0, "kind": "view"}, {"t": 8.0, "kind": "stroke", "tool": "pen", "seconds": float("nan")}]
+    m = interaction_metrics(events)
+    assert m == {"strokes": 3, "erasures": 1, "mask_strokes": 1, "stroke_undos": 1, "selection_edits": 1,
+                 "draw_seconds": 4.25}
+    assert set(m) == set(INTERACTION_KEYS) and interaction_metrics([])["strokes"] == 0
