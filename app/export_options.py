@@ -8,7 +8,7 @@ from PySide6 import QtWidgets
 
 from model.session import UNITS, ExportOptions
 
-RESOLUTIONS = ((None, "As shown (the session's mesh)"), (256, "Finer: 256\u00b3 (extracted again, a few seconds)"))
+RESOLUTIONS = ((None, "As shown (the session's mesh)"), (256, "Finer: 256\u00b3 (the field extracted again: the export takes longer)"))
 
 
 class ExportOptionsDialog(QtWidgets.QDialog):

@@ -153,7 +153,7 @@ class ExportOptions:
 
     resolution: int | None = None
     """Marching-cubes cells per side (e.g. 256 for a finer surface than the session's 128: the field
-    is extracted again, a few seconds); None: the current mesh."""
+    is extracted again, which takes longer); None: the current mesh."""
     smooth: int = 0
     """Taubin smoothing iterations (0-100; volume-keeping, takes off marching cubes' facets)."""
     height: float | None = None
@@ -185,6 +185,8 @@ class ExportOptions:
                  f"{self.height:g} {self.unit} tall" if self.height else "",
                  "on the ground" if self.ground else "", "Z up" if self.z_up else ""]
         return ", ".join(p for p in parts if p) or "as modelled"
+
+
 SCALE_RANGE = (0.25, 4.0)
 """Accepted accumulated scale factors (a shape scaled by more than ~2 leaves the unit cube)."""
 CLIP_PAD = 1.5 / 32
