@@ -17,6 +17,7 @@ import numpy as np
 from PySide6 import QtCore, QtGui, QtWidgets
 
 from .sketch import BAR_PX, PEN_MIN_PX, SIZE, Selection, Sketch, Stroke, Tool, point_in_polygon, smooth_points
+from .underlay import Underlay
 
 INK = QtGui.QColor(25, 25, 30)
 MASK_COLOR = QtGui.QColor(255, 120, 0)
@@ -29,6 +30,8 @@ ZOOM_MAX = 4.0
 SNAP_DEGREES = 15.0
 """Shift with the Line or Bar tool: the stroke's angle snaps to multiples of this."""
 SELECTION_SCALE_STEP = 1.1
+UNDERLAY_SCALE_STEP = 1.05
+"""A wheel notch scales the reference photo by this (while adjusting it)."""
 """The Select tool: the wheel over the selection (or , and .) scales it by this per notch."""
 ZOOM_STEP = 1.25
 """Zoom factor per wheel notch or Ctrl++ / Ctrl+-."""
@@ -72,6 +75,9 @@ class SketchCanvas(QtWidgets.QWidget):
     selectionEdited = QtCore.Signal(str, object)
     """Select tool: ``("move", offset)``: the selection was dragged (normalized offset);
     ``("scale", factor)``: the wheel turned over it."""
+    underlayChanged = QtCore.Signal(object)
+    """Adjusting the reference photo (``adjust_underlay``): the moved or scaled ``Underlay``, after a
+    drag or a wheel step."""
 
     def __init__(self, parent: QtWidgets.QWidget | None = None):
         super().__init__(parent)
@@ -124,6 +130,14 @@ class SketchCanvas(QtWidgets.QWidget):
         self._ants = 0
         self._ants_timer = QtCore.QTimer(self, interval=200)
         self._ants_timer.timeout.connect(self._march)
+        self.underlay: Underlay | None = None
+        """The reference photo under the strokes (``app.underlay``; only shown), or None."""
+        self.show_underlay = True
+        self.adjust_underlay = False
+        """While on, left-drag moves the reference photo and the wheel scales it (nothing is drawn)."""
+        self._ul_from: tuple[float, float] | None = None
+        self._ul_start: Underlay | None = None
+        self._ul_image: tuple[int, QtGui.QImage] | None = None
 
     def sizeHint(self) -> QtCore.QSize:
         return QtCore.QSize(560, 560)
@@ -158,6 +172,37 @@ class SketchCanvas(QtWidgets.QWidget):
 
     def over_selection(self, pos: QtCore.QPointF) -> bool:
         return self.selection is not None and point_in_polygon(self.selection.lasso, self.to_normalized(pos))
+
+    def set_underlay(self, underlay: Underlay | None) -> None:
+        """Show ``underlay`` under the strokes (None: no reference photo)."""
+        self.underlay = underlay
+        self._ul_from = self._ul_start = None
+        self.update()
+
+    def set_adjust_underlay(self, on: bool) -> None:
+        self.adjust_underlay = bool(on)
+        self._ul_from = self._ul_start = None
+        if on:
+            self.setCursor(QtCore.Qt.CursorShape.SizeAllCursor)
+        else:
+            self.unsetCursor()
+        self.update()
+
+    def _underlay_qimage(self) -> QtGui.QImage:
+        img = self.underlay.image
+        if self._ul_image is None or self._ul_image[0] != id(img):
+            a = np.ascontiguousarray(img)
+            q = QtGui.QImage(a.data, a.shape[1], a.shape[0], a.strides[0], QtGui.QImage.Format.Format_Grayscale8)
+            self._ul_image = (id(img), q.copy())
+        return self._ul_image[1]
+
+    def underlay_rect(self) -> QtCore.QRectF | None:
+        """Where the reference photo is drawn, in logical widget coordinates (None: none)."""
+        if self.underlay is None:
+            return None
+        a = self.area()
+        x, y, w, h = self.underlay.rect()
+        return QtCore.QRectF(a.left() + x * a.width(), a.top() + y * a.height(), w * a.width(), h * a.height())
 
     def set_shadow(self, image: QtGui.QImage | None) -> None:
         self._shadow = image
@@ -250,7 +295,10 @@ class SketchCanvas(QtWidgets.QWidget):
         return self.tool
 
     def mousePressEvent(self, e: QtGui.QMouseEvent) -> None:
-        if e.button() == QtCore.Qt.MouseButton.LeftButton and self.tool is Tool.SELECT:
+        if e.button() == QtCore.Qt.MouseButton.LeftButton and self.adjust_underlay:
+            if self.underlay is not None:
+                self._ul_from, self._ul_start = self.to_normalized(e.position()), self.underlay
+        elif e.button() == QtCore.Qt.MouseButton.LeftButton and self.tool is Tool.SELECT:
             p = self.to_normalized(e.position())
             if self.over_selection(e.position()):
                 self._sel_from, self._sel_offset = p, (0.0, 0.0)
@@ -289,10 +337,13 @@ class SketchCanvas(QtWidgets.QWidget):
 
     def mouseMoveEvent(self, e: QtGui.QMouseEvent) -> None:
         self._mouse = e.position()
-        if self.tool is Tool.SELECT and self._current is None and self._sel_from is None:
+        if self.tool is Tool.SELECT and self._current is None and self._sel_from is None and not self.adjust_underlay:
             over = self.over_selection(e.position())
             self.setCursor(QtCore.Qt.CursorShape.SizeAllCursor if over else QtCore.Qt.CursorShape.CrossCursor)
-        if self._sel_from is not None:
+        if self._ul_from is not None:
+            p = self.to_normalized(e.position())
+            self.underlay = self._ul_start.moved(p[0] - self._ul_from[0], p[1] - self._ul_from[1])
+        elif self._sel_from is not None:
             p = self.to_normalized(e.position())
             self._sel_offset = (p[0] - self._sel_from[0], p[1] - self._sel_from[1])
         elif self._current is not None:
@@ -317,7 +368,15 @@ class SketchCanvas(QtWidgets.QWidget):
         e.accept()
 
     def mouseReleaseEvent(self, e: QtGui.QMouseEvent) -> None:
-        if e.button() == QtCore.Qt.MouseButton.LeftButton and self._sel_from is not None:
+        if e.button() == QtCore.Qt.MouseButton.LeftButton and self._ul_from is not None:
+            p = self.to_normalized(e.position())
+            moved = self._ul_start.moved(p[0] - self._ul_from[0], p[1] - self._ul_from[1])
+            start, self._ul_from, self._ul_start = self._ul_start, None, None
+            self.underlay = moved
+            self.update()
+            if moved.center != start.center:
+                self.underlayChanged.emit(moved)
+        elif e.button() == QtCore.Qt.MouseButton.LeftButton and self._sel_from is not None:
             p = self.to_normalized(e.position())
             off = (p[0] - self._sel_from[0], p[1] - self._sel_from[1])
             self._sel_from, self._sel_offset = None, (0.0, 0.0)
@@ -364,6 +423,13 @@ class SketchCanvas(QtWidgets.QWidget):
         steps = e.angleDelta().y() / 120.0
         if steps and e.modifiers() & QtCore.Qt.KeyboardModifier.ControlModifier:
             self.set_zoom(self.zoom * ZOOM_STEP ** steps, e.position())
+        elif steps and self.adjust_underlay:
+            if self.underlay is not None and self._ul_from is None:
+                scaled = self.underlay.scaled(UNDERLAY_SCALE_STEP ** steps)
+                if scaled.scale != self.underlay.scale:
+                    self.underlay = scaled
+                    self.update()
+                    self.underlayChanged.emit(scaled)
         elif steps and self.tool is Tool.SELECT and self.over_selection(e.position()) and self._sel_from is None:
             self.selectionEdited.emit("scale", SELECTION_SCALE_STEP ** steps)
         elif steps:
@@ -479,6 +545,10 @@ class SketchCanvas(QtWidgets.QWidget):
             p.setOpacity(SHADOW_OPACITY)
             p.drawImage(a, self._shadow)
             p.setOpacity(1.0)
+        if self.show_underlay and self.underlay is not None:
+            p.setOpacity(self.underlay.opacity)
+            p.drawImage(self.underlay_rect(), self._underlay_qimage())
+            p.setOpacity(1.0)
         if self.preview_zoom != 1.0:
             c = a.center()
             p.translate(c)
@@ -545,12 +615,17 @@ class SketchCanvas(QtWidgets.QWidget):
             p.translate(self._sel_offset[0] * a.width(), self._sel_offset[1] * a.height())
             self._paint_lasso(p, self._lasso_path(self.selection.lasso, a))
             p.restore()
+        if self.adjust_underlay and self.underlay is not None:
+            p.setPen(QtGui.QPen(QtGui.QColor(40, 110, 200), 1.5, QtCore.Qt.PenStyle.DashLine))
+            p.setBrush(QtCore.Qt.BrushStyle.NoBrush)
+            p.drawRect(self.underlay_rect())
         p.restore()
         p.setPen(QtGui.QPen(QtGui.QColor(150, 150, 160), 1))
         p.setBrush(QtCore.Qt.BrushStyle.NoBrush)
         p.drawRect(frame)
         self._paint_texts(p, frame)
-        if self._mouse is not None and self.tool in (Tool.ERASER, Tool.MASK) and frame.contains(self._mouse):
+        if (self._mouse is not None and self.tool in (Tool.ERASER, Tool.MASK) and frame.contains(self._mouse)
+                and not self.adjust_underlay):
             p.setPen(QtGui.QPen(QtGui.QColor(90, 90, 90), 1, QtCore.Qt.PenStyle.DashLine))
             p.drawEllipse(self._mouse, self.brush_px / 2, self.brush_px / 2)
         p.end()

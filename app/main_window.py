@@ -63,11 +63,12 @@ from model.shapes import CATEGORIES
 
 from .canvas import SELECTION_SCALE_STEP, ZOOM_STEP, SketchCanvas
 from .engine import Engine, Reply, ShapeState, shape_state
-from .session_io import autosave_root, canvas_restore, canvas_snapshot, sketch_strokes
+from .session_io import autosave_root, canvas_restore, canvas_snapshot, sketch_strokes, underlays_restore
 from .sessions import SessionFactory, SessionOptions, make_factory
 from .settings import Preferences
 from .shadows import ShadowLibrary
 from .sketch import SMOOTHING_MAX, Drafts, Sketch, SketchHistory, Stroke, Tool, load_sketch_image, view_key
+from .underlay import DEFAULT_OPACITY, OPACITIES, Underlay, load_underlay_image
 
 log = logging.getLogger(__name__)
 
@@ -169,6 +170,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.key = view_key(*self.view.as_tuple())
         self.history = SketchHistory()
         self.drafts = Drafts()
+        self.underlays: dict[tuple[int, int], Underlay] = {}
+        """The reference photos by view key (``app.underlay``; at most one a view, only shown)."""
         self.shape: ShapeState | None = None
         self.cloud: np.ndarray | None = None
         """The point cloud the engine's session holds (from the worker's replies), or None."""
@@ -254,6 +257,7 @@ class MainWindow(QtWidgets.QMainWindow):
         S = QtWidgets.QStyle.StandardPixmap
         self.canvas = SketchCanvas()
         self.canvas.strokeFinished.connect(self._on_stroke)
+        self.canvas.underlayChanged.connect(self._on_underlay_adjusted)
         self.canvas.viewDragged.connect(self._on_view_drag)
         self.canvas.wheelSteps.connect(self._on_wheel)
         self.canvas.lockedDragAttempt.connect(lambda: self.notify("The view is locked: press K to unlock it."))
@@ -278,6 +282,7 @@ class MainWindow(QtWidgets.QMainWindow):
         ):
             a = self._action(text, key, tip, checkable=True, checked=tool is Tool.PEN)
             a.toggled.connect(lambda on, t=tool: on and self.set_tool(t))
+            a.triggered.connect(lambda _=False: self.act_adjust_photo.setChecked(False))  # the tool in use too
             self.tool_group.addAction(a)
             self.tool_actions[tool] = a
         self.act_clear = self._action("Clear", "C", "Clear the sketch (undoable)", self.clear_canvas,
@@ -339,6 +344,27 @@ class MainWindow(QtWidgets.QMainWindow):
                                                 "Save the 3D viewer's picture as a PNG", self.save_view_image_dialog)
         self.act_new = self._action("New session", "Ctrl+N", "Start over with an empty canvas and no shape",
                                     self.new_session, icon=S.SP_FileIcon)
+        self.act_load_photo = self._action(
+            "Load reference photo\u2026", "Ctrl+Alt+O", "Show a photo or drawing under your strokes at this view, to "
+            "trace over (the model does not see it; Load sketch makes an image the drawing)", self.load_photo_dialog)
+        self.act_show_photo = self._action("Show reference photo", "T", "Show this view's reference photo under "
+                                           "the strokes", self._refresh_canvas_state, checkable=True, checked=True)
+        self.act_adjust_photo = self._action(
+            "Move and scale reference photo", "Shift+T", "Drag to move this view's reference photo, turn the wheel "
+            "to scale it (nothing is drawn until this is off again or a tool is picked)", self._on_adjust_photo,
+            checkable=True)
+        self.act_fit_photo = self._action("Fit reference photo", None, "Put the reference photo back in the middle, "
+                                          "its longer side across the canvas", self.fit_photo)
+        self.act_remove_photo = self._action("Remove reference photo", None, "Take this view's reference photo "
+                                             "away", self.remove_photo)
+        self.photo_opacity_group = QtGui.QActionGroup(self)
+        self.photo_opacity_actions: dict[float, QtGui.QAction] = {}
+        for o in OPACITIES:
+            a = QtGui.QAction(f"{round(o * 100)} %", self, checkable=True, checked=o == DEFAULT_OPACITY)
+            a.setStatusTip(f"Show the reference photo at {round(o * 100)} % opacity")
+            a.triggered.connect(lambda _=False, v=o: self.set_photo_opacity(v))
+            self.photo_opacity_group.addAction(a)
+            self.photo_opacity_actions[o] = a
         self.act_shadow = self._action("Shadow", "S", "Show the shadow backdrop (ShadowDraw) for this view",
                                        self._refresh_canvas_state, checkable=True, checked=True)
         self.act_cue = self._action("Points", "D", "Show colorful points sampled from the shape over the canvas",
@@ -477,7 +503,7 @@ class MainWindow(QtWidgets.QMainWindow):
         mb = self.menuBar()
         m = mb.addMenu("&File")
         for a in (self.act_new, self.act_open_session, "recent", self.act_save_session, self.act_playback, None,
-                  self.act_load,
+                  self.act_load, self.act_load_photo,
                   self.act_load_points, self.act_clear_points, self.act_export, self.act_export_options,
                   self.act_save_sketch_image,
                   self.act_save_view_image, None, self.act_autosave, self.act_recover, None, self.act_quit):
@@ -506,6 +532,13 @@ class MainWindow(QtWidgets.QMainWindow):
                   self.act_viewer_home, self.act_edges, self.act_ghost, self.act_region):
             m.addSeparator() if a is None else m.addAction(a)
         m.addAction(self.timeline_dock.toggleViewAction())
+        photo = m.addMenu("Reference photo")
+        for a in (self.act_load_photo, None, self.act_show_photo, self.act_adjust_photo, self.act_fit_photo,
+                  self.act_remove_photo, None):
+            photo.addSeparator() if a is None else photo.addAction(a)
+        opacity = photo.addMenu("Opacity")
+        for a in self.photo_opacity_actions.values():
+            opacity.addAction(a)
         self.drafts_menu = m.addMenu("Kept drafts")
         self.drafts_menu.setToolTipsVisible(True)
         self.drafts_menu.aboutToShow.connect(self._fill_drafts_menu)
@@ -695,6 +728,7 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def set_tool(self, tool: Tool) -> None:
         self.canvas.tool = tool
+        self.act_adjust_photo.setChecked(False)
         if tool is Tool.SELECT:
             self.canvas.setCursor(QtCore.Qt.CursorShape.CrossCursor)
         else:
@@ -815,6 +849,88 @@ class MainWindow(QtWidgets.QMainWindow):
         self.notify(f"Loaded {Path(path).name}. Press Generate (G) to build the shape.")
         return True
 
+    # -- reference photos (shown under the strokes, never given to the model) ----------------------
+
+    def load_photo_dialog(self) -> None:
+        path = self._open_dialog("Load a reference photo", "photo", IMAGE_FILTER)
+        if path:
+            self.load_photo(path)
+
+    def load_photo(self, path: str | Path) -> bool:
+        """Show the image at ``path`` under the strokes of the current view (replacing that view's
+        photo, keeping its opacity). A file that is not a readable image changes nothing and says why."""
+        try:
+            img = load_underlay_image(path)
+        except ValueError as e:
+            self.report_error(f"Could not load the reference photo: {e}")
+            return False
+        old = self.underlays.get(self.key)
+        self.underlays[self.key] = Underlay(img, self.key, Path(path).name,
+                                            opacity=old.opacity if old is not None else DEFAULT_OPACITY)
+        self.act_show_photo.setChecked(True)
+        self._photo_changed("load_photo")
+        self.notify(f"{Path(path).name} is under your strokes at {self._view_text(self.key)} (only there; the model "
+                    "does not see it). View > Reference photo moves, scales (Shift+T), fades or removes it.")
+        return True
+
+    @property
+    def photo(self) -> Underlay | None:
+        """The current view's reference photo, or None."""
+        return self.underlays.get(self.key)
+
+    def _photo_changed(self, event: str | None = None) -> None:
+        self.canvas.set_underlay(self.photo)
+        self._update_photo_actions()
+        if event:
+            self._log(event)
+        self._autosave()
+
+    def _update_photo_actions(self) -> None:
+        u = self.photo
+        for a in (self.act_adjust_photo, self.act_fit_photo, self.act_remove_photo):
+            a.setEnabled(u is not None)
+        if u is None and self.act_adjust_photo.isChecked():
+            self.act_adjust_photo.setChecked(False)
+        for o, a in self.photo_opacity_actions.items():
+            a.setEnabled(u is not None)
+            a.setChecked(u is not None and abs(u.opacity - o) < 1e-6)
+
+    def _on_adjust_photo(self, on: bool) -> None:
+        if on and self.photo is None:
+            self.act_adjust_photo.setChecked(False)
+            self.notify("This view has no reference photo: File > Load reference photo (Ctrl+Alt+O).")
+            return
+        if on:
+            self.act_show_photo.setChecked(True)
+            self.canvas.set_selection(None)
+        self.canvas.set_adjust_underlay(on)
+        if on:
+            self.notify("Drag to move the reference photo, turn the wheel to scale it; Shift+T or a tool when done.")
+        elif self.canvas.tool is Tool.SELECT:
+            self.canvas.setCursor(QtCore.Qt.CursorShape.CrossCursor)
+
+    def _on_underlay_adjusted(self, u: Underlay) -> None:
+        if self.photo is None or u.view != self.key:
+            return
+        self.underlays[self.key] = u
+        self._photo_changed()
+
+    def fit_photo(self) -> None:
+        if self.photo is not None:
+            self.underlays[self.key] = self.photo.fitted()
+            self._photo_changed()
+
+    def set_photo_opacity(self, opacity: float) -> None:
+        if self.photo is not None:
+            self.underlays[self.key] = self.photo.with_opacity(opacity)
+            self._photo_changed()
+
+    def remove_photo(self) -> None:
+        u = self.underlays.pop(self.key, None)
+        if u is not None:
+            self._photo_changed("remove_photo")
+            self.notify(f"Removed the reference photo {u.name} (File > Load reference photo brings one back).")
+
     # -- point cloud (sketch-guided completion) ---------------------------------------------------
 
     def load_points_dialog(self) -> None:
@@ -918,9 +1034,13 @@ class MainWindow(QtWidgets.QMainWindow):
             self.drafts.keep(self.key, self.history)
             self.notify(f"Your strokes at {self._view_text(self.key)} are kept: come back to that view to "
                         "continue them (View > Kept drafts).")
+        left_photo = self.photo
         self.key = key
         self.view = View(float(key[0]), float(key[1]))
         self._log("view")
+        if left_photo is not None and self.photo is None:
+            self.notify(f"The reference photo {left_photo.name} belongs to {self._view_text(left_photo.view)}: it "
+                        "shows there.")
         restored = self.drafts.take(key)
         if restored is not None:
             self.history = restored
@@ -950,6 +1070,9 @@ class MainWindow(QtWidgets.QMainWindow):
         if acc is None or view_key(*acc) != self.key:  # keep the fraction of a degree while dragging
             self._drag_acc = (float(self.view.azimuth), float(self.view.elevation))
         self.canvas.set_shadow(self.shadows.image(self.category, self.view))
+        if self.canvas.underlay is not self.photo:
+            self.canvas.set_underlay(self.photo)
+            self._update_photo_actions()
         self._update_cue()
         if self.act_follow.isChecked() or initial:
             self.viewer.set_view(self.view)
@@ -1550,7 +1673,7 @@ class MainWindow(QtWidgets.QMainWindow):
     # -- session files, autosave, crash recovery ------------------------------------------------
 
     def _canvas_snapshot(self) -> tuple[dict, dict]:
-        return canvas_snapshot(self.key, self.history, self.drafts)
+        return canvas_snapshot(self.key, self.history, self.drafts, self.underlays.values())
 
     def save_session_dialog(self) -> None:
         if not self.ready:
@@ -1632,6 +1755,7 @@ class MainWindow(QtWidgets.QMainWindow):
         try:
             sf = load_session(path)
             canvas = canvas_restore(sf.canvas, sf.image) if sf.canvas else None
+            photos = underlays_restore(sf.canvas, sf.image)
         except (SessionFileError, ValueError) as e:
             self.report_error(f"Could not open the session: {e}")
             if restored_slot is not None and self.autosave is not None:
@@ -1666,13 +1790,13 @@ class MainWindow(QtWidgets.QMainWindow):
             step = last if last is not None else types.SimpleNamespace(kind="open", seconds=time.perf_counter() - t0)
             return shape_state(session, step), session.category, notes, len(sf.steps) - start
 
-        self._pending_open = (Path(path), canvas, restored_slot)
+        self._pending_open = (Path(path), canvas, restored_slot, photos)
         self.statusBar().showMessage(f"Opening {Path(path).name}: replaying {len(sf.steps) - start} steps\u2026")
         self.engine.submit("open", job, channel="shape")
         return True
 
     def _reply_open(self, r: Reply) -> None:
-        path, canvas, slot = self._pending_open or (None, None, None)
+        path, canvas, slot, photos = self._pending_open or (None, None, None, {})
         self._pending_open = None
         if r.error:
             self.report_error(f"Could not open the session: {r.error}")
@@ -1690,6 +1814,7 @@ class MainWindow(QtWidgets.QMainWindow):
         if canvas is not None:
             self.key, self.history, self.drafts = canvas
             self.view = View(float(self.key[0]), float(self.key[1]))
+        self.underlays = dict(photos)
         self._apply_view()
         self._set_shape(st)
         if self.has_shape:
@@ -1837,13 +1962,14 @@ class MainWindow(QtWidgets.QMainWindow):
 
     @property
     def unsaved_work(self) -> bool:
-        return self.has_shape or self.history.dirty or len(self.drafts) > 0
+        return self.has_shape or self.history.dirty or len(self.drafts) > 0 or bool(self.underlays)
 
     def _work_marker(self) -> tuple:
         """What the work is now: the shape step (the object itself, held, so that no new one can
         take its place) and the strokes, mask and loaded image of the current canvas and every kept
         draft that were not generated yet (``SketchHistory.dirty``; generated ones are in the
-        shape's steps). The view and a reference sketch are not work: both come back from the shape."""
+        shape's steps), and the reference photos (each placement by identity: ``Underlay`` is
+        immutable). The view and a reference sketch are not work: both come back from the shape."""
 
         def content(h: SketchHistory) -> tuple:
             cur = h.current
@@ -1851,7 +1977,8 @@ class MainWindow(QtWidgets.QMainWindow):
                 return (), (), None
             return cur.ink, cur.mask, cur.base if cur.base_kind == "image" else None
 
-        return (self.shape, content(self.history)) + tuple((k, content(h)) for k, h in self.drafts.items())
+        photos = tuple(sorted(self.underlays.items(), key=lambda kv: kv[0]))  # photos by identity
+        return (self.shape, content(self.history), photos) + tuple((k, content(h)) for k, h in self.drafts.items())
 
     @property
     def unsaved_since_save(self) -> bool:
@@ -1866,8 +1993,8 @@ class MainWindow(QtWidgets.QMainWindow):
         def same(a, b) -> bool:  # (ink, mask, image): strokes by value, an image by identity
             return a[0] == b[0] and a[1] == b[1] and a[2] is b[2]
 
-        return not same(saved[1], now[1]) or not all(ka == kb and same(a, b)
-                                                     for (ka, a), (kb, b) in zip(saved[2:], now[2:]))
+        return not same(saved[1], now[1]) or saved[2] != now[2] or not all(
+            ka == kb and same(a, b) for (ka, a), (kb, b) in zip(saved[3:], now[3:]))
 
     # -- files dropped on the window --------------------------------------------------------------
 
@@ -1929,6 +2056,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.canvas.preview_zoom = 1.0
         self.drafts.clear()
         self.history = SketchHistory()
+        self.underlays = {}
         self.shape = None
         self._fill_timeline()
         self._rotated_since_first = False
@@ -2138,6 +2266,7 @@ class MainWindow(QtWidgets.QMainWindow):
         c.set_sketch(self.history.current)
         c.show_shadow = self.act_shadow.isChecked()
         c.show_cue = self.act_cue.isChecked()
+        c.show_underlay = self.act_show_photo.isChecked()
         c.view_label = self._view_text(self.key) + ("  \U0001f512" if self.act_lock.isChecked() else "")
         hint = ""
         if self.act_hints.isChecked():

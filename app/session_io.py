@@ -11,7 +11,12 @@ table, and every state of a history refers to them by index, so the undo stacks 
      "bases": ["canvas/5be1c0d2a9f3e817.png", ...],
      "current": {"states": [{"ink": [0, 1], "mask": [], "base": null, "base_kind": ""}, ...],
                  "index": 2, "clean": 1, "limit": 200},
-     "drafts": [{"view": [120, 15], "history": {...}}]}
+     "drafts": [{"view": [120, 15], "history": {...}}],
+     "underlays": [{"view": [0, 0], "image": "canvas/photo-3f9a0c1de2b47a66.png", "name": "chair.jpg",
+                    "opacity": 0.4, "center": [0.5, 0.5], "scale": 1.0}]}
+
+``underlays`` are the reference photos (``app.underlay``), one per view at most, and are optional
+(``underlays_restore``).
 
 ``sketch_strokes`` is the per-step record of the strokes a sketch was drawn with. The autosave
 folder is ``$GA_SKETCHING_AUTOSAVE_DIR`` when set, else ``autosave`` under Qt's
@@ -28,6 +33,7 @@ from typing import Callable
 import numpy as np
 
 from .sketch import Drafts, Sketch, SketchHistory, Stroke, Tool
+from .underlay import Underlay
 
 AUTOSAVE_ENV = "GA_SKETCHING_AUTOSAVE_DIR"
 CANVAS_FORMAT = 1
@@ -69,8 +75,10 @@ def _all_drafts(drafts: Drafts) -> list[tuple[tuple[int, int], SketchHistory]]:
     return out
 
 
-def canvas_snapshot(key, history: SketchHistory, drafts: Drafts) -> tuple[dict, dict[str, np.ndarray]]:
-    """(canvas document, {file name: base image}) of the canvas state (see the module docstring)."""
+def canvas_snapshot(key, history: SketchHistory, drafts: Drafts,
+                    underlays=()) -> tuple[dict, dict[str, np.ndarray]]:
+    """(canvas document, {file name: image}) of the canvas state and its reference photos
+    (``underlays``: an iterable of ``Underlay``; see the module docstring)."""
     strokes: list[dict] = []
     stroke_ids: dict[int, int] = {}
     bases: list[str] = []
@@ -106,7 +114,31 @@ def canvas_snapshot(key, history: SketchHistory, drafts: Drafts) -> tuple[dict, 
            "drafts": [{"view": [int(k[0]), int(k[1])], "history": hist(h)} for k, h in _all_drafts(drafts)]}
     doc["strokes"] = strokes
     doc["bases"] = bases
+    photos = []
+    for u in underlays:
+        name = f"canvas/photo-{hashlib.sha1(np.ascontiguousarray(u.image).tobytes()).hexdigest()[:16]}.png"
+        images[name] = u.image
+        photos.append({**u.placement(), "image": name})
+    if photos:
+        doc["underlays"] = photos
     return doc, images
+
+
+def underlays_restore(doc: dict | None, image: Callable[[str], np.ndarray]) -> dict[tuple[int, int], Underlay]:
+    """The reference photos of a canvas document by view key (none for documents without them);
+    ``image(name)`` reads a photo as (H, W) uint8. Raises ``ValueError`` when an entry is corrupt."""
+    out: dict[tuple[int, int], Underlay] = {}
+    if not isinstance(doc, dict):
+        return out
+    entries = doc.get("underlays") or []
+    if not isinstance(entries, list):
+        raise ValueError("the canvas's reference photos are corrupt (not a list)")
+    for d in entries:
+        if not isinstance(d, dict) or not isinstance(d.get("image"), str):
+            raise ValueError("a reference photo of the canvas is corrupt (no image)")
+        u = Underlay.from_placement(image(d["image"]), d)
+        out[u.view] = u
+    return out
 
 
 def canvas_restore(doc: dict, image: Callable[[str], np.ndarray]):

@@ -122,6 +122,9 @@ MERGED_EVENTS = ("view",)
 FILE_FIELDS = ("sketch", "mask", "base", "mesh", "points")
 """Step fields that name a file of the session folder."""
 IMAGE_SIZE = 256
+PHOTO_MAX_SIDE = 1024
+"""The longest side of a canvas reference photo (``canvas["underlays"]``: shown under the strokes,
+never given to the model), the one kind of image in a session file that is not 256x256."""
 IOU_OK = 0.99
 """A replayed mesh matches the recorded one when their IoU is at least this."""
 IOU_OK_ACROSS_PRECISION = 0.95
@@ -480,7 +483,8 @@ class Recorder:
 
     def snapshot(self, canvas: dict | None = None, canvas_images: dict | None = None) -> tuple[dict, dict]:
         """``(files {relative path: bytes}, session.json document)``. ``canvas_images`` maps the
-        names ``canvas`` refers to (e.g. ``"canvas/ab12.png"``) to (256, 256) arrays."""
+        names ``canvas`` refers to (e.g. ``"canvas/ab12.png"``) to (256, 256) arrays (reference photos:
+        (H, W) uint8, at most ``PHOTO_MAX_SIDE`` a side)."""
         files = dict(self._files)
         for rel, img in (canvas_images or {}).items():
             if not _safe_rel(rel):
@@ -718,17 +722,29 @@ def _referenced(doc: dict) -> list[tuple[str, str]]:
         for name in FILE_FIELDS:
             if s.get(name):
                 out.append((s[name], f"step {s.get('index', '?')}'s {name}"))
+    photos = set(canvas_photos(doc.get("canvas")))
     for rel in canvas_files(doc.get("canvas")):
-        out.append((rel, "a canvas image"))
+        out.append((rel, PHOTO_WHAT if rel in photos else "a canvas image"))
     return out
 
 
+PHOTO_WHAT = "a reference photo"
+
+
+def canvas_photos(canvas) -> list[str]:
+    """The reference photos a canvas document refers to (``image`` of each of ``underlays``)."""
+    if not isinstance(canvas, dict) or not isinstance(canvas.get("underlays"), list):
+        return []
+    return [u["image"] for u in canvas["underlays"] if isinstance(u, dict) and isinstance(u.get("image"), str)]
+
+
 def canvas_files(canvas) -> list[str]:
-    """The image files a canvas document refers to (``"canvas/..."`` strings in ``bases``)."""
+    """The image files a canvas document refers to (``"canvas/..."`` strings in ``bases``, and its
+    reference photos)."""
     if not isinstance(canvas, dict):
         return []
     bases = canvas.get("bases") or []
-    return [b for b in bases if isinstance(b, str)]
+    return [b for b in bases if isinstance(b, str)] + canvas_photos(canvas)
 
 
 def load_session(path) -> SessionFile:
@@ -759,7 +775,11 @@ def load_session(path) -> SessionFile:
             raise SessionFileError(f"{p} is incomplete: {rel} ({what}) is missing")
         if rel.lower().endswith(".png"):
             img = decode_png(data, f"{p}: {rel} ({what})")
-            if img.shape != (IMAGE_SIZE, IMAGE_SIZE):
+            if what == PHOTO_WHAT:
+                if max(img.shape) > PHOTO_MAX_SIDE:
+                    raise SessionFileError(f"{p}: {rel} ({what}) is {img.shape[1]}x{img.shape[0]}, "
+                                           f"larger than {PHOTO_MAX_SIDE} px a side")
+            elif img.shape != (IMAGE_SIZE, IMAGE_SIZE):
                 raise SessionFileError(f"{p}: {rel} ({what}) is {img.shape[1]}x{img.shape[0]}, "
                                        f"expected {IMAGE_SIZE}x{IMAGE_SIZE}")
         elif rel.lower().endswith(".npy"):

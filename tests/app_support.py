@@ -1,4 +1,5 @@
-"""Helpers for the app tests: a slow session wrapper and the strokes of a chair wireframe."""
+"""Helpers for the app tests: a slow session wrapper, the strokes of a chair wireframe, and driving
+the window with real mouse and key events (Qt is imported only by the helpers that need it)."""
 
 from __future__ import annotations
 
@@ -30,3 +31,55 @@ def chair_strokes(view=None) -> list[list[tuple[float, float]]]:
 
     return wireframe_chair(view or View(30.0, 15.0))
 
+
+
+def draw(canvas, polylines, button=None, modifiers=None):
+    """Draw polylines (normalized canvas coordinates) with real mouse events."""
+    from PySide6 import QtCore
+    from PySide6.QtTest import QTest
+
+    button = QtCore.Qt.MouseButton.LeftButton if button is None else button
+    modifiers = QtCore.Qt.KeyboardModifier.NoModifier if modifiers is None else modifiers
+    for poly in polylines:
+        QTest.mousePress(canvas, button, modifiers, canvas.to_widget(*poly[0]))
+        for p in poly[1:]:
+            QTest.mouseMove(canvas, canvas.to_widget(*p))
+        QTest.mouseRelease(canvas, button, modifiers, canvas.to_widget(*poly[-1]))
+
+
+def key(w, k, modifiers=None):
+    from PySide6 import QtCore
+    from PySide6.QtTest import QTest
+
+    QTest.keyClick(w, k, QtCore.Qt.KeyboardModifier.NoModifier if modifiers is None else modifiers)
+
+
+def draw_chair(w):
+    """The chair wireframe drawn at the window's canvas view."""
+    from model.cameras import View
+
+    draw(w.canvas, chair_strokes(View(w.view.azimuth, w.view.elevation)))
+
+
+def generated(w):
+    """Draw the chair and Generate; the new shape."""
+    from PySide6 import QtCore
+
+    draw_chair(w)
+    key(w, QtCore.Qt.Key.Key_G)
+    assert w.shape is not None and w.shape.n_faces > 0, w.last_message
+    return w.shape
+
+
+def grab_array(widget):
+    """The widget's pixels at its logical size (HiDPI grabs are scaled down), (H, W, 3) uint8."""
+    import numpy as np
+    from PySide6 import QtCore, QtGui
+
+    img = widget.grab().toImage()
+    if img.size() != widget.size():
+        img = img.scaled(widget.size(), QtCore.Qt.AspectRatioMode.IgnoreAspectRatio,
+                         QtCore.Qt.TransformationMode.SmoothTransformation)
+    img = img.convertToFormat(QtGui.QImage.Format.Format_RGB888)
+    h, w, bpl = img.height(), img.width(), img.bytesPerLine()
+    return np.frombuffer(img.constBits(), np.uint8).reshape(h, bpl)[:, : 3 * w].reshape(h, w, 3).copy()

@@ -22,7 +22,7 @@ pytestmark = [
     pytest.mark.skipif(not os.environ.get("DISPLAY"), reason="needs a display: run under xvfb-run"),
 ]
 
-from app_support import SlowSession, chair_strokes  # noqa: E402
+from app_support import SlowSession, draw, draw_chair, generated, grab_array, key  # noqa: E402
 from PySide6 import QtCore, QtGui, QtWidgets  # noqa: E402
 from PySide6.QtTest import QTest  # noqa: E402
 
@@ -39,45 +39,6 @@ def _one_thread(one_thread, demo):
 @pytest.fixture
 def window(make_window):
     return make_window()
-
-
-# -- helpers -----------------------------------------------------------------------------------
-
-def draw(canvas, polylines, button=Qt.MouseButton.LeftButton, modifiers=Qt.KeyboardModifier.NoModifier):
-    """Draw polylines (normalized canvas coordinates) with real mouse events."""
-    for poly in polylines:
-        QTest.mousePress(canvas, button, modifiers, canvas.to_widget(*poly[0]))
-        for p in poly[1:]:
-            QTest.mouseMove(canvas, canvas.to_widget(*p))
-        QTest.mouseRelease(canvas, button, modifiers, canvas.to_widget(*poly[-1]))
-
-
-def key(w, k, modifiers=Qt.KeyboardModifier.NoModifier):
-    QTest.keyClick(w, k, modifiers)
-
-
-def draw_chair(w):
-    from model.cameras import View
-
-    draw(w.canvas, chair_strokes(View(w.view.azimuth, w.view.elevation)))
-
-
-def generated(w):
-    draw_chair(w)
-    key(w, Qt.Key.Key_G)
-    assert w.shape is not None and w.shape.n_faces > 0, w.last_message
-    return w.shape
-
-
-def grab_array(widget) -> np.ndarray:
-    """The widget's pixels at its logical size (HiDPI grabs are scaled down)."""
-    img = widget.grab().toImage()
-    if img.size() != widget.size():
-        img = img.scaled(widget.size(), Qt.AspectRatioMode.IgnoreAspectRatio,
-                         Qt.TransformationMode.SmoothTransformation)
-    img = img.convertToFormat(QtGui.QImage.Format.Format_RGB888)
-    h, w, bpl = img.height(), img.width(), img.bytesPerLine()
-    return np.frombuffer(img.constBits(), np.uint8).reshape(h, bpl)[:, : 3 * w].reshape(h, w, 3).copy()
 
 
 # -- layout and controls -----------------------------------------------------------------------

@@ -23,7 +23,7 @@ pytestmark = [
     pytest.mark.skipif(not os.environ.get("DISPLAY"), reason="needs a display: run under xvfb-run"),
 ]
 
-from app_support import chair_strokes  # noqa: E402
+from app_support import chair_strokes, draw, draw_chair, key  # noqa: E402
 from PySide6 import QtCore, QtWidgets  # noqa: E402
 from PySide6.QtTest import QTest  # noqa: E402
 
@@ -33,24 +33,6 @@ Qt = QtCore.Qt
 @pytest.fixture(scope="module", autouse=True)
 def _one_thread(one_thread, demo):
     assert demo.fit_iou > 0.3, demo.description
-
-
-def draw(canvas, polylines, button=Qt.MouseButton.LeftButton):
-    for poly in polylines:
-        QTest.mousePress(canvas, button, Qt.KeyboardModifier.NoModifier, canvas.to_widget(*poly[0]))
-        for p in poly[1:]:
-            QTest.mouseMove(canvas, canvas.to_widget(*p))
-        QTest.mouseRelease(canvas, button, Qt.KeyboardModifier.NoModifier, canvas.to_widget(*poly[-1]))
-
-
-def key(w, k, modifiers=Qt.KeyboardModifier.NoModifier):
-    QTest.keyClick(w, k, modifiers)
-
-
-def draw_chair(w):
-    from model.cameras import View
-
-    draw(w.canvas, chair_strokes(View(w.view.azimuth, w.view.elevation)))
 
 
 def model_three_steps(w, edit=True):
