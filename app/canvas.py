@@ -138,6 +138,7 @@ class SketchCanvas(QtWidgets.QWidget):
         self._ul_from: tuple[float, float] | None = None
         self._ul_start: Underlay | None = None
         self._ul_image: tuple[int, QtGui.QImage] | None = None
+        self._stylus_eraser = False  # the next press comes from a stylus's eraser end (``tabletEvent``)
 
     def sizeHint(self) -> QtCore.QSize:
         return QtCore.QSize(560, 560)
@@ -286,6 +287,18 @@ class SketchCanvas(QtWidgets.QWidget):
 
     # -- mouse ----------------------------------------------------------------------------------
 
+    def tabletEvent(self, e: QtGui.QTabletEvent) -> None:
+        """A pen tablet: the stylus's eraser end erases whatever the tool (a stroke of
+        ``Tool.ERASER``). The event is left to Qt, which sends it on as mouse events (the strokes)."""
+        if e.type() == QtCore.QEvent.Type.TabletPress:
+            self._stylus_eraser = e.pointerType() == QtGui.QPointingDevice.PointerType.Eraser
+        e.ignore()
+
+    @staticmethod
+    def _is_eraser_end(e: QtGui.QMouseEvent) -> bool:
+        dev = e.pointingDevice()
+        return dev is not None and dev.pointerType() == QtGui.QPointingDevice.PointerType.Eraser
+
     def _active_tool(self, modifiers) -> Tool:
         if self.tool is Tool.MASK:
             shift = bool(modifiers & QtCore.Qt.KeyboardModifier.ShiftModifier)
@@ -295,7 +308,14 @@ class SketchCanvas(QtWidgets.QWidget):
         return self.tool
 
     def mousePressEvent(self, e: QtGui.QMouseEvent) -> None:
-        if e.button() == QtCore.Qt.MouseButton.LeftButton and self.adjust_underlay:
+        eraser_end, self._stylus_eraser = self._stylus_eraser or self._is_eraser_end(e), False
+        if e.button() == QtCore.Qt.MouseButton.LeftButton and eraser_end:
+            self._stroke_started = time.monotonic()
+            self.set_selection(None)
+            self._current_tool = Tool.ERASER
+            self._current = [self.to_normalized(e.position())]
+            self.update()
+        elif e.button() == QtCore.Qt.MouseButton.LeftButton and self.adjust_underlay:
             if self.underlay is not None:
                 self._ul_from, self._ul_start = self.to_normalized(e.position()), self.underlay
         elif e.button() == QtCore.Qt.MouseButton.LeftButton and self.tool is Tool.SELECT:

@@ -17,7 +17,7 @@ from PySide6 import QtCore
 
 ENV = "GA_SKETCHING_SETTINGS"
 RECENT_MAX = 8
-FOLDER_KINDS = ("sketch", "points", "export", "session", "image")
+FOLDER_KINDS = ("sketch", "photo", "points", "export", "session", "image")
 
 
 class Preferences:

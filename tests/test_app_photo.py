@@ -16,7 +16,7 @@ pytestmark = [
 ]
 
 from app_support import draw, draw_chair, generated, grab_array, key  # noqa: E402
-from PySide6 import QtCore, QtGui  # noqa: E402
+from PySide6 import QtCore, QtGui, QtWidgets  # noqa: E402
 from PySide6.QtTest import QTest  # noqa: E402
 
 Qt = QtCore.Qt
@@ -153,3 +153,16 @@ def test_a_broken_photo_file_changes_nothing(window, tmp_path):
     assert w.photo is kept
     assert not w.load_photo(tmp_path / "missing.png") and w.photo is kept
     QTest.qWait(10)
+
+
+def test_the_file_dialog_loads_a_photo_and_remembers_its_folder(window, tmp_path, monkeypatch):
+    w = window
+    (tmp_path / "pics").mkdir()
+    path = _photo_file(tmp_path / "pics")
+    seen = []
+    monkeypatch.setattr(QtWidgets.QFileDialog, "getOpenFileName",
+                        staticmethod(lambda parent, title, start, filt: seen.append(start) or (path, "")))
+    w.act_load_photo.trigger()
+    assert w.photo is not None and w.photo.name == "photo.png"
+    w.act_load_photo.trigger()
+    assert seen[-1] == str((tmp_path / "pics").resolve())  # the next dialog opens where the last one chose
