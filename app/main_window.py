@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 import time
 import types
@@ -100,6 +101,12 @@ class _WorkerRecording:
             self.recorder = Recorder(category, ident, engine_settings(session))
         else:
             self.recorder.switch_category(category, ident, engine_settings(session))
+
+
+def _with_threads(device_text: str, n: int) -> str:
+    """``Session.about``'s device row with its thread count replaced by ``n``."""
+    head = device_text.rsplit(", ", 1)[0] if "torch thread" in device_text else device_text
+    return f"{head}, {n} torch thread{'s' if n != 1 else ''}"
 
 
 def _article(word: str) -> str:
@@ -334,6 +341,9 @@ class MainWindow(QtWidgets.QMainWindow):
                                              self.clear_points)
         self.act_export = self._action("Export\u2026", ["Ctrl+E", "Ctrl+S"], "Export the shape (OBJ, PLY, STL, GLB)",
                                        self.export_dialog, icon=S.SP_DialogSaveButton)
+        self.act_preferences = self._action(
+            "Preferences\u2026", "Ctrl+,", "Where and how the engine runs: the device (CPU or a CUDA GPU), the mesh "
+            "resolution and the torch threads", self.preferences_dialog)
         self.act_export_options = self._action(
             "Export options\u2026", None, "How Export writes the shape: a finer surface, smoothing, its real height, "
             "standing on the ground, Z up", self.export_options_dialog)
@@ -518,7 +528,7 @@ class MainWindow(QtWidgets.QMainWindow):
                   self.act_clear, self.act_clear_mask, self.act_invert_mask, None, self.act_select_all, self.act_deselect,
                   self.act_sel_delete, self.act_sel_duplicate, self.act_sel_flip, self.act_sel_bigger,
                   self.act_sel_smaller, None,
-                  self.act_mirror, self.act_scale_up, self.act_scale_down):
+                  self.act_mirror, self.act_scale_up, self.act_scale_down, None, self.act_preferences):
             m.addSeparator() if a is None else m.addAction(a)
         m = mb.addMenu("&Tools")
         for a in list(self.tool_actions.values()) + [None, self.act_pen_smaller, self.act_pen_bigger,
@@ -714,7 +724,9 @@ class MainWindow(QtWidgets.QMainWindow):
         if r.error:
             self.engine_state = "unavailable"
             self.engine_error = r.error
-            self.notify(f"Generation is unavailable: {r.error}", timeout=0, toast=False)
+            if "CUDA" in r.error:
+                self.engine_error += " (Edit > Preferences chooses the device for the next start)"
+            self.notify(f"Generation is unavailable: {self.engine_error}", timeout=0, toast=False)
             log.warning("engine unavailable: %s", r.error)
         else:
             self.engine_state = "ready"
@@ -1618,6 +1630,46 @@ class MainWindow(QtWidgets.QMainWindow):
         if dlg.exec() == QtWidgets.QDialog.DialogCode.Accepted:
             self.set_export_options(dlg.options())
 
+    def preferences_dialog(self) -> None:
+        from model.config import cuda_devices
+
+        from .preferences import PreferencesDialog
+
+        about = dict(self.engine_about)
+        dlg = PreferencesDialog(self.prefs.engine(), cuda_devices(), about.get("device", ""), self)
+        if dlg.exec() == QtWidgets.QDialog.DialogCode.Accepted:
+            self.set_engine_preferences(dlg.engine())
+
+    def set_engine_preferences(self, engine: dict) -> None:
+        """Keep ``engine`` (``PreferencesDialog.engine``) for the next start; the threads are set now."""
+        old = self.prefs.engine()
+        self.prefs.set_engine(engine["device"], engine["resolution"], engine["threads"])
+        self._sync_prefs()
+        later = [k for k in ("device", "resolution") if engine[k] != old[k]]
+        if later:
+            self.notify(f"The new {' and '.join('mesh resolution' if k == 'resolution' else k for k in later)} "
+                        "will be used from the next start of the app.", toast=False)
+        if engine["threads"] != old["threads"]:
+            self.set_threads(engine["threads"])
+
+    def set_threads(self, threads: int) -> None:
+        """Set the engine's torch threads now (-1: all cores but one), in the worker."""
+        n = max(1, (os.cpu_count() or 2) - 1) if threads < 1 else int(threads)
+
+        def job(holder):
+            from model.session import set_threads
+
+            return set_threads(n)
+
+        def done(value, error):
+            if error:
+                self.report_error(f"Could not set the threads: {error}")
+                return
+            self.engine_about = [(k, v if k != "device" else _with_threads(v, value)) for k, v in self.engine_about]
+            self.notify(f"The engine uses {value} torch thread{'s' if value != 1 else ''} now.", toast=False)
+
+        self._call(job, done)
+
     def set_export_options(self, options: ExportOptions) -> None:
         self.export_options = options.check()
         self.notify(f"Export: {options.describe()}.", toast=False)
@@ -2375,10 +2427,12 @@ def build_parser() -> argparse.ArgumentParser:
                    "(default: the bundled weights under assets/weights)")
     p.add_argument("--random-weights", action="store_true",
                    help="an untrained tiny network (development: the shapes are noise)")
-    p.add_argument("--device", help="torch device for inference (default: the engine's choice)")
-    p.add_argument("--resolution", type=int, default=128, help="mesh resolution (marching cubes)")
-    p.add_argument("--threads", type=int, default=-1, help="torch threads (default: all cores but one, "
-                   "which stays free for the window)")
+    p.add_argument("--device", help="torch device for inference, e.g. cpu, cuda, cuda:1 or auto (default: "
+                   "Edit > Preferences' choice, else the CPU)")
+    p.add_argument("--resolution", type=int, default=None, help="mesh resolution, marching cubes (default: Edit > "
+                   "Preferences' choice, else 128)")
+    p.add_argument("--threads", type=int, default=None, help="torch threads, 0: torch's default (default: Edit > "
+                   "Preferences' choice, else all cores but one, which stays free for the window)")
     p.add_argument("--sync", action="store_true", help="run the engine on the GUI thread (debugging)")
     p.add_argument("--study", metavar="DIR", help="study mode: ask for a participant ID and run the tasks; the "
                    "results go to DIR/<participant>/ (docs/user_study.md)")
@@ -2419,14 +2473,22 @@ def _open_when_ready(w: MainWindow, path: str, session: bool = True) -> None:
     QtCore.QTimer.singleShot(0, attempt)
 
 
+def session_options(args: argparse.Namespace, pref: dict) -> SessionOptions:
+    """The engine's options from the command line (``build_parser``) and Edit > Preferences' choice
+    (``Preferences.engine``): what the command line gives wins, for this run."""
+    threads = pref["threads"] if args.threads is None else args.threads
+    return SessionOptions(weights=args.weights, random_weights=args.random_weights,
+                          device=args.device or pref["device"], resolution=args.resolution or pref["resolution"],
+                          threads=None if threads == 0 else threads)
+
+
 def run(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(["ga-sketching"])
     app.setApplicationName("GA-Sketching")
-    opts = SessionOptions(weights=args.weights, random_weights=args.random_weights, device=args.device,
-                          resolution=args.resolution, threads=None if args.threads == 0 else args.threads)
+    opts = session_options(args, Preferences().engine())
     tasks = None
     if args.tasks:
         from model.study import StudyError, load_tasks

@@ -1,5 +1,6 @@
 """Preferences kept between runs of the app: the window's size, position and splitter, the pen
-and brush sizes, the canvas toggles (Points, Hints, Viewer follows), the folder each kind of file
+and brush sizes, the canvas toggles (Points, Hints, Viewer follows), the export options, the
+engine's device, mesh resolution and threads (Edit > Preferences), the folder each kind of file
 dialog last used, and the recent session files (File > Open recent).
 
 They are an INI file written by ``QSettings``: ``$GA_SKETCHING_SETTINGS`` when it is set, else
@@ -18,6 +19,9 @@ from PySide6 import QtCore
 ENV = "GA_SKETCHING_SETTINGS"
 RECENT_MAX = 8
 FOLDER_KINDS = ("sketch", "photo", "points", "export", "session", "image")
+MESH_RESOLUTIONS = (64, 128, 256)
+"""The mesh resolutions Edit > Preferences offers (``model.session.Session``'s ``resolution``)."""
+DEFAULT_RESOLUTION = 128
 
 
 class Preferences:
@@ -104,6 +108,31 @@ class Preferences:
         self.set("export/unit", o.unit)
         self.set("export/ground", bool(o.ground))
         self.set("export/z_up", bool(o.z_up))
+
+    # -- the engine (Edit > Preferences) ----------------------------------------------------------
+
+    def engine(self) -> dict:
+        """``{"device": str | None, "resolution": int, "threads": int}`` that Edit > Preferences last
+        chose: device None is the engine's choice (the CPU, or ``$GA_SKETCHING_DEVICE``), threads -1
+        all cores but one (anything unreadable is its default)."""
+        import re
+
+        from model.config import DEVICE_NAME
+
+        dev = self._get("engine/device")
+        dev = dev.strip().lower() if isinstance(dev, str) else ""
+        return {"device": dev if re.fullmatch(DEVICE_NAME, dev) else None,
+                "resolution": self.choice_int("engine/resolution", DEFAULT_RESOLUTION, MESH_RESOLUTIONS),
+                "threads": self.int("engine/threads", -1, -1, 1024) or -1}
+
+    def set_engine(self, device: str | None, resolution: int, threads: int) -> None:
+        self.set("engine/device", device or "")
+        self.set("engine/resolution", int(resolution))
+        self.set("engine/threads", int(threads))
+
+    def choice_int(self, key: str, default: int, choices) -> int:
+        v = self.int(key, default, min(choices), max(choices))
+        return v if v in choices else default
 
     # -- file dialogs ----------------------------------------------------------------------------
 

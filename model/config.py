@@ -42,3 +42,15 @@ def resolve_device(name: str | torch.device | None = None) -> torch.device:
     if dev.type == "cuda" and not torch.cuda.is_available():
         raise RuntimeError(f"device {name!r} was asked for, but this torch build sees no CUDA device")
     return dev
+
+
+def cuda_devices() -> list[tuple[str, str]]:
+    """The CUDA devices this torch build sees, as ``(device name, label)``, e.g.
+    ``("cuda:0", "cuda:0: NVIDIA H100 80GB HBM3")``; empty without CUDA (a CPU-only build)."""
+    if not torch.cuda.is_available():
+        return []
+    return [(f"cuda:{i}", f"cuda:{i}: {torch.cuda.get_device_name(i)}") for i in range(torch.cuda.device_count())]
+
+
+DEVICE_NAME = r"cpu|auto|cuda(:\d+)?"
+"""The device names a configuration may give (``resolve_device``), as a regular expression."""

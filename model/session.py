@@ -341,6 +341,13 @@ def auto_threads() -> int:
     return max(1, min(n, int(n - load + 0.5)))
 
 
+def set_threads(threads: int | str) -> int:
+    """``torch.set_num_threads`` (process-wide) to ``threads`` (``"auto"``: ``auto_threads()``; at
+    least 1); returns the threads torch uses now."""
+    torch.set_num_threads(auto_threads() if threads == "auto" else max(1, int(threads)))
+    return torch.get_num_threads()
+
+
 def limit_malloc_fragmentation(threshold_mb: int = 4) -> bool:
     """glibc only, process-wide, opt-in for long sessions: serve allocations of at least
     ``threshold_mb`` with mmap so that freed feature volumes go back to the OS. glibc's dynamic
@@ -427,7 +434,7 @@ class Session:
             raise ValueError(f"resolution must be 4..{rule.base_resolution} or {rule.base_resolution} "
                              f"times a power of two, got {resolution}")
         if threads is not None:
-            torch.set_num_threads(auto_threads() if threads == "auto" else max(1, int(threads)))
+            set_threads(threads)
         self.history = history
         self.resolution = int(resolution)
         self.rule = rule

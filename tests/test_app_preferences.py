@@ -1,0 +1,82 @@
+"""Edit > Preferences, under Xvfb: the engine's device, mesh resolution and threads are chosen in a
+dialog, kept between runs, given to the next start's engine (the command line winning), the threads
+set at once; bad values are their defaults; a device that is not there says where to change it."""
+
+import os
+
+import pytest
+
+pytest.importorskip("PySide6")
+pytest.importorskip("pyvistaqt")
+pytestmark = [
+    pytest.mark.gui,
+    pytest.mark.skipif(not os.environ.get("DISPLAY"), reason="needs a display: run under xvfb-run"),
+]
+
+from PySide6 import QtWidgets  # noqa: E402
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _one_thread(one_thread, demo):
+    assert demo.fit_iou > 0.3, demo.description
+
+
+def test_the_dialog_offers_the_cpu_and_the_gpus_torch_sees(make_window):
+    from app.preferences import PreferencesDialog
+
+    w = make_window()
+    defaults = w.prefs.engine()
+    assert defaults == {"device": None, "resolution": 128, "threads": -1}
+    dlg = PreferencesDialog(defaults, [], "cpu, fp32, 1 torch thread", w)
+    assert dlg.engine() == defaults and not dlg.threads.isEnabled()
+    assert any("sees no CUDA GPU" in lb.text() for lb in dlg.findChildren(QtWidgets.QLabel))
+    dlg = PreferencesDialog(defaults, [("cuda:0", "cuda:0: Some GPU")], parent=w)
+    assert not any("sees no CUDA GPU" in lb.text() for lb in dlg.findChildren(QtWidgets.QLabel))
+    dlg.device.setCurrentIndex(dlg.device.findData("cuda:0"))
+    dlg.resolution.setCurrentIndex(dlg.resolution.findData(256))
+    dlg.auto_threads.setChecked(False)
+    dlg.threads.setValue(1)
+    assert dlg.threads.isEnabled() and dlg.engine() == {"device": "cuda:0", "resolution": 256, "threads": 1}
+    # a GPU chosen on another machine is kept, and said not to be here
+    back = PreferencesDialog({"device": "cuda:3", "resolution": 64, "threads": 2}, [], parent=w)
+    assert "not found here" in back.device.currentText() and back.engine()["device"] == "cuda:3"
+
+
+def test_choices_are_kept_used_at_the_next_start_and_threads_at_once(make_window, _own_preferences):
+    import torch
+
+    from app.main_window import build_parser, session_options
+
+    w = make_window()
+    w.set_engine_preferences({"device": "auto", "resolution": 64, "threads": -1})
+    assert "device and mesh resolution will be used from the next start" in w.last_message
+    assert torch.get_num_threads() == 1  # threads unchanged: not set
+    w.set_engine_preferences({"device": "auto", "resolution": 64, "threads": 2})
+    assert torch.get_num_threads() == 2 and "uses 2 torch threads now" in w.last_message
+    assert "2 torch threads" in dict(w.engine_about)["device"]
+    w.set_engine_preferences({"device": "auto", "resolution": 64, "threads": 1})
+    assert torch.get_num_threads() == 1
+    w.close()
+    w2 = make_window()
+    pref = w2.prefs.engine()
+    assert pref == {"device": "auto", "resolution": 64, "threads": 1}
+    o = session_options(build_parser().parse_args([]), pref)
+    assert (o.device, o.resolution, o.threads) == ("auto", 64, 1)
+    o = session_options(build_parser().parse_args(["--device", "cpu", "--resolution", "256", "--threads", "0"]), pref)
+    assert (o.device, o.resolution, o.threads) == ("cpu", 256, None)  # the command line wins
+    o = session_options(build_parser().parse_args([]), {"device": None, "resolution": 128, "threads": -1})
+    assert (o.device, o.resolution, o.threads) == (None, 128, -1)  # the defaults as before
+    # a hand-edited file: unreadable values are their defaults
+    _own_preferences.write_text("[engine]\ndevice=gpu please\nresolution=100\nthreads=abc\n")
+    w3 = make_window()
+    assert w3.prefs.engine() == {"device": None, "resolution": 128, "threads": -1}
+
+
+def test_a_device_that_is_not_there_says_where_to_choose_another(make_window):
+    def factory(category):
+        raise RuntimeError("device 'cuda' was asked for, but this torch build sees no CUDA device")
+
+    w = make_window(session_factory=factory)
+    assert w.engine_state == "unavailable"
+    assert "sees no CUDA device" in w.engine_error and "Edit > Preferences" in w.engine_error
+    assert w.act_preferences.isEnabled()
