@@ -103,6 +103,11 @@ class _WorkerRecording:
             self.recorder.switch_category(category, ident, engine_settings(session))
 
 
+PHOTO_COVERAGE = 0.2
+"""A loaded sketch image whose binarized ink covers more than this fraction of its square (before
+thin lines are made of thick ones) is said to look like a photo (line drawings cover a few percent)."""
+
+
 def _with_threads(device_text: str, n: int) -> str:
     """``Session.about``'s device row with its thread count replaced by ``n``."""
     head = device_text.rsplit(", ", 1)[0] if "torch thread" in device_text else device_text
@@ -851,14 +856,20 @@ class MainWindow(QtWidgets.QMainWindow):
     def load_sketch(self, path: str | Path) -> bool:
         """Put a sketch image on the canvas (replacing its ink; undoable). A file that is not a
         readable sketch leaves the canvas unchanged and says why."""
+        stats: dict = {}
         try:
-            img = load_sketch_image(path)
+            img = load_sketch_image(path, stats)
         except ValueError as e:
             self.report_error(f"Could not load the sketch: {e}")
             return False
         self._set_sketch(self.history.current.with_base(img, "image", keep_ink=False))
         self._log("load_sketch")
-        self.notify(f"Loaded {Path(path).name}. Press Generate (G) to build the shape.")
+        if stats["coverage"] > PHOTO_COVERAGE:
+            self.notify(f"Loaded {Path(path).name}, but {stats['coverage']:.0%} of it came out as ink: it looks like "
+                        "a photo, not a line drawing. To trace over it instead, undo (Ctrl+Z) and use File > Load "
+                        "reference photo (Ctrl+Alt+O), or drop it with Shift held.", toast=False)
+        else:
+            self.notify(f"Loaded {Path(path).name}. Press Generate (G) to build the shape.")
         return True
 
     # -- reference photos (shown under the strokes, never given to the model) ----------------------
@@ -2050,10 +2061,11 @@ class MainWindow(QtWidgets.QMainWindow):
 
     # -- files dropped on the window --------------------------------------------------------------
 
-    def open_dropped(self, path: str | Path) -> bool:
+    def open_dropped(self, path: str | Path, photo: bool = False) -> bool:
         """A file dropped on the window: a session (its folder, ``session.json`` or ``.zip``) is
-        opened, a sketch image loaded onto the canvas, a point cloud loaded; anything else is said
-        and changes nothing."""
+        opened, a sketch image loaded onto the canvas (``photo``, a drop with Shift held: shown
+        under the strokes as the view's reference photo), a point cloud loaded; anything else is
+        said and changes nothing."""
         from model.pointcloud import SUFFIXES as CLOUD_SUFFIXES
 
         p = Path(path)
@@ -2061,7 +2073,7 @@ class MainWindow(QtWidgets.QMainWindow):
         if (p.is_dir() and (p / "session.json").is_file()) or p.name == "session.json" or suffix == ".zip":
             return self.open_session(p)
         if suffix in SKETCH_SUFFIXES:
-            return self.load_sketch(p)
+            return self.load_photo(p) if photo else self.load_sketch(p)
         if suffix in CLOUD_SUFFIXES:
             return self.load_points(p)
         self.report_error(f"Cannot open {p.name} here: drop a sketch image ({', '.join(SKETCH_SUFFIXES)}), a saved "
@@ -2087,7 +2099,7 @@ class MainWindow(QtWidgets.QMainWindow):
         e.acceptProposedAction()
         if len(files) > 1:
             self.notify(f"One file at a time: opening {Path(files[0]).name} only.")
-        self.open_dropped(files[0])
+        self.open_dropped(files[0], photo=bool(e.modifiers() & QtCore.Qt.KeyboardModifier.ShiftModifier))
 
     def _quit_question(self) -> str:
         keep = (" The last autosave (after the last shape step) stays for File > Recover autosave."

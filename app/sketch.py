@@ -687,12 +687,15 @@ class Drafts:
 
 # -- loading a sketch image -----------------------------------------------------------------
 
-def load_sketch_image(path: str | Path) -> np.ndarray:
+def load_sketch_image(path: str | Path, stats: dict | None = None) -> np.ndarray:
     """Read a sketch drawn elsewhere: PNG/JPG/BMP, any size, dark lines on light paper or light
     lines on dark (detected from the background, the median of the image), transparency
     composited (or taken as the ink when the colour is uniform). Returns (256, 256) float32 in
     {0, 1}, 1 = stroke: fitted into the square keeping its aspect, centred, binarized, and thick
     lines thinned to ~2 px (the width the model was trained on).
+
+    ``stats``, when given, gets ``"coverage"``: the fraction of the square that is ink after
+    binarizing, before thinning (a photo's is large, a line drawing's a few percent).
 
     Raises ``ValueError`` with a message for the user when the file is not a readable image or
     has no lines."""
@@ -731,6 +734,8 @@ def load_sketch_image(path: str | Path) -> np.ndarray:
     binary = (out >= 0.35).astype(np.uint8)
     if not binary.any():
         raise ValueError(f"{path.name} has no visible lines.")
+    if stats is not None:
+        stats["coverage"] = float(binary.mean())
     binary = _thin_if_thick(binary)
     return binary.astype(np.float32)
 

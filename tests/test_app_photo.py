@@ -166,3 +166,24 @@ def test_the_file_dialog_loads_a_photo_and_remembers_its_folder(window, tmp_path
     assert w.photo is not None and w.photo.name == "photo.png"
     w.act_load_photo.trigger()
     assert seen[-1] == str((tmp_path / "pics").resolve())  # the next dialog opens where the last one chose
+
+
+def test_a_drop_with_shift_is_a_reference_photo_and_a_photo_loaded_as_a_sketch_says_so(window, tmp_path):
+    w = window
+    path = _photo_file(tmp_path)
+    mime = QtCore.QMimeData()
+    mime.setUrls([QtCore.QUrl.fromLocalFile(path)])
+    at = QtCore.QPointF(w.canvas.mapTo(w, w.canvas.rect().center()))
+    drop = QtGui.QDropEvent(at, Qt.DropAction.CopyAction, mime, Qt.MouseButton.NoButton, Qt.KeyboardModifier.ShiftModifier)
+    w.dropEvent(drop)
+    assert w.photo is not None and w.photo.name == "photo.png" and w.history.current.is_blank
+    # without Shift an image is the drawing; one that is mostly ink is said to look like a photo
+    img = np.full((300, 300), 240, np.uint8)
+    img[40:260, 30:270] = np.linspace(10, 120, 240, dtype=np.uint8)[None, :]  # shaded, like a photo's object
+    cv2.imwrite(str(tmp_path / "shaded.jpg"), img)
+    assert w.open_dropped(tmp_path / "shaded.jpg")
+    assert w.history.current.base_kind == "image" and "looks like a photo" in w.last_message
+    lines = np.full((300, 300), 255, np.uint8)
+    cv2.rectangle(lines, (60, 60), (240, 240), 0, 2)
+    cv2.imwrite(str(tmp_path / "lines.png"), lines)
+    assert w.load_sketch(tmp_path / "lines.png") and "Press Generate" in w.last_message
