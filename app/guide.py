@@ -12,7 +12,8 @@ def guide_html(category: str) -> str:
     steps = [
         ("Draw", f"Draw a {c} as seen from the canvas's view; the grey shadow of many {c}s at that view helps. "
                  "Pen (P) for curves, Line (L) for straight edges, Bar (B) for thin parts such as legs and struts "
-                 "(the model reads a thin part by its two outlines), Eraser (E). Ctrl + wheel zooms the canvas."),
+                 "(the model reads a thin part by its two outlines), Eraser (E). Ctrl + wheel zooms the canvas. "
+                 "To trace a photo, File > Load reference photo (Ctrl+Alt+O) puts it under your strokes."),
         ("Generate", "Press Generate (G): the 3D shape appears on the right."),
         ("Another view", "Rotate the canvas (right-drag, the arrow keys or the sliders): the current shape's "
                          "reference sketch appears. Change it where the shape is wrong and Generate again: the "
