@@ -11,6 +11,19 @@ from model.session import UNITS, ExportOptions
 RESOLUTIONS = ((None, "As shown (the session's mesh)"), (256, "Finer: 256\u00b3 (the field extracted again: the export takes longer)"))
 
 
+def ok_cancel_layout(dialog: QtWidgets.QDialog, form: QtWidgets.QLayout, *below: QtWidgets.QWidget) -> None:
+    """Lay ``dialog`` out: ``form``, the widgets ``below`` it, then OK and Cancel."""
+    buttons = QtWidgets.QDialogButtonBox(QtWidgets.QDialogButtonBox.StandardButton.Ok
+                                         | QtWidgets.QDialogButtonBox.StandardButton.Cancel)
+    buttons.accepted.connect(dialog.accept)
+    buttons.rejected.connect(dialog.reject)
+    box = QtWidgets.QVBoxLayout(dialog)
+    box.addLayout(form)
+    for w in below:
+        box.addWidget(w)
+    box.addWidget(buttons)
+
+
 class ExportOptionsDialog(QtWidgets.QDialog):
     def __init__(self, options: ExportOptions, parent=None):
         super().__init__(parent)
@@ -44,13 +57,7 @@ class ExportOptionsDialog(QtWidgets.QDialog):
         form.addRow("Size", row)
         form.addRow("", self.ground)
         form.addRow("", self.z_up)
-        buttons = QtWidgets.QDialogButtonBox(QtWidgets.QDialogButtonBox.StandardButton.Ok
-                                             | QtWidgets.QDialogButtonBox.StandardButton.Cancel)
-        buttons.accepted.connect(self.accept)
-        buttons.rejected.connect(self.reject)
-        box = QtWidgets.QVBoxLayout(self)
-        box.addLayout(form)
-        box.addWidget(buttons)
+        ok_cancel_layout(self, form)
         self.set_options(options)
 
     def set_options(self, o: ExportOptions) -> None:

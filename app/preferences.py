@@ -11,6 +11,7 @@ import os
 
 from PySide6 import QtWidgets
 
+from .export_options import ok_cancel_layout
 from .settings import MESH_RESOLUTIONS
 
 RESOLUTION_TEXT = {64: "64\u00b3: coarse, fastest", 128: "128\u00b3 (default)",
@@ -57,14 +58,7 @@ class PreferencesDialog(QtWidgets.QDialog):
         hint = QtWidgets.QLabel("The device and the mesh resolution are used from the next start of the app; "
                                 "the threads at once.")
         hint.setWordWrap(True)
-        buttons = QtWidgets.QDialogButtonBox(QtWidgets.QDialogButtonBox.StandardButton.Ok
-                                             | QtWidgets.QDialogButtonBox.StandardButton.Cancel)
-        buttons.accepted.connect(self.accept)
-        buttons.rejected.connect(self.reject)
-        box = QtWidgets.QVBoxLayout(self)
-        box.addLayout(form)
-        box.addWidget(hint)
-        box.addWidget(buttons)
+        ok_cancel_layout(self, form, hint)
         self.set_engine(engine)
 
     def set_engine(self, engine: dict) -> None:

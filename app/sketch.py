@@ -687,6 +687,21 @@ class Drafts:
 
 # -- loading a sketch image -----------------------------------------------------------------
 
+def read_image(path: str | Path) -> np.ndarray:
+    """An image file as float32 in [0, 255] (16-bit scaled down), with its channels as OpenCV
+    reads them (grey, BGR or BGRA). Raises ``ValueError`` with a message for the user when the
+    file cannot be read or is not an image."""
+    path = Path(path)
+    try:
+        data = np.fromfile(str(path), np.uint8)
+    except OSError as e:
+        raise ValueError(f"Could not read {path.name}: {e.strerror or e}") from e
+    img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
+    if img is None:
+        raise ValueError(f"{path.name} is not an image this app can read (use PNG or JPG).")
+    return img.astype(np.float32) / (257.0 if img.dtype == np.uint16 else 1.0)
+
+
 def load_sketch_image(path: str | Path, stats: dict | None = None) -> np.ndarray:
     """Read a sketch drawn elsewhere: PNG/JPG/BMP, any size, dark lines on light paper or light
     lines on dark (detected from the background, the median of the image), transparency
@@ -700,14 +715,7 @@ def load_sketch_image(path: str | Path, stats: dict | None = None) -> np.ndarray
     Raises ``ValueError`` with a message for the user when the file is not a readable image or
     has no lines."""
     path = Path(path)
-    try:
-        data = np.fromfile(str(path), np.uint8)
-    except OSError as e:
-        raise ValueError(f"Could not read {path.name}: {e.strerror or e}") from e
-    img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
-    if img is None:
-        raise ValueError(f"{path.name} is not an image this app can read (use PNG or JPG).")
-    img = img.astype(np.float32) / (257.0 if img.dtype == np.uint16 else 1.0)
+    img = read_image(path)
     if img.ndim == 3 and img.shape[2] == 4:
         colour, alpha = img[..., :3], img[..., 3:] / 255.0
         if alpha.min() < 0.98 and colour[alpha[..., 0] > 0.5].std() < 8:

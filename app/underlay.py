@@ -22,6 +22,8 @@ import numpy as np
 
 from model.recording import PHOTO_MAX_SIDE
 
+from .sketch import read_image
+
 MAX_SIDE = PHOTO_MAX_SIDE
 """The longest side an underlay is kept at (larger photos are downsized when loaded; the session
 file's limit)."""
@@ -100,14 +102,7 @@ def load_underlay_image(path: str | Path) -> np.ndarray:
     Raises ``ValueError`` with a message for the user when the file is not a readable image or
     shows nothing (a single colour)."""
     path = Path(path)
-    try:
-        data = np.fromfile(str(path), np.uint8)
-    except OSError as e:
-        raise ValueError(f"Could not read {path.name}: {e.strerror or e}") from e
-    img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
-    if img is None:
-        raise ValueError(f"{path.name} is not an image this app can read (use PNG or JPG).")
-    img = img.astype(np.float32) / (257.0 if img.dtype == np.uint16 else 1.0)
+    img = read_image(path)
     if img.ndim == 3 and img.shape[2] == 4:
         alpha = img[..., 3:] / 255.0
         img = img[..., :3] * alpha + 255.0 * (1.0 - alpha)

@@ -3,7 +3,22 @@ the window with real mouse and key events (Qt is imported only by the helpers th
 
 from __future__ import annotations
 
+import os
 import time
+
+import pytest
+
+GUI_MARKS = [
+    pytest.mark.gui,
+    pytest.mark.skipif(not os.environ.get("DISPLAY"), reason="needs a display: run under xvfb-run"),
+]
+"""A GUI test module's ``pytestmark``."""
+
+
+@pytest.fixture(scope="module", autouse=True)
+def demo_one_thread(one_thread, demo):
+    """A GUI test module's engine: the demo model, torch on one thread (import it into the module)."""
+    assert demo.fit_iou > 0.3, demo.description
 
 
 class SlowSession:

@@ -8,7 +8,6 @@ so its field has a real surface; ~3 s once per module), at mesh resolution 32, w
 thread, so that a step takes a fraction of a second.
 """
 
-import os
 import time
 from pathlib import Path
 
@@ -17,23 +16,16 @@ import pytest
 
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
-pytestmark = [
-    pytest.mark.gui,
-    pytest.mark.skipif(not os.environ.get("DISPLAY"), reason="needs a display: run under xvfb-run"),
-]
 
-from app_support import SlowSession, draw, draw_chair, generated, grab_array, key  # noqa: E402
+from app_support import GUI_MARKS, SlowSession, demo_one_thread, draw, draw_chair, generated, grab_array, key  # noqa: E402,F401
 from PySide6 import QtCore, QtGui, QtWidgets  # noqa: E402
 from PySide6.QtTest import QTest  # noqa: E402
+
+pytestmark = GUI_MARKS
 
 ROOT = Path(__file__).resolve().parent.parent
 ARTIFACTS = ROOT / "test-artifacts"
 Qt = QtCore.Qt
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _one_thread(one_thread, demo):
-    assert demo.fit_iou > 0.3, demo.description
 
 
 @pytest.fixture

@@ -2,29 +2,20 @@
 the view they were loaded at and never given to the model; moved and scaled with the mouse; saved,
 autosaved and reopened with the session; bad files change nothing."""
 
-import os
-
 import cv2
 import numpy as np
 import pytest
 
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
-pytestmark = [
-    pytest.mark.gui,
-    pytest.mark.skipif(not os.environ.get("DISPLAY"), reason="needs a display: run under xvfb-run"),
-]
 
-from app_support import draw, draw_chair, generated, grab_array, key  # noqa: E402
+from app_support import GUI_MARKS, demo_one_thread, draw, draw_chair, generated, grab_array, key  # noqa: E402,F401
 from PySide6 import QtCore, QtGui, QtWidgets  # noqa: E402
 from PySide6.QtTest import QTest  # noqa: E402
 
+pytestmark = GUI_MARKS
+
 Qt = QtCore.Qt
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _one_thread(one_thread, demo):
-    assert demo.fit_iou > 0.3, demo.description
 
 
 @pytest.fixture

@@ -7,23 +7,20 @@ The engine runs the completion demo model (``conftest.completion_demo``: the dem
 point-cloud channel) or, for the error, the sketch-only demo model.
 """
 
-import os
-
 import numpy as np
 import pytest
 
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
-pytestmark = [
-    pytest.mark.gui,
-    pytest.mark.skipif(not os.environ.get("DISPLAY"), reason="needs a display: run under xvfb-run"),
-]
 
 import trimesh  # noqa: E402
+from app_support import GUI_MARKS  # noqa: E402,F401
 from PySide6 import QtCore  # noqa: E402
 from PySide6.QtTest import QTest  # noqa: E402
 
 from model.cameras import View  # noqa: E402
+
+pytestmark = GUI_MARKS
 
 
 @pytest.fixture(scope="module", autouse=True)

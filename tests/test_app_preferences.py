@@ -2,23 +2,15 @@
 dialog, kept between runs, given to the next start's engine (the command line winning), the threads
 set at once; bad values are their defaults; a device that is not there says where to change it."""
 
-import os
-
 import pytest
 
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
-pytestmark = [
-    pytest.mark.gui,
-    pytest.mark.skipif(not os.environ.get("DISPLAY"), reason="needs a display: run under xvfb-run"),
-]
 
+from app_support import GUI_MARKS, demo_one_thread  # noqa: E402,F401
 from PySide6 import QtWidgets  # noqa: E402
 
-
-@pytest.fixture(scope="module", autouse=True)
-def _one_thread(one_thread, demo):
-    assert demo.fit_iou > 0.3, demo.description
+pytestmark = GUI_MARKS
 
 
 def test_the_dialog_offers_the_cpu_and_the_gpus_torch_sees(make_window):

@@ -18,21 +18,14 @@ import pytest
 
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
-pytestmark = [
-    pytest.mark.gui,
-    pytest.mark.skipif(not os.environ.get("DISPLAY"), reason="needs a display: run under xvfb-run"),
-]
 
-from app_support import chair_strokes, draw, draw_chair, key  # noqa: E402
+from app_support import GUI_MARKS, chair_strokes, demo_one_thread, draw, draw_chair, key  # noqa: E402,F401
 from PySide6 import QtCore, QtWidgets  # noqa: E402
 from PySide6.QtTest import QTest  # noqa: E402
 
+pytestmark = GUI_MARKS
+
 Qt = QtCore.Qt
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _one_thread(one_thread, demo):
-    assert demo.fit_iou > 0.3, demo.description
 
 
 def model_three_steps(w, edit=True):

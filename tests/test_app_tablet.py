@@ -1,28 +1,19 @@
 """Pen tablets on the canvas, under Xvfb: the stylus's eraser end erases whatever the tool, and the
 pen end draws with the tool as a mouse does."""
 
-import os
-
 import pytest
 
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
-pytestmark = [
-    pytest.mark.gui,
-    pytest.mark.skipif(not os.environ.get("DISPLAY"), reason="needs a display: run under xvfb-run"),
-]
 
-from app_support import draw  # noqa: E402
+from app_support import GUI_MARKS, demo_one_thread, draw  # noqa: E402,F401
 from PySide6 import QtCore, QtGui  # noqa: E402
 from PySide6.QtTest import QTest  # noqa: E402
 
+pytestmark = GUI_MARKS
+
 Qt = QtCore.Qt
 PT = QtGui.QPointingDevice.PointerType
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _one_thread(one_thread, demo):
-    assert demo.fit_iou > 0.3, demo.description
 
 
 def _stylus(pointer, sid):
