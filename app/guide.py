@@ -25,7 +25,7 @@ def guide_html(category: str) -> str:
         ("Size", "The mouse wheel over the canvas scales the whole shape."),
         ("Symmetry", "Mirror (Y, on at the start) keeps the shape symmetric left to right."),
         ("Undo", "Ctrl+Z undoes a stroke, Ctrl+Alt+Z a shape step; Ctrl+Shift+Z and Ctrl+Alt+Shift+Z redo."),
-        ("Keep it", "Save session (Ctrl+Shift+S) to continue later; Export (Ctrl+E) writes OBJ, PLY, STL or GLB "
+        ("Keep it", "Save session (Ctrl+S) to continue later; Export (Ctrl+E) writes OBJ, PLY, STL or GLB "
                     "(File > Export options: finer surface, smoothing, real height, Z up)."),
     ]
     rows = "".join(f"<li><b>{html.escape(t)}.</b> {html.escape(d)}</li>" for t, d in steps)

@@ -227,6 +227,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self._restore_prefs()
         self.setAcceptDrops(True)
         self._saved_marker = None
+        self.session_file: Path | None = None
+        """The session file the work was last saved to or opened from (None: not saved yet)."""
         self.study = StudyController(self, root=study_dir, tasks=tasks)
         self._apply_view(initial=True)
         self._refresh_all()
@@ -344,7 +346,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.act_clear_points = self._action("Clear point cloud", None,
                                              "Remove the point cloud: later steps use the sketches only",
                                              self.clear_points)
-        self.act_export = self._action("Export\u2026", ["Ctrl+E", "Ctrl+S"], "Export the shape (OBJ, PLY, STL, GLB)",
+        self.act_export = self._action("Export\u2026", "Ctrl+E", "Export the shape (OBJ, PLY, STL, GLB)",
                                        self.export_dialog, icon=S.SP_DialogSaveButton)
         self.act_preferences = self._action(
             "Preferences\u2026", "Ctrl+,", "Where and how the engine runs: the device (CPU or a CUDA GPU), the mesh "
@@ -431,10 +433,13 @@ class MainWindow(QtWidgets.QMainWindow):
         self.act_about = self._action("About GA-Sketching\u2026", None, "The app's version and what the model "
                                       "runs on: weights, their training data and recipe, device, precision",
                                       self.show_about)
-        self.act_save_session = self._action("Save session\u2026", "Ctrl+Shift+S",
+        self.act_save_session = self._action("Save session", "Ctrl+S",
                                              "Save the whole session (every step, the sketches and the canvas) "
-                                             "as a session folder or .zip, to open and continue later",
-                                             self.save_session_dialog)
+                                             "to its session file, or ask where the first time",
+                                             self.save_session)
+        self.act_save_session_as = self._action("Save session as\u2026", "Ctrl+Shift+S",
+                                                "Save the whole session as a session folder or .zip, to open and "
+                                                "continue later", self.save_session_dialog)
         self.act_open_session = self._action("Open session\u2026", "Ctrl+Shift+O",
                                              "Open a saved session: its steps are replayed and you continue "
                                              "where it ended", self.open_session_dialog)
@@ -517,7 +522,8 @@ class MainWindow(QtWidgets.QMainWindow):
         # -- menus --------------------------------------------------------------------------
         mb = self.menuBar()
         m = mb.addMenu("&File")
-        for a in (self.act_new, self.act_open_session, "recent", self.act_save_session, self.act_playback, None,
+        for a in (self.act_new, self.act_open_session, "recent", self.act_save_session, self.act_save_session_as,
+                  self.act_playback, None,
                   self.act_load, self.act_load_photo,
                   self.act_load_points, self.act_clear_points, self.act_export, self.act_export_options,
                   self.act_save_sketch_image,
@@ -1738,6 +1744,13 @@ class MainWindow(QtWidgets.QMainWindow):
     def _canvas_snapshot(self) -> tuple[dict, dict]:
         return canvas_snapshot(self.key, self.history, self.drafts, self.underlays.values())
 
+    def save_session(self) -> None:
+        """Save to the session file the work came from or was last saved to; the first time, ask where."""
+        if self.session_file is not None and self.ready:
+            self.save_session_to(self.session_file)
+        else:
+            self.save_session_dialog()
+
     def save_session_dialog(self) -> None:
         if not self.ready:
             self.notify(self._unavailable_text())
@@ -1772,9 +1785,11 @@ class MainWindow(QtWidgets.QMainWindow):
             self.report_error(f"Could not save the session: {r.error}")
         else:
             path, n, self._saved_marker = r.value
+            self.session_file = Path(path)
             self.notify(f"Saved the session ({n} step{'s' if n != 1 else ''}) to {path}.", toast=False)
             self.prefs.add_recent(path)
             self._sync_prefs()
+            self._refresh_title()
 
     def _autosave(self) -> None:
         """Autosave the recording and the canvas (in the worker; see ``AutosaveStore.save``)."""
@@ -1894,6 +1909,8 @@ class MainWindow(QtWidgets.QMainWindow):
             self.prefs.add_recent(path)
             self._sync_prefs()
             self._saved_marker = self._work_marker()  # the work is that file's
+            self.session_file = path.parent if path.name == "session.json" else path
+            self._refresh_title()
         self._autosave()
 
     def _offer_restore(self) -> None:
@@ -2121,6 +2138,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.drafts.clear()
         self.history = SketchHistory()
         self.underlays = {}
+        self.session_file = None
         self.shape = None
         self._fill_timeline()
         self._rotated_since_first = False
@@ -2371,6 +2389,7 @@ class MainWindow(QtWidgets.QMainWindow):
         study = getattr(self, "study", None)
         in_study = study is not None and study.active
         self.act_save_session.setEnabled(self.ready)
+        self.act_save_session_as.setEnabled(self.ready)
         self.act_open_session.setEnabled(self.ready and not in_study and not shape_busy)
         self.act_recover.setEnabled(self.ready and self.autosave is not None and not in_study)
         self.act_study_start.setEnabled(self.ready and not in_study)
@@ -2409,6 +2428,16 @@ class MainWindow(QtWidgets.QMainWindow):
         self._refresh_canvas_state()
         self._refresh_actions()
         self._refresh_status()
+        self._refresh_title()
+
+    def _refresh_title(self) -> None:
+        """"NAME[*] - GA-Sketching": the session file's name (Untitled before the first save) and
+        a mark while the work has changed since it was saved or opened."""
+        name = self.session_file.name if self.session_file is not None else "Untitled"
+        title = f"{name}[*] \u2014 GA-Sketching"
+        if self.windowTitle() != title:
+            self.setWindowTitle(title)
+        self.setWindowModified(self.unsaved_since_save)
 
     # ================================================================= lifetime =============
 

@@ -685,6 +685,39 @@ def test_dropped_files_open_by_kind_and_others_are_refused(window, tmp_path):
     assert "Cannot open notes.docx here: drop a sketch image" in w.last_error and w.shape.n_faces == faces
 
 
+def test_save_writes_to_the_session_file_and_the_title_names_it(window, make_window, tmp_path, monkeypatch):
+    from model.recording import load_session
+
+    w = window
+    asked = []
+
+    def dialog(parent, title, start, filt):
+        asked.append(title)
+        return str(tmp_path / ("a" if len(asked) == 1 else "b")), "Session archive (*.zip)"
+
+    monkeypatch.setattr(QtWidgets.QFileDialog, "getSaveFileName", staticmethod(dialog))
+    assert w.windowTitle() == "Untitled[*] \u2014 GA-Sketching" and not w.isWindowModified()
+    generated(w)
+    assert w.isWindowModified()
+    key(w, Qt.Key.Key_S, Qt.KeyboardModifier.ControlModifier)  # the first save asks where
+    assert len(asked) == 1 and w.session_file == tmp_path / "a.zip" and (tmp_path / "a.zip").is_file()
+    assert w.windowTitle() == "a.zip[*] \u2014 GA-Sketching" and not w.isWindowModified()
+    draw(w.canvas, [[(0.1, 0.1), (0.3, 0.15)]])
+    assert w.isWindowModified()
+    key(w, Qt.Key.Key_S, Qt.KeyboardModifier.ControlModifier)  # then it saves there, asking nothing
+    assert len(asked) == 1 and not w.isWindowModified()
+    assert len(load_session(tmp_path / "a.zip").canvas["current"]["states"][-1]["ink"]) == len(w.history.current.ink)
+    key(w, Qt.Key.Key_S, Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.ShiftModifier)  # save as
+    assert len(asked) == 2 and w.session_file == tmp_path / "b.zip" and w.windowTitle().startswith("b.zip")
+    w2 = make_window()
+    assert w2.open_session(tmp_path / "a.zip", confirm=False)
+    assert w2.session_file == tmp_path / "a.zip" and w2.windowTitle().startswith("a.zip") and not w2.isWindowModified()
+    w2.new_session(confirm=False)
+    assert w2.session_file is None and w2.windowTitle().startswith("Untitled")
+    shortcuts = {k.toString(): a for a in w.actions() for k in a.shortcuts()}
+    assert shortcuts["Ctrl+S"] is w.act_save_session and shortcuts["Ctrl+E"] is w.act_export
+
+
 def test_quit_asks_only_while_work_is_unsaved(window, tmp_path):
     w = window
     w.dialogs = True
