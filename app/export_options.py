@@ -1,5 +1,5 @@
 """File > Export options: how Export writes the shape (``model.session.ExportOptions``): the surface's
-resolution, smoothing, the real height and its unit, standing on the ground, and which axis is up.
+resolution, smoothing, the pieces left out, the real height and its unit, standing on the ground, and which axis is up.
 The choices are kept between runs (``app.settings.Preferences.export_options``)."""
 
 from __future__ import annotations
@@ -50,10 +50,18 @@ class ExportOptionsDialog(QtWidgets.QDialog):
         row.addWidget(self.unit)
         self.sized.toggled.connect(self.height.setEnabled)
         self.sized.toggled.connect(self.unit.setEnabled)
+        self.min_part = QtWidgets.QSpinBox()
+        self.min_part.setRange(0, 50)
+        self.min_part.setSuffix(" % of the largest")
+        self.min_part.setPrefix("smaller than ")
+        self.min_part.setSpecialValueText("keep every piece")
+        self.min_part.setToolTip("Leave out the separate pieces of the surface (specks, fragments) whose area is "
+                                 "under this share of the largest piece's")
         self.ground = QtWidgets.QCheckBox("Stand on the ground (lowest point at 0)")
         self.z_up = QtWidgets.QCheckBox("Z up (3D printing, CAD, Blender); otherwise Y up")
         form.addRow("Surface", self.surface)
         form.addRow("Smoothing", self.smooth)
+        form.addRow("Drop pieces", self.min_part)
         form.addRow("Size", row)
         form.addRow("", self.ground)
         form.addRow("", self.z_up)
@@ -71,9 +79,10 @@ class ExportOptionsDialog(QtWidgets.QDialog):
         self.unit.setEnabled(o.height is not None)
         self.ground.setChecked(o.ground)
         self.z_up.setChecked(o.z_up)
+        self.min_part.setValue(round(o.min_part * 100))
 
     def options(self) -> ExportOptions:
         return ExportOptions(resolution=self.surface.currentData(), smooth=self.smooth.value(),
                              height=self.height.value() if self.sized.isChecked() else None,
                              unit=self.unit.currentText(), ground=self.ground.isChecked(),
-                             z_up=self.z_up.isChecked()).check()
+                             z_up=self.z_up.isChecked(), min_part=self.min_part.value() / 100.0).check()

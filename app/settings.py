@@ -99,7 +99,8 @@ class Preferences:
         return {"resolution": res or None, "smooth": self.int("export/smooth", 0, 0, 100),
                 "height": self.float("export/height", None, 1e-3, 1e5),
                 "unit": self.choice("export/unit", "cm", ("mm", "cm", "m")),
-                "ground": self.bool("export/ground", False), "z_up": self.bool("export/z_up", False)}
+                "ground": self.bool("export/ground", False), "z_up": self.bool("export/z_up", False),
+                "min_part": self.float("export/min_part", 0.0, 0.0, 0.5)}
 
     def set_export_options(self, o) -> None:
         self.set("export/resolution", int(o.resolution or 0))
@@ -108,6 +109,7 @@ class Preferences:
         self.set("export/unit", o.unit)
         self.set("export/ground", bool(o.ground))
         self.set("export/z_up", bool(o.z_up))
+        self.set("export/min_part", repr(float(o.min_part)))
 
     # -- the engine (Edit > Preferences) ----------------------------------------------------------
 

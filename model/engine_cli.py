@@ -305,7 +305,8 @@ def _export_options(args):
     h = getattr(args, "height", None)
     return ExportOptions(resolution=getattr(args, "export_resolution", None), smooth=getattr(args, "smooth", 0),
                          height=h[0] if h else None, unit=h[1] if h else "cm",
-                         ground=bool(getattr(args, "ground", False)), z_up=bool(getattr(args, "z_up", False))).check()
+                         ground=bool(getattr(args, "ground", False)), z_up=bool(getattr(args, "z_up", False)),
+                         min_part=float(getattr(args, "min_part", 0.0) or 0.0)).check()
 
 
 def reconstruct(args) -> int:
@@ -677,6 +678,8 @@ def add_commands(subparsers) -> None:
                         "other formats in that unit)")
     x.add_argument("--ground", action="store_true", help="lowest point at 0: the shape stands on the ground")
     x.add_argument("--z-up", action="store_true", help="+Z up (3D printing, CAD, Blender) instead of +Y")
+    x.add_argument("--min-part", type=float, default=0.0, metavar="F",
+                   help="drop separate pieces whose area is under F of the largest piece's (0-0.5, e.g. 0.05)")
     r.set_defaults(func=reconstruct, steps=None)
 
     b = subparsers.add_parser("bench", help="time the modeling session's steps",

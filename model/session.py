@@ -165,6 +165,9 @@ class ExportOptions:
     """Move the shape up so that its lowest point is at 0 (it stands on the ground plane)."""
     z_up: bool = False
     """+Z up (3D printing, CAD, Blender's convention; the front then faces -Y) instead of +Y."""
+    min_part: float = 0.0
+    """Drop the separate pieces of the surface whose area is less than this fraction of the largest
+    piece's (0-0.5; 0 keeps every piece): the specks and fragments a field leaves about a shape."""
 
     def check(self) -> ExportOptions:
         """Itself, or ValueError saying which option is wrong."""
@@ -176,15 +179,40 @@ class ExportOptions:
             raise ValueError(f"export height must be a positive length, got {self.height}")
         if self.unit not in UNITS:
             raise ValueError(f"export unit must be one of {', '.join(UNITS)}, got {self.unit!r}")
+        if not (isinstance(self.min_part, (int, float)) and 0.0 <= self.min_part <= 0.5):
+            raise ValueError(f"the smallest piece kept must be 0 to 0.5 of the largest, got {self.min_part}")
         return self
 
     def describe(self) -> str:
         """A few words for the user, e.g. "256³, smoothed 10x, 90 cm tall, on the ground, Z up"."""
         parts = [f"{self.resolution}\u00b3" if self.resolution else "",
                  f"smoothed {self.smooth}x" if self.smooth else "",
+                 f"pieces under {self.min_part:.0%} of the largest dropped" if self.min_part else "",
                  f"{self.height:g} {self.unit} tall" if self.height else "",
                  "on the ground" if self.ground else "", "Z up" if self.z_up else ""]
         return ", ".join(p for p in parts if p) or "as modelled"
+
+
+def drop_small_parts(mesh: trimesh.Trimesh, fraction: float) -> trimesh.Trimesh:
+    """``mesh`` without its connected pieces (faces joined by shared vertices) whose area is less
+    than ``fraction`` of the largest piece's; the faces kept in their order."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    f = np.asarray(mesh.faces)
+    if not len(f):
+        return mesh
+    nv = len(mesh.vertices)
+    rows = np.concatenate([f[:, 0], f[:, 1]])
+    cols = np.concatenate([f[:, 1], f[:, 2]])
+    graph = coo_matrix((np.ones(len(rows), np.int8), (rows, cols)), shape=(nv, nv))
+    _, label = connected_components(graph, directed=False)
+    piece = label[f[:, 0]]
+    area = np.bincount(piece, weights=mesh.area_faces)
+    keep = area[piece] >= fraction * area.max()
+    out = trimesh.Trimesh(np.array(mesh.vertices), f[keep], process=False)
+    out.remove_unreferenced_vertices()
+    return out
 
 
 SCALE_RANGE = (0.25, 4.0)
@@ -1126,6 +1154,8 @@ class Session:
             if not len(mesh.faces):
                 raise ValueError(f"the shape has no surface at {res}\u00b3; export it at the session's resolution")
         mesh = trimesh.Trimesh(np.array(mesh.vertices, np.float64), np.array(mesh.faces), process=False)
+        if opt.min_part:
+            mesh = drop_small_parts(mesh, opt.min_part)
         if opt.smooth:
             trimesh.smoothing.filter_taubin(mesh, iterations=int(opt.smooth))
         if opt.height:

@@ -437,8 +437,9 @@ def test_export_options_are_chosen_in_their_dialog_kept_between_runs_and_applied
     dlg.ground.setChecked(True)
     dlg.z_up.setChecked(True)
     dlg.smooth.setValue(3)
+    dlg.min_part.setValue(5)
     w.set_export_options(dlg.options())
-    assert "3x, 45 cm tall, on the ground, Z up" in w.last_message
+    assert "3x, pieces under 5% of the largest dropped, 45 cm tall, on the ground, Z up" in w.last_message
     out = tmp_path / "chair.stl"
     assert w.export_to(out)
     assert "45 cm tall" in w.last_message and out.is_file()
@@ -446,9 +447,10 @@ def test_export_options_are_chosen_in_their_dialog_kept_between_runs_and_applied
     assert m.extents[2] == pytest.approx(45.0, rel=1e-4) and m.bounds[0][2] == pytest.approx(0.0, abs=1e-4)
     w.close()  # the choice is kept for the next run
     w2 = make_window()
-    assert w2.export_options == ExportOptions(smooth=3, height=45.0, unit="cm", ground=True, z_up=True)
+    assert w2.export_options == ExportOptions(smooth=3, height=45.0, unit="cm", ground=True, z_up=True, min_part=0.05)
     back = ExportOptionsDialog(w2.export_options, w2)
     assert back.sized.isChecked() and back.height.value() == 45.0 and back.z_up.isChecked()
+    assert back.min_part.value() == 5
     back.surface.setCurrentIndex(1)
     assert back.options().resolution == 256
 

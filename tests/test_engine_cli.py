@@ -136,10 +136,10 @@ def test_reconstruct_export_options_size_and_orient_the_written_mesh(bundle, png
     base = ["reconstruct", "--category", "chair", "--sketch", pngs / "a.png", "--view", "30,15", "--weights", bundle,
             "--resolution", "32", "--threads", "1"]
     assert run_cli(base + ["-o", plain]) == 0
-    assert run_cli(base + ["-o", sized, "--height", "90cm", "--ground", "--z-up", "--smooth", "5"]) == 0, \
-        capsys.readouterr()
+    assert run_cli(base + ["-o", sized, "--height", "90cm", "--ground", "--z-up", "--smooth", "5",
+                           "--min-part", "0.05"]) == 0, capsys.readouterr()
     text = capsys.readouterr().out
-    assert "smoothed 5x, 90 cm tall, on the ground, Z up" in text
+    assert "smoothed 5x, pieces under 5% of the largest dropped, 90 cm tall, on the ground, Z up" in text
     a, b = trimesh.load(plain, force="mesh"), trimesh.load(sized, force="mesh")
     assert b.bounds[0][2] == pytest.approx(0.0, abs=1e-4) and b.extents[2] == pytest.approx(90.0, rel=1e-4)
     assert b.extents[0] / b.extents[2] == pytest.approx(a.extents[0] / a.extents[1], rel=0.05)

@@ -669,6 +669,32 @@ def test_export_options_size_place_orient_smooth_and_refine_the_mesh(demo, tmp_p
     assert sorted(os.listdir(tmp_path)) == ["a.glb"]
 
 
+def test_drop_small_parts_keeps_the_pieces_at_least_that_share_of_the_largest(demo):
+    from model.session import ExportOptions, drop_small_parts
+
+    big = trimesh.creation.icosphere(3, radius=0.3)
+    mid = trimesh.creation.icosphere(3, radius=0.12)  # area share (0.12 / 0.3)^2 = 0.16
+    speck = trimesh.creation.icosphere(1, radius=0.02)  # 0.0044
+    mid.apply_translation((0.5, 0, 0))
+    speck.apply_translation((0, 0.5, 0))
+    m = trimesh.util.concatenate([big, mid, speck])
+    assert len(drop_small_parts(m, 0.0).faces) == len(m.faces)
+    kept = drop_small_parts(m, 0.05)
+    assert len(kept.faces) == len(big.faces) + len(mid.faces) and kept.is_watertight
+    assert kept.bounds[1][1] == pytest.approx(0.3, abs=0.01)  # the speck above is gone
+    only = drop_small_parts(m, 0.2)
+    assert len(only.faces) == len(big.faces) and len(only.vertices) == len(big.vertices)
+    # on a session's shape: the pieces it keeps, and the option's words and checks
+    s = _session(demo, resolution=32)
+    s.generate(demo.sketches[0], V0)
+    n = len(s.mesh.faces)
+    out = s.export_mesh(ExportOptions(min_part=0.5))
+    assert 0 < len(out.faces) <= n and s.mesh is not None and len(s.mesh.faces) == n
+    assert ExportOptions(min_part=0.05).describe() == "pieces under 5% of the largest dropped"
+    with pytest.raises(ValueError, match="smallest piece"):
+        ExportOptions(min_part=0.9).check()
+
+
 def test_state_dict_round_trip(demo, tmp_path):
     s = _session(demo)
     s.generate(demo.sketches[0], V0)
