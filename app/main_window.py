@@ -103,6 +103,8 @@ class _WorkerRecording:
             self.recorder.switch_category(category, ident, engine_settings(session))
 
 
+TURNTABLE_SIDE = 480
+"""The longest side of a turntable animation's frames (px)."""
 PHOTO_COVERAGE = 0.2
 """A loaded sketch image whose binarized ink covers more than this fraction of its square (before
 thin lines are made of thick ones) is said to look like a photo (line drawings cover a few percent)."""
@@ -359,6 +361,9 @@ class MainWindow(QtWidgets.QMainWindow):
             "white, the reference sketch included): Load sketch reads it back", self.save_sketch_image_dialog)
         self.act_save_view_image = self._action("Save 3D view image\u2026", None,
                                                 "Save the 3D viewer's picture as a PNG", self.save_view_image_dialog)
+        self.act_save_turntable = self._action(
+            "Save turntable animation\u2026", None, "Save an animated GIF of the shape turning once about its "
+            "up axis, seen as the 3D viewer sees it", self.save_turntable_dialog)
         self.act_new = self._action("New session", "Ctrl+N", "Start over with an empty canvas and no shape",
                                     self.new_session, icon=S.SP_FileIcon)
         self.act_load_photo = self._action(
@@ -527,7 +532,7 @@ class MainWindow(QtWidgets.QMainWindow):
                   self.act_load, self.act_load_photo,
                   self.act_load_points, self.act_clear_points, self.act_export, self.act_export_options,
                   self.act_save_sketch_image,
-                  self.act_save_view_image, None, self.act_autosave, self.act_recover, None, self.act_quit):
+                  self.act_save_view_image, self.act_save_turntable, None, self.act_autosave, self.act_recover, None, self.act_quit):
             if a == "recent":
                 self.recent_menu = m.addMenu("Open recent")
                 self.recent_menu.setToolTipsVisible(True)
@@ -1704,6 +1709,46 @@ class MainWindow(QtWidgets.QMainWindow):
         path = self._image_dialog("Save the sketch image", f"{self.category}-sketch-{self.key[0]}-{self.key[1]}.png")
         if path:
             self.save_sketch_image(path)
+
+    def save_turntable_dialog(self) -> None:
+        path, _ = QtWidgets.QFileDialog.getSaveFileName(self, "Save the turntable animation", self.prefs.start(
+            "image", f"{self.category}-turntable.gif"), "Animated GIF (*.gif);;All files (*)")
+        if path:
+            self.prefs.remember("image", path)
+            self.save_turntable(path)
+
+    def save_turntable(self, path: str | Path, frames: int | None = None) -> bool:
+        """An animated GIF of one turn of the 3D viewer's camera about the shape (``MeshViewer.turntable``;
+        ``frames``: its default, 36), frames at most ``TURNTABLE_SIDE`` px a side, 3 s a turn, looping; written atomically."""
+        from PIL import Image
+
+        p = Path(path)
+        if p.suffix.lower() != ".gif":
+            p = p.with_suffix(p.suffix + ".gif") if p.suffix else p.with_suffix(".gif")
+        if not self.viewer.shows_mesh:
+            self.notify("There is no shape to turn yet: draw and Generate (G) first.")
+            return False
+        if not p.parent.is_dir():
+            self.report_error(f"Could not save the turntable animation: the folder {p.parent} does not exist.")
+            return False
+        self.statusBar().showMessage("Rendering the turntable\u2026")
+        QtWidgets.QApplication.processEvents()
+        images = []
+        for arr in (self.viewer.turntable(frames) if frames else self.viewer.turntable()):
+            im = Image.fromarray(np.ascontiguousarray(arr[..., :3]))
+            im.thumbnail((TURNTABLE_SIDE, TURNTABLE_SIDE))
+            images.append(im.convert("P", palette=Image.Palette.ADAPTIVE))
+        tmp = p.with_name(f".{p.name}.part")
+        try:
+            images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
+                           duration=round(3000 / len(images)), loop=0)
+            os.replace(tmp, p)
+        except OSError as e:
+            tmp.unlink(missing_ok=True)
+            self.report_error(f"Could not save the turntable animation to {p}: {e.strerror or e}.")
+            return False
+        self.notify(f"Saved the turntable animation ({len(images)} frames) to {p}.", toast=False)
+        return True
 
     def save_view_image_dialog(self) -> None:
         path = self._image_dialog("Save the 3D view image", f"{self.category}-3d.png")

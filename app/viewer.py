@@ -6,7 +6,7 @@ framing), so the viewer starts at the canvas view; the user can then rotate it f
 ``set_points`` draws a point cloud (sketch-guided completion) as orange points with the shape;
 ``set_ghost`` the previous shape, grey and see-through, to compare a step's result with what it
 changed; ``set_region`` the region a masked edit will change, orange and see-through;
-``set_edges`` shows the mesh's triangle edges.
+``set_edges`` shows the mesh's triangle edges; ``turntable`` renders one turn about the shape.
 """
 
 from __future__ import annotations
@@ -24,6 +24,8 @@ REGION_OPACITY = 0.3
 """The region a masked edit will change (``set_region``): the mask's orange, see-through."""
 CLOUD_COLOR = (0.9, 0.35, 0.05)
 """Colour of the point cloud's points (orange, against the blue shape)."""
+TURNTABLE_FRAMES = 36
+"""Frames of File > Save turntable animation (one turn, 10 degrees a frame)."""
 MAX_CLOUD_POINTS = 30000
 """At most this many cloud points are drawn (a seeded random subset)."""
 AUTO_UPDATE: float | bool = False
@@ -196,6 +198,27 @@ class MeshViewer(QtWidgets.QWidget):
     def screenshot(self) -> np.ndarray:
         """(H, W, 3) uint8 rendering of the viewer."""
         return np.asarray(self.plotter.screenshot(return_img=True))
+
+    def turntable(self, frames: int = TURNTABLE_FRAMES) -> list[np.ndarray]:
+        """``frames`` renderings (``screenshot``) of one turn of the camera about the shapes' up
+        axis (+Y) through the focal point, starting from the current camera, which is put back."""
+        cam = self.plotter.camera
+        saved = (cam.position, cam.focal_point, cam.up)
+        f = np.asarray(cam.focal_point, float)
+        p0, u0 = np.asarray(cam.position, float) - f, np.asarray(cam.up, float)
+        out = []
+        try:
+            for i in range(int(frames)):
+                a = 2.0 * np.pi * i / frames
+                c, s = np.cos(a), np.sin(a)
+                rot = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+                cam.position, cam.up = tuple(f + rot @ p0), tuple(rot @ u0)
+                self.plotter.render()
+                out.append(self.screenshot())
+        finally:
+            cam.position, cam.focal_point, cam.up = saved
+            self.plotter.render()
+        return out
 
     def close_viewer(self) -> None:
         self.plotter.close()

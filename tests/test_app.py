@@ -769,6 +769,28 @@ def test_sketch_and_3d_view_images_are_saved_and_the_sketch_reads_back(window, t
     assert w.act_save_sketch_image in next(a.menu() for a in w.menuBar().actions() if a.text() == "&File").actions()
 
 
+def test_turntable_animation_is_one_turn_of_the_shape_as_a_looping_gif(window, tmp_path):
+    from PIL import Image
+
+    w = window
+    assert not w.save_turntable(tmp_path / "t.gif") and "no shape to turn" in w.last_message
+    generated(w)
+    cam = w.viewer.plotter.camera
+    before = np.array([cam.position, cam.up])
+    assert w.save_turntable(tmp_path / "t", frames=8) and "8 frames" in w.last_message
+    np.testing.assert_allclose([cam.position, cam.up], before, atol=1e-9)  # the viewer's camera is put back
+    with Image.open(tmp_path / "t.gif") as im:
+        assert im.n_frames == 8 and max(im.size) <= 480 and im.info.get("loop") == 0
+        frames = []
+        for i in range(im.n_frames):
+            im.seek(i)
+            frames.append(np.asarray(im.convert("L"), np.float32))
+    assert np.abs(frames[0] - frames[2]).mean() > 1.0  # a quarter turn later the shape looks different
+    assert frames[0].std() > 5  # a shape, not a blank frame
+    assert not w.save_turntable(tmp_path / "missing" / "t.gif") and "does not exist" in w.last_error
+    assert sorted(p.name for p in tmp_path.glob("*.gif*")) == ["t.gif"]  # no part file left
+
+
 def test_viewer_edges_and_the_ghost_of_the_previous_shape(window):
     w = window
     key(w, Qt.Key.Key_W)
