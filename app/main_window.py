@@ -354,8 +354,8 @@ class MainWindow(QtWidgets.QMainWindow):
             "Preferences\u2026", "Ctrl+,", "Where and how the engine runs: the device (CPU or a CUDA GPU), the mesh "
             "resolution and the torch threads", self.preferences_dialog)
         self.act_export_options = self._action(
-            "Export options\u2026", None, "How Export writes the shape: a finer surface, smoothing, its real height, "
-            "standing on the ground, Z up", self.export_options_dialog)
+            "Export options\u2026", None, "How Export writes the shape: a finer surface, smoothing, small pieces left "
+            "out, its real height, standing on the ground, Z up", self.export_options_dialog)
         self.act_save_sketch_image = self._action(
             "Save sketch image\u2026", None, "Save the canvas's sketch at this view as a PNG (256\u00b2, dark lines on "
             "white, the reference sketch included): Load sketch reads it back", self.save_sketch_image_dialog)
@@ -915,6 +915,7 @@ class MainWindow(QtWidgets.QMainWindow):
     def _photo_changed(self, event: str | None = None) -> None:
         self.canvas.set_underlay(self.photo)
         self._update_photo_actions()
+        self._refresh_title()
         if event:
             self._log(event)
         self._autosave()
@@ -1719,12 +1720,13 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def save_turntable(self, path: str | Path, frames: int | None = None) -> bool:
         """An animated GIF of one turn of the 3D viewer's camera about the shape (``MeshViewer.turntable``;
-        ``frames``: its default, 36), frames at most ``TURNTABLE_SIDE`` px a side, 3 s a turn, looping; written atomically."""
+        ``frames``: its default, 36), frames at most ``TURNTABLE_SIDE`` px a side, 3 s a turn, looping;
+        written atomically (a name without ``.gif`` gets it)."""
         from PIL import Image
 
         p = Path(path)
         if p.suffix.lower() != ".gif":
-            p = p.with_suffix(p.suffix + ".gif") if p.suffix else p.with_suffix(".gif")
+            p = p.with_name(p.name + ".gif")
         if not self.viewer.shows_mesh:
             self.notify("There is no shape to turn yet: draw and Generate (G) first.")
             return False

@@ -113,7 +113,7 @@ def test_photos_are_saved_autosaved_and_reopened_with_the_session(window, make_w
     generated(w)
     assert w.save_session_to(tmp_path / "s0") and not w.unsaved_since_save
     assert w.load_photo(_photo_file(tmp_path, "front.jpg"))
-    assert w.unsaved_since_save  # a new photo is work
+    assert w.unsaved_since_save and w.isWindowModified()  # a new photo is work
     w.underlays[w.key] = w.photo.moved(0.1, 0.05).scaled(1.2).with_opacity(0.6)
     w._photo_changed()
     placed = w.photo.placement()
