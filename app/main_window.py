@@ -377,6 +377,8 @@ class MainWindow(QtWidgets.QMainWindow):
             checkable=True)
         self.act_fit_photo = self._action("Fit reference photo", None, "Put the reference photo back in the middle, "
                                           "its longer side across the canvas", self.fit_photo)
+        self.act_flip_photo = self._action("Flip reference photo", None, "Mirror the reference photo left to right "
+                                           "(a photo of the shape's other side)", self.flip_photo)
         self.act_remove_photo = self._action("Remove reference photo", None, "Take this view's reference photo "
                                              "away", self.remove_photo)
         self.photo_opacity_group = QtGui.QActionGroup(self)
@@ -560,7 +562,7 @@ class MainWindow(QtWidgets.QMainWindow):
         m.addAction(self.timeline_dock.toggleViewAction())
         photo = m.addMenu("Reference photo")
         for a in (self.act_load_photo, None, self.act_show_photo, self.act_adjust_photo, self.act_fit_photo,
-                  self.act_remove_photo, None):
+                  self.act_flip_photo, self.act_remove_photo, None):
             photo.addSeparator() if a is None else photo.addAction(a)
         opacity = photo.addMenu("Opacity")
         for a in self.photo_opacity_actions.values():
@@ -922,7 +924,7 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def _update_photo_actions(self) -> None:
         u = self.photo
-        for a in (self.act_adjust_photo, self.act_fit_photo, self.act_remove_photo):
+        for a in (self.act_adjust_photo, self.act_fit_photo, self.act_flip_photo, self.act_remove_photo):
             a.setEnabled(u is not None)
         if u is None and self.act_adjust_photo.isChecked():
             self.act_adjust_photo.setChecked(False)
@@ -953,6 +955,11 @@ class MainWindow(QtWidgets.QMainWindow):
     def fit_photo(self) -> None:
         if self.photo is not None:
             self.underlays[self.key] = self.photo.fitted()
+            self._photo_changed()
+
+    def flip_photo(self) -> None:
+        if self.photo is not None:
+            self.underlays[self.key] = self.photo.flipped()
             self._photo_changed()
 
     def set_photo_opacity(self, opacity: float) -> None:

@@ -75,6 +75,10 @@ class Underlay:
         """Back to its place when loaded: centred, its longer side spanning the drawing area."""
         return replace(self, center=(0.5, 0.5), scale=1.0)
 
+    def flipped(self) -> Underlay:
+        """Mirrored left to right about its middle (a photo of the other side of a symmetric shape)."""
+        return replace(self, image=np.ascontiguousarray(self.image[:, ::-1]))
+
     def with_opacity(self, opacity: float) -> Underlay:
         return replace(self, opacity=float(opacity))
 

@@ -55,6 +55,9 @@ def test_a_reference_photo_is_shown_at_its_view_only_and_never_reaches_the_model
     # opacity
     w.photo_opacity_actions[0.8].trigger()
     assert w.photo.opacity == 0.8 and _dark_at(w, 0.27, 0.33) < shown - 20
+    w.flip_photo()  # the dark square goes to the right half
+    assert _dark_at(w, 0.73, 0.33) < blank - 40 and _dark_at(w, 0.27, 0.33) > _dark_at(w, 0.73, 0.33) + 40
+    w.flip_photo()
     key(w, Qt.Key.Key_T)  # hide it
     assert not w.act_show_photo.isChecked() and _dark_at(w, 0.27, 0.33) > shown + 40
     key(w, Qt.Key.Key_T)

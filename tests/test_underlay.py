@@ -61,6 +61,9 @@ def test_underlay_placement_moves_scales_and_round_trips():
     s = m.scaled(0.5)
     assert s.rect()[2] == pytest.approx(w * 0.5) and s.center == m.center
     assert s.fitted().center == (0.5, 0.5) and s.fitted().scale == 1.0
+    f = s.flipped()
+    np.testing.assert_array_equal(f.image, s.image[:, ::-1])
+    assert f.placement() == s.placement() and np.array_equal(f.flipped().image, s.image)
     back = Underlay.from_placement(s.image, s.placement())
     assert back.placement() == s.placement()
     with pytest.raises(ValueError, match="corrupt"):
