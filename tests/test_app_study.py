@@ -321,7 +321,7 @@ def test_study_menu_and_dialogs_exist(make_window, tmp_path, monkeypatch):
     names = {a.text() for a in w.menuBar().actions()}
     assert "&Study" in names
     texts = {a.text() for a in w.actions()}
-    for t in ("Save session\u2026", "Open session\u2026", "Autosave", "Recover autosave\u2026", "Start study\u2026",
+    for t in ("Save session", "Save session as\u2026", "Open session\u2026", "Autosave", "Recover autosave\u2026", "Start study\u2026",
               "Task done"):
         assert t in texts, t
     assert not w.act_study_done.isEnabled()
