@@ -103,6 +103,9 @@ class _WorkerRecording:
             self.recorder.switch_category(category, ident, engine_settings(session))
 
 
+CANVAS_AUTOSAVE_MS = 3000
+"""A canvas edit (stroke, erasure, clear, loaded image, selection edit) is autosaved this long after
+the last one, so that a crash loses at most that much drawing; shape steps autosave at once."""
 TURNTABLE_SIDE = 480
 """The longest side of a turntable animation's frames (px)."""
 PHOTO_COVERAGE = 0.2
@@ -203,6 +206,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self._ref_wanted: tuple[int, int] | None = None
         self._wheel_total: float | None = None
         self._error_box: QtWidgets.QMessageBox | None = None
+        self._canvas_autosave_timer = QtCore.QTimer(self, singleShot=True, interval=CANVAS_AUTOSAVE_MS)
+        self._canvas_autosave_timer.timeout.connect(self._autosave)
         self._wheel_timer = QtCore.QTimer(self, singleShot=True, interval=WHEEL_DEBOUNCE_MS)
         self._wheel_timer.timeout.connect(self._send_scale)
         self._wrec = _WorkerRecording()  # engine jobs only
@@ -773,6 +778,8 @@ class MainWindow(QtWidgets.QMainWindow):
         if clean:
             self.history.mark_clean()
         self._refresh_all()
+        if not clean:
+            self._canvas_autosave_timer.start()  # strokes not generated yet are autosaved too
 
     def _log(self, kind: str, **data) -> None:
         """An event of the session's interaction log (``Recorder.log``), with the canvas view."""
@@ -847,12 +854,14 @@ class MainWindow(QtWidgets.QMainWindow):
             self.history.undo()
             self._log("undo_stroke")
             self._refresh_all()
+            self._canvas_autosave_timer.start()
 
     def redo_stroke(self) -> None:
         if self.history.can_redo:
             self.history.redo()
             self._log("redo_stroke")
             self._refresh_all()
+            self._canvas_autosave_timer.start()
 
     def _open_dialog(self, title: str, kind: str, filt: str) -> str:
         """A file-open dialog in the folder that ``kind``'s dialogs last used ('' when cancelled)."""
@@ -1849,12 +1858,13 @@ class MainWindow(QtWidgets.QMainWindow):
         """Autosave the recording and the canvas (in the worker; see ``AutosaveStore.save``)."""
         if self.autosave is None or not self.act_autosave.isChecked():
             return
+        self._canvas_autosave_timer.stop()
         canvas, images = self._canvas_snapshot()
-        store, wrec = self.autosave, self._wrec
+        store, wrec, work = self.autosave, self._wrec, self.unsaved_work
 
         def job(holder):
             rec = wrec.recorder
-            if rec is None or not len(rec):
+            if rec is None or not (len(rec) or work):  # nothing drawn, loaded or generated yet
                 return None
             return store.save(rec, canvas, images)
 
@@ -1981,8 +1991,9 @@ class MainWindow(QtWidgets.QMainWindow):
         c = crashed[0]
         for other in crashed[1:]:
             self.autosave.forget(other.slot)
+        what = f"{c.steps} shape step{'s' if c.steps != 1 else ''}" if c.steps else "sketches, no shape yet"
         text = (f"GA-Sketching did not close properly last time (process {c.pid}). Restore the autosaved "
-                f"session ({c.steps} step{'s' if c.steps != 1 else ''}, last saved {c.modified})?")
+                f"session ({what}, last saved {c.modified})?")
         self.ask_restore(text, lambda yes, c=c: self._restore_answer(c, yes))
 
     def ask_restore(self, text: str, answer) -> None:

@@ -176,7 +176,7 @@ def test_autosave_after_every_step_and_restore_after_a_crash(make_window, tmp_pa
     monkeypatch.setattr(MainWindow, "ask_restore", lambda self, text, answer: (asked.append(text), answer(True)))
     w2 = make_window()
     QTest.qWait(50)
-    assert asked and "did not close properly" in asked[0] and "2 steps" in asked[0]
+    assert asked and "did not close properly" in asked[0] and "2 shape steps" in asked[0]
     assert w2.shape is not None and "Restored the autosaved session" in w2.last_message
     same_shape(w1, w2)
     assert w2.key == w1.key and not crashed.exists()  # restored: the crashed slot is gone
@@ -356,3 +356,31 @@ def test_opening_a_bf16_recording_in_fp32_says_the_meshes_may_differ(make_window
     assert w3.open_session(tmp_path / "amx", confirm=False)
     assert "recorded under bf16 autocast" in w3.last_message and "may differ slightly" in w3.last_message
     same_shape(w2, w3)  # the same fp32 replay either way
+
+
+def test_strokes_not_generated_yet_are_autosaved_and_restored_after_a_crash(make_window, tmp_path, monkeypatch):
+    from app.main_window import CANVAS_AUTOSAVE_MS, MainWindow
+    from model.recording import AutosaveStore, load_session
+
+    root = tmp_path / "autosave"
+    w1 = make_window()
+    assert AutosaveStore.latest(w1.autosave.slot) is None  # nothing drawn: nothing autosaved
+    draw_chair(w1)
+    assert AutosaveStore.latest(w1.autosave.slot) is None  # not at once: a moment after the last edit
+    QTest.qWait(CANVAS_AUTOSAVE_MS + 500)
+    rec = AutosaveStore.latest(w1.autosave.slot)
+    assert rec is not None and load_session(rec).steps == []
+    strokes = w1.history.current.ink
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    crashed = root / "20200101T000000-2-abcdef"
+    shutil.copytree(w1.autosave.slot, crashed)
+    (crashed / "lock.json").write_text(json.dumps({"pid": dead.pid, "host": w1.autosave.host, "started": "x"}))
+    asked = []
+    monkeypatch.setattr(MainWindow, "ask_restore", lambda self, text, answer: (asked.append(text), answer(True)))
+    w2 = make_window()
+    QTest.qWait(50)
+    assert asked and "sketches, no shape yet" in asked[0]
+    assert not w2.has_shape and w2.history.current.ink == strokes and w2.history.dirty
+    key(w2, Qt.Key.Key_G)  # and the drawing goes on to a shape
+    assert w2.shape is not None and w2.shape.n_faces > 0
