@@ -189,6 +189,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.drafts = Drafts()
         self.underlays: dict[tuple[int, int], Underlay] = {}
         """The reference photos by view key (``app.underlay``; at most one a view, only shown)."""
+        self.conditions: dict = {}
+        """What the current study task fixes (``set_conditions``; empty outside study tasks)."""
         self.shape: ShapeState | None = None
         self.cloud: np.ndarray | None = None
         """The point cloud the engine's session holds (from the worker's replies), or None."""
@@ -904,6 +906,9 @@ class MainWindow(QtWidgets.QMainWindow):
     def load_photo(self, path: str | Path) -> bool:
         """Show the image at ``path`` under the strokes of the current view (replacing that view's
         photo, keeping its opacity). A file that is not a readable image changes nothing and says why."""
+        if not self.conditions.get("photo", True):
+            self.notify("Reference photos are not part of this study task.")
+            return False
         try:
             img = load_underlay_image(path)
         except ValueError as e:
@@ -1358,7 +1363,7 @@ class MainWindow(QtWidgets.QMainWindow):
             self.notify(f"{verb} in {st.seconds:.2f} s from {st.n_views} view{'s' if st.n_views != 1 else ''}. "
                         + ("Rotate the view to refine it from another angle." if first else ""), toast=False)
         if first and st.n_views > 0:
-            self.act_shadow.setChecked(False)
+            self._auto_shadow(False)
         if hist is not self.history and not self.history.dirty and self.has_shape:
             self._request_reference()
         self._autosave()
@@ -1420,7 +1425,7 @@ class MainWindow(QtWidgets.QMainWindow):
         if prev is None or prev.n_views == 0:
             self.viewer.set_view(self.view)
         if st.n_views == 0:
-            self.act_shadow.setChecked(True)
+            self._auto_shadow(True)
             self._rotated_since_first = False
         self._update_cue()
 
@@ -1500,10 +1505,10 @@ class MainWindow(QtWidgets.QMainWindow):
 
     # -- mirror symmetry ----------------------------------------------------------------------
 
-    def _start_mirror(self, category: str) -> str | None:
-        """A new session of ``category`` starts with its default mirror setting (``MIRROR_DEFAULT``),
-        which the Mirror action then shows."""
-        mode = MIRROR_DEFAULT.get(category)
+    def _start_mirror(self, category: str, on: bool | None = None) -> str | None:
+        """A new session of ``category`` starts with its default mirror setting (``MIRROR_DEFAULT``;
+        ``on``: Mirror on or off instead), which the Mirror action then shows."""
+        mode = MIRROR_DEFAULT.get(category) if on is None else (MIRRORS[0] if on else None)
         self._show_mirror(mode)
         return mode
 
@@ -1960,7 +1965,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self._apply_view()
         self._set_shape(st)
         if self.has_shape:
-            self.act_shadow.setChecked(False)
+            self._auto_shadow(False)
             self._rotated_since_first = True
             if self.history.current.base is None and not self.history.dirty:
                 self._request_reference()
@@ -2033,9 +2038,37 @@ class MainWindow(QtWidgets.QMainWindow):
 
     # -- study support ---------------------------------------------------------------------------
 
-    def start_fresh(self, category: str, on_ready=None) -> None:
+    def _auto_shadow(self, on: bool) -> None:
+        """The shadow's own changes (off after the first shape, on for an empty one), unless a study
+        task's conditions fix it."""
+        if "shadow" not in self.conditions:
+            self.act_shadow.setChecked(on)
+
+    def set_conditions(self, conditions: dict) -> None:
+        """Fix parts of the interface for a study task (``model.study.CONDITIONS``; ``{}``: none):
+        the shadow, points and hints shown or hidden with their toggles locked, Mirror locked (the
+        task's session starts with it as the task says: ``start_fresh``), reference photos allowed
+        or not."""
+        self.conditions = dict(conditions)
+        for name, act, box in (("shadow", self.act_shadow, self.check_shadow), ("points", self.act_cue, self.check_cue),
+                               ("hints", self.act_hints, None)):
+            if name in self.conditions:
+                act.setChecked(bool(self.conditions[name]))
+            act.setEnabled(name not in self.conditions)
+            if box is not None:
+                box.setEnabled(name not in self.conditions)
+        self.act_mirror.setEnabled("mirror" not in self.conditions)
+        photos = self.conditions.get("photo", True)
+        self.act_load_photo.setEnabled(photos)
+        if not photos and self.underlays:
+            self.underlays = {}
+            self._photo_changed()
+        self._refresh_all()
+
+    def start_fresh(self, category: str, on_ready=None, mirror: bool | None = None) -> None:
         """A fresh, empty session of ``category`` with a new recording (a study task); no
-        confirmation. ``on_ready(ok)`` when the engine has it."""
+        confirmation. ``on_ready(ok)`` when the engine has it. ``mirror``: start with Mirror on or
+        off (None: the category's default)."""
         self.engine.invalidate()
         self.act_lock.setChecked(False)
         self.view = START_VIEW  # every task starts alike
@@ -2050,7 +2083,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.engine_about = []
         self._fresh_callback = on_ready
         factory, wrec, ident = self.factory, self._wrec, self._identity_fn
-        mirror = self._start_mirror(category)
+        mirror = self._start_mirror(category, mirror)
 
         def job(holder, cat=category):
             if holder.session is None or holder.category != cat:
@@ -2212,7 +2245,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.viewer.set_ghost(None)
         self.cloud = None  # a reset, a category switch and an opened session start without one
         self.viewer.set_points(None)
-        self.act_shadow.setChecked(True)
+        self._auto_shadow(True)
         self._apply_view()
 
     def new_session(self, confirm: bool = True) -> bool:

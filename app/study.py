@@ -314,7 +314,9 @@ class StudyController(QtCore.QObject):
     def _start_task(self, i: int) -> None:
         self.index = i
         self._set_state("starting")
-        self.w.start_fresh(self.tasks[i].category, on_ready=self._task_ready)
+        t = self.tasks[i]
+        self.w.start_fresh(t.category, on_ready=self._task_ready, mirror=t.conditions.get("mirror"))
+        self.w.set_conditions(t.conditions)
 
     def _task_ready(self, ok: bool) -> None:
         if not ok:
@@ -354,6 +356,8 @@ class StudyController(QtCore.QObject):
         entry = {"index": self.index, "name": t.name, "category": t.category, "prompt": t.prompt,
                  "practice": t.practice, "started": self._started, "finished": utc_now(),
                  "seconds": round(seconds, 3)}
+        if t.conditions:
+            entry["conditions"] = dict(t.conditions)
         self._set_state("saving")
         self.w.save_study_task(pdir / name, pdir / f"{name}.ply",
                                lambda res, err, e=entry, n=name: self._saved(e, n, res, err))
@@ -377,6 +381,7 @@ class StudyController(QtCore.QObject):
         if self.index + 1 < len(self.tasks):
             self._start_task(self.index + 1)
         else:
+            self.w.set_conditions({})
             self._set_state("questionnaire")
             self.w.notify("All tasks done. Please fill in the questionnaires.", toast=False)
             if self.w.dialogs:
@@ -408,6 +413,7 @@ class StudyController(QtCore.QObject):
         if not self.active:
             return
         self._timer.stop()
+        self.w.set_conditions({})
         if self.record is not None and self.root is not None:
             self.record["aborted"] = True
             try:

@@ -41,7 +41,12 @@ The task list is configurable by a JSON file (``load_tasks``)::
 
     {"tasks": [{"category": "chair", "prompt": "Model a chair of your choice."},
                {"category": "airplane", "prompt": "...", "name": "airplane-free"},
-               {"category": "chair", "prompt": "Warm-up", "practice": true}]}
+               {"category": "chair", "prompt": "Warm-up", "practice": true},
+               {"category": "chair", "name": "chair-no-shadow", "conditions": {"shadow": false, "mirror": false}}]}
+
+A task's ``conditions`` (``CONDITIONS``) fix parts of the interface for that task, to compare
+conditions within a study (e.g. with and without the shadow); study.json records them with each
+task and study.csv has a ``condition_<name>`` column each (1, 0, or empty where not fixed).
 
 Practice tasks are recorded like the others and reported with ``practice = 1``; they are left out
 of the gallery. Nothing here imports Qt; plots use matplotlib's Agg canvas (no GUI backend).
@@ -54,7 +59,7 @@ import json
 import logging
 import math
 import re
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -154,16 +159,32 @@ def tlx_workload(answers) -> float:
 # ----------------------------------------------------------------------------------------------
 
 
+CONDITIONS = ("shadow", "points", "hints", "mirror", "photo")
+"""What a task may fix for its duration (``Task.conditions``, each a boolean; a condition left out is
+the app's usual behaviour, which the participant may change): ``shadow``, ``points``, ``hints``: the
+canvas's shadow backdrop, spatial-cue points and hints shown or hidden, their toggles locked;
+``mirror``: the task's session starts with Mirror symmetry on or off, locked; ``photo``: False
+takes reference photos (File > Load reference photo) away for the task."""
+
+
 @dataclass(frozen=True)
 class Task:
     category: str
     prompt: str = ""
     name: str = ""
     practice: bool = False
+    conditions: dict = field(default_factory=dict)
+    """``{condition: bool}`` for conditions of ``CONDITIONS`` (a study's between-task conditions,
+    e.g. with and without the shadow)."""
 
     def __post_init__(self):
         if self.category not in CATEGORIES:
             raise StudyError(f"unknown task category {self.category!r} (use one of {', '.join(CATEGORIES)})")
+        bad = [k for k, v in dict(self.conditions).items() if k not in CONDITIONS or not isinstance(v, bool)]
+        if bad:
+            raise StudyError(f"task {self.name or self.category!r} has bad conditions {sorted(bad)} (each of "
+                             f"{', '.join(CONDITIONS)} may be true or false)")
+        object.__setattr__(self, "conditions", dict(self.conditions))
         if not self.name:
             object.__setattr__(self, "name", self.category)
         if not self.prompt:
@@ -193,10 +214,14 @@ def load_tasks(path) -> tuple[Task, ...]:
             t = {"category": t}
         if not isinstance(t, dict) or "category" not in t:
             raise StudyError(f"task {i + 1} of {p} needs a \"category\"")
-        unknown = set(t) - {"category", "prompt", "name", "practice"}
+        unknown = set(t) - {"category", "prompt", "name", "practice", "conditions"}
         if unknown:
             raise StudyError(f"task {i + 1} of {p} has unknown keys {sorted(unknown)}")
-        out.append(Task(str(t["category"]), str(t.get("prompt", "")), str(t.get("name", "")), bool(t.get("practice"))))
+        cond = t.get("conditions") or {}
+        if not isinstance(cond, dict):
+            raise StudyError(f"task {i + 1} of {p}: \"conditions\" must be an object, e.g. {{\"shadow\": false}}")
+        out.append(Task(str(t["category"]), str(t.get("prompt", "")), str(t.get("name", "")), bool(t.get("practice")),
+                        cond))
     return tuple(out)
 
 
@@ -330,8 +355,8 @@ def _natural(s: str):
 # the report
 # ----------------------------------------------------------------------------------------------
 
-CSV_COLUMNS = (["participant", "task", "name", "category", "practice", "seconds", "views", "edits", "steps",
-                *INTERACTION_KEYS, "sus_score"] + [f"sus_q{i}" for i in range(1, 11)] + [f"tlx_{k}" for k in TLX_KEYS]
+CSV_COLUMNS = (["participant", "task", "name", "category", "practice", *[f"condition_{k}" for k in CONDITIONS],
+                "seconds", "views", "edits", "steps", *INTERACTION_KEYS, "sus_score"] + [f"sus_q{i}" for i in range(1, 11)] + [f"tlx_{k}" for k in TLX_KEYS]
                + ["tlx_workload", "completed", "session", "mesh"])
 
 
@@ -351,6 +376,8 @@ def rows_of(records: list[dict]) -> list[dict]:
                         "views": t.get("views"), "edits": t.get("edits"), "steps": t.get("steps"),
                         "session": t.get("session"), "mesh": t.get("mesh")})
             row.update({k: t.get(k) for k in INTERACTION_KEYS})
+            cond = t.get("conditions") or {}
+            row.update({f"condition_{k}": int(cond[k]) if k in cond else None for k in CONDITIONS})
             rows.append(row)
     return rows
 

@@ -384,3 +384,42 @@ def test_strokes_not_generated_yet_are_autosaved_and_restored_after_a_crash(make
     assert not w2.has_shape and w2.history.current.ink == strokes and w2.history.dirty
     key(w2, Qt.Key.Key_G)  # and the drawing goes on to a shape
     assert w2.shape is not None and w2.shape.n_faces > 0
+
+
+def test_study_task_conditions_fix_the_interface_for_that_task(make_window, tmp_path):
+    import cv2
+
+    from model.study import Task, report
+
+    root = tmp_path / "study"
+    locked = {"shadow": True, "mirror": False, "photo": False, "points": True}
+    w = make_window(study_dir=root, tasks=(Task("chair", conditions=locked), Task("chair", name="chair-free")))
+    c = w.study
+    photo = tmp_path / "photo.png"
+    img = np.full((64, 64), 230, np.uint8)
+    img[16:48, 16:48] = 20
+    cv2.imwrite(str(photo), img)
+    assert c.begin("P1") and c.state == "task"
+    assert w.act_shadow.isChecked() and not w.act_shadow.isEnabled() and not w.check_shadow.isEnabled()
+    assert w.act_cue.isChecked() and not w.act_cue.isEnabled()
+    assert w.mirror_mode is None and not w.act_mirror.isChecked() and not w.act_mirror.isEnabled()
+    assert not w.load_photo(photo) and "not part of this study task" in w.last_message and w.photo is None
+    key(w, Qt.Key.Key_S)  # the shadow's shortcut does nothing while locked
+    assert w.act_shadow.isChecked()
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert w.has_shape and w.act_shadow.isChecked()  # (it goes off after the first shape when not fixed)
+    assert c.done() and c.index == 1 and c.state == "task"
+    assert w.act_shadow.isEnabled() and w.act_mirror.isEnabled() and w.act_mirror.isChecked()  # the default
+    assert w.load_photo(photo)
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert not w.act_shadow.isChecked()
+    assert c.done() and c.state == "questionnaire"
+    rec = json.loads((root / "P1" / "study.json").read_text())
+    assert rec["tasks"][0]["conditions"] == locked and "conditions" not in rec["tasks"][1]
+    assert c.submit_questionnaires([3] * 10, [3] * 6)
+    report(root, tmp_path / "report")
+    rows = list(csv.DictReader((tmp_path / "report" / "study.csv").open()))
+    assert [(r["condition_shadow"], r["condition_mirror"], r["condition_hints"]) for r in rows] == [
+        ("1", "0", ""), ("", "", "")]

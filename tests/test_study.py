@@ -54,6 +54,13 @@ def test_tasks_ids_and_metrics(tmp_path):
     tasks = load_tasks(p)
     assert [t.name for t in tasks] == ["chair", "airplane", "chair-2"] and tasks[0].practice
     assert "airplane" in tasks[1].prompt
+    p.write_text(json.dumps({"tasks": [{"category": "chair", "conditions": {"shadow": False, "mirror": True}}]}))
+    assert load_tasks(p)[0].conditions == {"shadow": False, "mirror": True}
+    for bad, msg in (({"shadow": "no"}, "bad conditions"), ({"colour": True}, "bad conditions"),
+                     (["shadow"], "must be an object")):
+        p.write_text(json.dumps({"tasks": [{"category": "chair", "conditions": bad}]}))
+        with pytest.raises(StudyError, match=msg):
+            load_tasks(p)
     p.write_text(json.dumps({"tasks": [{"category": "boat"}]}))
     with pytest.raises(StudyError, match="unknown task category 'boat'"):
         load_tasks(p)
