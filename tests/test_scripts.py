@@ -160,6 +160,24 @@ def test_retrain_seed_shift(tmp_path):
     assert not bad.stdout
 
 
+def test_chair_spread_trains_what_is_missing_then_checks_each_run_and_their_spread(tmp_path):
+    """``chair_spread.sh``: the retrain command (seed 0 or 10) of each run without a bundle, then the three
+    checks (``check_bundle.sh``, tested on its own above): each run against the bundled chair, and seed 10
+    against seed 0."""
+    runs, out = tmp_path / "runs", tmp_path / "out"
+    (runs / "chair_s0_agg").mkdir(parents=True)
+    (runs / "chair_s0_agg" / "chair.pt").write_bytes(b"a bundle")  # seed 0 finished, seed 10 not
+    r = _dry_run("chair_spread.sh", str(out), RUNS=str(runs), LOGS=str(tmp_path / "logs"), CHECK="echo check_bundle.sh")
+    assert r.returncode == 0, r.stderr
+    assert "chair_s0: finished" in r.stdout and "chair_s10: training" in r.stdout
+    log = (tmp_path / "logs" / "chair_s10.log").read_text()
+    assert f"--out {runs}/chair_s10 --stages s2d,s2d_ref,single,agg " in log and "--seed 10" in log
+    checks = [ln for ln in r.stdout.splitlines() if ln.startswith("check_bundle.sh ")]
+    assert checks == [f"check_bundle.sh chair {runs}/chair_s0_agg/chair.pt {out}/check_chair_s0",
+                      f"check_bundle.sh chair {runs}/chair_s10_agg/chair.pt {out}/check_chair_s10",
+                      f"check_bundle.sh chair {runs}/chair_s10_agg/chair.pt {out}/spread {runs}/chair_s0_agg/chair.pt"]
+
+
 def test_animal_agg_parses_and_starts_from_the_v2_bundle(tmp_path):
     """``animal_agg.sh``: the data build, one agg-only train command with a residual agg from the v2
     bundle (BASE here: a dry run reads no weights), its export; without BASE and without the git
