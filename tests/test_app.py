@@ -51,7 +51,9 @@ def test_window_layout_controls_and_tooltips(window):
     assert (w.el_slider.minimum(), w.el_slider.maximum()) == (-15, 45)
     for s in (w.pen_slider, w.brush_slider, w.az_slider, w.el_slider, w.category_box, w.check_shadow, w.check_cue):
         assert s.toolTip(), s
-    shortcuts = {k.toString() for a in w.actions() for k in a.shortcuts()}
+    keys = [k.toString() for a in w.actions() for k in a.shortcuts()]
+    assert len(keys) == len(set(keys)), sorted(k for k in keys if keys.count(k) > 1)  # no key does two things
+    shortcuts = set(keys)
     for k in ("P", "L", "E", "M", "C", "K", "G", "Ctrl+Return", "Ctrl+Z", "Ctrl+Shift+Z", "Ctrl+Alt+Z", "Ctrl+E",
               "Ctrl+O", "Ctrl+N", "S", "D", "R"):
         assert k in shortcuts, k
