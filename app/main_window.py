@@ -442,6 +442,8 @@ class MainWindow(QtWidgets.QMainWindow):
                                          lambda: self._on_wheel(1))
         self.act_scale_down = self._action("Scale down", "-", "Scale the shape down (like the wheel)",
                                            lambda: self._on_wheel(-1))
+        self.act_scale_reset = self._action("Original size", "0", "Scale the shape back to the size it was "
+                                            "generated at (a shape step, undoable)", self.reset_scale)
         self.act_shortcuts = self._action("Keyboard shortcuts", "Ctrl+/", "List every shortcut", self.show_shortcuts)
         self.act_guide = self._action("Quick guide", None, "The modeling loop in nine steps", self.show_guide)
         self.act_about = self._action("About GA-Sketching\u2026", None, "The app's version and what the model "
@@ -553,7 +555,8 @@ class MainWindow(QtWidgets.QMainWindow):
                   self.act_clear, self.act_clear_mask, self.act_invert_mask, None, self.act_select_all, self.act_deselect,
                   self.act_sel_delete, self.act_sel_duplicate, self.act_sel_flip, self.act_sel_bigger,
                   self.act_sel_smaller, None,
-                  self.act_mirror, self.act_scale_up, self.act_scale_down, None, self.act_preferences):
+                  self.act_mirror, self.act_scale_up, self.act_scale_down, self.act_scale_reset, None,
+                  self.act_preferences):
             m.addSeparator() if a is None else m.addAction(a)
         m = mb.addMenu("&Tools")
         for a in list(self.tool_actions.values()) + [None, self.act_pen_smaller, self.act_pen_bigger,
@@ -1573,6 +1576,14 @@ class MainWindow(QtWidgets.QMainWindow):
         if self.engine.sync:
             self._wheel_timer.stop()
             self._send_scale()
+
+    def reset_scale(self) -> None:
+        """Back to the generated size (scale 1), like the wheel; says so when it is already."""
+        if self.has_shape and abs(self.shape.scale - 1.0) < 1e-6 and self._wheel_total is None:
+            self.notify("The shape is at the size it was generated at.")
+            return
+        self.canvas.preview_zoom = 1.0 / max(self.shape.scale, 1e-6) if self.has_shape else 1.0
+        self.set_scale(1.0)
 
     def set_scale(self, total: float) -> None:
         """Scale the shape to ``total`` (relative to its generated size), like the wheel."""

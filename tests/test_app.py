@@ -404,6 +404,10 @@ def test_mouse_wheel_scales_with_reference_updated(window):
     st = w.shape
     assert st.kind == "scale" and st.scale == pytest.approx(1.21 ** 2, abs=1e-6) and st.n_views == 2
     assert w.history.current.base_kind == "reference" and before.n_views == 1
+    key(w, Qt.Key.Key_0)  # back to the generated size, a step of its own
+    assert w.shape.kind == "scale" and w.shape.scale == pytest.approx(1.0, abs=1e-9) and w.shape.can_undo
+    key(w, Qt.Key.Key_0)
+    assert "at the size it was generated at" in w.last_message
 
 
 # -- files ---------------------------------------------------------------------------------------
