@@ -80,6 +80,8 @@ class ShapeState:
     """The session's mirror symmetry setting after the step (``Session.mirror``)."""
     timeline: tuple = ()
     """The session's shape history after the step (``Session.timeline``: a dict per state)."""
+    extents: tuple | None = None
+    """The mesh's bounding-box size (x, y, z) in the shapes' frame (width, height, depth), or None."""
 
     @property
     def n_faces(self) -> int:
@@ -103,7 +105,8 @@ def shape_state(session, step, n_points: int = CUE_POINTS) -> ShapeState:
             pts, cols = np.zeros((0, 3)), np.zeros((0, 3))
     else:
         pts, cols = np.zeros((0, 3)), np.zeros((0, 3))
-    normals = np.asarray(mesh.vertex_normals, np.float32) if mesh is not None and len(mesh.faces) else None
+    has_mesh = mesh is not None and len(mesh.faces) > 0
+    normals = np.asarray(mesh.vertex_normals, np.float32) if has_mesh else None
     return ShapeState(
         mesh=mesh,
         kind=str(getattr(step, "kind", "")),
@@ -119,6 +122,7 @@ def shape_state(session, step, n_points: int = CUE_POINTS) -> ShapeState:
         cloud=getattr(session, "points", None),
         mirror=getattr(session, "mirror", None),
         timeline=tuple(session.timeline()) if hasattr(session, "timeline") else (),
+        extents=tuple(float(v) for v in mesh.extents) if has_mesh else None,
     )
 
 

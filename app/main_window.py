@@ -113,6 +113,18 @@ PHOTO_COVERAGE = 0.2
 thin lines are made of thick ones) is said to look like a photo (line drawings cover a few percent)."""
 
 
+def _size_text(extents, options: ExportOptions) -> str:
+    """The shape's size, width x depth x height: in the export's unit when Export options give it a
+    height (as Export writes it), else in the shapes' frame (a bounding-box diagonal of about 1)."""
+    if not extents or extents[1] <= 0:
+        return "no size"
+    w, h, d = extents
+    if options.height:
+        k = options.height / h
+        return f"{w * k:.3g} \u00d7 {d * k:.3g} \u00d7 {h * k:.3g} {options.unit} (W \u00d7 D \u00d7 H)"
+    return f"W \u00d7 D \u00d7 H {w:.2f} \u00d7 {d:.2f} \u00d7 {h:.2f}"
+
+
 def _with_threads(device_text: str, n: int) -> str:
     """``Session.about``'s device row with its thread count replaced by ``n``."""
     head = device_text.rsplit(", ", 1)[0] if "torch thread" in device_text else device_text
@@ -1728,6 +1740,7 @@ class MainWindow(QtWidgets.QMainWindow):
     def set_export_options(self, options: ExportOptions) -> None:
         self.export_options = options.check()
         self.notify(f"Export: {options.describe()}.", toast=False)
+        self._refresh_status()  # the size in the status bar is in the export's unit
 
     # -- pictures ------------------------------------------------------------------------------
 
@@ -2527,6 +2540,7 @@ class MainWindow(QtWidgets.QMainWindow):
             self.info_label.setText("no shape yet")
         else:
             self.info_label.setText(f"{st.n_views} view{'s' if st.n_views != 1 else ''} \u00b7 scale {st.scale:.2f}"
+                                    f" \u00b7 {_size_text(st.extents, self.export_options)}"
                                     f" \u00b7 last step {st.kind} {st.seconds:.2f} s \u00b7 {st.n_faces} faces")
         n = len(self.drafts)
         self.drafts_label.setText(f"{n} kept draft{'s' if n != 1 else ''}" if n else "")

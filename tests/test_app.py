@@ -435,6 +435,8 @@ def test_export_options_are_chosen_in_their_dialog_kept_between_runs_and_applied
     w = make_window()
     generated(w)
     assert w.export_options == ExportOptions()
+    e = w.shape.extents
+    assert f"W \u00d7 D \u00d7 H {e[0]:.2f} \u00d7 {e[2]:.2f} \u00d7 {e[1]:.2f}" in w.info_label.text()
     dlg = ExportOptionsDialog(w.export_options, w)
     assert not dlg.height.isEnabled()  # no height: as modelled
     dlg.sized.setChecked(True)
@@ -446,6 +448,7 @@ def test_export_options_are_chosen_in_their_dialog_kept_between_runs_and_applied
     dlg.min_part.setValue(5)
     w.set_export_options(dlg.options())
     assert "3x, pieces under 5% of the largest dropped, 45 cm tall, on the ground, Z up" in w.last_message
+    assert f"{e[0] * 45 / e[1]:.3g} \u00d7 {e[2] * 45 / e[1]:.3g} \u00d7 45 cm" in w.info_label.text()  # at that height
     out = tmp_path / "chair.stl"
     assert w.export_to(out)
     assert "45 cm tall" in w.last_message and out.is_file()
