@@ -46,7 +46,9 @@ The task list is configurable by a JSON file (``load_tasks``)::
 
 A task's ``conditions`` (``CONDITIONS``) fix parts of the interface for that task, to compare
 conditions within a study (e.g. with and without the shadow); study.json records them with each
-task and study.csv has a ``condition_<name>`` column each (1, 0, or empty where not fixed).
+task and study.csv has a ``condition_<name>`` column each (1, 0, or empty where not fixed); the
+report's ``by_condition.csv`` has, per condition and value, the mean and s.d. of each task measure
+(``by_condition``).
 
 Practice tasks are recorded like the others and reported with ``practice = 1``; they are left out
 of the gallery. Nothing here imports Qt; plots use matplotlib's Agg canvas (no GUI backend).
@@ -520,6 +522,31 @@ def _write_csv(path: Path, rows: list[dict], columns) -> Path:
     return path
 
 
+CONDITION_MEASURES = ("seconds", "views", "edits", "steps", *INTERACTION_KEYS)
+"""The task measures ``by_condition`` averages."""
+
+
+def by_condition(rows: list[dict]) -> list[dict]:
+    """Per condition a task fixed and its value (practice tasks left out): the number of tasks and
+    participants and the mean and s.d. (ddof 1; 0 for one task) of each of ``CONDITION_MEASURES``
+    over the tasks that recorded it. Empty when no task fixed a condition."""
+    out = []
+    for k in CONDITIONS:
+        col = f"condition_{k}"
+        for value in (1, 0):
+            sel = [r for r in rows if r.get(col) == value and not r.get("practice")]
+            if not sel:
+                continue
+            row = {"condition": k, "value": value, "tasks": len(sel),
+                   "participants": len({r.get("participant") for r in sel})}
+            for m in CONDITION_MEASURES:
+                vals = np.array([float(r[m]) for r in sel if r.get(m) is not None], float)
+                row[f"{m}_mean"] = float(vals.mean()) if len(vals) else None
+                row[f"{m}_std"] = float(vals.std(ddof=1)) if len(vals) > 1 else (0.0 if len(vals) else None)
+            out.append(row)
+    return out
+
+
 def report(root, out, error: str = "std") -> dict:
     """Aggregate every participant under ``root`` into ``out`` (see ``model.recording_cli``).
     Returns ``{"participants", "rows", "files", "warnings", "sus_mean", "tlx_workload_mean"}``."""
@@ -532,6 +559,10 @@ def report(root, out, error: str = "std") -> dict:
     out.mkdir(parents=True, exist_ok=True)
     rows = rows_of(records)
     files = [_write_csv(out / "study.csv", rows, CSV_COLUMNS)]
+    cond_rows = by_condition(rows)
+    if cond_rows:
+        files.append(_write_csv(out / "by_condition.csv", cond_rows, ["condition", "value", "tasks", "participants"]
+                                + [f"{m}_{s}" for m in CONDITION_MEASURES for s in ("mean", "std")]))
     stats = question_stats(records)
     qrows = [dict(s, questionnaire=k) for k in ("sus", "tlx") for s in stats[k]]
     files.append(_write_csv(out / "questions.csv", qrows, ["questionnaire", "question", "text", "n", "mean", "std", "sem"]))

@@ -11,6 +11,7 @@ import trimesh
 from model.study import (
     CSV_COLUMNS,
     DEFAULT_TASKS,
+    STUDY_JSON,
     StudyError,
     Task,
     check_participant_id,
@@ -141,6 +142,32 @@ def test_report_csv_plots_and_gallery(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
     assert main(["study", "report", str(tmp_path / "empty"), "--out", str(tmp_path / "r3")]) == 2
     assert "no participant records" in capsys.readouterr().err
+
+
+def test_by_condition_averages_each_measure_per_condition_value(tmp_path):
+    from model.study import by_condition
+
+    rows = [{"participant": "P1", "practice": 0, "condition_shadow": 1, "seconds": 100.0, "views": 2, "edits": 1},
+            {"participant": "P1", "practice": 0, "condition_shadow": 0, "seconds": 300.0, "views": 4, "edits": 0},
+            {"participant": "P2", "practice": 0, "condition_shadow": 1, "seconds": 200.0, "views": 3, "edits": 1},
+            {"participant": "P2", "practice": 1, "condition_shadow": 0, "seconds": 999.0, "views": 9, "edits": 9},
+            {"participant": "P2", "practice": 0, "condition_shadow": None, "seconds": 50.0, "views": 1, "edits": 0}]
+    got = {(r["condition"], r["value"]): r for r in by_condition(rows)}
+    assert set(got) == {("shadow", 1), ("shadow", 0)}  # practice and unfixed tasks left out
+    on, off = got[("shadow", 1)], got[("shadow", 0)]
+    assert (on["tasks"], on["participants"], on["seconds_mean"]) == (2, 2, 150.0)
+    assert on["seconds_std"] == pytest.approx(np.std([100, 200], ddof=1)) and on["views_mean"] == 2.5
+    assert (off["tasks"], off["seconds_mean"], off["seconds_std"], off["strokes_mean"]) == (1, 300.0, 0.0, None)
+    assert by_condition([{k: v for k, v in r.items() if k != "condition_shadow"} for r in rows]) == []
+    # the report writes it when a task fixed a condition
+    root = tmp_path / "study"
+    _fake_study(root, {"P1": ([3] * 10, [3] * 6)})
+    rec = json.loads((root / "P1" / STUDY_JSON).read_text())
+    rec["tasks"][0]["conditions"] = {"shadow": False}
+    (root / "P1" / STUDY_JSON).write_text(json.dumps(rec))
+    report(root, tmp_path / "r")
+    back = list(csv.DictReader(open(tmp_path / "r" / "by_condition.csv")))
+    assert [(r["condition"], r["value"], r["tasks"], r["seconds_mean"]) for r in back] == [("shadow", "0", "1", "100.0")]
 
 
 def test_record_round_trip(tmp_path):
