@@ -68,7 +68,17 @@ from .session_io import autosave_root, canvas_restore, canvas_snapshot, sketch_s
 from .sessions import SessionFactory, SessionOptions, make_factory
 from .settings import Preferences
 from .shadows import ShadowLibrary
-from .sketch import SMOOTHING_MAX, Drafts, Sketch, SketchHistory, Stroke, Tool, load_sketch_image, view_key
+from .sketch import (
+    SMOOTHING_MAX,
+    Drafts,
+    Sketch,
+    SketchHistory,
+    Stroke,
+    Tool,
+    drawing_tip,
+    load_sketch_image,
+    view_key,
+)
 from .underlay import DEFAULT_OPACITY, OPACITIES, Underlay, load_underlay_image
 
 log = logging.getLogger(__name__)
@@ -1341,6 +1351,7 @@ class MainWindow(QtWidgets.QMainWindow):
         sketch = state.engine_image(self.category)
         view, hist = self.view, self.history
         strokes, base, wrec = sketch_strokes(state), state.base, self._wrec
+        tip = drawing_tip(sketch, self.category) if not self.has_shape and mask is None else ""
 
         def job(holder):
             s = holder.session
@@ -1351,14 +1362,14 @@ class MainWindow(QtWidgets.QMainWindow):
                 step = s.generate(sketch, view, mask)
             return shape_state(s, step)
 
-        self._pending_generate = (hist, state, mask is not None)
+        self._pending_generate = (hist, state, mask is not None, tip)
         self.statusBar().showMessage("Editing\u2026" if mask is not None else "Generating\u2026")
         self.engine.submit("generate", job, channel="shape")
         self._refresh_all()
         return True
 
     def _reply_generate(self, r: Reply) -> None:
-        hist, state, edited = getattr(self, "_pending_generate", (None, None, False))
+        hist, state, edited, tip = getattr(self, "_pending_generate", (None, None, False, ""))
         if r.error:
             self.report_error(f"Generation failed: {r.error}")
             return
@@ -1376,7 +1387,7 @@ class MainWindow(QtWidgets.QMainWindow):
         else:
             verb = "Edited" if edited else ("Generated" if first else "Refined")
             self.notify(f"{verb} in {st.seconds:.2f} s from {st.n_views} view{'s' if st.n_views != 1 else ''}. "
-                        + ("Rotate the view to refine it from another angle." if first else ""), toast=False)
+                        + (tip or ("Rotate the view to refine it from another angle." if first else "")), toast=False)
         if first and st.n_views > 0:
             self._auto_shadow(False)
         if hist is not self.history and not self.history.dirty and self.has_shape:

@@ -685,6 +685,44 @@ class Drafts:
         return key in self._by_view
 
 
+# -- how large and how centred a drawing is ---------------------------------------------------
+
+DRAWING_EXTENT = {"chair": (0.54, 0.104), "airplane": (0.43, 0.119), "animal": (0.50, 0.102)}
+"""Per category, of the training sketches (60 shapes x 18 views each, ``scripts/sketch_extent.py``,
+2026-12-24): the 1st percentile of their extent (``drawing_extent``) and their largest centre offset.
+A first drawing under 0.8 of that extent, or off centre by more than 1.5 times that offset, is
+outside what the model learned from (``drawing_tip``)."""
+
+
+def drawing_extent(img: np.ndarray) -> tuple[float, float]:
+    """``(extent, offset)`` of a sketch's ink: the larger side of its bounding box and the larger
+    distance of the box's centre from the image's centre along x or y, both fractions of the image's
+    side; ``(0, 0)`` for a blank image."""
+    a = np.asarray(img) > 0.5
+    ys, xs = np.nonzero(a)
+    if not len(xs):
+        return 0.0, 0.0
+    h, w = a.shape
+    side = max((xs.max() - xs.min()) / w, (ys.max() - ys.min()) / h)
+    off = max(abs((xs.max() + xs.min()) / 2 - w / 2) / w, abs((ys.max() + ys.min()) / 2 - h / 2) / h)
+    return float(side), float(off)
+
+
+def drawing_tip(img: np.ndarray, category: str) -> str:
+    """A tip for a first drawing that is much smaller, or much further off centre, than the training
+    sketches of ``category`` (``DRAWING_EXTENT``), or ''."""
+    lo, max_off = DRAWING_EXTENT.get(category, min(DRAWING_EXTENT.values()))
+    side, off = drawing_extent(img)
+    if 0 < side < 0.8 * lo:
+        return (f"The drawing spans {side:.0%} of the canvas, the drawings the model learned from at least "
+                f"{lo:.0%}: draw the {category} about as large as the shadow (the mouse wheel scales the shape "
+                "afterwards).")
+    if off > 1.5 * max_off:
+        return ("The drawing is far from the middle of the canvas; the model learned from centred drawings: "
+                "draw it over the shadow.")
+    return ""
+
+
 # -- loading a sketch image -----------------------------------------------------------------
 
 def read_image(path: str | Path) -> np.ndarray:

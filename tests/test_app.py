@@ -382,6 +382,18 @@ def test_mirror_toggle_makes_the_shape_symmetric_and_undo_takes_it_back(window):
     assert w.shape.mirror is None and w._wrec.recorder.steps[-1]["mirror"] is None
 
 
+def test_a_small_first_drawing_gets_a_tip_and_a_usual_one_none(window):
+    w = window
+    draw(w.canvas, [[(0.45, 0.45), (0.55, 0.45), (0.55, 0.55), (0.45, 0.55), (0.45, 0.45)]])
+    key(w, Qt.Key.Key_G)
+    assert w.has_shape or "empty shape" in w.last_message
+    if w.has_shape:
+        assert "The drawing spans 1" in w.last_message and "as large as the shadow" in w.last_message  # 10-11 %
+    w.new_session(confirm=False)
+    generated(w)
+    assert "Rotate the view" in w.last_message and "spans" not in w.last_message  # the wireframe chair
+
+
 def test_mouse_wheel_scales_with_reference_updated(window):
     w = window
     before = generated(w)

@@ -495,3 +495,22 @@ def test_an_inverted_mask_is_the_complement_and_twice_is_the_mask():
     assert inv.ink == sk.ink and np.array_equal(inv.mask_raster()[~edge], ~m[~edge])
     assert np.array_equal(inv.mask_inverted().mask_raster()[~edge], m[~edge])
     assert Sketch().mask_inverted().mask_raster().all()
+
+
+def test_drawing_extent_and_the_tip_for_a_small_or_off_centre_first_drawing():
+    from app.sketch import DRAWING_EXTENT, drawing_extent, drawing_tip
+
+    img = np.zeros((SIZE, SIZE), np.float32)
+    assert drawing_extent(img) == (0.0, 0.0) and drawing_tip(img, "chair") == ""
+    cv2.rectangle(img, (64, 32), (192, 224), 1.0, 2)  # 0.75 of the side tall, centred
+    side, off = drawing_extent(img)
+    assert side == pytest.approx(192 / 256, abs=0.02) and off == pytest.approx(0.0, abs=0.01)  # (line width)
+    assert drawing_tip(img, "chair") == ""
+    small = np.zeros_like(img)
+    cv2.rectangle(small, (110, 110), (150, 150), 1.0, 2)  # 0.16 of the side
+    assert "spans 16% of the canvas" in drawing_tip(small, "chair") and "54%" in drawing_tip(small, "chair")
+    corner = np.zeros_like(img)
+    cv2.rectangle(corner, (0, 0), (150, 150), 1.0, 2)  # large enough, but its middle is 0.2 off
+    assert "far from the middle" in drawing_tip(corner, "airplane")
+    # the limits are below what every training sketch reached (scripts/sketch_extent.py)
+    assert all(0.4 <= lo <= 0.6 and 0.09 <= off <= 0.13 for lo, off in DRAWING_EXTENT.values())
