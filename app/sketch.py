@@ -688,7 +688,8 @@ class Drafts:
 # -- how large and how centred a drawing is ---------------------------------------------------
 
 DRAWING_EXTENT = {"chair": (0.54, 0.104), "airplane": (0.43, 0.119), "animal": (0.50, 0.102)}
-"""Per category, of the training sketches (60 shapes x 18 views each, ``scripts/sketch_extent.py``,
+"""Per category, of the procedural dataset's sketches (60 shapes x 18 views each: the chairs' and animal
+heads' training set, the airplanes' test set, made by the same generator; ``scripts/sketch_extent.py``,
 2026-12-24): the 1st percentile of their extent (``drawing_extent``) and their largest centre offset.
 A first drawing under 0.8 of that extent, or off centre by more than 1.5 times that offset, is
 outside what the model learned from (``drawing_tip``)."""
