@@ -154,8 +154,23 @@ def test_play_back_shows_each_recorded_step_without_touching_the_session(make_wi
     pb.close()
 
 
-def test_autosave_after_every_step_and_restore_after_a_crash(make_window, tmp_path, monkeypatch):
+def _relaunch_after_crash(w1, crashed, make_window, monkeypatch):
+    """``w1``'s autosave copied into the slot ``crashed`` whose lock names a dead process, then a new
+    window that is asked to restore it and says yes: ``(new window, the questions it asked)``."""
     from app.main_window import MainWindow
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    shutil.copytree(w1.autosave.slot, crashed)
+    (crashed / "lock.json").write_text(json.dumps({"pid": dead.pid, "host": w1.autosave.host, "started": "x"}))
+    asked = []
+    monkeypatch.setattr(MainWindow, "ask_restore", lambda self, text, answer: (asked.append(text), answer(True)))
+    w2 = make_window()
+    QTest.qWait(50)
+    return w2, asked
+
+
+def test_autosave_after_every_step_and_restore_after_a_crash(make_window, tmp_path, monkeypatch):
     from model.recording import AutosaveStore, load_session
 
     root = tmp_path / "autosave"
@@ -167,15 +182,8 @@ def test_autosave_after_every_step_and_restore_after_a_crash(make_window, tmp_pa
     rec = AutosaveStore.latest(w1.autosave.slot)
     assert rec is not None and len(load_session(rec).steps) == 2  # after every shape step
     # a crashed instance: the same autosave in a slot whose lock names a dead process
-    dead = subprocess.Popen([sys.executable, "-c", "pass"])
-    dead.wait()
     crashed = root / "20200101T000000-1-abcdef"
-    shutil.copytree(w1.autosave.slot, crashed)
-    (crashed / "lock.json").write_text(json.dumps({"pid": dead.pid, "host": w1.autosave.host, "started": "x"}))
-    asked = []
-    monkeypatch.setattr(MainWindow, "ask_restore", lambda self, text, answer: (asked.append(text), answer(True)))
-    w2 = make_window()
-    QTest.qWait(50)
+    w2, asked = _relaunch_after_crash(w1, crashed, make_window, monkeypatch)
     assert asked and "did not close properly" in asked[0] and "2 shape steps" in asked[0]
     assert w2.shape is not None and "Restored the autosaved session" in w2.last_message
     same_shape(w1, w2)
@@ -359,7 +367,7 @@ def test_opening_a_bf16_recording_in_fp32_says_the_meshes_may_differ(make_window
 
 
 def test_strokes_not_generated_yet_are_autosaved_and_restored_after_a_crash(make_window, tmp_path, monkeypatch):
-    from app.main_window import CANVAS_AUTOSAVE_MS, MainWindow
+    from app.main_window import CANVAS_AUTOSAVE_MS
     from model.recording import AutosaveStore, load_session
 
     root = tmp_path / "autosave"
@@ -371,15 +379,7 @@ def test_strokes_not_generated_yet_are_autosaved_and_restored_after_a_crash(make
     rec = AutosaveStore.latest(w1.autosave.slot)
     assert rec is not None and load_session(rec).steps == []
     strokes = w1.history.current.ink
-    dead = subprocess.Popen([sys.executable, "-c", "pass"])
-    dead.wait()
-    crashed = root / "20200101T000000-2-abcdef"
-    shutil.copytree(w1.autosave.slot, crashed)
-    (crashed / "lock.json").write_text(json.dumps({"pid": dead.pid, "host": w1.autosave.host, "started": "x"}))
-    asked = []
-    monkeypatch.setattr(MainWindow, "ask_restore", lambda self, text, answer: (asked.append(text), answer(True)))
-    w2 = make_window()
-    QTest.qWait(50)
+    w2, asked = _relaunch_after_crash(w1, root / "20200101T000000-2-abcdef", make_window, monkeypatch)
     assert asked and "sketches, no shape yet" in asked[0]
     assert not w2.has_shape and w2.history.current.ink == strokes and w2.history.dirty
     key(w2, Qt.Key.Key_G)  # and the drawing goes on to a shape
