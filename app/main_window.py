@@ -602,6 +602,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self.drafts_menu = m.addMenu("Kept drafts")
         self.drafts_menu.setToolTipsVisible(True)
         self.drafts_menu.aboutToShow.connect(self._fill_drafts_menu)
+        self.sketched_menu = m.addMenu("Sketched views")
+        self.sketched_menu.setToolTipsVisible(True)
+        self.sketched_menu.aboutToShow.connect(self._fill_sketched_menu)
         m = mb.addMenu("&Study")
         for a in (self.act_study_start, self.act_study_done, self.act_study_abort):
             m.addAction(a)
@@ -1283,6 +1286,31 @@ class MainWindow(QtWidgets.QMainWindow):
         for k in keys:
             a = self.drafts_menu.addAction(self._view_text(k))
             a.setToolTip("Go to this view and continue its strokes")
+            a.triggered.connect(lambda _=False, k=k: self.set_view(*k))
+
+    def sketched_views(self) -> list[tuple[int, int]]:
+        """The views the current shape was sketched from (its steps up to now that carried a
+        sketch, as far back as the shape history reaches), in the order first used."""
+        out: list[tuple[int, int]] = []
+        st = self.shape
+        for e in (st.timeline if st is not None else ()):
+            if e.get("view") is not None and e.get("kind") in ("first", "refine", "edit", "scale"):
+                k = view_key(*e["view"])
+                if k not in out:
+                    out.append(k)
+            if e.get("current"):
+                break
+        return out
+
+    def _fill_sketched_menu(self) -> None:
+        self.sketched_menu.clear()
+        views = self.sketched_views()
+        if not views:
+            a = self.sketched_menu.addAction("(none yet)")
+            a.setEnabled(False)
+        for i, k in enumerate(views):
+            a = self.sketched_menu.addAction(f"{i + 1}. {self._view_text(k)}" + ("  (here)" if k == self.key else ""))
+            a.setToolTip("Turn the canvas to this view (its reference sketch shows the shape from there)")
             a.triggered.connect(lambda _=False, k=k: self.set_view(*k))
 
     # ================================================================= reference sketches ===

@@ -382,6 +382,26 @@ def test_mirror_toggle_makes_the_shape_symmetric_and_undo_takes_it_back(window):
     assert w.shape.mirror is None and w._wrec.recorder.steps[-1]["mirror"] is None
 
 
+def test_sketched_views_menu_turns_the_canvas_back_to_a_view_the_shape_was_drawn_from(window):
+    w = window
+    w._fill_sketched_menu()
+    assert [a.text() for a in w.sketched_menu.actions()] == ["(none yet)"]
+    generated(w)
+    first = w.key
+    assert w.set_view(first[0] + 90, first[1])
+    draw(w.canvas, [[(0.3, 0.3), (0.7, 0.3)]])
+    key(w, Qt.Key.Key_G)
+    assert w.shape.kind == "refine"
+    assert w.sketched_views() == [first, w.key]
+    w._fill_sketched_menu()
+    acts = w.sketched_menu.actions()
+    assert len(acts) == 2 and acts[1].text().endswith("(here)")
+    acts[0].trigger()
+    assert w.key == first
+    w.undo_shape()  # back to the first step: its one view
+    assert w.sketched_views() == [first]
+
+
 def test_a_small_first_drawing_gets_a_tip_and_a_usual_one_none(window):
     w = window
     draw(w.canvas, [[(0.45, 0.45), (0.55, 0.45), (0.55, 0.55), (0.45, 0.55), (0.45, 0.45)]])
