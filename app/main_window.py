@@ -33,6 +33,7 @@ message. File > Clear point cloud, New session and a category switch remove it.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
 import os
 import sys
@@ -370,6 +371,12 @@ class MainWindow(QtWidgets.QMainWindow):
                                            self.redo_shape)
         self.act_load = self._action("Load sketch\u2026", "Ctrl+O", "Load a sketch image (PNG/JPG) onto the canvas",
                                      self.load_sketch_dialog, icon=S.SP_DialogOpenButton)
+        self.act_load_weights = self._action(
+            "Use weights\u2026", None, "Use a weights bundle (made by ga-sketching export-weights) for every category "
+            "instead of the bundled ones, now and at the next starts; the session starts over", self.load_weights_dialog)
+        self.act_bundled_weights = self._action(
+            "Use the bundled weights", None, "Go back to each category's bundled weights (assets/weights); the session "
+            "starts over", self.use_bundled_weights)
         self.act_load_points = self._action(
             "Load point cloud\u2026", "Ctrl+Shift+P", "Load a partial point cloud (PLY, XYZ/TXT, NPY; in the shapes' "
             "unit cube) that guides every later step: sketch-guided completion (needs completion weights)",
@@ -565,7 +572,8 @@ class MainWindow(QtWidgets.QMainWindow):
                   self.act_load, self.act_load_photo,
                   self.act_load_points, self.act_clear_points, self.act_export, self.act_export_options,
                   self.act_save_sketch_image,
-                  self.act_save_view_image, self.act_save_turntable, None, self.act_autosave, self.act_recover, None, self.act_quit):
+                  self.act_save_view_image, self.act_save_turntable, None, self.act_load_weights,
+                  self.act_bundled_weights, None, self.act_autosave, self.act_recover, None, self.act_quit):
             if a == "recent":
                 self.recent_menu = m.addMenu("Open recent")
                 self.recent_menu.setToolTipsVisible(True)
@@ -702,7 +710,8 @@ class MainWindow(QtWidgets.QMainWindow):
 
     # ================================================================= engine plumbing ======
 
-    def _load_session(self, category: str) -> None:
+    def _load_session(self, category: str, fresh: bool = False) -> None:
+        """Load ``category``'s session in the worker (``fresh``: with a new recording)."""
         self.engine_state = "loading"
         self.engine_error = ""
         self.engine_about = []
@@ -715,7 +724,7 @@ class MainWindow(QtWidgets.QMainWindow):
             holder.session.mirror = mirror
             holder.category = cat
             idn = ident(cat)
-            wrec.on_load(holder.session, cat, idn)
+            wrec.on_load(holder.session, cat, idn, fresh=fresh)
             return _about_rows(holder.session, cat, idn)
 
         self.engine.submit("load", load, channel="load")
@@ -1736,6 +1745,76 @@ class MainWindow(QtWidgets.QMainWindow):
         if dlg.exec() == QtWidgets.QDialog.DialogCode.Accepted:
             self.set_export_options(dlg.options())
 
+    # -- the weights (File > Use weights) -----------------------------------------------------------
+
+    def load_weights_dialog(self) -> None:
+        path = self._open_dialog("Use a weights bundle", "weights", "Weights bundles (*.pt);;All files (*)")
+        if path:
+            self.load_weights(path)
+
+    def load_weights(self, path: str | Path, confirm: bool = True) -> bool:
+        """Use the weights bundle at ``path`` (made by ``ga-sketching export-weights``) for every
+        category, now and at the next starts until File > Use the bundled weights. It is loaded in
+        the worker first: a file that is not a bundle, or whose tensors do not fit its network,
+        changes nothing and says why; then the session starts over with it. Returns whether the
+        check was sent."""
+        p = Path(path)
+        if not p.is_file():
+            self.report_error(f"Could not use the weights: {p} is not a file.")
+            return False
+        if self.engine.busy_on("shape") or self.study.active:
+            self.notify("The weights cannot change during a study task or while a step runs.")
+            return False
+        if confirm and self.unsaved_since_save and not self.ask(
+                f"Use {p.name}? The current shape and the sketches that are not saved will be lost."):
+            return False
+        device = self.options.device
+
+        def job(holder):
+            from model.weights import load_model
+
+            load_model(p, device)
+            return True
+
+        def done(_value, error):
+            if error:
+                self.report_error(f"Could not use the weights {p.name}: {error}")
+                return
+            self.prefs.set_weights(str(p.resolve()))
+            self._sync_prefs()
+            self._use_options(dataclasses.replace(self.options, weights=str(p), random_weights=False))
+            self.notify(f"Using {p.name} for every category (File > Use the bundled weights goes back).",
+                        toast=False)
+
+        self._call(job, done)
+        return True
+
+    def use_bundled_weights(self, confirm: bool = True) -> bool:
+        """Back to the bundled weights of each category (``assets/weights``), now and at the next starts."""
+        if self.options.weights is None and not self.options.random_weights:
+            self.notify("The bundled weights are in use.")
+            return False
+        if self.engine.busy_on("shape") or self.study.active:
+            self.notify("The weights cannot change during a study task or while a step runs.")
+            return False
+        if confirm and self.unsaved_since_save and not self.ask(
+                "Use the bundled weights? The current shape and the sketches that are not saved will be lost."):
+            return False
+        self.prefs.set_weights(None)
+        self._sync_prefs()
+        self._use_options(dataclasses.replace(self.options, weights=None, random_weights=False))
+        self.notify("Using the bundled weights.", toast=False)
+        return True
+
+    def _use_options(self, options: SessionOptions) -> None:
+        """A new engine factory from ``options``; the session starts over with a new recording."""
+        self.options = options
+        self.factory = make_factory(options)
+        self._identity_fn = self._options_identity
+        self.engine.invalidate()
+        self._reset_local()
+        self._load_session(self.category, fresh=True)
+
     def preferences_dialog(self) -> None:
         from model.config import cuda_devices
 
@@ -2676,11 +2755,14 @@ def _open_when_ready(w: MainWindow, path: str, session: bool = True) -> None:
     QtCore.QTimer.singleShot(0, attempt)
 
 
-def session_options(args: argparse.Namespace, pref: dict) -> SessionOptions:
-    """The engine's options from the command line (``build_parser``) and Edit > Preferences' choice
-    (``Preferences.engine``): what the command line gives wins, for this run."""
+def session_options(args: argparse.Namespace, pref: dict, weights: str | None = None) -> SessionOptions:
+    """The engine's options from the command line (``build_parser``), Edit > Preferences' choice
+    (``Preferences.engine``) and File > Use weights' bundle (``weights``): what the command line
+    gives wins, for this run."""
     threads = pref["threads"] if args.threads is None else args.threads
-    return SessionOptions(weights=args.weights, random_weights=args.random_weights,
+    if args.weights or args.random_weights:
+        weights = args.weights
+    return SessionOptions(weights=weights, random_weights=args.random_weights,
                           device=args.device or pref["device"], resolution=args.resolution or pref["resolution"],
                           threads=None if threads == 0 else threads)
 
@@ -2691,7 +2773,8 @@ def run(argv: list[str]) -> int:
                         format="%(levelname)s %(name)s: %(message)s")
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(["ga-sketching"])
     app.setApplicationName("GA-Sketching")
-    opts = session_options(args, Preferences().engine())
+    prefs = Preferences()
+    opts = session_options(args, prefs.engine(), prefs.weights())
     tasks = None
     if args.tasks:
         from model.study import StudyError, load_tasks

@@ -18,7 +18,7 @@ from PySide6 import QtCore
 
 ENV = "GA_SKETCHING_SETTINGS"
 RECENT_MAX = 8
-FOLDER_KINDS = ("sketch", "photo", "points", "export", "session", "image")
+FOLDER_KINDS = ("sketch", "photo", "points", "export", "session", "image", "weights")
 MESH_RESOLUTIONS = (64, 128, 256)
 """The mesh resolutions Edit > Preferences offers (``model.session.Session``'s ``resolution``)."""
 DEFAULT_RESOLUTION = 128
@@ -131,6 +131,15 @@ class Preferences:
         self.set("engine/device", device or "")
         self.set("engine/resolution", int(resolution))
         self.set("engine/threads", int(threads))
+
+    def weights(self) -> str | None:
+        """The weights bundle File > Use weights chose for every category, if that file still
+        exists (None: the bundled weights)."""
+        v = self._get("engine/weights")
+        return v if isinstance(v, str) and v and Path(v).is_file() else None
+
+    def set_weights(self, path: str | None) -> None:
+        self.set("engine/weights", path or "")
 
     def choice_int(self, key: str, default: int, choices) -> int:
         v = self.int(key, default, min(choices), max(choices))

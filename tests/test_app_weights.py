@@ -1,0 +1,41 @@
+"""File > Use weights, under Xvfb: a weights bundle is checked in the worker before the session
+starts over with it, kept for the next starts, and File > Use the bundled weights goes back; a file
+that is not a bundle changes nothing and says why."""
+
+import pytest
+
+pytest.importorskip("PySide6")
+pytest.importorskip("pyvistaqt")
+
+from app_support import GUI_MARKS, demo_one_thread, draw_chair, generated, key  # noqa: E402,F401
+from PySide6 import QtCore  # noqa: E402
+
+pytestmark = GUI_MARKS
+Qt = QtCore.Qt
+
+
+def test_use_weights_checks_the_bundle_then_starts_over_with_it(make_window, demo_bundle, tmp_path):
+    from app.main_window import build_parser, session_options
+    from app.sessions import SessionOptions
+
+    w = make_window(options=SessionOptions(resolution=32, threads=None))
+    shape = generated(w)
+    broken = tmp_path / "broken.pt"
+    broken.write_bytes(b"not a torch file")
+    assert w.load_weights(broken, confirm=False)
+    assert "Could not use the weights broken.pt" in w.last_error and w.shape is shape  # nothing changed
+    assert not w.load_weights(tmp_path / "missing.pt", confirm=False) and "is not a file" in w.last_error
+    assert w.prefs.weights() is None
+    assert w.load_weights(demo_bundle, confirm=False)
+    assert w.engine_state == "ready" and w.shape is None and w.options.weights == str(demo_bundle)
+    assert "Using tiny.pt for every category" in w.last_message
+    assert dict(w.engine_about)["weights"].startswith("tiny.pt")
+    generated(w)  # the bundle's model makes shapes
+    assert w.prefs.weights() == str(demo_bundle.resolve())
+    o = session_options(build_parser().parse_args([]), w.prefs.engine(), w.prefs.weights())
+    assert o.weights == str(demo_bundle.resolve())  # the next start uses it
+    o = session_options(build_parser().parse_args(["--random-weights"]), w.prefs.engine(), w.prefs.weights())
+    assert o.weights is None and o.random_weights  # the command line wins
+    assert w.use_bundled_weights(confirm=False)
+    assert w.options.weights is None and w.prefs.weights() is None and w.shape is None
+    assert not w.use_bundled_weights(confirm=False) and "bundled weights are in use" in w.last_message
