@@ -30,9 +30,9 @@ ZOOM_MAX = 4.0
 SNAP_DEGREES = 15.0
 """Shift with the Line or Bar tool: the stroke's angle snaps to multiples of this."""
 SELECTION_SCALE_STEP = 1.1
+"""The Select tool: the wheel over the selection (or , and .) scales it by this per notch."""
 UNDERLAY_SCALE_STEP = 1.05
 """A wheel notch scales the reference photo by this (while adjusting it)."""
-"""The Select tool: the wheel over the selection (or , and .) scales it by this per notch."""
 ZOOM_STEP = 1.25
 """Zoom factor per wheel notch or Ctrl++ / Ctrl+-."""
 
@@ -137,7 +137,7 @@ class SketchCanvas(QtWidgets.QWidget):
         """While on, left-drag moves the reference photo and the wheel scales it (nothing is drawn)."""
         self._ul_from: tuple[float, float] | None = None
         self._ul_start: Underlay | None = None
-        self._ul_image: tuple[int, QtGui.QImage] | None = None
+        self._ul_image: tuple[np.ndarray, QtGui.QImage] | None = None
         self._stylus_eraser = False  # the next press comes from a stylus's eraser end (``tabletEvent``)
 
     def sizeHint(self) -> QtCore.QSize:
@@ -191,10 +191,10 @@ class SketchCanvas(QtWidgets.QWidget):
 
     def _underlay_qimage(self) -> QtGui.QImage:
         img = self.underlay.image
-        if self._ul_image is None or self._ul_image[0] != id(img):
+        if self._ul_image is None or self._ul_image[0] is not img:  # (the array held: no id reuse)
             a = np.ascontiguousarray(img)
             q = QtGui.QImage(a.data, a.shape[1], a.shape[0], a.strides[0], QtGui.QImage.Format.Format_Grayscale8)
-            self._ul_image = (id(img), q.copy())
+            self._ul_image = (img, q.copy())
         return self._ul_image[1]
 
     def underlay_rect(self) -> QtCore.QRectF | None:
