@@ -175,7 +175,7 @@ class Task:
     prompt: str = ""
     name: str = ""
     practice: bool = False
-    conditions: dict = field(default_factory=dict)
+    conditions: dict = field(default_factory=dict, hash=False)
     """``{condition: bool}`` for conditions of ``CONDITIONS`` (a study's between-task conditions,
     e.g. with and without the shadow)."""
 
