@@ -377,6 +377,10 @@ class MainWindow(QtWidgets.QMainWindow):
         self.act_bundled_weights = self._action(
             "Use the bundled weights", None, "Go back to each category's bundled weights (assets/weights); the session "
             "starts over", self.use_bundled_weights)
+        self.act_open_mesh = self._action(
+            "Open mesh\u2026", "Ctrl+Alt+M", "Open an existing mesh (OBJ, OFF, PLY, STL) as the shape, to edit it "
+            "with sketches and masks: the shape is fitted to the mesh (tens of seconds; undoable)",
+            self.open_mesh_dialog)
         self.act_load_points = self._action(
             "Load point cloud\u2026", "Ctrl+Shift+P", "Load a partial point cloud (PLY, XYZ/TXT, NPY; in the shapes' "
             "unit cube) that guides every later step: sketch-guided completion (needs completion weights)",
@@ -569,7 +573,7 @@ class MainWindow(QtWidgets.QMainWindow):
         m = mb.addMenu("&File")
         for a in (self.act_new, self.act_open_session, "recent", self.act_save_session, self.act_save_session_as,
                   self.act_playback, None,
-                  self.act_load, self.act_load_photo,
+                  self.act_load, self.act_load_photo, self.act_open_mesh,
                   self.act_load_points, self.act_clear_points, self.act_export, self.act_export_options,
                   self.act_save_sketch_image,
                   self.act_save_view_image, self.act_save_turntable, None, self.act_load_weights,
@@ -763,6 +767,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self._refresh_all()
 
     def _on_dropped(self, r: Reply) -> None:
+        if r.kind == "open_mesh" and getattr(self, "_mesh_progress", None) is not None:
+            self._mesh_progress.close()  # a stale reply (a new session meanwhile): the dialog goes too
+            self._mesh_progress = None
         if r.kind == "reference":
             self._pump_reference()
         elif r.channel.startswith("call:"):
@@ -1024,7 +1031,62 @@ class MainWindow(QtWidgets.QMainWindow):
             self._photo_changed("remove_photo")
             self.notify(f"Removed the reference photo {u.name} (File > Load reference photo brings one back).")
 
-    # -- point cloud (sketch-guided completion) ---------------------------------------------------
+    # -- an existing mesh to edit (File > Open mesh) ---------------------------------------------
+
+    def open_mesh_dialog(self) -> None:
+        from app.mesh_open import MESH_FILTER
+
+        path = self._open_dialog("Open a mesh to edit", "mesh", MESH_FILTER)
+        if path:
+            self.open_mesh(path)
+
+    def open_mesh(self, path: str | Path, steps: int | None = None) -> bool:
+        """Make the mesh at ``path`` the shape (``app.mesh_open``): read, made watertight and fitted in the
+        worker, with a progress dialog that can cancel; an undoable, recorded step. A file that cannot
+        be read, or a cancel, changes nothing and says so. Returns whether the request was sent."""
+        from app.mesh_open import FitProgress, open_mesh_job
+
+        if not self.ready:
+            self.notify(self._unavailable_text())
+            return False
+        if self.engine.busy_on("shape"):
+            self.notify("Still working on the last step\u2026")
+            return False
+        p = Path(path)
+        if not p.is_file():
+            self.report_error(f"Could not open the mesh: {p} does not exist.")
+            return False
+        progress = FitProgress(self, f"Opening {p.name}", show=self.dialogs)
+        self._mesh_progress = progress
+        job = open_mesh_job(p, self._wrec, progress, "mirror" in self.conditions, steps)
+        self.statusBar().showMessage(f"Opening {p.name}: fitting the shape to it\u2026")
+        self.engine.submit("open_mesh", job, channel="shape")
+        self._refresh_all()
+        return True
+
+    def _reply_open_mesh(self, r: Reply) -> None:
+        progress, self._mesh_progress = getattr(self, "_mesh_progress", None), None
+        if progress is not None:
+            progress.close()
+        if r.error:
+            if r.exc_type == "FitCancelled":
+                self.notify("Opening the mesh was cancelled: nothing changed.")
+            else:
+                self.report_error(f"Could not open the mesh: {r.error}")
+            return
+        o = r.value
+        first = not self.has_shape
+        self._set_shape(o.state)
+        extra = " Mirror is off: the mesh is not its own mirror image." if o.mirror_off else ""
+        notes = f" ({'; '.join(o.notes)})" if o.notes else ""
+        self.notify(f"Opened {o.name}{notes}: the shape matches it at volume IoU {o.iou:.2f} (after "
+                    f"{o.state.seconds:.0f} s). Mask (M) a part and redraw it to edit; Undo shape takes it back.{extra}",
+                    timeout=12000, toast=False)
+        if first:
+            self._auto_shadow(False)
+        self._request_reference()
+        self._autosave()
+
 
     def load_points_dialog(self) -> None:
         from model.pointcloud import FILE_FILTER
@@ -2321,8 +2383,8 @@ class MainWindow(QtWidgets.QMainWindow):
     def open_dropped(self, path: str | Path, photo: bool = False) -> bool:
         """A file dropped on the window: a session (its folder, ``session.json`` or ``.zip``) is
         opened, a sketch image loaded onto the canvas (``photo``, a drop with Shift held: shown
-        under the strokes as the view's reference photo), a point cloud loaded; anything else is
-        said and changes nothing."""
+        under the strokes as the view's reference photo), a mesh opened (``open_mesh``; a PLY with
+        faces), a point cloud loaded; anything else is said and changes nothing."""
         from model.pointcloud import SUFFIXES as CLOUD_SUFFIXES
 
         p = Path(path)
@@ -2331,10 +2393,15 @@ class MainWindow(QtWidgets.QMainWindow):
             return self.open_session(p)
         if suffix in SKETCH_SUFFIXES:
             return self.load_photo(p) if photo else self.load_sketch(p)
+        from app.mesh_open import MESH_SUFFIXES, is_mesh_file
+
+        if is_mesh_file(p):
+            return self.open_mesh(p)
         if suffix in CLOUD_SUFFIXES:
             return self.load_points(p)
         self.report_error(f"Cannot open {p.name} here: drop a sketch image ({', '.join(SKETCH_SUFFIXES)}), a saved "
-                          f"session (its folder, session.json or .zip) or a point cloud ({', '.join(CLOUD_SUFFIXES)}).")
+                          f"session (its folder, session.json or .zip), a mesh ({', '.join(MESH_SUFFIXES)}) or a "
+                          f"point cloud ({', '.join(CLOUD_SUFFIXES)}).")
         return False
 
     @staticmethod
@@ -2624,6 +2691,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.act_redo_shape.setEnabled(self.ready and st is not None and st.can_redo and not shape_busy)
         self.act_export.setEnabled(self.ready and self.has_shape)
         self.act_load_points.setEnabled(self.ready)
+        self.act_open_mesh.setEnabled(self.ready and not shape_busy)
         self.act_clear_points.setEnabled(self.ready and self.cloud is not None)
         self.act_reference.setEnabled(self.ready and self.has_shape)
         study = getattr(self, "study", None)
@@ -2735,8 +2803,8 @@ def _timeline_text(e: dict) -> str:
     views = f" \u00b7 {e['n_views']} view{'s' if e['n_views'] != 1 else ''}" if e["n_views"] else ""
     text = {"empty": "No shape", "first": f"First sketch{at}", "refine": f"Refined{at}", "edit": f"Edited{at}",
             "scale": f"Scaled to {e['scale']:.2f}" + (f" with a sketch{at}" if at else ""),
-            "mirror": f"Mirror {'on' if e.get('mirror') else 'off'}", "loaded": "Opened"}.get(e["kind"], e["kind"])
-    return text + views
+            "mirror": f"Mirror {'on' if e.get('mirror') else 'off'}", "loaded": "Opened", "mesh": "Opened a mesh"}.get(e["kind"], e["kind"])
+    return text + (views if e["kind"] != "mesh" else "")
 
 
 def _open_when_ready(w: MainWindow, path: str, session: bool = True) -> None:

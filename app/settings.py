@@ -18,7 +18,7 @@ from PySide6 import QtCore
 
 ENV = "GA_SKETCHING_SETTINGS"
 RECENT_MAX = 8
-FOLDER_KINDS = ("sketch", "photo", "points", "export", "session", "image", "weights")
+FOLDER_KINDS = ("sketch", "photo", "points", "mesh", "export", "session", "image", "weights")
 MESH_RESOLUTIONS = (64, 128, 256)
 """The mesh resolutions Edit > Preferences offers (``model.session.Session``'s ``resolution``)."""
 DEFAULT_RESOLUTION = 128

@@ -7,7 +7,11 @@ reconstruct::
 
     reconstruct --category chair --sketch A.png --view 30,15 [--sketch B.png --view 120,15
                 [--mask M.png]] ... -o OUT.{obj,ply,stl,glb} [--weights PATH] [--device D]
-                [--points CLOUD.{ply,xyz,txt,npy}]
+                [--points CLOUD.{ply,xyz,txt,npy}] [--mesh START.{obj,off,ply,stl} [--up z] [--fit-steps N]]
+
+``--mesh`` starts from an existing mesh (``Session.open_mesh``, the app's File > Open mesh: made
+watertight, the features fitted to it); the sketches after it refine it or, with a mask (the first
+one too), edit it; with no sketch the fitted shape itself is written.
 
 Each ``--sketch`` starts a step; the ``--view`` (required, "AZ,EL" in degrees, elevation in the
 canvas range -15..45) and ``--mask`` (optional) after it belong to it. A mask makes the step a
@@ -222,8 +226,10 @@ class _StepAction(argparse.Action):
         self.metavar_kind = kind
 
 
-def group_steps(items) -> list[dict]:
-    """[(kind, value)] in command-line order -> [{"sketch", "view", "mask"}], or a CliError."""
+def group_steps(items, start_shape: bool = False) -> list[dict]:
+    """[(kind, value)] in command-line order -> [{"sketch", "view", "mask"}], or a CliError.
+    ``start_shape``: the session starts with a shape (``--mesh``), so no sketch is needed and the
+    first may have a mask."""
     steps: list[dict] = []
     for kind, value in items or []:
         if kind == "sketch":
@@ -236,14 +242,14 @@ def group_steps(items) -> list[dict]:
         steps[-1][kind] = value
     n_s = len(steps)
     n_v = sum(s["view"] is not None for s in steps)
-    if n_s == 0:
-        raise CliError("give at least one --sketch PNG --view AZ,EL")
+    if n_s == 0 and not start_shape:
+        raise CliError("give at least one --sketch PNG --view AZ,EL (or a --mesh to start from)")
     if n_v != n_s:
         missing = [s["sketch"] for s in steps if s["view"] is None]
         raise CliError(f"{n_s} --sketch but {n_v} --view: every sketch needs its own --view "
                        f"(missing for {', '.join(missing)})")
-    if steps[0]["mask"] is not None:
-        raise CliError("the first sketch cannot have a --mask: an edit needs an existing shape")
+    if steps and steps[0]["mask"] is not None and not start_shape:
+        raise CliError("the first sketch cannot have a --mask: an edit needs an existing shape (or a --mesh)")
     return steps
 
 
@@ -314,7 +320,12 @@ def reconstruct(args) -> int:
     try:
         out = _check_output(args.out)
         options = _export_options(args)
-        steps = group_steps(args.steps)
+        start_mesh = getattr(args, "mesh", None)
+        steps = group_steps(args.steps, start_shape=bool(start_mesh))
+        if start_mesh:
+            from .shapes.importer import import_mesh
+
+            mesh_in, info = import_mesh(start_mesh, up=args.up)
         inputs = []
         for st in steps:
             sketch, notes = read_sketch(st["sketch"])
@@ -338,6 +349,13 @@ def reconstruct(args) -> int:
         if points is not None:
             session.set_points(points)
             print(f"point cloud: {len(session.points)} points from {args.points} condition every step")
+        if start_mesh:
+            from .recording import mesh_iou
+
+            res = session.open_mesh(mesh_in, steps=args.fit_steps)
+            print(f"step 0: opened {start_mesh} (made watertight in {info['seconds']:.1f} s), fitted in "
+                  f"{res.timings.get('fit', 0.0):.1f} s: volume IoU {mesh_iou(res.mesh, mesh_in):.3f} with the mesh, "
+                  f"{len(res.mesh.faces)} faces")
         for i, (st, sketch, view, mask) in enumerate(inputs, 1):
             res = session.generate(sketch, view, mask)
             print(f"step {i}: {res.kind} from {st['sketch']} at az {view.azimuth:g}, el {view.elevation:g}"
@@ -662,6 +680,11 @@ def add_commands(subparsers) -> None:
     r.add_argument("--weights", help="a weights file instead of the category's bundled weights")
     r.add_argument("--points", metavar="FILE", help="a partial point cloud (.ply, .xyz/.txt, .npy) in the "
                    "shapes' frame that conditions every step (needs completion weights)")
+    r.add_argument("--mesh", metavar="FILE", help="start from this mesh (.obj, .off, .ply, .stl; made watertight "
+                   "and fitted, as the app's File > Open mesh); the sketches then refine or, with a --mask, edit it")
+    r.add_argument("--up", choices=("y", "z"), default="y", help="the --mesh file's up axis (default y)")
+    r.add_argument("--fit-steps", type=int, default=None, metavar="N",
+                   help="Adam steps fitting the shape to --mesh (default model.mesh_fit.FIT_STEPS; 0: its sketches only)")
     r.add_argument("--device", help="cpu (default), cuda, cuda:N or auto")
     r.add_argument("--resolution", type=int, default=128, help="marching-cubes resolution (default 128)")
     r.add_argument("--mirror", choices=MIRRORS + ("off",), default=None,

@@ -15,6 +15,8 @@ state is rebuilt by replaying the steps::
                                     byte-identical to an earlier one (undo, redo) points at that file
     SESSION/steps/0004_points.npy   the point cloud a ``points`` step set (a plain float32 (N, 3)
                                     ``.npy`` array, read with ``allow_pickle=False``)
+    SESSION/steps/0005_input.ply    the mesh a ``mesh`` step opened (watertight, normalized: what
+                                    ``Session.open_mesh`` got)
     SESSION/canvas/<hash>.png       raster bases of the canvas histories and drafts (content-named)
 
 ``session.json`` (``FORMAT_VERSION`` 1)::
@@ -61,7 +63,9 @@ point cloud that conditions the later steps, ``Session.set_points``: ``"points"`
 them read as before); an older version refuses a file that has one ("no valid kind"). ``mirror``
 (``Session.set_mirror``: mirror symmetry about x = 0 turned on, ``"mirror": "mean"``, or off, null;
 with the current shape extracted again, when there was one) came after format 1 the same way, and
-so did every step's ``"mirror"``, the setting after the step (a replay runs each sketch and scale step
+so did ``mesh`` (File > Open mesh, ``Session.open_mesh``: ``"input"`` names the opened mesh's PLY,
+``"fit_views"`` [[az, el], ...] and ``"fit_steps"`` the fit's settings, ``"source"`` the file's name) and
+every step's ``"mirror"``, the setting after the step (a replay runs each sketch and scale step
 with it; files without it, and ``engine.mirror``'s absence, mean off). ``result`` is the
 engine's own name of the step (``StepResult.kind``), which a replay checks. ``t`` is seconds
 since ``created``; ``seconds`` the engine's time for the step. ``weights`` maps each category used
@@ -110,7 +114,7 @@ log = logging.getLogger(__name__)
 KIND = "ga-sketching-session"
 FORMAT_VERSION = 1
 SESSION_JSON = "session.json"
-STEP_KINDS = ("generate", "refine", "edit", "scale", "undo", "redo", "reset", "category", "points", "mirror")
+STEP_KINDS = ("generate", "refine", "edit", "scale", "undo", "redo", "reset", "category", "points", "mirror", "mesh")
 SKETCH_KINDS = ("generate", "refine", "edit")
 """Steps that send a sketch to the engine at a view (``scale`` may, too)."""
 RESULT_KIND = {"first": "generate"}
@@ -119,7 +123,7 @@ MAX_EVENTS = 100_000
 MERGED_EVENTS = ("view",)
 """Events of these kinds right after one of the same kind replace it."""
 """``StepResult.kind`` -> step kind where they differ."""
-FILE_FIELDS = ("sketch", "mask", "base", "mesh", "points")
+FILE_FIELDS = ("sketch", "mask", "base", "mesh", "points", "input")
 """Step fields that name a file of the session folder."""
 IMAGE_SIZE = 256
 PHOTO_MAX_SIDE = 1024
@@ -251,6 +255,12 @@ def _mesh_bytes(mesh) -> bytes | None:
         return None
     data = mesh.export(file_type="ply")
     return data.encode() if isinstance(data, str) else bytes(data)
+
+
+def _read_mesh(data: bytes, file_type: str):
+    import trimesh
+
+    return trimesh.load(io.BytesIO(data), file_type=file_type, process=False, force="mesh")
 
 
 def _json_bytes(doc: dict) -> bytes:
@@ -435,6 +445,25 @@ class Recorder:
                     **({} if res is not None else {"scale": float(session.scale), "n_views": int(session.n_views)}))
         return res
 
+    def open_mesh(self, session, mesh, views=None, steps=None, source: str | None = None, **kwargs):
+        """``session.open_mesh`` (an existing mesh to edit), recorded as a ``mesh`` step with the mesh
+        as ``steps/NNNN_input.ply``. The session fits the mesh as that file holds it, so a replay
+        reads back exactly what it got. ``kwargs``: ``progress``, ``should_stop``."""
+        from . import mesh_fit as mf
+
+        mf.check_fit_mesh(mesh)
+        views = mf.check_fit_views(views)
+        steps = mf.check_fit_steps(mf.FIT_STEPS if steps is None else steps)
+        data = _mesh_bytes(mesh)
+        stored = _read_mesh(data, "ply")
+        started = time.time()
+        res = session.open_mesh(stored, views, steps, **kwargs)
+        rel = self._add_file(f"steps/{len(self._steps):04d}_input.ply", data)
+        self.record("mesh", result=res, session=session, started=started, input=rel,
+                    fit_views=[[float(v.azimuth), float(v.elevation)] for v in views], fit_steps=steps,
+                    source=None if source is None else str(source))
+        return res
+
     def undo(self, session):
         return self._run(lambda r: "undo", session.undo, session)
 
@@ -604,11 +633,9 @@ class SessionFile:
         if rel is None:
             return trimesh.Trimesh()
         try:
-            m = trimesh.load(io.BytesIO(self.files[rel]), file_type=Path(rel).suffix.lstrip(".").lower(),
-                             process=False, force="mesh")
+            return _read_mesh(self.files[rel], Path(rel).suffix.lstrip(".").lower())
         except Exception as e:
             raise SessionFileError(f"{self.path}: {rel} is not a readable mesh: {e}") from e
-        return m
 
     def recorder(self) -> Recorder:
         return Recorder.from_session(self)
@@ -700,6 +727,13 @@ def _validate(doc, where: str) -> None:
             raise SessionFileError(f"{what} (category) needs a category")
         if k == "points" and s.get("points") is not None and not str(s.get("points")).lower().endswith(".npy"):
             raise SessionFileError(f"{what} (points) needs a .npy point cloud file or null")
+        if k == "mesh":
+            fv, fs = s.get("fit_views"), s.get("fit_steps")
+            if (not isinstance(s.get("input"), str) or not s["input"].lower().endswith(".ply")
+                    or not isinstance(fv, list) or not fv or not all(_finite_pair(v) for v in fv)
+                    or not isinstance(fs, int) or isinstance(fs, bool) or fs < 0):
+                raise SessionFileError(f"{what} (mesh) needs an input .ply mesh, fit_views [[az, el], ...] and "
+                                       "fit_steps")
         if "mirror" in s and s["mirror"] is not None and s["mirror"] not in _mirrors():
             raise SessionFileError(f"{what} has an unknown mirror setting {s['mirror']!r} (known: "
                                    f"{', '.join(_mirrors())} or null)")
@@ -824,6 +858,9 @@ def run_step(session, step: dict, sf: SessionFile):
     elif k == "scale":
         sk = sf.sketch(step["sketch"]) if step.get("sketch") else None
         res = session.set_scale(float(step["target_scale"]), sk, view if sk is not None else None)
+    elif k == "mesh":
+        res = session.open_mesh(sf.mesh(step["input"]), [View(*map(float, v)) for v in step["fit_views"]],
+                                int(step["fit_steps"]))
     elif k == "undo":
         res = session.undo()
     elif k == "redo":
@@ -907,7 +944,7 @@ def replay_steps(sf: SessionFile, session_for: Callable[[str], object], start: i
                 else:
                     if default is not None:
                         session.use_bf16(recorded_bf16(sf, step))
-                    if "mirror" in step and step["kind"] in SKETCH_KINDS + ("scale",):
+                    if "mirror" in step and step["kind"] in SKETCH_KINDS + ("scale", "mesh"):
                         _set_mirror_setting(session, step["mirror"])  # the setting the step ran with
                     res = run_step(session, step, sf)
             except SessionFileError:

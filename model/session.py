@@ -72,6 +72,7 @@ Nothing here imports Qt; the device comes from ``model.config.resolve_device`` (
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import logging
 import math
@@ -238,7 +239,7 @@ class StepResult:
     mesh: trimesh.Trimesh
     """The current shape after the step (may be empty: 0 faces)."""
     kind: str
-    """'first' | 'refine' | 'edit' | 'scale' | 'mirror' | 'undo' | 'redo' | 'reset'."""
+    """'first' | 'refine' | 'edit' | 'scale' | 'mirror' | 'mesh' | 'undo' | 'redo' | 'reset'."""
     seconds: float
     """Wall time of the step."""
     n_views: int
@@ -279,8 +280,9 @@ class _State:
     faces: np.ndarray | None  # (F, 3) int32
     n_views: int
     mirror: str | None = None  # the Session.mirror its mesh was extracted with
-    kind: str = ""  # the step that made it: first, refine, edit, scale, mirror, points, loaded
+    kind: str = ""  # the step that made it: first, refine, edit, scale, mirror, mesh, points, loaded
     view: tuple[float, float] | None = None  # (azimuth, elevation) of that step's sketch, if it had one
+    fitted: bool = False  # made by open_mesh, or from a state that was: extracted with Session.fitted_rule
 
 
 _EMPTY = _State(None, 1.0, 1.0, None, None, 0, kind="empty")
@@ -618,6 +620,12 @@ class Session:
         return self._cur.n_views
 
     @property
+    def fitted(self) -> bool:
+        """Whether the current shape was opened from a mesh (``open_mesh``), or made from one that
+        was: it is extracted with ``fitted_rule``."""
+        return self._cur.fitted
+
+    @property
     def can_undo(self) -> bool:
         return len(self._undo) > 0
 
@@ -665,7 +673,8 @@ class Session:
                n_views: int, kind: str = "", view: View | None = None) -> _State:
         return _State(base.detach().to("cpu"), float(base_scale), float(scale),
                       np.array(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int32).copy(),
-                      int(n_views), self._mirror, kind, None if view is None else view.as_tuple())
+                      int(n_views), self._mirror, kind, None if view is None else view.as_tuple(),
+                      self._cur.fitted or kind == "mesh")
 
     def _result(self, kind: str, t0: float, timings=None, evaluated=0, edit_mask=None) -> StepResult:
         mesh = self._mesh if self._mesh is not None else trimesh.Trimesh()
@@ -776,12 +785,23 @@ class Session:
         r = 0.5 * max(1.0, s) + CLIP_PAD
         return r if self.clip_to_sphere and r < math.sqrt(3) / 2 else None
 
+    @property
+    def fitted_rule(self) -> Rule:
+        """The extraction rule of shapes made by ``open_mesh`` (and of every step after one): ``rule``
+        with a coarse grid of at least ``mesh_fit.FITTED_BASE_RESOLUTION``. A fitted field is sharper
+        than the networks' own, and the default 16^3 grid's corners missed a real chair's legs."""
+        from .mesh_fit import FITTED_BASE_RESOLUTION
+
+        b = max(int(self.rule.base_resolution), FITTED_BASE_RESOLUTION)
+        return self.rule if b == self.rule.base_resolution else dataclasses.replace(self.rule, base_resolution=b)
+
     def extraction(self, a: torch.Tensor | None = None, dense: bool = False, resolution: int | None = None,
-                   timings: dict | None = None, scale: float | None = None) -> Extraction:
+                   timings: dict | None = None, scale: float | None = None, fitted: bool | None = None) -> Extraction:
         """Occupancy corner grid of ``a`` (default: the current A, at ``scale``, default the
         current scale): coarse-to-fine within ``clip_radius`` (default), or dense over the whole
         cube (the official code's path, kept for comparison). ``evaluated`` counts the points
-        the decoder saw."""
+        the decoder saw. ``fitted`` (default: whether the current state is): extract with
+        ``fitted_rule``."""
         a = self._A if a is None else a
         if a is None:
             raise ValueError("there is no shape yet")
@@ -796,12 +816,14 @@ class Session:
             radius = None if dense else self.clip_radius(scale)
             ext = Extractor(self._occ_fn(feats, radius, counter), self.threshold, batch=self.decode_chunk,
                             mirror=self._mirror)
-            out = ext.dense(res) if dense else ext.extract(res, self.rule)
+            fitted = self._cur.fitted if fitted is None else fitted
+            out = ext.dense(res) if dense else ext.extract(res, self.fitted_rule if fitted else self.rule)
             timings["extract"] = time.perf_counter() - t
         return Extraction(out.values, out.resolution, counter[0])
 
-    def _mesh_of(self, a: torch.Tensor, timings: dict, scale: float) -> tuple[trimesh.Trimesh, int]:
-        ext = self.extraction(a, timings=timings, scale=scale)
+    def _mesh_of(self, a: torch.Tensor, timings: dict, scale: float, fitted: bool | None = None
+                 ) -> tuple[trimesh.Trimesh, int]:
+        ext = self.extraction(a, timings=timings, scale=scale, fitted=fitted)
         t = time.perf_counter()
         mesh = mesh_from_grid(ext.values, ext.resolution, self.threshold)
         timings["marching_cubes"] = time.perf_counter() - t
@@ -957,7 +979,7 @@ class Session:
         if s is None:
             mesh, evaluated = self._mesh_of(a_s, timings, total)
             st = _State(cur.base, cur.base_scale, total, np.array(mesh.vertices, np.float64),
-                        np.asarray(mesh.faces, np.int32).copy(), cur.n_views, self._mirror, "scale")
+                        np.asarray(mesh.faces, np.int32).copy(), cur.n_views, self._mirror, "scale", fitted=cur.fitted)
             timings["bvh"] = self._commit(st, a_s, mesh)
             return self._result("scale", t0, timings, evaluated)
         with torch.inference_mode(), self._autocast():
@@ -994,9 +1016,44 @@ class Session:
             self._mirror = old  # nothing changed
             raise
         st = _State(cur.base, cur.base_scale, cur.scale, np.array(mesh.vertices, np.float64),
-                    np.asarray(mesh.faces, np.int32).copy(), cur.n_views, mode, "mirror")
+                    np.asarray(mesh.faces, np.int32).copy(), cur.n_views, mode, "mirror", fitted=cur.fitted)
         timings["bvh"] = self._commit(st, self._A, mesh)
         return self._result("mirror", t0, timings, evaluated)
+
+    @_one_thread
+    def open_mesh(self, mesh: trimesh.Trimesh, views=None, steps: int | None = None, progress=None,
+                  should_stop=None) -> StepResult:
+        """An existing shape to edit (``model.mesh_fit``): A from ``mesh``'s sketches at ``views``
+        (default ``FIT_VIEWS``) lifted with its own depths, then fitted to its occupancy in ``steps``
+        Adam steps (default ``FIT_STEPS``; 0: the sketches only). ``mesh``: watertight, inside the unit
+        cube (``shapes.importer.import_mesh`` makes one of any mesh file). The new shape replaces the
+        current one as an undoable step of kind "mesh" at scale 1 (the mesh's own size), with
+        ``len(views)`` views, extracted with the current ``mirror`` setting; a point cloud set before
+        is kept but does not take part. ``progress(step, steps, loss)`` after each fit step;
+        ``should_stop()`` True stops it with ``mesh_fit.FitCancelled``, and nothing changes."""
+        from . import mesh_fit as mf
+
+        t0 = time.perf_counter()
+        mesh = mf.check_fit_mesh(mesh)
+        views = mf.check_fit_views(views)
+        steps = mf.check_fit_steps(mf.FIT_STEPS if steps is None else steps)
+        timings: dict[str, float] = {}
+        t = time.perf_counter()
+        sketches, depths = mf.mesh_views(mesh, views)
+        points, inside = mf.occupancy_targets(mesh)
+        timings["render"] = time.perf_counter() - t
+        t = time.perf_counter()
+        with self._autocast():
+            a = mf.initial_features(self.model, sketches, depths, views, self.device)
+        timings["lift"] = time.perf_counter() - t
+        t = time.perf_counter()
+        a, losses = mf.fit_features(self.model, a, points, inside, steps, autocast=self._autocast,
+                                    progress=progress, should_stop=should_stop)
+        timings["fit"] = time.perf_counter() - t
+        mesh_out, evaluated = self._mesh_of(a, timings, 1.0, fitted=True)
+        st = self._state(a, 1.0, 1.0, mesh_out, len(views), "mesh")
+        timings["bvh"] = self._commit(st, a, mesh_out)
+        return self._result("mesh", t0, timings, evaluated)
 
     @_one_thread
     def zoom(self, factor: float, sketch: np.ndarray | None = None, view: View | None = None) -> StepResult:
@@ -1196,6 +1253,7 @@ class Session:
             "vertices": None if cur.verts is None else torch.from_numpy(cur.verts.copy()),
             "faces": None if cur.faces is None else torch.from_numpy(cur.faces.astype(np.int64)),
             "mirror": cur.mirror,
+            "fitted": cur.fitted,
         }
 
     @_one_thread
@@ -1218,17 +1276,18 @@ class Session:
                                  f"{getattr(base, 'shape', type(base).__name__)}")
             scale, base_scale = float(d["scale"]), float(d["base_scale"])
             mirror = check_mirror(d.get("mirror"))
+            fitted = bool(d.get("fitted", False))
             verts, faces = d.get("vertices"), d.get("faces")
             if verts is None or faces is None:
                 self._mirror = mirror
                 a = base.float() if scale == base_scale else resample_features(base.float(), scale / base_scale)
-                mesh, _ = self._mesh_of(a.to(self.device), {}, scale)
+                mesh, _ = self._mesh_of(a.to(self.device), {}, scale, fitted=fitted)
                 verts, faces = np.asarray(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int32)
             else:
                 verts = np.asarray(verts, np.float64).reshape(-1, 3)
                 faces = np.asarray(faces, np.int64).astype(np.int32).reshape(-1, 3)
             st = _State(base.detach().float().cpu().clone(), base_scale, scale, verts, faces,
-                        int(d["n_views"]), mirror, "loaded")
+                        int(d["n_views"]), mirror, "loaded", fitted=fitted)
         self._undo.clear()
         self._redo.clear()
         self._restore(st)

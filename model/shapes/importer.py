@@ -121,6 +121,24 @@ def load_mesh_file(path, up: str = "y") -> trimesh.Trimesh:
     return normalize_mesh(mesh)
 
 
+def ply_has_faces(path) -> bool:
+    """Whether a PLY file declares faces (a mesh) rather than only vertices (a point cloud): its
+    header's ``element face N`` with N > 0. An unreadable header reads as no faces."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(4096)
+    except OSError:
+        return False
+    for line in head.split(b"end_header")[0].splitlines():
+        parts = line.split()
+        if len(parts) == 3 and parts[0] == b"element" and parts[1] == b"face":
+            try:
+                return int(parts[2]) > 0
+            except ValueError:
+                return False
+    return False
+
+
 def _as_single_mesh(loaded, name: str, fmt: str = "mesh") -> trimesh.Trimesh:
     if isinstance(loaded, trimesh.Scene):
         geoms = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]

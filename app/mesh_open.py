@@ -1,0 +1,130 @@
+"""File > Open mesh: an existing mesh (OBJ, OFF, PLY, STL) as the shape to edit.
+
+The worker reads the file, makes it watertight and normalizes it (``model.shapes.importer.import_mesh``,
+as ``data import`` does), turns Mirror off when the mesh is not its own mirror image (unless a study
+task fixes Mirror), and fits the session's features to it (``Session.open_mesh``, recorded as a
+``mesh`` step). The fit takes tens of seconds on a CPU: a progress dialog shows its steps and can
+cancel it, which changes nothing. Nothing here does tensor math; the job only calls ``model``.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+
+from PySide6 import QtCore, QtWidgets
+
+MESH_SUFFIXES = (".obj", ".off", ".ply", ".stl")
+"""What File > Open mesh reads (``model.shapes.importer.SUPPORTED``; a PLY without faces is a point cloud)."""
+MESH_FILTER = "Meshes (" + " ".join(f"*{s}" for s in MESH_SUFFIXES) + ");;All files (*)"
+MIRROR_KEEP = 0.98
+"""Mirror stays on for a mesh whose volume IoU with its own mirror image (about x = 0) is at least this;
+below it Mirror is turned off, so that the opened shape keeps the mesh's asymmetry."""
+
+
+def is_mesh_file(path: str | Path) -> bool:
+    """Whether File > Open mesh (rather than Load point cloud) takes ``path``: an OBJ, OFF or STL, or a
+    PLY that declares faces."""
+    from model.shapes.importer import ply_has_faces
+
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix == ".ply":
+        return ply_has_faces(p)
+    return suffix in MESH_SUFFIXES
+
+
+@dataclass
+class Opened:
+    """What the worker returns: the shape state and what to tell the user."""
+
+    state: object  # app.engine.ShapeState
+    name: str
+    iou: float
+    """Volume IoU of the opened shape with the (watertight) mesh."""
+    symmetric: float
+    """The mesh's volume IoU with its mirror image."""
+    mirror_off: bool
+    """Mirror was turned off for this mesh."""
+    notes: list
+
+
+class FitProgress(QtCore.QObject):
+    """The fit's progress, from the worker thread to a progress dialog on the GUI thread, and the
+    dialog's Cancel back to the worker (``should_stop``)."""
+
+    advanced = QtCore.Signal(int, int)
+
+    def __init__(self, parent: QtWidgets.QWidget, title: str, show: bool = True):
+        super().__init__(parent)
+        self.cancelled = threading.Event()
+        self.dialog = None
+        if show:
+            d = QtWidgets.QProgressDialog(f"{title}\nReading the mesh and making it watertight\u2026", "Cancel",
+                                          0, 1, parent)
+            d.setWindowTitle("Open mesh")
+            d.setWindowModality(QtCore.Qt.WindowModality.WindowModal)
+            d.setMinimumDuration(0)
+            d.setAutoClose(False)
+            d.setAutoReset(False)
+            d.canceled.connect(self.cancel)
+            d.setValue(0)
+            self.dialog = d
+            self.title = title
+        self.advanced.connect(self._show, QtCore.Qt.ConnectionType.QueuedConnection)
+        self.last = (0, 0)
+
+    def cancel(self) -> None:
+        self.cancelled.set()
+
+    def should_stop(self) -> bool:
+        return self.cancelled.is_set()
+
+    def report(self, step: int, steps: int, _loss: float = 0.0) -> None:
+        """Called by the worker after each fit step."""
+        self.advanced.emit(int(step), int(steps))
+
+    def _show(self, step: int, steps: int) -> None:
+        self.last = (step, steps)
+        if self.dialog is not None and not self.cancelled.is_set():
+            self.dialog.setMaximum(max(steps, 1))
+            self.dialog.setValue(step)
+            self.dialog.setLabelText(f"{self.title}\nFitting the shape to the mesh: step {step} of {steps}")
+
+    def close(self) -> None:
+        if self.dialog is not None:
+            self.dialog.close()
+            self.dialog.deleteLater()
+            self.dialog = None
+
+
+def open_mesh_job(path: Path, wrec, progress: FitProgress, mirror_fixed: bool, steps: int | None = None):
+    """The worker's job: import, the Mirror decision, the recorded fit; returns ``Opened``."""
+
+    def job(holder):
+        from app.engine import shape_state
+        from model.metrics import mirror_iou
+        from model.recording import mesh_iou
+        from model.shapes.importer import import_mesh
+
+        s, rec = holder.session, wrec.recorder
+        mesh, info = import_mesh(path)
+        notes = []
+        if info.get("components_dropped"):
+            notes.append(f"{info['components_dropped']} tiny separate piece(s) left out")
+        sym = float(mirror_iou(mesh))
+        old = s.mirror
+        mirror_off = old is not None and not mirror_fixed and sym < MIRROR_KEEP
+        if mirror_off:
+            s.mirror = None  # the mesh step runs (and is recorded, and replays) with Mirror off
+        kw = {"progress": progress.report, "should_stop": progress.should_stop}
+        try:
+            step = (rec.open_mesh(s, mesh, None, steps, source=path.name, **kw) if rec is not None
+                    else s.open_mesh(mesh, None, steps, **kw))
+        except BaseException:
+            s.mirror = old  # a cancelled or failed fit changes nothing
+            raise
+        return Opened(shape_state(s, step), path.name, float(mesh_iou(step.mesh, mesh)), sym, mirror_off, notes)
+
+    return job

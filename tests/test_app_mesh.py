@@ -1,0 +1,91 @@
+"""File > Open mesh in the window, under Xvfb: a mesh file becomes the shape (fitted, undoable,
+recorded, saved and reopened with the session); Mirror goes off for an asymmetric mesh; a cancel or
+a bad file changes nothing; a dropped PLY is a mesh when it has faces and a point cloud when not."""
+
+import numpy as np
+import pytest
+import trimesh
+
+pytest.importorskip("PySide6")
+pytest.importorskip("pyvistaqt")
+
+from app_support import GUI_MARKS, demo_one_thread, generated  # noqa: E402,F401
+
+pytestmark = GUI_MARKS
+
+
+@pytest.fixture
+def window(make_window):
+    return make_window()
+
+
+def _block(tmp_path, name="block.obj", lopsided=False) -> str:
+    """A block (symmetric about its middle), or with a second block on one side only."""
+    m = trimesh.creation.box((0.5, 0.3, 0.4))
+    if lopsided:
+        side = trimesh.creation.box((0.2, 0.5, 0.2))
+        side.apply_translation((0.3, 0.2, 0.0))
+        m = trimesh.util.concatenate([m, side])
+    p = tmp_path / name
+    m.export(p)
+    return str(p)
+
+
+def test_an_opened_mesh_becomes_the_shape_as_an_undoable_recorded_step(window, tmp_path, make_window):
+    w = window
+    assert w.act_mirror.isChecked()
+    assert w.open_mesh(_block(tmp_path), steps=3)
+    assert w.has_shape and w.shape.kind == "mesh" and w.shape.n_faces > 0
+    assert "Opened block.obj" in w.last_message and "volume IoU" in w.last_message
+    assert w.act_mirror.isChecked()  # a symmetric block keeps Mirror
+    assert w._mesh_progress is None
+    texts = [w.timeline_list.item(i).text() for i in range(w.timeline_list.count())]
+    assert texts[-1] == "1. Opened a mesh", texts
+    rec = w._wrec.recorder
+    assert rec.steps[-1]["kind"] == "mesh" and rec.steps[-1]["source"] == "block.obj"
+    # saved and opened again: the replay fits the stored mesh again, to the same shape
+    path = tmp_path / "opened.zip"
+    assert w.save_session_to(path)
+    v = make_window()
+    assert v.open_session(path, confirm=False) and v.has_shape and v.shape.kind == "mesh"
+    np.testing.assert_array_equal(np.asarray(v.shape.mesh.vertices), np.asarray(w.shape.mesh.vertices))
+    w.undo_shape()
+    assert not w.has_shape
+
+
+def test_mirror_goes_off_for_a_lopsided_mesh_and_a_cancel_changes_nothing(window, tmp_path, monkeypatch):
+    from app.mesh_open import FitProgress
+
+    w = window
+    generated(w)
+    before = w.shape
+    monkeypatch.setattr(FitProgress, "should_stop", lambda self: True)
+    assert w.open_mesh(_block(tmp_path, "lop.obj", lopsided=True), steps=3)
+    assert w.shape is before and w.act_mirror.isChecked() and "cancelled: nothing changed" in w.last_message
+    monkeypatch.undo()
+    assert w.open_mesh(_block(tmp_path, "lop.obj", lopsided=True), steps=3)
+    assert w.shape.kind == "mesh" and not w.act_mirror.isChecked() and "Mirror is off" in w.last_message
+    w.undo_shape()
+    assert w.shape.kind != "mesh" and w.act_mirror.isChecked()  # undo brings back the shape and its Mirror
+
+
+def test_bad_mesh_files_and_dropped_plys(window, tmp_path, monkeypatch):
+    from model import mesh_fit
+
+    monkeypatch.setattr(mesh_fit, "FIT_STEPS", 3)  # a dropped mesh gets the default fit
+    w = window
+    broken = tmp_path / "broken.obj"
+    broken.write_text("this is not a mesh\n")
+    assert w.open_mesh(broken, steps=1)
+    assert not w.has_shape and "Could not open the mesh" in w.last_error and "broken.obj" in w.last_error
+    assert not w.open_mesh(tmp_path / "none.stl")
+    assert "does not exist" in w.last_error
+    # a PLY with faces is opened as a mesh, one without as a point cloud (which the demo weights refuse)
+    cloud = tmp_path / "cloud.ply"
+    trimesh.PointCloud(np.random.default_rng(0).uniform(-0.3, 0.3, (200, 3))).export(cloud)
+    assert w.open_dropped(cloud)
+    assert "point cloud" in w.last_error.lower()
+    mesh_ply = tmp_path / "block.ply"
+    trimesh.creation.box((0.5, 0.3, 0.4)).export(mesh_ply)
+    w.open_dropped(mesh_ply)
+    assert w.has_shape and w.shape.kind == "mesh"
