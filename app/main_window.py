@@ -1046,11 +1046,7 @@ class MainWindow(QtWidgets.QMainWindow):
         be read, or a cancel, changes nothing and says so. Returns whether the request was sent."""
         from app.mesh_open import FitProgress, open_mesh_job
 
-        if not self.ready:
-            self.notify(self._unavailable_text())
-            return False
-        if self.engine.busy_on("shape"):
-            self.notify("Still working on the last step\u2026")
+        if not self._can_step():
             return False
         p = Path(path)
         if not p.is_file():
@@ -1427,14 +1423,20 @@ class MainWindow(QtWidgets.QMainWindow):
 
     # ================================================================= shape steps ==========
 
-    def generate(self) -> bool:
-        """Generate (first view), refine (later views) or, with a mask, edit the shape from the
-        current canvas. Returns whether a request was sent."""
+    def _can_step(self) -> bool:
+        """Whether a shape step can be sent now (the engine ready and not busy with one); says why not."""
         if not self.ready:
             self.notify(self._unavailable_text())
             return False
         if self.engine.busy_on("shape"):
             self.notify("Still working on the last step\u2026")
+            return False
+        return True
+
+    def generate(self) -> bool:
+        """Generate (first view), refine (later views) or, with a mask, edit the shape from the
+        current canvas. Returns whether a request was sent."""
+        if not self._can_step():
             return False
         state = self.history.current
         if not state.has_ink and self.cloud is None:
