@@ -48,10 +48,10 @@ FIT_UNIFORM = 0.5
 """Uniform query points in the cube, as a share of ``FIT_SAMPLES``."""
 FIT_SEED = 0
 MAX_FIT_STEPS = 1000
-FITTED_BASE_RESOLUTION = 32
-"""The coarsest extraction grid of a fitted shape (``Session.fitted_rule``): a test chair's legs came out in
-pieces from the default 16 (CD 1.83e-3, dense 128^3: 0.16e-3) and whole from 32 (0.09e-3), in 1.5 s
-instead of 1.0 (one thread, 2-core AVX2 CPU)."""
+FITTED_BASE_RESOLUTION = 64
+"""The coarsest extraction grid of a fitted shape (``Session.fitted_rule``): a fitted field is sharper than
+the networks' own, and from the default 16^3 grid, or 32^3, the coarse-to-fine extraction missed thin
+legs and wings that a dense 128^3 extraction finds (``scripts/mesh_fit_check.py --bases``, RESULTS.md)."""
 
 
 class FitCancelled(Exception):
