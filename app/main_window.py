@@ -2759,8 +2759,11 @@ class MainWindow(QtWidgets.QMainWindow):
         self._save_prefs()
         for win in self._playbacks:
             win.close()
+        fitting = getattr(self, "_mesh_progress", None) is not None
+        if fitting:
+            self._mesh_progress.cancel()  # a fit stops at its next step (seconds), so the worker can finish
         self.engine.invalidate()
-        self.engine.shutdown()
+        self.engine.shutdown(60000 if fitting else 10000)
         if self.autosave is not None:
             try:
                 self.autosave.release()  # a clean exit: no crash marker

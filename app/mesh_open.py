@@ -18,6 +18,9 @@ from PySide6 import QtCore, QtWidgets
 MESH_SUFFIXES = (".obj", ".off", ".ply", ".stl")
 """What File > Open mesh reads (``model.shapes.importer.SUPPORTED``; a PLY without faces is a point cloud)."""
 MESH_FILTER = "Meshes (" + " ".join(f"*{s}" for s in MESH_SUFFIXES) + ");;All files (*)"
+IMPORT_RESOLUTION = 128
+"""The watertighting grid of an opened mesh (``model.shapes.importer.import_mesh``'s ``resolution``; ``data
+import``'s default): steps per unit of the bounding-box diagonal."""
 MIRROR_KEEP = 0.98
 """Mirror stays on for a mesh whose volume IoU with its own mirror image (about x = 0) is at least this;
 below it Mirror is turned off, so that the opened shape keeps the mesh's asymmetry."""
@@ -70,6 +73,7 @@ class FitProgress(QtCore.QObject):
             d.setAutoReset(False)
             d.canceled.connect(self.cancel)
             d.setValue(0)
+            d.show()
             self.dialog = d
             self.title = title
         self.advanced.connect(self._show, QtCore.Qt.ConnectionType.QueuedConnection)
@@ -109,7 +113,7 @@ def open_mesh_job(path: Path, wrec, progress: FitProgress, mirror_fixed: bool, s
         from model.shapes.importer import import_mesh
 
         s, rec = holder.session, wrec.recorder
-        mesh, info = import_mesh(path)
+        mesh, info = import_mesh(path, resolution=IMPORT_RESOLUTION)
         notes = []
         if info.get("components_dropped"):
             notes.append(f"{info['components_dropped']} tiny separate piece(s) left out")

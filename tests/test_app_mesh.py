@@ -89,3 +89,32 @@ def test_bad_mesh_files_and_dropped_plys(window, tmp_path, monkeypatch):
     trimesh.creation.box((0.5, 0.3, 0.4)).export(mesh_ply)
     w.open_dropped(mesh_ply)
     assert w.has_shape and w.shape.kind == "mesh"
+
+
+def test_the_fit_runs_in_the_worker_with_a_progress_dialog(make_window, demo, tmp_path, monkeypatch):
+    """The threaded engine: the dialog follows the fit's steps to the end and closes (a cancel is the
+    sync test's, above: the worker stops at the next step)."""
+    import time
+
+    from PySide6.QtTest import QTest
+
+    from app import mesh_open
+    from model.session import Session
+
+    monkeypatch.setattr(mesh_open, "IMPORT_RESOLUTION", 64)  # a block needs no finer grid
+    # torch's threads are per OS thread: the worker's session sets its own (one, as on a shared CPU)
+    w = make_window(sync=False, dialogs=True, session_factory=lambda c: Session(c, model=demo.model, resolution=32,
+                                                                                history=8, threads=1))
+    w.ask = lambda question: True  # closing with unsaved work asks (a modal box) when dialogs are on
+    deadline = time.monotonic() + 20
+    while w.engine_state != "ready" and time.monotonic() < deadline:
+        QTest.qWait(20)
+    assert w.engine_state == "ready" and not w.engine.sync
+    assert w.open_mesh(_block(tmp_path), steps=3)
+    progress = w._mesh_progress
+    assert progress.dialog is not None and progress.dialog.isVisible() and not w.act_open_mesh.isEnabled()
+    deadline = time.monotonic() + 180  # the import alone took 8 s on a loaded 2-core CPU
+    while (w.shape is None or w.shape.kind != "mesh") and time.monotonic() < deadline:
+        QTest.qWait(20)
+    assert w.shape is not None and w.shape.kind == "mesh", w.last_message
+    assert progress.last == (3, 3) and progress.dialog is None  # followed to the end, then closed
