@@ -29,6 +29,11 @@ seen in the mirror (view (-az, el), sketch and mask flipped left to right, a poi
 too: the mirror image of the scene), so that features outside the mask and its mirror image stay bit-for-bit unchanged.
 ``set_mirror`` turns it on or off and re-extracts the current shape as an undoable step.
 
+Opening a mesh (``open_mesh``, not in the paper; ``model.mesh_fit``): an existing watertight mesh becomes the
+shape: A from its sketches lifted with its own depths, then fitted to its occupancy by gradient steps on A
+alone (the networks untouched). It is one undoable step at scale 1; that state, and every state made from it,
+is extracted from a finer coarse grid (``fitted_rule``), the fitted field being sharper than the networks'.
+
 Global scaling (paper Sec. 3.3, Fig. 4d): the tensor is resampled trilinearly about the origin,
 ``A_s(p) = A_base(p / s)`` (border padding: the cube's border cells hold empty-space features),
 *always* from the last tensor a network produced (``A_base``) with one total factor, so zooming
