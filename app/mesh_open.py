@@ -1,7 +1,7 @@
 """File > Open mesh: an existing mesh (OBJ, OFF, PLY, STL) as the shape to edit.
 
 The worker reads the file, makes it watertight and normalizes it (``model.shapes.importer.import_mesh``,
-as ``data import`` does), turns Mirror off when the mesh is not its own mirror image (unless a study
+as ``data import`` does), turns Mirror off when the mesh is not its own mirror image (``mesh_fit.keeps_mirror``) (unless a study
 task fixes Mirror), and fits the session's features to it (``Session.open_mesh``, recorded as a
 ``mesh`` step). The fit takes tens of seconds on a CPU: a progress dialog shows its steps and can
 cancel it, which changes nothing. Nothing here does tensor math; the job only calls ``model``.
@@ -15,15 +15,12 @@ from pathlib import Path
 
 from PySide6 import QtCore, QtWidgets
 
-MESH_SUFFIXES = (".obj", ".off", ".ply", ".stl")
-"""What File > Open mesh reads (``model.shapes.importer.SUPPORTED``; a PLY without faces is a point cloud)."""
+from model.shapes.importer import SUPPORTED as MESH_SUFFIXES  # a PLY without faces is a point cloud
+
 MESH_FILTER = "Meshes (" + " ".join(f"*{s}" for s in MESH_SUFFIXES) + ");;All files (*)"
 IMPORT_RESOLUTION = 128
 """The watertighting grid of an opened mesh (``model.shapes.importer.import_mesh``'s ``resolution``; ``data
 import``'s default): steps per unit of the bounding-box diagonal."""
-MIRROR_KEEP = 0.98
-"""Mirror stays on for a mesh whose volume IoU with its own mirror image (about x = 0) is at least this;
-below it Mirror is turned off, so that the opened shape keeps the mesh's asymmetry."""
 
 
 def is_mesh_file(path: str | Path) -> bool:
@@ -108,7 +105,7 @@ def open_mesh_job(path: Path, wrec, progress: FitProgress, mirror_fixed: bool, s
 
     def job(holder):
         from app.engine import shape_state
-        from model.metrics import mirror_iou
+        from model.mesh_fit import keeps_mirror
         from model.recording import mesh_iou
         from model.shapes.importer import import_mesh
 
@@ -117,9 +114,9 @@ def open_mesh_job(path: Path, wrec, progress: FitProgress, mirror_fixed: bool, s
         notes = []
         if info.get("components_dropped"):
             notes.append(f"{info['components_dropped']} tiny separate piece(s) left out")
-        sym = float(mirror_iou(mesh))
+        keep, sym = keeps_mirror(mesh)
         old = s.mirror
-        mirror_off = old is not None and not mirror_fixed and sym < MIRROR_KEEP
+        mirror_off = old is not None and not mirror_fixed and not keep
         if mirror_off:
             s.mirror = None  # the mesh step runs (and is recorded, and replays) with Mirror off
         kw = {"progress": progress.report, "should_stop": progress.should_stop}

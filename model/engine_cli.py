@@ -350,8 +350,14 @@ def reconstruct(args) -> int:
             session.set_points(points)
             print(f"point cloud: {len(session.points)} points from {args.points} condition every step")
         if start_mesh:
+            from .mesh_fit import keeps_mirror
             from .recording import mesh_iou
 
+            keep, sym = keeps_mirror(mesh_in)
+            if session.mirror is not None and getattr(args, "mirror", None) is None and not keep:
+                session.mirror = None  # as the app opens it: the mesh's asymmetry kept
+                print(f"notice: {start_mesh} is not its own mirror image (volume IoU {sym:.3f}): Mirror off "
+                      "(--mirror mean keeps it)")
             res = session.open_mesh(mesh_in, steps=args.fit_steps)
             print(f"step 0: opened {start_mesh} (made watertight in {info['seconds']:.1f} s), fitted in "
                   f"{res.timings.get('fit', 0.0):.1f} s: volume IoU {mesh_iou(res.mesh, mesh_in):.3f} with the mesh, "

@@ -9,8 +9,8 @@ builds an A for it in two stages:
    known exactly) and aggregated as a multi-view session would (``GASketch.encode_views``);
 2. **fitted**: A is then optimized (Adam, the networks frozen) so that the decoder's occupancy
    matches the mesh's on labelled query points (``occupancy.sample_queries``: half near the
-   surface, half spread around it, labelled by ray parity), ``FIT_STEPS`` steps of
-   ``FIT_BATCH`` points each.
+   surface, half spread around it, plus uniform ones in the cube; labelled by ray parity),
+   ``FIT_STEPS`` steps of ``FIT_BATCH`` points each.
 
 The result is an ordinary session state: the reference sketches, refinements, masked edits (the
 features outside the 3D mask stay bit-for-bit those of the fitted A), scaling and export all work on
@@ -39,7 +39,7 @@ then the other side and the back from above."""
 FIT_STEPS = 40
 """Adam steps on A (``scripts/mesh_fit_check.py``: most of the gain comes in the first 20)."""
 FIT_LR = 5e-2
-"""Adam's learning rate on A (0.1 oscillated on a thin real chair, 0.01 was 2-3x slower)."""
+"""Adam's learning rate on A (chosen by hand in trial fits; ``scripts/mesh_fit_check.py`` measures the result)."""
 FIT_BATCH = 20_000
 """Query points per step."""
 FIT_SAMPLES = 100_000
@@ -48,6 +48,9 @@ FIT_UNIFORM = 0.5
 """Uniform query points in the cube, as a share of ``FIT_SAMPLES``."""
 FIT_SEED = 0
 MAX_FIT_STEPS = 1000
+MIRROR_KEEP = 0.98
+"""Mirror symmetry stays on for a mesh whose volume IoU with its own mirror image (about x = 0) is at least this
+(``keeps_mirror``); below it the opened shape is extracted without it, keeping the mesh's asymmetry."""
 FITTED_BASE_RESOLUTION = 64
 """The coarsest extraction grid of a fitted shape (``Session.fitted_rule``): a fitted field is sharper than
 the networks' own, and from the default 16^3 grid, or 32^3, the coarse-to-fine extraction missed thin
@@ -89,6 +92,14 @@ def check_fit_steps(steps) -> int:
     return int(steps)
 
 
+def keeps_mirror(mesh: trimesh.Trimesh) -> tuple[bool, float]:
+    """Whether an opened ``mesh`` keeps Mirror on (``MIRROR_KEEP``), and its volume IoU with its mirror image."""
+    from .metrics import mirror_iou
+
+    sym = float(mirror_iou(mesh))
+    return sym >= MIRROR_KEEP, sym
+
+
 def mesh_views(mesh: trimesh.Trimesh, views: Sequence[View]) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """The mesh's sketches ((256, 256) float32, 1 = stroke) and front depths (background 1) at ``views``."""
     from .lines import sketch_of
@@ -105,7 +116,7 @@ def mesh_views(mesh: trimesh.Trimesh, views: Sequence[View]) -> tuple[list[np.nd
 
 def occupancy_targets(mesh: trimesh.Trimesh, n: int = FIT_SAMPLES, seed: int = FIT_SEED) -> tuple[np.ndarray, np.ndarray]:
     """``(points (n + n * FIT_UNIFORM, 3) float32, inside (...) bool)``: the data engine's query points of
-    ``mesh`` and uniform ones in the cube (without them the fit grew specks far from the surface), labelled."""
+    ``mesh`` and uniform ones in the cube (which hold the field empty far from the surface too), labelled."""
     from .data.occupancy import inside, sample_queries, uniform_points
 
     rng = np.random.default_rng(seed)
