@@ -8,7 +8,7 @@
 #    the bundled chair (`scripts/check_bundle.sh`, into OUT_DIR/check_chair_s0 and OUT_DIR/check_chair_s10) and the
 #    second against the first (OUT_DIR/spread: the spread itself, at 1, 2 and 3 views, test set and real chairs).
 # OUT_DIR defaults to results/v29. Finished evaluations are kept and skipped (check_bundle.sh), so rerunning
-# the command after a stop carries on. Run it in the background: setsid nohup bash scripts/chair_spread.sh &
+# the command after a stop carries on; the checks share their common evaluations (below). Run it in the background: setsid nohup bash scripts/chair_spread.sh &
 # RUNS=DIR keeps the two runs in DIR instead of runs/, LOGS=DIR their logs instead of logs/; GA=scripts/ga_dry.sh makes the training a dry run and
 # CHECK="echo check_bundle.sh" prints the checks instead of running them (tests/test_scripts.py).
 set -euo pipefail
@@ -32,8 +32,30 @@ done
 for p in "${pids[@]}"; do
   wait "$p" || { echo "a training run failed: see $logs/chair_s0.log and $logs/chair_s10.log" >&2; exit 1; }
 done
-for s in s0 s10; do
-  $check chair "$runs/chair_${s}_agg/chair.pt" "$out/check_chair_${s}"
-done
+# The three checks share evaluations: the bundled chair is the baseline of the first two, and the spread pairs the
+# two runs' bundles, each evaluated by the check before. An evaluation already made on a CPU of the same model
+# (OUT_DIR/*/cpu.txt) is copied instead of made again (check_bundle.sh skips the JSON files already there); one
+# from another CPU model is not (a bundle's figures move slightly with the CPU's kernels), and is evaluated anew.
+cpu="$(grep -m1 '^model name' /proc/cpuinfo 2>/dev/null | cut -d: -f2- | sed 's/^ *//')"
+cpu="${cpu:-unknown CPU} ($(nproc) cores)"
+# reuse FROM_DIR FROM_NAME TO_DIR TO_NAME: FROM_DIR/FROM_NAME_{test,realval}.json as TO_DIR/TO_NAME_*.json
+reuse() {
+  mkdir -p "$3"
+  [ -s "$3/cpu.txt" ] || echo "$cpu" > "$3/cpu.txt"
+  [ "$(cat "$3/cpu.txt")" = "$cpu" ] && [ -s "$1/cpu.txt" ] && [ "$(cat "$1/cpu.txt")" = "$cpu" ] || return 0
+  local set
+  for set in test realval; do
+    if [ -s "$1/${2}_$set.json" ] && [ ! -s "$3/${4}_$set.json" ]; then
+      cp "$1/${2}_$set.json" "$3/${4}_$set.json" && echo "reused $1/${2}_$set.json as $3/${4}_$set.json"
+    fi
+  done
+}
+mkdir -p "$out/check_chair_s0"
+[ -s "$out/check_chair_s0/cpu.txt" ] || echo "$cpu" > "$out/check_chair_s0/cpu.txt"
+$check chair "$runs/chair_s0_agg/chair.pt" "$out/check_chair_s0"
+reuse "$out/check_chair_s0" baseline "$out/check_chair_s10" baseline
+$check chair "$runs/chair_s10_agg/chair.pt" "$out/check_chair_s10"
+reuse "$out/check_chair_s0" bundle "$out/spread" baseline
+reuse "$out/check_chair_s10" bundle "$out/spread" bundle
 $check chair "$runs/chair_s10_agg/chair.pt" "$out/spread" "$runs/chair_s0_agg/chair.pt"
 echo "done: $out/check_chair_s0, $out/check_chair_s10 (each run against the bundled v7), $out/spread (seed 10 - seed 0)"

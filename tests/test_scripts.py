@@ -176,6 +176,33 @@ def test_chair_spread_trains_what_is_missing_then_checks_each_run_and_their_spre
     assert checks == [f"check_bundle.sh chair {runs}/chair_s0_agg/chair.pt {out}/check_chair_s0",
                       f"check_bundle.sh chair {runs}/chair_s10_agg/chair.pt {out}/check_chair_s10",
                       f"check_bundle.sh chair {runs}/chair_s10_agg/chair.pt {out}/spread {runs}/chair_s0_agg/chair.pt"]
+    # the checks share their evaluations: the bundled chair's (the baseline of both runs' checks) and each run's
+    # (the two sides of the spread) are copied, not made again, where the CPU model is the same
+    (runs / "chair_s10_agg").mkdir(parents=True, exist_ok=True)
+    (runs / "chair_s10_agg" / "chair.pt").write_bytes(b"another bundle")
+    for d, name in (("check_chair_s0", "baseline"), ("check_chair_s0", "bundle"), ("check_chair_s10", "bundle")):
+        for part in ("test", "realval"):
+            (out / d / f"{name}_{part}.json").write_text(json.dumps({"from": f"{d}/{name}_{part}"}))
+    cpu = (out / "check_chair_s0" / "cpu.txt").read_text()
+    assert (out / "spread" / "cpu.txt").read_text() == cpu
+    r = _dry_run("chair_spread.sh", str(out), RUNS=str(runs), LOGS=str(tmp_path / "logs"), CHECK="echo check_bundle.sh")
+    assert r.returncode == 0, r.stderr
+    assert "training" not in r.stdout and "chair_s10: finished" in r.stdout
+
+    def origin(d, f):
+        return json.loads((out / d / f).read_text())["from"]
+    for part in ("test", "realval"):
+        assert origin("check_chair_s10", f"baseline_{part}.json") == f"check_chair_s0/baseline_{part}"
+        assert origin("spread", f"baseline_{part}.json") == f"check_chair_s0/bundle_{part}"
+        assert origin("spread", f"bundle_{part}.json") == f"check_chair_s10/bundle_{part}"
+    # an evaluation made on another CPU model is made again, not copied
+    other = tmp_path / "other"
+    (other / "check_chair_s0").mkdir(parents=True)
+    (other / "check_chair_s0" / "cpu.txt").write_text("another CPU\n")
+    (other / "check_chair_s0" / "baseline_test.json").write_text("{}")
+    r = _dry_run("chair_spread.sh", str(other), RUNS=str(runs), LOGS=str(tmp_path / "logs"), CHECK="echo check_bundle.sh")
+    assert r.returncode == 0, r.stderr
+    assert "reused" not in r.stdout and not (other / "check_chair_s10" / "baseline_test.json").exists()
 
 
 def test_animal_agg_parses_and_starts_from_the_v2_bundle(tmp_path):
