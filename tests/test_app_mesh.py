@@ -118,3 +118,41 @@ def test_the_fit_runs_in_the_worker_with_a_progress_dialog(make_window, demo, tm
         QTest.qWait(20)
     assert w.shape is not None and w.shape.kind == "mesh", w.last_message
     assert progress.last == (3, 3) and progress.dialog is None  # followed to the end, then closed
+
+
+def test_the_dialogs_cancel_stops_the_threaded_fit_and_changes_nothing(make_window, demo, tmp_path, monkeypatch):
+    """The threaded engine: Cancel pressed in the progress dialog while the worker fits stops the fit at
+    its next step; the shape, Mirror and the history stay as they were, and Open mesh is enabled again."""
+    import time
+
+    from PySide6 import QtWidgets
+    from PySide6.QtTest import QTest
+
+    from app import mesh_open
+    from model.session import Session
+
+    monkeypatch.setattr(mesh_open, "IMPORT_RESOLUTION", 64)
+    w = make_window(sync=False, dialogs=True, session_factory=lambda c: Session(c, model=demo.model, resolution=32,
+                                                                                history=8, threads=1))
+    w.ask = lambda question: True
+    deadline = time.monotonic() + 20
+    while w.engine_state != "ready" and time.monotonic() < deadline:
+        QTest.qWait(20)
+    assert w.engine_state == "ready" and not w.engine.sync
+    steps = 500  # far more than the fit can make before the cancel below lands
+    assert w.open_mesh(_block(tmp_path, "lop.obj", lopsided=True), steps=steps)
+    progress = w._mesh_progress
+    deadline = time.monotonic() + 180
+    while progress.last[0] < 1 and w._mesh_progress is not None and time.monotonic() < deadline:
+        QTest.qWait(20)
+    assert 1 <= progress.last[0] < steps, progress.last  # the fit is under way
+    button = progress.dialog.findChild(QtWidgets.QPushButton)
+    assert button is not None and button.text() == "Cancel"
+    button.click()  # the dialog's Cancel button, as the user presses it
+    deadline = time.monotonic() + 60
+    while w._mesh_progress is not None and time.monotonic() < deadline:
+        QTest.qWait(20)
+    assert w._mesh_progress is None and progress.dialog is None
+    assert progress.last[0] < steps and "cancelled: nothing changed" in w.last_message, w.last_message
+    assert w.shape is None and not w.has_shape and w.act_mirror.isChecked() and w.act_open_mesh.isEnabled()
+    assert w.timeline_list.count() == 0
