@@ -4,9 +4,9 @@
 # 1. trains (or resumes) the two from-scratch runs side by side, one torch thread each:
 #    `bash scripts/retrain.sh chair runs/chair_s0` and `SEED_SHIFT=10 bash scripts/retrain.sh chair runs/chair_s10`
 #    (logs in logs/chair_s0.log, logs/chair_s10.log); each checkpoints every 120 s, so a stop loses at most that;
-# 2. when both have their bundles (runs/chair_s0_agg/chair.pt, runs/chair_s10_agg/chair.pt), checks each against
-#    the bundled chair (`scripts/check_bundle.sh`, into OUT_DIR/check_chair_s0 and OUT_DIR/check_chair_s10) and the
-#    second against the first (OUT_DIR/spread: the spread itself, at 1, 2 and 3 views, test set and real chairs).
+# 2. when both have their bundles (runs/chair_s0_agg/chair.pt, runs/chair_s10_agg/chair.pt), checks the second
+#    against the first (`scripts/check_bundle.sh` into OUT_DIR/spread: the spread itself, at 1, 2 and 3 views, test
+#    set and real chairs), then each against the bundled chair (OUT_DIR/check_chair_s0, OUT_DIR/check_chair_s10).
 # OUT_DIR defaults to results/v29. Finished evaluations are kept and skipped (check_bundle.sh), so rerunning
 # the command after a stop carries on; the checks share their common evaluations (below). Run it in the background: setsid nohup bash scripts/chair_spread.sh &
 # RUNS=DIR keeps the two runs in DIR instead of runs/, LOGS=DIR their logs instead of logs/; GA=scripts/ga_dry.sh makes the training a dry run and
@@ -32,16 +32,18 @@ done
 for p in "${pids[@]}"; do
   wait "$p" || { echo "a training run failed: see $logs/chair_s0.log and $logs/chair_s10.log" >&2; exit 1; }
 done
-# The three checks share evaluations: the bundled chair is the baseline of the first two, and the spread pairs the
-# two runs' bundles, each evaluated by the check before. An evaluation already made on a CPU of the same model
-# (OUT_DIR/*/cpu.txt) is copied instead of made again (check_bundle.sh skips the JSON files already there); one
-# from another CPU model is not (a bundle's figures move slightly with the CPU's kernels), and is evaluated anew.
+# The three checks share evaluations: the spread pairs the two runs' bundles, each run's check pairs its bundle with
+# the bundled chair. The spread, the result this script is for, comes first; its two evaluations are then copied as
+# the runs' sides of their checks, and the bundled chair's, made by the first check, as the second's baseline, where
+# the CPU model is the same (OUT_DIR/*/cpu.txt; check_bundle.sh skips the JSON files already there). Those made on
+# another CPU model are not copied (a bundle's figures move slightly with the CPU's kernels): they are made anew.
 cpu="$(grep -m1 '^model name' /proc/cpuinfo 2>/dev/null | cut -d: -f2- | sed 's/^ *//')"
 cpu="${cpu:-unknown CPU} ($(nproc) cores)"
+# stamp DIR: DIR's evaluations are this CPU model's (written once, when DIR is first made)
+stamp() { mkdir -p "$1"; [ -s "$1/cpu.txt" ] || echo "$cpu" > "$1/cpu.txt"; }
 # reuse FROM_DIR FROM_NAME TO_DIR TO_NAME: FROM_DIR/FROM_NAME_{test,realval}.json as TO_DIR/TO_NAME_*.json
 reuse() {
-  mkdir -p "$3"
-  [ -s "$3/cpu.txt" ] || echo "$cpu" > "$3/cpu.txt"
+  stamp "$3"
   [ "$(cat "$3/cpu.txt")" = "$cpu" ] && [ -s "$1/cpu.txt" ] && [ "$(cat "$1/cpu.txt")" = "$cpu" ] || return 0
   local set
   for set in test realval; do
@@ -50,12 +52,11 @@ reuse() {
     fi
   done
 }
-mkdir -p "$out/check_chair_s0"
-[ -s "$out/check_chair_s0/cpu.txt" ] || echo "$cpu" > "$out/check_chair_s0/cpu.txt"
+stamp "$out/spread"
+$check chair "$runs/chair_s10_agg/chair.pt" "$out/spread" "$runs/chair_s0_agg/chair.pt"
+reuse "$out/spread" baseline "$out/check_chair_s0" bundle
 $check chair "$runs/chair_s0_agg/chair.pt" "$out/check_chair_s0"
+reuse "$out/spread" bundle "$out/check_chair_s10" bundle
 reuse "$out/check_chair_s0" baseline "$out/check_chair_s10" baseline
 $check chair "$runs/chair_s10_agg/chair.pt" "$out/check_chair_s10"
-reuse "$out/check_chair_s0" bundle "$out/spread" baseline
-reuse "$out/check_chair_s10" bundle "$out/spread" bundle
-$check chair "$runs/chair_s10_agg/chair.pt" "$out/spread" "$runs/chair_s0_agg/chair.pt"
-echo "done: $out/check_chair_s0, $out/check_chair_s10 (each run against the bundled v7), $out/spread (seed 10 - seed 0)"
+echo "done: $out/spread (seed 10 - seed 0), $out/check_chair_s0, $out/check_chair_s10 (each run against the bundled v7)"

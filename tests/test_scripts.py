@@ -160,10 +160,10 @@ def test_retrain_seed_shift(tmp_path):
     assert not bad.stdout
 
 
-def test_chair_spread_trains_what_is_missing_then_checks_each_run_and_their_spread(tmp_path):
+def test_chair_spread_trains_what_is_missing_then_checks_their_spread_and_each_run(tmp_path):
     """``chair_spread.sh``: the retrain command (seed 0 or 10) of each run without a bundle, then the three
-    checks (``check_bundle.sh``, tested on its own above): each run against the bundled chair, and seed 10
-    against seed 0."""
+    checks (``check_bundle.sh``, tested on its own above): seed 10 against seed 0 first, then each run against
+    the bundled chair, sharing the evaluations they have in common where the CPU model is the same."""
     runs, out = tmp_path / "runs", tmp_path / "out"
     (runs / "chair_s0_agg").mkdir(parents=True)
     (runs / "chair_s0_agg" / "chair.pt").write_bytes(b"a bundle")  # seed 0 finished, seed 10 not
@@ -173,18 +173,18 @@ def test_chair_spread_trains_what_is_missing_then_checks_each_run_and_their_spre
     log = (tmp_path / "logs" / "chair_s10.log").read_text()
     assert f"--out {runs}/chair_s10 --stages s2d,s2d_ref,single,agg " in log and "--seed 10" in log
     checks = [ln for ln in r.stdout.splitlines() if ln.startswith("check_bundle.sh ")]
-    assert checks == [f"check_bundle.sh chair {runs}/chair_s0_agg/chair.pt {out}/check_chair_s0",
-                      f"check_bundle.sh chair {runs}/chair_s10_agg/chair.pt {out}/check_chair_s10",
-                      f"check_bundle.sh chair {runs}/chair_s10_agg/chair.pt {out}/spread {runs}/chair_s0_agg/chair.pt"]
-    # the checks share their evaluations: the bundled chair's (the baseline of both runs' checks) and each run's
-    # (the two sides of the spread) are copied, not made again, where the CPU model is the same
+    assert checks == [f"check_bundle.sh chair {runs}/chair_s10_agg/chair.pt {out}/spread {runs}/chair_s0_agg/chair.pt",
+                      f"check_bundle.sh chair {runs}/chair_s0_agg/chair.pt {out}/check_chair_s0",
+                      f"check_bundle.sh chair {runs}/chair_s10_agg/chair.pt {out}/check_chair_s10"]
+    # the spread's two evaluations are the runs' sides of their checks, the bundled chair's (the first check's
+    # baseline) the second check's baseline: copied, not made again (a dry check makes none: written here)
     (runs / "chair_s10_agg").mkdir(parents=True, exist_ok=True)
     (runs / "chair_s10_agg" / "chair.pt").write_bytes(b"another bundle")
-    for d, name in (("check_chair_s0", "baseline"), ("check_chair_s0", "bundle"), ("check_chair_s10", "bundle")):
+    for d, name in (("spread", "baseline"), ("spread", "bundle"), ("check_chair_s0", "baseline")):
         for part in ("test", "realval"):
             (out / d / f"{name}_{part}.json").write_text(json.dumps({"from": f"{d}/{name}_{part}"}))
-    cpu = (out / "check_chair_s0" / "cpu.txt").read_text()
-    assert (out / "spread" / "cpu.txt").read_text() == cpu
+    cpu = (out / "spread" / "cpu.txt").read_text()
+    assert cpu.strip() and (out / "check_chair_s10" / "cpu.txt").read_text() == cpu
     r = _dry_run("chair_spread.sh", str(out), RUNS=str(runs), LOGS=str(tmp_path / "logs"), CHECK="echo check_bundle.sh")
     assert r.returncode == 0, r.stderr
     assert "training" not in r.stdout and "chair_s10: finished" in r.stdout
@@ -192,17 +192,18 @@ def test_chair_spread_trains_what_is_missing_then_checks_each_run_and_their_spre
     def origin(d, f):
         return json.loads((out / d / f).read_text())["from"]
     for part in ("test", "realval"):
+        assert origin("check_chair_s0", f"bundle_{part}.json") == f"spread/baseline_{part}"
+        assert origin("check_chair_s10", f"bundle_{part}.json") == f"spread/bundle_{part}"
         assert origin("check_chair_s10", f"baseline_{part}.json") == f"check_chair_s0/baseline_{part}"
-        assert origin("spread", f"baseline_{part}.json") == f"check_chair_s0/bundle_{part}"
-        assert origin("spread", f"bundle_{part}.json") == f"check_chair_s10/bundle_{part}"
-    # an evaluation made on another CPU model is made again, not copied
+    assert origin("check_chair_s0", "baseline_test.json") == "check_chair_s0/baseline_test"  # its own, kept
+    # evaluations made on another CPU model are made again, not copied
     other = tmp_path / "other"
-    (other / "check_chair_s0").mkdir(parents=True)
-    (other / "check_chair_s0" / "cpu.txt").write_text("another CPU\n")
-    (other / "check_chair_s0" / "baseline_test.json").write_text("{}")
+    (other / "spread").mkdir(parents=True)
+    (other / "spread" / "cpu.txt").write_text("another CPU\n")
+    (other / "spread" / "baseline_test.json").write_text("{}")
     r = _dry_run("chair_spread.sh", str(other), RUNS=str(runs), LOGS=str(tmp_path / "logs"), CHECK="echo check_bundle.sh")
     assert r.returncode == 0, r.stderr
-    assert "reused" not in r.stdout and not (other / "check_chair_s10" / "baseline_test.json").exists()
+    assert "reused" not in r.stdout and not (other / "check_chair_s0" / "bundle_test.json").exists()
 
 
 def test_animal_agg_parses_and_starts_from_the_v2_bundle(tmp_path):
