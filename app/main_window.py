@@ -381,6 +381,21 @@ class MainWindow(QtWidgets.QMainWindow):
             "Open mesh\u2026", "Ctrl+Alt+M", "Open an existing mesh (OBJ, OFF, PLY, STL) as the shape, to edit it "
             "with sketches and masks: the shape is fitted to the mesh (tens of seconds; undoable)",
             self.open_mesh_dialog)
+        from model.shapes.importer import UP_AXES
+
+        self.mesh_up_group = QtGui.QActionGroup(self)
+        self.mesh_up_actions: dict[str, QtGui.QAction] = {}
+        up_texts = {"y": ("Y up", "Meshes to open stand along +Y (OBJ and GLB from most tools, this app's export by "
+                          "default)"),
+                    "z": ("Z up", "Meshes to open stand along +Z (STL for 3D printing, CAD, Blender, this app's "
+                          "export with Z up)")}
+        for axis in UP_AXES:
+            text, tip = up_texts[axis]
+            a = QtGui.QAction(text, self, checkable=True, checked=axis == UP_AXES[0])
+            a.setStatusTip(tip)
+            a.setToolTip(tip)
+            self.mesh_up_group.addAction(a)
+            self.mesh_up_actions[axis] = a
         self.act_load_points = self._action(
             "Load point cloud\u2026", "Ctrl+Shift+P", "Load a partial point cloud (PLY, XYZ/TXT, NPY; in the shapes' "
             "unit cube) that guides every later step: sketch-guided completion (needs completion weights)",
@@ -582,6 +597,12 @@ class MainWindow(QtWidgets.QMainWindow):
                 self.recent_menu = m.addMenu("Open recent")
                 self.recent_menu.setToolTipsVisible(True)
                 self.recent_menu.aboutToShow.connect(self._fill_recent_menu)
+            elif a is self.act_open_mesh:
+                m.addAction(a)
+                up = m.addMenu("Mesh up axis")
+                up.setToolTipsVisible(True)
+                for b in self.mesh_up_actions.values():
+                    up.addAction(b)
             else:
                 m.addSeparator() if a is None else m.addAction(a)
         m = mb.addMenu("&Edit")
@@ -1040,10 +1061,16 @@ class MainWindow(QtWidgets.QMainWindow):
         if path:
             self.open_mesh(path)
 
+    @property
+    def mesh_up(self) -> str:
+        """The up axis meshes are opened with (File > Mesh up axis: ``"y"`` or ``"z"``; kept between runs)."""
+        return next((axis for axis, a in self.mesh_up_actions.items() if a.isChecked()), "y")
+
     def open_mesh(self, path: str | Path, steps: int | None = None) -> bool:
-        """Make the mesh at ``path`` the shape (``app.mesh_open``): read, made watertight and fitted in the
-        worker, with a progress dialog that can cancel; an undoable, recorded step. A file that cannot
-        be read, or a cancel, changes nothing and says so. Returns whether the request was sent."""
+        """Make the mesh at ``path`` the shape (``app.mesh_open``): read with the up axis of File > Mesh up
+        axis, made watertight and fitted in the worker, with a progress dialog that can cancel; an undoable,
+        recorded step. A file that cannot be read, or a cancel, changes nothing and says so. Returns whether
+        the request was sent."""
         from app.mesh_open import FitProgress, open_mesh_job
 
         if not self._can_step():
@@ -1054,7 +1081,7 @@ class MainWindow(QtWidgets.QMainWindow):
             return False
         progress = FitProgress(self, f"Opening {p.name}", show=self.dialogs)
         self._mesh_progress = progress
-        job = open_mesh_job(p, self._wrec, progress, "mirror" in self.conditions, steps)
+        job = open_mesh_job(p, self._wrec, progress, "mirror" in self.conditions, steps, up=self.mesh_up)
         self.statusBar().showMessage(f"Opening {p.name}: fitting the shape to it\u2026")
         self.engine.submit("open_mesh", job, channel="shape")
         self._refresh_all()
@@ -1076,7 +1103,8 @@ class MainWindow(QtWidgets.QMainWindow):
         extra = " Mirror is off: the mesh is not its own mirror image." if o.mirror_off else ""
         notes = f" ({'; '.join(o.notes)})" if o.notes else ""
         self.notify(f"Opened {o.name}{notes}: the shape matches it at volume IoU {o.iou:.2f} (after "
-                    f"{o.state.seconds:.0f} s). Mask (M) a part and redraw it to edit; Undo shape takes it back.{extra}",
+                    f"{o.state.seconds:.0f} s). Mask (M) a part and redraw it to edit; Undo shape takes it back.{extra} "
+                    f"Read with {o.up.upper()} up: lying on its side? Undo, choose File > Mesh up axis, open it again.",
                     timeout=12000, toast=False)
         if first:
             self._auto_shadow(False)
@@ -1320,6 +1348,7 @@ class MainWindow(QtWidgets.QMainWindow):
                          (self.act_follow, "canvas/follow"), (self.act_edges, "viewer/edges"),
                          (self.act_ghost, "viewer/ghost")):
             act.setChecked(p.bool(key, act.isChecked()))
+        self.mesh_up_actions[p.choice("mesh/up", self.mesh_up, tuple(self.mesh_up_actions))].setChecked(True)
 
     def _save_prefs(self) -> None:
         p = self.prefs
@@ -1334,6 +1363,7 @@ class MainWindow(QtWidgets.QMainWindow):
             p.set("canvas/follow", self.act_follow.isChecked())
             p.set("viewer/edges", self.act_edges.isChecked())
             p.set("viewer/ghost", self.act_ghost.isChecked())
+            p.set("mesh/up", self.mesh_up)
             p.set_export_options(self.export_options)
         self._sync_prefs()
 

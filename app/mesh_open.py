@@ -48,6 +48,8 @@ class Opened:
     mirror_off: bool
     """Mirror was turned off for this mesh."""
     notes: list
+    up: str = "y"
+    """The up axis the file was read with (File > Mesh up axis)."""
 
 
 class FitProgress(QtCore.QObject):
@@ -100,8 +102,10 @@ class FitProgress(QtCore.QObject):
             self.dialog = None
 
 
-def open_mesh_job(path: Path, wrec, progress: FitProgress, mirror_fixed: bool, steps: int | None = None):
-    """The worker's job: import, the Mirror decision, the recorded fit; returns ``Opened``."""
+def open_mesh_job(path: Path, wrec, progress: FitProgress, mirror_fixed: bool, steps: int | None = None,
+                  up: str = "y"):
+    """The worker's job: import (``up``: the file's up axis, ``"y"`` or ``"z"``), the Mirror decision, the
+    recorded fit; returns ``Opened``."""
 
     def job(holder):
         from app.engine import shape_state
@@ -110,7 +114,7 @@ def open_mesh_job(path: Path, wrec, progress: FitProgress, mirror_fixed: bool, s
         from model.shapes.importer import import_mesh
 
         s, rec = holder.session, wrec.recorder
-        mesh, info = import_mesh(path, resolution=IMPORT_RESOLUTION)
+        mesh, info = import_mesh(path, up=up, resolution=IMPORT_RESOLUTION)
         notes = []
         if info.get("components_dropped"):
             notes.append(f"{info['components_dropped']} tiny separate piece(s) left out")
@@ -126,6 +130,6 @@ def open_mesh_job(path: Path, wrec, progress: FitProgress, mirror_fixed: bool, s
         except BaseException:
             s.mirror = old  # a cancelled or failed fit changes nothing
             raise
-        return Opened(shape_state(s, step), path.name, float(mesh_iou(step.mesh, mesh)), sym, mirror_off, notes)
+        return Opened(shape_state(s, step), path.name, float(mesh_iou(step.mesh, mesh)), sym, mirror_off, notes, up)
 
     return job

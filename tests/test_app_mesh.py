@@ -91,6 +91,49 @@ def test_bad_mesh_files_and_dropped_plys(window, tmp_path, monkeypatch):
     assert w.has_shape and w.shape.kind == "mesh"
 
 
+def test_a_z_up_mesh_stands_up_when_read_with_z_up_kept_between_runs(window, tmp_path, make_window, monkeypatch):
+    """File > Mesh up axis: a Z-up mesh (as 3D printing and CAD write them) lies on its side when opened as
+    Y up and stands when opened as Z up; the app's own export with Z up reads back in the pose it had; the
+    choice is kept for the next start."""
+    from app import mesh_open
+    from model.recording import _read_mesh
+    from model.session import ExportOptions
+    from model.shapes.importer import load_mesh_file
+    from model.shapes.parts import normalize_mesh
+
+    monkeypatch.setattr(mesh_open, "IMPORT_RESOLUTION", 64)  # a block needs no finer grid
+    w = window
+    assert w.mesh_up == "y" and w.mesh_up_actions["y"].isChecked()
+    file_menu = next(a.menu() for a in w.menuBar().actions() if a.text() == "&File")
+    up_menu = next(a.menu() for a in file_menu.actions() if a.text() == "Mesh up axis")
+    assert up_menu.actions() == [w.mesh_up_actions["y"], w.mesh_up_actions["z"]]
+
+    def opened():
+        """The mesh the last step opened, as recorded (the fit's target)."""
+        rec = w._wrec.recorder
+        return _read_mesh(rec._files[rec.steps[-1]["input"]], "ply")
+
+    z_up = tmp_path / "tall_z_up.stl"
+    trimesh.creation.box((0.25, 0.35, 0.6)).export(z_up)  # tallest along +Z
+    assert w.open_mesh(z_up, steps=1)
+    assert int(np.argmax(opened().extents)) == 2  # read as Y up: on its side
+    assert "Read with Y up" in w.last_message and "File > Mesh up axis" in w.last_message
+    w.undo_shape()
+    w.mesh_up_actions["z"].trigger()
+    assert w.mesh_up == "z" and not w.mesh_up_actions["y"].isChecked()
+    assert w.open_mesh(z_up, steps=1)
+    assert int(np.argmax(opened().extents)) == 1 and "Read with Z up" in w.last_message  # standing along +Y
+    # the app's export with Z up, read with Z up, is the shape in the pose it has in the app
+    out = tmp_path / "export_z_up.obj"
+    w.export_options = ExportOptions(z_up=True, ground=True)
+    assert w.export_to(out) and out.is_file()
+    here = normalize_mesh(w.shape.mesh.copy()).bounds
+    np.testing.assert_allclose(load_mesh_file(out, up="z").bounds, here, atol=1e-5)
+    assert not np.allclose(load_mesh_file(out, up="y").bounds, here, atol=1e-3)
+    w.close()
+    assert make_window().mesh_up == "z"  # kept between runs
+
+
 def test_the_fit_runs_in_the_worker_with_a_progress_dialog(make_window, demo, tmp_path, monkeypatch):
     """The threaded engine: the dialog follows the fit's steps to the end and closes (a cancel is the
     sync test's, above: the worker stops at the next step)."""
