@@ -385,7 +385,7 @@ class MainWindow(QtWidgets.QMainWindow):
 
         self.mesh_up_group = QtGui.QActionGroup(self)
         self.mesh_up_actions: dict[str, QtGui.QAction] = {}
-        up_texts = {"y": ("Y up", "Meshes to open stand along +Y (OBJ and GLB from most tools, this app's export by "
+        up_texts = {"y": ("Y up", "Meshes to open stand along +Y (OBJ files from most tools, this app's export by "
                           "default)"),
                     "z": ("Z up", "Meshes to open stand along +Z (STL for 3D printing, CAD, Blender, this app's "
                           "export with Z up)")}
