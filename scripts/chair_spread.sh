@@ -8,7 +8,8 @@
 #    against the first (`scripts/check_bundle.sh` into OUT_DIR/spread: the spread itself, at 1, 2 and 3 views, test
 #    set and real chairs), then each against the bundled chair (OUT_DIR/check_chair_s0, OUT_DIR/check_chair_s10).
 # OUT_DIR defaults to results/v29. Finished evaluations are kept and skipped (check_bundle.sh), so rerunning
-# the command after a stop carries on; the checks share their common evaluations (below). Run it in the background: setsid nohup bash scripts/chair_spread.sh &
+# the command after a stop carries on; the checks share their common evaluations (below).
+# Run it in the background: setsid nohup bash scripts/chair_spread.sh &
 # RUNS=DIR keeps the two runs in DIR instead of runs/, LOGS=DIR their logs instead of logs/; GA=scripts/ga_dry.sh makes the training a dry run and
 # CHECK="echo check_bundle.sh" prints the checks instead of running them (tests/test_scripts.py).
 set -euo pipefail
