@@ -21,7 +21,7 @@ def guide_html(category: str) -> str:
         ("Edit a part", "Mask (M): paint over the part to change (hold Ctrl to draw a lasso around it), sketch it "
                         "anew inside, Generate: only that region changes. Shift+M shows the region in 3D first. "
                         "To edit a mesh you already have, File > Open mesh (Ctrl+Alt+M) makes it the shape "
-                        "(File > Mesh up axis: Z up for STL and CAD files)."),
+                        "(File > Up axis of opened files: Z up for STL and CAD files)."),
         ("Fix the drawing", "Select (V): draw a lasso around strokes, then drag them; Delete removes, Ctrl+D "
                             "copies (draw one leg, copy it for the others), H mirrors, the wheel over it scales."),
         ("Size", "The mouse wheel over the canvas scales the whole shape."),

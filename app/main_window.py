@@ -89,6 +89,8 @@ DUPLICATE_OFFSET = (12 / 256, 12 / 256)
 
 START_VIEW = View(30.0, 15.0)
 WHEEL_FACTOR = 1.1
+UP_AXIS_MENU = "Up axis of opened files"
+"""File's submenu: the up axis (Y or Z) that Open mesh and Load point cloud read files with."""
 """Scale change per wheel notch."""
 SCALE_RANGE = (0.3, 3.0)
 WHEEL_DEBOUNCE_MS = 200
@@ -385,10 +387,10 @@ class MainWindow(QtWidgets.QMainWindow):
 
         self.mesh_up_group = QtGui.QActionGroup(self)
         self.mesh_up_actions: dict[str, QtGui.QAction] = {}
-        up_texts = {"y": ("Y up", "Meshes to open stand along +Y (OBJ files from most tools, this app's export by "
-                          "default)"),
-                    "z": ("Z up", "Meshes to open stand along +Z (STL for 3D printing, CAD, Blender, this app's "
-                          "export with Z up)")}
+        up_texts = {"y": ("Y up", "Meshes and point clouds to open stand along +Y (OBJ files from most tools, this "
+                          "app's export by default)"),
+                    "z": ("Z up", "Meshes and point clouds to open stand along +Z (STL for 3D printing, CAD, Blender, "
+                          "scanners, this app's export with Z up)")}
         for axis in UP_AXES:
             text, tip = up_texts[axis]
             a = QtGui.QAction(text, self, checkable=True, checked=axis == UP_AXES[0])
@@ -597,9 +599,9 @@ class MainWindow(QtWidgets.QMainWindow):
                 self.recent_menu = m.addMenu("Open recent")
                 self.recent_menu.setToolTipsVisible(True)
                 self.recent_menu.aboutToShow.connect(self._fill_recent_menu)
-            elif a is self.act_open_mesh:
+            elif a is self.act_load_points:
                 m.addAction(a)
-                up = m.addMenu("Mesh up axis")
+                up = m.addMenu(UP_AXIS_MENU)
                 up.setToolTipsVisible(True)
                 for b in self.mesh_up_actions.values():
                     up.addAction(b)
@@ -1063,12 +1065,13 @@ class MainWindow(QtWidgets.QMainWindow):
 
     @property
     def mesh_up(self) -> str:
-        """The up axis meshes are opened with (File > Mesh up axis: ``"y"`` or ``"z"``; kept between runs)."""
+        """The up axis meshes and point clouds are opened with (File > Up axis of opened files: ``"y"`` or
+        ``"z"``; kept between runs)."""
         return next((axis for axis, a in self.mesh_up_actions.items() if a.isChecked()), "y")
 
     def open_mesh(self, path: str | Path, steps: int | None = None) -> bool:
-        """Make the mesh at ``path`` the shape (``app.mesh_open``): read with the up axis of File > Mesh up
-        axis, made watertight and fitted in the worker, with a progress dialog that can cancel; an undoable,
+        """Make the mesh at ``path`` the shape (``app.mesh_open``): read with the up axis of File > Up axis of
+        opened files, made watertight and fitted in the worker, with a progress dialog that can cancel; an undoable,
         recorded step. A file that cannot be read, or a cancel, changes nothing and says so. Returns whether
         the request was sent."""
         from app.mesh_open import FitProgress, open_mesh_job
@@ -1104,7 +1107,7 @@ class MainWindow(QtWidgets.QMainWindow):
         notes = f" ({'; '.join(o.notes)})" if o.notes else ""
         self.notify(f"Opened {o.name}{notes}: the shape matches it at volume IoU {o.iou:.2f} (after "
                     f"{o.state.seconds:.0f} s). Mask (M) a part and redraw it to edit; Undo shape takes it back.{extra} "
-                    f"Read with {o.up.upper()} up: lying on its side? Undo, choose File > Mesh up axis, open it again.",
+                    f"Read with {o.up.upper()} up: lying on its side? Undo, choose File > {UP_AXIS_MENU}, open it again.",
                     timeout=12000, toast=False)
         if first:
             self._auto_shadow(False)
@@ -1120,13 +1123,14 @@ class MainWindow(QtWidgets.QMainWindow):
             self.load_points(path)
 
     def load_points(self, path: str | Path) -> bool:
-        """Read a point cloud file in the worker and give it to the session (recorded): every
-        later step is conditioned on it. Unreadable files and weights without point-cloud support
-        are reported and change nothing. Returns whether the request was sent."""
+        """Read a point cloud file in the worker (with the up axis of File > Up axis of opened files) and
+        give it to the session (recorded): every later step is conditioned on it. Unreadable files and
+        weights without point-cloud support are reported and change nothing. Returns whether the
+        request was sent."""
         if not self.ready:
             self.notify(self._unavailable_text())
             return False
-        p, wrec = Path(path), self._wrec
+        p, wrec, up = Path(path), self._wrec, self.mesh_up
 
         def job(holder):
             from model.pointcloud import read_points
@@ -1136,10 +1140,11 @@ class MainWindow(QtWidgets.QMainWindow):
                 from model.session import NO_POINTS
 
                 raise ValueError(NO_POINTS)
-            points, notes = read_points(p)
+            points, notes = read_points(p, up=up)
             rec = wrec.recorder
-            notes = notes + (rec.set_points(s, points) if rec is not None else s.set_points(points))
-            return p.name, s.points, notes
+            notes = notes + (rec.set_points(s, points, source=p.name, up=up) if rec is not None
+                             else s.set_points(points))
+            return p.name, s.points, notes, up
 
         self.engine.submit("points", job, channel="points")
         return True
@@ -1148,12 +1153,13 @@ class MainWindow(QtWidgets.QMainWindow):
         if r.error:
             self.report_error(f"Could not load the point cloud: {r.error}")
             return
-        name, points, notes = r.value
+        name, points, notes, up = r.value
         self.cloud = points
         self.viewer.set_points(points, self.shape.scale if self.shape is not None else 1.0)
-        self.notify(f"Loaded {len(points)} points from {name}: every step now uses them"
+        self.notify(f"Loaded {len(points)} points from {name}, read with {up.upper()} up: every step now uses them"
                     + ("" if self.has_shape else " (Generate with an empty canvas completes the cloud alone)")
-                    + "." + ("" if not notes else " Note: " + "; ".join(notes) + "."), toast=True)
+                    + "." + ("" if not notes else " Note: " + "; ".join(notes) + ".")
+                    + f" Lying on its side? Choose File > {UP_AXIS_MENU} and load it again.", toast=True)
         self._autosave()
 
     def clear_points(self) -> None:

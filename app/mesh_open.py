@@ -49,7 +49,7 @@ class Opened:
     """Mirror was turned off for this mesh."""
     notes: list
     up: str = "y"
-    """The up axis the file was read with (File > Mesh up axis)."""
+    """The up axis the file was read with (File > Up axis of opened files)."""
 
 
 class FitProgress(QtCore.QObject):
@@ -125,7 +125,7 @@ def open_mesh_job(path: Path, wrec, progress: FitProgress, mirror_fixed: bool, s
             s.mirror = None  # the mesh step runs (and is recorded, and replays) with Mirror off
         kw = {"progress": progress.report, "should_stop": progress.should_stop}
         try:
-            step = (rec.open_mesh(s, mesh, None, steps, source=path.name, **kw) if rec is not None
+            step = (rec.open_mesh(s, mesh, None, steps, source=path.name, up=up, **kw) if rec is not None
                     else s.open_mesh(mesh, None, steps, **kw))
         except BaseException:
             s.mirror = old  # a cancelled or failed fit changes nothing

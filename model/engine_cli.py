@@ -32,7 +32,8 @@ resized like sketches, a pixel is marked when at least half of it is covered.
 ``--points`` (sketch-guided point-cloud completion; needs completion weights, e.g. ``--weights``
 of a model trained with ``lift_extra_channels = 1``): a partial point cloud in the shapes' frame
 (``model.pointcloud.read_points``: PLY, XYZ/TXT columns or an (N, 3) NPY; points outside the unit
-cube are dropped with a notice) that conditions every step (``Session.set_points``).
+cube are dropped with a notice; ``--up z`` turns a Z-up cloud, as it does the ``--mesh``) that
+conditions every step (``Session.set_points``).
 
 bench::
 
@@ -340,7 +341,7 @@ def reconstruct(args) -> int:
         if getattr(args, "points", None):
             from .pointcloud import read_points
 
-            points, notes = read_points(args.points)
+            points, notes = read_points(args.points, up=args.up)
             for n in notes:
                 print(f"notice: {args.points}: {n}")
         session = _load_session(args.category, args.weights, args.device, args.resolution, args.threads,
@@ -688,7 +689,7 @@ def add_commands(subparsers) -> None:
                    "shapes' frame that conditions every step (needs completion weights)")
     r.add_argument("--mesh", metavar="FILE", help="start from this mesh (.obj, .off, .ply, .stl; made watertight "
                    "and fitted, as the app's File > Open mesh); the sketches then refine or, with a --mask, edit it")
-    r.add_argument("--up", choices=("y", "z"), default="y", help="the --mesh file's up axis (default y)")
+    r.add_argument("--up", choices=("y", "z"), default="y", help="the up axis of the --mesh and --points files (default y)")
     r.add_argument("--fit-steps", type=int, default=None, metavar="N",
                    help="Adam steps fitting the shape to --mesh (default model.mesh_fit.FIT_STEPS; 0: its sketches only)")
     r.add_argument("--device", help="cpu (default), cuda, cuda:N or auto")

@@ -2,7 +2,8 @@
 voxelize them into the lifting volume's layout, and simulate partial scans of our shapes.
 
 Frame. A cloud is given in the canonical frame of every shape (DESIGN.md): Y up, front facing
-+Z, the shape inside the unit cube [-0.5, 0.5]^3. Nothing is rescaled or recentred: points
++Z, the shape inside the unit cube [-0.5, 0.5]^3; ``read_points(path, up="z")`` first turns a
+Z-up cloud (front -Y) into it, as a Z-up mesh is turned. Nothing is rescaled or recentred: points
 outside the cube are *dropped* and counted in a note (and a log warning); a cloud with no point
 inside the cube is an error (it is not in the shapes' frame: normalize it first).
 
@@ -90,13 +91,17 @@ def npy_bytes(points: np.ndarray) -> bytes:
     return buf.getvalue()
 
 
-def points_from_npy(data: bytes, name: str = "the point cloud") -> tuple[np.ndarray, list[str]]:
-    """``check_points`` of the array in ``.npy`` bytes (pickles refused)."""
+def _npy_array(data: bytes, name: str) -> np.ndarray:
+    """The array in ``.npy`` bytes (pickles refused), unchecked."""
     try:
-        a = np.load(io.BytesIO(data), allow_pickle=False)
+        return np.load(io.BytesIO(data), allow_pickle=False)
     except (ValueError, OSError, EOFError) as e:
         raise PointCloudError(f"{name} is not a readable .npy array of numbers ({e})") from e
-    return check_points(a, name)
+
+
+def points_from_npy(data: bytes, name: str = "the point cloud") -> tuple[np.ndarray, list[str]]:
+    """``check_points`` of the array in ``.npy`` bytes (pickles refused)."""
+    return check_points(_npy_array(data, name), name)
 
 
 def _read_ply(p: Path) -> tuple[np.ndarray, list[str]]:
@@ -135,10 +140,16 @@ def _read_text(p: Path) -> tuple[np.ndarray, list[str]]:
     return a[:, :3], notes
 
 
-def read_points(path) -> tuple[np.ndarray, list[str]]:
+def read_points(path, up: str = "y") -> tuple[np.ndarray, list[str]]:
     """``(points (M, 3) float32, notes)`` from a ``.ply``, ``.xyz``/``.txt``/``.pts``/``.asc`` or
-    ``.npy`` file (see the module docstring); ``PointCloudError`` on any problem."""
+    ``.npy`` file (see the module docstring); ``PointCloudError`` on any problem. ``up``: the file's
+    up axis, ``"y"`` (the shapes' frame) or ``"z"`` (turned as ``shapes.importer`` turns a Z-up mesh:
+    (x, y, z) -> (x, z, -y), which maps the unit cube onto itself), before the points outside the
+    cube are dropped."""
     p = Path(path)
+    up = str(up).lower()
+    if up not in ("y", "z"):
+        raise PointCloudError(f"cannot read the point cloud {p}: unknown up axis {up!r} (use y or z)")
     if not p.is_file():
         raise PointCloudError(f"cannot read the point cloud {p}: no such file")
     suffix = p.suffix.lower()
@@ -147,14 +158,20 @@ def read_points(path) -> tuple[np.ndarray, list[str]]:
             data = p.read_bytes()
         except OSError as e:
             raise PointCloudError(f"cannot read the point cloud {p}: {e.strerror or e}") from e
-        return points_from_npy(data, str(p))
-    if suffix == ".ply":
+        a, notes = _npy_array(data, str(p)), []
+    elif suffix == ".ply":
         a, notes = _read_ply(p)
     elif suffix in TEXT_SUFFIXES:
         a, notes = _read_text(p)
     else:
         raise PointCloudError(f"cannot read the point cloud {p}: unknown format {p.suffix!r} "
                               f"(use one of {', '.join(SUFFIXES)})")
+    if up == "z":
+        from .shapes.importer import Z_UP_TO_Y_UP
+
+        a = np.asarray(a)
+        if a.ndim == 2 and a.shape[1] == 3 and a.dtype != bool and np.issubdtype(a.dtype, np.number):
+            a = a.astype(np.float64) @ Z_UP_TO_Y_UP.T  # anything else: check_points says what is wrong
     pts, more = check_points(a, str(p))
     return pts, notes + more
 

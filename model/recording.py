@@ -64,7 +64,9 @@ them read as before); an older version refuses a file that has one ("no valid ki
 (``Session.set_mirror``: mirror symmetry about x = 0 turned on, ``"mirror": "mean"``, or off, null;
 with the current shape extracted again, when there was one) came after format 1 the same way, and
 so did ``mesh`` (File > Open mesh, ``Session.open_mesh``: ``"input"`` names the opened mesh's PLY,
-``"fit_views"`` [[az, el], ...] and ``"fit_steps"`` the fit's settings, ``"source"`` the file's name) and
+``"fit_views"`` [[az, el], ...] and ``"fit_steps"`` the fit's settings, ``"source"`` the file's name,
+``"up"`` the up axis it was read with, ``"y"`` or ``"z"``, absent in older files; a ``points`` step
+read from a file has ``"source"`` and ``"up"`` too) and
 every step's ``"mirror"``, the setting after the step (a replay runs each sketch and scale step
 with it; files without it, and ``engine.mirror``'s absence, mean off). ``result`` is the
 engine's own name of the step (``StepResult.kind``), which a replay checks. ``t`` is seconds
@@ -250,6 +252,19 @@ def decode_png(data: bytes, name: str = "image") -> np.ndarray:
     return img
 
 
+def _file_fields(source: str | None, up: str | None) -> dict:
+    """The optional fields of a step that read a file: ``source`` (its name) and ``up`` (the up axis it
+    was read with, one of ``shapes.importer.UP_AXES``), each only when given."""
+    from .shapes.importer import UP_AXES
+
+    out = {} if source is None else {"source": str(source)}
+    if up is not None:
+        if up not in UP_AXES:
+            raise ValueError(f"unknown up axis {up!r}: use one of {', '.join(UP_AXES)}")
+        out["up"] = up
+    return out
+
+
 def _mesh_bytes(mesh) -> bytes | None:
     if mesh is None or not len(mesh.faces):
         return None
@@ -421,18 +436,20 @@ class Recorder:
         return self._run(lambda r: "scale", lambda: session.set_scale(total, s, v), session,
                          view=v, sketch=s, base=base, strokes=strokes, target_scale=float(total))
 
-    def set_points(self, session, points) -> list[str]:
+    def set_points(self, session, points, source: str | None = None, up: str | None = None) -> list[str]:
         """``session.set_points`` (a point cloud, or None to clear it), recorded with the cloud the
-        session kept (after ``pointcloud.check_points``) as ``steps/NNNN_points.npy``. Returns the
+        session kept (after ``pointcloud.check_points``) as ``steps/NNNN_points.npy``; ``source`` (the
+        file's name) and ``up`` (the up axis it was read with) are recorded when given. Returns the
         session's notes."""
         from .pointcloud import npy_bytes
 
+        fields = _file_fields(source, up)  # a bad up axis fails before the session changes
         started = time.time()
         notes = session.set_points(points)
         kept = session.points
         rel = None if kept is None else self._add_file(f"steps/{len(self._steps):04d}_points.npy", npy_bytes(kept))
         self.record("points", session=session, started=started, seconds=time.time() - started, points=rel,
-                    n_points=0 if kept is None else int(len(kept)))
+                    n_points=0 if kept is None else int(len(kept)), **fields)
         return notes
 
     def set_mirror(self, session, mode):
@@ -445,13 +462,17 @@ class Recorder:
                     **({} if res is not None else {"scale": float(session.scale), "n_views": int(session.n_views)}))
         return res
 
-    def open_mesh(self, session, mesh, views=None, steps=None, source: str | None = None, **kwargs):
+    def open_mesh(self, session, mesh, views=None, steps=None, source: str | None = None, up: str | None = None,
+                  **kwargs):
         """``session.open_mesh`` (an existing mesh to edit), recorded as a ``mesh`` step with the mesh
         as ``steps/NNNN_input.ply``. The session fits the mesh as that file holds it, so a replay
-        reads back exactly what it got. ``kwargs``: ``progress``, ``should_stop``."""
+        reads back exactly what it got; ``source`` (the file's name) and ``up`` (the up axis the file
+        was read with, ``"y"`` or ``"z"``) are recorded for whoever reads the session.
+        ``kwargs``: ``progress``, ``should_stop``."""
         from . import mesh_fit as mf
 
         mf.check_fit_mesh(mesh)
+        fields = _file_fields(None, up)
         views = mf.check_fit_views(views)
         steps = mf.check_fit_steps(mf.FIT_STEPS if steps is None else steps)
         data = _mesh_bytes(mesh)
@@ -461,7 +482,7 @@ class Recorder:
         rel = self._add_file(f"steps/{len(self._steps):04d}_input.ply", data)
         self.record("mesh", result=res, session=session, started=started, input=rel,
                     fit_views=[[float(v.azimuth), float(v.elevation)] for v in views], fit_steps=steps,
-                    source=None if source is None else str(source))
+                    source=None if source is None else str(source), **fields)
         return res
 
     def undo(self, session):
@@ -734,6 +755,8 @@ def _validate(doc, where: str) -> None:
                     or not isinstance(fs, int) or isinstance(fs, bool) or fs < 0):
                 raise SessionFileError(f"{what} (mesh) needs an input .ply mesh, fit_views [[az, el], ...] and "
                                        "fit_steps")
+        if k in ("mesh", "points") and "up" in s and s["up"] not in ("y", "z"):
+            raise SessionFileError(f"{what} ({k}) has an unknown up axis {s['up']!r} (known: y, z)")
         if "mirror" in s and s["mirror"] is not None and s["mirror"] not in _mirrors():
             raise SessionFileError(f"{what} has an unknown mirror setting {s['mirror']!r} (known: "
                                    f"{', '.join(_mirrors())} or null)")

@@ -92,9 +92,9 @@ def test_bad_mesh_files_and_dropped_plys(window, tmp_path, monkeypatch):
 
 
 def test_a_z_up_mesh_stands_up_when_read_with_z_up_kept_between_runs(window, tmp_path, make_window, monkeypatch):
-    """File > Mesh up axis: a Z-up mesh (as 3D printing and CAD write them) lies on its side when opened as
+    """File > Up axis of opened files: a Z-up mesh (as 3D printing and CAD write them) lies on its side when opened as
     Y up and stands when opened as Z up; the app's own export with Z up reads back in the pose it had; the
-    choice is kept for the next start."""
+    choice is recorded with the step and kept for the next start."""
     from app import mesh_open
     from model.recording import _read_mesh
     from model.session import ExportOptions
@@ -105,7 +105,7 @@ def test_a_z_up_mesh_stands_up_when_read_with_z_up_kept_between_runs(window, tmp
     w = window
     assert w.mesh_up == "y" and w.mesh_up_actions["y"].isChecked()
     file_menu = next(a.menu() for a in w.menuBar().actions() if a.text() == "&File")
-    up_menu = next(a.menu() for a in file_menu.actions() if a.text() == "Mesh up axis")
+    up_menu = next(a.menu() for a in file_menu.actions() if a.text() == "Up axis of opened files")
     assert up_menu.actions() == [w.mesh_up_actions["y"], w.mesh_up_actions["z"]]
 
     def opened():
@@ -117,12 +117,15 @@ def test_a_z_up_mesh_stands_up_when_read_with_z_up_kept_between_runs(window, tmp
     trimesh.creation.box((0.25, 0.35, 0.6)).export(z_up)  # tallest along +Z
     assert w.open_mesh(z_up, steps=1)
     assert int(np.argmax(opened().extents)) == 2  # read as Y up: on its side
-    assert "Read with Y up" in w.last_message and "File > Mesh up axis" in w.last_message
+    assert "Read with Y up" in w.last_message and "File > Up axis of opened files" in w.last_message
+    step = w._wrec.recorder.steps[-1]
+    assert step["up"] == "y" and step["source"] == "tall_z_up.stl"
     w.undo_shape()
     w.mesh_up_actions["z"].trigger()
     assert w.mesh_up == "z" and not w.mesh_up_actions["y"].isChecked()
     assert w.open_mesh(z_up, steps=1)
     assert int(np.argmax(opened().extents)) == 1 and "Read with Z up" in w.last_message  # standing along +Y
+    assert w._wrec.recorder.steps[-1]["up"] == "z"
     # the app's export with Z up, read with Z up, is the shape in the pose it has in the app
     out = tmp_path / "export_z_up.obj"
     w.export_options = ExportOptions(z_up=True, ground=True)

@@ -57,7 +57,9 @@ def test_load_point_cloud_shows_points_and_conditions_generation(completion_wind
     pts = _scan_ply(demo, tmp_path / "scan.ply")
     assert w.load_points(tmp_path / "scan.ply")
     assert w.viewer.shows_points and w.viewer.n_points == len(pts) and w.cloud is not None
-    assert "Loaded 2000 points from scan.ply" in w.last_message, w.last_message
+    assert "Loaded 2000 points from scan.ply, read with Y up" in w.last_message, w.last_message
+    assert "File > Up axis of opened files" in w.last_message
+    np.testing.assert_allclose(w.cloud, pts, atol=1e-6)
     assert w.act_clear_points.isEnabled()
     w.viewer.plotter.render()
     QTest.qWait(50)
@@ -70,6 +72,8 @@ def test_load_point_cloud_shows_points_and_conditions_generation(completion_wind
     # the step was recorded with its cloud
     kinds = [s["kind"] for s in w._wrec.recorder.steps]
     assert kinds == ["points", "generate"]
+    first = w._wrec.recorder.steps[0]
+    assert first["source"] == "scan.ply" and first["up"] == "y"
     w.clear_points()
     assert w.cloud is None and not w.viewer.shows_points and "cleared" in w.last_message
     assert w._wrec.recorder.steps[-1]["kind"] == "points" and w._wrec.recorder.steps[-1]["points"] is None
@@ -94,3 +98,21 @@ def test_broken_cloud_and_sketch_only_weights_are_clear_errors(completion_window
     assert plain.load_points(tmp_path / "scan.ply")
     assert "do not take a point cloud; use completion weights" in plain.last_error
     assert plain.cloud is None and not plain.viewer.shows_points
+
+
+def test_a_z_up_cloud_is_read_with_the_up_axis_of_opened_files(completion_window, demo, tmp_path):
+    """File > Up axis of opened files (Z up) applies to Load point cloud as to Open mesh: the cloud is turned
+    into the shapes' frame, drawn so, and recorded with the axis it was read with."""
+    from model.shapes.importer import Z_UP_TO_Y_UP
+
+    w = completion_window
+    pts = _scan_ply(demo, tmp_path / "scan.ply")
+    z_up = pts @ np.linalg.inv(Z_UP_TO_Y_UP).T  # the same cloud as a Z-up tool writes it
+    np.savetxt(tmp_path / "scan_z_up.xyz", z_up)
+    w.mesh_up_actions["z"].trigger()
+    assert w.load_points(tmp_path / "scan_z_up.xyz")
+    assert "read with Z up" in w.last_message, w.last_message
+    np.testing.assert_allclose(w.cloud, pts, atol=1e-5)  # back in the frame the shapes live in
+    assert w.viewer.n_points == len(pts)
+    step = w._wrec.recorder.steps[-1]
+    assert step["kind"] == "points" and step["up"] == "z" and step["source"] == "scan_z_up.xyz"

@@ -146,19 +146,28 @@ def test_an_opened_mesh_is_recorded_and_replays(demo, chair, tmp_path):
     s = _session(demo)
     rec = Recorder("chair", weights_identity(kind="demo"), engine_settings(s))
     s.mirror = "mean"
-    rec.open_mesh(s, chair, steps=4, source="chair.obj")
+    with pytest.raises(ValueError, match="unknown up axis 'x'"):
+        rec.open_mesh(s, chair, steps=4, up="x")
+    assert not rec.steps and s.mesh is None  # refused before anything ran
+    rec.open_mesh(s, chair, steps=4, source="chair.obj", up="z")
     rec.generate(s, _sketch_of(chair, V1), V1)
     step = rec.steps[0]
     assert step["kind"] == "mesh" and step["input"].endswith("_input.ply") and step["fit_steps"] == 4
     assert step["fit_views"] == [list(v.as_tuple()) for v in mf.FIT_VIEWS] and step["source"] == "chair.obj"
+    assert step["up"] == "z"  # the axis the file was read with (the stored input is already turned)
     path = rec.save(tmp_path / "opened")
     sf = load_session(path)
     assert sf.mesh(step["input"]).is_watertight
     t, _ = replay_steps(sf, lambda cat: _session(demo))
     assert torch.equal(t.A, s.A) and t.fitted and t.mirror == "mean"
     np.testing.assert_array_equal(np.asarray(t.mesh.vertices), np.asarray(s.mesh.vertices))
-    # a mesh step without its input mesh is refused when the file is opened
+    # an unknown up axis, or a mesh step without its fit views, is refused when the file is opened
     doc = json.loads((path / "session.json").read_text())
+    doc["steps"][0]["up"] = 3
+    (path / "session.json").write_text(json.dumps(doc))
+    with pytest.raises(SessionFileError, match="unknown up axis 3"):
+        load_session(path)
+    doc["steps"][0]["up"] = "y"
     del doc["steps"][0]["fit_views"]
     (path / "session.json").write_text(json.dumps(doc))
     with pytest.raises(SessionFileError, match="mesh"):

@@ -62,6 +62,34 @@ def test_readers_ply_xyz_txt_npy(tmp_path):
     np.testing.assert_array_equal(read_points(tmp_path / "a.npy")[0], p)
 
 
+def test_a_z_up_cloud_is_turned_into_the_shapes_frame_as_a_z_up_mesh_is(tmp_path):
+    """``read_points(..., up="z")``: (x, y, z) -> (x, z, -y), the importer's turn, for every format; the
+    top of a Z-up cloud ends on +Y; points outside the cube still dropped after the turn."""
+    from model.shapes.importer import Z_UP_TO_Y_UP
+
+    p = _cloud(200)
+    np.save(tmp_path / "a.npy", p)
+    trimesh.PointCloud(p).export(tmp_path / "a.ply")
+    (tmp_path / "a.xyz").write_text("\n".join(" ".join(f"{v:.7f}" for v in r) for r in p))
+    want = p @ Z_UP_TO_Y_UP.T
+    for name in ("a.npy", "a.ply", "a.xyz"):
+        got, notes = read_points(tmp_path / name, up="z")
+        np.testing.assert_allclose(got, want, atol=1e-6)
+        np.testing.assert_allclose(read_points(tmp_path / name, up="Y")[0], p, atol=1e-6)  # case-blind
+    top = np.array([[0.0, 0.0, 0.45], [0.1, 0.2, 0.0]])  # the highest point of a Z-up cloud, and one in front
+    np.save(tmp_path / "top.npy", top)
+    got = read_points(tmp_path / "top.npy", up="z")[0]
+    np.testing.assert_allclose(got, [[0.0, 0.45, 0.0], [0.1, 0.0, -0.2]], atol=1e-7)
+    np.save(tmp_path / "out.npy", np.array([[0.0, 0.0, 0.7], [0.1, 0.1, 0.1]]))
+    got, notes = read_points(tmp_path / "out.npy", up="z")
+    assert len(got) == 1 and notes == ["dropped 1 of 2 points outside the unit cube [-0.5, 0.5]^3"]
+    with pytest.raises(PointCloudError, match="unknown up axis 'x'"):
+        read_points(tmp_path / "a.npy", up="x")
+    np.save(tmp_path / "flat.npy", np.zeros((5, 2)))  # a wrong shape is still named as such
+    with pytest.raises(PointCloudError, match=r"\(N, 3\)"):
+        read_points(tmp_path / "flat.npy", up="z")
+
+
 @pytest.mark.parametrize(
     "name, content, match",
     [
@@ -406,6 +434,18 @@ def test_reconstruct_with_points(demo, completion_bundle, demo_bundle, tmp_path,
     assert len(got.faces) == len(s.mesh.faces)
     np.testing.assert_allclose(np.sort(got.vertices, 0), np.sort(s.mesh.vertices, 0), atol=1e-6)
     out.unlink()
+    # the same cloud as a Z-up tool writes it, read with --up z: the same shape
+    from model.shapes.importer import Z_UP_TO_Y_UP
+
+    np.save(tmp_path / "scan_z_up.npy", cloud[:-1] @ np.linalg.inv(Z_UP_TO_Y_UP).T)
+    z_argv = list(argv)
+    z_argv[z_argv.index(tmp_path / "scan.ply")] = tmp_path / "scan_z_up.npy"
+    assert _run_cli(z_argv + ["--up", "z", "--weights", completion_bundle]) == 0
+    assert f"point cloud: {len(cloud) - 1} points" in capsys.readouterr().out
+    z_got = trimesh.load(out, force="mesh")
+    assert len(z_got.faces) == len(got.faces)
+    np.testing.assert_allclose(np.sort(z_got.vertices, 0), np.sort(got.vertices, 0), atol=1e-5)
+    out.unlink()
     assert _run_cli(argv + ["--weights", demo_bundle]) == 2
     assert "do not take a point cloud" in capsys.readouterr().err and not out.exists()
     (tmp_path / "bad.xyz").write_text("1 2\n")
@@ -420,7 +460,7 @@ def test_session_file_records_the_cloud_and_replays_it(demo, completion_demo, tm
     s = Session("chair", model=completion_demo, resolution=32, history=4)
     rec = Recorder("chair", {"kind": "demo"}, engine_settings(s))
     rec.generate(s, demo.sketches[0], V0)
-    rec.set_points(s, _scan_of_demo(demo))
+    rec.set_points(s, _scan_of_demo(demo), source="scan.ply", up="z")
     rec.generate(s, demo.sketches[1], V1)
     rec.generate(s, np.zeros((IMG, IMG), np.float32), View(250.0, 0.0))  # blank: cloud only
     rec.set_points(s, None)
@@ -434,6 +474,11 @@ def test_session_file_records_the_cloud_and_replays_it(demo, completion_demo, tm
     assert [st["kind"] for st in steps] == ["generate", "points", "refine", "refine", "points", "refine"]
     assert steps[1]["points"] == "steps/0001_points.npy" and steps[1]["n_points"] == len(_scan_of_demo(demo))
     assert steps[4]["points"] is None and steps[4]["n_points"] == 0
+    assert steps[1]["source"] == "scan.ply" and steps[1]["up"] == "z"  # what the file was, for analysts
+    assert "source" not in steps[4] and "up" not in steps[4]
+    with pytest.raises(ValueError, match="unknown up axis"):
+        rec.set_points(s, _scan_of_demo(demo), up="x")
+    assert s.points is None and len(rec.steps) == len(steps)  # nothing changed, nothing recorded
     np.testing.assert_array_equal(sf.points(steps[1]["points"]), _scan_of_demo(demo))
     s2, _ = replay_steps(sf, lambda cat: Session(cat, model=completion_demo, resolution=32, history=4))
     assert torch.equal(s2.A, s.A) and s2.points is None and resume_start(sf.doc) == 0
@@ -442,6 +487,13 @@ def test_session_file_records_the_cloud_and_replays_it(demo, completion_demo, tm
     from model.recording import SessionFileError
 
     with pytest.raises(SessionFileError, match="0001_points.npy"):
+        load_session(path)
+    # an unknown up axis in the file is a clear error too
+    (path / "steps/0001_points.npy").write_bytes(npy_bytes(_scan_of_demo(demo)))
+    doc = json.loads((path / "session.json").read_text())
+    doc["steps"][1]["up"] = "sideways"
+    (path / "session.json").write_text(json.dumps(doc))
+    with pytest.raises(SessionFileError, match="unknown up axis 'sideways'"):
         load_session(path)
 
 
