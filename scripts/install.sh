@@ -23,7 +23,8 @@ fi
 
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
 .venv/bin/pip install -q --upgrade pip >/dev/null 2>&1 || true
-# torch is pinned to the CPU wheel (2.13.0); an unpinned torch would pull a multi-GB CUDA build
+# torch is pinned to 2.13.0 (pyproject.toml): pip takes the CPU wheel where it is set up with one (the project's
+# machines: a local wheel); elsewhere PyPI's default build (on Linux the multi-GB CUDA one, which runs on the CPU too)
 if [ "$what" = test ]; then
   .venv/bin/pip install -q -e ".[test]"
 else
