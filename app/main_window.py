@@ -1873,17 +1873,18 @@ class MainWindow(QtWidgets.QMainWindow):
         def job(holder):
             from model.weights import load_model
 
-            load_model(p, device)
-            return True
+            _, description = load_model(p, device)
+            return str(description.get("category") or "")
 
-        def done(_value, error):
+        def done(trained_on, error):
             if error:
                 self.report_error(f"Could not use the weights {p.name}: {error}")
                 return
             self.prefs.set_weights(str(p.resolve()))
             self._sync_prefs()
             self._use_options(dataclasses.replace(self.options, weights=str(p), random_weights=False))
-            self.notify(f"Using {p.name} for every category (File > Use the bundled weights goes back).",
+            what = f" (trained on {trained_on} shapes)" if trained_on else ""
+            self.notify(f"Using {p.name}{what} for every category (File > Use the bundled weights goes back).",
                         toast=False)
 
         self._call(job, done)

@@ -10,11 +10,42 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
+import re
 import sys
 from pathlib import Path
 
 from .extract import MIRRORS
 from .shapes import CATEGORIES
+
+
+def _positive_int(text: str) -> int:
+    """argparse type: a whole number of at least 1."""
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number of at least 1, not {text!r}")
+    return n
+
+
+def _view_counts(text: str) -> str:
+    """argparse type: view counts like ``1,2,3`` (kept as the text the commands split)."""
+    if not re.fullmatch(r"[1-9]\d*(,[1-9]\d*)*", text.strip()):
+        raise argparse.ArgumentTypeError(f"must be view counts like 1 or 1,2,3, not {text!r}")
+    return text.strip()
+
+
+def _az_el(text: str) -> str:
+    """argparse type: a view ``AZ,EL`` in degrees (kept as text)."""
+    try:
+        az, el = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a view AZ,EL in degrees, like 30,15, not {text!r}") from None
+    if not (math.isfinite(az) and math.isfinite(el) and -90.0 <= el <= 90.0):
+        raise argparse.ArgumentTypeError(f"must be a view AZ,EL with finite degrees, elevation -90..90, not {text!r}")
+    return text
 
 
 def _data_build(a) -> int:
@@ -58,47 +89,44 @@ def _print_summary(s: dict) -> None:
 
 
 def _data_sheet(a) -> int:
-    import cv2
-
+    from .data.store import check_image_path, write_image
     from .sheets import contact_sheet
 
+    check_image_path(a.out)
     img = contact_sheet(a.category, a.count, seed=a.seed)
-    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(a.out, img)
+    write_image(Path(a.out), img)
     print(f"wrote {a.out} ({a.count} {a.category} shapes, shaded | sketch at az 30, el 20)")
     return 0
 
 
 def _figure(a) -> int:
-    import cv2
-
+    from .data.store import check_image_path, write_image
     from .sheets import qualitative_sheet
 
+    check_image_path(a.out)
     img = qualitative_sheet(a.category, Path(a.data), a.variant, a.weights, limit=a.limit, device=a.device,
                             subtype=a.subtype, ids=_id_list(a.ids))
-    out = Path(a.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    if not cv2.imwrite(str(out), img):
-        raise OSError(f"cannot write {out}")
+    out = write_image(Path(a.out), img)
     print(f"wrote {out} ({img.shape[1]}x{img.shape[0]})")
     return 0
 
 
 def _data_compare(a) -> int:
-    import cv2
-
     from .cameras import View
     from .data import store
     from .shapes import generate
     from .sheets import compare_sheet
 
+    store.check_image_path(a.out)
     views = [View(*map(float, v.split(","))) for v in a.views]
-    gen = [generate(a.category, 1_000_003 * a.seed + i)[0] for i in range(a.count)]
     root = Path(a.imported)
+    if not (root / "shapes").is_dir():
+        raise FileNotFoundError(f"{root} is not a dataset made by data import (no {root / 'shapes'} folder)")
+    gen = [generate(a.category, 1_000_003 * a.seed + i)[0] for i in range(a.count)]
     ids = sorted(p.name for p in (root / "shapes").iterdir() if store.is_complete(root, p.name))[: a.count]
     real = [store.load_mesh(root, i) for i in ids]
     img = compare_sheet(gen, real, views)
-    cv2.imwrite(a.out, img)
+    store.write_image(Path(a.out), img)
     print(f"wrote {a.out}: rows 1-{len(gen)} generated, rows {len(gen) + 1}-{len(gen) + len(real)} imported ({', '.join(ids)})")
     return 0
 
@@ -136,8 +164,22 @@ def _train(a) -> int:
 def _export(a) -> int:
     from .train import export_weights
 
-    desc = json.loads(Path(a.description).read_text()) if a.description else {}
-    p = export_weights(Path(a.run), Path(a.out), desc, later_depth=a.later_depth)
+    desc = {}
+    if a.description:
+        try:
+            desc = json.loads(Path(a.description).read_text())
+        except json.JSONDecodeError as e:
+            raise ValueError(f"--description {a.description} is not valid JSON ({e})") from e
+        if not isinstance(desc, dict):
+            raise ValueError(f"--description {a.description} must hold a JSON object ({{\"data\": ..., \"recipe\": ...}}), "
+                             f"not a {type(desc).__name__}")
+    run, out = Path(a.run), Path(a.out)
+    if not run.is_dir():
+        raise FileNotFoundError(f"--run {run} is not a training run's folder (one made by ga-sketching train --out)")
+    if out.resolve() == (run / "model.pt").resolve() or (out.name == "model.pt" and (out.parent / "config.json").exists()):
+        raise ValueError(f"will not write the bundle to {out}: it is a training run's checkpoint (resuming needs it); "
+                         "choose another name, e.g. " + str(run / "bundle.pt"))
+    p = export_weights(run, out, desc, later_depth=a.later_depth)
     print(f"wrote {p} ({p.stat().st_size / 1e6:.1f} MB)")
     return 0
 
@@ -190,14 +232,40 @@ def _eval(a) -> int:
     return 0
 
 
+def _read_eval_json(path, keys=("category", "variant", "n_shapes", "views")) -> dict:
+    """An ``eval`` JSON file, with ``keys`` at least: anything else is a ``ValueError`` naming the file."""
+    p = Path(path)
+    try:
+        res = json.loads(p.read_text())
+    except UnicodeDecodeError as e:
+        raise ValueError(f"{p} is not an eval JSON file (not text)") from e
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{p} is not an eval JSON file (not valid JSON: {e})") from e
+    missing = [k for k in keys if not isinstance(res, dict) or k not in res]
+    if missing or not isinstance(res["views"], dict) or not all(isinstance(v, dict) for v in res["views"].values()):
+        raise ValueError(f"{p} is not a ga-sketching eval result (missing or malformed: "
+                         f"{', '.join(missing) or 'views'})")
+    return res
+
+
+def _malformed(paths, e: Exception) -> ValueError:
+    return ValueError(f"{', '.join(map(str, paths))}: not ga-sketching eval results of this version "
+                      f"({type(e).__name__}: {e})")
+
+
 def _eval_merge(a) -> int:
     from .data import store
+    from .data.store import refuse_overwriting
     from .evaluate import format_row, merge_results, write_json
 
-    parts = [json.loads(Path(f).read_text()) for f in a.files]
+    refuse_overwriting(a.json, a.files, "the merged result")
+    parts = [_read_eval_json(f, ("category", "variant", "views", "per_shape")) for f in a.files]
     data = Path(parts[0].get("data") or "")
     order = store.read_split(data, parts[0].get("split") or "test") if (data / "meta.json").exists() else None
-    res = merge_results(parts, order)
+    try:
+        res = merge_results(parts, order)
+    except (KeyError, TypeError, AttributeError) as e:
+        raise _malformed(a.files, e) from e
     write_json(res, a.json)
     print(f"merged {len(parts)} shards: {res['category']} {res['variant']} on {res['n_shapes']} shapes "
           f"({res['seconds']} s in all): IoU / CD x1e-3 / NC per view count")
@@ -228,7 +296,7 @@ def _eval_completion(a) -> int:
 def _eval_table(a) -> int:
     from .evaluate import first_view_grid, format_row
 
-    results = [json.loads(Path(f).read_text()) for f in a.files]
+    results = [_read_eval_json(f) for f in a.files]
     if a.by_subtype:
         from .evaluate import split_by_subtype
 
@@ -240,20 +308,27 @@ def _eval_table(a) -> int:
         print(first_view_grid(results, a.grid))
         return 0
 
-    views = sorted({k for res in results for k in res["views"]}, key=int)   # the columns: every file's view counts
+    try:
+        views = sorted({k for res in results for k in res["views"]}, key=int)   # the columns: every file's view counts
+        rows = [format_row(res, views).replace(f"| {res['variant']} |", f"| {res['variant']} | {res['n_shapes']} |", 1)
+                for res in results]
+    except (KeyError, TypeError, ValueError, AttributeError) as e:
+        raise _malformed(a.files, e) from e
     print("| variant | n | " + " | ".join(f"{m} ({k} view{'s' if k != '1' else ''})" for k in views
                                           for m in ("IoU", "CD x1e-3", "NC")) + " |")
     print("|---|---|" + "---|" * (3 * len(views)))
-    for res in results:
-        row = format_row(res, views)
-        print(row.replace(f"| {res['variant']} |", f"| {res['variant']} | {res['n_shapes']} |", 1))
+    print("\n".join(rows))
     return 0
 
 
 def _eval_compare(a) -> int:
     from .evaluate import paired_difference
 
-    res = paired_difference(*(json.loads(Path(f).read_text()) for f in (a.a, a.b)))
+    pair = [_read_eval_json(f, ("views", "per_shape")) for f in (a.a, a.b)]
+    try:
+        res = paired_difference(*pair)
+    except (KeyError, TypeError, AttributeError) as e:
+        raise _malformed((a.a, a.b), e) from e
     if not res:
         raise SystemExit(f"{a.a} and {a.b} share no view count")
     print(f"B - A, B = {a.b}, A = {a.a}, paired over the shapes both hold (CD x1e-3)")
@@ -277,7 +352,7 @@ def build_parser() -> argparse.ArgumentParser:
     data = sub.add_parser("data", help="build, import and inspect datasets").add_subparsers(dest="data_cmd", required=True)
     b = data.add_parser("build", help="generate procedural shapes with their 120 views and occupancy samples")
     b.add_argument("--category", choices=CATEGORIES, required=True)
-    b.add_argument("--count", type=int, required=True)
+    b.add_argument("--count", type=_positive_int, required=True)
     b.add_argument("--out", required=True)
     b.add_argument("--seed", type=int, default=0)
     b.add_argument("--workers", type=int, default=2)
@@ -309,7 +384,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = data.add_parser("sheet", help="contact sheet PNG of generated shapes (shaded and sketch)")
     s.add_argument("--category", choices=CATEGORIES, required=True)
-    s.add_argument("--count", type=int, default=64)
+    s.add_argument("--count", type=_positive_int, default=64)
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--out", required=True)
     s.set_defaults(func=_data_sheet)
@@ -317,7 +392,7 @@ def build_parser() -> argparse.ArgumentParser:
     c = data.add_parser("compare", help="sketches of generated and imported shapes at the same views")
     c.add_argument("--category", choices=CATEGORIES, required=True)
     c.add_argument("--imported", required=True, help="a folder made by data import")
-    c.add_argument("--count", type=int, default=4)
+    c.add_argument("--count", type=_positive_int, default=4)
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--views", nargs="+", default=["30,15", "120,30", "270,0", "210,45"])
     c.add_argument("--out", required=True)
@@ -325,7 +400,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sh = sub.add_parser("shadows", help="make the shadow backdrops of a category (120 grid views)")
     sh.add_argument("--category", choices=CATEGORIES, required=True)
-    sh.add_argument("--count", type=int, default=48)
+    sh.add_argument("--count", type=_positive_int, default=48)
     sh.add_argument("--seed", type=int, default=7)
     sh.add_argument("--out", required=True)
     sh.set_defaults(func=_shadows)
@@ -385,21 +460,21 @@ def build_parser() -> argparse.ArgumentParser:
     e = sub.add_parser("eval", help="evaluate a variant with the paper's protocol and metrics")
     e.add_argument("--category", choices=CATEGORIES, required=True)
     e.add_argument("--data", required=True)
-    e.add_argument("--views", default="1,2,3")
+    e.add_argument("--views", type=_view_counts, default="1,2,3")
     e.add_argument("--variant", choices=("ours", "no-dp", "avg", "updater", "pifu", "visual-hull"), default="ours")
     e.add_argument("--weights", default=None, help="a weights bundle (default: the bundled one)")
     e.add_argument("--json", required=True)
-    e.add_argument("--limit", type=int, default=None)
+    e.add_argument("--limit", type=_positive_int, default=None, help="only the first N shapes")
     e.add_argument("--subtype", default=None, help="only the shapes of this generator sub-type (info.json)")
     e.add_argument("--ids", default=None, help="only these shapes, comma-separated ids")
     e.add_argument("--seed", type=int, default=0)
-    e.add_argument("--first-view", default=None, help="AZ,EL: fix the first view (Table 1)")
+    e.add_argument("--first-view", type=_az_el, default=None, help="AZ,EL: fix the first view (Table 1)")
     e.add_argument("--split", default="test")
     e.add_argument("--later-depth", choices=("reference", "sketch", "silhouette"), default=None,
                    help="Sketch2Depth on later views: t* with the depth rendered from the current shape "
                         "(the paper), t alone, or t's silhouette with t*'s depths (ours, avg, updater; "
                         "default: the weights' own, NetConfig.later_depth)")
-    e.add_argument("--metric-points", type=int, default=100_000,
+    e.add_argument("--metric-points", type=_positive_int, default=100_000,
                    help="uniform points for IoU and surface samples for CD/NC (protocol: 100k)")
     e.add_argument("--mirror", choices=MIRRORS, default=None,
                    help="mirror symmetry about x = 0 (Session.mirror, the app's Mirror setting; pifu: the same "
@@ -422,7 +497,7 @@ def build_parser() -> argparse.ArgumentParser:
     fg.add_argument("--out", required=True)
     fg.add_argument("--variant", choices=("ours", "no-dp", "avg", "updater", "pifu", "visual-hull"), default="ours")
     fg.add_argument("--weights", default=None)
-    fg.add_argument("--limit", type=int, default=6, help="test shapes (rows)")
+    fg.add_argument("--limit", type=_positive_int, default=6, help="test shapes (rows)")
     fg.add_argument("--subtype", default=None, help="only the shapes of this generator sub-type (info.json)")
     fg.add_argument("--ids", default=None, help="only these shapes, comma-separated ids")
     fg.add_argument("--device", default=None)
@@ -433,16 +508,16 @@ def build_parser() -> argparse.ArgumentParser:
     ec.add_argument("--category", choices=CATEGORIES, required=True)
     ec.add_argument("--data", required=True)
     ec.add_argument("--weights", required=True, help="completion weights (trained with lift_extra_channels 1)")
-    ec.add_argument("--views", default="1,2")
-    ec.add_argument("--scan-views", default="1,2", help="N or MIN,MAX grid views scanned per shape (not the "
+    ec.add_argument("--views", type=_view_counts, default="1,2")
+    ec.add_argument("--scan-views", type=_view_counts, default="1,2", help="N or MIN,MAX grid views scanned per shape (not the "
                     "sketch views)")
     ec.add_argument("--noise", type=float, default=0.005, help="standard deviation of the scan noise")
     ec.add_argument("--json", required=True)
-    ec.add_argument("--limit", type=int, default=None)
+    ec.add_argument("--limit", type=_positive_int, default=None)
     ec.add_argument("--seed", type=int, default=0)
     ec.add_argument("--split", default="test")
     ec.add_argument("--resolution", type=int, default=128, help="marching-cubes resolution")
-    ec.add_argument("--metric-points", type=int, default=100_000)
+    ec.add_argument("--metric-points", type=_positive_int, default=100_000)
     ec.add_argument("--device", default=None)
     ec.set_defaults(func=_eval_completion)
 
@@ -480,6 +555,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileNotFoundError, RuntimeError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C: files are written atomically, so nothing is left half-written
+        print("interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -9,6 +9,7 @@ handlers.
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass
 
 import torch
@@ -38,6 +39,8 @@ def resolve_device(name: str | torch.device | None = None) -> torch.device:
     name = (name or os.environ.get(ENV_DEVICE) or DEFAULT_DEVICE).strip().lower()
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else DEFAULT_DEVICE)
+    if not re.fullmatch(DEVICE_NAME, name):
+        raise RuntimeError(f"unknown device {name!r}: use cpu, cuda, cuda:N or auto")
     dev = torch.device(name)
     if dev.type == "cuda" and not torch.cuda.is_available():
         raise RuntimeError(f"device {name!r} was asked for, but this torch build sees no CUDA device")

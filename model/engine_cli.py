@@ -262,6 +262,10 @@ def _check_output(out) -> Path:
         raise CliError(f"cannot write {p}: unknown format {p.suffix!r} (use one of {', '.join(EXPORT_FORMATS)})")
     if not p.parent.is_dir():
         raise CliError(f"cannot write {p}: the folder {p.parent} does not exist")
+    if p.is_dir():
+        raise CliError(f"cannot write {p}: it is a folder")
+    if not os.access(p.parent, os.W_OK):
+        raise CliError(f"cannot write {p}: the folder {p.parent} is not writable")
     return p
 
 
@@ -271,7 +275,11 @@ def _load_session(category, weights, device, resolution, threads, history=32):
 
     try:
         if weights:
-            model, _ = load_model(weights, device)
+            model, description = load_model(weights, device)
+            trained_on = description.get("category")
+            if trained_on and trained_on != category:
+                print(f"notice: {weights} was trained on {trained_on} shapes, not {category}: expect a poor "
+                      f"{category} (--category {trained_on} matches it)")
             return Session(category, model=model, resolution=resolution, threads=threads, history=history)
         return Session(category, device=device, resolution=resolution, threads=threads, history=history)
     except WeightsError as e:
@@ -318,11 +326,18 @@ def _export_options(args):
 
 def reconstruct(args) -> int:
     """The ``reconstruct`` command (returns the exit status)."""
+    from .data.store import refuse_overwriting
+
     try:
         out = _check_output(args.out)
         options = _export_options(args)
         start_mesh = getattr(args, "mesh", None)
         steps = group_steps(args.steps, start_shape=bool(start_mesh))
+        try:
+            refuse_overwriting(out, [start_mesh, getattr(args, "points", None), args.weights]
+                               + [f for st in steps for f in (st["sketch"], st["mask"])], "the mesh")
+        except ValueError as e:
+            raise CliError(str(e)) from e
         if start_mesh:
             from .shapes.importer import import_mesh
 

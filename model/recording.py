@@ -109,7 +109,7 @@ from typing import Callable
 
 import numpy as np
 
-from .data.store import atomic_write_bytes
+from .data.store import atomic_write_bytes, refuse_overwriting
 
 log = logging.getLogger(__name__)
 
@@ -1076,6 +1076,8 @@ def replay(path, out=None, weights=None, model_for: Callable[[str], object] | No
 
     t0 = time.perf_counter()
     sf = load_session(path)
+    if out is not None:
+        refuse_overwriting(out, [sf.path], "the replay")  # it would replace the recorded meshes
     eng = dict(sf.doc.get("engine") or {})
     notes: list[str] = []
     models: dict[str, object] = {}

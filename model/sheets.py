@@ -116,7 +116,8 @@ def make_shadows(category: str, count: int, out: Path, seed: int = 7, levels: in
         q = np.round(m * (levels - 1)) / (levels - 1)
         img = (255 - q * 200).astype(np.uint8)  # the darkest shadow is mid grey, not black
         p = out / shadow_name(v)
-        cv2.imwrite(str(p), img, [cv2.IMWRITE_PNG_COMPRESSION, 9])
+        if not cv2.imwrite(str(p), img, [cv2.IMWRITE_PNG_COMPRESSION, 9]):
+            raise OSError(f"cannot write the shadow image {p}")
         paths.append(p)
     return paths
 

@@ -16,13 +16,15 @@ from pathlib import Path
 import numpy as np
 
 from .cameras import View
-from .data.store import atomic_write_bytes
+from .data.store import check_image_path, refuse_overwriting, write_image
 
 log = logging.getLogger(__name__)
 
 OVERVIEW = View(30.0, 20.0)
 MASK_TINT = np.array([40, 140, 255], np.uint8)  # orange, in OpenCV's BGR
 LABEL_H = 22
+MIN_CELL, MAX_CELL = 64, 1024
+"""The cell sizes (pixels) a storyboard is drawn at."""
 
 
 def _cell(text: str, size: int) -> np.ndarray:
@@ -92,8 +94,10 @@ def storyboard(sf, path, size: int = 192) -> Path:
     mesh file cannot be read gets a cell saying so; the rest of the board is drawn."""
     import cv2
 
-    if size < 64:
-        raise ValueError(f"the cell size is at least 64 pixels, got {size}")
+    if not MIN_CELL <= size <= MAX_CELL:
+        raise ValueError(f"the cell size is {MIN_CELL} to {MAX_CELL} pixels, got {size}")
+    check_image_path(path)
+    refuse_overwriting(path, [sf.path], "the storyboard")
     steps = sf.steps
     if not steps:
         raise ValueError(f"{sf.path} has no steps: nothing to draw")
@@ -125,9 +129,4 @@ def storyboard(sf, path, size: int = 192) -> Path:
         cv2.putText(head, name, (gap + j * (size + gap) + 2, LABEL_H + 4), cv2.FONT_HERSHEY_SIMPLEX,
                     max(0.25, 0.38 * size / 192), (110, 110, 110), 1, cv2.LINE_AA)
     board = np.concatenate([head] + rows, axis=0)
-    ok, buf = cv2.imencode(".png", board)
-    if not ok:  # pragma: no cover - OpenCV always encodes uint8 BGR
-        raise ValueError("could not encode the storyboard")
-    path = Path(path)
-    atomic_write_bytes(path, buf.tobytes())
-    return path
+    return write_image(Path(path), board)

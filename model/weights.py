@@ -108,10 +108,11 @@ def load_bundle(path: Path, map_location=None) -> dict:
     path = Path(path)
     if not path.exists():
         raise WeightsError(f"weights file {path} does not exist")
+    location = map_location or DEFAULT_DEVICE
     try:
         with warnings.catch_warnings():  # a plain pickle: the refusal below says it
             warnings.filterwarnings("ignore", message="Detected pickle protocol")
-            b = torch.load(path, map_location=map_location or DEFAULT_DEVICE, weights_only=True)
+            b = torch.load(path, map_location=location, weights_only=True)
     except Exception as e:
         raise WeightsError(f"weights file {path} is corrupt or not a GA-Sketching weights file "
                            f"(expected format {BUNDLE_FORMAT}): {_load_error(e)}") from e
@@ -120,8 +121,14 @@ def load_bundle(path: Path, map_location=None) -> dict:
     if b.get("format") not in READABLE_FORMATS:
         raise WeightsError(f"{path} has weights format {b.get('format')}; this version reads formats "
                            f"{', '.join(map(str, READABLE_FORMATS))}")
-    sd = {k: (v.float() if torch.is_floating_point(v) else v) for k, v in b["state_dict"].items()}
-    quantized = b.pop("quantized", {})
+    state, quantized = b.get("state_dict"), b.pop("quantized", {})
+    if (not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values())
+            or not isinstance(quantized, dict) or not isinstance(b.get("net_config"), dict)
+            or not isinstance(b.get("description", {}), dict)):
+        raise WeightsError(f"weights file {path} is corrupt: its state_dict, quantized tensors, network config or "
+                           f"description is not what a format {BUNDLE_FORMAT} file holds")
+    b.setdefault("description", {})
+    sd = {k: (v.float() if torch.is_floating_point(v) else v) for k, v in state.items()}
     try:
         sd.update({k: dequantize(e) for k, e in quantized.items()})
     except (KeyError, TypeError, RuntimeError, AttributeError) as e:
@@ -180,6 +187,7 @@ def load_model(path_or_category, device=None):
     from .nets.config import NetConfig
 
     p = _bundle_path(path_or_category)
+    device = resolve_device(device)  # an unknown device is named as such, not blamed on the file
     b = load_bundle(p, map_location=device)
     try:
         model = build_model(NetConfig.from_dict(b["net_config"]))
@@ -187,4 +195,4 @@ def load_model(path_or_category, device=None):
     except (RuntimeError, ValueError, TypeError) as e:
         raise WeightsError(f"weights file {p} does not match its network config "
                            f"(format {BUNDLE_FORMAT}): {e}") from e
-    return model.to(device or resolve_device()).eval(), b["description"]
+    return model.to(device).eval(), b["description"]

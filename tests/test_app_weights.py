@@ -39,3 +39,11 @@ def test_use_weights_checks_the_bundle_then_starts_over_with_it(make_window, dem
     assert w.use_bundled_weights(confirm=False)
     assert w.options.weights is None and w.prefs.weights() is None and w.shape is None
     assert not w.use_bundled_weights(confirm=False) and "bundled weights are in use" in w.last_message
+    # a bundle that says what it was trained on: the message names it (it is used for every category)
+    from model import weights
+
+    planes = tmp_path / "planes.pt"
+    tiny = weights.load_bundle(demo_bundle)
+    weights.save_bundle(planes, tiny["state_dict"], tiny["net_config"], {"category": "airplane"})
+    assert w.load_weights(planes, confirm=False)
+    assert "Using planes.pt (trained on airplane shapes) for every category" in w.last_message, w.last_message

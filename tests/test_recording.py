@@ -323,7 +323,7 @@ def test_storyboard_draws_every_step_from_the_file_alone(demo, tmp_path, capsys)
         assert (dark > 0.005) == (kind in ("generate", "refine", "edit") or i == 4), (i, kind, dark)
     # bad input: a cell size too small, a file that is not a session
     assert main(["session", "storyboard", str(sess), "--out", str(tmp_path / "c.png"), "--size", "8"]) == 2
-    assert "at least 64" in capsys.readouterr().err and not (tmp_path / "c.png").exists()
+    assert "64 to 1024 pixels" in capsys.readouterr().err and not (tmp_path / "c.png").exists()
     (tmp_path / "x.zip").write_text("no")
     assert main(["session", "storyboard", str(tmp_path / "x.zip"), "--out", str(tmp_path / "c.png")]) == 2
     assert "not a session folder" in capsys.readouterr().err

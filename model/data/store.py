@@ -40,20 +40,89 @@ def is_complete(root: Path, shape_id: str) -> bool:
     return (shape_dir(root, shape_id) / "info.json").exists()
 
 
+def _new_file_mode() -> int:
+    """The permission bits a plain ``open(path, "w")`` gives a new file: 0o666 less the umask."""
+    try:  # Linux: read it without changing it
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return 0o666 & ~int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file in the same folder and a rename, so a
-    crash leaves either the old file or the new one, never half of one."""
+    crash leaves either the old file or the new one, never half of one. The file gets the
+    permissions of the one it replaces, or a new file's (the umask's); a folder at ``path`` is an
+    ``IsADirectoryError`` naming it."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix="." + path.name, suffix=".tmp")
+    if path.is_dir():
+        raise IsADirectoryError(f"cannot write {path}: it is a folder")
+    try:
+        mode = path.stat().st_mode & 0o7777
+    except OSError:
+        mode = _new_file_mode()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix="." + path.name, suffix=".tmp")
+    except OSError as e:  # the folder's fault: say so without the temporary file's name
+        raise type(e)(f"cannot write {path}: {e.strerror or e} (in the folder {path.parent})") from e
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
+        os.chmod(tmp, mode)  # mkstemp's file is 0600
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def refuse_overwriting(out, inputs, what: str = "the output") -> None:
+    """A ``ValueError`` when writing ``out`` would replace one of ``inputs``: ``out`` is one of them,
+    or lies inside one that is a folder (a session's, a run's). Paths are compared resolved."""
+    o = Path(out).resolve()
+    for inp in inputs:
+        if inp is None:
+            continue
+        i = Path(inp).resolve()
+        if o == i or (i.is_dir() and i in o.parents):
+            where = f"that would replace the input {inp}" if o == i else \
+                f"it is inside the input folder {inp} (its files could be replaced)"
+            raise ValueError(f"will not write {what} to {out}: {where}; choose another place")
+
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+"""The image files the headless commands write (by suffix)."""
+
+
+def check_image_path(path) -> Path:
+    """``path`` as a ``Path`` if an image can be written there by its name (checked before a
+    command's work): a ``ValueError`` for a suffix not in ``IMAGE_SUFFIXES`` or a folder."""
+    path = Path(path)
+    if path.suffix.lower() not in IMAGE_SUFFIXES:
+        raise ValueError(f"cannot write the image {path}: unknown image type {path.suffix or '(no suffix)'!r} "
+                         f"(use one of {', '.join(IMAGE_SUFFIXES)})")
+    if path.is_dir():
+        raise ValueError(f"cannot write the image {path}: it is a folder")
+    return path
+
+
+def write_image(path: Path, img: np.ndarray) -> Path:
+    """Write an OpenCV image (BGR or grey uint8) to ``path`` (format by its suffix, one of
+    ``IMAGE_SUFFIXES``), atomically; a bad suffix, a folder at ``path`` or an unwritable place is an
+    error naming the path (never a silent no-op)."""
+    import cv2
+
+    path = check_image_path(path)
+    ok, buf = cv2.imencode(path.suffix.lower(), img)
+    if not ok:  # pragma: no cover - OpenCV encodes uint8 images of these types
+        raise ValueError(f"cannot encode the image {path}")
+    atomic_write_bytes(path, buf.tobytes())
+    return path
 
 
 def write_json(path: Path, obj) -> None:
