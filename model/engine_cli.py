@@ -97,7 +97,7 @@ def _read_image(path) -> np.ndarray:
 
     p = Path(path)
     if not p.is_file():
-        raise CliError(f"cannot read the image {p}: no such file")
+        raise CliError(f"cannot read the image {p}: {'it is a folder' if p.is_dir() else 'no such file'}")
     img = cv2.imread(str(p), cv2.IMREAD_UNCHANGED)
     if img is None or img.size == 0:
         raise CliError(f"cannot read the image {p}: not an image OpenCV can decode")
@@ -362,6 +362,8 @@ def reconstruct(args) -> int:
         session = _load_session(args.category, args.weights, args.device, args.resolution, args.threads,
                                 history=0)
         session.mirror = _mirror_arg(getattr(args, "mirror", None), args.category)
+        if options.resolution is not None:
+            session.check_export_resolution(options.resolution)  # before the work, not after it
         if points is not None:
             session.set_points(points)
             print(f"point cloud: {len(session.points)} points from {args.points} condition every step")

@@ -151,7 +151,7 @@ def read_points(path, up: str = "y") -> tuple[np.ndarray, list[str]]:
     if up not in ("y", "z"):
         raise PointCloudError(f"cannot read the point cloud {p}: unknown up axis {up!r} (use y or z)")
     if not p.is_file():
-        raise PointCloudError(f"cannot read the point cloud {p}: no such file")
+        raise PointCloudError(f"cannot read the point cloud {p}: {'it is a folder' if p.is_dir() else 'no such file'}")
     suffix = p.suffix.lower()
     if suffix == ".npy":
         try:

@@ -1198,6 +1198,16 @@ class Session:
         rgb = 0.15 + 0.85 * (pts - lo) / np.maximum(hi - lo, 1e-9)
         return pts.astype(np.float32), np.clip(rgb, 0.0, 1.0).astype(np.float32)
 
+    def check_export_resolution(self, resolution) -> int:
+        """``resolution`` as an int if ``export_mesh`` can extract at it (4 to the rule's base, or the
+        base times a power of two, at most 512); ValueError saying which resolutions are possible."""
+        res = int(resolution)
+        base = min(self.rule.base_resolution, res) if res > 0 else 1
+        if res < 4 or res > 512 or math.log2(res / base) != int(math.log2(res / base)):
+            raise ValueError(f"export resolution must be {self.rule.base_resolution} times a power of two, "
+                             f"at most 512 (e.g. 128 or 256), got {res}")
+        return res
+
     @_one_thread
     def export_mesh(self, options: ExportOptions | None = None, glb: bool = False) -> trimesh.Trimesh:
         """The current shape as ``export`` writes it with ``options`` (``glb``: lengths in metres)."""
@@ -1206,11 +1216,7 @@ class Session:
         if mesh is None or not len(mesh.faces):
             raise ValueError("there is no shape to export (the current shape is empty)")
         if opt.resolution and int(opt.resolution) != self.resolution:
-            res = int(opt.resolution)
-            base = min(self.rule.base_resolution, res)
-            if res < 4 or res > 512 or math.log2(res / base) != int(math.log2(res / base)):
-                raise ValueError(f"export resolution must be {self.rule.base_resolution} times a power of two, "
-                                 f"at most 512 (e.g. 128 or 256), got {res}")
+            res = self.check_export_resolution(opt.resolution)
             ext = self.extraction(resolution=res, scale=self.scale)
             mesh = mesh_from_grid(ext.values, ext.resolution, self.threshold)
             if not len(mesh.faces):

@@ -554,7 +554,8 @@ def report(root, out, error: str = "std") -> dict:
         raise StudyError(f"error bars are 'std' or 'sem', got {error!r}")
     records, warns = load_records(root)
     if not records:
-        raise StudyError(f"no participant records (<participant>/{STUDY_JSON}) under {root}")
+        why = f": {'; '.join(warns)}" if warns else ""
+        raise StudyError(f"no usable participant records (<participant>/{STUDY_JSON}) under {root}{why}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rows = rows_of(records)

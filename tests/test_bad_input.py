@@ -218,6 +218,12 @@ def test_wrong_category_weights_get_a_notice(demo, demo_bundle, capsys, tmp_path
     assert "trained on airplane shapes, not chair" in capsys.readouterr().out
     _cli(argv + ["--weights", demo_bundle])
     assert "trained on" not in capsys.readouterr().out  # no category in its description: nothing to say
+    (tmp_path / "o.obj").unlink()
+    for res in ("0", "100"):  # refused before the reconstruction runs, not after it
+        assert _cli(argv + ["--weights", demo_bundle, "--export-resolution", res]) == 2
+        out, err = capsys.readouterr()
+        assert f"export resolution must be 16 times a power of two, at most 512 (e.g. 128 or 256), got {res}" in err
+        assert "step 1" not in out and not (tmp_path / "o.obj").exists()
 
 
 def test_storyboard_and_replay_never_write_into_the_session_they_read(demo, demo_bundle, capsys, tmp_path):
@@ -241,3 +247,20 @@ def test_storyboard_and_replay_never_write_into_the_session_they_read(demo, demo
     assert "64 to 1024 pixels" in capsys.readouterr().err
     assert _cli(["session", "storyboard", sess, "--out", tmp_path / "b.jpg"]) == 0
     assert (tmp_path / "b.jpg").read_bytes().startswith(b"\xff\xd8")
+
+
+def test_a_folder_given_for_an_input_file_is_named_a_folder(tmp_path):
+    from model.engine_cli import CliError, read_sketch
+    from model.pointcloud import PointCloudError, read_points
+    from model.shapes.importer import MeshImportError, load_mesh_file
+
+    for name in ("a.png", "c.ply", "m.obj"):
+        (tmp_path / name).mkdir()
+    with pytest.raises(CliError, match="a.png: it is a folder"):
+        read_sketch(tmp_path / "a.png")
+    with pytest.raises(PointCloudError, match="c.ply: it is a folder"):
+        read_points(tmp_path / "c.ply")
+    with pytest.raises(MeshImportError, match="m.obj: a folder, not a file"):
+        load_mesh_file(tmp_path / "m.obj")
+    with pytest.raises(CliError, match="no such file"):
+        read_sketch(tmp_path / "missing.png")

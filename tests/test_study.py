@@ -141,7 +141,12 @@ def test_report_csv_plots_and_gallery(tmp_path, capsys):
     report(root, tmp_path / "r2", error="sem")
     (tmp_path / "empty").mkdir()
     assert main(["study", "report", str(tmp_path / "empty"), "--out", str(tmp_path / "r3")]) == 2
-    assert "no participant records" in capsys.readouterr().err
+    assert "no usable participant records" in capsys.readouterr().err
+    (tmp_path / "empty" / "P9").mkdir()
+    (tmp_path / "empty" / "P9" / "study.json").write_text("{broken")
+    assert main(["study", "report", str(tmp_path / "empty"), "--out", str(tmp_path / "r3")]) == 2
+    err = capsys.readouterr().err
+    assert "P9" in err and "not valid JSON" in err  # why the one record there was not used
 
 
 def test_by_condition_averages_each_measure_per_condition_value(tmp_path):

@@ -106,7 +106,7 @@ def load_mesh_file(path, up: str = "y") -> trimesh.Trimesh:
             f"supported: {', '.join(SUPPORTED)}"
         )
     if not path.is_file():
-        raise MeshImportError(f"{path.name}: no such file ({path})")
+        raise MeshImportError(f"{path.name}: {'a folder, not a file' if path.is_dir() else 'no such file'} ({path})")
     if path.stat().st_size == 0:
         raise MeshImportError(f"{path.name}: the file is empty")
     try:
