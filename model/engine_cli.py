@@ -178,18 +178,32 @@ def read_sketch(path) -> tuple[np.ndarray, list[str]]:
         raise CliError(f"{path}: {e}") from e
 
 
-def read_mask(path) -> np.ndarray:
-    """A (256, 256) bool edit mask from an image file (white / opaque = edit)."""
+def read_mask(path, notes: list | None = None) -> np.ndarray:
+    """A (256, 256) bool edit mask from an image file (white / opaque = edit); what was done to fit
+    it (padded, resized) is appended to ``notes`` when given."""
     from .session import check_mask
 
     img = _read_image(path)
     a = _alpha(img)
     m = a if a is not None else _grey(img)
-    m, _ = _fit_square(m, 0.0)
+    m, resized = _fit_square(m, 0.0)
+    if notes is not None and resized:
+        notes.append(resized)
     try:
         return check_mask(m >= 0.5)
     except ValueError as e:
         raise CliError(f"{path}: {e}") from e
+
+
+def _whole_number(text: str) -> int:
+    """argparse type: 0, 1, 2, ..."""
+    try:
+        n = int(text)
+    except ValueError:
+        n = -1
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"must be a whole number (0, 1, 2, ...), not {text!r}")
+    return n
 
 
 def parse_view(text: str, elevation_range=UI_ELEVATION_RANGE) -> View:
@@ -346,10 +360,12 @@ def reconstruct(args) -> int:
         for st in steps:
             sketch, notes = read_sketch(st["sketch"])
             view = parse_view(st["view"])
-            mask = read_mask(st["mask"]) if st["mask"] else None
-            for n in notes:
-                if n.startswith("resized"):
-                    print(f"notice: {st['sketch']}: {n}")
+            mask_notes: list[str] = []
+            mask = read_mask(st["mask"], mask_notes) if st["mask"] else None
+            for name, ns in ((st["sketch"], notes), (st["mask"], mask_notes)):
+                for n in ns:
+                    if n.startswith("resized"):
+                        print(f"notice: {name}: {n}")
             log.info("%s: %s", st["sketch"], ", ".join(notes))
             inputs.append((st, sketch, view, mask))
         points = None
@@ -707,7 +723,7 @@ def add_commands(subparsers) -> None:
     r.add_argument("--mesh", metavar="FILE", help="start from this mesh (.obj, .off, .ply, .stl; made watertight "
                    "and fitted, as the app's File > Open mesh); the sketches then refine or, with a --mask, edit it")
     r.add_argument("--up", choices=("y", "z"), default="y", help="the up axis of the --mesh and --points files (default y)")
-    r.add_argument("--fit-steps", type=int, default=None, metavar="N",
+    r.add_argument("--fit-steps", type=_whole_number, default=None, metavar="N",
                    help="Adam steps fitting the shape to --mesh (default model.mesh_fit.FIT_STEPS; 0: its sketches only)")
     r.add_argument("--device", help="cpu (default), cuda, cuda:N or auto")
     r.add_argument("--resolution", type=int, default=128, help="marching-cubes resolution (default 128)")

@@ -264,3 +264,19 @@ def test_a_folder_given_for_an_input_file_is_named_a_folder(tmp_path):
         load_mesh_file(tmp_path / "m.obj")
     with pytest.raises(CliError, match="no such file"):
         read_sketch(tmp_path / "missing.png")
+
+
+def test_a_resized_mask_gets_a_notice_and_negative_fit_steps_are_refused(tmp_path, capsys):
+    import cv2
+
+    from model.engine_cli import read_mask
+
+    m = np.zeros((50, 100), np.uint8)
+    m[10:40, 20:60] = 255
+    cv2.imwrite(str(tmp_path / "m.png"), m)
+    notes: list[str] = []
+    got = read_mask(tmp_path / "m.png", notes)
+    assert got.shape == (256, 256) and got.any() and notes == ["resized 100x50 to 256x256"]
+    assert "whole number (0, 1, 2, ...), not '-5'" in _usage_error(
+        ["reconstruct", "--category", "chair", "--sketch", tmp_path / "a.png", "--view", "30,15",
+         "-o", tmp_path / "o.obj", "--fit-steps", "-5"], capsys)
