@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 
 from .cameras import IMG, View, training_views
+from .data.store import write_image
 from .lines import sketch_of
 from .render import Renderer, shade
 
@@ -116,8 +117,7 @@ def make_shadows(category: str, count: int, out: Path, seed: int = 7, levels: in
         q = np.round(m * (levels - 1)) / (levels - 1)
         img = (255 - q * 200).astype(np.uint8)  # the darkest shadow is mid grey, not black
         p = out / shadow_name(v)
-        if not cv2.imwrite(str(p), img, [cv2.IMWRITE_PNG_COMPRESSION, 9]):
-            raise OSError(f"cannot write the shadow image {p}")
+        write_image(p, img, [cv2.IMWRITE_PNG_COMPRESSION, 9])
         paths.append(p)
     return paths
 

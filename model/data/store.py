@@ -111,14 +111,14 @@ def check_image_path(path) -> Path:
     return path
 
 
-def write_image(path: Path, img: np.ndarray) -> Path:
+def write_image(path: Path, img: np.ndarray, params=()) -> Path:
     """Write an OpenCV image (BGR or grey uint8) to ``path`` (format by its suffix, one of
-    ``IMAGE_SUFFIXES``), atomically; a bad suffix, a folder at ``path`` or an unwritable place is an
-    error naming the path (never a silent no-op)."""
+    ``IMAGE_SUFFIXES``; ``params`` as ``cv2.imencode`` takes them), atomically; a bad suffix, a folder
+    at ``path`` or an unwritable place is an error naming the path (never a silent no-op)."""
     import cv2
 
     path = check_image_path(path)
-    ok, buf = cv2.imencode(path.suffix.lower(), img)
+    ok, buf = cv2.imencode(path.suffix.lower(), img, list(params))
     if not ok:  # pragma: no cover - OpenCV encodes uint8 images of these types
         raise ValueError(f"cannot encode the image {path}")
     atomic_write_bytes(path, buf.tobytes())
