@@ -15,19 +15,9 @@ import re
 import sys
 from pathlib import Path
 
+from .engine_cli import int_at_least
 from .extract import MIRRORS
 from .shapes import CATEGORIES
-
-
-def _positive_int(text: str) -> int:
-    """argparse type: a whole number of at least 1."""
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"must be a whole number of at least 1, not {text!r}")
-    return n
 
 
 def _view_counts(text: str) -> str:
@@ -352,7 +342,7 @@ def build_parser() -> argparse.ArgumentParser:
     data = sub.add_parser("data", help="build, import and inspect datasets").add_subparsers(dest="data_cmd", required=True)
     b = data.add_parser("build", help="generate procedural shapes with their 120 views and occupancy samples")
     b.add_argument("--category", choices=CATEGORIES, required=True)
-    b.add_argument("--count", type=_positive_int, required=True)
+    b.add_argument("--count", type=int_at_least(1), required=True)
     b.add_argument("--out", required=True)
     b.add_argument("--seed", type=int, default=0)
     b.add_argument("--workers", type=int, default=2)
@@ -384,7 +374,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = data.add_parser("sheet", help="contact sheet PNG of generated shapes (shaded and sketch)")
     s.add_argument("--category", choices=CATEGORIES, required=True)
-    s.add_argument("--count", type=_positive_int, default=64)
+    s.add_argument("--count", type=int_at_least(1), default=64)
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--out", required=True)
     s.set_defaults(func=_data_sheet)
@@ -392,7 +382,7 @@ def build_parser() -> argparse.ArgumentParser:
     c = data.add_parser("compare", help="sketches of generated and imported shapes at the same views")
     c.add_argument("--category", choices=CATEGORIES, required=True)
     c.add_argument("--imported", required=True, help="a folder made by data import")
-    c.add_argument("--count", type=_positive_int, default=4)
+    c.add_argument("--count", type=int_at_least(1), default=4)
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--views", nargs="+", default=["30,15", "120,30", "270,0", "210,45"])
     c.add_argument("--out", required=True)
@@ -400,7 +390,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sh = sub.add_parser("shadows", help="make the shadow backdrops of a category (120 grid views)")
     sh.add_argument("--category", choices=CATEGORIES, required=True)
-    sh.add_argument("--count", type=_positive_int, default=48)
+    sh.add_argument("--count", type=int_at_least(1), default=48)
     sh.add_argument("--seed", type=int, default=7)
     sh.add_argument("--out", required=True)
     sh.set_defaults(func=_shadows)
@@ -464,7 +454,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--variant", choices=("ours", "no-dp", "avg", "updater", "pifu", "visual-hull"), default="ours")
     e.add_argument("--weights", default=None, help="a weights bundle (default: the bundled one)")
     e.add_argument("--json", required=True)
-    e.add_argument("--limit", type=_positive_int, default=None, help="only the first N shapes")
+    e.add_argument("--limit", type=int_at_least(1), default=None, help="only the first N shapes")
     e.add_argument("--subtype", default=None, help="only the shapes of this generator sub-type (info.json)")
     e.add_argument("--ids", default=None, help="only these shapes, comma-separated ids")
     e.add_argument("--seed", type=int, default=0)
@@ -474,7 +464,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="Sketch2Depth on later views: t* with the depth rendered from the current shape "
                         "(the paper), t alone, or t's silhouette with t*'s depths (ours, avg, updater; "
                         "default: the weights' own, NetConfig.later_depth)")
-    e.add_argument("--metric-points", type=_positive_int, default=100_000,
+    e.add_argument("--metric-points", type=int_at_least(1), default=100_000,
                    help="uniform points for IoU and surface samples for CD/NC (protocol: 100k)")
     e.add_argument("--mirror", choices=MIRRORS, default=None,
                    help="mirror symmetry about x = 0 (Session.mirror, the app's Mirror setting; pifu: the same "
@@ -497,7 +487,7 @@ def build_parser() -> argparse.ArgumentParser:
     fg.add_argument("--out", required=True)
     fg.add_argument("--variant", choices=("ours", "no-dp", "avg", "updater", "pifu", "visual-hull"), default="ours")
     fg.add_argument("--weights", default=None)
-    fg.add_argument("--limit", type=_positive_int, default=6, help="test shapes (rows)")
+    fg.add_argument("--limit", type=int_at_least(1), default=6, help="test shapes (rows)")
     fg.add_argument("--subtype", default=None, help="only the shapes of this generator sub-type (info.json)")
     fg.add_argument("--ids", default=None, help="only these shapes, comma-separated ids")
     fg.add_argument("--device", default=None)
@@ -513,11 +503,11 @@ def build_parser() -> argparse.ArgumentParser:
                     "sketch views)")
     ec.add_argument("--noise", type=float, default=0.005, help="standard deviation of the scan noise")
     ec.add_argument("--json", required=True)
-    ec.add_argument("--limit", type=_positive_int, default=None)
+    ec.add_argument("--limit", type=int_at_least(1), default=None)
     ec.add_argument("--seed", type=int, default=0)
     ec.add_argument("--split", default="test")
     ec.add_argument("--resolution", type=int, default=128, help="marching-cubes resolution")
-    ec.add_argument("--metric-points", type=_positive_int, default=100_000)
+    ec.add_argument("--metric-points", type=int_at_least(1), default=100_000)
     ec.add_argument("--device", default=None)
     ec.set_defaults(func=_eval_completion)
 

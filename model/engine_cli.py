@@ -195,15 +195,19 @@ def read_mask(path, notes: list | None = None) -> np.ndarray:
         raise CliError(f"{path}: {e}") from e
 
 
-def _whole_number(text: str) -> int:
-    """argparse type: 0, 1, 2, ..."""
-    try:
-        n = int(text)
-    except ValueError:
-        n = -1
-    if n < 0:
-        raise argparse.ArgumentTypeError(f"must be a whole number (0, 1, 2, ...), not {text!r}")
-    return n
+def int_at_least(lo: int):
+    """An argparse type: a whole number of at least ``lo``."""
+
+    def parse(text: str) -> int:
+        try:
+            n = int(text)
+        except ValueError:
+            n = lo - 1
+        if n < lo:
+            raise argparse.ArgumentTypeError(f"must be a whole number of at least {lo}, not {text!r}")
+        return n
+
+    return parse
 
 
 def parse_view(text: str, elevation_range=UI_ELEVATION_RANGE) -> View:
@@ -723,7 +727,7 @@ def add_commands(subparsers) -> None:
     r.add_argument("--mesh", metavar="FILE", help="start from this mesh (.obj, .off, .ply, .stl; made watertight "
                    "and fitted, as the app's File > Open mesh); the sketches then refine or, with a --mask, edit it")
     r.add_argument("--up", choices=("y", "z"), default="y", help="the up axis of the --mesh and --points files (default y)")
-    r.add_argument("--fit-steps", type=_whole_number, default=None, metavar="N",
+    r.add_argument("--fit-steps", type=int_at_least(0), default=None, metavar="N",
                    help="Adam steps fitting the shape to --mesh (default model.mesh_fit.FIT_STEPS; 0: its sketches only)")
     r.add_argument("--device", help="cpu (default), cuda, cuda:N or auto")
     r.add_argument("--resolution", type=int, default=128, help="marching-cubes resolution (default 128)")

@@ -277,6 +277,6 @@ def test_a_resized_mask_gets_a_notice_and_negative_fit_steps_are_refused(tmp_pat
     notes: list[str] = []
     got = read_mask(tmp_path / "m.png", notes)
     assert got.shape == (256, 256) and got.any() and notes == ["resized 100x50 to 256x256"]
-    assert "whole number (0, 1, 2, ...), not '-5'" in _usage_error(
+    assert "whole number of at least 0, not '-5'" in _usage_error(
         ["reconstruct", "--category", "chair", "--sketch", tmp_path / "a.png", "--view", "30,15",
          "-o", tmp_path / "o.obj", "--fit-steps", "-5"], capsys)
