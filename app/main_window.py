@@ -89,9 +89,9 @@ DUPLICATE_OFFSET = (12 / 256, 12 / 256)
 
 START_VIEW = View(30.0, 15.0)
 WHEEL_FACTOR = 1.1
+"""Scale change per wheel notch."""
 UP_AXIS_MENU = "Up axis of opened files"
 """File's submenu: the up axis (Y or Z) that Open mesh and Load point cloud read files with."""
-"""Scale change per wheel notch."""
 SCALE_RANGE = (0.3, 3.0)
 WHEEL_DEBOUNCE_MS = 200
 DRAG_DEG_PER_PX = (0.5, 0.3)

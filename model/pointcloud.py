@@ -146,10 +146,12 @@ def read_points(path, up: str = "y") -> tuple[np.ndarray, list[str]]:
     up axis, ``"y"`` (the shapes' frame) or ``"z"`` (turned as ``shapes.importer`` turns a Z-up mesh:
     (x, y, z) -> (x, z, -y), which maps the unit cube onto itself), before the points outside the
     cube are dropped."""
+    from .shapes.importer import UP_AXES, Z_UP_TO_Y_UP
+
     p = Path(path)
     up = str(up).lower()
-    if up not in ("y", "z"):
-        raise PointCloudError(f"cannot read the point cloud {p}: unknown up axis {up!r} (use y or z)")
+    if up not in UP_AXES:
+        raise PointCloudError(f"cannot read the point cloud {p}: unknown up axis {up!r} (use {' or '.join(UP_AXES)})")
     if not p.is_file():
         raise PointCloudError(f"cannot read the point cloud {p}: {'it is a folder' if p.is_dir() else 'no such file'}")
     suffix = p.suffix.lower()
@@ -167,8 +169,6 @@ def read_points(path, up: str = "y") -> tuple[np.ndarray, list[str]]:
         raise PointCloudError(f"cannot read the point cloud {p}: unknown format {p.suffix!r} "
                               f"(use one of {', '.join(SUFFIXES)})")
     if up == "z":
-        from .shapes.importer import Z_UP_TO_Y_UP
-
         a = np.asarray(a)
         if a.ndim == 2 and a.shape[1] == 3 and a.dtype != bool and np.issubdtype(a.dtype, np.number):
             a = a.astype(np.float64) @ Z_UP_TO_Y_UP.T  # anything else: check_points says what is wrong

@@ -252,15 +252,19 @@ def decode_png(data: bytes, name: str = "image") -> np.ndarray:
     return img
 
 
+def _up_axes() -> tuple[str, ...]:
+    from .shapes.importer import UP_AXES
+
+    return UP_AXES
+
+
 def _file_fields(source: str | None, up: str | None) -> dict:
     """The optional fields of a step that read a file: ``source`` (its name) and ``up`` (the up axis it
     was read with, one of ``shapes.importer.UP_AXES``), each only when given."""
-    from .shapes.importer import UP_AXES
-
     out = {} if source is None else {"source": str(source)}
     if up is not None:
-        if up not in UP_AXES:
-            raise ValueError(f"unknown up axis {up!r}: use one of {', '.join(UP_AXES)}")
+        if up not in _up_axes():
+            raise ValueError(f"unknown up axis {up!r}: use one of {', '.join(_up_axes())}")
         out["up"] = up
     return out
 
@@ -755,8 +759,8 @@ def _validate(doc, where: str) -> None:
                     or not isinstance(fs, int) or isinstance(fs, bool) or fs < 0):
                 raise SessionFileError(f"{what} (mesh) needs an input .ply mesh, fit_views [[az, el], ...] and "
                                        "fit_steps")
-        if k in ("mesh", "points") and "up" in s and s["up"] not in ("y", "z"):
-            raise SessionFileError(f"{what} ({k}) has an unknown up axis {s['up']!r} (known: y, z)")
+        if k in ("mesh", "points") and "up" in s and s["up"] not in _up_axes():
+            raise SessionFileError(f"{what} ({k}) has an unknown up axis {s['up']!r} (known: {', '.join(_up_axes())})")
         if "mirror" in s and s["mirror"] is not None and s["mirror"] not in _mirrors():
             raise SessionFileError(f"{what} has an unknown mirror setting {s['mirror']!r} (known: "
                                    f"{', '.join(_mirrors())} or null)")

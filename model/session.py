@@ -1202,7 +1202,7 @@ class Session:
         """``resolution`` as an int if ``export_mesh`` can extract at it (4 to the rule's base, or the
         base times a power of two, at most 512); ValueError saying which resolutions are possible."""
         res = int(resolution)
-        base = min(self.rule.base_resolution, res) if res > 0 else 1
+        base = min(self.rule.base_resolution, max(res, 1))
         if res < 4 or res > 512 or math.log2(res / base) != int(math.log2(res / base)):
             raise ValueError(f"export resolution must be {self.rule.base_resolution} times a power of two, "
                              f"at most 512 (e.g. 128 or 256), got {res}")

@@ -108,11 +108,10 @@ def load_bundle(path: Path, map_location=None) -> dict:
     path = Path(path)
     if not path.exists():
         raise WeightsError(f"weights file {path} does not exist")
-    location = map_location or DEFAULT_DEVICE
     try:
         with warnings.catch_warnings():  # a plain pickle: the refusal below says it
             warnings.filterwarnings("ignore", message="Detected pickle protocol")
-            b = torch.load(path, map_location=location, weights_only=True)
+            b = torch.load(path, map_location=map_location or DEFAULT_DEVICE, weights_only=True)
     except Exception as e:
         raise WeightsError(f"weights file {path} is corrupt or not a GA-Sketching weights file "
                            f"(expected format {BUNDLE_FORMAT}): {_load_error(e)}") from e
