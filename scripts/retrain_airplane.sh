@@ -29,9 +29,16 @@
 # better, CD worse than v7's; RESULTS.md, 2026-12-21).
 # The bundle is RUN_PREFIX_v7_agg2/airplane.pt; copy it to assets/weights/airplane.pt only if
 # `ga-sketching eval` says it is better than the bundled one.
+# SEED_SHIFT=N adds N to every stage's seed, steps 1 and 2 included (other initial weights, data order and
+# query points; the dataset stays the same): the same recipe run again, to measure the spread between
+# training runs (scripts/spread.sh airplane); default 0, as the bundle was made (seed 0 is the train
+# command's default, so the default commands are the ones that made v7).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 prefix="${1:-runs/air_v7}"
+seed="${SEED_SHIFT:-0}"
+case "$seed" in *[!0-9]*|"") echo "SEED_SHIFT must be a whole number, not $seed" >&2; exit 2 ;; esac
+seed_text=""; [ "$seed" -ne 0 ] && seed_text=", seed $seed"
 export OMP_NUM_THREADS=1
 GA="${GA:-.venv/bin/ga-sketching}"   # GA=scripts/ga_dry.sh: a dry run that only parses each command
 export GA
@@ -40,15 +47,15 @@ $GA data build --category airplane --count 200 --out "$data" --workers 2
 ntrain=$(wc -w < "$data/train.txt" 2>/dev/null || echo "?")   # "?" only in a dry run
 $GA train --category airplane --data "$data" --out "${prefix}_t" --stages s2d,s2d_ref --steps 1200,800 \
     --lr 1e-3 --lr-min 5e-5 --points 10000 --threads 1 --ckpt-every 120 --first-views all --pos-weight 2 \
-    --net '{"s2d_max_channels": 64, "agg_residual": true}'
+    --seed "$seed" --net '{"s2d_max_channels": 64, "agg_residual": true}'
 mkdir -p "${prefix}_t"
 cat > "${prefix}_t/description.json" <<EOF
 {"data": "$data: 200 procedural airplane shapes (ga-sketching data build --count 200, seed 0), train split ($ntrain)",
- "recipe": "scripts/retrain_airplane.sh step 1: Sketch2Depth t and t* only (stages s2d,s2d_ref of scripts/retrain.sh airplane, steps 1200,800, batch 4, lr 1e-3 cosine to 5e-5, BatchNorm recalibrated, s2d_max_channels 64); the rest of the network untrained: a seed for step 2, not weights for the app"}
+ "recipe": "scripts/retrain_airplane.sh step 1: Sketch2Depth t and t* only (stages s2d,s2d_ref of scripts/retrain.sh airplane, steps 1200,800, batch 4, lr 1e-3 cosine to 5e-5, BatchNorm recalibrated, s2d_max_channels 64$seed_text); the rest of the network untrained: a seed for step 2, not weights for the app"}
 EOF
 $GA export-weights --run "${prefix}_t" --out "${prefix}_t/airplane.pt" --description "${prefix}_t/description.json"
 OMP_NUM_THREADS=2 $GA train --category airplane --data "$data" --out "${prefix}_s2d" --stages s2d,s2d_ref \
-    --steps 3000,2000 --lr 1e-3 --lr-min 5e-5 --threads 2 --ckpt-every 120 \
+    --steps 3000,2000 --lr 1e-3 --lr-min 5e-5 --threads 2 --ckpt-every 120 --seed "$seed" \
     --net '{"s2d_max_channels": 64, "agg_residual": true, "later_depth": "silhouette"}' \
     --init-from "${prefix}_t/airplane.pt" --init-modules s2d_first,s2d_ref
 G64D_STEPS=500 bash scripts/retrain_grid.sh ours "${prefix}_v7" "${prefix}_s2d/model.pt"

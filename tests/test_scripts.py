@@ -206,6 +206,38 @@ def test_chair_spread_trains_what_is_missing_then_checks_their_spread_and_each_r
     assert "reused" not in r.stdout and not (other / "check_chair_s0" / "bundle_test.json").exists()
 
 
+def test_airplane_spread_builds_the_data_once_then_trains_both_runs_with_every_seed_shifted(tmp_path):
+    """``spread.sh airplane``: the dataset built once before the two runs of ``retrain_airplane.sh`` start side
+    by side (seed 0 as the bundle was made, seed 10 with every stage's seed shifted, steps 1 and 2 included),
+    then the same three checks as the chair's, on the airplane bundles."""
+    runs, out, logs = tmp_path / "runs", tmp_path / "out", tmp_path / "logs"
+    r = _dry_run("spread.sh", "airplane", str(out), RUNS=str(runs), LOGS=str(logs), CHECK="echo check_bundle.sh")
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0].startswith("ga-sketching data build --category airplane --count 200 --out data/airplane ")
+    assert "air_s0: training" in r.stdout and "air_s10: training" in r.stdout
+    for seed in (0, 10):
+        trains = [ln for ln in (logs / f"air_s{seed}.log").read_text().splitlines() if ln.startswith("ga-sketching train ")]
+        assert len(trains) == 9, trains
+        assert trains[0].split("--out ")[1].split()[0] == f"{runs}/air_s{seed}_t"
+        assert trains[1].split("--out ")[1].split()[0] == f"{runs}/air_s{seed}_s2d"
+        # steps 1 and 2 at the shifted seed; the chain's stages at 0..3 shifted (their own seeds, as for v7)
+        assert f"--seed {seed} " in trains[0] and f"--seed {seed} " in trains[1]
+        assert {int(ln.split("--seed ")[1].split()[0]) - seed for ln in trains[2:]} == {0, 1, 2, 3}
+    desc = json.loads((runs / "air_s10_t" / "description.json").read_text())["recipe"]
+    assert "s2d_max_channels 64, seed 10)" in desc
+    assert "seed 10" not in json.loads((runs / "air_s0_t" / "description.json").read_text())["recipe"]
+    checks = [ln for ln in lines if ln.startswith("check_bundle.sh ")]
+    b0, b10 = f"{runs}/air_s0_v7_agg2/airplane.pt", f"{runs}/air_s10_v7_agg2/airplane.pt"
+    assert checks == [f"check_bundle.sh airplane {b10} {out}/spread {b0}",
+                      f"check_bundle.sh airplane {b0} {out}/check_air_s0",
+                      f"check_bundle.sh airplane {b10} {out}/check_air_s10"]
+    bad = _dry_run("spread.sh", "animal", RUNS=str(runs), LOGS=str(logs), CHECK="echo check_bundle.sh")
+    assert bad.returncode == 2 and "usage: spread.sh chair|airplane" in bad.stderr and not bad.stdout
+    bad = _dry_run("retrain_airplane.sh", str(runs / "x"), SEED_SHIFT="1x")
+    assert bad.returncode == 2 and "SEED_SHIFT must be a whole number" in bad.stderr and not bad.stdout
+
+
 def test_animal_agg_parses_and_starts_from_the_v2_bundle(tmp_path):
     """``animal_agg.sh``: the data build, one agg-only train command with a residual agg from the v2
     bundle (BASE here: a dry run reads no weights), its export; without BASE and without the git
