@@ -89,6 +89,7 @@ anything is changed. Nothing here imports Qt; torch is imported only by ``replay
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import io
 import json
@@ -1115,7 +1116,9 @@ def replay(path, out=None, weights=None, model_for: Callable[[str], object] | No
         return s
 
     out = Path(out) if out is not None else None
+    made: list[Path] = []  # the folders this replay makes, taken away again if it fails before writing in them
     if out is not None:
+        made = [d for d in (*reversed(out.absolute().parents), out, out / "steps") if not d.exists()]
         (out / "steps").mkdir(parents=True, exist_ok=True)
     rows: list[dict] = []
 
@@ -1148,7 +1151,13 @@ def replay(path, out=None, weights=None, model_for: Callable[[str], object] | No
         if progress is not None:
             progress(format_row(row))
 
-    replay_steps(sf, session_for, 0, on_step)
+    try:
+        replay_steps(sf, session_for, 0, on_step)
+    except BaseException:
+        for d in reversed(made):  # the steps written before the failure stay, for a look at where it went wrong
+            with contextlib.suppress(OSError):
+                d.rmdir()
+        raise
     ious = [r["iou"] for r in rows if r["iou"] is not None]
     mn = min(ious) if ious else None
     threshold = IOU_OK_ACROSS_PRECISION if other_precision else IOU_OK

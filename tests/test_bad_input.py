@@ -249,6 +249,48 @@ def test_storyboard_and_replay_never_write_into_the_session_they_read(demo, demo
     assert (tmp_path / "b.jpg").read_bytes().startswith(b"\xff\xd8")
 
 
+def test_a_replay_that_fails_takes_away_the_folders_it_made_and_keeps_what_it_wrote(demo, tmp_path, monkeypatch):
+    """A replay that stops with an error leaves no empty --out folder behind; the steps it had written before the
+    error stay (they show where it went wrong), and an --out folder that was there before stays."""
+    from model import recording
+    from model.recording import Recorder, engine_settings, replay, weights_identity
+    from model.session import Session
+
+    s = Session("chair", model=demo.model, resolution=32, history=4)
+    rec = Recorder("chair", weights_identity(kind="demo"), engine_settings(s))
+    rec.generate(s, demo.sketches[0], View(30.0, 15.0))
+    sess = rec.save(tmp_path / "sess")
+    real = recording.replay_steps
+
+    def fail_at(n):
+        def steps(sf, session_for, start, on_step):
+            def counted(step, res, session):
+                if step["index"] >= n:
+                    raise RuntimeError("step diverged")
+                on_step(step, res, session)
+            return real(sf, session_for, start, counted)
+        return steps
+
+    monkeypatch.setattr(recording, "replay_steps", fail_at(0))
+    out = tmp_path / "new" / "replay"
+    with pytest.raises(RuntimeError, match="step diverged"):
+        replay(sess, out, model_for=lambda c: demo.model)
+    assert not (tmp_path / "new").exists() and tmp_path.is_dir()  # the folders it made are gone, no others
+    kept = tmp_path / "kept"
+    kept.mkdir()
+    with pytest.raises(RuntimeError):
+        replay(sess, kept, model_for=lambda c: demo.model)
+    assert kept.is_dir() and not (kept / "steps").exists()
+    monkeypatch.setattr(recording, "replay_steps", fail_at(1))  # the first step written, the next fails
+    rec.generate(s, demo.sketches[1], View(120.0, 15.0))
+    sess = rec.save(tmp_path / "sess2")
+    with pytest.raises(RuntimeError):
+        replay(sess, out, model_for=lambda c: demo.model)
+    written = sorted(p.name for p in (out / "steps").iterdir())
+    assert written and all(n.startswith("0000_") for n in written) and "0000_mesh.ply" in written, written
+    assert not (out / "replay.json").exists()
+
+
 def test_a_folder_given_for_an_input_file_is_named_a_folder(tmp_path):
     from model.engine_cli import CliError, read_sketch
     from model.pointcloud import PointCloudError, read_points
