@@ -12,9 +12,16 @@ import sys
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] == "app":
+        rest = argv[1:]
+        splash = None
+        if not {"-h", "--help", "--no-splash"} & set(rest):
+            from . import splash as splash_screen  # PySide6 only: shown before torch and VTK are imported
+
+            splash = splash_screen.start()
+            splash.step("Loading the model code\u2026")
         from .main_window import run
 
-        return run(argv[1:])
+        return run(rest, splash=splash)
     from model.cli import main as headless
 
     return headless(argv)

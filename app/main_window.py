@@ -822,6 +822,7 @@ class MainWindow(QtWidgets.QMainWindow):
             log.warning("engine unavailable: %s", r.error)
         else:
             self.engine_state = "ready"
+            log.info("engine ready: %s", self.category)
             self.notify(f"Ready: draw {_article(self.category)} and press Generate (G).", toast=False)
             self._autosave()
             if not self._restore_offered:
@@ -2835,6 +2836,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-autosave", action="store_true", help="do not autosave (default: after every shape "
                    "step, to $GA_SKETCHING_AUTOSAVE_DIR or the user's data folder)")
     p.add_argument("--quit-after", type=float, default=0, help="close after N seconds without asking (smoke tests)")
+    p.add_argument("--no-splash", action="store_true", help="no start-up splash screen")
     p.add_argument("-v", "--verbose", action="store_true", help="log more")
     return p
 
@@ -2877,12 +2879,20 @@ def session_options(args: argparse.Namespace, pref: dict, weights: str | None = 
                           threads=None if threads == 0 else threads)
 
 
-def run(argv: list[str]) -> int:
-    args = build_parser().parse_args(argv)
+def run(argv: list[str], splash=None) -> int:
+    """The desktop app (``ga-sketching app``); ``splash``: the start-up splash (``app.splash``) shown while the
+    modules were imported, closed when the window shows itself."""
+    from . import splash as splash_screen
+
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit:
+        if splash is not None:
+            splash.close()
+        raise
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
-    app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(["ga-sketching"])
-    app.setApplicationName("GA-Sketching")
+    app = splash_screen.application()
     prefs = Preferences()
     opts = session_options(args, prefs.engine(), prefs.weights())
     tasks = None
@@ -2892,11 +2902,20 @@ def run(argv: list[str]) -> int:
         try:
             tasks = load_tasks(args.tasks)
         except StudyError as e:
+            if splash is not None:
+                splash.close()
             print(f"error: {e}", file=sys.stderr)
             return 2
+    if splash is not None:
+        splash.step("Building the window and its 3D viewer\u2026")
     w = MainWindow(args.category, options=opts, sync=True if args.sync else None,
                    autosave_dir=False if args.no_autosave else None, study_dir=args.study, tasks=tasks)
     w.show()
+    if splash is None:
+        log.info("start-up: window shown")
+    else:
+        splash.finish(w)
+        log.info("start-up: window shown %.3f s after the splash", splash_screen.elapsed() - splash.shown_at)
     QtCore.QTimer.singleShot(0, w.first_run_guide)
     if args.study:
         QtCore.QTimer.singleShot(0, w.study.start_dialog)
