@@ -16,6 +16,9 @@ Design
 * ``sync=True`` (or the environment variable ``GA_SKETCHING_SYNC=1``) runs every job at once in
   the calling thread; tests use it to stay deterministic.
 * ``busyChanged(bool)`` drives the busy indicator.
+* ``shutdown()`` (the window closing) sets ``holder.closing``: a job of many steps (opening a session
+  replays them) checks it between steps (``Holder.check_closing``) and stops; the running job is waited
+  for however long it takes, since Qt aborts the process when a running thread's QThread is destroyed.
 
 Jobs return plain values built from the session's results (``ShapeState`` for shape steps), so
 the GUI never reads the session's attributes from its own thread.
@@ -25,6 +28,7 @@ from __future__ import annotations
 
 import logging
 import os
+import threading
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -38,12 +42,23 @@ log = logging.getLogger(__name__)
 SYNC_ENV = "GA_SKETCHING_SYNC"
 
 
+class Closing(Exception):
+    """A job of many steps stopped between two of them: the window is closing (``Engine.shutdown``)."""
+
+
 @dataclass
 class Holder:
-    """What the worker thread owns: the session (None until loaded, or when loading failed)."""
+    """What the worker thread owns: the session (None until loaded, or when loading failed), and the flag a
+    closing window sets (``closing``) for jobs of many steps to stop between them."""
 
     session: Any = None
     category: str = ""
+    closing: threading.Event = field(default_factory=threading.Event)
+
+    def check_closing(self, *_) -> None:
+        """Raise ``Closing`` once the window is closing (a job calls this between its steps)."""
+        if self.closing.is_set():
+            raise Closing("the window is closing")
 
 
 @dataclass
@@ -232,12 +247,30 @@ class Engine(QtCore.QObject):
         if not self.busy:
             self.busyChanged.emit(False)
 
+    def wait_for(self, channel: str, timeout_ms: int = 30000) -> bool:
+        """Wait until no request on ``channel`` is outstanding (its replies delivered), handling the GUI thread's
+        events meanwhile but not the user's input; False after ``timeout_ms``. For a closing window's last
+        autosave, which must run before ``shutdown`` drops the queued jobs."""
+        deadline = time.monotonic() + timeout_ms / 1000
+        flags = QtCore.QEventLoop.ProcessEventsFlag.ExcludeUserInputEvents
+        while self.busy_on(channel):
+            if time.monotonic() > deadline:
+                return False
+            QtCore.QCoreApplication.processEvents(flags, 50)
+            time.sleep(0.005)
+        return True
+
     # -- lifetime -------------------------------------------------------------------------------
 
     def shutdown(self, timeout_ms: int = 10000) -> None:
-        """Stop the worker thread (waits for a running job up to ``timeout_ms``)."""
+        """Stop the worker thread: jobs of many steps stop at their next step (``holder.closing``), queued
+        ones are not started, and the running one is waited for to its end, however long it takes: after
+        ``timeout_ms`` a warning is logged and the wait goes on (dropping a running QThread aborts the
+        process, and the job's session is gone with the window anyway)."""
+        self.holder.closing.set()
         if self._thread is not None:
             self._thread.quit()
             if not self._thread.wait(timeout_ms):
-                log.warning("engine worker still busy after %d ms; leaving it", timeout_ms)
+                log.warning("engine worker still busy after %d ms; waiting for its job to end", timeout_ms)
+                self._thread.wait()
             self._thread = None

@@ -60,7 +60,7 @@ from model.recording import (
     resume_start,
     weights_identity,
 )
-from model.session import ExportOptions
+from model.session import EXPORT_FORMATS, ExportOptions
 from model.shapes import CATEGORIES
 
 from .canvas import SELECTION_SCALE_STEP, ZOOM_STEP, SketchCanvas
@@ -1763,9 +1763,12 @@ class MainWindow(QtWidgets.QMainWindow):
         total, self._wheel_total = self._wheel_total, None
         factor = total / max(self.shape.scale, 1e-6)
         state = self.history.current
-        # the canvas zoomed like the shape: applied with the scaling (paper Sec. 3.3)
-        zoomed = state.zoomed(factor).engine_image(self.category)
-        sketch, view = (zoomed, self.view) if zoomed.any() else (None, None)
+        # the feature tensor is scaled (paper Sec. 3.3); strokes drawn at this view and not generated yet go in
+        # with the scaling, zoomed like the shape. A canvas that holds only what was generated from, or the
+        # engine's own reference sketch, adds nothing: sent again it would count as one more view per wheel
+        # turn and pull the shape towards its own rendering.
+        zoomed = state.zoomed(factor).engine_image(self.category) if self.history.dirty else None
+        sketch, view = (zoomed, self.view) if zoomed is not None and zoomed.any() else (None, None)
         key, ref_view = self.key, self.view
         strokes = sketch_strokes(state) if sketch is not None else None
         wrec = self._wrec
@@ -1797,14 +1800,17 @@ class MainWindow(QtWidgets.QMainWindow):
             # the sketch went into the shape with the scaling: the canvas becomes the fresh
             # reference sketch (strokes drawn since the request stay, scaled, on top)
             keep = () if cur is sent else tuple(s.scaled(factor) for s in cur.ink[len(sent.ink):])
-            new = Sketch(base=np.asarray(ref.sketch, np.float32), base_kind="reference", ink=keep,
+            new = Sketch(base=np.asarray(ref.sketch, np.float32), base_kind="reference",
                          mask=tuple(m.scaled(factor) for m in cur.mask))
-            hist.push(new)
-            if not keep:
-                hist.mark_clean()
+            # the canvas of the scaled shape starts over: an undo must not bring back the drawing at the
+            # old size as strokes to generate from (Ctrl+Alt+Z takes the scaling itself back)
+            hist.restart(new)
+            if keep:
+                hist.push(dataclasses.replace(new, ink=keep))
         if self._wheel_total is not None:
             self.canvas.preview_zoom = self._wheel_total / max(st.scale, 1e-6)
         self.notify(f"Scale {st.scale:.2f}.", toast=False)
+        self._refresh_all()
         self._autosave()
 
     # -- export --------------------------------------------------------------------------------
@@ -1817,7 +1823,7 @@ class MainWindow(QtWidgets.QMainWindow):
             self, "Export the shape", self.prefs.start("export", f"{self.category}.obj"), EXPORT_FILTER)
         if path:
             self.prefs.remember("export", path)
-            if not Path(path).suffix:
+            if Path(path).suffix.lower() not in EXPORT_FORMATS:  # none, or a dot in the name ("chair.v2")
                 path += "." + filt.split("*.")[1].split(")")[0] if "*." in filt else ".obj"
             self.export_to(path)
 
@@ -2152,15 +2158,17 @@ class MainWindow(QtWidgets.QMainWindow):
             if restored_slot is not None and self.autosave is not None:
                 self.autosave.forget(restored_slot)
             return False
+        what = f"Open {Path(path).name}?" if restored_slot is None else "Restore the autosaved session?"
         if confirm and self.unsaved_since_save and not self.ask(
-                f"Open {Path(path).name}? The current shape and the sketches that are not saved will be lost."):
+                f"{what} The current shape and the sketches that are not saved will be lost."):
             return False
         factory, wrec, ident = self.factory, self._wrec, self._identity_fn
         start = resume_start(sf.doc)
 
         def job(holder):
             t0 = time.perf_counter()
-            session, last = replay_steps(sf, factory, start)  # fresh sessions: the old one is untouched
+            # fresh sessions: the old one is untouched; a closing window stops the replay between two steps
+            session, last = replay_steps(sf, factory, start, on_step=holder.check_closing)
             notes = []
             for cat, rec_id in sf.doc["weights"].items():
                 if any(s.get("category") == cat for s in sf.steps[start:]) or cat == session.category:
@@ -2260,8 +2268,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self._restore_box = box
 
     def _restore_answer(self, c, yes: bool) -> None:
-        if yes:
-            self.open_session(c.session, confirm=False, restored_slot=c.slot)
+        if yes:  # the offer does not block: work done since the start is asked about, not replaced unasked
+            self.open_session(c.session, restored_slot=c.slot)
         elif self.autosave is not None:
             self.autosave.forget(c.slot)
             self.notify("The autosave is kept: File > Recover autosave opens it later.", toast=False)
@@ -2278,7 +2286,9 @@ class MainWindow(QtWidgets.QMainWindow):
         if p is None:
             self.notify(f"There is no earlier autosave (in {self.autosave.root}).")
             return False
-        return self.open_session(p)
+        # restored as a crash's autosave is: unsaved work of this window, not a file of the user's (no Save into
+        # the autosave folder, which is pruned; no Open recent entry)
+        return self.open_session(p, restored_slot=p.parent)
 
     # -- study support ---------------------------------------------------------------------------
 
@@ -2505,13 +2515,18 @@ class MainWindow(QtWidgets.QMainWindow):
         self._reset_local()
         if self.engine_state == "ready":
             wrec = self._wrec
+            # a new session starts with the category's default (a study task's locked setting stays)
+            mirror = self.mirror_mode if "mirror" in self.conditions else self._start_mirror(self.category)
 
             def job(holder):
-                rec = wrec.recorder
+                rec, s = wrec.recorder, holder.session
                 if rec is not None and len(rec):
-                    rec.reset(holder.session)
+                    rec.reset(s)
+                    if s.mirror != mirror:
+                        rec.set_mirror(s, mirror)  # recorded, so that a replay's later steps see it too
                 else:
-                    holder.session.reset()
+                    s.reset()
+                    s.set_mirror(mirror)
 
             self.engine.submit("reset", job, channel="shape")
         else:
@@ -2801,6 +2816,13 @@ class MainWindow(QtWidgets.QMainWindow):
         if fitting:
             self._mesh_progress.cancel()  # a fit stops at its next step (seconds), so the worker can finish
         self.engine.invalidate()
+        if self._canvas_autosave_timer.isActive():  # strokes of the last seconds, not autosaved yet
+            self._autosave()
+            if not self.engine.wait_for("autosave"):
+                log.warning("the last autosave did not finish in time")
+        if self.engine.busy:  # the wait below can take the rest of a step: say why the window is still there
+            self.statusBar().showMessage("Finishing the step that is running, then closing\u2026")
+            self.statusBar().repaint()
         self.engine.shutdown(60000 if fitting else 10000)
         if self.autosave is not None:
             try:

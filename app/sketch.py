@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import enum
 import functools
+import io
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -634,6 +635,13 @@ class SketchHistory:
             return state
         return self.push(state)
 
+    def restart(self, state: Sketch) -> Sketch:
+        """Start over from ``state``, clean: the canvas after a shape step that drew it anew (a global scaling),
+        whose earlier states belong to the shape before the step and must not come back with an undo as
+        strokes not yet generated."""
+        self.states, self.index, self.clean = [state], 0, state
+        return state
+
     def mark_clean(self, state: Sketch | None = None) -> None:
         self.clean = self.current if state is None else state
 
@@ -738,7 +746,30 @@ def read_image(path: str | Path) -> np.ndarray:
     img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
     if img is None:
         raise ValueError(f"{path.name} is not an image this app can read (use PNG or JPG).")
+    img = upright(img, exif_orientation(data))
     return img.astype(np.float32) / (257.0 if img.dtype == np.uint16 else 1.0)
+
+
+def exif_orientation(data: np.ndarray) -> int:
+    """The EXIF orientation tag (1-8) of an encoded image, 1 where it has none (or it cannot be read): a phone
+    stores its photos as the sensor saw them and says in this tag how to turn them."""
+    try:
+        from PIL import Image
+
+        with Image.open(io.BytesIO(data.tobytes())) as im:
+            o = int(im.getexif().get(0x0112, 1))
+    except Exception:  # no EXIF block, a format Pillow does not know, or no Pillow: taken as upright
+        return 1
+    return o if 1 <= o <= 8 else 1
+
+
+def upright(img: np.ndarray, orientation: int) -> np.ndarray:
+    """``img`` (rows, columns[, channels]) turned and flipped as EXIF ``orientation`` says, to show as a viewer
+    shows it (``cv2.IMREAD_UNCHANGED``, which keeps the alpha channel, leaves the tag alone)."""
+    turn = {2: lambda a: a[:, ::-1], 3: lambda a: a[::-1, ::-1], 4: lambda a: a[::-1],
+            5: lambda a: a.swapaxes(0, 1), 6: lambda a: np.rot90(a, -1), 7: lambda a: a[::-1, ::-1].swapaxes(0, 1),
+            8: lambda a: np.rot90(a, 1)}.get(orientation)
+    return img if turn is None else np.ascontiguousarray(turn(img))
 
 
 def load_sketch_image(path: str | Path, stats: dict | None = None) -> np.ndarray:

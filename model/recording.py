@@ -605,10 +605,12 @@ def write_session(path, files: dict[str, bytes], doc: dict) -> Path:
         if path.exists():
             os.replace(path, old)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as e:
         if old.exists() and not path.exists():
             os.replace(old, path)  # put the previous session back
         shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(e, OSError):  # said of the session folder, not of the temporary one beside it
+            raise type(e)(f"cannot save the session to {path}: {e.strerror or e}") from e
         raise
     shutil.rmtree(old, ignore_errors=True)
     return path

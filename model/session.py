@@ -145,10 +145,7 @@ def write_mesh(mesh: trimesh.Trimesh, path) -> Path:
     data = mesh.export(file_type=export_format(path))
     if isinstance(data, str):
         data = data.encode()
-    try:
-        atomic_write_bytes(path, data)
-    except OSError as e:
-        raise OSError(e.errno, f"cannot write {path}: {e.strerror or e}") from e
+    atomic_write_bytes(path, data)  # its errors name the file and why
     return path
 
 

@@ -425,17 +425,25 @@ def test_mouse_wheel_scales_with_reference_updated(window):
     QtWidgets.QApplication.sendEvent(c, ev)
     st = w.shape
     assert st.kind == "scale" and st.scale == pytest.approx(1.21, abs=1e-6)
-    assert st.n_views == 2  # the zoomed sketch went in with the scaling
+    assert st.n_views == 1  # the drawing was generated from already: only the feature tensor is scaled
     cur = w.history.current
     assert cur.base_kind == "reference" and cur.raster().sum() > 200 and not w.history.dirty
     assert c.preview_zoom == 1.0 and "1.21" in w.info_label.text()
-    # with an empty canvas the wheel only scales (no sketch goes in); the demo model's decoder
-    # leans on point coordinates, so its mesh need not grow: the engine's tests check that
-    key(w, Qt.Key.Key_C)
+    # the canvas of the scaled shape starts over: no undo back to the drawing at the old size, to be
+    # generated again as if new
+    assert not w.history.can_undo
+    key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    assert w.history.current is cur and not w.history.dirty
+    # so does a wheel turn over the engine's own reference sketch (no view per turn)
+    QtWidgets.QApplication.sendEvent(c, ev)
+    assert w.shape.n_views == 1 and w.shape.scale == pytest.approx(1.21 ** 2, abs=1e-6)
+    # strokes drawn and not generated yet go in with the scaling, zoomed like the shape: one more view
+    draw(c, [[(0.2, 0.9), (0.8, 0.9)]])
+    assert w.history.dirty
     QtWidgets.QApplication.sendEvent(c, ev)
     st = w.shape
-    assert st.kind == "scale" and st.scale == pytest.approx(1.21 ** 2, abs=1e-6) and st.n_views == 2
-    assert w.history.current.base_kind == "reference" and before.n_views == 1
+    assert st.kind == "scale" and st.scale == pytest.approx(1.21 ** 3, abs=1e-6) and st.n_views == 2
+    assert w.history.current.base_kind == "reference" and not w.history.dirty and before.n_views == 1
     key(w, Qt.Key.Key_0)  # back to the generated size, a step of its own
     assert w.shape.kind == "scale" and w.shape.scale == pytest.approx(1.0, abs=1e-9) and w.shape.can_undo
     key(w, Qt.Key.Key_0)

@@ -423,3 +423,76 @@ def test_study_task_conditions_fix_the_interface_for_that_task(make_window, tmp_
     rows = list(csv.DictReader((tmp_path / "report" / "study.csv").open()))
     assert [(r["condition_shadow"], r["condition_mirror"], r["condition_hints"]) for r in rows] == [
         ("1", "0", ""), ("", "", "")]
+
+
+def test_recover_autosave_restores_the_work_as_unsaved_not_as_a_file_of_the_users(make_window, tmp_path):
+    """File > Recover autosave after a clean quit: the work comes back as this window's unsaved work (Untitled,
+    quit and New ask first), not as a session file in the autosave folder (which is pruned): Ctrl+S asks where
+    to save, and Open recent does not list the autosave."""
+    w1 = make_window()
+    model_three_steps(w1, edit=False)
+    w1.close()  # a clean quit (no dialogs: nothing asked); its autosave stays for Recover
+    w2 = make_window()
+    assert w2.recover_autosave() and w2.has_shape, w2.last_message
+    assert "Restored the autosaved session" in w2.last_message
+    same_shape(w1, w2)
+    assert w2.session_file is None and w2.unsaved_since_save and w2.isWindowModified()
+    assert w2.windowTitle().startswith("Untitled")
+    assert not any("autosave" in str(p) for p in w2.prefs.recent())
+    asked = []
+    w2.dialogs, w2.ask = True, lambda q: (asked.append(q), False)[1]
+    assert not w2.new_session() and asked and w2.has_shape  # New asks, and No keeps the work
+    w2.dialogs = False
+
+
+def test_a_late_yes_to_the_restore_offer_asks_before_replacing_work_done_since(make_window, tmp_path, monkeypatch):
+    """The crash-restore offer does not block: a user who draws and generates first and answers Yes later is
+    asked before that work is replaced, and No keeps it (the offer's Yes was the old work's, not a new one's)."""
+    from app.main_window import MainWindow
+
+    w1 = make_window()
+    model_three_steps(w1, edit=False)
+    answers = []
+    monkeypatch.setattr(MainWindow, "ask_restore", lambda self, text, answer: answers.append(answer))
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    crashed = tmp_path / "autosave" / "20200101T000000-3-abcdef"
+    shutil.copytree(w1.autosave.slot, crashed)
+    (crashed / "lock.json").write_text(json.dumps({"pid": dead.pid, "host": w1.autosave.host, "started": "x"}))
+    w2 = make_window()
+    QTest.qWait(50)
+    assert len(answers) == 1  # offered, not answered yet
+    w2.set_view(200, 15)
+    draw_chair(w2)
+    key(w2, Qt.Key.Key_G)
+    assert w2.has_shape and w2.shape.n_views == 1 and w2.unsaved_since_save
+    mine = A(w2)
+    asked = []
+    w2.dialogs, w2.ask = True, lambda q: (asked.append(q), False)[1]
+    answers[0](True)  # the late Yes
+    assert asked and "Restore the autosaved session?" in asked[0] and "will be lost" in asked[0]
+    np.testing.assert_array_equal(A(w2), mine)  # No: the new work stays
+    w2.ask = lambda q: True
+    answers[0](True)  # asked again, Yes: the autosave replaces it
+    w2.dialogs = False
+    assert w2.shape.n_views == 2 and "Restored the autosaved session" in w2.last_message
+
+
+def test_strokes_drawn_just_before_quitting_are_in_the_autosave(make_window, tmp_path):
+    """The canvas autosaves a moment after the last edit (``CANVAS_AUTOSAVE_MS``); a quit within that moment
+    autosaves at once, so File > Recover autosave gets the last strokes too."""
+    from model.recording import AutosaveStore, load_session
+
+    w1 = make_window()
+    draw_chair(w1)
+    key(w1, Qt.Key.Key_G)
+    w1.set_view(120, 15)
+    draw(w1.canvas, [[(0.2, 0.9), (0.8, 0.9)]])  # and quit at once
+    assert w1._canvas_autosave_timer.isActive()
+    ink, slot = w1.history.current.ink, w1.autosave.slot
+    w1.close()
+    rec = AutosaveStore.latest(slot)
+    assert rec is not None and load_session(rec).canvas is not None
+    w2 = make_window()
+    assert w2.recover_autosave()
+    assert w2.key == (120, 15) and w2.history.current.ink == ink and w2.history.dirty

@@ -75,9 +75,11 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
             f.write(data)
         os.chmod(tmp, mode)  # mkstemp's file is 0600
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as e:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        if isinstance(e, OSError):  # a full disk, a file in the way: named without the temporary file
+            raise type(e)(f"cannot write {path}: {e.strerror or e}") from e
         raise
 
 

@@ -1,0 +1,175 @@
+"""What a GUI audit of the real window found (2026-12-24), each fixed and kept so: closing while a long job runs,
+a new session's Mirror, phone photos' orientation, export names with a dot and the error messages of writes that
+fail."""
+
+import io
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("PySide6")
+pytest.importorskip("pyvistaqt")
+
+from app_support import GUI_MARKS, draw_chair, key  # noqa: E402
+from PySide6 import QtCore, QtWidgets  # noqa: E402
+
+pytestmark = GUI_MARKS
+Qt = QtCore.Qt
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_closing_while_a_long_job_runs_waits_for_it_and_stops_a_replay_between_steps(tmp_path):
+    """In a process of its own (Qt aborts the whole process when a running thread's QThread is dropped, as
+    ``Engine.shutdown`` did after 10 s): a window opening a 5-step session with 1.5 s per generate is closed
+    while it replays, and an engine whose job outlasts ``shutdown``'s timeout is shut down. Both end cleanly: the
+    replay stops at its next step (well before the 7.5 s the whole replay takes), the long job is waited for."""
+    script = textwrap.dedent(f"""
+        import logging, os, sys, time
+        sys.path.insert(0, {str(ROOT / 'tests')!r}); sys.path.insert(0, {str(ROOT)!r})
+        os.environ["GA_SKETCHING_SETTINGS"] = {str(tmp_path / 'prefs.ini')!r}
+        import torch
+        torch.set_num_threads(1)
+        from PySide6 import QtCore, QtWidgets
+        from PySide6.QtTest import QTest
+        app = QtWidgets.QApplication(["t"])
+        from app_support import SlowSession, draw_chair, key
+        from app.engine import Engine
+        from app.main_window import MainWindow
+        from model.nets.config import tiny_config
+        from model.session import Session, fit_demo_model
+        demo = fit_demo_model(tiny_config(grid=32), "chair", shape_seed=3, steps=60, batch=1024, lr=2e-2)
+        fast = lambda c: Session(c, model=demo.model, resolution=32, history=8)
+        kw = dict(dialogs=False, shadows_root={str(tmp_path / 'none')!r}, autosave_dir={str(tmp_path / 'auto')!r})
+        w = MainWindow(session_factory=fast, sync=True, **kw)
+        w.show(); w.activateWindow()
+        assert QTest.qWaitForWindowExposed(w) and QTest.qWaitForWindowActive(w)  # shortcuts need it
+        draw_chair(w); key(w, QtCore.Qt.Key.Key_G)
+        for az in (120, 200, 250, 300):
+            w.set_view(az, 15); key(w, QtCore.Qt.Key.Key_G)
+        assert w.shape.n_views == 5, w.last_message
+        assert w.save_session_to({str(tmp_path / 'five')!r})
+        w.close()
+        w = MainWindow(session_factory=lambda c: SlowSession(fast(c), delay=1.5), sync=False, **kw)
+        w.show()
+        while w.engine_state == "loading":
+            QTest.qWait(20)
+        assert w.open_session({str(tmp_path / 'five')!r})
+        QTest.qWait(300)
+        assert w.engine.busy_on("shape")
+        t = time.monotonic()
+        w.close()
+        print(f"closed while replaying in {{time.monotonic() - t:.2f}} s", flush=True)
+        assert time.monotonic() - t < 5.0
+        e = Engine(sync=False)
+        ran = []
+        e.submit("long", lambda holder: (ran.append("started"), time.sleep(1.0), ran.append("ended")))
+        while not ran:
+            QTest.qWait(10)
+        e.shutdown(timeout_ms=100)  # the job outlasts the timeout: waited for, not dropped
+        assert ran == ["started", "ended"], ran
+        print("engine shut down after its job", flush=True)
+    """)
+    r = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, (r.returncode, r.stdout[-2000:], r.stderr[-3000:])
+    assert "closed while replaying" in r.stdout and "engine shut down after its job" in r.stdout
+    assert "waiting for its job to end" in r.stderr  # the timeout was logged, and the wait went on
+
+
+def test_a_new_session_starts_with_the_categorys_mirror_default(make_window):
+    """Mirror off (Y), then File > New session: on again, as every session starts (and as a category switch
+    already did); the reset is recorded with it, so a replay's later steps see the same setting."""
+    w = make_window()
+    assert w.act_mirror.isChecked() and w.engine.holder.session.mirror == "mean"
+    key(w, Qt.Key.Key_Y)
+    assert not w.act_mirror.isChecked() and w.engine.holder.session.mirror is None
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert w.new_session(confirm=False)
+    assert w.act_mirror.isChecked() and w.mirror_mode == "mean" and w.engine.holder.session.mirror == "mean"
+    rec = w._wrec.recorder
+    kinds = [s["kind"] for s in rec.document()["steps"]]
+    assert kinds[-2:] == ["reset", "mirror"] and rec.document()["steps"][-1]["mirror"] == "mean", kinds
+    key(w, Qt.Key.Key_Y)  # and a second New with Mirror already on records no mirror step
+    key(w, Qt.Key.Key_Y)
+    n = len(rec.document()["steps"])
+    w.new_session(confirm=False)
+    assert [s["kind"] for s in rec.document()["steps"][n:]] == ["reset"]
+
+
+@pytest.mark.parametrize("orientation", range(1, 9))
+def test_photos_are_read_as_a_viewer_shows_them_by_their_exif_orientation(tmp_path, orientation):
+    """A phone stores a photo as the sensor saw it and says in its EXIF orientation tag how to turn it; the
+    sketch and reference-photo loaders turn it so (as Pillow's ``exif_transpose`` does), where OpenCV's
+    ``IMREAD_UNCHANGED`` left it sideways."""
+    from PIL import Image, ImageOps
+
+    from app.sketch import read_image
+
+    rng = np.random.default_rng(orientation)
+    a = (rng.random((30, 50, 3)) * 255).astype(np.uint8)
+    im = Image.fromarray(a)
+    exif = im.getexif()
+    exif[0x0112] = orientation
+    buf = io.BytesIO()
+    im.save(buf, "PNG", exif=exif.tobytes())  # lossless, so the pixels can be compared exactly
+    p = tmp_path / "photo.png"
+    p.write_bytes(buf.getvalue())
+    want = np.asarray(ImageOps.exif_transpose(Image.open(io.BytesIO(buf.getvalue()))))[..., ::-1]  # as BGR
+    got = read_image(p)
+    assert got.shape == want.shape and np.array_equal(got.astype(np.uint8), want)
+
+
+def test_a_sideways_jpeg_loads_as_a_vertical_sketch(tmp_path):
+    """The user's case: a photo of a vertical bar, stored sideways with Orientation 6, loads as a vertical bar."""
+    import cv2
+    from PIL import Image
+
+    from app.sketch import load_sketch_image
+
+    img = np.full((100, 200), 255, np.uint8)
+    cv2.line(img, (20, 50), (180, 50), 0, 4)  # horizontal as stored; turned 90° clockwise it is vertical
+    im = Image.fromarray(img)
+    exif = im.getexif()
+    exif[0x0112] = 6
+    im.save(tmp_path / "bar.jpg", "JPEG", exif=exif.tobytes(), quality=95)
+    ink = load_sketch_image(tmp_path / "bar.jpg")
+    ys, xs = np.nonzero(ink)
+    assert np.ptp(ys) > 4 * np.ptp(xs), (np.ptp(ys), np.ptp(xs))
+
+
+def test_export_names_with_a_dot_get_the_filters_suffix_and_failed_writes_say_why_once(make_window, tmp_path,
+                                                                                       monkeypatch):
+    import trimesh
+
+    w = make_window()
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    monkeypatch.setattr(QtWidgets.QFileDialog, "getSaveFileName",
+                        staticmethod(lambda *a, **k: (str(tmp_path / "chair.v2"), "STL (*.stl)")))
+    w.last_error = ""
+    w.export_dialog()
+    assert (tmp_path / "chair.v2.stl").is_file() and not w.last_error, w.last_error
+    assert len(trimesh.load(tmp_path / "chair.v2.stl", force="mesh").faces) > 0
+    locked = Path("/sys")  # a folder nobody may write into, root included
+    if not locked.is_dir() or _writable(locked):
+        pytest.skip("no folder here that refuses writes")
+    w.last_error = ""
+    assert w.export_to(locked / "x.obj")
+    assert w.last_error.count("cannot write") == 1 and "Errno" not in w.last_error, w.last_error
+    w.last_error = ""
+    w.save_session_to(locked / "sess")  # (the engine here is synchronous: the reply has come)
+    assert "Could not save the session" in w.last_error and "/sys/sess" in w.last_error, w.last_error
+    assert ".tmp-" not in w.last_error and w.session_file is None, w.last_error
+
+
+def _writable(folder: Path) -> bool:
+    try:
+        (folder / "probe").write_text("x")
+    except OSError:
+        return False
+    (folder / "probe").unlink()
+    return True
