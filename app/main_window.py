@@ -44,6 +44,7 @@ from pathlib import Path
 
 import numpy as np
 from PySide6 import QtCore, QtGui, QtWidgets
+from shiboken6 import isValid
 
 from model.cameras import UI_ELEVATION_RANGE, View, project
 from model.extract import MIRROR_DEFAULT, MIRRORS
@@ -523,9 +524,12 @@ class MainWindow(QtWidgets.QMainWindow):
                                             "Run a user-study session: participant ID, timed tasks, questionnaires",
                                             lambda: self.study.start_dialog())
         self.act_study_done = self._action("Task done", "Ctrl+Shift+D", "Finish the current study task",
-                                           lambda: self.study.done())
+                                           lambda: self.study.done_asked())
+        self.act_study_questionnaires = self._action(
+            "Questionnaires\u2026", None, "The study's closing questionnaires (SUS, NASA-TLX), after the last task",
+            lambda: self.study.show_questionnaires())
         self.act_study_abort = self._action("Abort study", None, "Stop the study session (finished tasks stay saved)",
-                                            lambda: self.study.abort())
+                                            lambda: self.study.abort_asked())
         self.act_quit = self._action("Quit", "Ctrl+Q", "Quit", self.close)
 
         # -- toolbar (short labels; the menus carry the full names) ---------------------------
@@ -641,7 +645,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.sketched_menu.setToolTipsVisible(True)
         self.sketched_menu.aboutToShow.connect(self._fill_sketched_menu)
         m = mb.addMenu("&Study")
-        for a in (self.act_study_start, self.act_study_done, self.act_study_abort):
+        for a in (self.act_study_start, self.act_study_done, self.act_study_questionnaires, self.act_study_abort):
             m.addAction(a)
         m = mb.addMenu("&Help")
         m.addAction(self.act_guide)
@@ -823,7 +827,12 @@ class MainWindow(QtWidgets.QMainWindow):
         else:
             self.engine_state = "ready"
             log.info("engine ready: %s", self.category)
-            self.notify(f"Ready: draw {_article(self.category)} and press Generate (G).", toast=False)
+            gone = None if self.options.weights else self.prefs.missing_weights()
+            if gone:  # File > Use weights' bundle of an earlier run is no longer there
+                self.notify(f"The weights chosen with File > Use weights ({gone}) are gone: the bundled weights are "
+                            "in use.", toast=True)
+            else:
+                self.notify(f"Ready: draw {_article(self.category)} and press Generate (G).", toast=False)
             self._autosave()
             if not self._restore_offered:
                 self._restore_offered = True
@@ -1079,6 +1088,9 @@ class MainWindow(QtWidgets.QMainWindow):
 
         if not self._can_step():
             return False
+        if self.study.active:  # a study task's shape is sketched, as sessions are not opened during one either
+            self.notify("Meshes cannot be opened during a study.")
+            return False
         p = Path(path)
         if not p.is_file():
             self.report_error(f"Could not open the mesh: {p} does not exist.")
@@ -1315,7 +1327,7 @@ class MainWindow(QtWidgets.QMainWindow):
         except (SessionFileError, ValueError) as e:
             self.report_error(f"Could not play back the session: {e}")
             return None
-        self._playbacks = [w for w in self._playbacks if w.isVisible()] + [win]
+        self._playbacks = [w for w in self._playbacks if isValid(w)] + [win]  # a closed one is deleted
         win.show()
         return win
 
@@ -1877,10 +1889,14 @@ class MainWindow(QtWidgets.QMainWindow):
             return False
         device = self.options.device
 
+        category = self.category
+
         def job(holder):
+            from model.session import Session
             from model.weights import load_model
 
-            _, description = load_model(p, device)
+            model, description = load_model(p, device)
+            Session(category, model=model)  # what the session will be made of: e.g. a PIFu baseline's bundle is not
             return str(description.get("category") or "")
 
         def done(trained_on, error):
@@ -2471,9 +2487,11 @@ class MainWindow(QtWidgets.QMainWindow):
         if not files:
             return
         e.acceptProposedAction()
-        if len(files) > 1:
-            self.notify(f"One file at a time: opening {Path(files[0]).name} only.")
         self.open_dropped(files[0], photo=bool(e.modifiers() & QtCore.Qt.KeyboardModifier.ShiftModifier))
+        if len(files) > 1:  # said after the opening's own message, which would hide it
+            rest = [Path(f).name for f in files[1:]]
+            skipped = ", ".join(rest[:3]) + (f" and {len(rest) - 3} more" if len(rest) > 3 else "")
+            self.notify(f"{self.last_message} One file at a time: {skipped} not opened.".strip())
 
     def _quit_question(self) -> str:
         keep = (" The last autosave (after the last shape step) stays for File > Recover autosave."
@@ -2508,6 +2526,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self._apply_view()
 
     def new_session(self, confirm: bool = True) -> bool:
+        if self.study.state in ("starting", "saving"):  # the study's own fresh session is on its way
+            self.notify("The study is saving a task or getting the next one ready: a moment\u2026")
+            return False
         if confirm and self.unsaved_since_save and not self.ask("Start a new session? The shape and the sketches "
                                                           "that are not saved in a session file will be lost."):
             return False
@@ -2597,6 +2618,9 @@ class MainWindow(QtWidgets.QMainWindow):
     def _unavailable_text(self) -> str:
         if self.engine_state == "loading":
             return f"Loading the {self.category} model\u2026 drawing works meanwhile."
+        if self.options.weights:  # File > Use weights' choice (kept between runs) or --weights
+            return (f"Generation is unavailable: {self.engine_error} Drawing still works. File > Use the bundled "
+                    "weights goes back to the app's own, File > Use weights takes another bundle.")
         return (f"Generation is unavailable: {self.engine_error} Drawing still works. Start the app with "
                 "--weights PATH (a trained bundle) or --random-weights (development).")
 
@@ -2746,17 +2770,18 @@ class MainWindow(QtWidgets.QMainWindow):
         self.act_redo_shape.setEnabled(self.ready and st is not None and st.can_redo and not shape_busy)
         self.act_export.setEnabled(self.ready and self.has_shape)
         self.act_load_points.setEnabled(self.ready)
-        self.act_open_mesh.setEnabled(self.ready and not shape_busy)
-        self.act_clear_points.setEnabled(self.ready and self.cloud is not None)
-        self.act_reference.setEnabled(self.ready and self.has_shape)
         study = getattr(self, "study", None)
         in_study = study is not None and study.active
+        self.act_open_mesh.setEnabled(self.ready and not shape_busy and not in_study)
+        self.act_clear_points.setEnabled(self.ready and self.cloud is not None)
+        self.act_reference.setEnabled(self.ready and self.has_shape)
         self.act_save_session.setEnabled(self.ready)
         self.act_save_session_as.setEnabled(self.ready)
         self.act_open_session.setEnabled(self.ready and not in_study and not shape_busy)
         self.act_recover.setEnabled(self.ready and self.autosave is not None and not in_study)
         self.act_study_start.setEnabled(self.ready and not in_study)
         self.act_study_done.setEnabled(study is not None and study.state == "task")
+        self.act_study_questionnaires.setEnabled(study is not None and study.state == "questionnaire")
         self.act_study_abort.setEnabled(in_study)
         self.category_box.setEnabled(not (study is not None and study.locks_category))
 
@@ -2811,7 +2836,8 @@ class MainWindow(QtWidgets.QMainWindow):
             return
         self._save_prefs()
         for win in self._playbacks:
-            win.close()
+            if isValid(win):
+                win.close()
         fitting = getattr(self, "_mesh_progress", None) is not None
         if fitting:
             self._mesh_progress.cancel()  # a fit stops at its next step (seconds), so the worker can finish

@@ -22,6 +22,7 @@ class PlaybackWindow(QtWidgets.QWidget):
     def __init__(self, session_file, parent: QtWidgets.QWidget | None = None):
         """``session_file``: a loaded ``model.recording.SessionFile`` (``load_session``)."""
         super().__init__(parent, QtCore.Qt.WindowType.Window)
+        self.setAttribute(QtCore.Qt.WidgetAttribute.WA_DeleteOnClose)  # its viewer and meshes go with it
         from model.storyboard import step_views
 
         from .viewer import MeshViewer

@@ -138,6 +138,11 @@ class Preferences:
         v = self._get("engine/weights")
         return v if isinstance(v, str) and v and Path(v).is_file() else None
 
+    def missing_weights(self) -> str | None:
+        """The bundle File > Use weights chose, where that file is gone (moved, deleted, an unmounted drive)."""
+        v = self._get("engine/weights")
+        return v if isinstance(v, str) and v and not Path(v).is_file() else None
+
     def set_weights(self, path: str | None) -> None:
         self.set("engine/weights", path or "")
 

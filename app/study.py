@@ -193,6 +193,12 @@ class QuestionnaireDialog(QtWidgets.QDialog):
         self.submitted.emit(sus, tlx)
         self.accept()
 
+    def reject(self) -> None:
+        """Esc and the window's close button keep the questionnaires open, answers and all: closed, they would
+        be lost with no way back but Study > Questionnaires (which reopens them)."""
+        self.missing.setText("Please answer every item and press Submit (Study > Abort study ends the study "
+                             "without the questionnaires).")
+
 
 class StudyController(QtCore.QObject):
     """Runs a study session in a ``MainWindow`` (see the module docstring)."""
@@ -211,6 +217,7 @@ class StudyController(QtCore.QObject):
         self._t0 = 0.0
         self._started = ""
         self.dialog: QtWidgets.QDialog | None = None
+        self._run = 0  # bumped by begin and abort: a callback of an earlier run (a save, a task getting ready) is stale
         self._timer = QtCore.QTimer(self, interval=1000)
         self._timer.timeout.connect(self._tick)
         self._build_bar()
@@ -226,7 +233,7 @@ class StudyController(QtCore.QObject):
         self.label.setStyleSheet("font-weight: bold; padding: 0 8px;")
         self.done_button = QtWidgets.QPushButton("\u2713 Done")
         self.done_button.setToolTip("Finish this task: its shape and session are saved and the clock stops")
-        self.done_button.clicked.connect(self.done)
+        self.done_button.clicked.connect(self.done_asked)
         tb.addWidget(self.label)
         tb.addWidget(self.done_button)
         self.bar = tb
@@ -300,6 +307,10 @@ class StudyController(QtCore.QObject):
         if not self.w.ready:
             self.w.report_error("The study cannot start: " + self.w._unavailable_text())
             return False
+        if self.w.dialogs and self.w.unsaved_since_save and not self.w.ask(
+                "Start the study? The current shape and the sketches that are not saved in a session file will be "
+                "lost (each task starts with an empty canvas)."):
+            return False
         self.record = new_record(pid, self.tasks)
         try:
             write_record(self.root, self.record)
@@ -307,6 +318,7 @@ class StudyController(QtCore.QObject):
             self.record = None
             self.w.report_error(f"Cannot write to the study folder {self.root}: {e}")
             return False
+        self._run += 1
         self.w.notify(f"Study started for {pid}.", toast=False)
         self._start_task(0)
         return True
@@ -315,10 +327,13 @@ class StudyController(QtCore.QObject):
         self.index = i
         self._set_state("starting")
         t = self.tasks[i]
-        self.w.start_fresh(t.category, on_ready=self._task_ready, mirror=t.conditions.get("mirror"))
+        self.w.start_fresh(t.category, on_ready=lambda ok, run=self._run: self._task_ready(ok, run),
+                           mirror=t.conditions.get("mirror"))
         self.w.set_conditions(t.conditions)
 
-    def _task_ready(self, ok: bool) -> None:
+    def _task_ready(self, ok: bool, run: int | None = None) -> None:
+        if self.state != "starting" or (run is not None and run != self._run):
+            return  # aborted (or started anew) while the task was getting ready
         if not ok:
             self._set_state("idle")
             self.w.report_error("The study stopped: the engine could not start the task.")
@@ -331,13 +346,15 @@ class StudyController(QtCore.QObject):
                                         "The clock starts when you press Start.",
                                         QtWidgets.QMessageBox.StandardButton.Ok, self.w)
             box.button(QtWidgets.QMessageBox.StandardButton.Ok).setText("Start")
-            box.finished.connect(lambda _r: self._go())
+            box.finished.connect(lambda _r, run=self._run: self._go(run))
             self.dialog = box
             box.open()
         else:
             self._go()
 
-    def _go(self) -> None:
+    def _go(self, run: int | None = None) -> None:
+        if self.state != "starting" or (run is not None and run != self._run):
+            return  # aborted while the task's prompt was shown
         self._t0 = time.monotonic()
         self._started = utc_now()
         self._set_state("task")
@@ -359,12 +376,18 @@ class StudyController(QtCore.QObject):
         if t.conditions:
             entry["conditions"] = dict(t.conditions)
         self._set_state("saving")
+        record, root, run = self.record, self.root, self._run
         self.w.save_study_task(pdir / name, pdir / f"{name}.ply",
-                               lambda res, err, e=entry, n=name: self._saved(e, n, res, err))
+                               lambda res, err, e=entry, n=name: self._saved(e, n, res, err, (record, root, run)))
         return True
 
-    def _saved(self, entry: dict, name: str, res, err) -> None:
+    def _saved(self, entry: dict, name: str, res, err, run_of=None) -> None:
+        record, root, run = run_of if run_of is not None else (self.record, self.root, self._run)
+        stale = run != self._run  # the study was aborted while the task saved
         if err:
+            if stale:
+                self.w.report_error(f"Could not save the last task of the aborted study: {err}.")
+                return
             self.w.report_error(f"Could not save the task: {err}. Press Done again to retry.")
             self._t0 = time.monotonic() - entry["seconds"]
             self._set_state("task")
@@ -373,11 +396,13 @@ class StudyController(QtCore.QObject):
         entry.update({"views": res["views"], "edits": res["edits"], "steps": res["steps"], "session": name,
                       "mesh": f"{name}.ply" if res["mesh"] else None})
         entry.update({k: res[k] for k in INTERACTION_KEYS if k in res})
-        self.record["tasks"].append(entry)
+        record["tasks"].append(entry)  # a task saved after an abort goes into its record all the same
         try:
-            write_record(self.root, self.record)
+            write_record(root, record)
         except OSError as e:
             self.w.report_error(f"Could not write {STUDY_JSON}: {e}")
+        if stale:
+            return
         if self.index + 1 < len(self.tasks):
             self._start_task(self.index + 1)
         else:
@@ -387,7 +412,29 @@ class StudyController(QtCore.QObject):
             if self.w.dialogs:
                 self.show_questionnaires()
 
-    def show_questionnaires(self) -> QuestionnaireDialog:
+    def done_asked(self) -> bool:
+        """Done from the menu, the bar or Ctrl+Shift+D: a task without a shape yet is finished only when the
+        participant says so (Done cannot be taken back)."""
+        if self.state == "task" and self.w.dialogs and not self.w.has_shape and not self.w.ask(
+                "Finish this task without a shape? It cannot be taken back."):
+            return False
+        return self.done()
+
+    def abort_asked(self) -> None:
+        """Study > Abort study: asked first (an aborted participant cannot go on with the same ID)."""
+        if self.active and self.w.dialogs and not self.w.ask(
+                "Abort the study? The finished tasks stay saved, the rest of the study is not run, and this "
+                "participant ID cannot be used again."):
+            return
+        self.abort()
+
+    def show_questionnaires(self) -> QuestionnaireDialog | None:
+        """The closing questionnaires (after the last task; Study > Questionnaires reopens them)."""
+        if self.state != "questionnaire":
+            return None
+        if isinstance(self.dialog, QuestionnaireDialog) and self.dialog.isVisible():
+            self.dialog.raise_()
+            return self.dialog
         dlg = QuestionnaireDialog(self.w)
         dlg.submitted.connect(self.submit_questionnaires)
         self.dialog = dlg
@@ -409,10 +456,14 @@ class StudyController(QtCore.QObject):
         return True
 
     def abort(self) -> None:
-        """Stop the study; what is saved stays (``study.json`` is marked incomplete)."""
+        """Stop the study; what is saved stays (``study.json`` is marked incomplete). A task being saved is saved
+        into the record; one getting ready does not start."""
         if not self.active:
             return
+        self._run += 1
         self._timer.stop()
+        if self.dialog is not None and self.dialog.isVisible():
+            self.dialog.done(0)  # the next task's prompt or the questionnaires: gone with the study
         self.w.set_conditions({})
         if self.record is not None and self.root is not None:
             self.record["aborted"] = True

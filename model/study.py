@@ -222,8 +222,12 @@ def load_tasks(path) -> tuple[Task, ...]:
         cond = t.get("conditions") or {}
         if not isinstance(cond, dict):
             raise StudyError(f"task {i + 1} of {p}: \"conditions\" must be an object, e.g. {{\"shadow\": false}}")
-        out.append(Task(str(t["category"]), str(t.get("prompt", "")), str(t.get("name", "")), bool(t.get("practice")),
-                        cond))
+        for key in ("prompt", "name"):
+            if key in t and not isinstance(t[key], str):
+                raise StudyError(f"task {i + 1} of {p}: \"{key}\" must be a text, not {json.dumps(t[key])}")
+        if "practice" in t and not isinstance(t["practice"], bool):
+            raise StudyError(f"task {i + 1} of {p}: \"practice\" must be true or false, not {json.dumps(t['practice'])}")
+        out.append(Task(str(t["category"]), t.get("prompt", ""), t.get("name", ""), t.get("practice", False), cond))
     return tuple(out)
 
 
@@ -341,7 +345,8 @@ def load_records(root) -> tuple[list[dict], list[str]]:
             warns.append(f"{f} has study format {r.get('format')!r}; this version reads {FORMAT_VERSION}; skipped")
             continue
         if not r.get("completed"):
-            warns.append(f"{r.get('participant', d.name)} did not complete the study (no questionnaires); "
+            why = "aborted" if r.get("aborted") else "no questionnaires"
+            warns.append(f"{r.get('participant', d.name)} did not complete the study ({why}); "
                          "their tasks are reported, their answers are missing")
         r["_dir"] = str(d)
         recs.append(r)

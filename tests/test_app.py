@@ -727,6 +727,7 @@ def test_dropped_files_open_by_kind_and_others_are_refused(window, tmp_path):
     mime2, _, drop2 = _drag_events(w, [tmp_path / "s.zip", png])  # (the event holds the mime data: keep it)
     w.dropEvent(drop2)
     assert "Opened s.zip: 1 step replayed" in w.last_message, w.last_error
+    assert "One file at a time: chair.png not opened." in w.last_message  # after the opening's own message
     # a point cloud on sketch-only weights, and a file of no known kind: said, nothing changes
     np.savetxt(tmp_path / "scan.xyz", np.zeros((10, 3)))
     faces = w.shape.n_faces

@@ -151,7 +151,16 @@ def test_play_back_shows_each_recorded_step_without_touching_the_session(make_wi
     assert (w.shape, w.history.current) == state  # the window's own session is untouched
     (tmp_path / "bad.zip").write_text("no")
     assert w.play_back(tmp_path / "bad.zip") is None and "Could not play back the session" in w.last_error
-    pb.close()
+    from shiboken6 import isValid
+
+    pb.close()  # a closed playback window is deleted, with its viewer (six of them were kept before)
+    QtCore.QCoreApplication.sendPostedEvents(None, QtCore.QEvent.Type.DeferredDelete)
+    assert not isValid(pb)
+    pb2 = w.play_back(path)
+    assert w._playbacks == [pb2]
+    w.close()  # closing the main window closes the playback windows it opened
+    QtCore.QCoreApplication.sendPostedEvents(None, QtCore.QEvent.Type.DeferredDelete)
+    assert not isValid(pb2)
 
 
 def _relaunch_after_crash(w1, crashed, make_window, monkeypatch):
@@ -496,3 +505,100 @@ def test_strokes_drawn_just_before_quitting_are_in_the_autosave(make_window, tmp
     w2 = make_window()
     assert w2.recover_autosave()
     assert w2.key == (120, 15) and w2.history.current.ink == ink and w2.history.dirty
+
+
+def test_starting_a_study_asks_before_unsaved_work_goes(make_window, tmp_path):
+    """Each task starts with an empty canvas: a study started over unsaved work (e.g. a restored autosave) asks
+    first, and No keeps the work and starts nothing."""
+    w = make_window(study_dir=tmp_path / "study")
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    asked = []
+    w.dialogs, w.ask = True, lambda q: (asked.append(q), False)[1]
+    assert not w.study.begin("P1") and asked and "Start the study?" in asked[0]
+    assert w.has_shape and w.study.state == "idle" and not (tmp_path / "study" / "P1").exists()
+    w.ask = lambda q: True
+    assert w.study.begin("P1")
+    w.study.dialog.done(0)  # the first task's prompt: Start
+    assert w.study.state == "task" and not w.has_shape
+    w.study.abort()
+    w.dialogs = False
+
+
+def test_the_questionnaires_stay_open_on_esc_and_study_menu_reopens_them(make_window, tmp_path):
+    from PySide6.QtTest import QTest as T
+
+    w = make_window(study_dir=tmp_path / "study", tasks=(__import__("model.study", fromlist=["Task"]).Task("chair"),))
+    c = w.study
+    assert c.begin("P1") and not w.act_study_questionnaires.isEnabled()
+    assert c.done() and c.state == "questionnaire" and w.act_study_questionnaires.isEnabled()
+    dlg = c.show_questionnaires()
+    dlg.sus_groups[0].button(4).click()
+    T.keyClick(dlg, Qt.Key.Key_Escape)
+    assert dlg.isVisible() and dlg.sus_groups[0].checkedId() == 4 and "press Submit" in dlg.missing.text()
+    dlg.close()  # the window's close button: kept open too
+    assert dlg.isVisible()
+    assert c.show_questionnaires() is dlg  # one dialog, raised
+    dlg.hide()  # (however it went away) the menu brings the questionnaires back
+    w.act_study_questionnaires.trigger()
+    assert isinstance(c.dialog, type(dlg)) and c.dialog.isVisible()
+    assert c.submit_questionnaires([3] * 10, [3] * 6) and c.state == "done"
+    assert not w.act_study_questionnaires.isEnabled() and c.show_questionnaires() is None
+
+
+def test_abort_while_a_task_saves_or_the_next_gets_ready_ends_the_study(make_window, tmp_path, monkeypatch):
+    """Abort between Done and the save's reply: the saved task still goes into the record, and no next task
+    starts; abort while the next task gets ready: it does not start (and runs with no conditions unlocked)."""
+    from model.study import Task
+
+    root = tmp_path / "study"
+    w = make_window(study_dir=root, tasks=(Task("chair"), Task("chair", conditions={"shadow": True}), Task("chair")))
+    c = w.study
+    saves, readies = [], []
+    real_save, real_fresh = w.save_study_task, w.start_fresh
+    monkeypatch.setattr(w, "save_study_task", lambda *a: saves.append(a))
+    assert c.begin("P1")
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert c.done() and c.state == "saving" and len(saves) == 1
+    assert not w.new_session(confirm=False) and "a moment" in w.last_message  # the study's fresh session comes
+    c.abort()
+    assert c.state == "idle" and not c.bar.isVisible()
+    real_save(*saves[0])  # the save's reply comes after the abort
+    rec = json.loads((root / "P1" / "study.json").read_text())
+    assert rec["aborted"] and len(rec["tasks"]) == 1 and c.state == "idle" and c.index == 0
+    # abort while the next task gets ready
+    monkeypatch.setattr(w, "save_study_task", real_save)
+    monkeypatch.setattr(w, "start_fresh", lambda cat, on_ready=None, mirror=None: readies.append(on_ready))
+    assert c.begin("P2")
+    monkeypatch.setattr(w, "start_fresh", real_fresh)
+    assert c.state == "starting" and len(readies) == 1
+    c.abort()
+    readies[0](True)  # the fresh session's reply, after the abort
+    assert c.state == "idle" and not c.done() and w.act_shadow.isEnabled()
+    rec = json.loads((root / "P2" / "study.json").read_text())
+    assert rec["aborted"] and rec["tasks"] == []
+
+
+def test_done_without_a_shape_and_abort_ask_first_and_meshes_are_not_opened_in_a_study(make_window, tmp_path):
+    import trimesh
+
+    w = make_window(study_dir=tmp_path / "study")
+    c = w.study
+    assert c.begin("P1")
+    asked = []
+    w.dialogs, w.ask = True, lambda q: (asked.append(q), False)[1]
+    assert not c.done_asked() and "without a shape" in asked[-1] and c.state == "task"
+    c.abort_asked()
+    assert "Abort the study?" in asked[-1] and c.state == "task"
+    mesh = tmp_path / "box.obj"
+    trimesh.creation.box(extents=(0.5, 0.4, 0.3)).export(mesh)
+    assert not w.act_open_mesh.isEnabled()
+    assert not w.open_mesh(mesh) and "cannot be opened during a study" in w.last_message and not w.has_shape
+    w.ask = lambda q: True
+    assert c.done_asked() and c.state == "starting" and c.index == 1  # told yes: done, the next task's prompt shows
+    c.dialog.done(0)
+    assert c.state == "task"
+    c.abort_asked()
+    assert c.state == "idle" and w.act_open_mesh.isEnabled()
+    w.dialogs = False

@@ -47,3 +47,27 @@ def test_use_weights_checks_the_bundle_then_starts_over_with_it(make_window, dem
     weights.save_bundle(planes, tiny["state_dict"], tiny["net_config"], {"category": "airplane"})
     assert w.load_weights(planes, confirm=False)
     assert "Using planes.pt (trained on airplane shapes) for every category" in w.last_message, w.last_message
+
+
+def test_a_bundle_the_session_cannot_use_is_refused_before_anything_changes(make_window, tmp_path):
+    """A PIFu baseline's bundle loads as a network but is no GA-Sketching model: refused with the session's
+    own reason before the session starts over or the choice is kept for the next starts; a kept choice whose
+    file has gone since is said at the start, not dropped silently."""
+    from app.sessions import SessionOptions
+    from model import weights
+    from model.nets import build_model
+    from model.nets.config import tiny_config
+
+    cfg = tiny_config().replace(variant="pifu")
+    pifu = weights.save_bundle(tmp_path / "pifu.pt", build_model(cfg).state_dict(), cfg.to_dict(), {"category": "chair"})
+    w = make_window(options=SessionOptions(resolution=32, threads=None))
+    shape = generated(w)
+    assert w.load_weights(pifu, confirm=False)
+    assert "Could not use the weights pifu.pt" in w.last_error and "GASketch" in w.last_error, w.last_error
+    assert w.shape is shape and w.engine_state == "ready" and w.prefs.weights() is None
+    gone = tmp_path / "gone.pt"
+    w.prefs.set("engine/weights", str(gone))
+    w._sync_prefs()
+    w2 = make_window(options=SessionOptions(resolution=32, threads=None))
+    assert w2.engine_state == "ready"
+    assert "gone.pt" in w2.last_message and "bundled weights are in use" in w2.last_message, w2.last_message

@@ -62,6 +62,12 @@ def test_tasks_ids_and_metrics(tmp_path):
         p.write_text(json.dumps({"tasks": [{"category": "chair", "conditions": bad}]}))
         with pytest.raises(StudyError, match=msg):
             load_tasks(p)
+    for bad, msg in (({"practice": "false"}, '"practice" must be true or false, not "false"'),
+                     ({"prompt": None}, '"prompt" must be a text, not null'),
+                     ({"name": 3}, '"name" must be a text, not 3')):
+        p.write_text(json.dumps({"tasks": [{"category": "chair", **bad}]}))
+        with pytest.raises(StudyError, match=msg):
+            load_tasks(p)
     p.write_text(json.dumps({"tasks": [{"category": "boat"}]}))
     with pytest.raises(StudyError, match="unknown task category 'boat'"):
         load_tasks(p)
