@@ -20,6 +20,10 @@
 # the training a dry run and CHECK="echo check_bundle.sh" prints the checks instead of running them (tests/test_scripts.py).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# under the kernel's autogroup scheduling a process's nice value counts only within its session's group: a run
+# started with setsid gets a group of its own and an equal share of the CPU whatever its nice value, so the
+# group is given the same nice value (the training then takes only what the rest leaves)
+[ -w /proc/self/autogroup ] && echo "$(nice)" > /proc/self/autogroup 2>/dev/null || true
 cat="${1:-}"
 case "$cat" in
   chair)    default_out=results/v29; name=chair; retrain=(scripts/retrain.sh chair); bundle_of() { echo "${1}_agg/chair.pt"; } ;;
