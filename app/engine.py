@@ -97,6 +97,9 @@ class ShapeState:
     """The session's shape history after the step (``Session.timeline``: a dict per state)."""
     extents: tuple | None = None
     """The mesh's bounding-box size (x, y, z) in the shapes' frame (width, height, depth), or None."""
+    pieces: tuple = ()
+    """The mesh's connected pieces, (area, lowest corner, highest corner) each, largest first
+    (``model.session.piece_bounds``): its size once Export options drop the small ones."""
 
     @property
     def n_faces(self) -> int:
@@ -109,6 +112,8 @@ CUE_POINTS = 1500
 
 def shape_state(session, step, n_points: int = CUE_POINTS) -> ShapeState:
     """Snapshot of ``session`` after ``step`` (a ``StepResult``), including the spatial-cue points."""
+    from model.session import piece_bounds
+
     mesh = getattr(step, "mesh", None)
     if mesh is None:
         mesh = session.mesh
@@ -138,6 +143,7 @@ def shape_state(session, step, n_points: int = CUE_POINTS) -> ShapeState:
         mirror=getattr(session, "mirror", None),
         timeline=tuple(session.timeline()) if hasattr(session, "timeline") else (),
         extents=tuple(float(v) for v in mesh.extents) if has_mesh else None,
+        pieces=piece_bounds(mesh) if has_mesh else (),
     )
 
 

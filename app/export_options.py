@@ -59,6 +59,8 @@ class ExportOptionsDialog(QtWidgets.QDialog):
                                  "under this share of the largest piece's")
         self.ground = QtWidgets.QCheckBox("Stand on the ground (lowest point at 0)")
         self.z_up = QtWidgets.QCheckBox("Z up (3D printing, CAD, Blender); otherwise Y up")
+        self.z_up.setToolTip("A .glb file stays Y up, as glTF's specification says (glTF readers, Blender's "
+                             "included, turn it themselves)")
         form.addRow("Surface", self.surface)
         form.addRow("Smoothing", self.smooth)
         form.addRow("Drop pieces", self.min_part)

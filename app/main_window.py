@@ -61,7 +61,7 @@ from model.recording import (
     resume_start,
     weights_identity,
 )
-from model.session import EXPORT_FORMATS, ExportOptions
+from model.session import EXPORT_FORMATS, ExportOptions, kept_extents
 from model.shapes import CATEGORIES
 
 from .canvas import SELECTION_SCALE_STEP, ZOOM_STEP, SketchCanvas
@@ -1835,9 +1835,21 @@ class MainWindow(QtWidgets.QMainWindow):
             self, "Export the shape", self.prefs.start("export", f"{self.category}.obj"), EXPORT_FILTER)
         if path:
             self.prefs.remember("export", path)
-            if Path(path).suffix.lower() not in EXPORT_FORMATS:  # none, or a dot in the name ("chair.v2")
-                path += "." + filt.split("*.")[1].split(")")[0] if "*." in filt else ".obj"
-            self.export_to(path)
+            path = self._with_suffix(path, EXPORT_FORMATS, "." + filt.split("*.")[1].split(")")[0]
+                                     if "*." in filt else ".obj")
+            if path:
+                self.export_to(path)
+
+    def _with_suffix(self, path: str, known, suffix: str) -> str | None:
+        """A save dialog's answer with ``suffix`` added when it ends in none of ``known`` (a name typed without
+        one, or with a dot of its own: "chair.v2"). The dialog asked before replacing the name typed, not the
+        name made here: a file of that name is asked about now (None: keep it, save nothing)."""
+        if Path(path).suffix.lower() in known:
+            return path
+        out = path + suffix
+        if Path(out).exists() and self.dialogs and not self.ask(f"{Path(out).name} already exists. Replace it?"):
+            return None
+        return out
 
     def export_to(self, path: str | Path) -> bool:
         """Export the shape to ``path`` as File > Export options say (``self.export_options``)."""
@@ -1986,12 +1998,14 @@ class MainWindow(QtWidgets.QMainWindow):
 
     # -- pictures ------------------------------------------------------------------------------
 
-    def _image_dialog(self, title: str, name: str) -> str:
-        path, _ = QtWidgets.QFileDialog.getSaveFileName(self, title, self.prefs.start("image", name),
-                                                        "PNG images (*.png);;JPEG images (*.jpg);;All files (*)")
-        if path:
-            self.prefs.remember("image", path)
-        return path
+    def _image_dialog(self, title: str, name: str) -> str | None:
+        path, filt = QtWidgets.QFileDialog.getSaveFileName(self, title, self.prefs.start("image", name),
+                                                           "PNG images (*.png);;JPEG images (*.jpg);;All files (*)")
+        if not path:
+            return None
+        self.prefs.remember("image", path)
+        known = {"." + bytes(f).decode().lower() for f in QtGui.QImageWriter.supportedImageFormats()}
+        return self._with_suffix(path, known, ".jpg" if "*.jpg" in filt else ".png")
 
     def save_sketch_image_dialog(self) -> None:
         path = self._image_dialog("Save the sketch image", f"{self.category}-sketch-{self.key[0]}-{self.key[1]}.png")
@@ -2003,7 +2017,9 @@ class MainWindow(QtWidgets.QMainWindow):
             "image", f"{self.category}-turntable.gif"), "Animated GIF (*.gif);;All files (*)")
         if path:
             self.prefs.remember("image", path)
-            self.save_turntable(path)
+            path = self._with_suffix(path, {".gif"}, ".gif")
+            if path:
+                self.save_turntable(path)
 
     def save_turntable(self, path: str | Path, frames: int | None = None) -> bool:
         """An animated GIF of one turn of the 3D viewer's camera about the shape (``MeshViewer.turntable``;
@@ -2806,7 +2822,7 @@ class MainWindow(QtWidgets.QMainWindow):
             self.info_label.setText("no shape yet")
         else:
             self.info_label.setText(f"{st.n_views} view{'s' if st.n_views != 1 else ''} \u00b7 scale {st.scale:.2f}"
-                                    f" \u00b7 {_size_text(st.extents, self.export_options)}"
+                                    f" \u00b7 {_size_text(self._export_extents(st), self.export_options)}"
                                     f" \u00b7 last step {st.kind} {st.seconds:.2f} s \u00b7 {st.n_faces} faces")
         n = len(self.drafts)
         self.drafts_label.setText(f"{n} kept draft{'s' if n != 1 else ''}" if n else "")
@@ -2818,6 +2834,13 @@ class MainWindow(QtWidgets.QMainWindow):
         self._refresh_actions()
         self._refresh_status()
         self._refresh_title()
+
+    def _export_extents(self, st) -> tuple | None:
+        """The size of ``st``'s mesh as Export writes it: without the pieces Export options drop (smoothing,
+        which moves the surface by a percent or two, left out)."""
+        if self.export_options.min_part and st.pieces:
+            return kept_extents(st.pieces, self.export_options.min_part)
+        return st.extents
 
     def _refresh_title(self) -> None:
         """"NAME[*] - GA-Sketching": the session file's name (Untitled before the first save) and

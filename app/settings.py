@@ -95,7 +95,9 @@ class Preferences:
     def export_options(self) -> dict:
         """The keyword arguments of ``model.session.ExportOptions`` that File > Export options last
         chose (anything unreadable is its default)."""
-        res = self.int("export/resolution", 0, 0, 512)
+        # only what the dialog offers (export_options.RESOLUTIONS): a hand-edited 48 failed every export, a 512
+        # made each one a 512³ extraction
+        res = self.choice_int("export/resolution", 0, (0, 256))
         return {"resolution": res or None, "smooth": self.int("export/smooth", 0, 0, 100),
                 "height": self.float("export/height", None, 1e-3, 1e5),
                 "unit": self.choice("export/unit", "cm", ("mm", "cm", "m")),
@@ -125,7 +127,8 @@ class Preferences:
         dev = dev.strip().lower() if isinstance(dev, str) else ""
         return {"device": dev if re.fullmatch(DEVICE_NAME, dev) else None,
                 "resolution": self.choice_int("engine/resolution", DEFAULT_RESOLUTION, MESH_RESOLUTIONS),
-                "threads": self.int("engine/threads", -1, -1, 1024) or -1}
+                # at most this machine's cores: a count kept from a larger machine runs many times slower here
+                "threads": min(self.int("engine/threads", -1, -1, 1024) or -1, os.cpu_count() or 1)}
 
     def set_engine(self, device: str | None, resolution: int, threads: int) -> None:
         self.set("engine/device", device or "")

@@ -326,13 +326,15 @@ class Sketch:
 
     def engine_image(self, category: str) -> np.ndarray:
         """(256, 256) float32 in {0, 1}: what the engine gets for ``category``: ``raster`` with the
-        outlines that strokes draw around closed regions ``OUTLINE_GROW_PX[category]`` pixels wider
-        (``grow_outline``; the base layer, the engine's reference or a loaded image, stays as it is)."""
+        outlines that the user's drawing makes around closed regions ``OUTLINE_GROW_PX[category]`` pixels
+        wider (``grow_outline``): the strokes' and a loaded image's (a drawing too, e.g. one saved by Save
+        sketch image, which then reads back as it was sent), not the engine's reference sketch's."""
         px = OUTLINE_GROW_PX.get(category, 0)
         img = self.raster() > 0
-        if not px or not any(s.tool.adds for s in self.ink):
+        loaded = self.base is not None and self.base_kind == "image"
+        if not px or not (loaded or any(s.tool.adds for s in self.ink)):
             return img.astype(np.float32)
-        strokes = img if self.base is None else img & _render(self.ink, None, INK_THRESHOLD)
+        strokes = img if self.base is None or loaded else img & _render(self.ink, None, INK_THRESHOLD)
         return grow_outline(img, strokes, px).astype(np.float32)
 
     @functools.cached_property
@@ -801,10 +803,15 @@ def load_sketch_image(path: str | Path, stats: dict | None = None) -> np.ndarray
         g = gray / 255.0
         ink = 1.0 - g if np.median(g) >= 0.5 else g  # background is the majority
         lo, hi = np.percentile(ink, 1), np.percentile(ink, 99.9)
+        if hi - lo <= 0.1:  # under 0.1 % ink (one short stroke): its darkest pixel is the line's
+            hi = float(ink.max())
         ink = np.clip((ink - lo) / max(hi - lo, 1e-6), 0, 1) if hi - lo > 0.1 else np.zeros_like(ink)
     h, w = ink.shape
     s = SIZE / max(h, w)
     nh, nw = max(1, round(h * s)), max(1, round(w * s))
+    if s < 1:  # a large image: lines thinner than the shrink would average away are widened to it first
+        grow = math.ceil(1 / s)
+        ink = cv2.dilate(ink.astype(np.float32), np.ones((grow, grow), np.uint8))
     small = cv2.resize(ink.astype(np.float32), (nw, nh), interpolation=cv2.INTER_AREA)
     out = np.zeros((SIZE, SIZE), np.float32)
     y0, x0 = (SIZE - nh) // 2, (SIZE - nw) // 2

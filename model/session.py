@@ -196,22 +196,54 @@ class ExportOptions:
         return ", ".join(p for p in parts if p) or "as modelled"
 
 
-def drop_small_parts(mesh: trimesh.Trimesh, fraction: float) -> trimesh.Trimesh:
-    """``mesh`` without its connected pieces (faces joined by shared vertices) whose area is less
-    than ``fraction`` of the largest piece's; the faces kept in their order."""
+def _face_pieces(mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
+    """(the connected piece of each face (faces joined by shared vertices), each piece's area)."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
     f = np.asarray(mesh.faces)
-    if not len(f):
-        return mesh
     nv = len(mesh.vertices)
     rows = np.concatenate([f[:, 0], f[:, 1]])
     cols = np.concatenate([f[:, 1], f[:, 2]])
     graph = coo_matrix((np.ones(len(rows), np.int8), (rows, cols)), shape=(nv, nv))
     _, label = connected_components(graph, directed=False)
     piece = label[f[:, 0]]
-    area = np.bincount(piece, weights=mesh.area_faces)
+    return piece, np.bincount(piece, weights=mesh.area_faces)
+
+
+def piece_bounds(mesh: trimesh.Trimesh) -> tuple[tuple[float, tuple, tuple], ...]:
+    """(area, lowest corner, highest corner) of each connected piece of ``mesh``, largest first: what the size
+    of the mesh ``drop_small_parts`` leaves is (``kept_extents``), without making that mesh."""
+    f = np.asarray(mesh.faces)
+    if not len(f):
+        return ()
+    piece, area = _face_pieces(mesh)
+    corners = np.asarray(mesh.vertices)[f]  # (F, 3 corners, xyz)
+    order = np.argsort(piece, kind="stable")
+    ids, starts = np.unique(piece[order], return_index=True)
+    lo = np.minimum.reduceat(corners.min(1)[order], starts)
+    hi = np.maximum.reduceat(corners.max(1)[order], starts)
+    return tuple((float(area[k]), tuple(map(float, lo[i])), tuple(map(float, hi[i])))
+                 for i, k in sorted(enumerate(ids), key=lambda t: -area[t[1]]))
+
+
+def kept_extents(pieces, fraction: float) -> tuple | None:
+    """The bounding-box size (x, y, z) of the pieces (``piece_bounds``) whose area is at least ``fraction`` of the
+    largest's: the mesh's size after ``drop_small_parts(mesh, fraction)``; None without pieces."""
+    if not pieces:
+        return None
+    kept = [(lo, hi) for a, lo, hi in pieces if a >= fraction * pieces[0][0]]
+    lo, hi = np.min([k[0] for k in kept], 0), np.max([k[1] for k in kept], 0)
+    return tuple(float(x) for x in hi - lo)
+
+
+def drop_small_parts(mesh: trimesh.Trimesh, fraction: float) -> trimesh.Trimesh:
+    """``mesh`` without its connected pieces (faces joined by shared vertices) whose area is less
+    than ``fraction`` of the largest piece's; the faces kept in their order."""
+    f = np.asarray(mesh.faces)
+    if not len(f):
+        return mesh
+    piece, area = _face_pieces(mesh)
     keep = area[piece] >= fraction * area.max()
     out = trimesh.Trimesh(np.array(mesh.vertices), f[keep], process=False)
     out.remove_unreferenced_vertices()
@@ -1207,7 +1239,8 @@ class Session:
 
     @_one_thread
     def export_mesh(self, options: ExportOptions | None = None, glb: bool = False) -> trimesh.Trimesh:
-        """The current shape as ``export`` writes it with ``options`` (``glb``: lengths in metres)."""
+        """The current shape as ``export`` writes it with ``options`` (``glb``: lengths in metres and Y up, as
+        glTF's specification has them: Z up is left out, since every glTF reader turns the file itself)."""
         opt = (options or ExportOptions()).check()
         mesh = self._mesh
         if mesh is None or not len(mesh.faces):
@@ -1232,7 +1265,7 @@ class Session:
             mesh.apply_scale(k)
         if opt.ground:
             mesh.apply_translation((0.0, -float(mesh.bounds[0][1]), 0.0))
-        if opt.z_up:  # (x, y, z) -> (x, -z, y): up becomes +Z, the front (+Z) faces -Y
+        if opt.z_up and not glb:  # (x, y, z) -> (x, -z, y): up becomes +Z, the front (+Z) faces -Y
             mesh.apply_transform(np.array([[1, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]], np.float64))
         return mesh
 

@@ -173,3 +173,101 @@ def _writable(folder: Path) -> bool:
         return False
     (folder / "probe").unlink()
     return True
+
+
+@pytest.mark.parametrize("side,width", [(1024, 1), (2048, 2), (3000, 3)])
+def test_thin_lines_of_a_large_sketch_image_survive_the_shrink_to_the_canvas(tmp_path, side, width):
+    """Load sketch shrinks an image to 256²: lines thinner than the shrink averaged away (a 1024² drawing of 1 px
+    lines loaded as 4 ink pixels). Now they come through whole, about as wide as the app's own strokes."""
+    import cv2
+
+    from app.sketch import load_sketch_image
+
+    img = np.full((side, side), 255, np.uint8)
+    k = side / 256
+    rect = [(60, 40), (200, 40), (200, 220), (60, 220)]
+    for a, b in zip(rect, rect[1:] + rect[:1]):
+        cv2.line(img, (round(a[0] * k), round(a[1] * k)), (round(b[0] * k), round(b[1] * k)), 0, width)
+    cv2.imwrite(str(tmp_path / "big.png"), img)
+    ink = load_sketch_image(tmp_path / "big.png")
+    want = np.zeros((256, 256), np.uint8)
+    for a, b in zip(rect, rect[1:] + rect[:1]):
+        cv2.line(want, a, b, 1, 1)
+    near = cv2.dilate(want, np.ones((5, 5), np.uint8)) > 0
+    assert ink[want > 0].mean() > 0.95  # every part of the outline is there
+    assert ink[~near].sum() == 0 and ink.sum() < 3.5 * want.sum()  # and nothing else, not much wider
+
+
+def test_one_short_stroke_saved_as_an_image_loads_back(tmp_path):
+    """Under 0.1 % ink (one short stroke) the contrast stretch found no line and said "no visible lines"."""
+    import cv2
+
+    from app.sketch import load_sketch_image
+
+    img = np.full((256, 256), 255, np.uint8)
+    cv2.line(img, (120, 128), (135, 128), 0, 2)  # 32 ink pixels
+    cv2.imwrite(str(tmp_path / "short.png"), img)
+    ink = load_sketch_image(tmp_path / "short.png")
+    assert ink[126:131, 118:138].sum() >= 28 and ink.sum() == ink[126:131, 118:138].sum()
+
+
+def test_an_animal_sketch_saved_and_loaded_back_gives_the_model_the_same_sketch(make_window, tmp_path):
+    """For animal heads the drawing's outlines reach the model wider (as the training sketches draw silhouettes);
+    a drawing loaded from a file is a drawing too, so Save sketch image then Load sketch sends the same pixels."""
+    from app_support import draw
+
+    w = make_window(category="animal")
+    draw(w.canvas, [[(0.3, 0.3), (0.7, 0.3), (0.7, 0.7), (0.3, 0.7), (0.3, 0.3)]])
+    sent = w.history.current.engine_image("animal")
+    assert sent.sum() > w.history.current.raster().sum()  # widened
+    assert w.save_sketch_image(tmp_path / "head.png")
+    w.clear_canvas()
+    assert w.load_sketch(tmp_path / "head.png")
+    np.testing.assert_array_equal(w.history.current.engine_image("animal"), sent)
+    # the engine's own reference sketch is not widened
+    from app.sketch import Sketch
+
+    ref = Sketch().with_base(w.history.current.raster(), "reference")
+    np.testing.assert_array_equal(ref.engine_image("animal"), ref.raster() > 0)
+
+
+def test_a_name_typed_without_its_suffix_asks_before_replacing_the_file_it_means(make_window, tmp_path, monkeypatch):
+    w = make_window()
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    old = tmp_path / "chair.obj"
+    old.write_text("# an earlier export\n")
+    for dialog_call, filt, made in ((w.export_dialog, "Wavefront OBJ (*.obj)", old),
+                                    (w.save_sketch_image_dialog, "PNG images (*.png)", tmp_path / "chair.png")):
+        made.write_bytes(made.read_bytes() if made.exists() else b"an earlier picture")
+        before = made.read_bytes()
+        monkeypatch.setattr(QtWidgets.QFileDialog, "getSaveFileName",
+                            staticmethod(lambda *a, f=filt, **k: (str(tmp_path / "chair"), f)))
+        asked = []
+        w.dialogs, w.ask = True, lambda q, asked=asked: (asked.append(q), False)[1]
+        dialog_call()
+        assert asked and f"{made.name} already exists" in asked[0] and made.read_bytes() == before
+        w.ask = lambda q: True
+        dialog_call()
+        w.dialogs = False
+        assert made.read_bytes() != before
+    monkeypatch.setattr(QtWidgets.QFileDialog, "getSaveFileName",
+                        staticmethod(lambda *a, **k: (str(tmp_path / "s.v2"), "PNG images (*.png)")))
+    w.save_sketch_image_dialog()  # a dot of its own: the filter's suffix is added, as Export does
+    assert (tmp_path / "s.v2.png").is_file()
+
+
+def test_hand_edited_preferences_outside_the_dialogs_choices_fall_back(tmp_path, monkeypatch):
+    import os
+
+    from app.settings import Preferences
+
+    ini = tmp_path / "p.ini"
+    ini.write_text("[export]\nresolution=48\n[engine]\nthreads=64\n")
+    monkeypatch.setenv("GA_SKETCHING_SETTINGS", str(ini))
+    p = Preferences()
+    assert p.export_options()["resolution"] is None  # "As shown": 48 failed every export
+    assert p.engine()["threads"] == min(64, os.cpu_count() or 1)
+    ini.write_text("[export]\nresolution=256\n[engine]\nthreads=1\n")
+    p = Preferences()
+    assert p.export_options()["resolution"] == 256 and p.engine()["threads"] == 1

@@ -654,6 +654,9 @@ def test_export_options_size_place_orient_smooth_and_refine_the_mesh(demo, tmp_p
     z = s.export_mesh(ExportOptions(z_up=True))
     np.testing.assert_allclose(z.bounds[:, 2], m0.bounds[:, 1], atol=1e-12)  # up is +Z
     np.testing.assert_allclose(z.bounds[:, 1], -m0.bounds[::-1, 2], atol=1e-12)  # the front faces -Y
+    # but a .glb stays Y up, as glTF's specification has it (its readers turn it): not lying on its back
+    glb_z = trimesh.load(s.export(tmp_path / "z.glb", ExportOptions(height=90, unit="cm", z_up=True)), force="mesh")
+    assert glb_z.extents[1] == pytest.approx(0.9, rel=1e-5)
     smooth = s.export_mesh(ExportOptions(smooth=10))
     assert len(smooth.faces) == len(m0.faces) and not np.allclose(smooth.vertices, m0.vertices)
     assert abs(smooth.volume / m0.volume - 1) < 0.1  # Taubin keeps the volume
@@ -666,7 +669,7 @@ def test_export_options_size_place_orient_smooth_and_refine_the_mesh(demo, tmp_p
                      (ExportOptions(smooth=-2), "smoothing"), (ExportOptions(resolution=48), "power of two")):
         with pytest.raises(ValueError, match=msg):
             s.export(tmp_path / "bad.obj", bad)
-    assert sorted(os.listdir(tmp_path)) == ["a.glb"]
+    assert sorted(os.listdir(tmp_path)) == ["a.glb", "z.glb"]
 
 
 def test_drop_small_parts_keeps_the_pieces_at_least_that_share_of_the_largest(demo):
@@ -693,6 +696,25 @@ def test_drop_small_parts_keeps_the_pieces_at_least_that_share_of_the_largest(de
     assert ExportOptions(min_part=0.05).describe() == "pieces under 5% of the largest dropped"
     with pytest.raises(ValueError, match="smallest piece"):
         ExportOptions(min_part=0.9).check()
+
+
+def test_the_size_of_the_pieces_kept_is_known_without_dropping_them():
+    """``kept_extents(piece_bounds(mesh), f)`` (what the app's status bar shows) is the size of
+    ``drop_small_parts(mesh, f)`` (what Export writes), specks above and beside the shape or not."""
+    from model.session import drop_small_parts, kept_extents, piece_bounds
+
+    body = trimesh.creation.box(extents=(0.4, 0.6, 0.3))
+    speck = trimesh.creation.icosphere(1, radius=0.01)
+    speck.apply_translation((0.0, 0.4, 0.0))  # above the shape: it sets the whole mesh's height
+    leg = trimesh.creation.box(extents=(0.05, 0.3, 0.05))
+    leg.apply_translation((0.3, -0.4, 0.1))  # a piece apart, of a tenth of the body's area or so
+    mesh = trimesh.util.concatenate([body, speck, leg])
+    pieces = piece_bounds(mesh)
+    assert len(pieces) == 3 and pieces[0][0] == pytest.approx(body.area) and pieces[-1][0] == pytest.approx(speck.area)
+    for f in (0.0, 0.001, 0.01, 0.05, 0.5):
+        np.testing.assert_allclose(kept_extents(pieces, f), drop_small_parts(mesh, f).extents, atol=1e-12)
+    assert kept_extents(pieces, 0.01)[1] == pytest.approx(0.6 / 2 + 0.55) and kept_extents(pieces, 0.5)[1] == 0.6
+    assert piece_bounds(trimesh.Trimesh()) == () and kept_extents((), 0.1) is None
 
 
 def test_state_dict_round_trip(demo, tmp_path):
