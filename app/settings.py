@@ -56,7 +56,11 @@ class Preferences:
         if self.q is None:
             return None
         self.q.sync()
-        if self.q.status() != QtCore.QSettings.Status.NoError:
+        status = self.q.status()
+        if status == QtCore.QSettings.Status.FormatError:  # Qt could not read it and has written it anew
+            if Path(self.q.fileName()).is_file() and os.access(self.q.fileName(), os.W_OK):
+                return None
+        if status != QtCore.QSettings.Status.NoError:
             return f"could not write the preferences file {self.q.fileName()}"
         return None
 

@@ -271,3 +271,17 @@ def test_hand_edited_preferences_outside_the_dialogs_choices_fall_back(tmp_path,
     ini.write_text("[export]\nresolution=256\n[engine]\nthreads=1\n")
     p = Preferences()
     assert p.export_options()["resolution"] == 256 and p.engine()["threads"] == 1
+
+
+def test_a_damaged_preferences_file_is_written_anew_without_a_false_warning(tmp_path, monkeypatch):
+    """A preferences file Qt cannot read (a half-written one, NUL bytes at its end) is written anew on the
+    next save: that is not "could not write the preferences file"; a file that cannot be written still is."""
+    from app.settings import Preferences
+
+    ini = tmp_path / "p.ini"
+    ini.write_bytes(b"[tools]\npen=5\n" + b"\x00" * 64 + b"\n")
+    monkeypatch.setenv("GA_SKETCHING_SETTINGS", str(ini))
+    p = Preferences()
+    p.set("tools/pen", 9)
+    assert p.sync() is None
+    assert Preferences().int("tools/pen", 0, 0, 99) == 9 and b"\x00" not in ini.read_bytes()
