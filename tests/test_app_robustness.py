@@ -268,7 +268,9 @@ def test_hand_edited_preferences_outside_the_dialogs_choices_fall_back(tmp_path,
     p = Preferences()
     assert p.export_options()["resolution"] is None  # "As shown": 48 failed every export
     assert p.engine()["threads"] == min(64, os.cpu_count() or 1)
-    ini.write_text("[export]\nresolution=256\n[engine]\nthreads=1\n")
+    ok = tmp_path / "q.ini"  # (another file: Qt keeps what it read of a file within the second it was written)
+    ok.write_text("[export]\nresolution=256\n[engine]\nthreads=1\n")
+    monkeypatch.setenv("GA_SKETCHING_SETTINGS", str(ok))
     p = Preferences()
     assert p.export_options()["resolution"] == 256 and p.engine()["threads"] == 1
 
