@@ -12,7 +12,8 @@ Flow (``StudyController``):
    The study bar shows the task and the elapsed time, and a Done button (``done()``) stops the
    clock. The task's session file, final mesh and metrics (views, edits) are written in the worker
    (``MainWindow.save_study_task``), and ``DIR/<participant>/study.json`` is rewritten after each
-   task, so a crash loses at most the running task (whose strokes the autosave still holds).
+   task, so a crash loses at most the running task (whose strokes the autosave still holds); the same ID
+   then goes on at its first task not done (``begin(..., resume=True)``, or asked).
 3. After the last task: ``QuestionnaireDialog`` (SUS, 10 items, then NASA-TLX, 6 items, all on a
    5-point scale) -- or ``submit_questionnaires(sus, tlx)`` -- completes ``study.json``.
 
@@ -38,7 +39,10 @@ from model.study import (
     StudyError,
     Task,
     check_participant_id,
+    mark_resumed,
     new_record,
+    read_record,
+    resume_point,
     set_questionnaires,
     task_folder_name,
     write_record,
@@ -102,8 +106,11 @@ class ParticipantDialog(QtWidgets.QDialog):
             self.error.setText("Choose the study folder first.")
             return
         if (self.root / pid / STUDY_JSON).exists():
-            self.error.setText(f"{pid} already has results in {self.root / pid}; choose another ID.")
-            return
+            try:  # an unfinished study (the app stopped mid-way) goes on: begin() asks
+                resume_point(read_record(self.root / pid / STUDY_JSON))
+            except StudyError as e:
+                self.error.setText(f"{pid} already has results in {self.root / pid} ({e}); choose another ID.")
+                return
         self.participant = pid
         self.accept()
 
@@ -209,7 +216,9 @@ class StudyController(QtCore.QObject):
         super().__init__(window)
         self.w = window
         self.root = Path(root) if root else None
-        self.tasks: tuple[Task, ...] = tuple(tasks or DEFAULT_TASKS)
+        self.launch_tasks: tuple[Task, ...] = tuple(tasks or DEFAULT_TASKS)
+        """The task list of new participants (a resumed study runs its record's own list)."""
+        self.tasks: tuple[Task, ...] = self.launch_tasks
         self.state = "idle"
         """idle | starting | task | saving | questionnaire | done"""
         self.record: dict | None = None
@@ -286,8 +295,11 @@ class StudyController(QtCore.QObject):
 
     # -- the protocol --------------------------------------------------------------------------
 
-    def begin(self, participant: str, root=None) -> bool:
-        """Start the study for ``participant`` (results under ``root/<participant>/``)."""
+    def begin(self, participant: str, root=None, resume: bool | None = None) -> bool:
+        """Start the study for ``participant`` (results under ``root/<participant>/``). An ID whose study
+        stopped mid-way (the app crashed or was killed: its record is neither complete nor aborted) goes on
+        at its first task not done, with its own task list, when ``resume`` is True or, with ``resume``
+        None, when the user says so; the task that was running is timed anew."""
         if self.active:
             self.w.notify("A study session is already running.")
             return False
@@ -301,9 +313,24 @@ class StudyController(QtCore.QObject):
         except StudyError as e:
             self.w.report_error(str(e))
             return False
+        old = None
         if (self.root / pid / STUDY_JSON).exists():
-            self.w.report_error(f"{pid} already has results in {self.root / pid}; choose another ID.")
-            return False
+            try:
+                old = read_record(self.root / pid / STUDY_JSON)
+                tasks, nxt = resume_point(old)
+            except StudyError as e:
+                self.w.report_error(f"{pid} already has results in {self.root / pid} ({e}); choose another ID.")
+                return False
+            where = (f"at task {nxt + 1} of {len(tasks)} ({tasks[nxt].name}; it starts again from an empty canvas)"
+                     if nxt < len(tasks) else "with the questionnaires")
+            text = f"{pid}'s study stopped before it was finished ({nxt} of {len(tasks)} tasks done)."
+            if resume is None:
+                resume = self.w.dialogs and self.w.ask(f"{text} Continue it {where}?")
+                if not resume and not self.w.dialogs:
+                    self.w.report_error(f"{text} Continue it from Study > Start study… with the same ID, or "
+                                        "choose another ID.")
+            if not resume:
+                return False
         if not self.w.ready:
             self.w.report_error("The study cannot start: " + self.w._unavailable_text())
             return False
@@ -311,7 +338,12 @@ class StudyController(QtCore.QObject):
                 "Start the study? The current shape and the sketches that are not saved in a session file will be "
                 "lost (each task starts with an empty canvas)."):
             return False
-        self.record = new_record(pid, self.tasks)
+        if old is None:
+            self.tasks = self.launch_tasks
+            self.record, first = new_record(pid, self.tasks), 0
+        else:
+            self.tasks = tasks
+            self.record, first = mark_resumed(old, nxt, tasks), nxt
         try:
             write_record(self.root, self.record)
         except OSError as e:
@@ -319,8 +351,16 @@ class StudyController(QtCore.QObject):
             self.w.report_error(f"Cannot write to the study folder {self.root}: {e}")
             return False
         self._run += 1
-        self.w.notify(f"Study started for {pid}.", toast=False)
-        self._start_task(0)
+        if old is None:
+            self.w.notify(f"Study started for {pid}.", toast=False)
+        else:
+            own = "" if self.tasks == self.launch_tasks else " with the task list it started with"
+            self.w.notify(f"{pid}'s study goes on{own}: {first} of {len(self.tasks)} tasks were done.", toast=False)
+        if first < len(self.tasks):
+            self._start_task(first)
+        else:
+            self.index = len(self.tasks) - 1
+            self._to_questionnaires()
         return True
 
     def _start_task(self, i: int) -> None:
@@ -375,6 +415,8 @@ class StudyController(QtCore.QObject):
                  "seconds": round(seconds, 3)}
         if t.conditions:
             entry["conditions"] = dict(t.conditions)
+        if self.index in (self.record.get("restarted") or []):
+            entry["restarted"] = True  # the app stopped while this task ran: it was started again
         self._set_state("saving")
         record, root, run = self.record, self.root, self._run
         self.w.save_study_task(pdir / name, pdir / f"{name}.ply",
@@ -406,11 +448,14 @@ class StudyController(QtCore.QObject):
         if self.index + 1 < len(self.tasks):
             self._start_task(self.index + 1)
         else:
-            self.w.set_conditions({})
-            self._set_state("questionnaire")
-            self.w.notify("All tasks done. Please fill in the questionnaires.", toast=False)
-            if self.w.dialogs:
-                self.show_questionnaires()
+            self._to_questionnaires()
+
+    def _to_questionnaires(self) -> None:
+        self.w.set_conditions({})
+        self._set_state("questionnaire")
+        self.w.notify("All tasks done. Please fill in the questionnaires.", toast=False)
+        if self.w.dialogs:
+            self.show_questionnaires()
 
     def done_asked(self) -> bool:
         """Done from the menu, the bar or Ctrl+Shift+D: a task without a shape yet is finished only when the
@@ -421,7 +466,8 @@ class StudyController(QtCore.QObject):
         return self.done()
 
     def abort_asked(self) -> None:
-        """Study > Abort study: asked first (an aborted participant cannot go on with the same ID)."""
+        """Study > Abort study: asked first (an aborted participant cannot go on with the same ID; one whose app
+        stopped mid-way can)."""
         if self.active and self.w.dialogs and not self.w.ask(
                 "Abort the study? The finished tasks stay saved, the rest of the study is not run, and this "
                 "participant ID cannot be used again."):

@@ -19,6 +19,11 @@ study folder, one sub-folder per participant::
      "sus": {"answers": [4, 2, 5, 1, 4, 2, 5, 1, 4, 2], "score": 85.0},
      "tlx": {"answers": [2, 1, 2, 4, 2, 1], "workload": 16.6667}}
 
+A study that stopped mid-way (the app crashed: neither ``completed`` nor ``aborted``) goes on under the
+same ID (``resume_point``, ``mark_resumed``): at its first task not done, with its ``task_list``; the
+record then has ``"resumed": [{"at", "task", "app_version"}, ...]`` and ``"restarted": [index, ...]``
+(the tasks that were running and started again, whose entries get ``"restarted": true``).
+
 Scoring:
 
 * SUS (Brooke 1996): ten statements, 1 = strongly disagree ... 5 = strongly agree. Odd items
@@ -302,6 +307,61 @@ def new_record(participant: str, tasks=DEFAULT_TASKS) -> dict:
             "task_list": [asdict(t) for t in tasks], "tasks": [], "sus": None, "tlx": None}
 
 
+def read_record(path) -> dict:
+    """The study record at ``path`` (a participant's ``study.json``), or a ``StudyError`` that says why it
+    cannot be read."""
+    p = Path(path)
+    try:
+        r = json.loads(p.read_text())
+    except (OSError, ValueError) as e:
+        raise StudyError(f"{p} cannot be read ({e})") from e
+    if not isinstance(r, dict) or r.get("kind") != KIND:
+        raise StudyError(f"{p} is not a study record")
+    if not isinstance(r.get("format"), int) or r["format"] > FORMAT_VERSION:
+        raise StudyError(f"{p} has study format {r.get('format')!r}; this version reads {FORMAT_VERSION}")
+    if not isinstance(r.get("tasks"), list) or not isinstance(r.get("participant"), str):
+        raise StudyError(f"{p} is damaged (no task entries or participant)")
+    return r
+
+
+def resume_point(record: dict) -> tuple[tuple[Task, ...], int]:
+    """Where an unfinished study goes on after the app stopped mid-way (a crash, a power cut): the
+    record's own task list and the index of its first task not done (``len(tasks)``: only the
+    questionnaires are left). A ``StudyError`` says why a record cannot go on: complete, aborted, or
+    without its task list."""
+    who = record.get("participant", "?")
+    if record.get("completed"):
+        raise StudyError(f"{who} has completed the study")
+    if record.get("aborted"):
+        raise StudyError(f"{who}'s study was aborted")
+    items = record.get("task_list")
+    if not isinstance(items, list) or not items:
+        raise StudyError(f"{who}'s study record has no task list to go on with")
+    try:
+        tasks = tuple(Task(t["category"], t.get("prompt", ""), t.get("name", ""), bool(t.get("practice", False)),
+                           t.get("conditions") or {}) for t in items)
+    except (KeyError, TypeError, AttributeError) as e:
+        raise StudyError(f"{who}'s study record has a damaged task list ({e})") from e
+    done = [t.get("index") if isinstance(t, dict) else None for t in record["tasks"]]
+    if any(not isinstance(i, int) or isinstance(i, bool) for i in done) or sorted(done) != list(range(len(done))) \
+            or len(done) > len(tasks):
+        raise StudyError(f"{who}'s study record has damaged task entries (indices {done})")
+    return tasks, len(done)
+
+
+def mark_resumed(record: dict, index: int, tasks) -> dict:
+    """Note in the record that the study went on at task ``index`` after an interruption; the task that
+    was running then is timed anew and its entry gets ``"restarted": true``."""
+    from .recording import app_version, utc_now
+
+    record.setdefault("resumed", []).append({"at": utc_now(), "task": index, "app_version": app_version()})
+    if index < len(tasks):
+        record.setdefault("restarted", [])
+        if index not in record["restarted"]:
+            record["restarted"].append(index)
+    return record
+
+
 def set_questionnaires(record: dict, sus, tlx) -> dict:
     """Score and store the answers; the record is then complete."""
     s = check_answers(sus, 10, "SUS")
@@ -362,7 +422,7 @@ def _natural(s: str):
 # the report
 # ----------------------------------------------------------------------------------------------
 
-CSV_COLUMNS = (["participant", "task", "name", "category", "practice", *[f"condition_{k}" for k in CONDITIONS],
+CSV_COLUMNS = (["participant", "task", "name", "category", "practice", "restarted", *[f"condition_{k}" for k in CONDITIONS],
                 "seconds", "views", "edits", "steps", *INTERACTION_KEYS, "sus_score"] + [f"sus_q{i}" for i in range(1, 11)] + [f"tlx_{k}" for k in TLX_KEYS]
                + ["tlx_workload", "completed", "session", "mesh"])
 
@@ -379,7 +439,8 @@ def rows_of(records: list[dict]) -> list[dict]:
         for t in r.get("tasks") or []:
             row = dict(base)
             row.update({"task": int(t.get("index", 0)) + 1, "name": t.get("name"), "category": t.get("category"),
-                        "practice": int(bool(t.get("practice"))), "seconds": t.get("seconds"),
+                        "practice": int(bool(t.get("practice"))), "restarted": int(bool(t.get("restarted"))),
+                        "seconds": t.get("seconds"),
                         "views": t.get("views"), "edits": t.get("edits"), "steps": t.get("steps"),
                         "session": t.get("session"), "mesh": t.get("mesh")})
             row.update({k: t.get(k) for k in INTERACTION_KEYS})

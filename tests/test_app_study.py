@@ -602,3 +602,75 @@ def test_done_without_a_shape_and_abort_ask_first_and_meshes_are_not_opened_in_a
     c.abort_asked()
     assert c.state == "idle" and w.act_open_mesh.isEnabled()
     w.dialogs = False
+
+
+def test_a_study_the_app_stopped_in_goes_on_under_the_same_id(make_window, tmp_path):
+    from model.study import Task, report
+
+    root = tmp_path / "study"
+    tasks = (Task("chair", name="warm-up", practice=True), Task("chair"), Task("airplane"))
+    w1 = make_window(study_dir=root, tasks=tasks)
+    assert w1.study.begin("P1")
+    draw_chair(w1)
+    key(w1, Qt.Key.Key_G)
+    assert w1.study.done() and w1.study.index == 1  # then the app "crashes" during task 2: w1 is left as it is
+
+    w2 = make_window(study_dir=root)  # launched again, with the default task list
+    c = w2.study
+    assert not c.begin("P1") and "stopped before it was finished (1 of 3 tasks done)" in w2.last_error
+    assert not (root / "P1" / "task2_chair").exists()
+    asked = []
+    w2.dialogs, w2.ask = True, lambda q: (asked.append(q), False)[1]
+    assert not c.begin("P1") and "Continue it at task 2 of 3 (chair" in asked[-1] and c.state == "idle"
+    w2.dialogs = False
+    said, notify = [], w2.notify
+    w2.notify = lambda text, *a, **k: (said.append(text), notify(text, *a, **k))
+    assert c.begin("P1", resume=True) and c.state == "task" and c.index == 1
+    assert c.tasks == tasks and "P1's study goes on with the task list it started with: 1 of 3" in said[0]
+    assert w2.shape is None and w2.category == "chair"
+    draw_chair(w2)
+    key(w2, Qt.Key.Key_G)
+    assert c.done() and c.index == 2 and w2.category == "airplane"
+    draw_chair(w2)
+    key(w2, Qt.Key.Key_G)
+    assert c.done() and c.state == "questionnaire"
+    assert c.submit_questionnaires([3] * 10, [3] * 6) and c.state == "done"
+    rec = json.loads((root / "P1" / "study.json").read_text())
+    assert rec["completed"] and [t["index"] for t in rec["tasks"]] == [0, 1, 2]
+    assert [bool(t.get("restarted")) for t in rec["tasks"]] == [False, True, False]
+    assert [r["task"] for r in rec["resumed"]] == [1]
+    rows = report(root, tmp_path / "report")
+    assert rows["participants"] == 1 and rows["rows"] == 3
+    got = list(csv.DictReader(open(tmp_path / "report" / "study.csv")))
+    assert [r["restarted"] for r in got] == ["0", "1", "0"]
+    # a complete study is refused, saying so; the next participant gets the launch's own task list
+    assert not c.begin("P1", resume=True) and "has completed the study" in w2.last_error
+    assert c.begin("P2") and len(c.tasks) == 2 and c.index == 0
+    c.abort()
+    assert not c.begin("P2", resume=True) and "was aborted" in w2.last_error
+
+
+def test_a_study_stopped_before_its_questionnaires_goes_on_with_them(make_window, tmp_path):
+    from app.study import ParticipantDialog
+    from model.study import Task
+
+    root = tmp_path / "study"
+    w1 = make_window(study_dir=root, tasks=(Task("chair"),))
+    assert w1.study.begin("P1")
+    draw_chair(w1)
+    key(w1, Qt.Key.Key_G)
+    assert w1.study.done() and w1.study.state == "questionnaire"  # the app stops with the questionnaires open
+    w2 = make_window(study_dir=root)
+    dlg = ParticipantDialog(w2, root, w2.study.tasks)
+    dlg.pid.setText("P1")
+    dlg._check()
+    assert dlg.result() == QtWidgets.QDialog.DialogCode.Accepted and dlg.participant == "P1"  # begin() asks
+    assert w2.study.begin("P1", resume=True) and w2.study.state == "questionnaire"
+    assert w2.study.submit_questionnaires([4] * 10, [2] * 6)
+    rec = json.loads((root / "P1" / "study.json").read_text())
+    assert rec["completed"] and len(rec["tasks"]) == 1 and not rec["tasks"][0].get("restarted")
+    assert rec["resumed"][0]["task"] == 1 and "restarted" not in rec
+    dlg2 = ParticipantDialog(w2, root, w2.study.tasks)
+    dlg2.pid.setText("P1")
+    dlg2._check()
+    assert "has completed the study" in dlg2.error.text() and dlg2.result() != QtWidgets.QDialog.DialogCode.Accepted

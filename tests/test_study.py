@@ -16,8 +16,11 @@ from model.study import (
     Task,
     check_participant_id,
     load_tasks,
+    mark_resumed,
     new_record,
+    read_record,
     report,
+    resume_point,
     set_questionnaires,
     sus_score,
     task_metrics,
@@ -207,3 +210,32 @@ def test_interaction_metrics_count_what_the_log_says():
     assert m == {"strokes": 3, "erasures": 1, "mask_strokes": 1, "stroke_undos": 1, "selection_edits": 1,
                  "draw_seconds": 4.25}
     assert set(m) == set(INTERACTION_KEYS) and interaction_metrics([])["strokes"] == 0
+
+
+def test_an_unfinished_record_says_where_it_goes_on_and_others_say_why_not(tmp_path):
+    tasks = (Task("chair", "Warm-up", practice=True), Task("airplane", conditions={"shadow": False}))
+    rec = new_record("P3", tasks)
+    assert resume_point(rec) == (tasks, 0)
+    rec["tasks"].append({"index": 0, "name": "chair"})
+    assert resume_point(rec) == (tasks, 1)
+    mark_resumed(rec, 1, tasks)
+    assert rec["restarted"] == [1] and rec["resumed"][0]["task"] == 1
+    rec["tasks"].append({"index": 1, "name": "airplane"})
+    assert resume_point(rec) == (tasks, 2)  # only the questionnaires are left
+    mark_resumed(rec, 2, tasks)
+    assert rec["restarted"] == [1] and [r["task"] for r in rec["resumed"]] == [1, 2]
+    p = write_record(tmp_path, rec)
+    assert resume_point(read_record(p))[1] == 2
+    for change, why in (({"completed": True}, "has completed"), ({"aborted": True}, "was aborted"),
+                        ({"task_list": []}, "no task list"), ({"task_list": [{"prompt": "x"}]}, "damaged task list"),
+                        ({"task_list": [{"category": "boat"}]}, "unknown task category"),
+                        ({"tasks": [{"index": 1}]}, "damaged task entries"),
+                        ({"tasks": ["x"]}, "damaged task entries")):
+        with pytest.raises(StudyError, match=why):
+            resume_point({**rec, **change})
+    for text, why in (("{", "cannot be read"), ('{"kind": "x"}', "not a study record"),
+                      (json.dumps({**rec, "format": 99}), "study format 99"),
+                      (json.dumps({**rec, "tasks": None}), "damaged")):
+        p.write_text(text)
+        with pytest.raises(StudyError, match=why):
+            read_record(p)
