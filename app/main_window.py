@@ -1528,7 +1528,7 @@ class MainWindow(QtWidgets.QMainWindow):
             hist.mark_clean(state)
             if edited and hist.current is state:
                 hist.push(state.mask_cleared())
-                hist.mark_clean()
+                hist.mark_clean(keep=True)  # Ctrl+Z brings the mask back as it was used, not as a new edit
         self.drafts.discard_clean()
         self._set_shape(r.value)
         st = r.value
@@ -1867,7 +1867,7 @@ class MainWindow(QtWidgets.QMainWindow):
             self.report_error(f"Could not export: {r.error}")
         else:
             path, opt = r.value
-            self.notify(f"Saved {path} ({opt.describe()}).", toast=False)
+            self.notify(f"Saved {path} ({opt.describe(glb=Path(path).suffix.lower() == '.glb')}).", toast=False)
 
     def export_options_dialog(self) -> None:
         from .export_options import ExportOptionsDialog

@@ -108,7 +108,9 @@ def canvas_snapshot(key, history: SketchHistory, drafts: Drafts,
         states = [{"ink": [sid(s) for s in st.ink], "mask": [sid(s) for s in st.mask], "base": bid(st.base),
                    "base_kind": st.base_kind} for st in h.states]
         clean = next((i for i, st in enumerate(h.states) if st is h.clean), None)
-        return {"states": states, "index": h.index, "clean": clean, "limit": h.limit}
+        seen = next((i for i, st in enumerate(h.states) if st is h.seen), None)
+        return {"states": states, "index": h.index, "clean": clean, "limit": h.limit,
+                **({"seen": seen} if seen is not None else {})}
 
     doc = {"format": CANVAS_FORMAT, "view": [int(key[0]), int(key[1])], "current": hist(history),
            "drafts": [{"view": [int(k[0]), int(k[1])], "history": hist(h)} for k, h in _all_drafts(drafts)]}
@@ -162,7 +164,10 @@ def canvas_restore(doc: dict, image: Callable[[str], np.ndarray]):
                 raise ValueError(f"history index {index} out of range")
             clean = d.get("clean")
             clean_state = states[int(clean)] if clean is not None else Sketch()
-            return SketchHistory(states=states, index=index, clean=clean_state, limit=int(d.get("limit", 200)))
+            seen = d.get("seen")
+            seen_state = states[int(seen)] if seen is not None and 0 <= int(seen) < len(states) else None
+            return SketchHistory(states=states, index=index, clean=clean_state, limit=int(d.get("limit", 200)),
+                                 seen=seen_state)
 
         key = (int(doc["view"][0]) % 360, int(doc["view"][1]))
         history = hist(doc["current"])

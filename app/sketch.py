@@ -590,6 +590,9 @@ class SketchHistory:
     index: int = 0
     clean: Sketch | None = None
     limit: int = 200
+    seen: Sketch | None = None
+    """A second state the shape has seen (the canvas before a masked edit used its mask up), so that undoing
+    back to it brings the mask back as it was generated from, not as strokes still to generate."""
 
     def __post_init__(self):
         if self.clean is None:
@@ -641,10 +644,13 @@ class SketchHistory:
         """Start over from ``state``, clean: the canvas after a shape step that drew it anew (a global scaling),
         whose earlier states belong to the shape before the step and must not come back with an undo as
         strokes not yet generated."""
-        self.states, self.index, self.clean = [state], 0, state
+        self.states, self.index, self.clean, self.seen = [state], 0, state, None
         return state
 
-    def mark_clean(self, state: Sketch | None = None) -> None:
+    def mark_clean(self, state: Sketch | None = None, keep: bool = False) -> None:
+        """``state`` (default: the current one) is what the shape was generated from; ``keep``: the state marked
+        before stays clean too (``seen``)."""
+        self.seen = self.clean if keep else None
         self.clean = self.current if state is None else state
 
     @property
@@ -652,7 +658,7 @@ class SketchHistory:
         """The current state has strokes (ink or mask) that were neither generated from nor
         came from the engine."""
         cur = self.current
-        if cur is self.clean:
+        if cur is self.clean or cur is self.seen:
             return False
         return bool(cur.ink or cur.mask or (cur.base is not None and cur.base_kind == "image"))
 

@@ -409,9 +409,11 @@ def reconstruct(args) -> int:
             raise CliError("the reconstruction is empty (the occupancy field has no surface); nothing written")
         from .session import write_mesh
 
-        written = session.export_mesh(options, glb=out.suffix.lower() == ".glb")
+        glb = out.suffix.lower() == ".glb"
+        written = session.export_mesh(options, glb=glb)
         write_mesh(written, out)
-        print(f"wrote {out} ({len(written.vertices)} vertices, {len(written.faces)} faces; {options.describe()})")
+        print(f"wrote {out} ({len(written.vertices)} vertices, {len(written.faces)} faces; "
+              f"{options.describe(glb=glb)})")
         return 0
     except (ValueError, OSError, RuntimeError) as e:
         print(f"error: {e}", file=sys.stderr)

@@ -186,13 +186,16 @@ class ExportOptions:
             raise ValueError(f"the smallest piece kept must be 0 to 0.5 of the largest, got {self.min_part}")
         return self
 
-    def describe(self) -> str:
-        """A few words for the user, e.g. "256³, smoothed 10x, 90 cm tall, on the ground, Z up"."""
+    def describe(self, glb: bool = False) -> str:
+        """A few words for the user, e.g. "256³, smoothed 10x, 90 cm tall, on the ground, Z up" (``glb``: of a .glb
+        file, which is in metres and Y up whatever ``unit`` and ``z_up`` say)."""
+        up = ("Y up, as glTF is" if glb else "Z up") if self.z_up else ""
+        unit = " (written in m)" if glb and self.height and self.unit != "m" else ""
         parts = [f"{self.resolution}\u00b3" if self.resolution else "",
                  f"smoothed {self.smooth}x" if self.smooth else "",
                  f"pieces under {self.min_part:.0%} of the largest dropped" if self.min_part else "",
-                 f"{self.height:g} {self.unit} tall" if self.height else "",
-                 "on the ground" if self.ground else "", "Z up" if self.z_up else ""]
+                 f"{self.height:g} {self.unit} tall{unit}" if self.height else "",
+                 "on the ground" if self.ground else "", up]
         return ", ".join(p for p in parts if p) or "as modelled"
 
 

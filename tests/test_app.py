@@ -257,6 +257,10 @@ def test_refine_then_masked_edit_then_undo_redo(window):
     assert edited.kind == "edit" and edited.n_views == 3 and edited.n_faces > 0
     assert "Edited" in w.last_message
     assert not w.history.current.mask  # the mask is used up (Ctrl+Z brings it back)
+    key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    assert w.history.current.has_mask and not w.history.dirty  # as it was used: nothing new to generate
+    key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.ShiftModifier)
+    assert not w.history.current.mask and not w.history.dirty
     before = (len(refined.mesh.vertices), len(edited.mesh.vertices))
     key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.AltModifier)
     assert w.shape.kind == "undo" and w.shape.n_views == 2

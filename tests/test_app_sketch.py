@@ -153,6 +153,25 @@ def test_history_undo_redo_and_dirty():
     assert not f.can_undo and not f.dirty and f.current.base_kind == "reference"
 
 
+def test_a_mask_used_up_by_an_edit_comes_back_with_undo_as_seen_and_is_saved_so():
+    from app.session_io import canvas_restore, canvas_snapshot
+    from app.sketch import Drafts
+
+    h = SketchHistory()
+    used = h.push(h.current.add(_line()).add(Stroke(Tool.MASK, ((0.2, 0.2), (0.6, 0.6)), 0.05)))
+    h.mark_clean(used)
+    h.push(used.mask_cleared())
+    h.mark_clean(keep=True)  # what the window does after a masked edit
+    assert not h.dirty and h.undo() is used and not h.dirty
+    doc, images = canvas_snapshot((0, 15), h, Drafts())
+    _, h2, _ = canvas_restore(doc, lambda name: images[name])
+    assert h2.current.has_mask and not h2.dirty and h2.redo().mask == () and not h2.dirty
+    h2.push(h2.current.add(_line()))
+    h2.mark_clean()  # a later generation: only what it saw is clean
+    h2.undo()
+    assert h2.seen is None and not h2.current.mask and h2.dirty  # its ink is no longer what the shape saw last
+
+
 def test_scaling_strokes_and_zoomed():
     sk = Sketch().add(Stroke(Tool.LINE, ((0.25, 0.5), (0.75, 0.5)), 2 / 512))
     z = sk.zoomed(1.5).raster()

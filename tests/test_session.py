@@ -665,6 +665,8 @@ def test_export_options_size_place_orient_smooth_and_refine_the_mesh(demo, tmp_p
     np.testing.assert_allclose(fine.bounds, m0.bounds, atol=2.5 / 32)
     assert ExportOptions(resolution=256, smooth=10, height=90, ground=True, z_up=True).describe() == (
         "256\u00b3, smoothed 10x, 90 cm tall, on the ground, Z up")
+    assert ExportOptions(height=90, z_up=True).describe(glb=True) == "90 cm tall (written in m), Y up, as glTF is"
+    assert ExportOptions(height=1, unit="m").describe(glb=True) == "1 m tall"
     for bad, msg in ((ExportOptions(height=-1), "positive"), (ExportOptions(unit="in"), "unit"),
                      (ExportOptions(smooth=-2), "smoothing"), (ExportOptions(resolution=48), "power of two")):
         with pytest.raises(ValueError, match=msg):
