@@ -231,6 +231,19 @@ def _render(strokes, base: np.ndarray | None, threshold: float) -> np.ndarray:
     return _downsample(big) >= threshold
 
 
+def _render_mask(strokes) -> np.ndarray:
+    """(SIZE, SIZE) bool: the mask ``strokes`` drawn in order, supersampled; a pixel is in when more than
+    ``MASK_THRESHOLD`` of it is covered, and one covered exactly half is in when its top-left sub-pixel is. So
+    the strokes of an inverted mask (``Sketch.mask_inverted``) give exactly the complement, edges included."""
+    n, k = SIZE * SUPERSAMPLE, SUPERSAMPLE
+    big = np.zeros((n, n), np.float32)
+    for s in strokes:
+        _draw(big, s, 1.0 if s.tool.adds else 0.0)
+    sub = (big > 0.5).reshape(SIZE, k, SIZE, k)
+    covered = sub.sum(axis=(1, 3)) / (k * k)
+    return (covered > MASK_THRESHOLD) | ((covered == MASK_THRESHOLD) & sub[:, 0, :, 0])
+
+
 def _readonly(a: np.ndarray) -> np.ndarray:
     a = np.ascontiguousarray(a, np.float32)
     a.setflags(write=False)
@@ -339,7 +352,7 @@ class Sketch:
 
     @functools.cached_property
     def _mask_raster(self) -> np.ndarray:
-        out = np.zeros((SIZE, SIZE), bool) if not self.mask else _render(self.mask, None, MASK_THRESHOLD)
+        out = np.zeros((SIZE, SIZE), bool) if not self.mask else _render_mask(self.mask)
         out.setflags(write=False)
         return out
 

@@ -510,9 +510,8 @@ def test_an_inverted_mask_is_the_complement_and_twice_is_the_mask():
     sk = Sketch().add(brush).add(hole).add(lasso)
     m = sk.mask_raster()
     inv = sk.mask_inverted()
-    edge = _grow(m) & _grow(~m)  # the mask's outline: pixels it half covers may be on both sides
-    assert inv.ink == sk.ink and np.array_equal(inv.mask_raster()[~edge], ~m[~edge])
-    assert np.array_equal(inv.mask_inverted().mask_raster()[~edge], m[~edge])
+    assert inv.ink == sk.ink and np.array_equal(inv.mask_raster(), ~m)  # edges too: no pixel on both sides
+    assert np.array_equal(inv.mask_inverted().mask_raster(), m)
     assert Sketch().mask_inverted().mask_raster().all()
 
 
