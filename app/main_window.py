@@ -2985,7 +2985,7 @@ def run(argv: list[str], splash=None) -> int:
     if splash is None:
         log.info("start-up: window shown")
     else:
-        splash.finish(w)
+        splash.finish()
         log.info("start-up: window shown %.3f s after the splash", splash_screen.elapsed() - splash.shown_at)
     QtCore.QTimer.singleShot(0, w.first_run_guide)
     if args.study:

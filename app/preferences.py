@@ -47,10 +47,11 @@ class PreferencesDialog(QtWidgets.QDialog):
         row.addWidget(self.auto_threads)
         row.addWidget(self.threads, 1)
         form.addRow("Device", self.device)
-        if not cuda:
-            note = QtWidgets.QLabel("This torch build sees no CUDA GPU: the engine runs on the CPU.")
-            note.setWordWrap(True)
-            form.addRow("", note)
+        self._seen = {name for name, _ in cuda}
+        self.device_note = QtWidgets.QLabel()
+        self.device_note.setWordWrap(True)
+        form.addRow("", self.device_note)
+        self.device.currentIndexChanged.connect(self._note_device)
         form.addRow("Mesh resolution", self.resolution)
         form.addRow("Threads", row)
         if now:
@@ -67,11 +68,25 @@ class PreferencesDialog(QtWidgets.QDialog):
             self.device.addItem(f"{engine['device']} (not found here)", engine["device"])
             i = self.device.count() - 1
         self.device.setCurrentIndex(max(i, 0))
+        self._note_device()
         self.resolution.setCurrentIndex(max(self.resolution.findData(engine.get("resolution")), 0))
         t = int(engine.get("threads", -1))
         self.auto_threads.setChecked(t < 1)
         self.threads.setEnabled(t >= 1)
         self.threads.setValue(t if t >= 1 else max(1, (os.cpu_count() or 2) - 1))
+
+    def _note_device(self) -> None:
+        """Under the device: that this torch build sees no GPU, and what a kept GPU that is not here does."""
+        name = self.device.currentData()
+        if name not in (None, "auto") and name not in self._seen:
+            text = (f"{name} is not found here: with it chosen the engine does not start (the app says so). Choose "
+                    "the CPU, or a CUDA GPU when there is one, to use this machine.")
+        elif not self._seen:
+            text = "This torch build sees no CUDA GPU: the engine runs on the CPU."
+        else:
+            text = ""
+        self.device_note.setText(text)
+        self.device_note.setVisible(bool(text))
 
     def engine(self) -> dict:
         return {"device": self.device.currentData(), "resolution": int(self.resolution.currentData()),

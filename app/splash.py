@@ -4,7 +4,7 @@ The window takes seconds to appear: importing torch, trimesh and VTK (pyvista im
 pyplot too) and building the 3D viewer come before it can be shown (``scripts/startup_time.py``
 measures both). ``start`` shows a small window with the application's name at once, before any of
 that is imported (this module imports only PySide6), so that a double-click is answered within a
-fraction of a second; ``MainWindow`` closes it when it shows itself (``run``'s ``splash.finish``).
+fraction of a second; ``MainWindow`` closes it when it shows itself (``run``'s ``splash.finish()``).
 """
 
 from __future__ import annotations
@@ -33,8 +33,8 @@ def application() -> QtWidgets.QApplication:
     return app
 
 
-def pixmap(message: str = "") -> QtGui.QPixmap:
-    """The splash's picture: the name, what the app does, and a line of progress."""
+def pixmap() -> QtGui.QPixmap:
+    """The splash's picture: the name and what the app does (``Splash.step`` adds the line of progress)."""
     w, h = SIZE
     pm = QtGui.QPixmap(w, h)
     pm.fill(QtGui.QColor("#2b3a4a"))
@@ -93,8 +93,8 @@ class Splash(QtWidgets.QLabel):
         self.repaint()
         QtWidgets.QApplication.processEvents()
 
-    def finish(self, window: QtWidgets.QWidget) -> None:
-        """Close once ``window`` is shown (it is: ``run`` calls this after ``window.show()``)."""
+    def finish(self) -> None:
+        """Close: ``run`` calls this once the main window is shown."""
         self.close()
 
 

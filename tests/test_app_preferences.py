@@ -32,6 +32,14 @@ def test_the_dialog_offers_the_cpu_and_the_gpus_torch_sees(make_window):
     # a GPU chosen on another machine is kept, and said not to be here
     back = PreferencesDialog({"device": "cuda:3", "resolution": 64, "threads": 2}, [], parent=w)
     assert "not found here" in back.device.currentText() and back.engine()["device"] == "cuda:3"
+    assert "cuda:3 is not found here: with it chosen the engine does not start" in back.device_note.text()
+    back.device.setCurrentIndex(back.device.findData("auto"))
+    assert back.device_note.text() == "This torch build sees no CUDA GPU: the engine runs on the CPU."
+    gpu = PreferencesDialog({"device": "cuda:1", "resolution": 64, "threads": 2}, [("cuda:0", "cuda:0: A GPU")],
+                            parent=w)
+    assert "cuda:1 is not found here" in gpu.device_note.text()
+    gpu.device.setCurrentIndex(gpu.device.findData("cuda:0"))
+    assert gpu.device_note.text() == "" and gpu.device_note.isHidden()
 
 
 def test_choices_are_kept_used_at_the_next_start_and_threads_at_once(make_window, _own_preferences):
