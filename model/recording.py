@@ -103,6 +103,7 @@ import threading
 import time
 import uuid
 import zipfile
+import zlib
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -292,9 +293,18 @@ def _safe_rel(rel: str) -> bool:
     return bool(rel) and not p.is_absolute() and ".." not in p.parts and "\\" not in rel
 
 
+def _finite(x) -> bool:
+    """A JSON number (not a bool) that is finite as a float (a huge integer is not)."""
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        return False
+    try:
+        return math.isfinite(x)
+    except OverflowError:  # an integer too large for a float
+        return False
+
+
 def _finite_pair(v) -> bool:
-    return (isinstance(v, (list, tuple)) and len(v) == 2
-            and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v))
+    return isinstance(v, (list, tuple)) and len(v) == 2 and all(_finite(x) for x in v)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -693,7 +703,8 @@ class _Reader:
                 return self.zip.read(self.prefix + rel)
             except KeyError:
                 return None
-            except (zipfile.BadZipFile, OSError, EOFError) as e:
+            except (zipfile.BadZipFile, OSError, EOFError, zlib.error, NotImplementedError, RuntimeError) as e:
+                # zlib.error: damaged deflate data; NotImplementedError: an unknown compression; RuntimeError: encrypted
                 raise SessionFileError(f"{self.path}: {rel} cannot be read from the archive ({e})") from e
         p = self.path / rel
         try:
@@ -730,6 +741,11 @@ def _validate(doc, where: str) -> None:
             raise SessionFileError(f"{where} is corrupt: \"{key}\" is missing or not a {typ.__name__}")
     if doc.get("engine") is not None and not isinstance(doc["engine"], dict):
         raise SessionFileError(f"{where} is corrupt: \"engine\" is not an object")
+    for cat, ident in doc["weights"].items():
+        if not isinstance(ident, dict):
+            raise SessionFileError(f"{where} is corrupt: the weights of \"{cat}\" are not an object")
+    if doc.get("canvas") is not None and not isinstance(doc["canvas"], dict):
+        raise SessionFileError(f"{where} is corrupt: \"canvas\" is not an object")
     events = doc.get("events")
     if events is not None and not (isinstance(events, list) and all(
             isinstance(e, dict) and isinstance(e.get("kind"), str) and isinstance(e.get("t"), (int, float))
@@ -740,6 +756,10 @@ def _validate(doc, where: str) -> None:
         if not isinstance(s, dict) or s.get("kind") not in STEP_KINDS:
             raise SessionFileError(f"{what} has no valid kind (one of {', '.join(STEP_KINDS)})")
         k = s["kind"]
+        n = s.get("index")  # names the step's files in a replay's output; duplicates are tolerated
+        if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n < len(doc["steps"]):
+            raise SessionFileError(f"{what} has no valid index (an integer from 0 to {len(doc['steps']) - 1}): "
+                                   f"{n!r}")
         if k in SKETCH_KINDS:
             if not _finite_pair(s.get("view")) or not isinstance(s.get("sketch"), str):
                 raise SessionFileError(f"{what} ({k}) needs a view [az, el] and a sketch image")
@@ -747,7 +767,7 @@ def _validate(doc, where: str) -> None:
                 raise SessionFileError(f"{what} (edit) needs a mask image")
         if k == "scale":
             t = s.get("target_scale")
-            if not isinstance(t, (int, float)) or not math.isfinite(t):
+            if not _finite(t):
                 raise SessionFileError(f"{what} (scale) needs a target_scale")
             if s.get("sketch") is not None and not _finite_pair(s.get("view")):
                 raise SessionFileError(f"{what} (scale) has a sketch but no view")
@@ -807,8 +827,35 @@ def canvas_files(canvas) -> list[str]:
     reference photos)."""
     if not isinstance(canvas, dict):
         return []
-    bases = canvas.get("bases") or []
+    bases = canvas.get("bases")
+    bases = bases if isinstance(bases, list) else []
     return [b for b in bases if isinstance(b, str)] + canvas_photos(canvas)
+
+
+def _no_constant(name: str):
+    raise ValueError(f"{name} is not a number a session file holds")
+
+
+def _finite_float(text: str) -> float:
+    x = float(text)
+    if not math.isfinite(x):
+        raise ValueError(f"{text} is out of range")
+    return x
+
+
+def _png_size(data: bytes) -> tuple[int, int] | None:
+    """(width, height) from a PNG's IHDR chunk, or None when it has none where it should."""
+    if len(data) < 24 or data[12:16] != b"IHDR":
+        return None
+    return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+
+
+def _check_image_size(p: Path, rel: str, what: str, w: int, h: int) -> None:
+    if what == PHOTO_WHAT:
+        if max(w, h) > PHOTO_MAX_SIDE:
+            raise SessionFileError(f"{p}: {rel} ({what}) is {w}x{h}, larger than {PHOTO_MAX_SIDE} px a side")
+    elif (h, w) != (IMAGE_SIZE, IMAGE_SIZE):
+        raise SessionFileError(f"{p}: {rel} ({what}) is {w}x{h}, expected {IMAGE_SIZE}x{IMAGE_SIZE}")
 
 
 def load_session(path) -> SessionFile:
@@ -823,9 +870,9 @@ def load_session(path) -> SessionFile:
     raw = reader.read(SESSION_JSON)
     if raw is None:
         raise SessionFileError(f"{p} has no {SESSION_JSON}: not a GA-Sketching session")
-    try:
-        doc = json.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+    try:  # the writer never writes NaN or Infinity (allow_nan=False): they are damage, as is 1e999
+        doc = json.loads(raw.decode("utf-8"), parse_constant=_no_constant, parse_float=_finite_float)
+    except (ValueError, RecursionError) as e:  # JSONDecodeError, UnicodeDecodeError, Python's int-digits limit
         raise SessionFileError(f"{p}: {SESSION_JSON} is corrupt (not valid JSON: {e})") from e
     _validate(doc, str(p))
     files: dict[str, bytes] = {}
@@ -838,14 +885,11 @@ def load_session(path) -> SessionFile:
         if data is None:
             raise SessionFileError(f"{p} is incomplete: {rel} ({what}) is missing")
         if rel.lower().endswith(".png"):
+            size = _png_size(data)
+            if data.startswith(b"\x89PNG\r\n\x1a\n") and size is not None:
+                _check_image_size(p, rel, what, *size)  # from the header: a huge image is not decoded
             img = decode_png(data, f"{p}: {rel} ({what})")
-            if what == PHOTO_WHAT:
-                if max(img.shape) > PHOTO_MAX_SIDE:
-                    raise SessionFileError(f"{p}: {rel} ({what}) is {img.shape[1]}x{img.shape[0]}, "
-                                           f"larger than {PHOTO_MAX_SIDE} px a side")
-            elif img.shape != (IMAGE_SIZE, IMAGE_SIZE):
-                raise SessionFileError(f"{p}: {rel} ({what}) is {img.shape[1]}x{img.shape[0]}, "
-                                       f"expected {IMAGE_SIZE}x{IMAGE_SIZE}")
+            _check_image_size(p, rel, what, img.shape[1], img.shape[0])
         elif rel.lower().endswith(".npy"):
             from .pointcloud import PointCloudError, points_from_npy
 
@@ -853,6 +897,9 @@ def load_session(path) -> SessionFile:
                 points_from_npy(data, f"{p}: {rel} ({what})")
             except PointCloudError as e:
                 raise SessionFileError(str(e)) from e
+            except MemoryError as e:  # a damaged header claiming a huge array
+                raise SessionFileError(f"{p}: {rel} ({what}) is corrupt: its header claims an array too large "
+                                       f"to read ({e})") from e
         elif not rel.lower().endswith((".ply", ".obj")):
             raise SessionFileError(f"{p}: {rel} ({what}) is neither a PNG, a PLY/OBJ mesh nor an NPY point cloud")
         files[rel] = data
@@ -959,7 +1006,12 @@ def replay_steps(sf: SessionFile, session_for: Callable[[str], object], start: i
     and scale step runs with its own recorded one."""
     steps = sf.steps
     cat = _category_at(sf.doc, start)
-    session = session_for(cat)
+    try:
+        session = session_for(cat)
+    except SessionFileError:
+        raise
+    except Exception as e:  # e.g. the recorded engine settings or category cannot be used
+        raise SessionFileError(f"{sf.path}: replaying failed: cannot start the {cat} session: {e}") from e
     _set_mirror_setting(session, mirror_at(sf, start))
     default = _precision(session)
     last = None
@@ -980,7 +1032,8 @@ def replay_steps(sf: SessionFile, session_for: Callable[[str], object], start: i
             except SessionFileError:
                 raise
             except Exception as e:
-                raise SessionFileError(f"replaying step {step.get('index')} ({step['kind']}) failed: {e}") from e
+                raise SessionFileError(f"{sf.path}: replaying step {step.get('index')} ({step['kind']}) failed: "
+                                       f"{e}") from e
             last = res
             if on_step is not None:
                 on_step(step, res, session)
@@ -1030,7 +1083,7 @@ def resolve_weights(ident: dict | None, category: str, override=None) -> tuple[P
             f"the {category} steps were recorded with {describe_weights(ident)}, which cannot be re-created; "
             "pass --weights PATH to replay them with a weights bundle (the meshes will differ)")
     candidates = []
-    if ident.get("path"):
+    if isinstance(ident.get("path"), str) and ident["path"]:
         candidates.append(Path(ident["path"]))
     try:
         candidates.append(W.weights_path(category))
@@ -1038,7 +1091,7 @@ def resolve_weights(ident: dict | None, category: str, override=None) -> tuple[P
         pass
     seen = []
     for c in candidates:
-        if c.exists():
+        if c.is_file():
             sha = file_sha256(c)
             if sha == ident["sha256"]:
                 return c, f"{category}: replaying with {c} (sha256 matches the recording)"
@@ -1125,8 +1178,8 @@ def replay(path, out=None, weights=None, model_for: Callable[[str], object] | No
     rows: list[dict] = []
 
     def on_step(step, res, session):
-        i = step["index"]
-        row = {"index": i, "kind": step["kind"], "view": step.get("view"), "iou": None,
+        i = len(rows)  # the step's position names its output files (== its index, unless the file repeats one)
+        row = {"index": step["index"], "kind": step["kind"], "view": step.get("view"), "iou": None,
                "faces": None, "recorded_faces": step.get("faces"), "threshold": IOU_OK}
         cat = session.category
         if recorded_bf16(sf, step) and not session.bf16:
@@ -1188,7 +1241,7 @@ def pid_alive(pid: int) -> bool:
         return False
     try:
         os.kill(pid, 0)
-    except ProcessLookupError:
+    except (ProcessLookupError, OverflowError):  # OverflowError: no pid is that large
         return False
     except PermissionError:
         return True
@@ -1200,7 +1253,7 @@ def pid_alive(pid: int) -> bool:
 def _pid(lock: dict) -> int:
     try:
         return int(lock.get("pid", -1))
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # OverflowError: Infinity
         return -1
 
 
@@ -1290,7 +1343,7 @@ class AutosaveStore:
             if d.is_dir() and j.is_file():
                 try:
                     doc = json.loads(j.read_text())
-                    if doc.get("kind") != KIND:
+                    if not isinstance(doc, dict) or doc.get("kind") != KIND:
                         continue
                 except (OSError, ValueError):
                     continue
@@ -1305,12 +1358,14 @@ class AutosaveStore:
         return [p for p in self.root.iterdir() if p.is_dir() and p != self.slot and _ID_RE.match(p.name)]
 
     def _lock(self, slot: Path) -> dict | None:
+        torn = {"pid": -1, "host": self.host, "started": "?"}  # a torn lock: its writer is gone
         try:
-            return json.loads((slot / self.LOCK).read_text())
+            lock = json.loads((slot / self.LOCK).read_text())
         except FileNotFoundError:
             return None
         except (OSError, ValueError):
-            return {"pid": -1, "host": self.host, "started": "?"}  # a torn lock: its writer is gone
+            return torn
+        return lock if isinstance(lock, dict) else torn
 
     def crashed(self) -> list[Crashed]:
         """Other slots whose instance died (lock of a dead process on this host) and that hold a
@@ -1330,8 +1385,9 @@ class AutosaveStore:
                 doc = json.loads((rec / SESSION_JSON).read_text())
             except (OSError, ValueError):
                 continue
-            out.append(Crashed(slot, pid, str(lock.get("started", "?")), rec, len(doc.get("steps", [])),
-                               str(doc.get("modified", "?"))))
+            steps = doc.get("steps")
+            out.append(Crashed(slot, pid, str(lock.get("started", "?")), rec,
+                               len(steps) if isinstance(steps, list) else 0, str(doc.get("modified", "?"))))
         out.sort(key=lambda c: (c.session / SESSION_JSON).stat().st_mtime, reverse=True)
         return out
 
