@@ -865,6 +865,10 @@ def load_session(path) -> SessionFile:
     if p.is_file() and p.name == SESSION_JSON:
         p = p.parent
     if not p.exists():
+        left = sorted(p.parent.glob(f".{p.name}.old-*")) if p.parent.is_dir() else []
+        if left:  # write_session was stopped between moving the old session aside and the new one in
+            raise SessionFileError(f"{p} does not exist: a save of it was cut off, and the session saved before "
+                                   f"is in {left[-1]} (rename it to {p.name} to open it)")
         raise SessionFileError(f"{p} does not exist")
     reader = _Reader(p)
     raw = reader.read(SESSION_JSON)

@@ -335,3 +335,13 @@ def test_unicode_names_round_trip(tmp_path):
         p = _recorder(1).save(tmp_path / name)
         sf = load_session(Path(p))
         assert sf.path.name == name and len(sf.steps) == 1
+
+
+def test_a_save_cut_off_between_its_renames_says_where_the_previous_session_is(good):
+    # the process killed after write_session moved the old folder aside, before the new one went in
+    aside = good.parent / f".{good.name}.old-1a2b3c4d"
+    good.rename(aside)
+    with pytest.raises(SessionFileError, match=r"a save of it was cut off.*\.good\.old-1a2b3c4d.*rename it to good"):
+        load_session(good)
+    aside.rename(good)
+    assert load_session(good).steps
