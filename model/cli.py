@@ -15,7 +15,7 @@ import re
 import sys
 from pathlib import Path
 
-from .engine_cli import int_at_least
+from .engine_cli import CliError, check_output_file, check_output_folder, float_in, int_at_least
 from .extract import MIRRORS
 from .shapes import CATEGORIES
 
@@ -25,6 +25,57 @@ def _view_counts(text: str) -> str:
     if not re.fullmatch(r"[1-9]\d*(,[1-9]\d*)*", text.strip()):
         raise argparse.ArgumentTypeError(f"must be view counts like 1 or 1,2,3, not {text!r}")
     return text.strip()
+
+
+def _step_counts(text: str) -> str:
+    """argparse type: optimizer steps per stage like ``3000,1500`` (kept as text)."""
+    if not re.fullmatch(r"[1-9]\d*(,[1-9]\d*)*", text.strip()):
+        raise argparse.ArgumentTypeError(f"must be step counts of at least 1 like 3000 or 3000,1500, not {text!r}")
+    return text.strip()
+
+
+def _json_object(text: str) -> dict:
+    """argparse type: a JSON object (``--net`` overrides)."""
+    try:
+        obj = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise argparse.ArgumentTypeError(f"not valid JSON ({e}): {text!r}") from None
+    if not isinstance(obj, dict):
+        raise argparse.ArgumentTypeError(f"must be a JSON object like '{{\"grid\": 32}}', not {text!r}")
+    return obj
+
+
+def _check_dataset(path, category: str | None = None, option: str = "--data") -> Path:
+    """``path`` if it is a dataset folder whose ``meta.json`` reads (and names ``category``, where it
+    names one), checked before a command's work: else a ``CliError`` naming the file and what is wrong."""
+    p = Path(path)
+    meta = p / "meta.json"
+    if not meta.is_file():
+        raise CliError(f"{option} {p} is not a dataset (no {meta}; data build or data import makes one)")
+    try:
+        m = json.loads(meta.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise CliError(f"{option} {p}: {meta} is not valid JSON ({e})") from e
+    if not isinstance(m, dict):
+        raise CliError(f"{option} {p}: {meta} is not a dataset description (not a JSON object)")
+    if category and m.get("category") not in (None, category):
+        raise CliError(f"{option} {p} holds {m['category']!r} shapes, not {category!r}")
+    return p
+
+
+def _weights_notice(weights, category: str) -> None:
+    """As reconstruct does: a notice when ``weights`` were trained on another category's shapes."""
+    from .weights import WeightsError, load_bundle
+
+    if not weights:
+        return
+    try:
+        trained_on = (load_bundle(weights).get("description") or {}).get("category")
+    except WeightsError:
+        return  # the command itself names what is wrong with the file
+    if trained_on and trained_on != category:
+        print(f"notice: {weights} was trained on {trained_on} shapes, not {category}: expect poor {category} "
+              f"results (--category {trained_on} matches it)")
 
 
 def _az_el(text: str) -> str:
@@ -41,6 +92,7 @@ def _az_el(text: str) -> str:
 def _data_build(a) -> int:
     from .data.build import build
 
+    check_output_folder(a.out, "the dataset")
     s = build(a.category, a.count, Path(a.out), seed=a.seed, workers=a.workers, split=a.split)
     _print_summary(s)
     return 0 if s["made"] + s["skipped"] > 0 else 1
@@ -49,6 +101,7 @@ def _data_build(a) -> int:
 def _data_import(a) -> int:
     from .data.build import import_meshes
 
+    check_output_folder(a.out, "the dataset")
     s = import_meshes(a.category, Path(a.meshes), Path(a.out), up=a.up, split=a.split, workers=a.workers)
     _print_summary(s)
     return 0 if s["made"] + s["skipped"] > 0 else 1
@@ -57,6 +110,7 @@ def _data_import(a) -> int:
 def _data_resample(a) -> int:
     from .data.build import resample
 
+    check_output_folder(a.out, "the dataset")
     try:
         s = resample(Path(a.data), Path(a.out), a.tight_frac, a.tight_sigma)
     except (ValueError, FileNotFoundError) as e:
@@ -82,7 +136,7 @@ def _data_sheet(a) -> int:
     from .data.store import check_image_path, write_image
     from .sheets import contact_sheet
 
-    check_image_path(a.out)
+    check_output_file(check_image_path(a.out), "the image")
     img = contact_sheet(a.category, a.count, seed=a.seed)
     write_image(Path(a.out), img)
     print(f"wrote {a.out} ({a.count} {a.category} shapes, shaded | sketch at az 30, el 20)")
@@ -93,7 +147,9 @@ def _figure(a) -> int:
     from .data.store import check_image_path, write_image
     from .sheets import qualitative_sheet
 
-    check_image_path(a.out)
+    check_output_file(check_image_path(a.out), "the image")
+    _check_dataset(a.data)
+    _weights_notice(a.weights, a.category)
     img = qualitative_sheet(a.category, Path(a.data), a.variant, a.weights, limit=a.limit, device=a.device,
                             subtype=a.subtype, ids=_id_list(a.ids))
     out = write_image(Path(a.out), img)
@@ -107,7 +163,7 @@ def _data_compare(a) -> int:
     from .shapes import generate
     from .sheets import compare_sheet
 
-    store.check_image_path(a.out)
+    check_output_file(store.check_image_path(a.out), "the image")
     views = [View(*map(float, v.split(","))) for v in a.views]
     root = Path(a.imported)
     if not (root / "shapes").is_dir():
@@ -124,6 +180,7 @@ def _data_compare(a) -> int:
 def _shadows(a) -> int:
     from .sheets import make_shadows
 
+    check_output_folder(a.out, "the shadows")
     paths = make_shadows(a.category, a.count, Path(a.out), seed=a.seed)
     total = sum(p.stat().st_size for p in paths)
     print(f"wrote {len(paths)} shadow images to {a.out} ({total / 1e6:.2f} MB)")
@@ -135,7 +192,7 @@ def _train(a) -> int:
 
     stages = tuple(a.stages.split(","))
     steps = tuple(int(x) for x in a.steps.split(","))
-    net = json.loads(a.net) if a.net else {}
+    net = dict(a.net or {})
     if a.variant:
         net["variant"] = a.variant
     cfg = TrainConfig(category=a.category, data=tuple(a.data), out=a.out, stages=stages, steps=steps,
@@ -146,6 +203,9 @@ def _train(a) -> int:
     bad = [s for s in stages if s not in STAGES]
     if bad:
         raise ValueError(f"unknown stages {bad}; stages: {', '.join(STAGES)}")
+    for d in a.data:
+        _check_dataset(d, a.category)
+    check_output_folder(a.out, "the run")
     res = train(cfg)
     print(json.dumps(res, indent=1))
     return 0
@@ -156,8 +216,13 @@ def _export(a) -> int:
 
     desc = {}
     if a.description:
+        d = Path(a.description)
+        if not d.is_file():
+            raise CliError(f"--description {d}: {'it is a folder' if d.is_dir() else 'no such file'}")
         try:
-            desc = json.loads(Path(a.description).read_text())
+            desc = json.loads(d.read_text())
+        except UnicodeDecodeError as e:
+            raise ValueError(f"--description {a.description} is not valid JSON (not text)") from e
         except json.JSONDecodeError as e:
             raise ValueError(f"--description {a.description} is not valid JSON ({e})") from e
         if not isinstance(desc, dict):
@@ -169,6 +234,7 @@ def _export(a) -> int:
     if out.resolve() == (run / "model.pt").resolve() or (out.name == "model.pt" and (out.parent / "config.json").exists()):
         raise ValueError(f"will not write the bundle to {out}: it is a training run's checkpoint (resuming needs it); "
                          "choose another name, e.g. " + str(run / "bundle.pt"))
+    check_output_file(out, "the weights")
     p = export_weights(run, out, desc, later_depth=a.later_depth)
     print(f"wrote {p} ({p.stat().st_size / 1e6:.1f} MB)")
     return 0
@@ -201,6 +267,9 @@ def _eval(a) -> int:
     from .cameras import View
     from .evaluate import evaluate, format_row, write_json
 
+    check_output_file(a.json, "the result")
+    _check_dataset(a.data)
+    _weights_notice(a.weights, a.category)
     views = tuple(int(v) for v in a.views.split(","))
     first = View(*map(float, a.first_view.split(","))) if a.first_view else None
     shard = None
@@ -249,6 +318,7 @@ def _eval_merge(a) -> int:
     from .evaluate import format_row, merge_results, write_json
 
     refuse_overwriting(a.json, a.files, "the merged result")
+    check_output_file(a.json, "the merged result")
     parts = [_read_eval_json(f, ("category", "variant", "views", "per_shape")) for f in a.files]
     data = Path(parts[0].get("data") or "")
     order = store.read_split(data, parts[0].get("split") or "test") if (data / "meta.json").exists() else None
@@ -266,6 +336,9 @@ def _eval_merge(a) -> int:
 def _eval_completion(a) -> int:
     from .evaluate import COMPLETION_MODES, evaluate_completion, format_row, write_json
 
+    check_output_file(a.json, "the result")
+    _check_dataset(a.data)
+    _weights_notice(a.weights, a.category)
     views = tuple(int(v) for v in a.views.split(","))
     scan = tuple(int(v) for v in a.scan_views.split(","))
     if len(scan) == 1:
@@ -345,7 +418,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--count", type=int_at_least(1), required=True)
     b.add_argument("--out", required=True)
     b.add_argument("--seed", type=int, default=0)
-    b.add_argument("--workers", type=int, default=2)
+    b.add_argument("--workers", type=int_at_least(0), default=2)
     b.add_argument("--split", choices=("auto", "train", "val", "test"), default="auto",
                    help="auto: 80/10/10 by a hash of the shape id")
     b.set_defaults(func=_data_build)
@@ -356,16 +429,16 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("--out", required=True)
     i.add_argument("--up", choices=("y", "z"), default="y")
     i.add_argument("--split", choices=("test", "train", "auto"), default="test")
-    i.add_argument("--workers", type=int, default=2)
+    i.add_argument("--workers", type=int_at_least(0), default=2)
     i.set_defaults(func=_data_import)
 
     rs = data.add_parser("resample", help="a copy of a dataset with its occupancy samples drawn again (tighter near "
                          "the surface), the meshes and views hard-linked")
     rs.add_argument("--data", required=True, help="the dataset to relabel")
     rs.add_argument("--out", required=True, help="the new dataset folder (resumable)")
-    rs.add_argument("--tight-frac", type=float, required=True,
+    rs.add_argument("--tight-frac", type=float_in(0.0, 1.0), required=True,
                     help="fraction of the near-surface half drawn at --tight-sigma instead of 0.015")
-    rs.add_argument("--tight-sigma", type=float, default=None, help="default 0.004 (occupancy.TIGHT_SIGMA)")
+    rs.add_argument("--tight-sigma", type=float_in(0.0, above=True), default=None, help="default 0.004 (occupancy.TIGHT_SIGMA)")
     rs.set_defaults(func=_data_resample)
     ck = data.add_parser("check-import", help="watertighting quality per mesh file (occupancy agreement, surface distance)")
     ck.add_argument("files", nargs="+")
@@ -384,7 +457,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--imported", required=True, help="a folder made by data import")
     c.add_argument("--count", type=int_at_least(1), default=4)
     c.add_argument("--seed", type=int, default=0)
-    c.add_argument("--views", nargs="+", default=["30,15", "120,30", "270,0", "210,45"])
+    c.add_argument("--views", nargs="+", type=_az_el, default=["30,15", "120,30", "270,0", "210,45"],
+                   help="AZ,EL views in degrees")
     c.add_argument("--out", required=True)
     c.set_defaults(func=_data_compare)
 
@@ -399,30 +473,30 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--data", nargs="+", required=True, help="dataset folders (their train split)")
     t.add_argument("--out", required=True, help="run folder (model.pt, loss logs); rerun to resume")
     t.add_argument("--stages", default="s2d,s2d_ref,single,agg")
-    t.add_argument("--steps", default="3000,1500,6000,2000", help="steps per stage, same order")
+    t.add_argument("--steps", type=_step_counts, default="3000,1500,6000,2000", help="steps per stage, same order")
     t.add_argument("--variant", default=None, help="ours, no-dp, avg, updater, pifu")
-    t.add_argument("--net", default=None, help="JSON NetConfig overrides")
-    t.add_argument("--batch", type=int, default=4)
-    t.add_argument("--lr", type=float, default=1e-4)
+    t.add_argument("--net", type=_json_object, default=None, help="JSON NetConfig overrides")
+    t.add_argument("--batch", type=int_at_least(1), default=4)
+    t.add_argument("--lr", type=float_in(0.0, above=True), default=1e-4)
     t.add_argument("--first-views", choices=("informative", "all"), default="informative",
                    help="views of the single-view stage: the protocol's informative first views, or the whole grid")
     t.add_argument("--single-depth", choices=("predicted", "true"), default="predicted",
                    help="depth lifted by the single-view stage: t's (the paper's) or the true one (an oracle)")
-    t.add_argument("--stroke-aug", type=float, default=0.0, metavar="P",
+    t.add_argument("--stroke-aug", type=float_in(0.0, 1.0), default=0.0, metavar="P",
                    help="probability of redrawing a training sketch with a uniform 1-3 px pen (the app's strokes)")
-    t.add_argument("--pos-weight", type=float, default=1.0, metavar="W",
+    t.add_argument("--pos-weight", type=float_in(0.0, above=True), default=1.0, metavar="W",
                    help="weight of inside points in the occupancy BCE (1: the paper's plain BCE)")
-    t.add_argument("--bn-calibration", type=int, default=100, metavar="N",
+    t.add_argument("--bn-calibration", type=int_at_least(0), default=100, metavar="N",
                    help="recompute Sketch2Depth's BatchNorm statistics over N batches after its stages (0: off)")
-    t.add_argument("--lr-min", type=float, default=None,
+    t.add_argument("--lr-min", type=float_in(0.0), default=None,
                    help="cosine-decay every stage's learning rate from --lr to this value")
-    t.add_argument("--points", type=int, default=5000)
+    t.add_argument("--points", type=int_at_least(1), default=5000)
     t.add_argument("--fp32", action="store_true", help="no bf16 autocast")
     t.add_argument("--device", default=None)
-    t.add_argument("--workers", type=int, default=0)
+    t.add_argument("--workers", type=int_at_least(0), default=0)
     t.add_argument("--seed", type=int, default=0)
-    t.add_argument("--ckpt-every", type=float, default=300.0, help="seconds between checkpoints")
-    t.add_argument("--threads", type=int, default=0, help="torch threads (0: default; 1 on a busy machine)")
+    t.add_argument("--ckpt-every", type=float_in(0.0), default=300.0, help="seconds between checkpoints")
+    t.add_argument("--threads", type=int_at_least(0), default=0, help="torch threads (0: default; 1 on a busy machine)")
     t.add_argument("--init-from", default=None, metavar="PATH",
                    help="start a new run from these weights (a run folder, its model.pt, or a weights bundle); "
                    "a sketch-only model can seed a completion model (--net '{\"lift_extra_channels\": 1}')")
@@ -501,7 +575,7 @@ def build_parser() -> argparse.ArgumentParser:
     ec.add_argument("--views", type=_view_counts, default="1,2")
     ec.add_argument("--scan-views", type=_view_counts, default="1,2", help="N or MIN,MAX grid views scanned per shape (not the "
                     "sketch views)")
-    ec.add_argument("--noise", type=float, default=0.005, help="standard deviation of the scan noise")
+    ec.add_argument("--noise", type=float_in(0.0), default=0.005, help="standard deviation of the scan noise")
     ec.add_argument("--json", required=True)
     ec.add_argument("--limit", type=int_at_least(1), default=None)
     ec.add_argument("--seed", type=int, default=0)

@@ -210,6 +210,59 @@ def int_at_least(lo: int):
     return parse
 
 
+def float_in(lo: float, hi: float = math.inf, above: bool = False):
+    """An argparse type: a finite number from ``lo`` (or above it, with ``above``) to ``hi``."""
+
+    def parse(text: str) -> float:
+        try:
+            x = float(text)
+        except ValueError:
+            x = math.nan
+        if not (math.isfinite(x) and (x > lo if above else x >= lo) and x <= hi):
+            what = f"{lo:g} to {hi:g}" if math.isfinite(hi) else f"{'above' if above else 'at least'} {lo:g}"
+            raise argparse.ArgumentTypeError(f"must be a number {what}, not {text!r}")
+        return x
+
+    return parse
+
+
+def _nearest_existing(p: Path) -> Path:
+    p = Path(os.path.abspath(p))
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return p
+
+
+def check_output_file(path, what: str = "the output") -> Path:
+    """``path`` as a ``Path`` if a file can be written there (its folder made if need be), checked
+    before a command's work: else a ``CliError`` naming it and why (a folder, a file where a folder
+    should be, an unwritable folder)."""
+    p = Path(path)
+    if p.is_dir():
+        raise CliError(f"cannot write {what} {p}: it is a folder")
+    parent = _nearest_existing(p.parent)
+    if not parent.is_dir():
+        raise CliError(f"cannot write {what} {p}: {parent} is a file, not a folder")
+    if not os.access(parent, os.W_OK):
+        raise CliError(f"cannot write {what} {p}: the folder {parent} is not writable")
+    return p
+
+
+def check_output_folder(path, what: str = "the output") -> Path:
+    """``path`` as a ``Path`` if it is a folder or one can be made there, checked before a
+    command's work: else a ``CliError`` naming it and why."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise CliError(f"cannot write {what} to {p}: {p} is a file, not a folder")
+    if not p.exists():
+        parent = _nearest_existing(p)
+        if not parent.is_dir():
+            raise CliError(f"cannot write {what} to {p}: {parent} is a file, not a folder")
+        if not os.access(parent, os.W_OK):
+            raise CliError(f"cannot write {what} to {p}: the folder {parent} is not writable")
+    return p
+
+
 def parse_view(text: str, elevation_range=UI_ELEVATION_RANGE) -> View:
     """'AZ,EL' in degrees -> View; the elevation must lie in the canvas range (-15..45)."""
     parts = str(text).replace(" ", "").split(",")

@@ -29,6 +29,7 @@ from __future__ import annotations
 import io
 import logging
 import warnings
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -94,9 +95,16 @@ def npy_bytes(points: np.ndarray) -> bytes:
 def _npy_array(data: bytes, name: str) -> np.ndarray:
     """The array in ``.npy`` bytes (pickles refused), unchecked."""
     try:
-        return np.load(io.BytesIO(data), allow_pickle=False)
-    except (ValueError, OSError, EOFError) as e:
+        arr = np.load(io.BytesIO(data), allow_pickle=False)
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as e:  # "PK" at the start reads as an .npz archive
         raise PointCloudError(f"{name} is not a readable .npy array of numbers ({e})") from e
+    except MemoryError as e:  # a damaged header claiming a huge array
+        raise PointCloudError(f"{name} is not a readable .npy array of numbers (its header claims an array too "
+                              "large to read)") from e
+    if not isinstance(arr, np.ndarray):  # an .npz archive of arrays
+        arr.close()
+        raise PointCloudError(f"{name} is an .npz archive, not a .npy array of numbers: save one array with np.save")
+    return arr
 
 
 def points_from_npy(data: bytes, name: str = "the point cloud") -> tuple[np.ndarray, list[str]]:

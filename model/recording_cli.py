@@ -47,9 +47,10 @@ from pathlib import Path
 
 
 def _replay(a) -> int:
+    from .engine_cli import check_output_folder
     from .recording import replay
 
-    out = Path(a.out)
+    out = check_output_folder(a.out, "the replay")
     print(f"replaying {a.session} \u2192 {out}")
     rep = replay(a.session, out, weights=a.weights, n_points=a.points, device=a.device,
                  progress=lambda line: print(line, flush=True))
@@ -64,9 +65,11 @@ def _replay(a) -> int:
 
 
 def _storyboard(a) -> int:
+    from .engine_cli import check_output_file
     from .recording import load_session
     from .storyboard import storyboard
 
+    check_output_file(a.out, "the storyboard")
     sf = load_session(a.session)
     p = storyboard(sf, a.out, size=a.size)
     print(f"wrote {p} ({len(sf.steps)} steps)")
@@ -74,8 +77,10 @@ def _storyboard(a) -> int:
 
 
 def _report(a) -> int:
+    from .engine_cli import check_output_folder
     from .study import report
 
+    check_output_folder(a.out, "the report")
     res = report(Path(a.dir), Path(a.out), error=a.error)
     for w in res["warnings"]:
         print(f"warning: {w}")
@@ -85,13 +90,15 @@ def _report(a) -> int:
 
 
 def add_commands(subparsers) -> None:
+    from .engine_cli import int_at_least
+
     s = subparsers.add_parser("session", help="session files: replay, storyboard").add_subparsers(dest="session_cmd", required=True)
     r = s.add_parser("replay", help="re-run a saved session headlessly; per-step IoU vs the recorded meshes")
     r.add_argument("session", metavar="SESSION", help="a session folder, its session.json, or a .zip")
     r.add_argument("--out", required=True, metavar="DIR", help="where the replayed meshes and replay.json go")
     r.add_argument("--weights", metavar="PATH", default=None,
                    help="a weights bundle to replay with instead of the recorded one (for every category)")
-    r.add_argument("--points", type=int, default=100_000, help="uniform points for the IoU (default 100k)")
+    r.add_argument("--points", type=int_at_least(1), default=100_000, help="uniform points for the IoU (default 100k)")
     r.add_argument("--device", default=None)
     r.set_defaults(func=_replay)
     sb = s.add_parser("storyboard", help="one PNG of a session step by step: sketch, mesh from the step's view "

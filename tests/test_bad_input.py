@@ -11,24 +11,11 @@ import numpy as np
 import pytest
 import torch
 import trimesh
+from cli_support import cli as _cli
+from cli_support import usage_error as _usage_error
 
 from model.cameras import View
 from model.data.store import atomic_write_bytes, refuse_overwriting, write_image
-
-
-def _cli(argv) -> int:
-    from model.cli import main
-
-    return main([str(a) for a in argv])
-
-
-def _usage_error(argv, capsys) -> str:
-    """argparse's refusal of ``argv``: exit status 2, its message."""
-    with pytest.raises(SystemExit) as e:
-        _cli(argv)
-    assert e.value.code == 2
-    return capsys.readouterr().err
-
 
 # ----------------------------------------------------------------------------------------------
 # writing files

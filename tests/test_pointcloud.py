@@ -104,6 +104,7 @@ def test_a_z_up_cloud_is_turned_into_the_shapes_frame_as_a_z_up_mesh_is(tmp_path
         ("nan.xyz", b"0.1 0.2 0.3\nnan 0 0\n", "NaN or infinite"),
         ("far.xyz", b"10 10 10\n11 12 13\n", "none of the 2 points"),
         ("garbage.npy", b"not an npy file", "not a readable .npy"),
+        ("zipped.npy", b"PK\x03\x04 not an archive", "not a readable .npy"),  # np.load reads "PK" as an .npz
     ],
 )
 def test_reader_errors_are_clear(tmp_path, name, content, match):
@@ -121,6 +122,10 @@ def test_npy_shapes_pickles_and_outside_points(tmp_path):
     np.save(tmp_path / "obj.npy", np.array([{"x": 1}], dtype=object), allow_pickle=True)
     with pytest.raises(PointCloudError, match="not a readable .npy"):
         read_points(tmp_path / "obj.npy")
+    np.savez(tmp_path / "many.npz", a=np.zeros((5, 3)))
+    (tmp_path / "many.npz").rename(tmp_path / "many.npy")
+    with pytest.raises(PointCloudError, match="an .npz archive, not a .npy array"):
+        read_points(tmp_path / "many.npy")
     np.save(tmp_path / "none.npy", np.zeros((0, 3)))
     with pytest.raises(PointCloudError, match="empty"):
         read_points(tmp_path / "none.npy")
