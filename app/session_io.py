@@ -15,6 +15,9 @@ table, and every state of a history refers to them by index, so the undo stacks 
      "underlays": [{"view": [0, 0], "image": "canvas/photo-3f9a0c1de2b47a66.png", "name": "chair.jpg",
                     "opacity": 0.4, "center": [0.5, 0.5], "scale": 1.0}]}
 
+``clean`` is the state the shape was last generated from; ``seen`` (optional) a second one it has seen, the canvas
+before a masked edit used its mask up (``SketchHistory.seen``).
+
 ``underlays`` are the reference photos (``app.underlay``), one per view at most, and are optional
 (``underlays_restore``).
 
