@@ -221,25 +221,27 @@ def _downsample(big: np.ndarray) -> np.ndarray:
     return cv2.resize(big, (SIZE, SIZE), interpolation=cv2.INTER_AREA)
 
 
-def _render(strokes, base: np.ndarray | None, threshold: float) -> np.ndarray:
-    """(SIZE, SIZE) bool: ``strokes`` drawn in order (adding tools 1, the others 0) over ``base``
-    (or nothing), supersampled, area-averaged down and thresholded at ``threshold``."""
+def _supersampled(strokes, base: np.ndarray | None = None) -> np.ndarray:
+    """(SIZE * SUPERSAMPLE,) * 2 float32: ``strokes`` drawn in order (adding tools 1, the others 0) over ``base``
+    (or nothing)."""
     n = SIZE * SUPERSAMPLE
     big = np.zeros((n, n), np.float32) if base is None else cv2.resize(base, (n, n), interpolation=cv2.INTER_NEAREST)
     for s in strokes:
         _draw(big, s, 1.0 if s.tool.adds else 0.0)
-    return _downsample(big) >= threshold
+    return big
+
+
+def _render(strokes, base: np.ndarray | None, threshold: float) -> np.ndarray:
+    """(SIZE, SIZE) bool: ``_supersampled`` area-averaged down and thresholded at ``threshold``."""
+    return _downsample(_supersampled(strokes, base)) >= threshold
 
 
 def _render_mask(strokes) -> np.ndarray:
     """(SIZE, SIZE) bool: the mask ``strokes`` drawn in order, supersampled; a pixel is in when more than
     ``MASK_THRESHOLD`` of it is covered, and one covered exactly half is in when its top-left sub-pixel is. So
     the strokes of an inverted mask (``Sketch.mask_inverted``) give exactly the complement, edges included."""
-    n, k = SIZE * SUPERSAMPLE, SUPERSAMPLE
-    big = np.zeros((n, n), np.float32)
-    for s in strokes:
-        _draw(big, s, 1.0 if s.tool.adds else 0.0)
-    sub = (big > 0.5).reshape(SIZE, k, SIZE, k)
+    k = SUPERSAMPLE
+    sub = (_supersampled(strokes) > 0.5).reshape(SIZE, k, SIZE, k)
     covered = sub.sum(axis=(1, 3)) / (k * k)
     return (covered > MASK_THRESHOLD) | ((covered == MASK_THRESHOLD) & sub[:, 0, :, 0])
 

@@ -15,7 +15,14 @@ import re
 import sys
 from pathlib import Path
 
-from .engine_cli import CliError, check_output_file, check_output_folder, float_in, int_at_least
+from .engine_cli import (
+    CliError,
+    check_output_file,
+    check_output_folder,
+    float_in,
+    int_at_least,
+    other_category_notice,
+)
 from .extract import MIRRORS
 from .shapes import CATEGORIES
 
@@ -70,12 +77,10 @@ def _weights_notice(weights, category: str) -> None:
     if not weights:
         return
     try:
-        trained_on = (load_bundle(weights).get("description") or {}).get("category")
+        description = load_bundle(weights).get("description")
     except WeightsError:
         return  # the command itself names what is wrong with the file
-    if trained_on and trained_on != category:
-        print(f"notice: {weights} was trained on {trained_on} shapes, not {category}: expect poor {category} "
-              f"results (--category {trained_on} matches it)")
+    other_category_notice(weights, description, category)
 
 
 def _az_el(text: str) -> str:

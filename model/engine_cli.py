@@ -333,11 +333,15 @@ def _check_output(out) -> Path:
         raise CliError(f"cannot write {p}: unknown format {p.suffix!r} (use one of {', '.join(EXPORT_FORMATS)})")
     if not p.parent.is_dir():
         raise CliError(f"cannot write {p}: the folder {p.parent} does not exist")
-    if p.is_dir():
-        raise CliError(f"cannot write {p}: it is a folder")
-    if not os.access(p.parent, os.W_OK):
-        raise CliError(f"cannot write {p}: the folder {p.parent} is not writable")
-    return p
+    return check_output_file(p, "the mesh")
+
+
+def other_category_notice(weights, description: dict, category: str) -> None:
+    """Print a notice when the ``description`` of ``weights`` says they were trained on another category."""
+    trained_on = (description or {}).get("category")
+    if trained_on and trained_on != category:
+        print(f"notice: {weights} was trained on {trained_on} shapes, not {category}: expect a poor "
+              f"{category} (--category {trained_on} matches it)")
 
 
 def _load_session(category, weights, device, resolution, threads, history=32):
@@ -347,10 +351,7 @@ def _load_session(category, weights, device, resolution, threads, history=32):
     try:
         if weights:
             model, description = load_model(weights, device)
-            trained_on = description.get("category")
-            if trained_on and trained_on != category:
-                print(f"notice: {weights} was trained on {trained_on} shapes, not {category}: expect a poor "
-                      f"{category} (--category {trained_on} matches it)")
+            other_category_notice(weights, description, category)
             return Session(category, model=model, resolution=resolution, threads=threads, history=history)
         return Session(category, device=device, resolution=resolution, threads=threads, history=history)
     except WeightsError as e:
