@@ -54,7 +54,10 @@ def _json_object(text: str) -> dict:
 
 def _check_dataset(path, category: str | None = None, option: str = "--data") -> Path:
     """``path`` if it is a dataset folder whose ``meta.json`` reads (and names ``category``, where it
-    names one), checked before a command's work: else a ``CliError`` naming the file and what is wrong."""
+    names one), checked before a command's work: else a ``CliError`` naming the file and what is wrong. Split
+    files that list a shape in two splits get a warning (``store.split_overlap``)."""
+    from .data import store
+
     p = Path(path)
     meta = p / "meta.json"
     if not meta.is_file():
@@ -67,6 +70,12 @@ def _check_dataset(path, category: str | None = None, option: str = "--data") ->
         raise CliError(f"{option} {p}: {meta} is not a dataset description (not a JSON object)")
     if category and m.get("category") not in (None, category):
         raise CliError(f"{option} {p} holds {m['category']!r} shapes, not {category!r}")
+    try:
+        overlap = store.split_overlap(p)
+    except ValueError as e:
+        raise CliError(f"{option} {e}") from e
+    if overlap:
+        print(f"warning: {option} {overlap}", file=sys.stderr)
     return p
 
 
@@ -117,6 +126,7 @@ def _data_resample(a) -> int:
 
     check_output_folder(a.out, "the dataset")
     try:
+        _check_dataset(a.data)
         s = resample(Path(a.data), Path(a.out), a.tight_frac, a.tight_sigma)
     except (ValueError, FileNotFoundError) as e:
         raise SystemExit(f"data resample: {e}") from e

@@ -77,6 +77,51 @@ def test_import_reports_bad_files_and_processes_the_rest(tmp_path):
         build.import_jobs("chair", _empty(tmp_path))
 
 
+def test_a_shape_listed_in_two_splits_is_resampled_and_counted_once_with_a_warning(tmp_path, capsys):
+    """A hand-edited split file that lists a shape in train and test (and twice in train): resample makes
+    it once, a second run skips it once (was 'made 1, skipped 2', then 'skipped 3'), the split files keep
+    what they said, and the command warns that the test figures would come from a trained-on shape."""
+    from model.cli import main
+
+    src, out = tmp_path / "src", tmp_path / "out"
+    m = trimesh.creation.icosphere(3, 0.3)
+    pts, occ, sk, dp, nm = build.process_mesh(m, seed=4)
+    store.write_shape(src, "a", m, pts, occ, sk[:2], dp[:2], nm[:2], {"seed": 4})
+    store.write_json(src / "meta.json", {"category": "chair", "source": "procedural"})
+    (src / "train.txt").write_text("a\na\n")
+    (src / "test.txt").write_text("a\n")
+    assert store.read_split(src, "train") == ["a"]
+    argv = ["data", "resample", "--data", str(src), "--out", str(out), "--tight-frac", "0.5"]
+    assert main(argv) == 0
+    cap = capsys.readouterr()
+    assert "made 1 shapes, skipped 0 already complete" in cap.out, cap.out
+    assert "warning: --data" in cap.err and "1 shape is in more than one split: a (train.txt and test.txt)" in cap.err
+    assert main(argv) == 0
+    assert "made 0 shapes, skipped 1 already complete" in capsys.readouterr().out
+    assert store.read_split(out, "train") == ["a"] and store.read_split(out, "test") == ["a"]
+
+
+def test_split_overlap_names_five_shapes_and_counts_the_rest(tmp_path):
+    assert store.split_overlap(tmp_path) is None  # no split files: nothing to say
+    store.write_splits(tmp_path, {"train": [f"s{i}" for i in range(8)], "val": ["s7"], "test": [f"s{i}" for i in range(1, 8)]})
+    note = store.split_overlap(tmp_path)
+    assert "7 shapes are in more than one split" in note and "s1 (train.txt and test.txt)" in note
+    assert "s7 (train.txt and val.txt and test.txt)" not in note and "and 2 more" in note  # s1..s5 named, s6 and s7 counted
+    store.write_splits(tmp_path, {"train": ["a", "b"], "test": ["c"]})
+    assert store.split_overlap(tmp_path) is None
+
+
+def test_a_split_file_that_is_not_text_is_named(tmp_path, capsys):
+    from cli_support import cli
+
+    store.write_json(tmp_path / "meta.json", {"category": "chair"})
+    (tmp_path / "test.txt").write_bytes(b"\xff\xfe\x00binary")
+    assert cli(["eval", "--category", "chair", "--data", tmp_path, "--json", tmp_path / "e.json"]) == 2
+    err = capsys.readouterr().err  # was a bare "'utf-8' codec can't decode byte 0xff ..."
+    assert err.startswith("error: --data ") and f"{tmp_path / 'test.txt'} is not a split file (not text" in err, err
+    assert not (tmp_path / "e.json").exists()
+
+
 def _empty(tmp_path):
     d = tmp_path / "empty"
     d.mkdir()

@@ -240,7 +240,8 @@ def resample(src: Path, out: Path, tight_frac: float, tight_sigma: float | None 
     out.mkdir(parents=True, exist_ok=True)
     store.write_json(out / "meta.json", dict(meta, sampling=sampling, resampled_from=str(src.resolve())))
     splits = {name: store.read_split(src, name) for name in store.SPLITS}
-    ids = [sid for name in store.SPLITS for sid in splits[name] if store.is_complete(src, sid)]
+    # each shape once, though a hand-edited split file may list it in two splits (kept there as it is)
+    ids = list(dict.fromkeys(sid for name in store.SPLITS for sid in splits[name] if store.is_complete(src, sid)))
     t0, made, failures = time.time(), 0, {}
     for sid in ids:
         if store.is_complete(out, sid):

@@ -200,8 +200,32 @@ class Views:
 
 
 def read_split(root: Path, split: str) -> list[str]:
+    """The shape ids ``split``'s file lists, each once, in the file's order (none without the file)."""
     p = Path(root) / f"{split}.txt"
-    return [s for s in p.read_text().split() if s] if p.exists() else []
+    if not p.exists():
+        return []
+    try:
+        text = p.read_text()
+    except UnicodeDecodeError as e:
+        raise ValueError(f"{p} is not a split file (not text: {e.reason} at byte {e.start})") from e
+    return list(dict.fromkeys(s for s in text.split() if s))
+
+
+def split_overlap(root: Path) -> str | None:
+    """A notice naming the shapes that ``root``'s split files list in more than one split (a hand-edited
+    file, or a test fixture that evaluates on a training shape on purpose), or None: such a shape's test
+    figures come from a shape the model was trained on."""
+    seen: dict[str, list[str]] = {}
+    for name in SPLITS:
+        for sid in read_split(root, name):
+            seen.setdefault(sid, []).append(name)
+    both = {sid: names for sid, names in seen.items() if len(names) > 1}
+    if not both:
+        return None
+    shown = ", ".join(f"{sid} ({' and '.join(n + '.txt' for n in names)})" for sid, names in list(both.items())[:5])
+    more = f" and {len(both) - 5} more" if len(both) > 5 else ""
+    return (f"{root}: {len(both)} shape{'s are' if len(both) > 1 else ' is'} in more than one split: {shown}{more}; "
+            "figures measured on a shape that was trained on say little about new shapes")
 
 
 def write_splits(root: Path, splits: dict[str, list[str]]) -> None:
