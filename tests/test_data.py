@@ -170,3 +170,48 @@ def test_resample_relinks_views_redraws_samples_and_resumes(tmp_path, capsys):
         main(["data", "resample", "--data", str(src), "--out", str(src), "--tight-frac", "0.5"])
     with pytest.raises(SystemExit, match="not a dataset"):
         main(["data", "resample", "--data", str(tmp_path / "none"), "--out", str(out), "--tight-frac", "0.5"])
+
+
+def test_import_gives_two_files_of_one_name_one_shape_and_names_the_other(tmp_path):
+    """ball.obj and ball.stl (or "a b.obj" and "a_b.obj") make the same shape id: they were two jobs
+    writing one shape folder (counted as made twice; with two workers one shape's files could mix)."""
+    meshes = tmp_path / "in"
+    meshes.mkdir()
+    ball = trimesh.creation.icosphere(2, 0.3)
+    for name in ("ball.obj", "ball.stl", "a b.obj", "a_b.obj"):
+        ball.export(meshes / name)
+    jobs, rejected = build.import_jobs("chair", meshes)
+    assert sorted(j.shape_id for j in jobs) == ["chair_a_b", "chair_ball"]
+    assert set(rejected) == {"a_b.obj", "ball.stl"}
+    assert "a b.obj" in rejected["a_b.obj"] and "ball.obj" in rejected["ball.stl"]
+
+
+def test_an_interrupted_parallel_build_stops_its_workers(tmp_path, monkeypatch):
+    """Ctrl-C during a build with workers: the pool is terminated, not closed and joined (which waited
+    for every queued shape to be made before the command could stop)."""
+    calls = []
+
+    class FakePool:
+        def __init__(self, *a, **kw):
+            pass
+
+        def imap_unordered(self, fn, jobs):
+            raise KeyboardInterrupt
+            yield
+
+        def close(self):
+            calls.append("close")
+
+        def terminate(self):
+            calls.append("terminate")
+
+        def join(self):
+            calls.append("join")
+
+    class FakeContext:
+        Pool = FakePool
+
+    monkeypatch.setattr(build.mp, "get_context", lambda method: FakeContext())
+    with pytest.raises(KeyboardInterrupt):
+        build.build("chair", 3, tmp_path / "d", workers=2)
+    assert "terminate" in calls and calls[-1] == "join"

@@ -138,6 +138,10 @@ def run_jobs(jobs: list[Job], out: Path, workers: int, splits: dict[str, str], m
                     log.warning("%s: %s", sid, err)
                 else:
                     done += 1
+        except BaseException:  # Ctrl-C or an error: stop the workers (close + join would make every queued shape first)
+            if pool is not None:
+                pool.terminate()
+            raise
         finally:
             if pool is not None:
                 pool.close()
@@ -182,12 +186,16 @@ def import_jobs(category: str, meshes: Path, up: str = "y") -> tuple[list[Job], 
     if not meshes.is_dir():
         raise FileNotFoundError(f"mesh folder {meshes} does not exist")
     files = sorted(p for p in meshes.iterdir() if p.is_file())
-    jobs, rejected = [], {}
+    jobs, rejected, named = [], {}, {}
     for p in files:
         if p.suffix.lower() not in SUPPORTED:
             rejected[p.name] = f"unsupported file type {p.suffix!r} (supported: {', '.join(SUPPORTED)})"
             continue
         sid = f"{category}_" + re.sub(r"[^A-Za-z0-9_.-]", "_", p.stem)
+        if sid in named:  # one shape folder per id: a second file would overwrite (or mix with) the first
+            rejected[p.name] = f"same shape id {sid} as {named[sid]} (rename one of them)"
+            continue
+        named[sid] = p.name
         jobs.append(Job(sid, category, zlib.crc32(sid.encode()), str(p.resolve()), up))
     if not jobs:
         raise ValueError(f"{meshes} holds no mesh files ({', '.join(SUPPORTED)})")
