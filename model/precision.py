@@ -36,8 +36,8 @@ def compare(weights: str, data: str, category: str = "chair", limit: int = 4, n_
         return m.eval()
 
     fp32, bf16 = full(False), full(True)
-    with tempfile.TemporaryDirectory() as tmp:
-        int8, _ = load_model(save_bundle(Path(tmp) / "int8.pt", state, net, {}, quantized=True))
+    with tempfile.TemporaryDirectory() as tmp:  # (c) runs in bf16 like (b), whatever the weights' config says
+        int8, _ = load_model(save_bundle(Path(tmp) / "int8.pt", state, dict(net, bf16=True), {}, quantized=True))
     cat = category
     dev = torch.device("cpu")
     recs = {k: SessionReconstructor(cat, m, dev) for k, m in (("fp32", fp32), ("bf16", bf16), ("int8", int8))}

@@ -364,3 +364,29 @@ def test_eval_sketch_transform_is_applied_to_every_view(tiny_data):
     assert [r["id"] for r in cut["per_shape"]] == [r["id"] for r in plain["per_shape"]]
     for k in ("1", "2"):
         assert cut["views"][k]["iou"] < plain["views"][k]["iou"] - 0.05
+
+
+def test_precision_check_runs_the_int8_weights_in_bf16_as_documented(demo_bundle, tiny_data, monkeypatch):
+    """(c) is the int8 weights *in bf16*, so int8_vs_bf16 measures the int8 storage alone: a bundle whose
+    config says bf16 = False (the demo's) ran its int8 copy in fp32, against the bf16 one."""
+    import trimesh
+
+    import model.evaluate as ev
+    from model.precision import compare
+
+    flags = []
+
+    class Rec:
+        def __init__(self, category, model, device, resolution=128):
+            flags.append(bool(model.cfg.bf16))
+
+        def reset(self):
+            pass
+
+        def add_view(self, sketch, view):
+            return trimesh.creation.box(extents=(0.4, 0.4, 0.4))
+
+    monkeypatch.setattr(ev, "SessionReconstructor", Rec)
+    res = compare(str(demo_bundle), str(tiny_data), limit=1, n_points=1000)
+    assert flags == [False, True, True]  # fp32, bf16, int8 (bf16)
+    assert len(res["int8_vs_bf16"]) == 3
