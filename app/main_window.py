@@ -797,6 +797,8 @@ class MainWindow(QtWidgets.QMainWindow):
         if r.kind == "open_mesh" and getattr(self, "_mesh_progress", None) is not None:
             self._mesh_progress.close()  # a stale reply (a new session meanwhile): the dialog goes too
             self._mesh_progress = None
+        if r.kind == "open":  # a New or a category switch while it replayed: no open is pending any more
+            self._pending_open = None
         if r.kind == "reference":
             self._pump_reference()
         elif r.channel.startswith("call:"):
@@ -2109,9 +2111,10 @@ class MainWindow(QtWidgets.QMainWindow):
             self, "Save the session", self.prefs.start("session", f"{self.category}-session"), SESSION_SAVE_FILTER)
         if path:
             self.prefs.remember("session", path)
-            if "zip" in filt and not path.lower().endswith(".zip"):
-                path += ".zip"
-            self.save_session_to(path)
+            if "zip" in filt:
+                path = self._with_suffix(path, {".zip"}, ".zip")
+            if path:
+                self.save_session_to(path)
 
     def save_session_to(self, path: str | Path) -> bool:
         """Save the recording and the canvas to ``path`` (a folder; ``.zip``: one archive), in the

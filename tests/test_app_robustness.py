@@ -287,3 +287,56 @@ def test_a_damaged_preferences_file_is_written_anew_without_a_false_warning(tmp_
     p.set("tools/pen", 9)
     assert p.sync() is None
     assert Preferences().int("tools/pen", 0, 0, 99) == 9 and b"\x00" not in ini.read_bytes()
+
+
+def test_a_new_session_while_a_session_opens_leaves_open_session_usable(make_window, factory, tmp_path):
+    """File > New (or a category switch) while an opened session still replays made its reply stale, and the
+    dropped reply left the open marked as pending: every later Open session said "Still working on the last
+    step" for good."""
+    import time
+
+    from app_support import SlowSession
+    from PySide6.QtTest import QTest
+
+    w = make_window()
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert w.save_session_to(tmp_path / "s")
+    w2 = make_window(session_factory=lambda c: SlowSession(factory(c), delay=0.5), sync=False)
+
+    def wait(cond, seconds=30):
+        deadline = time.monotonic() + seconds
+        while not cond() and time.monotonic() < deadline:
+            QTest.qWait(20)
+        assert cond(), w2.last_message
+
+    wait(lambda: w2.ready)
+    assert w2.open_session(tmp_path / "s", confirm=False)
+    assert w2.new_session(confirm=False)
+    wait(lambda: not w2.engine.busy)
+    assert w2.shape is None or not w2.has_shape  # the replay's answer was for the session before New
+    assert w2.open_session(tmp_path / "s", confirm=False), w2.last_message
+    wait(lambda: w2.has_shape)
+    assert w2.session_file == tmp_path / "s"
+
+
+def test_a_session_archive_named_without_zip_asks_before_replacing_the_archive_it_means(make_window, tmp_path,
+                                                                                      monkeypatch):
+    """Save session as, the archive filter, "work" typed: the dialog asked about "work" (no such file), and
+    "work.zip", an earlier archive, was replaced without a word (Export and the pictures already asked)."""
+    w = make_window()
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    old = tmp_path / "work.zip"
+    old.write_bytes(b"an earlier archive")
+    monkeypatch.setattr(QtWidgets.QFileDialog, "getSaveFileName",
+                        staticmethod(lambda *a, **k: (str(tmp_path / "work"), "Session archive (*.zip)")))
+    asked = []
+    w.dialogs, w.ask = True, lambda q: (asked.append(q), False)[1]
+    w.save_session_dialog()
+    assert asked and "work.zip already exists" in asked[0] and old.read_bytes() == b"an earlier archive"
+    assert w.session_file is None
+    w.ask = lambda q: True
+    w.save_session_dialog()
+    w.dialogs = False
+    assert old.read_bytes() != b"an earlier archive" and w.session_file == old
