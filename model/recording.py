@@ -514,7 +514,8 @@ class Recorder:
 
     def switch_category(self, category: str, weights: dict | None = None, engine: dict | None = None) -> None:
         """The app switched to ``category`` (a fresh session of that category: the caller makes
-        it). A recorder without steps just starts over in the new category."""
+        it; ``engine``: its ``engine_settings``, whose ``mirror`` the switch records as the setting
+        after it). A recorder without steps just starts over in the new category."""
         if not self._steps:
             self.category = self.start_category = category
             self.weights = {category: dict(weights or {"kind": "demo"})}
@@ -524,8 +525,10 @@ class Recorder:
         self.category = category
         if weights:
             self.weights[category] = dict(weights)
+        # the new session's mirror setting (every step records the setting after it: ``mirror_at``)
+        mirror = {"mirror": engine["mirror"]} if engine and "mirror" in engine else {}
         self.record("category", seconds=0.0, scale=1.0, n_views=0,
-                    weights=dict(weights or self.weights.get(category) or {"kind": "demo"}))
+                    weights=dict(weights or self.weights.get(category) or {"kind": "demo"}), **mirror)
 
     # -- documents and files --------------------------------------------------------------------
 
@@ -573,6 +576,7 @@ class Recorder:
         r.category = d.get("final_category") or _category_at(d, len(d["steps"]))
         r._steps = [dict(s) for s in d["steps"]]
         r._events = [dict(e) for e in d.get("events") or []]
+        r.modified = d.get("modified") or r.created
         for rel, data in sf.files.items():
             if rel.startswith("steps/"):
                 r._files[rel] = data
@@ -1024,7 +1028,7 @@ def replay_steps(sf: SessionFile, session_for: Callable[[str], object], start: i
             try:
                 if step["kind"] == "category":
                     session = session_for(step["category"])
-                    _set_mirror_setting(session, mirror_at(sf, i))
+                    _set_mirror_setting(session, mirror_at(sf, i + 1))  # the switch's own, if it recorded one
                     default = _precision(session)
                     res = None
                 else:

@@ -618,3 +618,30 @@ def test_the_interaction_log_is_saved_loaded_continued_and_checked(demo, tmp_pat
         small._events.append({"t": 0.0, "kind": "x", "i": i})
     small.log("last")
     assert len(small.events) == MAX_EVENTS and small.events[-1]["kind"] == "last"
+
+
+def test_a_category_switch_records_the_new_sessions_mirror_setting_and_a_resume_gets_it(demo, tmp_path):
+    """Chair with Mirror off, then a switch to a category that starts with Mirror on (the app sets
+    it before the switch is recorded): the resumed (and the replayed) session has the setting the
+    recorded one had after the switch, not the chair's."""
+    s = Session("chair", model=demo.model, resolution=32, history=8)
+    rec = Recorder("chair", weights_identity(kind="demo"), engine_settings(s))
+    sk0, _ = demo_sketches(demo.model)
+    rec.generate(s, sk0, V0)
+    s2 = Session("airplane", model=demo.model, resolution=32, history=8)
+    s2.mirror = "mean"
+    rec.switch_category("airplane", weights_identity(kind="demo"), engine_settings(s2))
+    assert rec.steps[-1]["mirror"] == "mean"
+    sf = load_session(rec.save(tmp_path / "s"))
+    resumed, _ = replay_steps(sf, fresh(demo.model), resume_start(sf.doc))
+    assert resumed.category == "airplane" and resumed.mirror == "mean"
+    whole, _ = replay_steps(sf, fresh(demo.model))
+    assert whole.mirror == "mean"
+
+
+def test_a_continued_recording_keeps_its_modified_time_until_a_new_step(demo, tmp_path):
+    _, rec = record(demo.model, short=True)
+    rec.modified = "2030-01-02T03:04:05.678Z"  # the last step's time
+    sf = load_session(rec.save(tmp_path / "s"))
+    again = Recorder.from_session(sf)
+    assert again.document()["modified"] == "2030-01-02T03:04:05.678Z" != again.created
