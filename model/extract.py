@@ -174,7 +174,7 @@ class Extractor:
         32 -> 64, refine only straddling cells when going 64 -> 128). Corners already evaluated
         exactly at a coarser level are not evaluated again."""
         levels = int(round(np.log2(res / base)))
-        if base * 2**levels != res:
+        if levels < 0 or base * 2**levels != res:  # a res below base is no power-of-two multiple of it
             raise ValueError(f"res ({res}) must be base ({base}) times a power of two")
         margins, bands, gaps = (_level_values(v, levels, name, t) for v, name, t in
                                 ((margin, "margin", int), (band, "band", float), (gap, "gap", int)))

@@ -102,3 +102,10 @@ def test_mirror_extracts_the_mean_of_the_field_and_its_mirror_image():
         Extractor(sym).coarse_to_fine(128, base=16, band=0.3).evaluated
     with pytest.raises(ValueError, match="mirror"):
         Extractor(ball, mirror="max")
+
+
+def test_a_resolution_below_the_base_grid_is_refused_not_answered_at_the_base():
+    """``res`` must be ``base`` times a power of two: 16 with a 32^3 base was answered with a 32^3 grid."""
+    with pytest.raises(ValueError, match="power of two"):
+        Extractor(ball_and_plate).coarse_to_fine(16, base=32)
+    assert Extractor(ball_and_plate).coarse_to_fine(32, base=32).resolution == 32
