@@ -766,7 +766,11 @@ def read_image(path: str | Path) -> np.ndarray:
         data = np.fromfile(str(path), np.uint8)
     except OSError as e:
         raise ValueError(f"Could not read {path.name}: {e.strerror or e}") from e
-    img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
+    try:
+        img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
+    except cv2.error:  # OpenCV refuses it outright: a header claiming over CV_IO_MAX_IMAGE_PIXELS (2^30)
+        raise ValueError(f"{path.name} is too large to load (over {1 << 30:,} pixels) or its header is "
+                         "damaged.") from None
     if img is None:
         raise ValueError(f"{path.name} is not an image this app can read (use PNG or JPG).")
     img = upright(img, exif_orientation(data))

@@ -230,6 +230,25 @@ def test_load_sketch_image_errors(tmp_path):
         load_sketch_image(blank)
 
 
+def test_an_image_whose_header_claims_too_many_pixels_is_refused_with_a_message(tmp_path):
+    """OpenCV raises (not returns None) for a header over its pixel limit: File > Load sketch and Load reference
+    photo, which say why a file cannot be used when it raises ValueError, raised cv2.error out of the slot."""
+    import struct
+    import zlib
+
+    from app.underlay import load_underlay_image
+
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    huge = tmp_path / "huge.png"  # 60000 x 60000 grey (3.6e9 pixels), one row of data: a damaged or hostile file
+    huge.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 60000, 60000, 8, 0, 0, 0, 0))
+                     + chunk(b"IDAT", zlib.compress(b"\x00" + b"\xff" * 60000)) + chunk(b"IEND", b""))
+    for load in (load_sketch_image, load_underlay_image):
+        with pytest.raises(ValueError, match="huge.png is too large to load"):
+            load(huge)
+
+
 # -- the lasso selection (Sketch.select, Sketch.edit_selection) -------------------------------------
 
 from app.sketch import _reach, point_in_polygon, polygon_region  # noqa: E402
