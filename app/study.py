@@ -288,7 +288,7 @@ class StudyController(QtCore.QObject):
         if self.active:
             self.w.notify("A study session is already running.")
             return
-        dlg = ParticipantDialog(self.w, self.root, self.tasks)
+        dlg = ParticipantDialog(self.w, self.root, self.launch_tasks)  # a new ID runs these (a resumed one: its own)
         dlg.accepted.connect(lambda: self.begin(dlg.participant, dlg.root))
         self.dialog = dlg
         dlg.open()

@@ -650,6 +650,22 @@ def test_a_study_the_app_stopped_in_goes_on_under_the_same_id(make_window, tmp_p
     assert not c.begin("P2", resume=True) and "was aborted" in w2.last_error
 
 
+def test_after_a_resumed_study_the_start_dialog_lists_the_tasks_a_new_participant_gets(make_window, tmp_path):
+    from model.study import DEFAULT_TASKS, Task, new_record, write_record
+
+    root = tmp_path / "study"
+    write_record(root, new_record("P1", (Task("airplane", name="warm-up", practice=True), Task("airplane"))))
+    w = make_window(study_dir=root)  # launched with the default task list
+    c = w.study
+    assert c.begin("P1", resume=True) and [t.category for t in c.tasks] == ["airplane", "airplane"]
+    c.abort()
+    c.start_dialog()
+    listed = [lab.text() for lab in c.dialog.findChildren(QtWidgets.QLabel) if lab.text().startswith("1. ")]
+    c.dialog.reject()
+    assert listed == ["\n".join(f"{i + 1}. {t.prompt}" for i, t in enumerate(DEFAULT_TASKS))]
+    assert c.begin("P2") and c.tasks == DEFAULT_TASKS  # what the dialog listed is what P2 runs
+
+
 def test_a_study_stopped_before_its_questionnaires_goes_on_with_them(make_window, tmp_path):
     from app.study import ParticipantDialog
     from model.study import Task
