@@ -352,8 +352,9 @@ class Trainer:
         else:
             sampler = RandomSampler(ds, generator=torch.Generator().manual_seed(cfg.seed))
         batches = _SkipFirst(BatchSampler(sampler, cfg.batch, drop_last=True))
-        return ds, sampler, DataLoader(ds, batch_sampler=batches, num_workers=cfg.workers,
-                                       persistent_workers=cfg.workers > 0)
+        # not persistent: the workers take a copy of the dataset when an epoch's iterator starts, so
+        # each epoch's ``set_epoch`` reaches them (persistent ones kept the first epoch's copy)
+        return ds, sampler, DataLoader(ds, batch_sampler=batches, num_workers=cfg.workers)
 
     def _run_stage(self, stage: str, steps: int) -> dict:
         cfg = self.cfg
@@ -370,6 +371,9 @@ class Trainer:
         if self._resume is not None and self._resume.get("stage") == stage and self._resume.get("optim"):
             opt.load_state_dict(self._resume["optim"])
         ds, sampler, loader = self._loader(stage)
+        if len(loader) == 0:  # no full batch (drop_last): every epoch would be empty, for ever
+            raise ValueError(f"stage {stage}: {len(ds)} training items ({len(sampler)} on this process) make no "
+                             f"full batch of {cfg.batch}; use a smaller --batch or more training shapes")
         # a resumed stage carries on exactly where it was cut: the same epoch, the rest of that
         # epoch's batches, and (from the checkpoint) the per-step random generator's state
         epoch, into = divmod(done, max(len(loader), 1))
@@ -381,7 +385,9 @@ class Trainer:
         gen = torch.Generator().manual_seed(cfg.seed * 7919 + done + self.rank)
         saved = self._resume.get("gen_state") if self._resume is not None and self._resume.get("stage") == stage else None
         if saved is not None and self.rank == 0:
-            gen.set_state(saved)  # other DDP ranks (and checkpoints from before this) reseed from the step
+            # other DDP ranks (and checkpoints from before this) reseed from the step; the state is kept as
+            # a list: a tensor came back on the training device (map_location), which set_state refuses
+            gen.set_state(saved.cpu() if torch.is_tensor(saved) else torch.tensor(saved, dtype=torch.uint8))
         self._gen = gen
         logger = LossLog(self.out / f"{stage}.csv")
         if self.rank == 0:
@@ -462,7 +468,7 @@ class Trainer:
                         optim=opt.state_dict() if opt is not None else {}, category=self.cfg.category,
                         history=self.state["history"], bn_calibrated=list(self.state.get("bn_calibrated", [])),
                         stage_seconds=dict(self.state["stage_seconds"]), log_acc=self._log_acc(stage, step),
-                        gen_state=self._gen.get_state() if getattr(self, "_gen", None) is not None else None)
+                        gen_state=self._gen.get_state().tolist() if getattr(self, "_gen", None) is not None else None)
 
     def _log_acc(self, stage, step):
         """The CSV row in progress at ``step`` (loss sums and their count; rank 0's under DDP, which

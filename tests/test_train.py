@@ -697,3 +697,71 @@ def test_the_loss_row_in_progress_survives_a_cut(tiny_data, tmp_path, monkeypatc
     for a, b in zip(whole, resumed):
         for k in a:
             assert float(a[k]) == pytest.approx(float(b[k]), rel=1e-6), (a["step"], k)
+
+
+def test_loader_workers_see_each_epoch_as_the_main_process_does(tiny_data, tmp_path):
+    """With ``workers`` > 0 the items of the second epoch (views, query points) must be that epoch's,
+    as with ``workers`` = 0: persistent workers kept the dataset copy of the first epoch, so every
+    epoch (and a resumed run, from the epoch it resumed in) repeated one epoch's draws."""
+    kw = dict(stages=("single",), steps=(6,), batch=1, net=tiny_config(variant="no-dp").to_dict())
+    train(_cfg(tiny_data, tmp_path / "w0", workers=0, **kw))
+    train(_cfg(tiny_data, tmp_path / "w1", workers=1, **kw))
+    a = torch.load(tmp_path / "w0" / "model.pt", weights_only=True)["model"]
+    b = torch.load(tmp_path / "w1" / "model.pt", weights_only=True)["model"]
+    assert [k for k in a if not torch.equal(a[k], b[k])] == []
+
+
+def test_a_dataset_smaller_than_a_batch_is_a_clear_error_not_a_hang(tiny_data, tmp_path, monkeypatch):
+    """Three training shapes at batch 4 (the default) make no full batch: the stage looped over
+    empty epochs for ever. It must say so instead."""
+    from model.data.dataset import MultiViewShapes
+
+    epochs = []
+
+    def set_epoch(self, epoch):
+        epochs.append(epoch)
+        if len(epochs) > 50:
+            raise RuntimeError("the stage loops over empty epochs")
+        self._epoch = epoch
+
+    monkeypatch.setattr(MultiViewShapes, "set_epoch", set_epoch)
+    with pytest.raises(ValueError, match=r"3 training items.*full batch of 4"):
+        train(_cfg(tiny_data, tmp_path / "run", stages=("single",), steps=(2,), batch=4,
+                   net=tiny_config(variant="no-dp").to_dict()))
+
+
+def test_a_run_resumes_when_the_checkpoint_loads_onto_the_training_device(tiny_data, tmp_path, monkeypatch):
+    """The trainer loads its checkpoint with ``map_location`` = the training device, which moves
+    every tensor there; the per-step generator's state must still restore (``Generator.set_state``
+    takes a CPU tensor only: a CUDA run crashed on every resume). ``meta`` stands in for the GPU."""
+    import model.train as train_mod
+    from model.train import Trainer
+
+    kw = dict(stages=("agg",), steps=(4,), batch=1, ckpt_every=0.0, net=tiny_config(variant="no-dp").to_dict())
+    train(_cfg(tiny_data, tmp_path / "whole", **kw))
+    whole = torch.load(tmp_path / "whole" / "model.pt", weights_only=True)["model"]
+
+    step_fn, calls = Trainer._step_agg, []
+
+    def cut(self, *a):
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return step_fn(self, *a)
+
+    monkeypatch.setattr(Trainer, "_step_agg", cut)
+    with pytest.raises(KeyboardInterrupt):
+        train(_cfg(tiny_data, tmp_path / "cut", **kw))
+    monkeypatch.setattr(Trainer, "_step_agg", step_fn)
+    real = train_mod.load_checkpoint
+
+    def onto_device(path, map_location=None):
+        ck = real(path, map_location)
+        if torch.is_tensor(ck.get("gen_state")):  # what map_location="cuda" does to it
+            ck["gen_state"] = ck["gen_state"].to("meta")
+        return ck
+
+    monkeypatch.setattr(train_mod, "load_checkpoint", onto_device)
+    train(_cfg(tiny_data, tmp_path / "cut", **kw))
+    resumed = torch.load(tmp_path / "cut" / "model.pt", weights_only=True)["model"]
+    assert [k for k in whole if not torch.equal(whole[k], resumed[k])] == []
