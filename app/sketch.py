@@ -47,6 +47,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from model.images import MAX_PIXELS, TooLarge, alpha_ink, decode, flatten, levels
+
 SIZE = 256
 """Side of the engine's sketch image (``model.cameras.IMG``)."""
 SUPERSAMPLE = 4
@@ -767,14 +769,13 @@ def read_image(path: str | Path) -> np.ndarray:
     except OSError as e:
         raise ValueError(f"Could not read {path.name}: {e.strerror or e}") from e
     try:
-        img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
-    except cv2.error:  # OpenCV refuses it outright: a header claiming over CV_IO_MAX_IMAGE_PIXELS (2^30)
-        raise ValueError(f"{path.name} is too large to load (over {1 << 30:,} pixels) or its header is "
+        img = decode(data)
+    except TooLarge:  # OpenCV refuses it outright: a header claiming over CV_IO_MAX_IMAGE_PIXELS (2^30)
+        raise ValueError(f"{path.name} is too large to load (over {MAX_PIXELS:,} pixels) or its header is "
                          "damaged.") from None
     if img is None:
         raise ValueError(f"{path.name} is not an image this app can read (use PNG or JPG).")
-    img = upright(img, exif_orientation(data))
-    return img.astype(np.float32) / (257.0 if img.dtype == np.uint16 else 1.0)
+    return levels(upright(img, exif_orientation(data)))
 
 
 def exif_orientation(data: np.ndarray) -> int:
@@ -813,17 +814,8 @@ def load_sketch_image(path: str | Path, stats: dict | None = None) -> np.ndarray
     has no lines."""
     path = Path(path)
     img = read_image(path)
-    if img.ndim == 3 and img.shape[2] == 4:
-        colour, alpha = img[..., :3], img[..., 3:] / 255.0
-        if alpha.min() < 0.98 and colour[alpha[..., 0] > 0.5].std() < 8:
-            ink = alpha[..., 0]  # uniform colour on transparency: alpha is the line
-            gray = None
-        else:
-            gray = cv2.cvtColor(colour * alpha + 255.0 * (1 - alpha), cv2.COLOR_BGR2GRAY)
-    elif img.ndim == 3:
-        gray = cv2.cvtColor(img[..., :3], cv2.COLOR_BGR2GRAY)
-    else:
-        gray = img
+    ink = alpha_ink(img)  # uniform colour on transparency: alpha is the line
+    gray = flatten(img, 255.0) if ink is None else None  # other transparency over white paper
     if gray is not None:
         g = gray / 255.0
         ink = 1.0 - g if np.median(g) >= 0.5 else g  # background is the majority

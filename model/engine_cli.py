@@ -20,14 +20,16 @@ uses, and the final mesh is written atomically; on any error (unreadable or empt
 mismatched options, missing weights) the command prints ``error: ...``, exits with status 2 and
 writes nothing.
 
-Sketch images (``read_sketch``): PNG (or anything OpenCV reads), grey or colour. If the image has
-a non-constant alpha channel, the opaque pixels are the strokes. Otherwise the polarity is
+Sketch images (``read_sketch``): PNG (or anything OpenCV reads), grey or colour, 8 or 16 bits. If
+the image is one colour on transparency, the opaque pixels are the strokes; other transparency is
+composited over white (as the app's File > Load sketch does; ``model.images``). Then the polarity is
 detected: the background is the level of the image border (a 2-pixel frame) when at least 75 % of
 it agrees, else the majority level of the whole image; on a light background the strokes are the
 dark pixels (a drawing), on a dark background the light ones (the model's own convention, white
 strokes on black). Images of another size are padded to a square with background and resized to
 256x256 (a notice is printed); a pixel is a stroke when at least a third of it is covered.
-Mask images (``read_mask``): white (or opaque, with a varying alpha) pixels mark the edit region;
+Mask images (``read_mask``): white pixels (or the opaque ones, of one colour on transparency; other
+transparency is read over black) mark the edit region;
 resized like sketches, a pixel is marked when at least half of it is covered.
 ``--points`` (sketch-guided point-cloud completion; needs completion weights, e.g. ``--weights``
 of a model trained with ``lift_extra_channels = 1``): a partial point cloud in the shapes' frame
@@ -93,42 +95,31 @@ class CliError(ValueError):
 
 
 def _read_image(path) -> np.ndarray:
-    import cv2
+    """The image file as OpenCV reads it unchanged (grey, BGR or BGRA, 8 or 16 bits), or a ``CliError``
+    naming it and why it cannot be used."""
+    from .images import TooLarge, decode
 
     p = Path(path)
     if not p.is_file():
         raise CliError(f"cannot read the image {p}: {'it is a folder' if p.is_dir() else 'no such file'}")
-    img = cv2.imread(str(p), cv2.IMREAD_UNCHANGED)
-    if img is None or img.size == 0:
+    try:
+        data = p.read_bytes()
+    except OSError as e:
+        raise CliError(f"cannot read the image {p}: {e.strerror or e}") from e
+    try:
+        img = decode(data)
+    except TooLarge as e:
+        raise CliError(f"cannot read the image {p}: {e}") from None
+    if img is None:
         raise CliError(f"cannot read the image {p}: not an image OpenCV can decode")
     return img
 
 
-def _to_unit(img: np.ndarray) -> np.ndarray:
-    if img.dtype == np.uint8:
-        return img.astype(np.float32) / 255.0
-    if img.dtype == np.uint16:
-        return img.astype(np.float32) / 65535.0
-    return np.clip(img.astype(np.float32), 0.0, 1.0)
+def _grey(img: np.ndarray, background: float) -> np.ndarray:
+    """(H, W) float32 grey in [0, 1], transparency over ``background`` (0 black, 1 white)."""
+    from .images import flatten
 
-
-def _alpha(img: np.ndarray) -> np.ndarray | None:
-    """The alpha channel in [0, 1] when it is present and not constant."""
-    if img.ndim == 3 and img.shape[2] == 4:
-        a = _to_unit(img[..., 3])
-        if a.max() > a.min():
-            return a
-    return None
-
-
-def _grey(img: np.ndarray) -> np.ndarray:
-    import cv2
-
-    g = img
-    if g.ndim == 3:
-        g = g[..., :3] if g.shape[2] >= 3 else g[..., :1]
-        g = cv2.cvtColor(g, cv2.COLOR_BGR2GRAY) if g.shape[2] == 3 else g[..., 0]
-    return _to_unit(g)
+    return flatten(img, 255.0 * background) / 255.0
 
 
 def _fit_square(a: np.ndarray, fill: float) -> tuple[np.ndarray, str | None]:
@@ -148,16 +139,17 @@ def _fit_square(a: np.ndarray, fill: float) -> tuple[np.ndarray, str | None]:
 def read_sketch(path) -> tuple[np.ndarray, list[str]]:
     """A (256, 256) float32 sketch, strokes 1.0 on 0.0, from an image file, and notes on what was
     done (polarity, resizing). See the module docstring for the rules."""
+    from .images import alpha_ink
     from .session import check_sketch
 
     img = _read_image(path)
     notes = []
-    a = _alpha(img)
+    a = alpha_ink(img)
     if a is not None:
         s = a
         notes.append("strokes from the alpha channel")
     else:
-        g = _grey(img)
+        g = _grey(img, 1.0)
         border = np.concatenate([g[:2].ravel(), g[-2:].ravel(), g[:, :2].ravel(), g[:, -2:].ravel()])
         light = float((border > 0.5).mean())
         if light >= 0.75:
@@ -181,11 +173,12 @@ def read_sketch(path) -> tuple[np.ndarray, list[str]]:
 def read_mask(path, notes: list | None = None) -> np.ndarray:
     """A (256, 256) bool edit mask from an image file (white / opaque = edit); what was done to fit
     it (padded, resized) is appended to ``notes`` when given."""
+    from .images import alpha_ink
     from .session import check_mask
 
     img = _read_image(path)
-    a = _alpha(img)
-    m = a if a is not None else _grey(img)
+    a = alpha_ink(img)
+    m = a if a is not None else _grey(img, 0.0)
     m, resized = _fit_square(m, 0.0)
     if notes is not None and resized:
         notes.append(resized)

@@ -242,16 +242,23 @@ def encode_png(img: np.ndarray) -> bytes:
     return buf.tobytes()
 
 
-def decode_png(data: bytes, name: str = "image") -> np.ndarray:
-    """An 8-bit grey image from PNG bytes, or a ``SessionFileError``."""
-    import cv2
+def decode_png(data: bytes, name: str = "image", background: float = 0.0) -> np.ndarray:
+    """An 8-bit grey image from PNG bytes, or a ``SessionFileError`` naming ``name``. A PNG edited
+    elsewhere may be colour, 16-bit or have transparency (``images.flatten``): its transparency is
+    composited over ``background``, the stored images' own: black (0) for sketches, masks and canvas
+    bases (white ink on black), white (255) for reference photos (as Load reference photo reads them)."""
+    from .images import MAX_PIXELS, TooLarge, decode, grey8
 
     if not data.startswith(b"\x89PNG\r\n\x1a\n"):
         raise SessionFileError(f"{name} is not a PNG image")
-    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_GRAYSCALE)
+    try:
+        img = decode(data)
+    except TooLarge as e:
+        raise SessionFileError(f"{name} is too large to decode (its header claims over {MAX_PIXELS:,} pixels) "
+                               "or is damaged") from e
     if img is None:
         raise SessionFileError(f"{name} is a corrupt PNG image")
-    return img
+    return grey8(img, background)
 
 
 def _up_axes() -> tuple[str, ...]:
@@ -652,8 +659,9 @@ class SessionFile:
         return self.doc.get("canvas")
 
     def image(self, rel: str) -> np.ndarray:
-        """(256, 256) uint8 image of a referenced PNG."""
-        return decode_png(self.files[rel], rel)
+        """(256, 256) uint8 image of a referenced PNG ((H, W) for a reference photo); transparency, in one
+        edited elsewhere, over black, or over white for a reference photo (``decode_png``)."""
+        return decode_png(self.files[rel], rel, PHOTO_BACKGROUND if rel in canvas_photos(self.canvas) else 0.0)
 
     def sketch(self, rel: str) -> np.ndarray:
         """(256, 256) float32 sketch, 1 = stroke (grey level / 255: binary sketches are exact)."""
@@ -817,6 +825,8 @@ def _referenced(doc: dict) -> list[tuple[str, str]]:
 
 
 PHOTO_WHAT = "a reference photo"
+PHOTO_BACKGROUND = 255.0
+"""The level a reference photo's transparency is read over (white, as ``app.underlay`` loads one)."""
 
 
 def canvas_photos(canvas) -> list[str]:
@@ -896,7 +906,7 @@ def load_session(path) -> SessionFile:
             size = _png_size(data)
             if data.startswith(b"\x89PNG\r\n\x1a\n") and size is not None:
                 _check_image_size(p, rel, what, *size)  # from the header: a huge image is not decoded
-            img = decode_png(data, f"{p}: {rel} ({what})")
+            img = decode_png(data, f"{p}: {rel} ({what})", PHOTO_BACKGROUND if what == PHOTO_WHAT else 0.0)
             _check_image_size(p, rel, what, img.shape[1], img.shape[0])
         elif rel.lower().endswith(".npy"):
             from .pointcloud import PointCloudError, points_from_npy

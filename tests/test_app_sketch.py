@@ -218,6 +218,23 @@ def test_load_sketch_image_polarity_and_size(tmp_path):
     assert np.ptp(np.nonzero(t)[0]) <= 3  # thinned to ~2 px
 
 
+def test_load_sketch_image_transparency_and_16_bit(tmp_path):
+    """Uniform ink on transparency is its alpha; other transparency is paper (white), 16-bit scaled down: the rules
+    ``model.images`` holds for the engine CLI and the session files too."""
+    line = np.zeros((256, 256), np.uint8)
+    cv2.line(line, (30, 128), (226, 128), 255, 2)
+    ink = np.zeros((256, 256, 4), np.uint16)  # black ink on transparency, 16 bits a channel
+    ink[..., 3] = line.astype(np.uint16) * 257
+    paper = np.zeros((256, 256, 4), np.uint8)  # dark line on opaque white paper, transparent margins
+    paper[..., :3] = (255 - line)[..., None]
+    paper[40:-40, :, 3] = 255
+    for name, img in (("ink.png", ink), ("paper.png", paper)):
+        r = load_sketch_image(_write(tmp_path / name, img))
+        rows, cols = np.nonzero(r)
+        assert rows.size and abs(rows.mean() - 128) < 2 and cols.min() < 40 and cols.max() > 215, name
+        assert r.mean() < 0.02, name  # the line, not the paper
+
+
 def test_load_sketch_image_errors(tmp_path):
     bad = tmp_path / "broken.png"
     bad.write_bytes(b"\x89PNG\r\n\x1a\n not really")

@@ -104,6 +104,94 @@ def test_parse_view_and_group_steps():
     assert steps == [{"sketch": "a", "view": "1,2", "mask": None}, {"sketch": "b", "view": "3,4", "mask": "m"}]
 
 
+def _lines():
+    """A (256, 256) float32 sketch, strokes 1.0 on 0.0: a few 2-pixel lines."""
+    s = np.zeros((IMG, IMG), np.uint8)
+    for (x0, y0), (x1, y1) in (((40, 40), (200, 60)), ((60, 200), (220, 180)), ((128, 30), (120, 230))):
+        cv2.line(s, (x0, y0), (x1, y1), 1, 2)
+    return s.astype(np.float32)
+
+
+def _huge_png(path):
+    """A PNG whose header claims 60000 x 60000 pixels (over OpenCV's 2^30), one row of data."""
+    import struct
+    import zlib
+
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 60000, 60000, 8, 0, 0, 0, 0))
+                     + chunk(b"IDAT", zlib.compress(b"\x00" + b"\xff" * 60000)) + chunk(b"IEND", b""))
+    return path
+
+
+def test_unusable_image_files_are_a_cli_error_naming_the_file(tmp_path, monkeypatch, capsys):
+    """A header over OpenCV's pixel limit raised cv2.error (not a ValueError: a traceback, not ``error: ...``);
+    a file that cannot be read was called "not an image OpenCV can decode"."""
+    huge = _huge_png(tmp_path / "huge.png")
+    for read in (read_sketch, read_mask):
+        with pytest.raises(CliError, match=r"cannot read the image .*huge.png: it is too large"):
+            read(huge)
+    (tmp_path / "empty.png").write_bytes(b"")
+    (tmp_path / "text.png").write_text("not an image")
+    for name in ("empty.png", "text.png"):
+        with pytest.raises(CliError, match=rf"cannot read the image .*{name}: not an image"):
+            read_sketch(tmp_path / name)
+    cv2.imwrite(str(tmp_path / "locked.png"), np.zeros((8, 8), np.uint8))
+    real = Path.read_bytes
+
+    def read_bytes(self):
+        if self.name == "locked.png":
+            raise PermissionError(13, "Permission denied", str(self))
+        return real(self)
+
+    monkeypatch.setattr(Path, "read_bytes", read_bytes)
+    with pytest.raises(CliError, match=r"cannot read the image .*locked.png: Permission denied"):
+        read_sketch(tmp_path / "locked.png")
+    monkeypatch.undo()
+    rc = run_cli(["reconstruct", "--category", "chair", "--sketch", huge, "--view", "30,15",
+                  "-o", tmp_path / "o.obj", "--weights", tmp_path / "text.png"])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.startswith("error: ") and ("huge.png" in err or "text.png" in err), err
+    assert not (tmp_path / "o.obj").exists()
+
+
+def test_alpha_and_16_bit_images_read_as_the_app_reads_them(tmp_path):
+    """Uniform ink on transparency: the alpha is the line (as before). A drawing on opaque paper with transparent
+    margins (colours that vary): composited over white, as File > Load sketch does; its paper was taken as one
+    big stroke. 16-bit files read as the 8-bit ones they were made from."""
+    s = _lines()
+    rgba = np.zeros((IMG, IMG, 4), np.uint8)
+    rgba[..., :3] = 255
+    rgba[..., 3] = (s * 255).astype(np.uint8)  # white ink on transparency
+    cv2.imwrite(str(tmp_path / "ink.png"), rgba)
+    got, notes = read_sketch(tmp_path / "ink.png")
+    np.testing.assert_array_equal(got, s)
+    assert "strokes from the alpha channel" in notes
+    paper = np.zeros((IMG, IMG, 4), np.uint8)  # dark lines on opaque white paper, the margins transparent
+    paper[..., :3] = (255 * (1 - s)).astype(np.uint8)[..., None]
+    paper[20:-20, 20:-20, 3] = 255
+    cv2.imwrite(str(tmp_path / "paper.png"), paper)
+    got, notes = read_sketch(tmp_path / "paper.png")
+    np.testing.assert_array_equal(got[20:-20, 20:-20], s[20:-20, 20:-20])
+    assert not got[:20].any() and "dark strokes on a light background" in notes
+    cv2.imwrite(str(tmp_path / "s16.png"), ((1 - s) * 65535).astype(np.uint16))
+    np.testing.assert_array_equal(read_sketch(tmp_path / "s16.png")[0], s)
+    c16 = np.zeros((IMG, IMG, 4), np.uint16)
+    c16[..., 3] = (s * 65535).astype(np.uint16)  # black ink on transparency, 16 bits a channel
+    cv2.imwrite(str(tmp_path / "c16.png"), c16)
+    np.testing.assert_array_equal(read_sketch(tmp_path / "c16.png")[0], s)
+    m = np.zeros((IMG, IMG), bool)
+    m[150:, 40:220] = True
+    mask = np.zeros((IMG, IMG, 4), np.uint8)  # white region on opaque black, transparent margins
+    mask[m, :3] = 255
+    mask[10:-10, 10:-10, 3] = 255
+    cv2.imwrite(str(tmp_path / "mask.png"), mask)
+    np.testing.assert_array_equal(read_mask(tmp_path / "mask.png"), m & (mask[..., 3] > 0))
+    cv2.imwrite(str(tmp_path / "m16.png"), m.astype(np.uint16) * 65535)
+    np.testing.assert_array_equal(read_mask(tmp_path / "m16.png"), m)
+
+
 # ----------------------------------------------------------------------------------------------
 # reconstruct
 # ----------------------------------------------------------------------------------------------

@@ -345,3 +345,56 @@ def test_a_save_cut_off_between_its_renames_says_where_the_previous_session_is(g
         load_session(good)
     aside.rename(good)
     assert load_session(good).steps
+
+
+# ----------------------------------------------------------------------------------------------
+# PNGs edited outside the app: huge headers, alpha, 16-bit
+# ----------------------------------------------------------------------------------------------
+
+
+def test_decode_png_of_a_header_over_opencvs_pixel_limit_is_a_session_file_error_naming_it():
+    """OpenCV raises cv2.error (it does not return None) for a header claiming over 2^30 pixels: it escaped
+    ``decode_png`` as cv2.error instead of the ``SessionFileError`` its callers catch."""
+    import cv2
+
+    data = _png_with_size(recording.encode_png(np.zeros((256, 256), np.uint8)), 60000, 60000)
+    with pytest.raises(SessionFileError, match=r"s: steps/0000_sketch.png is too large"):
+        recording.decode_png(data, "s: steps/0000_sketch.png")
+    with pytest.raises(SessionFileError, match="too large"):  # and not a 16-bit or colour one either
+        _, buf = cv2.imencode(".png", np.zeros((4, 4, 4), np.uint16))
+        recording.decode_png(_png_with_size(buf.tobytes(), 60000, 60000), "x")
+
+
+def test_an_edited_sketch_or_photo_with_transparency_is_composited_over_its_own_background(good):
+    """Stored sketches and masks are white ink (255) on black (0); reference photos are grey photos, read with
+    transparency over white as the app's Load reference photo reads them. A sketch re-saved by an image editor
+    with a transparent background (its colour white, the ink opaque) was read as grey with the alpha dropped:
+    ink everywhere. A 16-bit PNG comes out as the 8-bit image it was made from."""
+    import cv2
+
+    p = _variant(good, "edited")
+    sf = load_session(p)
+    ink0, ink1 = sf.sketch("steps/0000_sketch.png"), sf.sketch("steps/0001_sketch.png")
+    assert 0.1 < ink0.mean() < 0.5
+    rgba = np.full((256, 256, 4), 255, np.uint8)
+    rgba[..., 3] = (ink0 * 255).astype(np.uint8)  # white ink on a transparent (white) background
+    cv2.imwrite(str(p / "steps/0000_sketch.png"), rgba)
+    cv2.imwrite(str(p / "steps/0001_sketch.png"), (ink1 * 255).astype(np.uint16) * 257)  # 16-bit grey
+    photo = np.tile(np.arange(256, dtype=np.uint8), (100, 1))
+    bgra = np.zeros((100, 256, 4), np.uint8)  # black where it is transparent: white once composited
+    bgra[..., :3] = photo[..., None]
+    bgra[:50, :, 3] = 255
+    (p / "canvas").mkdir()
+    cv2.imwrite(str(p / "canvas/photo-1.png"), bgra)
+    cv2.imwrite(str(p / "canvas/base-1.png"), rgba)  # a canvas base is a sketch: over black
+    doc = json.loads((p / "session.json").read_text())
+    doc["canvas"] = {"underlays": [{"image": "canvas/photo-1.png"}], "bases": ["canvas/base-1.png"]}
+    (p / "session.json").write_text(json.dumps(doc))
+    sf = load_session(p)
+    np.testing.assert_array_equal(sf.sketch("steps/0000_sketch.png"), ink0)
+    np.testing.assert_array_equal(sf.sketch("steps/0001_sketch.png"), ink1)
+    np.testing.assert_array_equal(sf.image("canvas/base-1.png"), (ink0 * 255).astype(np.uint8))
+    got = sf.image("canvas/photo-1.png")
+    assert got.dtype == np.uint8 and got.shape == (100, 256)
+    np.testing.assert_array_equal(got[:50], photo[:50])
+    assert (got[50:] == 255).all()
