@@ -1899,7 +1899,7 @@ class MainWindow(QtWidgets.QMainWindow):
             self.notify("The weights cannot change during a study task or while a step runs.")
             return False
         if confirm and self.unsaved_since_save and not self.ask(
-                f"Use {p.name}? The current shape and the sketches that are not saved will be lost."):
+                f"Use {p.name}? The current {self._work_words()} that are not saved will be lost."):
             return False
         device = self.options.device
 
@@ -1936,7 +1936,7 @@ class MainWindow(QtWidgets.QMainWindow):
             self.notify("The weights cannot change during a study task or while a step runs.")
             return False
         if confirm and self.unsaved_since_save and not self.ask(
-                "Use the bundled weights? The current shape and the sketches that are not saved will be lost."):
+                f"Use the bundled weights? The current {self._work_words()} that are not saved will be lost."):
             return False
         self.prefs.set_weights(None)
         self._sync_prefs()
@@ -2195,7 +2195,7 @@ class MainWindow(QtWidgets.QMainWindow):
             return False
         what = f"Open {Path(path).name}?" if restored_slot is None else "Restore the autosaved session?"
         if confirm and self.unsaved_since_save and not self.ask(
-                f"{what} The current shape and the sketches that are not saved will be lost."):
+                f"{what} The current {self._work_words()} that are not saved will be lost."):
             return False
         factory, wrec, ident = self.factory, self._wrec, self._identity_fn
         start = resume_start(sf.doc)
@@ -2429,14 +2429,22 @@ class MainWindow(QtWidgets.QMainWindow):
 
     @property
     def unsaved_work(self) -> bool:
-        return self.has_shape or self.history.dirty or len(self.drafts) > 0 or bool(self.underlays)
+        """Work a fresh session would lose: a shape, strokes or a loaded image not generated yet, kept
+        drafts, reference photos, or a loaded point cloud (a recorded step a session file keeps)."""
+        return (self.has_shape or self.history.dirty or len(self.drafts) > 0 or bool(self.underlays)
+                or self.cloud is not None)
+
+    def _work_words(self) -> str:
+        """What the questions before discarding the work name: the point cloud too when one is loaded."""
+        return "shape, sketches and point cloud" if self.cloud is not None else "shape and sketches"
 
     def _work_marker(self) -> tuple:
         """What the work is now: the shape step (the object itself, held, so that no new one can
         take its place) and the strokes, mask and loaded image of the current canvas and every kept
         draft that were not generated yet (``SketchHistory.dirty``; generated ones are in the
-        shape's steps), and the reference photos (each placement by identity: ``Underlay`` is
-        immutable). The view and a reference sketch are not work: both come back from the shape."""
+        shape's steps), the reference photos (each placement by identity: ``Underlay`` is
+        immutable) and the loaded point cloud (by identity: a load or a clear replaces it). The view
+        and a reference sketch are not work: both come back from the shape."""
 
         def content(h: SketchHistory) -> tuple:
             cur = h.current
@@ -2445,7 +2453,8 @@ class MainWindow(QtWidgets.QMainWindow):
             return cur.ink, cur.mask, cur.base if cur.base_kind == "image" else None
 
         photos = tuple(sorted(self.underlays.items(), key=lambda kv: kv[0]))  # photos by identity
-        return (self.shape, content(self.history), photos) + tuple((k, content(h)) for k, h in self.drafts.items())
+        return ((self.shape, content(self.history), photos, self.cloud)
+                + tuple((k, content(h)) for k, h in self.drafts.items()))
 
     @property
     def unsaved_since_save(self) -> bool:
@@ -2460,8 +2469,8 @@ class MainWindow(QtWidgets.QMainWindow):
         def same(a, b) -> bool:  # (ink, mask, image): strokes by value, an image by identity
             return a[0] == b[0] and a[1] == b[1] and a[2] is b[2]
 
-        return not same(saved[1], now[1]) or saved[2] != now[2] or not all(
-            ka == kb and same(a, b) for (ka, a), (kb, b) in zip(saved[3:], now[3:]))
+        return not same(saved[1], now[1]) or saved[2] != now[2] or saved[3] is not now[3] or not all(
+            ka == kb and same(a, b) for (ka, a), (kb, b) in zip(saved[4:], now[4:]))
 
     # -- files dropped on the window --------------------------------------------------------------
 
@@ -2515,7 +2524,7 @@ class MainWindow(QtWidgets.QMainWindow):
     def _quit_question(self) -> str:
         keep = (" The last autosave (after the last shape step) stays for File > Recover autosave."
                 if self.autosave is not None and self.act_autosave.isChecked() else "")
-        return f"Quit GA-Sketching? The current shape and sketches are not saved in a session file.{keep}"
+        return f"Quit GA-Sketching? The current {self._work_words()} are not saved in a session file.{keep}"
 
     def ask(self, question: str) -> bool:
         """Ask the user to confirm (tests replace this)."""
@@ -2548,7 +2557,7 @@ class MainWindow(QtWidgets.QMainWindow):
         if self.study.state in ("starting", "saving"):  # the study's own fresh session is on its way
             self.notify("The study is saving a task or getting the next one ready: a moment\u2026")
             return False
-        if confirm and self.unsaved_since_save and not self.ask("Start a new session? The shape and the sketches "
+        if confirm and self.unsaved_since_save and not self.ask(f"Start a new session? The {self._work_words()} "
                                                           "that are not saved in a session file will be lost."):
             return False
         self.engine.invalidate()
@@ -2599,7 +2608,7 @@ class MainWindow(QtWidgets.QMainWindow):
             self.notify(f"The category is fixed during a study task ({self.category}).")
             return False
         if confirm and self.unsaved_since_save and not self.ask(f"Switch to {cat}s? This starts a fresh session; "
-                                                          "the current shape and sketches will be lost."):
+                                                          f"the current {self._work_words()} will be lost."):
             return False
         self.engine.invalidate()
         self.category = cat

@@ -335,8 +335,8 @@ class StudyController(QtCore.QObject):
             self.w.report_error("The study cannot start: " + self.w._unavailable_text())
             return False
         if self.w.dialogs and self.w.unsaved_since_save and not self.w.ask(
-                "Start the study? The current shape and the sketches that are not saved in a session file will be "
-                "lost (each task starts with an empty canvas)."):
+                f"Start the study? The current {self.w._work_words()} that are not saved in a session file will "
+                "be lost (each task starts with an empty canvas)."):
             return False
         if old is None:
             self.tasks = self.launch_tasks

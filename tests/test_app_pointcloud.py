@@ -116,3 +116,34 @@ def test_a_z_up_cloud_is_read_with_the_up_axis_of_opened_files(completion_window
     assert w.viewer.n_points == len(pts)
     step = w._wrec.recorder.steps[-1]
     assert step["kind"] == "points" and step["up"] == "z" and step["source"] == "scan_z_up.xyz"
+
+
+def test_a_loaded_point_cloud_alone_is_unsaved_work_that_is_asked_about(completion_window, demo, tmp_path):
+    """A point cloud is a recorded step that a session file keeps: loaded and nothing else, closing,
+    New, a category switch and opening a session ask first (they discarded it silently before), and
+    the question names it; once saved, or cleared again, nothing is lost and nothing is asked."""
+    w = completion_window
+    w.dialogs = True
+    asked = []
+    w.ask = lambda q: asked.append(q) or False
+    assert not w.unsaved_since_save
+    _scan_ply(demo, tmp_path / "scan.ply")
+    assert w.load_points(tmp_path / "scan.ply") and w.cloud is not None and not w.has_shape
+    assert w.unsaved_since_save and w.isWindowModified()
+    assert not w.close() and w.isVisible() and "point cloud" in asked[-1], asked
+    assert not w.new_session() and w.cloud is not None and "point cloud" in asked[-1]
+    assert not w.switch_category("airplane") and w.category == "chair" and w.cloud is not None
+    assert "point cloud" in asked[-1]
+    # saved (the file keeps the cloud): nothing is lost, nothing asked
+    assert w.save_session_to(tmp_path / "cloud.zip") and not w.unsaved_since_save, w.last_error
+    n = len(asked)
+    assert w.open_session(tmp_path / "cloud.zip") and len(asked) == n, asked
+    assert w.cloud is not None and not w.unsaved_since_save  # an opened file's cloud is that file's
+    # cleared: the session is empty again, nothing to lose
+    w.clear_points()
+    assert w.cloud is None and not w.unsaved_since_save
+    # a cloud loaded after the save (the shape is the saved one): not in the file, so opening asks
+    assert w.load_points(tmp_path / "scan.ply") and w.unsaved_since_save
+    assert not w.open_session(tmp_path / "cloud.zip") and len(asked) == n + 1 and "point cloud" in asked[-1]
+    w.ask = lambda q: True
+    assert w.close() and not w.isVisible()
