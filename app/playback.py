@@ -20,17 +20,40 @@ PLAY_INTERVAL_MS = 1000
 
 class PlaybackWindow(QtWidgets.QWidget):
     def __init__(self, session_file, parent: QtWidgets.QWidget | None = None):
-        """``session_file``: a loaded ``model.recording.SessionFile`` (``load_session``)."""
+        """``session_file``: a loaded ``model.recording.SessionFile`` (``load_session``). A file
+        without steps is a ValueError, raised before any widget is made; any other failure while the
+        window is built takes the half-built window (and its viewer) away before it is raised, so
+        that a failed playback leaves nothing attached to ``parent``."""
+        steps = session_file.steps
+        if not steps:  # before the widget: a child made here would stay with the parent, hidden
+            raise ValueError(f"{Path(session_file.path).name} has no steps to play back (it was saved "
+                             "before the first shape step)")
         super().__init__(parent, QtCore.Qt.WindowType.Window)
         self.setAttribute(QtCore.Qt.WidgetAttribute.WA_DeleteOnClose)  # its viewer and meshes go with it
+        self.sf = session_file
+        self.steps = steps
+        self.viewer = None
+        try:
+            self._build()
+        except BaseException:
+            self._discard()
+            raise
+
+    def _discard(self) -> None:
+        """Undo a construction that failed: the viewer's plotter closed, the widget detached and deleted."""
+        if hasattr(self, "timer"):
+            self.timer.stop()
+        if self.viewer is not None:
+            self.viewer.close_viewer()
+        self.setParent(None)
+        self.deleteLater()
+
+    def _build(self) -> None:
         from model.storyboard import step_views
 
         from .viewer import MeshViewer
 
-        self.sf = session_file
-        self.steps = session_file.steps
-        if not self.steps:
-            raise ValueError(f"{session_file.path} has no steps to play back")
+        session_file = self.sf
         self.setWindowTitle(f"Play back {Path(session_file.path).name}")
         self.resize(1000, 560)
         self.sketch_label = QtWidgets.QLabel()

@@ -163,6 +163,47 @@ def test_play_back_shows_each_recorded_step_without_touching_the_session(make_wi
     assert not isValid(pb2)
 
 
+def test_play_back_of_a_session_without_steps_says_so_and_leaves_no_window_behind(make_window, tmp_path, monkeypatch):
+    """A session saved before its first step (strokes only) has nothing to play back: that is said,
+    and no hidden window is left attached to the main window (one was, for every try); a later
+    playback opens as usual."""
+    from shiboken6 import isValid
+
+    from app.playback import PlaybackWindow
+    from model.recording import load_session
+
+    def windows():  # the top-level widgets the main window holds
+        return [c for c in w.findChildren(QtWidgets.QWidget) if c.isWindow()]
+
+    w = make_window()
+    draw_chair(w)
+    empty = tmp_path / "strokes-only.zip"
+    assert w.save_session_to(empty) and load_session(empty).steps == [], w.last_error
+    before = windows()
+    for _ in range(2):
+        assert w.play_back(empty) is None
+        assert "Could not play back the session" in w.last_error and "no steps to play back" in w.last_error
+        QtCore.QCoreApplication.sendPostedEvents(None, QtCore.QEvent.Type.DeferredDelete)
+        assert windows() == before and w._playbacks == []
+    key(w, Qt.Key.Key_G)
+    assert w.has_shape and w.save_session_to(tmp_path / "one.zip")
+
+    def broken(self, i):
+        raise ValueError("a step that cannot be shown")
+
+    with monkeypatch.context() as m:  # a failure later in the building (its viewer made): taken away too
+        m.setattr(PlaybackWindow, "show_step", broken)
+        assert w.play_back(tmp_path / "one.zip") is None and "a step that cannot be shown" in w.last_error
+    QtCore.QCoreApplication.sendPostedEvents(None, QtCore.QEvent.Type.DeferredDelete)
+    assert windows() == before and w._playbacks == []
+    pb = w.play_back(tmp_path / "one.zip")
+    assert isinstance(pb, PlaybackWindow) and pb.isVisible() and pb.index == 0 and "step 1 of 1" in pb.step_label.text()
+    assert w._playbacks == [pb] and windows() == [*before, pb]
+    pb.close()
+    QtCore.QCoreApplication.sendPostedEvents(None, QtCore.QEvent.Type.DeferredDelete)
+    assert not isValid(pb) and windows() == before
+
+
 def _relaunch_after_crash(w1, crashed, make_window, monkeypatch):
     """``w1``'s autosave copied into the slot ``crashed`` whose lock names a dead process, then a new
     window that is asked to restore it and says yes: ``(new window, the questions it asked)``."""
