@@ -47,7 +47,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from model.images import MAX_PIXELS, TooLarge, alpha_ink, decode, flatten, levels
+from model.images import MAX_PIXELS, TooLarge, alpha_ink, decode, flatten
 
 SIZE = 256
 """Side of the engine's sketch image (``model.cameras.IMG``)."""
@@ -760,9 +760,9 @@ def drawing_tip(img: np.ndarray, category: str) -> str:
 # -- loading a sketch image -----------------------------------------------------------------
 
 def read_image(path: str | Path) -> np.ndarray:
-    """An image file as float32 in [0, 255] (16-bit scaled down), with its channels as OpenCV
-    reads them (grey, BGR or BGRA). Raises ``ValueError`` with a message for the user when the
-    file cannot be read or is not an image."""
+    """An image file as OpenCV decodes it unchanged (grey, BGR or BGRA; 8 or 16 bits a channel: the input
+    ``model.images.alpha_ink`` and ``flatten`` take), turned upright by its EXIF orientation. Raises
+    ``ValueError`` with a message for the user when the file cannot be read or is not an image."""
     path = Path(path)
     try:
         data = np.fromfile(str(path), np.uint8)
@@ -775,7 +775,7 @@ def read_image(path: str | Path) -> np.ndarray:
                          "damaged.") from None
     if img is None:
         raise ValueError(f"{path.name} is not an image this app can read (use PNG or JPG).")
-    return levels(upright(img, exif_orientation(data)))
+    return upright(img, exif_orientation(data))
 
 
 def exif_orientation(data: np.ndarray) -> int:

@@ -20,6 +20,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from model.images import flatten
 from model.recording import PHOTO_MAX_SIDE
 
 from .sketch import read_image
@@ -106,12 +107,7 @@ def load_underlay_image(path: str | Path) -> np.ndarray:
     Raises ``ValueError`` with a message for the user when the file is not a readable image or
     shows nothing (a single colour)."""
     path = Path(path)
-    img = read_image(path)
-    if img.ndim == 3 and img.shape[2] == 4:
-        alpha = img[..., 3:] / 255.0
-        img = img[..., :3] * alpha + 255.0 * (1.0 - alpha)
-    if img.ndim == 3:
-        img = cv2.cvtColor(img[..., :3], cv2.COLOR_BGR2GRAY)
+    img = flatten(read_image(path), 255.0)  # grey, transparency over white paper
     h, w = img.shape
     if max(h, w) > MAX_SIDE:
         s = MAX_SIDE / max(h, w)

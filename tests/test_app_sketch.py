@@ -218,6 +218,20 @@ def test_load_sketch_image_polarity_and_size(tmp_path):
     assert np.ptp(np.nonzero(t)[0]) <= 3  # thinned to ~2 px
 
 
+def test_load_sketch_image_keeps_grey_and_light_lines(tmp_path):
+    """A mid-grey pencil line on white, and a grey line on black, are lines: the image's 8-bit levels are
+    scaled once (a second scaling took every level above 1 as white, and said "no visible lines")."""
+    for name, paper, pen in (("pencil.png", 255, 120), ("chalk.png", 0, 140)):
+        img = np.full((200, 200), paper, np.uint8)
+        cv2.line(img, (20, 20), (180, 180), pen, 3)
+        cv2.imwrite(str(tmp_path / name), img)
+        s = load_sketch_image(tmp_path / name)
+        ink = s > 0.5
+        assert 300 < ink.sum() < 3000, name
+        ys, xs = np.nonzero(ink)
+        assert np.abs(ys - xs).max() <= 4, name  # on the diagonal, not the paper
+
+
 def test_load_sketch_image_transparency_and_16_bit(tmp_path):
     """Uniform ink on transparency is its alpha; other transparency is paper (white), 16-bit scaled down: the rules
     ``model.images`` holds for the engine CLI and the session files too."""
