@@ -31,6 +31,7 @@ import os
 import threading
 import time
 import traceback
+import weakref
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -97,9 +98,14 @@ class ShapeState:
     """The session's shape history after the step (``Session.timeline``: a dict per state)."""
     extents: tuple | None = None
     """The mesh's bounding-box size (x, y, z) in the shapes' frame (width, height, depth), or None."""
-    pieces: tuple = ()
-    """The mesh's connected pieces, (area, lowest corner, highest corner) each, largest first
-    (``model.session.piece_bounds``): its size once Export options drop the small ones."""
+
+    @property
+    def pieces(self) -> tuple:
+        """The mesh's connected pieces, (area, lowest corner, highest corner) each, largest first
+        (``model.session.piece_bounds``): its size once Export options drop the small ones. Worked out
+        on first use and kept with the mesh (``mesh_pieces``), not by every step: only the status bar
+        asks, and only while Export options drop pieces (``scripts/piece_bounds_cost.py``)."""
+        return mesh_pieces(self.mesh)
 
     @property
     def n_faces(self) -> int:
@@ -110,10 +116,30 @@ CUE_POINTS = 1500
 """Points sampled from each shape for the canvas's spatial cue."""
 
 
-def shape_state(session, step, n_points: int = CUE_POINTS) -> ShapeState:
-    """Snapshot of ``session`` after ``step`` (a ``StepResult``), including the spatial-cue points."""
-    from model.session import piece_bounds
+_PIECES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_PIECES_LOCK = threading.Lock()
 
+
+def mesh_pieces(mesh) -> tuple:
+    """``model.session.piece_bounds(mesh)`` (``()`` without a mesh or faces), worked out once per mesh: kept
+    while the mesh lives and is not changed (a trimesh's hash is that of its data, so a changed mesh misses
+    and is worked out again). An undo back to a mesh seen before finds it."""
+    if mesh is None or not len(mesh.faces):
+        return ()
+    with _PIECES_LOCK:
+        hit = _PIECES.get(mesh)
+    if hit is None:
+        from model.session import piece_bounds
+
+        hit = piece_bounds(mesh)
+        with _PIECES_LOCK:
+            _PIECES[mesh] = hit
+    return hit
+
+
+def shape_state(session, step, n_points: int = CUE_POINTS) -> ShapeState:
+    """Snapshot of ``session`` after ``step`` (a ``StepResult``), including the spatial-cue points (the mesh's
+    pieces are worked out when asked for: ``ShapeState.pieces``)."""
     mesh = getattr(step, "mesh", None)
     if mesh is None:
         mesh = session.mesh
@@ -143,7 +169,6 @@ def shape_state(session, step, n_points: int = CUE_POINTS) -> ShapeState:
         mirror=getattr(session, "mirror", None),
         timeline=tuple(session.timeline()) if hasattr(session, "timeline") else (),
         extents=tuple(float(v) for v in mesh.extents) if has_mesh else None,
-        pieces=piece_bounds(mesh) if has_mesh else (),
     )
 
 
