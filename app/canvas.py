@@ -121,6 +121,7 @@ class SketchCanvas(QtWidgets.QWidget):
         self._drag_last: QtCore.QPointF | None = None
         self._pan_last: QtCore.QPointF | None = None
         self._mouse: QtCore.QPointF | None = None
+        self._last_event: tuple[QtCore.QPointF, object] | None = None  # the left drag's last (position, modifiers)
         self.zoom = 1.0
         self._center = (0.5, 0.5)  # the normalized point at the frame's centre
         self.selection: Selection | None = None
@@ -307,7 +308,32 @@ class SketchCanvas(QtWidgets.QWidget):
             return Tool.UNMASK if shift else Tool.MASK
         return self.tool
 
+    def _left_dragging(self) -> bool:
+        return self._current is not None or self._sel_from is not None or self._ul_from is not None
+
+    def _end_drags(self) -> None:
+        """Finish the drags in progress as if their buttons came up where the mouse was last seen: the
+        release goes elsewhere when a dialog opens or the window is left mid-drag. A stroke (or lasso,
+        move) is kept as drawn so far, and hovering afterwards neither draws nor turns the view."""
+        self._end_left_drag()
+        self._drag_last = self._pan_last = None
+
+    def _end_left_drag(self) -> None:
+        if self._left_dragging() and self._last_event is not None:
+            pos, mods = self._last_event
+            self.mouseReleaseEvent(QtGui.QMouseEvent(QtCore.QEvent.Type.MouseButtonRelease, pos,
+                                                     QtCore.QPointF(self.mapToGlobal(pos)),
+                                                     QtCore.Qt.MouseButton.LeftButton,
+                                                     QtCore.Qt.MouseButton.NoButton, mods))
+
+    def focusOutEvent(self, e: QtGui.QFocusEvent) -> None:
+        self._end_drags()
+        super().focusOutEvent(e)
+
     def mousePressEvent(self, e: QtGui.QMouseEvent) -> None:
+        if e.button() == QtCore.Qt.MouseButton.LeftButton:
+            self._end_left_drag()  # (when the last release never came)
+            self._last_event = (QtCore.QPointF(e.position()), e.modifiers())
         eraser_end, self._stylus_eraser = self._stylus_eraser or self._is_eraser_end(e), False
         if e.button() == QtCore.Qt.MouseButton.LeftButton and eraser_end:
             self._stroke_started = time.monotonic()
@@ -356,6 +382,15 @@ class SketchCanvas(QtWidgets.QWidget):
         return start[0] + r * math.cos(ang), start[1] + r * math.sin(ang)
 
     def mouseMoveEvent(self, e: QtGui.QMouseEvent) -> None:
+        buttons = e.buttons()
+        if self._left_dragging() and not buttons & QtCore.Qt.MouseButton.LeftButton:
+            self._end_left_drag()  # the release went elsewhere
+        if self._left_dragging():
+            self._last_event = (QtCore.QPointF(e.position()), e.modifiers())
+        if not buttons & QtCore.Qt.MouseButton.RightButton:
+            self._drag_last = None
+        if not buttons & QtCore.Qt.MouseButton.MiddleButton:
+            self._pan_last = None
         self._mouse = e.position()
         if self.tool is Tool.SELECT and self._current is None and self._sel_from is None and not self.adjust_underlay:
             over = self.over_selection(e.position())

@@ -1,0 +1,104 @@
+"""The sketch canvas alone (no window, no model), driven with real mouse and focus events under Xvfb:
+what a drag does when its release never comes, and what a click without a drag shows."""
+
+import pytest
+
+pytest.importorskip("PySide6")
+
+from app_support import GUI_MARKS  # noqa: E402
+from PySide6 import QtCore, QtGui  # noqa: E402
+from PySide6.QtTest import QTest  # noqa: E402
+
+pytestmark = GUI_MARKS
+
+Qt = QtCore.Qt
+LEFT, RIGHT, NONE = Qt.MouseButton.LeftButton, Qt.MouseButton.RightButton, Qt.MouseButton.NoButton
+NOMOD = Qt.KeyboardModifier.NoModifier
+
+
+@pytest.fixture
+def canvas(qtbot):
+    from app.canvas import SketchCanvas
+
+    c = SketchCanvas()
+    qtbot.addWidget(c)
+    c.resize(500, 500)
+    c.show()
+    assert QTest.qWaitForWindowExposed(c)
+    c.strokes, c.views = [], []
+    c.strokeFinished.connect(c.strokes.append)
+    c.viewDragged.connect(lambda dx, dy: c.views.append((dx, dy)))
+    return c
+
+
+def _move(c, x, y, buttons):
+    """A mouse move with the buttons held as given (QTest's moves always report its own press)."""
+    pos = QtCore.QPointF(c.to_widget(x, y))
+    ev = QtGui.QMouseEvent(QtCore.QEvent.Type.MouseMove, pos, QtCore.QPointF(c.mapToGlobal(pos)), NONE, buttons,
+                           NOMOD)
+    QtCore.QCoreApplication.sendEvent(c, ev)
+
+
+def _focus_out(c):
+    """What the canvas gets when a dialog opens or the window is left with the button still down."""
+    QtCore.QCoreApplication.sendEvent(c, QtGui.QFocusEvent(QtCore.QEvent.Type.FocusOut,
+                                                           Qt.FocusReason.ActiveWindowFocusReason))
+
+
+def test_a_stroke_whose_release_goes_to_a_dialog_is_kept_and_does_not_follow_the_mouse(canvas):
+    from app.sketch import Tool
+
+    c = canvas
+    for tool in (Tool.PEN, Tool.LINE, Tool.ERASER, Tool.MASK):
+        c.tool, c.strokes[:] = tool, []
+        QTest.mousePress(c, LEFT, NOMOD, c.to_widget(0.2, 0.2))
+        _move(c, 0.3, 0.3, LEFT)
+        _move(c, 0.4, 0.4, LEFT)
+        _focus_out(c)  # e.g. the restore-autosave question opens: the release goes to it
+        assert not c.drawing, tool
+        assert len(c.strokes) == 1 and c.strokes[0].tool is tool, tool  # what was drawn is kept
+        assert c.strokes[0].points[-1] == pytest.approx((0.4, 0.4), abs=0.01), tool
+        _move(c, 0.8, 0.2, NONE)  # back in the window, no button held: hovering draws nothing
+        QTest.mousePress(c, LEFT, NOMOD, c.to_widget(0.6, 0.6))
+        QTest.mouseRelease(c, LEFT, NOMOD, c.to_widget(0.7, 0.6))
+        assert len(c.strokes) == 2 and c.strokes[1].points[0] == pytest.approx((0.6, 0.6), abs=0.01), tool
+        assert all(x < 0.75 for s in c.strokes for x, _ in s.points), tool
+
+
+def test_a_release_lost_without_a_focus_change_ends_the_stroke_at_the_next_move(canvas):
+    c = canvas
+    QTest.mousePress(c, LEFT, NOMOD, c.to_widget(0.2, 0.5))
+    _move(c, 0.4, 0.5, LEFT)
+    _move(c, 0.9, 0.9, NONE)  # the button came up elsewhere
+    assert not c.drawing and len(c.strokes) == 1
+    assert c.strokes[0].points[-1] == pytest.approx((0.4, 0.5), abs=0.01)
+    # the view drag (right button) stops too: hovering does not turn the view
+    QTest.mousePress(c, RIGHT, NOMOD, c.to_widget(0.5, 0.5))
+    _move(c, 0.55, 0.5, RIGHT)
+    assert len(c.views) == 1
+    _focus_out(c)
+    _move(c, 0.7, 0.5, NONE)
+    QTest.mousePress(c, RIGHT, NOMOD, c.to_widget(0.2, 0.2))
+    _move(c, 0.25, 0.2, RIGHT)
+    _move(c, 0.6, 0.6, NONE)
+    _move(c, 0.8, 0.8, NONE)
+    assert len(c.views) == 2
+
+
+def test_a_selection_moved_when_a_dialog_takes_the_release_lands_where_it_was_dragged(canvas):
+    from app.sketch import Sketch, Stroke, Tool
+
+    c = canvas
+    sk = Sketch().add(Stroke(Tool.PEN, ((0.3, 0.5), (0.4, 0.5)), 3 / 256))
+    c.set_sketch(sk)
+    c.tool = Tool.SELECT
+    c.set_selection(sk.select(((0.2, 0.4), (0.5, 0.4), (0.5, 0.6), (0.2, 0.6))))
+    edits = []
+    c.selectionEdited.connect(lambda op, v: edits.append((op, v)))
+    QTest.mousePress(c, LEFT, NOMOD, c.to_widget(0.35, 0.5))
+    _move(c, 0.45, 0.5, LEFT)
+    _move(c, 0.55, 0.5, LEFT)
+    _focus_out(c)
+    assert len(edits) == 1 and edits[0][0] == "move" and edits[0][1] == pytest.approx((0.2, 0.0), abs=0.01)
+    _move(c, 0.9, 0.9, NONE)  # the selection no longer follows the mouse
+    assert c._sel_from is None and c._sel_offset == (0.0, 0.0)
