@@ -1156,6 +1156,9 @@ def replay(path, out=None, weights=None, model_for: Callable[[str], object] | No
     sf = load_session(path)
     if out is not None:
         refuse_overwriting(out, [sf.path], "the replay")  # it would replace the recorded meshes
+        if (Path(out) / SESSION_JSON).exists():  # another session's: its steps/ files have the replay's names
+            raise ValueError(f"will not write the replay to {out}: it is a session folder (its recorded sketches "
+                             "and meshes would be replaced); choose another place")
     eng = dict(sf.doc.get("engine") or {})
     notes: list[str] = []
     models: dict[str, object] = {}

@@ -398,3 +398,28 @@ def test_an_edited_sketch_or_photo_with_transparency_is_composited_over_its_own_
     assert got.dtype == np.uint8 and got.shape == (100, 256)
     np.testing.assert_array_equal(got[:50], photo[:50])
     assert (got[50:] == 255).all()
+
+
+def test_a_replay_into_another_session_folder_is_refused_and_leaves_it_as_it_was(good, tmp_path, monkeypatch):
+    """``--out`` naming another session's folder: the replay wrote its own sketches and meshes over that
+    session's recorded steps/0000_sketch.png ... (the same names), so the other session lost its recording."""
+    import trimesh
+
+    import model.session as ms
+
+    class Stub:  # a session that answers each sketch with a box, no network
+        def __init__(self, category, **kw):
+            self.category, self.bf16 = category, False
+
+        def generate(self, sketch, view, mask):
+            return types.SimpleNamespace(kind="first", mesh=trimesh.creation.box())
+
+    monkeypatch.setattr(ms, "Session", Stub)
+    rec = Recorder("chair", None, {"resolution": 32, "history": 4})
+    rec.record("generate", view=(10.0, 5.0), sketch=_sketch(7))
+    other = rec.save(tmp_path / "other")
+    before = {f.relative_to(other): f.read_bytes() for f in other.rglob("*") if f.is_file()}
+    with pytest.raises(ValueError, match=r"will not write the replay to .*other: it is a session folder"):
+        replay(good, other, model_for=lambda cat: None, n_points=1000)
+    assert {f.relative_to(other): f.read_bytes() for f in other.rglob("*") if f.is_file()} == before
+    assert load_session(other).steps[0]["view"] == [10.0, 5.0]
