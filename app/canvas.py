@@ -564,16 +564,20 @@ class SketchCanvas(QtWidgets.QWidget):
             return
         if tool is Tool.BAR:
             # the band's outline, in lines as wide as the engine's (what the model will see)
+            line = max(1.0, PEN_MIN_PX * n / SIZE)
+            p.setPen(QtGui.QPen(color, line, QtCore.Qt.PenStyle.SolidLine, QtCore.Qt.PenCapStyle.RoundCap,
+                                QtCore.Qt.PenJoinStyle.RoundJoin))
+            p.setBrush(QtCore.Qt.BrushStyle.NoBrush)
+            if all(q == pts[0] for q in pts[1:]):  # a click: the ring the raster has (a stroker makes nothing)
+                r = max(width_px, 1.0) / 2
+                p.drawEllipse(pts[0], r, r)
+                return
             path = QtGui.QPainterPath(pts[0])
             for q in pts[1:]:
                 path.lineTo(q)
             stroker = QtGui.QPainterPathStroker()
             stroker.setWidth(max(width_px, 1.0))
             stroker.setCapStyle(QtCore.Qt.PenCapStyle.RoundCap)
-            line = max(1.0, PEN_MIN_PX * n / SIZE)
-            p.setPen(QtGui.QPen(color, line, QtCore.Qt.PenStyle.SolidLine, QtCore.Qt.PenCapStyle.RoundCap,
-                                QtCore.Qt.PenJoinStyle.RoundJoin))
-            p.setBrush(QtCore.Qt.BrushStyle.NoBrush)
             p.drawPath(stroker.createStroke(path).simplified())
             return
         pen = QtGui.QPen(color, max(width_px, 0.5), QtCore.Qt.PenStyle.SolidLine,

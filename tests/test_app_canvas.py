@@ -5,7 +5,7 @@ import pytest
 
 pytest.importorskip("PySide6")
 
-from app_support import GUI_MARKS  # noqa: E402
+from app_support import GUI_MARKS, grab_array  # noqa: E402
 from PySide6 import QtCore, QtGui  # noqa: E402
 from PySide6.QtTest import QTest  # noqa: E402
 
@@ -102,3 +102,36 @@ def test_a_selection_moved_when_a_dialog_takes_the_release_lands_where_it_was_dr
     assert len(edits) == 1 and edits[0][0] == "move" and edits[0][1] == pytest.approx((0.2, 0.0), abs=0.01)
     _move(c, 0.9, 0.9, NONE)  # the selection no longer follows the mouse
     assert c._sel_from is None and c._sel_offset == (0.0, 0.0)
+
+
+def _dark_box(c, img):
+    """The bounding box of the dark pixels of a grab, in normalized canvas coordinates (None: none)."""
+    import numpy as np
+
+    a = c.area()
+    ys, xs = np.nonzero(img.astype(int).sum(-1) < 450)
+    if len(xs) == 0:
+        return None
+    return ((xs.min() - a.left()) / a.width(), (ys.min() - a.top()) / a.height(),
+            (xs.max() + 1 - a.left()) / a.width(), (ys.max() + 1 - a.top()) / a.height())
+
+
+def test_a_bar_clicked_without_a_drag_shows_the_ring_the_model_gets(canvas):
+    import numpy as np
+
+    from app.sketch import Sketch, Tool
+
+    c = canvas
+    c.tool = Tool.BAR
+    QTest.mousePress(c, LEFT, NOMOD, c.to_widget(0.5, 0.5))
+    held = _dark_box(c, grab_array(c))  # shown while the button is down
+    QTest.mouseRelease(c, LEFT, NOMOD, c.to_widget(0.5, 0.5))
+    assert len(c.strokes) == 1 and len(c.strokes[0].points) == 1
+    sk = Sketch().add(c.strokes[0])
+    ys, xs = np.nonzero(sk.raster())
+    assert len(xs) > 20 and sk.raster()[128, 128] == 0  # the model gets a ring about the point
+    want = (xs.min() / 256, ys.min() / 256, (xs.max() + 1) / 256, (ys.max() + 1) / 256)
+    c.set_sketch(sk)
+    shown = _dark_box(c, grab_array(c))
+    assert shown is not None and shown == pytest.approx(want, abs=3 / 256)
+    assert held is not None and held == pytest.approx(want, abs=3 / 256)
