@@ -1120,6 +1120,10 @@ def resolve_weights(ident: dict | None, category: str, override=None) -> tuple[P
         "Pass --weights PATH to replay with other weights (the meshes may then differ).")
 
 
+_REPLAY_FILE = re.compile(r"^\d{4,}_(mesh\.ply|sketch\.png|mask\.png)$")
+"""The files a replay writes under ``OUT/steps`` (an earlier replay's are removed first)."""
+
+
 @dataclass
 class ReplayReport:
     steps: list[dict]
@@ -1146,7 +1150,8 @@ def replay(path, out=None, weights=None, model_for: Callable[[str], object] | No
     every category), or from the recorded weights (``resolve_weights``: an error when their
     sha256 differs). The sessions use the recorded engine settings. With ``out``, each step's
     mesh (``steps/0003_mesh.ply``), its input sketch (and mask) and ``replay.json`` (the report)
-    are written there. The session file is read and validated before anything is written."""
+    are written there (an earlier replay's files there are removed first; another session's folder is
+    refused). The session file is read and validated before anything is written."""
     from .extract import DEFAULT_RULE, LEGACY_RULE, Rule
     from .nets.common import bf16_available
     from .session import Session, check_later_depth
@@ -1196,6 +1201,11 @@ def replay(path, out=None, weights=None, model_for: Callable[[str], object] | No
     if out is not None:
         made = [d for d in (*reversed(out.absolute().parents), out, out / "steps") if not d.exists()]
         (out / "steps").mkdir(parents=True, exist_ok=True)
+        earlier = [f for f in (out / "steps").iterdir() if _REPLAY_FILE.match(f.name) and f.is_file()]
+        if earlier or (out / "replay.json").is_file():  # its files would read as this replay's
+            for f in earlier + [out / "replay.json"]:
+                f.unlink(missing_ok=True)
+            notes.append(f"replaced the earlier replay in {out}")
     rows: list[dict] = []
 
     def on_step(step, res, session):

@@ -423,3 +423,33 @@ def test_a_replay_into_another_session_folder_is_refused_and_leaves_it_as_it_was
         replay(good, other, model_for=lambda cat: None, n_points=1000)
     assert {f.relative_to(other): f.read_bytes() for f in other.rglob("*") if f.is_file()} == before
     assert load_session(other).steps[0]["view"] == [10.0, 5.0]
+
+
+def test_a_replay_into_the_folder_of_an_earlier_replay_leaves_none_of_its_files(good, tmp_path, monkeypatch):
+    """Replaying a shorter session (or one whose step now has no mesh) into a folder that held an earlier
+    replay: the earlier replay's steps/0001_mesh.ply ... stayed beside the new ones, read as this session's."""
+    import trimesh
+
+    import model.session as ms
+
+    class Stub:
+        def __init__(self, category, **kw):
+            self.category, self.bf16 = category, False
+
+        def generate(self, sketch, view, mask):
+            return types.SimpleNamespace(kind="first", mesh=trimesh.creation.box())
+
+    monkeypatch.setattr(ms, "Session", Stub)
+    out = tmp_path / "out"
+    replay(good, out, model_for=lambda cat: None, n_points=1000)
+    assert sorted(f.name for f in (out / "steps").iterdir()) == ["0000_mesh.ply", "0000_sketch.png",
+                                                                 "0001_mesh.ply", "0001_sketch.png"]
+    (out / "notes.txt").write_text("mine")  # what the user put there stays
+    (out / "steps" / "look.txt").write_text("mine")
+    short = _variant(good, "short", lambda d: d.update(steps=d["steps"][:1]))
+    rep = replay(short, out, model_for=lambda cat: None, n_points=1000)
+    assert sorted(f.name for f in (out / "steps").iterdir()) == ["0000_mesh.ply", "0000_sketch.png", "look.txt"]
+    assert (out / "steps" / "0000_sketch.png").read_bytes() == (short / "steps/0000_sketch.png").read_bytes()
+    assert (out / "notes.txt").read_text() == "mine"
+    assert len(json.loads((out / "replay.json").read_text())["steps"]) == 1 == len(rep.steps)
+    assert any("earlier replay" in n for n in rep.notes)
