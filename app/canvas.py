@@ -182,6 +182,8 @@ class SketchCanvas(QtWidgets.QWidget):
         self.update()
 
     def set_adjust_underlay(self, on: bool) -> None:
+        if not on and self._ul_from is not None:
+            self._end_left_drag()  # turned off mid-drag: the photo stays (and is kept) where it is shown
         self.adjust_underlay = bool(on)
         self._ul_from = self._ul_start = None
         if on:

@@ -135,3 +135,25 @@ def test_a_bar_clicked_without_a_drag_shows_the_ring_the_model_gets(canvas):
     shown = _dark_box(c, grab_array(c))
     assert shown is not None and shown == pytest.approx(want, abs=3 / 256)
     assert held is not None and held == pytest.approx(want, abs=3 / 256)
+
+
+def test_leaving_photo_adjusting_mid_drag_keeps_the_photo_where_it_is_shown(canvas):
+    import numpy as np
+
+    from app.underlay import Underlay
+
+    c = canvas
+    start = Underlay(np.full((40, 60), 128, np.uint8), (0, 0))
+    c.set_underlay(start)
+    c.set_adjust_underlay(True)
+    moved = []
+    c.underlayChanged.connect(moved.append)
+    QTest.mousePress(c, LEFT, NOMOD, c.to_widget(0.5, 0.5))
+    _move(c, 0.6, 0.55, LEFT)
+    _move(c, 0.7, 0.6, LEFT)
+    c.set_adjust_underlay(False)  # "Shift+T or a tool when done", pressed before the button comes up
+    QTest.mouseRelease(c, LEFT, NOMOD, c.to_widget(0.7, 0.6))
+    # the window hears of the photo where the canvas shows it (else it jumps back at its next change)
+    assert len(moved) == 1 and moved[0].center == pytest.approx((0.7, 0.6), abs=0.01)
+    assert c.underlay is moved[0]
+    assert not c.strokes  # and the rest of that drag draws nothing
