@@ -403,13 +403,23 @@ def _eval_compare(a) -> int:
     from .evaluate import paired_difference
 
     pair = [_read_eval_json(f, ("views", "per_shape")) for f in (a.a, a.b)]
+    cats = [r.get("category") for r in pair]
+    if None not in cats and cats[0] != cats[1]:
+        raise ValueError(f"{a.a} holds {cats[0]} results and {a.b} {cats[1]} ones: a paired comparison needs "
+                         "the same test shapes (evaluate both on one dataset)")
     try:
+        ids = [{r["id"] for r in res["per_shape"]} for res in pair]
         res = paired_difference(*pair)
     except (KeyError, TypeError, AttributeError) as e:
         raise _malformed((a.a, a.b), e) from e
+    common = len(ids[0] & ids[1])
+    if not common:
+        raise ValueError(f"{a.a} ({len(ids[0])} shapes) and {a.b} ({len(ids[1])}) share no shape: a paired "
+                         "comparison needs results on the same test shapes (the same --data and split)")
     if not res:
         raise SystemExit(f"{a.a} and {a.b} share no view count")
-    print(f"B - A, B = {a.b}, A = {a.a}, paired over the shapes both hold (CD x1e-3)")
+    print(f"B - A, B = {a.b}, A = {a.a}, paired over the {common} shapes both hold "
+          f"(A has {len(ids[0])}, B {len(ids[1])}; CD x1e-3)")
     print(f"{'views':<6}{'metric':<7}{'mean':>9}{'95% interval':>22}  {'n':>4}  verdict")
     for k, ms in res.items():
         for m, r in ms.items():

@@ -177,6 +177,27 @@ def test_paired_difference_known_answers(tmp_path, capsys):
     assert "too few shapes" in out and "nan" in out and "B lower" not in out
 
 
+def test_eval_compare_refuses_results_with_no_shape_in_common(tmp_path, capsys):
+    """Two results of other categories, or of datasets without a shape in common, have nothing to pair: a clear
+    error (was a table of nan rows, 'too few shapes', and exit status 0); a partial overlap is counted."""
+    def res(cat, ids):
+        return {"category": cat, "views": {"1": {}},
+                "per_shape": [{"id": i, "1": {"iou": 0.5, "cd": 0.001, "nc": 0.7}} for i in ids]}
+
+    files = {n: tmp_path / f"{n}.json" for n in ("chair", "plane", "other", "half")}
+    files["chair"].write_text(json.dumps(res("chair", ["a", "b", "c"])))
+    files["plane"].write_text(json.dumps(res("airplane", ["a", "b", "c"])))
+    files["other"].write_text(json.dumps(res("chair", ["x", "y"])))
+    files["half"].write_text(json.dumps(res("chair", ["b", "c", "z"])))
+    assert main(["eval-compare", str(files["chair"]), str(files["plane"])]) == 2
+    assert "holds chair results and" in capsys.readouterr().err
+    assert main(["eval-compare", str(files["chair"]), str(files["other"])]) == 2
+    err = capsys.readouterr().err
+    assert "share no shape" in err and "(3 shapes)" in err
+    assert main(["eval-compare", str(files["chair"]), str(files["half"])]) == 0
+    assert "paired over the 2 shapes both hold (A has 3, B 3" in capsys.readouterr().out
+
+
 def test_eval_later_depth_is_recorded_and_needs_sketch2depth(demo_bundle, tiny_data, tmp_path):
     out = tmp_path / "noref.json"
     assert main(["eval", "--category", "chair", "--data", str(tiny_data), "--variant", "ours",
