@@ -444,7 +444,8 @@ class SketchCanvas(QtWidgets.QWidget):
             pts = self._current + [self.to_normalized(e.position())]
             self._current, self._current_tool = None, None
             self.update()
-            if len(pts) >= 3 and _polygon_area(pts) * SIZE * SIZE >= 16.0:
+            # (another tool picked mid-lasso: the lasso is dropped, as a selection is when a tool is picked)
+            if self.tool is Tool.SELECT and len(pts) >= 3 and _polygon_area(pts) * SIZE * SIZE >= 16.0:
                 self.selectionMade.emit(tuple(pts))
         elif e.button() == QtCore.Qt.MouseButton.LeftButton and self._current is not None:
             pts, tool = self._current, self._current_tool

@@ -157,3 +157,26 @@ def test_leaving_photo_adjusting_mid_drag_keeps_the_photo_where_it_is_shown(canv
     assert len(moved) == 1 and moved[0].center == pytest.approx((0.7, 0.6), abs=0.01)
     assert c.underlay is moved[0]
     assert not c.strokes  # and the rest of that drag draws nothing
+
+
+def test_a_lasso_finished_after_a_switch_to_another_tool_selects_nothing(canvas):
+    from app.sketch import Tool
+
+    c = canvas
+    made = []
+    c.selectionMade.connect(made.append)
+    ring = [(0.3, 0.3), (0.7, 0.3), (0.7, 0.7), (0.3, 0.7)]
+    for tool in (Tool.PEN, Tool.MASK):
+        c.tool = Tool.SELECT
+        QTest.mousePress(c, LEFT, NOMOD, c.to_widget(*ring[0]))
+        for p in ring[1:]:
+            _move(c, *p, LEFT)
+        c.tool = tool  # the tool's key, pressed with the button still down (the window drops selections)
+        QTest.mouseRelease(c, LEFT, NOMOD, c.to_widget(*ring[-1]))
+        assert not made and not c.drawing and not c.strokes, tool  # no selection under the pen to "drag"
+    c.tool = Tool.SELECT
+    QTest.mousePress(c, LEFT, NOMOD, c.to_widget(*ring[0]))
+    for p in ring[1:]:
+        _move(c, *p, LEFT)
+    QTest.mouseRelease(c, LEFT, NOMOD, c.to_widget(*ring[-1]))
+    assert len(made) == 1  # with the Select tool it selects
