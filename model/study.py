@@ -404,6 +404,10 @@ def load_records(root) -> tuple[list[dict], list[str]]:
         if not isinstance(r.get("format"), int) or r["format"] > FORMAT_VERSION:
             warns.append(f"{f} has study format {r.get('format')!r}; this version reads {FORMAT_VERSION}; skipped")
             continue
+        problem = _record_problem(r)
+        if problem:
+            warns.append(f"{f} is damaged ({problem}); skipped")
+            continue
         if not r.get("completed"):
             why = "aborted" if r.get("aborted") else "no questionnaires"
             warns.append(f"{r.get('participant', d.name)} did not complete the study ({why}); "
@@ -412,6 +416,40 @@ def load_records(root) -> tuple[list[dict], list[str]]:
         recs.append(r)
     recs.sort(key=lambda r: _natural(str(r.get("participant", ""))))
     return recs, warns
+
+
+def _number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _record_problem(r: dict) -> str | None:
+    """What in a record (hand-edited, say) the report cannot use, or None."""
+    tasks = r.get("tasks")
+    if tasks is not None and not isinstance(tasks, list):
+        return "\"tasks\" is not a list"
+    for i, t in enumerate(tasks or [], 1):
+        if not isinstance(t, dict):
+            return f"task {i} is not an object"
+        if "index" in t and (isinstance(t["index"], bool) or not isinstance(t["index"], int)):
+            return f"task {i} has the index {t['index']!r}, not a whole number"
+        if t.get("conditions") is not None and not isinstance(t["conditions"], dict):
+            return f"task {i} has conditions {t['conditions']!r}, not an object"
+        for k in CONDITION_MEASURES:
+            if t.get(k) is not None and not _number(t[k]):
+                return f"task {i} has {k} {t[k]!r}, not a number"
+    for key, n, name, score in (("sus", 10, "SUS", "score"), ("tlx", 6, "NASA-TLX", "workload")):
+        q = r.get(key)
+        if q is None:
+            continue
+        if not isinstance(q, dict):
+            return f"the {name} answers are not an object"
+        try:
+            check_answers(q.get("answers"), n, name)
+        except StudyError as e:
+            return str(e)
+        if q.get(score) is not None and not _number(q[score]):
+            return f"the {name} {score} is {q[score]!r}, not a number"
+    return None
 
 
 def _natural(s: str):

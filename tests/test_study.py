@@ -239,3 +239,41 @@ def test_an_unfinished_record_says_where_it_goes_on_and_others_say_why_not(tmp_p
         p.write_text(text)
         with pytest.raises(StudyError, match=why):
             read_record(p)
+
+
+def _task_entry(i, **kw):
+    return {"index": i, "name": "chair", "category": "chair", "practice": False, "seconds": 100.0, "views": 2,
+            "edits": 0, "steps": 3, "session": None, "mesh": None, **kw}
+
+
+@pytest.mark.parametrize("damage, why", [
+    ({"tasks": {"0": _task_entry(0)}}, "tasks"),
+    ({"tasks": ["x"]}, "task 1"),
+    ({"tasks": [_task_entry(0, seconds="12 min")]}, "seconds"),
+    ({"tasks": [_task_entry(0, views="three")]}, "views"),
+    ({"tasks": [_task_entry("one")]}, "index"),
+    ({"tasks": [_task_entry(0, conditions="shadow")]}, "conditions"),
+    ({"sus": {"answers": [3] * 9, "score": 50.0}, "completed": True}, "SUS"),
+    ({"tlx": {"answers": [3, 3, 3, 3, 3, 9], "workload": 50.0}, "completed": True}, "NASA-TLX"),
+    ({"sus": [3] * 10}, "SUS"),
+])
+def test_a_hand_edited_record_that_cannot_be_reported_is_skipped_with_a_warning(tmp_path, capsys, damage, why):
+    """A study.json edited by hand (a task list turned into an object, a time written as text, nine SUS
+    answers): the report stopped with a traceback or numpy's 'inhomogeneous shape' and wrote nothing for the
+    others."""
+    from model.cli import main
+
+    root = tmp_path / "study"
+    good = new_record("P1")
+    good["tasks"] = [_task_entry(0)]
+    write_record(root, set_questionnaires(good, [3] * 10, [3] * 6))
+    bad = new_record("P2")
+    bad["tasks"] = [_task_entry(0)]
+    bad.update(damage)
+    write_record(root, bad)
+    assert main(["study", "report", str(root), "--out", str(tmp_path / "out")]) == 0
+    text = capsys.readouterr().out
+    assert "warning: " in text and "P2" in text and why in text and "skipped" in text
+    assert "1 participants, 1 task rows" in text
+    rows = list(csv.DictReader(open(tmp_path / "out" / "study.csv")))
+    assert [r["participant"] for r in rows] == ["P1"]
