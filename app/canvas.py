@@ -652,7 +652,7 @@ class SketchCanvas(QtWidgets.QWidget):
         if cur is not None and tool is Tool.MASK:
             p.setPen(QtGui.QPen(MASK_COLOR, self.brush_px, QtCore.Qt.PenStyle.SolidLine,
                                 QtCore.Qt.PenCapStyle.RoundCap, QtCore.Qt.PenJoinStyle.RoundJoin))
-            p.drawPolyline([QtCore.QPointF(a.left() + x * a.width(), a.top() + y * a.height()) for x, y in cur])
+            self._draw_line(p, [QtCore.QPointF(a.left() + x * a.width(), a.top() + y * a.height()) for x, y in cur])
         p.setOpacity(1.0)
         if cur is not None and tool is Tool.BAR:
             p.save()
@@ -663,11 +663,7 @@ class SketchCanvas(QtWidgets.QWidget):
             p.setPen(QtGui.QPen(INK, self.pen_px, QtCore.Qt.PenStyle.SolidLine,
                                 QtCore.Qt.PenCapStyle.RoundCap, QtCore.Qt.PenJoinStyle.RoundJoin))
             shown = smooth_points(cur, self.smoothing) if tool is Tool.PEN and self.smoothing > 0 else cur
-            pts = [QtCore.QPointF(a.left() + x * a.width(), a.top() + y * a.height()) for x, y in shown]
-            if len(pts) == 1:
-                p.drawPoint(pts[0])
-            else:
-                p.drawPolyline(pts)
+            self._draw_line(p, [QtCore.QPointF(a.left() + x * a.width(), a.top() + y * a.height()) for x, y in shown])
         if self.show_cue and self._cue is not None:
             p.drawImage(a, self._cue_layer(n, a.width()))
         if cur is not None and (tool is Tool.SELECT or tool.area):
@@ -691,6 +687,14 @@ class SketchCanvas(QtWidgets.QWidget):
             p.setPen(QtGui.QPen(QtGui.QColor(90, 90, 90), 1, QtCore.Qt.PenStyle.DashLine))
             p.drawEllipse(self._mouse, self.brush_px / 2, self.brush_px / 2)
         p.end()
+
+    @staticmethod
+    def _draw_line(p: QtGui.QPainter, pts: list[QtCore.QPointF]) -> None:
+        """A polyline, or a dot where all its points are one (a press not moved yet: Qt draws no zero-length line)."""
+        if all(q == pts[0] for q in pts[1:]):
+            p.drawPoint(pts[0])
+        else:
+            p.drawPolyline(pts)
 
     @staticmethod
     def _lasso_path(points, a: QtCore.QRectF, close: bool = True) -> QtGui.QPainterPath:

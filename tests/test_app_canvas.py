@@ -180,3 +180,18 @@ def test_a_lasso_finished_after_a_switch_to_another_tool_selects_nothing(canvas)
         _move(c, *p, LEFT)
     QTest.mouseRelease(c, LEFT, NOMOD, c.to_widget(*ring[-1]))
     assert len(made) == 1  # with the Select tool it selects
+
+
+def test_the_line_and_mask_brush_show_their_dot_while_the_button_is_held(canvas):
+    import numpy as np
+
+    from app.sketch import Tool
+
+    c = canvas
+    blank = grab_array(c).astype(int)
+    for tool in (Tool.PEN, Tool.LINE, Tool.MASK):
+        c.tool = tool
+        QTest.mousePress(c, LEFT, NOMOD, c.to_widget(0.5, 0.5))
+        held = (np.abs(grab_array(c).astype(int) - blank).sum(-1) > 30).sum()
+        QTest.mouseRelease(c, LEFT, NOMOD, c.to_widget(0.5, 0.5))
+        assert held > 0, tool  # the dot the release will draw is there already
