@@ -33,7 +33,7 @@ study report::
 
 Aggregates every participant under ``DIR`` (``DIR/<participant>/study.json``, written by the
 app's study mode) into ``OUT/study.csv`` (one row per participant and task: time, views, edits,
-SUS score and items, NASA-TLX items), ``OUT/questions.csv`` (mean, s.d., s.e.m. per question),
+SUS score and items, NASA-TLX items; one row with an empty task for a participant who did no task), ``OUT/questions.csv`` (mean, s.d., s.e.m. per question),
 ``OUT/sus.png`` and ``OUT/tlx.png`` (bar charts of the mean score per question with error bars,
 like the paper's Fig. 11-12), ``OUT/gallery.png`` (the final shapes, labelled), a storyboard per
 task (``OUT/storyboards/<participant>_<task>.png``) and ``OUT/summary.json``.

@@ -474,6 +474,8 @@ def rows_of(records: list[dict]) -> list[dict]:
                 "tlx_workload": (r.get("tlx") or {}).get("workload"), "completed": int(bool(r.get("completed")))}
         base.update({f"sus_q{i + 1}": v for i, v in enumerate(sus)})
         base.update({f"tlx_{k}": v for k, v in zip(TLX_KEYS, tlx)})
+        if not r.get("tasks"):  # no task done (aborted during the first): a row all the same, its task empty
+            rows.append({**dict.fromkeys(CSV_COLUMNS), **base})
         for t in r.get("tasks") or []:
             row = dict(base)
             row.update({"task": int(t.get("index", 0)) + 1, "name": t.get("name"), "category": t.get("category"),

@@ -277,3 +277,24 @@ def test_a_hand_edited_record_that_cannot_be_reported_is_skipped_with_a_warning(
     assert "1 participants, 1 task rows" in text
     rows = list(csv.DictReader(open(tmp_path / "out" / "study.csv")))
     assert [r["participant"] for r in rows] == ["P1"]
+
+
+def test_a_participant_who_did_no_task_still_has_a_row(tmp_path, capsys):
+    """A participant who aborted during the first task (or whose tasks are all missing) was counted in
+    "N participants" but had no row in study.csv at all: the table read as if they never took part."""
+    from model.cli import main
+
+    root = tmp_path / "study"
+    p1 = new_record("P1")
+    p1["tasks"] = [_task_entry(0), _task_entry(1, category="airplane", name="airplane")]
+    write_record(root, set_questionnaires(p1, [3] * 10, [3] * 6))
+    p2 = new_record("P2")
+    p2["aborted"] = True
+    write_record(root, p2)
+    assert main(["study", "report", str(root), "--out", str(tmp_path / "out")]) == 0
+    assert "2 participants" in capsys.readouterr().out
+    rows = list(csv.DictReader(open(tmp_path / "out" / "study.csv")))
+    assert [(r["participant"], r["task"]) for r in rows] == [("P1", "1"), ("P1", "2"), ("P2", "")]
+    assert rows[2]["completed"] == "0" and rows[2]["seconds"] == "" and rows[2]["sus_score"] == ""
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["mean_seconds_per_category"] == {"chair": 100.0, "airplane": 100.0}
