@@ -415,6 +415,15 @@ def load_records(root) -> tuple[list[dict], list[str]]:
         r["_dir"] = str(d)
         recs.append(r)
     recs.sort(key=lambda r: _natural(str(r.get("participant", ""))))
+    same: dict[str, list[dict]] = {}
+    for r in recs:
+        same.setdefault(str(r.get("participant", "")).casefold(), []).append(r)
+    for group in (g for g in same.values() if len(g) > 1):  # the same person twice? (one folder on macOS, Windows)
+        ids = [str(r.get("participant")) for r in group]
+        where = ", ".join(f"{i} in {Path(r['_dir']).name}/" for i, r in zip(ids, group))
+        case = " but for case" if len(set(ids)) > 1 else ""
+        warns.append(f"participant IDs that are the same{case} ({where}): one person twice? Each is reported as a "
+                     "participant of its own")
     return recs, warns
 
 

@@ -298,3 +298,25 @@ def test_a_participant_who_did_no_task_still_has_a_row(tmp_path, capsys):
     assert rows[2]["completed"] == "0" and rows[2]["seconds"] == "" and rows[2]["sus_score"] == ""
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["mean_seconds_per_category"] == {"chair": 100.0, "airplane": 100.0}
+
+
+def test_participant_ids_that_differ_only_in_case_or_repeat_are_warned_about(tmp_path, capsys):
+    """P1 and p1 (two folders on Linux, one on macOS or Windows), or a participant's folder copied as
+    P1-backup: the report counted them as separate participants without a word, and the copy's storyboard
+    replaced the original's (both named P1_<task>.png)."""
+    import shutil
+
+    from model.cli import main
+
+    root = tmp_path / "study"
+    for pid in ("P1", "p1", "P2"):
+        rec = new_record(pid)
+        rec["tasks"] = [_task_entry(0)]
+        write_record(root, set_questionnaires(rec, [3] * 10, [3] * 6))
+    shutil.copytree(root / "P2", root / "P2-backup")
+    assert main(["study", "report", str(root), "--out", str(tmp_path / "out")]) == 0
+    text = capsys.readouterr().out
+    assert "4 participants" in text
+    warn = [line for line in text.splitlines() if line.startswith("warning:") and "same" in line]
+    assert len(warn) == 2, text
+    assert any("P1" in w and "p1" in w for w in warn) and any("P2-backup" in w for w in warn)
