@@ -912,7 +912,9 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def clear_canvas(self) -> None:
         cur = self.history.current
-        if cur.base is None and not cur.ink:
+        if cur.base is None and not cur.ink:  # nothing to clear: say so, and where the mask goes
+            self.notify("The sketch is empty; Clear mask (Shift+C) removes the editing mask." if cur.mask
+                        else "The sketch is already empty.")
             return
         self._set_sketch(cur.cleared())
         self._log("clear")

@@ -701,6 +701,23 @@ def _drag_events(w, paths):
     return mime, enter, drop
 
 
+def test_clear_on_a_canvas_with_only_a_mask_says_how_to_clear_the_mask(window):
+    """Clear (C) clears the sketch and keeps the mask; with no strokes it says so, and names Clear mask, instead of
+    doing nothing without a word."""
+    w = window
+    key(w, Qt.Key.Key_M)
+    draw(w.canvas, [[(0.4, 0.4), (0.6, 0.6)]])
+    key(w, Qt.Key.Key_P)
+    assert w.history.current.mask and not w.history.current.ink
+    w.last_message = ""
+    key(w, Qt.Key.Key_C)
+    assert "Shift+C" in w.last_message and w.history.current.mask
+    key(w, Qt.Key.Key_C, Qt.KeyboardModifier.ShiftModifier)
+    assert not w.history.current.mask
+    key(w, Qt.Key.Key_C)
+    assert w.last_message == "The sketch is already empty."
+
+
 def test_dropped_files_open_by_kind_and_others_are_refused(window, tmp_path):
     import cv2
 
