@@ -1159,6 +1159,8 @@ def replay(path, out=None, weights=None, model_for: Callable[[str], object] | No
 
     t0 = time.perf_counter()
     sf = load_session(path)
+    if not sf.steps:  # as the app's Play back and the storyboard say (was "0 steps ... all match", exit 0)
+        raise SessionFileError(f"{sf.path} has no steps to replay (it was saved before the first shape step)")
     if out is not None:
         refuse_overwriting(out, [sf.path], "the replay")  # it would replace the recorded meshes
         if (Path(out) / SESSION_JSON).exists():  # another session's: its steps/ files have the replay's names

@@ -453,3 +453,17 @@ def test_a_replay_into_the_folder_of_an_earlier_replay_leaves_none_of_its_files(
     assert (out / "notes.txt").read_text() == "mine"
     assert len(json.loads((out / "replay.json").read_text())["steps"]) == 1 == len(rep.steps)
     assert any("earlier replay" in n for n in rep.notes)
+
+
+def test_a_replay_of_a_session_without_steps_is_refused_and_writes_nothing(tmp_path, capsys):
+    """A session saved before its first shape step (strokes only): ``session replay`` printed '0 steps ... all
+    match' and exit status 0, as if it had checked something; the app's Play back and the storyboard refuse it."""
+    from model.cli import main
+
+    rec = Recorder("chair", None, {"resolution": 32, "history": 4})
+    empty = rec.save(tmp_path / "empty")
+    assert load_session(empty).steps == []
+    with pytest.raises(SessionFileError, match="has no steps to replay"):
+        replay(empty, tmp_path / "out", model_for=lambda cat: None)
+    assert main(["session", "replay", str(empty), "--out", str(tmp_path / "out")]) == 2
+    assert "has no steps to replay" in capsys.readouterr().err and not (tmp_path / "out").exists()
