@@ -215,3 +215,20 @@ def test_an_interrupted_parallel_build_stops_its_workers(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         build.build("chair", 3, tmp_path / "d", workers=2)
     assert "terminate" in calls and calls[-1] == "join"
+
+
+def test_a_file_name_too_long_for_a_folder_gets_a_shorter_shape_id(tmp_path):
+    """A 251-character file name made a 257-character shape id: its folder could not be made, and
+    the run stopped at the end with 'File name too long', without a summary or split files."""
+    meshes = tmp_path / "in"
+    meshes.mkdir()
+    ball = trimesh.creation.icosphere(1, 0.3)
+    for name in ("L" * 251 + ".obj", "L" * 250 + "M.obj", "ball.obj"):
+        ball.export(meshes / name)
+    jobs, rejected = build.import_jobs("chair", meshes)
+    assert not rejected and len({j.shape_id for j in jobs}) == 3
+    assert "chair_ball" in {j.shape_id for j in jobs}
+    for j in jobs:
+        assert len(j.shape_id) <= 255
+        store.shape_dir(tmp_path / "out", j.shape_id).mkdir(parents=True)  # the folder can be made
+        assert not store.is_complete(tmp_path / "out", j.shape_id)

@@ -26,6 +26,7 @@ from . import store
 log = logging.getLogger(__name__)
 
 N_QUERY_POINTS = 100_000
+MAX_ID_LENGTH = 255  # of an imported shape (its folder name; file systems allow 255 bytes): a longer one is cut, with a hash of the file name
 
 
 @dataclass(frozen=True)
@@ -192,6 +193,8 @@ def import_jobs(category: str, meshes: Path, up: str = "y") -> tuple[list[Job], 
             rejected[p.name] = f"unsupported file type {p.suffix!r} (supported: {', '.join(SUPPORTED)})"
             continue
         sid = f"{category}_" + re.sub(r"[^A-Za-z0-9_.-]", "_", p.stem)
+        if len(sid) > MAX_ID_LENGTH:  # (sid is ASCII: one byte a character)
+            sid = f"{sid[:MAX_ID_LENGTH - 9]}_{zlib.crc32(os.fsencode(p.name)):08x}"
         if sid in named:  # one shape folder per id: a second file would overwrite (or mix with) the first
             rejected[p.name] = f"same shape id {sid} as {named[sid]} (rename one of them)"
             continue
