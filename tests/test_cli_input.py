@@ -264,3 +264,22 @@ def test_reconstruct_names_a_points_file_that_looks_like_a_zip(capsys, tmp_path)
                   "--points", tmp_path / "c.npy", "-o", tmp_path / "o.obj"], capsys)
     assert f"{tmp_path / 'c.npy'} is not a readable .npy array" in err, err
     assert not (tmp_path / "o.obj").exists()
+
+
+def test_output_into_a_closed_pipe_ends_quietly(tmp_path):
+    """``ga-sketching eval-table ... | head -1``: the reader closes the pipe before the table is written; the command
+    printed 'error: [Errno 32] Broken pipe' (exit 2) as if something had gone wrong. It ends quietly (141, SIGPIPE's)."""
+    import subprocess
+    import sys
+
+    res = {"category": "chair", "variant": "ours", "n_shapes": 1, "views": {"1": {"iou": 0.5, "cd": 1e-3, "nc": 0.8}}}
+    files = []
+    for i in range(3):
+        files.append(tmp_path / f"r{i}.json")
+        files[-1].write_text(json.dumps(res))
+    p = subprocess.Popen([sys.executable, "-m", "model.cli", "eval-table", *map(str, files)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p.stdout.close()  # before the interpreter has even started: every write meets a closed pipe
+    err = p.stderr.read().decode()
+    p.wait(timeout=120)
+    assert p.returncode == 141 and err == "", (p.returncode, err)
