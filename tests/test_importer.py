@@ -4,6 +4,9 @@ Small synthetic meshes only (the real validation meshes in ../shared/realval are
 tests); every watertighting runs at a resolution that keeps the whole file well under 30 s.
 """
 
+import os
+from pathlib import Path
+
 import numpy as np
 import pytest
 import trimesh
@@ -244,3 +247,15 @@ def test_float32_projection_matches_the_camera_module():
     for view in (View(0, 0), View(123, -40), View(300, 89)):
         for a, b in zip(importer._project32(np.ascontiguousarray(p.T), view, 384), project(p, view, 384)):
             np.testing.assert_allclose(a, b, atol=2e-4)
+
+
+def test_a_file_name_that_is_not_utf8_loads(tmp_path):
+    """A Latin-1 name from an old archive (st\\xfchl.obj, 'stühl') on Linux: the mesh is fine, but
+    loading failed with "could not read the file as OBJ ('utf-8' codec can't encode ...)"."""
+    path = Path(os.fsdecode(os.fsencode(str(tmp_path)) + b"/st\xfchl.obj"))
+    try:
+        trimesh.creation.box(extents=(0.4, 0.8, 0.5)).export(path)
+    except (OSError, UnicodeError):  # pragma: no cover - a file system that stores only UTF-8 names
+        pytest.skip("this file system does not take a non-UTF-8 name")
+    m = load_mesh_file(path)
+    assert len(m.faces) == 12 and m.is_watertight

@@ -51,6 +51,7 @@ whose front faces another way has to be turned about Y afterwards; nothing here 
 
 from __future__ import annotations
 
+import io
 import logging
 import math
 import os
@@ -110,7 +111,12 @@ def load_mesh_file(path, up: str = "y") -> trimesh.Trimesh:
     if path.stat().st_size == 0:
         raise MeshImportError(f"{path.name}: the file is empty")
     try:
-        loaded = trimesh.load(str(path), file_type=ext[1:], force="mesh", process=False)
+        # from the bytes, not the path: trimesh names the geometry after the file and hashes
+        # that name as UTF-8, which fails for a name that is not (a Latin-1 name on Linux)
+        with open(path, "rb") as fh:
+            data = io.BytesIO(fh.read())
+        resolver = trimesh.resolvers.FilePathResolver(str(path.parent))  # an OBJ's .mtl, textures
+        loaded = trimesh.load(data, file_type=ext[1:], force="mesh", process=False, resolver=resolver)
     except Exception as e:  # trimesh raises many kinds of errors on broken files
         raise MeshImportError(f"{path.name}: could not read the file as {ext[1:].upper()} ({e})") from e
     mesh = _as_single_mesh(loaded, path.name, ext[1:].upper())
