@@ -232,3 +232,18 @@ def test_a_file_name_too_long_for_a_folder_gets_a_shorter_shape_id(tmp_path):
         assert len(j.shape_id) <= 255
         store.shape_dir(tmp_path / "out", j.shape_id).mkdir(parents=True)  # the folder can be made
         assert not store.is_complete(tmp_path / "out", j.shape_id)
+
+
+def test_materials_textures_and_hidden_files_beside_the_meshes_are_not_failures(tmp_path):
+    """An OBJ download comes with its .mtl and textures, a folder copied from a Mac with .DS_Store
+    and ._ball.obj (AppleDouble, not a mesh): each was a FAILED line and counted as failed."""
+    meshes = tmp_path / "in"
+    meshes.mkdir()
+    trimesh.creation.icosphere(1, 0.3).export(meshes / "ball.obj")
+    (meshes / "ball.mtl").write_text("newmtl wood\nmap_Kd wood.png\n")
+    for name in ("wood.png", "wood_normal.JPG", ".DS_Store", "._ball.obj"):
+        (meshes / name).write_bytes(b"\0\x05\x16\x07")
+    (meshes / "notes.txt").write_text("hello")
+    jobs, rejected = build.import_jobs("chair", meshes)
+    assert [j.shape_id for j in jobs] == ["chair_ball"]
+    assert set(rejected) == {"notes.txt"}  # what is neither a mesh nor a mesh's companion still is named

@@ -179,8 +179,14 @@ def build(category: str, count: int, out: Path, seed: int = 0, workers: int = 2,
     return run_jobs(jobs, out, workers, splits, meta)
 
 
+#: files beside the meshes that are no shape of their own: an OBJ's materials and textures
+COMPANIONS = (".mtl", ".png", ".jpg", ".jpeg", ".tga", ".bmp", ".tif", ".tiff", ".gif", ".dds", ".exr", ".hdr",
+              ".webp")
+
+
 def import_jobs(category: str, meshes: Path, up: str = "y") -> tuple[list[Job], dict[str, str]]:
-    """Jobs for every file in ``meshes``; returns also the files that cannot even be tried."""
+    """Jobs for every file in ``meshes``; returns also the files that cannot even be tried. Hidden
+    files and ``COMPANIONS`` (materials, textures) are passed over without a word."""
     from ..shapes.importer import SUPPORTED
 
     meshes = Path(meshes)
@@ -189,6 +195,8 @@ def import_jobs(category: str, meshes: Path, up: str = "y") -> tuple[list[Job], 
     files = sorted(p for p in meshes.iterdir() if p.is_file())
     jobs, rejected, named = [], {}, {}
     for p in files:
+        if p.name.startswith(".") or p.suffix.lower() in COMPANIONS:  # .DS_Store, ._x.obj; an OBJ's material
+            continue
         if p.suffix.lower() not in SUPPORTED:
             rejected[p.name] = f"unsupported file type {p.suffix!r} (supported: {', '.join(SUPPORTED)})"
             continue
