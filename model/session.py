@@ -677,25 +677,31 @@ class Session:
 
     def _set_current(self, state: _State, a: torch.Tensor | None, mesh: trimesh.Trimesh | None) -> float:
         """Make ``state`` current with its (device) tensor and mesh (and, for a shape, the mirror
-        setting it was extracted with); builds the ray caster. Returns the seconds spent building it."""
+        setting it was extracted with); builds the ray caster first, so that when that fails nothing
+        changes. Returns the seconds spent building it."""
+        renderer = None
+        t = time.perf_counter()
+        if mesh is not None and len(mesh.faces):
+            from .render import Renderer
+
+            renderer = Renderer(mesh)
+        t = time.perf_counter() - t
         self._cur = state
         if state.base is not None:
             self._mirror = state.mirror
         self._A = a
         self._mesh = mesh
-        self._renderer = None
-        t = time.perf_counter()
-        if mesh is not None and len(mesh.faces):
-            from .render import Renderer
-
-            self._renderer = Renderer(mesh)
-        return time.perf_counter() - t
+        self._renderer = renderer
+        return t
 
     def _commit(self, state: _State, a: torch.Tensor, mesh: trimesh.Trimesh) -> float:
-        """A new step: the current state goes onto the undo stack, the redo branch is dropped."""
-        self._undo.append(self._cur)
+        """A new step: the current state goes onto the undo stack, the redo branch is dropped (only
+        once the new state is current: a step that fails changes nothing)."""
+        prev = self._cur
+        t = self._set_current(state, a, mesh)
+        self._undo.append(prev)
         self._redo.clear()
-        return self._set_current(state, a, mesh)
+        return t
 
     def _restore(self, state: _State) -> None:
         if state.base is None:
@@ -1104,8 +1110,10 @@ class Session:
         if not self._undo:
             raise RuntimeError("nothing to undo")
         t0 = time.perf_counter()
-        self._redo.append(self._cur)
-        self._restore(self._undo.pop())
+        prev = self._cur
+        self._restore(self._undo[-1])  # an error here (e.g. out of memory) leaves both stacks as they were
+        self._undo.pop()
+        self._redo.append(prev)
         return self._result("undo", t0)
 
     @_one_thread
@@ -1114,8 +1122,10 @@ class Session:
         if not self._redo:
             raise RuntimeError("nothing to redo")
         t0 = time.perf_counter()
-        self._undo.append(self._cur)
-        self._restore(self._redo.pop())
+        prev = self._cur
+        self._restore(self._redo[-1])
+        self._redo.pop()
+        self._undo.append(prev)
         return self._result("redo", t0)
 
     def timeline(self) -> list[dict]:

@@ -497,6 +497,52 @@ def test_undo_redo_exact_and_redo_branch_dropped(demo):
     assert s.A is None and not s.can_undo and not s.can_redo and s.scale == 1.0
 
 
+def test_a_step_that_fails_midway_leaves_the_session_and_its_history_as_they_were(demo, monkeypatch):
+    """An error while an undo / redo restores a state (e.g. out of memory resampling a zoomed tensor), or
+    while a step builds the new shape's ray caster, changes nothing: the same state, the same undo and redo
+    entries, so that the next undo / redo / step works as if the failed one had not been asked for."""
+    import model.render
+    import model.session as ms
+
+    s = _session(demo, history=8, resolution=32)
+    s.generate(demo.sketches[0], V0)
+    s.set_scale(1.5)  # undo / redo to this state resample its base
+    scaled_a, scaled_v = s.A, np.array(s.mesh.vertices)
+    s.generate(demo.sketches[1], V1)
+
+    def snapshot():
+        return (s.A, np.array(s.mesh.vertices), s.scale, s.n_views, s.history_sizes,
+                [t["kind"] for t in s.timeline()], s.can_undo, s.can_redo)
+
+    def same(a, b):
+        assert a[0] is b[0] and np.array_equal(a[1], b[1]) and a[2:] == b[2:]
+
+    def fail(*args, **kwargs):
+        raise MemoryError("out of memory")
+
+    def attempt(fn, where, name):
+        before = snapshot()
+        with monkeypatch.context() as m:
+            m.setattr(where, name, fail)
+            with pytest.raises(MemoryError):
+                fn()
+        same(snapshot(), before)
+
+    attempt(s.undo, ms, "resample_features")
+    s.undo()  # works afterwards, to the state it would have reached
+    assert s.scale == 1.5 and torch.equal(s.A, scaled_a) and np.array_equal(s.mesh.vertices, scaled_v)
+    assert s.history_sizes == (2, 1)
+    s.undo()
+    attempt(s.redo, ms, "resample_features")
+    s.redo()
+    assert s.scale == 1.5 and torch.equal(s.A, scaled_a) and s.history_sizes == (2, 1)
+    attempt(lambda: s.generate(demo.sketches[1], View(200.0, 20.0)), model.render, "Renderer")
+    assert s.can_redo and s.redo().n_views == 2  # the redo branch survived the failed step
+    attempt(lambda: s.set_scale(2.0), model.render, "Renderer")
+    s.undo()
+    assert s.scale == 1.5 and s.reference_sketch(V1).mask.any()  # the ray caster of the shape shown
+
+
 def _mirrored_volume_iou(mesh):
     from model.metrics import mirror_iou
 
