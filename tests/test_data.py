@@ -247,3 +247,28 @@ def test_materials_textures_and_hidden_files_beside_the_meshes_are_not_failures(
     jobs, rejected = build.import_jobs("chair", meshes)
     assert [j.shape_id for j in jobs] == ["chair_ball"]
     assert set(rejected) == {"notes.txt"}  # what is neither a mesh nor a mesh's companion still is named
+
+
+def test_meshes_in_subfolders_are_imported_but_not_the_output_dataset(tmp_path):
+    """A download sorted into folders (ModelNet's chair/train/, chair/test/): the meshes in subfolders
+    were passed over without a word ('holds no mesh files' when all were). The output dataset inside
+    the mesh folder is not read back as meshes."""
+    meshes = tmp_path / "in"
+    (meshes / "train" / "deep").mkdir(parents=True)
+    (meshes / ".git").mkdir()
+    ball = trimesh.creation.icosphere(1, 0.3)
+    ball.export(meshes / "top.obj")
+    ball.export(meshes / "train" / "a.off")
+    ball.export(meshes / "train" / "deep" / "b.obj")
+    ball.export(meshes / ".git" / "hidden.obj")
+    (meshes / "train" / "readme.txt").write_text("hello")
+    out = meshes / "dataset"
+    (out / "shapes" / "chair_x").mkdir(parents=True)
+    ball.export(out / "shapes" / "chair_x" / "mesh.ply")
+    jobs, rejected = build.import_jobs("chair", meshes, exclude=out)
+    assert sorted(j.shape_id for j in jobs) == ["chair_top", "chair_train_a", "chair_train_deep_b"]
+    assert set(rejected) == {"train/readme.txt"}  # named by its path in the mesh folder
+    only_nested = tmp_path / "nested"
+    (only_nested / "sub").mkdir(parents=True)
+    ball.export(only_nested / "sub" / "c.stl")
+    assert [j.shape_id for j in build.import_jobs("chair", only_nested)[0]] == ["chair_sub_c"]

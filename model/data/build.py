@@ -184,29 +184,39 @@ COMPANIONS = (".mtl", ".png", ".jpg", ".jpeg", ".tga", ".bmp", ".tif", ".tiff", 
               ".webp")
 
 
-def import_jobs(category: str, meshes: Path, up: str = "y") -> tuple[list[Job], dict[str, str]]:
-    """Jobs for every file in ``meshes``; returns also the files that cannot even be tried. Hidden
-    files and ``COMPANIONS`` (materials, textures) are passed over without a word."""
+def import_jobs(category: str, meshes: Path, up: str = "y", exclude: Path | None = None
+                ) -> tuple[list[Job], dict[str, str]]:
+    """Jobs for every file in ``meshes`` and its subfolders (but not in ``exclude``, the output
+    dataset); returns also the files that cannot even be tried, by their path in ``meshes``. Hidden
+    files and folders and ``COMPANIONS`` (materials, textures) are passed over without a word. A
+    file's shape id is ``{category}_`` and its path in ``meshes`` without the suffix, ``/`` as ``_``."""
     from ..shapes.importer import SUPPORTED
 
     meshes = Path(meshes)
     if not meshes.is_dir():
         raise FileNotFoundError(f"mesh folder {meshes} does not exist")
-    files = sorted(p for p in meshes.iterdir() if p.is_file())
+    skip = Path(exclude).resolve() if exclude is not None else None
+    files = []
+    for folder, subs, names in os.walk(meshes):
+        subs[:] = [d for d in subs if not d.startswith(".") and Path(folder, d).resolve() != skip]
+        files += [Path(folder, n) for n in names if Path(folder, n).is_file()]
+    files.sort(key=lambda p: p.relative_to(meshes).parts)
     jobs, rejected, named = [], {}, {}
     for p in files:
         if p.name.startswith(".") or p.suffix.lower() in COMPANIONS:  # .DS_Store, ._x.obj; an OBJ's material
             continue
+        rel = p.relative_to(meshes)
+        name = rel.as_posix()
         if p.suffix.lower() not in SUPPORTED:
-            rejected[p.name] = f"unsupported file type {p.suffix!r} (supported: {', '.join(SUPPORTED)})"
+            rejected[name] = f"unsupported file type {p.suffix!r} (supported: {', '.join(SUPPORTED)})"
             continue
-        sid = f"{category}_" + re.sub(r"[^A-Za-z0-9_.-]", "_", p.stem)
+        sid = f"{category}_" + re.sub(r"[^A-Za-z0-9_.-]", "_", rel.with_suffix("").as_posix())
         if len(sid) > MAX_ID_LENGTH:  # (sid is ASCII: one byte a character)
-            sid = f"{sid[:MAX_ID_LENGTH - 9]}_{zlib.crc32(os.fsencode(p.name)):08x}"
+            sid = f"{sid[:MAX_ID_LENGTH - 9]}_{zlib.crc32(os.fsencode(name)):08x}"
         if sid in named:  # one shape folder per id: a second file would overwrite (or mix with) the first
-            rejected[p.name] = f"same shape id {sid} as {named[sid]} (rename one of them)"
+            rejected[name] = f"same shape id {sid} as {named[sid]} (rename one of them)"
             continue
-        named[sid] = p.name
+        named[sid] = name
         jobs.append(Job(sid, category, zlib.crc32(sid.encode()), str(p.resolve()), up))
     if not jobs:
         raise ValueError(f"{meshes} holds no mesh files ({', '.join(SUPPORTED)})")
@@ -215,7 +225,7 @@ def import_jobs(category: str, meshes: Path, up: str = "y") -> tuple[list[Job], 
 
 def import_meshes(category: str, meshes: Path, out: Path, up: str = "y", split: str = "test",
                   workers: int = 2) -> dict:
-    jobs, rejected = import_jobs(category, meshes, up)
+    jobs, rejected = import_jobs(category, meshes, up, exclude=out)
     splits = {j.shape_id: (split_of(j.shape_id) if split == "auto" else split) for j in jobs}
     meta = {"category": category, "source": "import", "meshes": str(Path(meshes).resolve()), "up": up,
             "views": 120, "img": 256, "query_points": N_QUERY_POINTS}
