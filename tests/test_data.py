@@ -1,4 +1,6 @@
 import json
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -272,3 +274,21 @@ def test_meshes_in_subfolders_are_imported_but_not_the_output_dataset(tmp_path):
     (only_nested / "sub").mkdir(parents=True)
     ball.export(only_nested / "sub" / "c.stl")
     assert [j.shape_id for j in build.import_jobs("chair", only_nested)[0]] == ["chair_sub_c"]
+
+
+def test_file_names_that_are_not_utf8_are_named_printably_in_the_failures(tmp_path):
+    """A Latin-1 name (st\\xfchl) in a failure: printing the summary to a strict UTF-8 terminal or
+    file stopped the command with a UnicodeEncodeError after the work."""
+    meshes = tmp_path / "in"
+    meshes.mkdir()
+    try:
+        for raw, text in ((b"st\xfchl.txt", "hello"), (b"b\xe4d.obj", "not a mesh")):
+            Path(os.fsdecode(os.fsencode(str(meshes)) + b"/" + raw)).write_text(text)
+    except (OSError, UnicodeError):  # pragma: no cover - a file system that stores only UTF-8 names
+        pytest.skip("this file system does not take a non-UTF-8 name")
+    s = build.import_meshes("chair", meshes, tmp_path / "out", workers=1)
+    assert s["made"] == 0 and s["failed"] == 2
+    for sid, why in s["failures"].items():
+        f"FAILED {sid}: {why}".encode("utf-8")  # printable: no lone surrogates
+    assert "st\\xfchl.txt" in s["failures"]
+    assert "b\\xe4d.obj" in s["failures"]["chair_b_d"]

@@ -69,6 +69,12 @@ def process_mesh(mesh, seed: int):
     return pts, occ, np.stack(sk), np.stack(dp), np.stack(nm)
 
 
+def printable(text: str) -> str:
+    """``text`` with the undecodable bytes of a file name that is not UTF-8 (Python's lone
+    surrogates, which a strict UTF-8 stdout refuses to print) as ``\\xNN``."""
+    return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+
+
 def _run_job(job: Job):
     """Worker: make one shape. Returns ``(shape_id, None)`` or ``(shape_id, reason)``."""
     try:
@@ -88,7 +94,7 @@ def _run_job(job: Job):
         store.write_shape(root, job.shape_id, mesh, pts, occ, sk, dp, nm, info)
         return job.shape_id, None
     except Exception as e:  # reported per file; the rest goes on
-        return job.shape_id, f"{type(e).__name__}: {e}"
+        return job.shape_id, printable(f"{type(e).__name__}: {e}")
 
 
 _OUT: str = ""
@@ -206,7 +212,7 @@ def import_jobs(category: str, meshes: Path, up: str = "y", exclude: Path | None
         if p.name.startswith(".") or p.suffix.lower() in COMPANIONS:  # .DS_Store, ._x.obj; an OBJ's material
             continue
         rel = p.relative_to(meshes)
-        name = rel.as_posix()
+        name = printable(rel.as_posix())
         if p.suffix.lower() not in SUPPORTED:
             rejected[name] = f"unsupported file type {p.suffix!r} (supported: {', '.join(SUPPORTED)})"
             continue
