@@ -259,3 +259,15 @@ def test_a_file_name_that_is_not_utf8_loads(tmp_path):
         pytest.skip("this file system does not take a non-UTF-8 name")
     m = load_mesh_file(path)
     assert len(m.faces) == 12 and m.is_watertight
+
+
+@pytest.mark.parametrize("ext", [".obj", ".off"])
+def test_a_text_mesh_saved_with_a_utf8_byte_order_mark_loads(tmp_path, ext):
+    """Saved by a Windows editor with a byte-order mark: the first line was not read, and the OBJ
+    failed with 'index 7 is out of bounds for axis 0 with size 7'."""
+    path = tmp_path / f"box{ext}"
+    trimesh.creation.box(extents=(0.4, 0.8, 0.5)).export(path)
+    lines = [x for x in path.read_bytes().splitlines(True) if not x.startswith(b"#")]
+    path.write_bytes(b"\xef\xbb\xbf" + b"".join(lines))  # the mark before the first vertex (or OFF)
+    m = load_mesh_file(path)
+    assert len(m.faces) == 12 and m.is_watertight

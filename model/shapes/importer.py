@@ -114,7 +114,10 @@ def load_mesh_file(path, up: str = "y") -> trimesh.Trimesh:
         # from the bytes, not the path: trimesh names the geometry after the file and hashes
         # that name as UTF-8, which fails for a name that is not (a Latin-1 name on Linux)
         with open(path, "rb") as fh:
-            data = io.BytesIO(fh.read())
+            raw = fh.read()
+        if ext in (".obj", ".off"):  # text formats: drop a Windows editor's UTF-8 byte-order mark
+            raw = raw.removeprefix(b"\xef\xbb\xbf")
+        data = io.BytesIO(raw)
         resolver = trimesh.resolvers.FilePathResolver(str(path.parent))  # an OBJ's .mtl, textures
         loaded = trimesh.load(data, file_type=ext[1:], force="mesh", process=False, resolver=resolver)
     except Exception as e:  # trimesh raises many kinds of errors on broken files
