@@ -1777,6 +1777,13 @@ class MainWindow(QtWidgets.QMainWindow):
             self._wheel_timer.start()  # try again when the running step is done
             return
         total, self._wheel_total = self._wheel_total, None
+        if abs(total - self.shape.scale) < 1e-9:  # the wheel at a limit (or turned back): no step, which
+            self.canvas.preview_zoom = 1.0          # would fill the undo history with steps that change nothing
+            self.canvas.update()
+            if total in SCALE_RANGE:
+                self.notify(f"The shape is at its {'largest' if total == SCALE_RANGE[1] else 'smallest'} size "
+                            f"({total:g} times the generated one).")
+            return
         factor = total / max(self.shape.scale, 1e-6)
         state = self.history.current
         # the feature tensor is scaled (paper Sec. 3.3); strokes drawn at this view and not generated yet go in

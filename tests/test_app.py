@@ -454,6 +454,26 @@ def test_mouse_wheel_scales_with_reference_updated(window):
     assert "at the size it was generated at" in w.last_message
 
 
+def test_the_wheel_at_the_scale_limit_adds_no_step(window):
+    """Each wheel notch past the largest (or smallest) size asked the engine for the same scale again: a step
+    that changed nothing, re-extracted the mesh and took an undo entry, so spinning at the limit pushed every
+    real step out of the undo history."""
+    from app.main_window import SCALE_RANGE
+
+    w = window
+    generated(w)
+    w.set_scale(SCALE_RANGE[1])
+    st = w.shape
+    assert st.kind == "scale" and st.scale == pytest.approx(SCALE_RANGE[1])
+    for _ in range(3):
+        w._on_wheel(1)
+    assert w.shape is st and len(w.shape.timeline) == len(st.timeline)
+    assert "largest size" in w.last_message and w.canvas.preview_zoom == 1.0
+    w._on_wheel(-1)  # away from the limit: a step again
+    assert w.shape.kind == "scale" and w.shape.scale == pytest.approx(SCALE_RANGE[1] / 1.1)
+    assert len(w.shape.timeline) == len(st.timeline) + 1
+
+
 # -- files ---------------------------------------------------------------------------------------
 
 def test_export_writes_meshes_trimesh_loads(window, tmp_path):
