@@ -48,15 +48,25 @@ VARIANTS = ("ours", "no-dp", "avg", "updater", "pifu", "visual-hull")
 VIEWS = training_views()
 
 
+PROTOCOL_DRAW = 3
+"""Views drawn in one go by ``protocol_views``: the first three views of a shape are those of a
+3-view draw (what the published ``--views 1,2,3`` runs used), any later ones follow in a fixed
+order after them."""
+
+
 def protocol_views(shape_id: str, n: int, seed: int = 0, first: View | None = None) -> list[int]:
-    """The view indices of one shape: first informative (or ``first``), the rest random, all
-    distinct; a function of (shape id, seed) only."""
+    """The first ``n`` view indices of one shape: first informative (or ``first``), the rest
+    random, all distinct; a function of (shape id, seed) only, and the first k of them the same
+    for every ``n`` >= k (a ``--views 1,2`` run sees the 2 views of a ``--views 1,2,3`` run)."""
     from .cameras import view_index
 
     rng = np.random.default_rng([seed, zlib.crc32(shape_id.encode())])
     f = view_index(first) if first is not None else int(rng.choice(first_view_candidates()))
-    rest = rng.choice([i for i in range(len(VIEWS)) if i != f], n - 1, replace=False)
-    return [f] + [int(i) for i in rest]
+    others = [i for i in range(len(VIEWS)) if i != f]
+    # always draw PROTOCOL_DRAW - 1 (numpy's draw of k distinct items is no prefix of a draw of k + 1)
+    rest = [int(i) for i in rng.choice(others, PROTOCOL_DRAW - 1, replace=False)]
+    rest += [int(i) for i in rng.permutation([i for i in others if i not in rest])]
+    return [f] + rest[: n - 1]
 
 
 class Reconstructor:

@@ -40,6 +40,23 @@ def test_protocol_views_are_fixed_informative_and_distinct():
     assert views[fixed[0]] == View(60, 30)
 
 
+def test_protocol_views_do_not_depend_on_the_runs_largest_view_count():
+    """A shape's first k views are the same in a --views 1,2 run as in a --views 1,2,3 (or 1..5)
+    run, so every run scores k views on the same sketches; the 3-view draw is the one the
+    published tables were measured with."""
+    for sid in ("chair_000", "chair_002", "airplane_s1_00007", "a", "b"):
+        for seed in (0, 3):
+            longest = protocol_views(sid, 6, seed)
+            assert len(set(longest)) == 6
+            for k in range(1, 6):
+                assert protocol_views(sid, k, seed) == longest[:k], (sid, seed, k)
+            fixed = protocol_views(sid, 5, seed, first=View(60, 30))
+            assert [protocol_views(sid, k, seed, first=View(60, 30)) for k in (2, 3)] == [fixed[:2], fixed[:3]]
+    # the views of the published 3-view runs are kept
+    assert protocol_views("chair_000", 3) == [67, 56, 117]
+    assert protocol_views("chair_002", 3) == [85, 82, 16]
+
+
 def test_eval_rejects_wrong_category_and_missing_weights(tiny_data, tmp_path):
     assert main(["eval", "--category", "airplane", "--data", str(tiny_data), "--variant", "visual-hull",
                  "--json", str(tmp_path / "x.json")]) == 2
