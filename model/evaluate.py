@@ -60,6 +60,7 @@ def protocol_views(shape_id: str, n: int, seed: int = 0, first: View | None = No
     for every ``n`` >= k (a ``--views 1,2`` run sees the 2 views of a ``--views 1,2,3`` run)."""
     from .cameras import view_index
 
+    check_view_counts([n])
     rng = np.random.default_rng([seed, zlib.crc32(shape_id.encode())])
     f = view_index(first) if first is not None else int(rng.choice(first_view_candidates()))
     others = [i for i in range(len(VIEWS)) if i != f]
@@ -67,6 +68,13 @@ def protocol_views(shape_id: str, n: int, seed: int = 0, first: View | None = No
     rest = [int(i) for i in rng.choice(others, PROTOCOL_DRAW - 1, replace=False)]
     rest += [int(i) for i in rng.permutation([i for i in others if i not in rest])]
     return [f] + rest[: n - 1]
+
+
+def check_view_counts(views) -> None:
+    """A ``ValueError`` unless every view count is 1 .. the grid's 120 views (each shape's views
+    are distinct grid views)."""
+    if any(not 1 <= int(k) <= len(VIEWS) for k in views):
+        raise ValueError(f"view counts must be 1 to {len(VIEWS)} (the grid's views), got {','.join(map(str, views))}")
 
 
 class Reconstructor:
@@ -375,6 +383,7 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
 
     data = Path(data)
     subset = {k: v for k, v in (("subtype", subtype), ("ids", list(ids) if ids else None)) if v}
+    check_view_counts(views)
     ids = split_ids(category, data, split, limit, subtype, ids)
     if shard is not None:
         k, n = shard
@@ -468,6 +477,7 @@ def evaluate_completion(category: str, data: Path, weights: str, views=(1, 2), l
     from .weights import load_model
 
     data = Path(data)
+    check_view_counts(views)
     ids = split_ids(category, data, split, limit)
     dev = resolve_device(device)
     model, _ = load_model(weights, dev)

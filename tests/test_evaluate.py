@@ -57,6 +57,14 @@ def test_protocol_views_do_not_depend_on_the_runs_largest_view_count():
     assert protocol_views("chair_002", 3) == [85, 82, 16]
 
 
+def test_eval_refuses_more_views_than_the_grid_has_with_a_clear_message(tiny_data, tmp_path, capsys):
+    out = tmp_path / "x.json"
+    assert main(["eval", "--category", "chair", "--data", str(tiny_data), "--variant", "visual-hull",
+                 "--json", str(out), "--views", "1,121", "--metric-points", "5000"]) == 2
+    err = capsys.readouterr().err
+    assert "121" in err and "120" in err and not out.exists()
+
+
 def test_eval_rejects_wrong_category_and_missing_weights(tiny_data, tmp_path):
     assert main(["eval", "--category", "airplane", "--data", str(tiny_data), "--variant", "visual-hull",
                  "--json", str(tmp_path / "x.json")]) == 2
