@@ -537,10 +537,18 @@ def first_view_grid(results: list[dict], metric: str = "iou") -> str:
     """Paper Table 1: single-view ``metric`` by first viewpoint, one markdown row per elevation
     and one column per azimuth, from eval results run with ``first_view`` fixed (views 1)."""
     cells: dict[tuple[float, float], float] = {}
+    runs = {(r.get("category"), r.get("variant")) for r in results}
+    if len(runs) > 1:
+        raise ValueError(f"one grid is one variant's runs, got {', '.join(sorted(f'{c} {v}' for c, v in runs))}")
     for r in results:
         if not r.get("first_view"):
             raise ValueError(f"{r.get('variant')} result on {r.get('data')} was not run with a fixed first view")
         az, el = (float(x) for x in r["first_view"][:2])
+        if "1" not in r["views"]:
+            raise ValueError(f"{r.get('variant')} result at first view {az:g}, {el:g} has no 1-view scores "
+                             f"(views {','.join(r['views'])}; the grid needs eval --views 1)")
+        if (el, az) in cells:
+            raise ValueError(f"two results at first view {az:g}, {el:g}: give one file per viewpoint")
         v = r["views"]["1"][metric]
         cells[(el, az)] = v * 1e3 if metric == "cd" else v
     els = sorted({e for e, _ in cells})

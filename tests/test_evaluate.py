@@ -109,6 +109,25 @@ def test_first_view_table_runs_eval_with_fixed_views_and_lays_out_the_grid(tiny_
     assert main(["eval-table", "--grid", "iou", str(tmp_path / "nofirst.json")]) == 2
 
 
+def test_eval_table_grid_refuses_files_it_cannot_place_with_a_message(tmp_path, capsys):
+    """--grid on a file without 1-view scores, or on two files at one viewpoint (one would be
+    dropped), or on files of different variants: a clear error, no table and no traceback."""
+    def res(az, el, views=("1",), variant="ours"):
+        return {"category": "chair", "variant": variant, "n_shapes": 2, "first_view": [az, el],
+                "views": {k: {"iou": 0.5, "cd": 0.002, "nc": 0.7} for k in views}}
+    files = {}
+    for name, r in {"a": res(30, 15), "b": res(60, 15), "again": res(30, 15), "later": res(30, 30, ("2", "3")),
+                    "pifu": res(120, 15, variant="pifu")}.items():
+        files[name] = tmp_path / f"{name}.json"
+        files[name].write_text(json.dumps(r))
+    assert main(["eval-table", "--grid", "iou", str(files["a"]), str(files["b"])]) == 0
+    capsys.readouterr()
+    for bad, says in ((["a", "later"], "1-view"), (["a", "b", "again"], "30"), (["a", "pifu"], "pifu")):
+        assert main(["eval-table", "--grid", "iou", *(str(files[f]) for f in bad)]) == 2
+        out = capsys.readouterr()
+        assert not out.out and "error:" in out.err and says in out.err, (bad, out)
+
+
 def test_eval_table_lines_up_files_with_different_view_counts(tmp_path, capsys):
     def res(variant, views):
         return {"category": "airplane", "variant": variant, "n_shapes": 3,
