@@ -299,8 +299,10 @@ def _summarise_depth_checks(out: dict) -> None:
                                  "constant_l1": float(np.mean(const)) if const else None}
 
 
-MERGE_KEYS = ("category", "variant", "data", "split", "seed", "first_view", "later_depth", "subset", "mirror")
-"""What the shards of one evaluation must share."""
+MERGE_KEYS = ("category", "variant", "data", "split", "seed", "first_view", "later_depth", "subset", "mirror",
+              "weights", "limit", "metric_points", "resolution")
+"""What the shards of one evaluation must share (files written before "weights", "limit",
+"metric_points" and "resolution" were recorded lack them, and merge only with each other)."""
 
 
 def merge_results(parts: list[dict], order: list[str] | None = None) -> dict:
@@ -394,6 +396,11 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
             raise ValueError(f"shard {k}/{n} of {data}'s {split} split holds no shape")
     dev = resolve_device(device)
     rec = make_reconstructor(variant, category, weights, dev, resolution)
+    used_weights = None
+    if variant != "visual-hull":
+        from .weights import weights_path
+
+        used_weights = str(weights) if weights else str(weights_path(category))
     session = getattr(rec, "session", None)
     uses_depth = session is not None and getattr(session.model.cfg, "uses_depth", False)
     if later_depth is not None:
@@ -433,6 +440,10 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
         "first_view": first_view.as_tuple() if first_view else None,
         "later_depth": session.later_depth if uses_depth else None,
         "mirror": session.mirror if session is not None else getattr(rec, "mirror", None),
+        "weights": used_weights,
+        "limit": limit,
+        "metric_points": n_metric,
+        "resolution": resolution,
         "seconds": round(time.time() - t0, 1),
         "per_shape": per_shape,
     }

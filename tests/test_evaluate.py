@@ -366,6 +366,33 @@ def test_eval_shards_merge_into_the_whole_run(tiny_data, tmp_path):
     assert main(args + ["--json", str(tmp_path / "x.json"), "--shard", "3/2"]) == 2
 
 
+def test_eval_merge_refuses_shards_of_other_weights_limits_or_metric_points(tiny_data, tmp_path, capsys):
+    """The weights, --limit and --metric-points are recorded, and shards that differ in one of
+    them are not joined into a result no single run would give."""
+    args = ["eval", "--category", "chair", "--data", str(tiny_data), "--variant", "visual-hull", "--split", "train",
+            "--views", "1"]
+    runs = {"p1": ["--shard", "1/2", "--limit", "3", "--metric-points", "2000"],
+            "p2": ["--shard", "2/2", "--limit", "3", "--metric-points", "2000"],
+            "p2_limit": ["--shard", "2/2", "--limit", "2", "--metric-points", "2000"],
+            "p2_points": ["--shard", "2/2", "--limit", "3", "--metric-points", "3000"]}
+    for name, extra in runs.items():
+        assert main(args + extra + ["--json", str(tmp_path / f"{name}.json")]) == 0
+    p1 = json.loads((tmp_path / "p1.json").read_text())
+    assert p1["limit"] == 3 and p1["metric_points"] == 2000 and p1["weights"] is None
+    p2 = json.loads((tmp_path / "p2.json").read_text())
+    (tmp_path / "p2_weights.json").write_text(json.dumps(dict(p2, weights="other.pt")))
+    assert main(["eval-merge", str(tmp_path / "p1.json"), str(tmp_path / "p2.json"),
+                 "--json", str(tmp_path / "m.json")]) == 0
+    merged = json.loads((tmp_path / "m.json").read_text())
+    assert merged["limit"] == 3 and merged["metric_points"] == 2000 and merged["n_shapes"] == 3
+    capsys.readouterr()
+    for other, key in (("p2_limit", "limit"), ("p2_points", "metric_points"), ("p2_weights", "weights")):
+        assert main(["eval-merge", str(tmp_path / "p1.json"), str(tmp_path / f"{other}.json"),
+                     "--json", str(tmp_path / "bad.json")]) == 2
+        assert repr(key) in capsys.readouterr().err
+        assert not (tmp_path / "bad.json").exists()
+
+
 def test_eval_table_by_subtype_means_over_each_subtypes_shapes(tmp_path, capsys):
     data = tmp_path / "data"
     for sid, sub in (("a", "glider"), ("b", "airliner"), ("c", "glider")):
