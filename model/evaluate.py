@@ -321,7 +321,7 @@ def merge_results(parts: list[dict], order: list[str] | None = None) -> dict:
     n = {s[1] for s in shards}
     if len(n) > 1 or sorted(s[0] for s in shards) != list(range(1, shards[0][1] + 1)):
         raise ValueError(f"need shards 1..N of one N exactly once, got {sorted(shards)}")
-    views = {tuple(p["views"]) for p in parts}
+    views = {tuple(sorted(p["views"], key=int)) for p in parts}
     if len(views) > 1:
         raise ValueError(f"the files score different view counts: {sorted(views)}")
     rows = [r for p in sorted(parts, key=lambda p: p["shard"][0]) for r in p["per_shape"]]
@@ -332,7 +332,7 @@ def merge_results(parts: list[dict], order: list[str] | None = None) -> dict:
         rank = {sid: i for i, sid in enumerate(order)}
         rows.sort(key=lambda r: rank.get(r["id"], len(rank)))
     out = {key: parts[0].get(key) for key in ("category", "variant")}
-    out.update(n_shapes=len(rows), views=mean_scores(rows, [int(k) for k in parts[0]["views"]]))
+    out.update(n_shapes=len(rows), views=mean_scores(rows, sorted(int(k) for k in parts[0]["views"])))
     out.update({key: parts[0].get(key) for key in MERGE_KEYS[2:]})
     out.update(seconds=round(sum(p.get("seconds", 0.0) for p in parts), 1), per_shape=rows,
                merged_from=len(parts))
@@ -385,6 +385,7 @@ def evaluate(category: str, data: Path, variant: str, views=(1, 2, 3), limit: in
 
     data = Path(data)
     subset = {k: v for k, v in (("subtype", subtype), ("ids", list(ids) if ids else None)) if v}
+    views = sorted({int(k) for k in views})  # 3,1 or 1,1 as given: one score per count, in order
     check_view_counts(views)
     ids = split_ids(category, data, split, limit, subtype, ids)
     if shard is not None:
@@ -488,6 +489,7 @@ def evaluate_completion(category: str, data: Path, weights: str, views=(1, 2), l
     from .weights import load_model
 
     data = Path(data)
+    views = sorted({int(k) for k in views})
     check_view_counts(views)
     ids = split_ids(category, data, split, limit)
     dev = resolve_device(device)

@@ -393,6 +393,24 @@ def test_eval_merge_refuses_shards_of_other_weights_limits_or_metric_points(tiny
         assert not (tmp_path / "bad.json").exists()
 
 
+def test_eval_views_in_any_order_or_repeated_are_one_run(tiny_data, tmp_path):
+    """--views 3,1 and 1,3,3 are the same view counts: the files list them once, in order, and
+    their shards merge."""
+    args = ["eval", "--category", "chair", "--data", str(tiny_data), "--variant", "visual-hull", "--split", "train",
+            "--metric-points", "2000", "--limit", "2"]
+    assert main(args + ["--views", "3,1", "--shard", "1/2", "--json", str(tmp_path / "p1.json")]) == 0
+    assert main(args + ["--views", "1,3,3", "--shard", "2/2", "--json", str(tmp_path / "p2.json")]) == 0
+    p1 = json.loads((tmp_path / "p1.json").read_text())
+    assert list(p1["views"]) == ["1", "3"]
+    # files of earlier versions kept the order given
+    (tmp_path / "p1_old.json").write_text(json.dumps(dict(p1, views={k: p1["views"][k] for k in ("3", "1")})))
+    for first in ("p1", "p1_old"):
+        assert main(["eval-merge", str(tmp_path / f"{first}.json"), str(tmp_path / "p2.json"),
+                     "--json", str(tmp_path / f"m_{first}.json")]) == 0
+        merged = json.loads((tmp_path / f"m_{first}.json").read_text())
+        assert merged["n_shapes"] == 2 and sorted(merged["views"]) == ["1", "3"]
+
+
 def test_eval_table_by_subtype_means_over_each_subtypes_shapes(tmp_path, capsys):
     data = tmp_path / "data"
     for sid, sub in (("a", "glider"), ("b", "airliner"), ("c", "glider")):
