@@ -375,6 +375,9 @@ def _eval_completion(a) -> int:
 def _eval_table(a) -> int:
     from .evaluate import first_view_grid, format_row
 
+    if a.grid and a.by_subtype:
+        raise ValueError("eval-table: --grid and --by-subtype do not combine (a grid is one run per first view; "
+                         "give each viewpoint's file to --by-subtype alone)")
     results = [_read_eval_json(f) for f in a.files]
     if a.by_subtype:
         from .evaluate import split_by_subtype

@@ -439,6 +439,22 @@ def test_eval_table_by_subtype_means_over_each_subtypes_shapes(tmp_path, capsys)
         main(["eval-table", "--by-subtype", str(f)])
 
 
+def test_eval_table_grid_with_by_subtype_says_they_do_not_combine(tmp_path, capsys):
+    data = tmp_path / "data"
+    (data / "shapes" / "a").mkdir(parents=True)
+    res = {"category": "chair", "variant": "ours", "n_shapes": 1, "data": str(data), "first_view": [30, 15],
+           "views": {"1": {"iou": 0.4, "cd": 0.001, "nc": 0.5}},
+           "per_shape": [{"id": "a", "1": {"iou": 0.4, "cd": 0.001, "nc": 0.5}}]}
+    f = tmp_path / "t1.json"
+    f.write_text(json.dumps(res))
+    assert main(["eval-table", "--grid", "iou", str(f)]) == 0
+    capsys.readouterr()
+    # (it said the file "was not run with a fixed first view")
+    assert main(["eval-table", "--grid", "iou", "--by-subtype", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert "--grid" in err and "--by-subtype" in err and "not run with a fixed first view" not in err
+
+
 def test_eval_subset_by_ids_or_subtype_is_recorded_and_checked(tiny_data, tmp_path):
     from model.evaluate import split_ids
 
