@@ -45,3 +45,31 @@ def test_chamfer_terms_separate_missing_parts_from_stray_ones():
     cd, nc = chamfer_nc(body, whole, n=20_000)
     np.testing.assert_allclose(cd, 0.5 * (missing["acc2"] + missing["comp2"]))
     assert nc == missing["nc"]
+
+
+def _square(angle_deg=0.0, offset=0.0, flip=False):
+    """A 0.4 x 0.4 square in the xy plane (normal +z; -z if ``flip``), tilted by ``angle_deg``
+    about the x axis, then moved ``offset`` along z."""
+    v = np.array([[-0.2, -0.2, 0], [0.2, -0.2, 0], [0.2, 0.2, 0], [-0.2, 0.2, 0]])
+    f = np.array([[0, 1, 2], [0, 2, 3]])
+    m = trimesh.Trimesh(v, f[:, ::-1] if flip else f, process=False)
+    m.apply_transform(trimesh.transformations.rotation_matrix(np.radians(angle_deg), (1, 0, 0)))
+    m.apply_translation((0, 0, offset))
+    return m
+
+
+def test_chamfer_and_normal_consistency_known_answers_on_planes():
+    """Chamfer-L2 is the mean of the two mean *squared* distances; NC the mean of |n_p . n_q|,
+    so flipped normals still agree and a tilt by t scores cos(t)."""
+    from model.metrics import chamfer_terms
+
+    h = 0.1  # two parallel squares h apart: every nearest distance is about h
+    t = chamfer_terms(_square(offset=h), _square(), n=20_000)
+    np.testing.assert_allclose([t["acc2"], t["comp2"]], [h**2, h**2], rtol=0.02)
+    cd, nc = chamfer_nc(_square(offset=h), _square(), n=20_000)
+    np.testing.assert_allclose(cd, h**2, rtol=0.02)
+    np.testing.assert_allclose(nc, 1.0, atol=1e-9)
+    _, nc = chamfer_nc(_square(flip=True), _square(), n=20_000)
+    np.testing.assert_allclose(nc, 1.0, atol=1e-9)  # the absolute dot product: orientation does not count
+    _, nc = chamfer_nc(_square(angle_deg=60), _square(), n=20_000)
+    np.testing.assert_allclose(nc, 0.5, atol=1e-6)  # |cos 60°| for every pair
