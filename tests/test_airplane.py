@@ -55,6 +55,15 @@ def test_watertight_and_normalized(fleet):
         assert abs(np.linalg.norm(hi - lo) - 1.0) < 1e-6, seed
         assert np.allclose((lo + hi) / 2, 0.0, atol=1e-6), seed
         assert 1000 < len(mesh.faces) < 25000, (seed, len(mesh.faces))
+        assert mesh.body_count == 1, seed  # one solid: no floating wheels, struts or tails
+
+
+def test_no_floating_parts():
+    # seed 520 (a light_prop on a round fuselage) had its main-gear struts anchored just outside
+    # the fuselage: wheel and strut floated beside the plane, a separate solid on each side
+    mesh, info = airplane.generate(520)
+    assert info["subtype"] == "light_prop"
+    assert mesh.body_count == 1 and mesh.is_watertight
 
 
 def test_info_json(fleet):

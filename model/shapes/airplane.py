@@ -86,6 +86,11 @@ def generate(seed: int, subtype: str | None = None) -> tuple[trimesh.Trimesh, di
         except ValueError as exc:
             last_error = exc
             continue
+        # one solid: a part that misses the rest (e.g. a main-gear strut anchored just outside
+        # a round fuselage, seed 520) would float beside the plane; draw again
+        if mesh.body_count > 1:
+            last_error = ValueError(f"{mesh.body_count} separate solids")
+            continue
         info = {
             "category": "airplane",
             "subtype": subtype,
