@@ -63,6 +63,15 @@ def test_watertight_normalized_and_info(chairs):
         json.dumps(info)
 
 
+def test_normalized_chair_survives_a_merging_reload():
+    # seed 187 (cantilever): the union was merge-safe, but normalizing it moved two vertices a
+    # hair apart into one rounding cell of merge_vertices, so a process=True reload pinched it
+    mesh, info = chair.generate(187)
+    assert info["subtype"] == "cantilever"
+    again = trimesh.Trimesh(mesh.vertices, mesh.faces, process=True)
+    assert again.is_watertight and again.body_count == 1
+
+
 def test_every_subtype_on_request(per_subtype):
     for st, results in per_subtype.items():
         for mesh, info in results:

@@ -759,10 +759,10 @@ def generate(seed: int, subtype: str | None = None) -> tuple[trimesh.Trimesh, di
                 after = b.after if jitter == 0 else _nudged(b.after, key + (1,))
                 body = P.carve(parts, b.cutters) if b.cutters else None
                 raw = P.assemble(([body] if body is not None else parts) + after, normalize=False)
+                mesh = P.normalize_solid(raw)
             except ValueError as e:
                 err = e
                 continue
-            mesh = P.normalize_mesh(raw)
             lo, hi = raw.bounds
             marks = {k: [round(float(c), 5) for c in (v - (lo + hi) / 2) / np.linalg.norm(hi - lo)]
                      for k, v in b.landmarks.items()}

@@ -137,7 +137,7 @@ def assemble(parts, normalize: bool = True) -> trimesh.Trimesh:
     cannot pinch it), and specks under 0.05% of the volume, left where parts graze, are dropped.
     """
     mesh = _solid(_union(_manifolds(parts, "nothing to assemble")), "procedural assembly")
-    return normalize_mesh(mesh) if normalize else mesh
+    return normalize_solid(mesh) if normalize else mesh
 
 
 def carve(parts, cutters) -> trimesh.Trimesh:
@@ -202,6 +202,17 @@ def normalize_mesh(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     m = mesh.copy()
     m.apply_translation(-(lo + hi) / 2)
     m.apply_scale(1.0 / np.linalg.norm(hi - lo))
+    return m
+
+
+def normalize_solid(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+    """``normalize_mesh`` of an assembled solid, checked again: scaling moves vertices a hair
+    apart into one rounding cell of ``merge_vertices``, so a normalized mesh can pinch on a
+    ``process=True`` reload although the unnormalized one did not (chair seed 187). Raises
+    ``ValueError`` then (the generators retry with their parts nudged)."""
+    m = normalize_mesh(mesh)
+    if not trimesh.Trimesh(m.vertices, m.faces, process=True).is_watertight:
+        raise ValueError("the normalized solid pinches when its vertices are merged")
     return m
 
 
