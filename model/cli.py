@@ -446,7 +446,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--category", choices=CATEGORIES, required=True)
     b.add_argument("--count", type=int_at_least(1), required=True)
     b.add_argument("--out", required=True)
-    b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--seed", type=int_at_least(0), default=0)
     b.add_argument("--workers", type=int_at_least(0), default=2)
     b.add_argument("--split", choices=("auto", "train", "val", "test"), default="auto",
                    help="auto: 80/10/10 by a hash of the shape id")
@@ -477,7 +477,7 @@ def build_parser() -> argparse.ArgumentParser:
     s = data.add_parser("sheet", help="contact sheet PNG of generated shapes (shaded and sketch)")
     s.add_argument("--category", choices=CATEGORIES, required=True)
     s.add_argument("--count", type=int_at_least(1), default=64)
-    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--seed", type=int_at_least(0), default=0)
     s.add_argument("--out", required=True)
     s.set_defaults(func=_data_sheet)
 
@@ -485,7 +485,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--category", choices=CATEGORIES, required=True)
     c.add_argument("--imported", required=True, help="a folder made by data import")
     c.add_argument("--count", type=int_at_least(1), default=4)
-    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--seed", type=int_at_least(0), default=0)
     c.add_argument("--views", nargs="+", type=_az_el, default=["30,15", "120,30", "270,0", "210,45"],
                    help="AZ,EL views in degrees")
     c.add_argument("--out", required=True)
@@ -494,7 +494,7 @@ def build_parser() -> argparse.ArgumentParser:
     sh = sub.add_parser("shadows", help="make the shadow backdrops of a category (120 grid views)")
     sh.add_argument("--category", choices=CATEGORIES, required=True)
     sh.add_argument("--count", type=int_at_least(1), default=48)
-    sh.add_argument("--seed", type=int, default=7)
+    sh.add_argument("--seed", type=int_at_least(0), default=7)
     sh.add_argument("--out", required=True)
     sh.set_defaults(func=_shadows)
     t = sub.add_parser("train", help="train the networks of one category, stage by stage (resumable)")
@@ -523,7 +523,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--fp32", action="store_true", help="no bf16 autocast")
     t.add_argument("--device", default=None)
     t.add_argument("--workers", type=int_at_least(0), default=0)
-    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--seed", type=int_at_least(0), default=0)
     t.add_argument("--ckpt-every", type=float_in(0.0), default=300.0, help="seconds between checkpoints")
     t.add_argument("--threads", type=int_at_least(0), default=0, help="torch threads (0: default; 1 on a busy machine)")
     t.add_argument("--init-from", default=None, metavar="PATH",
@@ -560,7 +560,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--limit", type=int_at_least(1), default=None, help="only the first N shapes")
     e.add_argument("--subtype", default=None, help="only the shapes of this generator sub-type (info.json)")
     e.add_argument("--ids", default=None, help="only these shapes, comma-separated ids")
-    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--seed", type=int_at_least(0), default=0)
     e.add_argument("--first-view", type=_az_el, default=None, help="AZ,EL: fix the first view (Table 1)")
     e.add_argument("--split", default="test")
     e.add_argument("--later-depth", choices=("reference", "sketch", "silhouette"), default=None,
@@ -607,7 +607,7 @@ def build_parser() -> argparse.ArgumentParser:
     ec.add_argument("--noise", type=float_in(0.0), default=0.005, help="standard deviation of the scan noise")
     ec.add_argument("--json", required=True)
     ec.add_argument("--limit", type=int_at_least(1), default=None)
-    ec.add_argument("--seed", type=int, default=0)
+    ec.add_argument("--seed", type=int_at_least(0), default=0)
     ec.add_argument("--split", default="test")
     ec.add_argument("--resolution", type=int, default=128, help="marching-cubes resolution")
     ec.add_argument("--metric-points", type=int_at_least(1), default=100_000)

@@ -90,6 +90,19 @@ def test_data_options_out_of_range_are_refused(capsys, tmp_path, tiny_data):
     assert "argument --noise" in err
 
 
+def test_negative_seeds_are_refused_by_the_parser(capsys, tmp_path, tiny_data):
+    """``data build --seed -1`` made every chair fail ('expected non-negative integer', one failure line a shape)
+    after starting the build; every command's --seed is a whole number of at least 0."""
+    out = tmp_path / "d"
+    for argv in (["data", "build", "--category", "chair", "--count", "1", "--out", out],
+                 ["eval", "--category", "chair", "--data", tiny_data, "--variant", "visual-hull", "--json",
+                  tmp_path / "e.json"],
+                 ["train", "--category", "chair", "--data", tiny_data, "--out", out, "--stages", "s2d"]):
+        err = _usage_error(argv + ["--seed", "-1"], capsys)
+        assert "argument --seed" in err and "at least 0" in err, err
+    assert not out.exists()
+
+
 def test_replay_needs_points_to_measure_the_iou(capsys, tmp_path):
     for bad in ("0", "-1"):  # 0 printed "IoU 1.0000 (all match)" without measuring; -1 a numpy message
         err = _usage_error(["session", "replay", tmp_path, "--out", tmp_path / "r", "--points", bad], capsys)
