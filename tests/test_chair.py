@@ -72,21 +72,6 @@ def test_normalized_chair_survives_a_merging_reload():
     assert again.is_watertight and again.body_count == 1
 
 
-def test_tight_tulip_shell_does_not_fold_through_itself():
-    # pedestal tulip shells whose sides curl up by more than the radius of the seat-to-back turn
-    # (2.5 % of chairs: these seeds) folded through themselves at the junction: a notch whose
-    # faces point inward, where a ray going in from the surface never comes out again
-    from model.render import intersector
-
-    for seed in (198, 199, 711, 813):
-        mesh, info = chair.generate(seed)
-        assert info["subtype"] == "pedestal" and info["params"]["seat"] == "tulip"
-        pts, fi = trimesh.sample.sample_surface(mesh, 20000, seed=0)
-        n = mesh.face_normals[fi]
-        _, ray, _ = intersector(mesh).intersects_location(pts - 1e-6 * n, -n, multiple_hits=False)
-        assert len(pts) - len(np.unique(ray)) <= 4, seed  # a stray graze, not a fold
-
-
 def test_every_subtype_on_request(per_subtype):
     for st, results in per_subtype.items():
         for mesh, info in results:

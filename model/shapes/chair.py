@@ -656,6 +656,10 @@ def _shell(b, H, W, D, recline, back_len, bend_seat, bend_back, back_w=None, t=0
     z_front = D / 2 if z_front is None else z_front
     back_w = W if back_w is None else back_w
     turn = -(90 + tilt - recline)
+    lbend = rb * abs(math.radians(turn))
+    ls = max(0.1, D - rb)
+    segs = [(ls, 0.0), (lbend, turn), (back_len, 0.0)]
+    s_b0, s_b1 = ls, ls + lbend
     kb = 1.0 / bend_seat if bend_seat else 0.0
     kk = 1.0 / bend_back if bend_back else 0.0
 
@@ -669,20 +673,6 @@ def _shell(b, H, W, D, recline, back_len, bend_seat, bend_back, back_w=None, t=0
     def widen(s):
         return 1.0 + (back_w / W - 1.0) * smooth(s)
 
-    for _ in range(12):
-        lbend = rb * abs(math.radians(turn))
-        ls = max(0.1, D - rb)
-        s_b0, s_b1 = ls, ls + lbend
-        # the sideways bend lifts the edges toward the sitter, i.e. toward the centre of the
-        # seat-to-back turn: lifted by more than the turn's radius, the shell folds through
-        # itself there (a tight tulip wrap); then widen the turn
-        s = np.linspace(s_b0, s_b1, 65)
-        R, xe = bend(s), W / 2 * widen(s)
-        lift = max(float(np.max(R - (R - w) * np.cos(xe / R))) for w in (0.0, -t))
-        if lift < rb:
-            break
-        rb = b.set(f"{prefix}_turn_r", 1.05 * lift)
-    segs = [(ls, 0.0), (lbend, turn), (back_len, 0.0)]
     rib = _Ribbon((H, z_front), 90 + tilt, segs, bend=bend, widen=widen)
     L = rib.length
     b.add(rib.box(-W / 2, W / 2, 0, L, -t, 0, r=(corner, corner, 0.0), step=0.026))
