@@ -70,6 +70,8 @@ class SketchCanvas(QtWidgets.QWidget):
     wheelSteps = QtCore.Signal(float)
     """Mouse wheel: steps (+1 per notch away from the user)."""
     lockedDragAttempt = QtCore.Signal()
+    strokeDropped = QtCore.Signal(str)
+    """A stroke was not kept: why, for the user (a Ctrl + mask outline too small to hold a region)."""
     selectionMade = QtCore.Signal(object)
     """Select tool: a closed lasso (tuple of normalized points) was drawn."""
     selectionEdited = QtCore.Signal(str, object)
@@ -461,6 +463,9 @@ class SketchCanvas(QtWidgets.QWidget):
             if tool.area:
                 if len(pts) < 3 or _polygon_area(pts) * SIZE * SIZE < 16.0:
                     self.update()
+                    what = "removes the mask inside" if tool is Tool.UNMASK_AREA else "fills the mask inside"
+                    self.strokeDropped.emit(f"That outline was too small to hold a region: with Ctrl held, the mask "
+                                            f"brush {what} the outline you drag around a part.")
                     return
                 width = 1.0 / SIZE  # unused: the region inside the outline is the stroke
             elif tool is Tool.BAR:

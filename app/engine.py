@@ -49,12 +49,15 @@ class Closing(Exception):
 
 @dataclass
 class Holder:
-    """What the worker thread owns: the session (None until loaded, or when loading failed), and the flag a
-    closing window sets (``closing``) for jobs of many steps to stop between them."""
+    """What the worker thread owns: the session (None until loaded, or when loading failed), the flag a
+    closing window sets (``closing``) for jobs of many steps to stop between them, and whether the window
+    shows the mesh's size without its small pieces (``pieces_wanted``: set by the GUI thread while Export
+    options drop pieces; ``shape_state`` then works the pieces out in the worker)."""
 
     session: Any = None
     category: str = ""
     closing: threading.Event = field(default_factory=threading.Event)
+    pieces_wanted: bool = False
 
     def check_closing(self, *_) -> None:
         """Raise ``Closing`` once the window is closing (a job calls this between its steps)."""
@@ -103,8 +106,9 @@ class ShapeState:
     def pieces(self) -> tuple:
         """The mesh's connected pieces, (area, lowest corner, highest corner) each, largest first
         (``model.session.piece_bounds``): its size once Export options drop the small ones. Worked out
-        on first use and kept with the mesh (``mesh_pieces``), not by every step: only the status bar
-        asks, and only while Export options drop pieces (``scripts/piece_bounds_cost.py``)."""
+        once per mesh and kept with it (``mesh_pieces``): in the worker by ``shape_state(..., pieces=True)``
+        (while Export options drop pieces: only then does the status bar ask), else on first use here
+        (``scripts/piece_bounds_cost.py``)."""
         return mesh_pieces(self.mesh)
 
     @property
@@ -137,9 +141,10 @@ def mesh_pieces(mesh) -> tuple:
     return hit
 
 
-def shape_state(session, step, n_points: int = CUE_POINTS) -> ShapeState:
-    """Snapshot of ``session`` after ``step`` (a ``StepResult``), including the spatial-cue points (the mesh's
-    pieces are worked out when asked for: ``ShapeState.pieces``)."""
+def shape_state(session, step, n_points: int = CUE_POINTS, pieces: bool = False) -> ShapeState:
+    """Snapshot of ``session`` after ``step`` (a ``StepResult``), including the spatial-cue points; with
+    ``pieces`` (``Holder.pieces_wanted``) the mesh's pieces too (``mesh_pieces``, kept with the mesh), so that the
+    GUI thread does not work them out (else ``ShapeState.pieces`` does, when asked for)."""
     mesh = getattr(step, "mesh", None)
     if mesh is None:
         mesh = session.mesh
@@ -153,6 +158,8 @@ def shape_state(session, step, n_points: int = CUE_POINTS) -> ShapeState:
         pts, cols = np.zeros((0, 3)), np.zeros((0, 3))
     has_mesh = mesh is not None and len(mesh.faces) > 0
     normals = np.asarray(mesh.vertex_normals, np.float32) if has_mesh else None
+    if pieces and has_mesh:
+        mesh_pieces(mesh)
     return ShapeState(
         mesh=mesh,
         kind=str(getattr(step, "kind", "")),

@@ -257,7 +257,6 @@ class MainWindow(QtWidgets.QMainWindow):
         from .study import StudyController
 
         self.export_options = ExportOptions()
-        """How Export writes the shape (File > Export options; kept between runs)."""
         self._build_ui()
         self._restore_prefs()
         self.setAcceptDrops(True)
@@ -310,6 +309,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.canvas.viewDragged.connect(self._on_view_drag)
         self.canvas.wheelSteps.connect(self._on_wheel)
         self.canvas.lockedDragAttempt.connect(lambda: self.notify("The view is locked: press K to unlock it."))
+        self.canvas.strokeDropped.connect(self.notify)
         self.canvas.selectionMade.connect(self._on_selection_made)
         self.canvas.selectionEdited.connect(
             lambda op, arg: self.edit_selection(op, factor=arg) if op == "scale" else self.edit_selection(op, arg))
@@ -1231,6 +1231,8 @@ class MainWindow(QtWidgets.QMainWindow):
         if not self.canvas.drawing and key == self.key:
             return True
         if self.canvas.drawing:
+            # (the status bar only: a message on the canvas would cover the stroke being drawn)
+            self.notify("Finish the stroke first: the view turns once the mouse button is up.", toast=False)
             return False
         if self.history.dirty:
             self.drafts.keep(self.key, self.history)
@@ -1514,7 +1516,7 @@ class MainWindow(QtWidgets.QMainWindow):
                 step = rec.generate(s, sketch, view, mask, strokes, base)
             else:
                 step = s.generate(sketch, view, mask)
-            return shape_state(s, step)
+            return shape_state(s, step, pieces=holder.pieces_wanted)
 
         self._pending_generate = (hist, state, mask is not None, tip)
         self.statusBar().showMessage("Editing\u2026" if mask is not None else "Generating\u2026")
@@ -1627,7 +1629,8 @@ class MainWindow(QtWidgets.QMainWindow):
         def job(holder):
             s = holder.session
             rec = wrec.recorder
-            return shape_state(s, getattr(rec, which)(s) if rec is not None else getattr(s, which)())
+            return shape_state(s, getattr(rec, which)(s) if rec is not None else getattr(s, which)(),
+                               pieces=holder.pieces_wanted)
 
         self.engine.submit(which, job, channel="shape")
 
@@ -1642,7 +1645,7 @@ class MainWindow(QtWidgets.QMainWindow):
             s = holder.session
             rec = wrec.recorder
             step = s.goto(index, step=(lambda which: getattr(rec, which)(s)) if rec is not None else None)
-            return None if step is None else shape_state(s, step)
+            return None if step is None else shape_state(s, step, pieces=holder.pieces_wanted)
 
         self.engine.submit("goto", job, channel="shape")
 
@@ -1713,7 +1716,7 @@ class MainWindow(QtWidgets.QMainWindow):
             s = holder.session
             rec = wrec.recorder
             step = rec.set_mirror(s, mode) if rec is not None else s.set_mirror(mode)
-            return mode, None if step is None else shape_state(s, step)
+            return mode, None if step is None else shape_state(s, step, pieces=holder.pieces_wanted)
 
         self.statusBar().showMessage("Mirroring\u2026" if on else "Taking the mirror symmetry off\u2026")
         self.engine.submit("mirror", job, channel="shape")
@@ -1801,7 +1804,7 @@ class MainWindow(QtWidgets.QMainWindow):
             rec = wrec.recorder
             step = (rec.set_scale(s, total, sketch, view, strokes) if rec is not None
                     else s.set_scale(total, sketch=sketch, view=view))
-            st = shape_state(s, step)
+            st = shape_state(s, step, pieces=holder.pieces_wanted)
             ref = s.reference_sketch(ref_view) if st.n_views > 0 else None
             return st, ref, key, factor
 
@@ -2001,6 +2004,17 @@ class MainWindow(QtWidgets.QMainWindow):
             self.notify(f"The engine uses {value} torch thread{'s' if value != 1 else ''} now.", toast=False)
 
         self._call(job, done)
+
+    @property
+    def export_options(self) -> ExportOptions:
+        """How Export writes the shape (File > Export options; kept between runs)."""
+        return self._export_options
+
+    @export_options.setter
+    def export_options(self, options: ExportOptions) -> None:
+        self._export_options = options
+        # the worker works out the mesh's pieces with each shape while they are dropped (the status bar's size)
+        self.engine.holder.pieces_wanted = bool(options.min_part)
 
     def set_export_options(self, options: ExportOptions) -> None:
         self.export_options = options.check()
@@ -2231,7 +2245,8 @@ class MainWindow(QtWidgets.QMainWindow):
             holder.session, holder.category = session, session.category
             wrec.recorder = sf.recorder()
             step = last if last is not None else types.SimpleNamespace(kind="open", seconds=time.perf_counter() - t0)
-            return shape_state(session, step), session.category, notes, len(sf.steps) - start
+            return (shape_state(session, step, pieces=holder.pieces_wanted), session.category, notes,
+                    len(sf.steps) - start)
 
         self._pending_open = (Path(path), canvas, restored_slot, photos)
         self.statusBar().showMessage(f"Opening {Path(path).name}: replaying {len(sf.steps) - start} steps\u2026")

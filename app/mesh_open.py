@@ -130,6 +130,7 @@ def open_mesh_job(path: Path, wrec, progress: FitProgress, mirror_fixed: bool, s
         except BaseException:
             s.mirror = old  # a cancelled or failed fit changes nothing
             raise
-        return Opened(shape_state(s, step), path.name, float(mesh_iou(step.mesh, mesh)), sym, mirror_off, notes, up)
+        st = shape_state(s, step, pieces=holder.pieces_wanted)
+        return Opened(st, path.name, float(mesh_iou(step.mesh, mesh)), sym, mirror_off, notes, up)
 
     return job

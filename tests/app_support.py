@@ -21,6 +21,30 @@ def demo_one_thread(one_thread, demo):
     assert demo.fit_iou > 0.3, demo.description
 
 
+def pump(ms: float) -> None:
+    """Handle the GUI thread's events for ``ms`` milliseconds, sleeping in Python between rounds. Use it, not
+    ``QTest.qWait``, wherever a worker thread must run meanwhile: PySide6's ``qWait`` keeps the GIL for the whole
+    wait, so a Python worker thread barely runs (measured: ~1 % of its speed during a 1 s ``qWait``; test_app_mesh's
+    threaded fits ran past their deadline on an idle 2-core machine), while ``time.sleep`` releases it."""
+    from PySide6 import QtWidgets
+
+    deadline = time.monotonic() + ms / 1000
+    while True:
+        QtWidgets.QApplication.processEvents()
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return
+        time.sleep(min(0.005, left))
+
+
+def wait_until(cond, seconds: float = 30.0) -> bool:
+    """``pump`` until ``cond()`` holds or ``seconds`` have passed; returns ``cond()``."""
+    deadline = time.monotonic() + seconds
+    while not cond() and time.monotonic() < deadline:
+        pump(10)
+    return bool(cond())
+
+
 class SlowSession:
     """Wraps a session: ``generate`` sleeps ``delay`` seconds first (in the worker thread)."""
 

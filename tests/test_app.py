@@ -17,7 +17,18 @@ import pytest
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
 
-from app_support import GUI_MARKS, SlowSession, demo_one_thread, draw, draw_chair, generated, grab_array, key  # noqa: E402,F401
+from app_support import (  # noqa: E402,F401
+    GUI_MARKS,
+    SlowSession,
+    demo_one_thread,
+    draw,
+    draw_chair,
+    generated,
+    grab_array,
+    key,
+    pump,
+    wait_until,
+)
 from PySide6 import QtCore, QtGui, QtWidgets  # noqa: E402
 from PySide6.QtTest import QTest  # noqa: E402
 
@@ -45,7 +56,7 @@ def test_window_layout_controls_and_tooltips(window):
     assert isinstance(w.viewer.plotter, QtInteractor) and sp.widget(1) is w.viewer
     sizes = sp.sizes()
     sp.setSizes([sizes[0] + 200, sizes[1] - 200])
-    QTest.qWait(20)
+    pump(20)
     assert sp.sizes()[0] > sizes[0]
     assert (w.az_slider.minimum(), w.az_slider.maximum()) == (0, 359)
     assert (w.el_slider.minimum(), w.el_slider.maximum()) == (-15, 45)
@@ -96,6 +107,14 @@ def test_tool_shortcuts_and_sliders(window):
     assert w.key == (45, 15)
     assert w.set_view(90, 0) and w.key == (90, 0)
     assert w.set_view(10, 80) and w.key == (10, 45)  # elevation clamped to the UI range
+    # mid-stroke the view stays (the stroke belongs to this view) and the status bar says why
+    QTest.mousePress(c, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, c.to_widget(0.3, 0.3))
+    QTest.mouseMove(c, c.to_widget(0.4, 0.4))
+    key(w, Qt.Key.Key_Right)
+    assert w.key == (10, 45) and "Finish the stroke first" in w.last_message, w.last_message
+    QTest.mouseRelease(c, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, c.to_widget(0.4, 0.4))
+    key(w, Qt.Key.Key_Right)
+    assert w.key == (25, 45)
 
 
 def test_strokes_are_resolution_independent(make_window):
@@ -105,7 +124,7 @@ def test_strokes_are_resolution_independent(make_window):
     r1 = np.array(w.history.current.raster())
     stroke1 = w.history.current.ink[0]
     w.resize(760, 560)
-    QTest.qWait(50)
+    pump(50)
     w.history.push(w.history.current.cleared())
     draw(w.canvas, line)
     r2 = np.array(w.history.current.raster())
@@ -292,8 +311,11 @@ def test_mask_tool_with_ctrl_fills_a_lasso_and_the_edit_uses_it(window):
     draw(w.canvas, [[(0.45, 0.25), (0.55, 0.25), (0.55, 0.35), (0.45, 0.35)]], modifiers=ctrl | shift)
     m2 = w.history.current.mask_raster()
     assert w.history.current.mask[-1].tool is Tool.UNMASK_AREA and not m2[77, 128] and m2[115, 90]
-    draw(w.canvas, [[(0.1, 0.9), (0.11, 0.9)]], modifiers=ctrl)  # too small to be a region: nothing
+    draw(w.canvas, [[(0.1, 0.9), (0.11, 0.9)]], modifiers=ctrl)  # too small to be a region: nothing, and says so
     assert len(w.history.current.mask) == 2
+    assert "too small" in w.last_message and "fills the mask inside" in w.last_message, w.last_message
+    draw(w.canvas, [[(0.1, 0.9)]], modifiers=ctrl | shift)  # a click
+    assert len(w.history.current.mask) == 2 and "removes the mask inside" in w.last_message, w.last_message
     key(w, Qt.Key.Key_I, ctrl)  # inverted: all but the region; twice: as it was
     m3 = w.history.current.mask_raster()
     assert m3[77, 128] and not m3[115, 90] and m3[200, 30] and "inverted" in w.last_message
@@ -342,7 +364,7 @@ def test_shape_history_panel_lists_the_steps_and_a_click_goes_there(window):
     rect = w.timeline_list.visualItemRect(w.timeline_list.item(1))
     QTest.mouseClick(w.timeline_list.viewport(), Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier,
                      rect.center())
-    QTest.qWait(50)
+    pump(50)
     assert w.shape.n_views == 1 and w.viewer.n_faces == first.n_faces
     assert w.timeline_list.currentRow() == 1 and w.timeline_list.item(2).font().italic()  # undone, redoable
     w.goto_shape(2)
@@ -1139,7 +1161,7 @@ def test_screenshot_after_generation_is_not_blank(window):
     generated(w)
     w.set_view(120, 15)
     key(w, Qt.Key.Key_G)
-    QTest.qWait(50)
+    pump(50)
     ARTIFACTS.mkdir(exist_ok=True)
     from app.screenshot import save_window
 
@@ -1166,16 +1188,16 @@ def test_viewer_renders_when_the_shape_changes_and_not_when_idle(window):
     renders = []
     tag = plotter.ren_win.AddObserver("EndEvent", lambda *args: renders.append(time.perf_counter()))
     try:
-        QTest.qWait(300)
+        pump(300)
         renders.clear()
-        QTest.qWait(1000)
+        pump(1000)
         assert renders == []  # idle: nothing renders (the 5 Hz timer would have rendered ~5 times)
         generated(w)
-        QTest.qWait(200)
+        pump(200)
         assert len(renders) >= 1  # the new mesh is drawn without anybody calling render()
         n = len(renders)
         w.viewer.set_view(w.view)
-        QTest.qWait(200)
+        pump(200)
         assert len(renders) > n
         # a left-drag in the viewer rotates the camera and renders, as before
         n, pos0 = len(renders), tuple(plotter.camera.position)
@@ -1185,9 +1207,9 @@ def test_viewer_renders_when_the_shape_changes_and_not_when_idle(window):
         QTest.mousePress(widget, L, no, c)
         for dx in range(10, 120, 10):
             QTest.mouseMove(widget, c + QtCore.QPoint(dx, dx // 3))
-            QTest.qWait(10)
+            pump(10)
         QTest.mouseRelease(widget, L, no, c + QtCore.QPoint(110, 36))
-        QTest.qWait(200)
+        pump(200)
         assert tuple(plotter.camera.position) != pos0 and len(renders) > n
     finally:
         plotter.ren_win.RemoveObserver(tag)
@@ -1205,10 +1227,7 @@ def test_gui_stays_responsive_while_a_slow_generation_runs(make_window, factory)
 
     w = make_window(session_factory=slow_factory, sync=False)
     QtCore.QCoreApplication.processEvents()
-    deadline = time.monotonic() + 20
-    while w.engine_state != "ready" and time.monotonic() < deadline:
-        QTest.qWait(20)
-    assert w.engine_state == "ready" and not w.engine.sync
+    assert wait_until(lambda: w.engine_state == "ready", 20) and not w.engine.sync
     draw_chair(w)
     ticks = []
     timer = QtCore.QTimer()
@@ -1220,7 +1239,7 @@ def test_gui_stays_responsive_while_a_slow_generation_runs(make_window, factory)
     key(w, Qt.Key.Key_G)  # ignored while busy: no second request
     deadline = time.monotonic() + 30
     while w.shape is None and time.monotonic() < deadline:
-        QTest.qWait(5)
+        pump(5)
     timer.stop()
     assert w.shape is not None and w.shape.n_faces > 0, w.last_message
     assert slow[0].calls == 1
@@ -1231,17 +1250,12 @@ def test_gui_stays_responsive_while_a_slow_generation_runs(make_window, factory)
     # loaded 2-core machine (135 ms was seen once on a CPU without AMX, in CI)
     assert gaps.max() < 0.3, f"the GUI thread stalled for {gaps.max() * 1000:.0f} ms"
     # the autosave job that follows the step may keep the worker busy a moment longer
-    deadline = time.monotonic() + 10
-    while w.progress.isVisible() and time.monotonic() < deadline:
-        QTest.qWait(10)
-    assert not w.progress.isVisible()
+    assert wait_until(lambda: not w.progress.isVisible(), 10)
     assert w.act_generate.isEnabled()
     # stale replies are dropped: rotate quickly through many views; only the last reference lands
     for az in range(40, 100, 5):
         w.set_view(az, 15)
-    deadline = time.monotonic() + 20
-    while w.engine.busy and time.monotonic() < deadline:
-        QTest.qWait(10)
+    wait_until(lambda: not w.engine.busy, 20)
     assert w.key == (95, 15) and w.history.current.base_kind == "reference"
     from app.engine import Reply
 

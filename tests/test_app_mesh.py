@@ -9,7 +9,7 @@ import trimesh
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
 
-from app_support import GUI_MARKS, demo_one_thread, generated  # noqa: E402,F401
+from app_support import GUI_MARKS, demo_one_thread, generated, pump  # noqa: E402,F401
 
 pytestmark = GUI_MARKS
 
@@ -17,17 +17,6 @@ pytestmark = GUI_MARKS
 @pytest.fixture
 def window(make_window):
     return make_window()
-
-
-def _wait(seconds: float) -> None:
-    """Process the window's events, then sleep in Python (``time.sleep`` lets the worker thread hold the GIL;
-    ``QTest.qWait`` did not: with both cores idle the worker's import ran 30x slower, past the test's deadline)."""
-    import time
-
-    from PySide6 import QtWidgets
-
-    QtWidgets.QApplication.processEvents()
-    time.sleep(seconds)
 
 
 def _block(tmp_path, name="block.obj", lopsided=False) -> str:
@@ -163,14 +152,14 @@ def test_the_fit_runs_in_the_worker_with_a_progress_dialog(make_window, demo, tm
     w.ask = lambda question: True  # closing with unsaved work asks (a modal box) when dialogs are on
     deadline = time.monotonic() + 20
     while w.engine_state != "ready" and time.monotonic() < deadline:
-        _wait(0.02)
+        pump(20)
     assert w.engine_state == "ready" and not w.engine.sync
     assert w.open_mesh(_block(tmp_path), steps=3)
     progress = w._mesh_progress
     assert progress.dialog is not None and progress.dialog.isVisible() and not w.act_open_mesh.isEnabled()
     deadline = time.monotonic() + 180  # the import alone took 8 s on a loaded 2-core CPU
     while (w.shape is None or w.shape.kind != "mesh") and time.monotonic() < deadline:
-        _wait(0.02)
+        pump(20)
     assert w.shape is not None and w.shape.kind == "mesh", w.last_message
     assert progress.last == (3, 3) and progress.dialog is None  # followed to the end, then closed
 
@@ -191,21 +180,21 @@ def test_the_dialogs_cancel_stops_the_threaded_fit_and_changes_nothing(make_wind
     w.ask = lambda question: True
     deadline = time.monotonic() + 20
     while w.engine_state != "ready" and time.monotonic() < deadline:
-        _wait(0.02)
+        pump(20)
     assert w.engine_state == "ready" and not w.engine.sync
     steps = 500  # far more than the fit can make before the cancel below lands
     assert w.open_mesh(_block(tmp_path, "lop.obj", lopsided=True), steps=steps)
     progress = w._mesh_progress
     deadline = time.monotonic() + 180
     while progress.last[0] < 1 and w._mesh_progress is not None and time.monotonic() < deadline:
-        _wait(0.02)
+        pump(20)
     assert 1 <= progress.last[0] < steps, progress.last  # the fit is under way
     button = progress.dialog.findChild(QtWidgets.QPushButton)
     assert button is not None and button.text() == "Cancel"
     button.click()  # the dialog's Cancel button, as the user presses it
     deadline = time.monotonic() + 60
     while w._mesh_progress is not None and time.monotonic() < deadline:
-        _wait(0.02)
+        pump(20)
     assert w._mesh_progress is None and progress.dialog is None
     assert progress.last[0] < steps and "cancelled: nothing changed" in w.last_message, w.last_message
     assert w.shape is None and not w.has_shape and w.act_mirror.isChecked() and w.act_open_mesh.isEnabled()

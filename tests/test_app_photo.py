@@ -9,9 +9,8 @@ import pytest
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
 
-from app_support import GUI_MARKS, demo_one_thread, draw, draw_chair, generated, grab_array, key  # noqa: E402,F401
+from app_support import GUI_MARKS, demo_one_thread, draw, draw_chair, generated, grab_array, key, pump  # noqa: E402,F401
 from PySide6 import QtCore, QtGui, QtWidgets  # noqa: E402
-from PySide6.QtTest import QTest  # noqa: E402
 
 pytestmark = GUI_MARKS
 
@@ -146,7 +145,7 @@ def test_a_broken_photo_file_changes_nothing(window, tmp_path):
     assert "Could not load the reference photo" in w.last_error and "not an image" in w.last_error
     assert w.photo is kept
     assert not w.load_photo(tmp_path / "missing.png") and w.photo is kept
-    QTest.qWait(10)
+    pump(10)
 
 
 def test_the_file_dialog_loads_a_photo_and_remembers_its_folder(window, tmp_path, monkeypatch):

@@ -1,5 +1,6 @@
 """The mesh's connected pieces (``ShapeState.pieces``: the status bar's size once Export options drop small
-pieces) are worked out when asked for, once per mesh, not by every engine step:
+pieces) are worked out once per mesh, not by every engine step: by the worker while Export options drop pieces,
+else when asked for:
 
     xvfb-run -a -s "-screen 0 1600x1000x24" .venv/bin/python -m pytest -q tests/test_app_pieces.py
 """
@@ -10,22 +11,25 @@ import pytest
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
 
-from app_support import GUI_MARKS, demo_one_thread, generated  # noqa: E402,F401
+from app_support import GUI_MARKS, demo_one_thread, draw_chair, generated, key, wait_until  # noqa: E402,F401
 
 pytestmark = GUI_MARKS
 
 
 @pytest.fixture
 def counted(monkeypatch):
-    """``model.session.piece_bounds`` counting its calls: ``.calls`` (the meshes, in order), ``.real`` (uncounted)."""
+    """``model.session.piece_bounds`` counting its calls: ``.calls`` (the meshes, in order), ``.threads`` (the
+    thread of each call), ``.real`` (uncounted)."""
+    import threading
     from types import SimpleNamespace
 
     import model.session as S
 
-    out = SimpleNamespace(real=S.piece_bounds, calls=[])
+    out = SimpleNamespace(real=S.piece_bounds, calls=[], threads=[])
 
     def piece_bounds(mesh):
         out.calls.append(mesh)
+        out.threads.append(threading.current_thread())
         return out.real(mesh)
 
     monkeypatch.setattr(S, "piece_bounds", piece_bounds)
@@ -100,3 +104,24 @@ def test_the_status_bar_size_is_the_same_and_steps_compute_no_pieces_while_expor
     assert want in w.info_label.text()
     w.set_export_options(options)  # the status bar again: the same pieces, not worked out again
     assert len(counted.calls) == 1 and want in w.info_label.text()
+
+
+def test_while_export_drops_pieces_the_worker_works_them_out_with_each_step_not_the_gui_thread(make_window, counted):
+    import threading
+
+    from PySide6 import QtCore
+
+    from model.session import ExportOptions
+
+    w = make_window(sync=False)
+    assert wait_until(lambda: w.ready, 60), w.last_message
+    assert not w.engine.holder.pieces_wanted
+    w.set_export_options(ExportOptions(min_part=0.05))
+    assert w.engine.holder.pieces_wanted
+    draw_chair(w)
+    key(w, QtCore.Qt.Key.Key_G)
+    assert wait_until(lambda: w.shape is not None and not w.engine.busy, 60), w.last_message
+    assert w.shape.n_faces > 0 and counted.calls == [w.shape.mesh]  # once, for the new mesh
+    assert threading.main_thread() not in counted.threads  # in the worker: the GUI thread found them cached
+    w.set_export_options(ExportOptions())
+    assert not w.engine.holder.pieces_wanted

@@ -14,9 +14,8 @@ pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
 
 import trimesh  # noqa: E402
-from app_support import GUI_MARKS  # noqa: E402,F401
+from app_support import GUI_MARKS, pump  # noqa: E402,F401
 from PySide6 import QtCore  # noqa: E402
-from PySide6.QtTest import QTest  # noqa: E402
 
 from model.cameras import View  # noqa: E402
 
@@ -62,7 +61,7 @@ def test_load_point_cloud_shows_points_and_conditions_generation(completion_wind
     np.testing.assert_allclose(w.cloud, pts, atol=1e-6)
     assert w.act_clear_points.isEnabled()
     w.viewer.plotter.render()
-    QTest.qWait(50)
+    pump(50)
     assert _orange_pixels(w.viewer) > 500  # the points are drawn (3 such pixels before: the axes)
     # cloud-only completion: Generate with an empty canvas
     assert not w.history.current.has_ink

@@ -14,7 +14,7 @@ import pytest
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
 
-from app_support import GUI_MARKS, draw_chair, key  # noqa: E402
+from app_support import GUI_MARKS, draw_chair, key, wait_until  # noqa: E402
 from PySide6 import QtCore, QtWidgets  # noqa: E402
 
 pytestmark = GUI_MARKS
@@ -36,7 +36,7 @@ def test_closing_while_a_long_job_runs_waits_for_it_and_stops_a_replay_between_s
         from PySide6 import QtCore, QtWidgets
         from PySide6.QtTest import QTest
         app = QtWidgets.QApplication(["t"])
-        from app_support import SlowSession, draw_chair, key
+        from app_support import SlowSession, draw_chair, key, pump
         from app.engine import Engine
         from app.main_window import MainWindow
         from model.nets.config import tiny_config
@@ -56,9 +56,9 @@ def test_closing_while_a_long_job_runs_waits_for_it_and_stops_a_replay_between_s
         w = MainWindow(session_factory=lambda c: SlowSession(fast(c), delay=1.5), sync=False, **kw)
         w.show()
         while w.engine_state == "loading":
-            QTest.qWait(20)
+            pump(20)
         assert w.open_session({str(tmp_path / 'five')!r})
-        QTest.qWait(300)
+        pump(300)
         assert w.engine.busy_on("shape")
         t = time.monotonic()
         w.close()
@@ -68,7 +68,7 @@ def test_closing_while_a_long_job_runs_waits_for_it_and_stops_a_replay_between_s
         ran = []
         e.submit("long", lambda holder: (ran.append("started"), time.sleep(1.0), ran.append("ended")))
         while not ran:
-            QTest.qWait(10)
+            pump(10)
         e.shutdown(timeout_ms=100)  # the job outlasts the timeout: waited for, not dropped
         assert ran == ["started", "ended"], ran
         print("engine shut down after its job", flush=True)
@@ -293,10 +293,8 @@ def test_a_new_session_while_a_session_opens_leaves_open_session_usable(make_win
     """File > New (or a category switch) while an opened session still replays made its reply stale, and the
     dropped reply left the open marked as pending: every later Open session said "Still working on the last
     step" for good."""
-    import time
 
     from app_support import SlowSession
-    from PySide6.QtTest import QTest
 
     w = make_window()
     draw_chair(w)
@@ -305,10 +303,7 @@ def test_a_new_session_while_a_session_opens_leaves_open_session_usable(make_win
     w2 = make_window(session_factory=lambda c: SlowSession(factory(c), delay=0.5), sync=False)
 
     def wait(cond, seconds=30):
-        deadline = time.monotonic() + seconds
-        while not cond() and time.monotonic() < deadline:
-            QTest.qWait(20)
-        assert cond(), w2.last_message
+        assert wait_until(cond, seconds), w2.last_message
 
     wait(lambda: w2.ready)
     assert w2.open_session(tmp_path / "s", confirm=False)

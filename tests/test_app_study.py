@@ -19,9 +19,8 @@ import pytest
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
 
-from app_support import GUI_MARKS, chair_strokes, demo_one_thread, draw, draw_chair, key  # noqa: E402,F401
+from app_support import GUI_MARKS, chair_strokes, demo_one_thread, draw, draw_chair, key, pump  # noqa: E402,F401
 from PySide6 import QtCore, QtWidgets  # noqa: E402
-from PySide6.QtTest import QTest  # noqa: E402
 
 pytestmark = GUI_MARKS
 
@@ -216,7 +215,7 @@ def _relaunch_after_crash(w1, crashed, make_window, monkeypatch):
     asked = []
     monkeypatch.setattr(MainWindow, "ask_restore", lambda self, text, answer: (asked.append(text), answer(True)))
     w2 = make_window()
-    QTest.qWait(50)
+    pump(50)
     return w2, asked
 
 
@@ -245,7 +244,7 @@ def test_autosave_after_every_step_and_restore_after_a_crash(make_window, tmp_pa
     assert not (slot / "lock.json").exists()
     asked.clear()
     make_window()
-    QTest.qWait(50)
+    pump(50)
     assert not asked
 
 
@@ -307,7 +306,7 @@ def test_study_two_participants_then_report(make_window, tmp_path):
         assert w.shape is None  # a fresh session per task
         assert not w.switch_category("airplane", confirm=False)  # fixed during a task
         model_three_steps(w, edit=pid == "P1")
-        QTest.qWait(20)
+        pump(20)
         assert c.elapsed > 0 and "task 1 of 2" in c.label.text()
         assert c.done() and c.state == "task" and c.index == 1 and w.category == "airplane"
         assert w.shape is None
@@ -425,7 +424,7 @@ def test_strokes_not_generated_yet_are_autosaved_and_restored_after_a_crash(make
     assert AutosaveStore.latest(w1.autosave.slot) is None  # nothing drawn: nothing autosaved
     draw_chair(w1)
     assert AutosaveStore.latest(w1.autosave.slot) is None  # not at once: a moment after the last edit
-    QTest.qWait(CANVAS_AUTOSAVE_MS + 500)
+    pump(CANVAS_AUTOSAVE_MS + 500)
     rec = AutosaveStore.latest(w1.autosave.slot)
     assert rec is not None and load_session(rec).steps == []
     strokes = w1.history.current.ink
@@ -510,7 +509,7 @@ def test_a_late_yes_to_the_restore_offer_asks_before_replacing_work_done_since(m
     shutil.copytree(w1.autosave.slot, crashed)
     (crashed / "lock.json").write_text(json.dumps({"pid": dead.pid, "host": w1.autosave.host, "started": "x"}))
     w2 = make_window()
-    QTest.qWait(50)
+    pump(50)
     assert len(answers) == 1  # offered, not answered yet
     w2.set_view(200, 15)
     draw_chair(w2)

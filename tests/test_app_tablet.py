@@ -6,9 +6,8 @@ import pytest
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
 
-from app_support import GUI_MARKS, demo_one_thread, draw  # noqa: E402,F401
+from app_support import GUI_MARKS, demo_one_thread, draw, pump  # noqa: E402,F401
 from PySide6 import QtCore, QtGui  # noqa: E402
-from PySide6.QtTest import QTest  # noqa: E402
 
 pytestmark = GUI_MARKS
 
@@ -63,4 +62,4 @@ def test_the_stylus_eraser_end_erases_whatever_the_tool(make_window):
                                buttons, Qt.KeyboardModifier.NoModifier, dev)
         QtCore.QCoreApplication.sendEvent(w.canvas, ev)
     assert w.history.current.ink[-1].tool is Tool.ERASER
-    QTest.qWait(10)
+    pump(10)
