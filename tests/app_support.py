@@ -24,8 +24,9 @@ def demo_one_thread(one_thread, demo):
 def pump(ms: float) -> None:
     """Handle the GUI thread's events for ``ms`` milliseconds, sleeping in Python between rounds. Use it, not
     ``QTest.qWait``, wherever a worker thread must run meanwhile: PySide6's ``qWait`` keeps the GIL for the whole
-    wait, so a Python worker thread barely runs (measured: ~1 % of its speed during a 1 s ``qWait``; test_app_mesh's
-    threaded fits ran past their deadline on an idle 2-core machine), while ``time.sleep`` releases it."""
+    wait, so a Python worker thread barely runs (``scripts/qwait_gil.py`` measured ~1 % of its speed during a 1 s
+    ``qWait``; test_app_mesh's threaded fits ran past their deadline on an idle 2-core machine), while
+    ``time.sleep`` releases it."""
     from PySide6 import QtWidgets
 
     deadline = time.monotonic() + ms / 1000
