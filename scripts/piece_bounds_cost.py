@@ -1,6 +1,6 @@
 """What ``model.session.piece_bounds`` (the mesh's connected pieces: the status bar's size once Export options drop
-small pieces) cost the engine job of every step when ``app.engine.shape_state`` ran it (it now runs only when
-``ShapeState.pieces`` is read, once per mesh).
+small pieces) cost the engine job of every step when ``app.engine.shape_state`` ran it for every step (it now runs once
+per mesh: in the worker while Export options drop pieces, else when ``ShapeState.pieces`` is read).
 
     .venv/bin/python scripts/piece_bounds_cost.py [--repeats 5] [--category chair] [--threads 1]
 
