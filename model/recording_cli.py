@@ -25,7 +25,8 @@ session storyboard::
 
 One PNG of the session step by step, from the file alone (no network runs): per step the sketch
 the engine got (the editing mask tinted), the mesh after it from the step's view and from an
-overview, labelled (``model.storyboard``).
+overview, labelled (``model.storyboard``). A page is at most 8192 pixels tall: the steps of a long
+session that do not fit (beyond 37 at the default size) go on ``BOARD_page2.png``, ... beside it.
 
 study report::
 
@@ -36,7 +37,9 @@ app's study mode) into ``OUT/study.csv`` (one row per participant and task: time
 SUS score and items, NASA-TLX items; one row with an empty task for a participant who did no task), ``OUT/questions.csv`` (mean, s.d., s.e.m. per question),
 ``OUT/sus.png`` and ``OUT/tlx.png`` (bar charts of the mean score per question with error bars,
 like the paper's Fig. 11-12), ``OUT/gallery.png`` (the final shapes, labelled), a storyboard per
-task (``OUT/storyboards/<participant>_<task>.png``) and ``OUT/summary.json``.
+task (``OUT/storyboards/<participant>_<task>.png``, study.csv's ``storyboard`` column; named by the
+participant's folder, or with ``-2``, where IDs are the same or the same but for case, with a warning)
+and ``OUT/summary.json``.
 """
 
 from __future__ import annotations
@@ -71,8 +74,9 @@ def _storyboard(a) -> int:
 
     check_output_file(a.out, "the storyboard")
     sf = load_session(a.session)
-    p = storyboard(sf, a.out, size=a.size)
-    print(f"wrote {p} ({len(sf.steps)} steps)")
+    pages = storyboard(sf, a.out, size=a.size)
+    more = f", {len(pages)} pages: " + ", ".join(p.name for p in pages[1:]) + " beside it" if len(pages) > 1 else ""
+    print(f"wrote {pages[0]} ({len(sf.steps)} steps{more})")
     return 0
 
 

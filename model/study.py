@@ -471,12 +471,14 @@ def _natural(s: str):
 
 CSV_COLUMNS = (["participant", "task", "name", "category", "practice", "restarted", *[f"condition_{k}" for k in CONDITIONS],
                 "seconds", "views", "edits", "steps", *INTERACTION_KEYS, "sus_score"] + [f"sus_q{i}" for i in range(1, 11)] + [f"tlx_{k}" for k in TLX_KEYS]
-               + ["tlx_workload", "completed", "session", "mesh"])
+               + ["tlx_workload", "completed", "session", "mesh", "storyboard"])
 
 
-def rows_of(records: list[dict]) -> list[dict]:
+def rows_of(records: list[dict], boards: dict | None = None) -> list[dict]:
+    """One row per participant and task (``CSV_COLUMNS``); ``boards`` (from ``storyboards``):
+    each task's storyboard, as the ``storyboard`` column gives it (relative to the report)."""
     rows = []
-    for r in records:
+    for ri, r in enumerate(records):
         sus = (r.get("sus") or {}).get("answers") or [None] * 10
         tlx = (r.get("tlx") or {}).get("answers") or [None] * 6
         base = {"participant": r.get("participant"), "sus_score": (r.get("sus") or {}).get("score"),
@@ -485,7 +487,7 @@ def rows_of(records: list[dict]) -> list[dict]:
         base.update({f"tlx_{k}": v for k, v in zip(TLX_KEYS, tlx)})
         if not r.get("tasks"):  # no task done (aborted during the first): a row all the same, its task empty
             rows.append({**dict.fromkeys(CSV_COLUMNS), **base})
-        for t in r.get("tasks") or []:
+        for ti, t in enumerate(r.get("tasks") or []):
             row = dict(base)
             row.update({"task": int(t.get("index", 0)) + 1, "name": t.get("name"), "category": t.get("category"),
                         "practice": int(bool(t.get("practice"))), "restarted": int(bool(t.get("restarted"))),
@@ -493,6 +495,8 @@ def rows_of(records: list[dict]) -> list[dict]:
                         "views": t.get("views"), "edits": t.get("edits"), "steps": t.get("steps"),
                         "session": t.get("session"), "mesh": t.get("mesh")})
             row.update({k: t.get(k) for k in INTERACTION_KEYS})
+            board = (boards or {}).get((ri, ti))
+            row["storyboard"] = None if board is None else f"{board.parent.name}/{board.name}"
             cond = t.get("conditions") or {}
             row.update({f"condition_{k}": int(cond[k]) if k in cond else None for k in CONDITIONS})
             rows.append(row)
@@ -605,24 +609,55 @@ def gallery(records: list[dict], path, size: int = 200) -> Path:
     return path
 
 
-def storyboards(records: list[dict], out: Path) -> tuple[list[Path], list[str]]:
-    """A storyboard PNG (``model.storyboard``) per recorded task session, as
-    ``out/<participant>_<session>.png``; a session that cannot be read is a warning."""
-    from .recording import load_session
-    from .storyboard import storyboard
+def storyboards(records: list[dict], out: Path) -> tuple[list[Path], list[str], dict]:
+    """A storyboard (``model.storyboard``: one PNG, or pages ``<name>_page2.png``, ... for a long
+    session) per recorded task session, as ``out/<participant>_<session>.png``; a session that
+    cannot be read is a warning. Returns the files, the warnings and ``{(record index, task index):
+    first page}``.
 
-    files, warns = [], []
+    Every name is unique, compared as a case-insensitive file system compares them, so no board
+    replaces another: participants whose IDs are the same (but for case, or a copied folder) are
+    named by their folders instead (``P2-backup_task1_chair.png``), and a name still taken gets
+    ``-2``, ``-3``, ... (``p1_task1_chair-2.png``), each said in a warning. The names follow the
+    records' order (by participant, then folder), so the same study gets the same names."""
+    from .recording import load_session
+    from .storyboard import page_paths, storyboard
+
+    shared: dict[str, int] = {}
     for r in records:
-        for t in r.get("tasks") or []:
+        key = str(r.get("participant")).casefold()
+        shared[key] = shared.get(key, 0) + 1
+    files, warns, boards, taken = [], [], {}, set()
+    for ri, r in enumerate(records):
+        pid, folder = str(r.get("participant")), Path(r["_dir"]).name
+        prefix = folder if shared[pid.casefold()] > 1 else pid
+        renamed = []
+        for ti, t in enumerate(r.get("tasks") or []):
             name = t.get("session")
             if not name:
                 continue
             try:
                 sf = load_session(Path(r["_dir"]) / name)
-                files.append(storyboard(sf, Path(out) / f"{r.get('participant')}_{name}.png"))
+                stem = re.sub(r"[^\w.-]", "_", f"{prefix}_{name}")
+                n, k = len(sf.steps) or 1, 1
+                while True:
+                    board = Path(out) / (f"{stem}.png" if k == 1 else f"{stem}-{k}.png")
+                    pages = page_paths(board, n)
+                    if not any(p.name.casefold() in taken for p in pages):
+                        break
+                    k += 1
+                taken.update(p.name.casefold() for p in pages)
+                written = storyboard(sf, board)
+                files += written
+                boards[(ri, ti)] = written[0]
+                if prefix != pid or k > 1:
+                    renamed.append(board.name)
             except (ValueError, OSError) as e:
-                warns.append(f"{r.get('participant')} {name}: no storyboard ({e})")
-    return files, warns
+                warns.append(f"{pid} {name}: no storyboard ({e})")
+        if renamed:
+            warns.append(f"{pid} in {folder}/: storyboards named {', '.join(renamed)}, as {pid}_<task>.png "
+                         "is another participant's name too (or the same but for case)")
+    return files, warns, boards
 
 
 def _write_csv(path: Path, rows: list[dict], columns) -> Path:
@@ -673,7 +708,8 @@ def report(root, out, error: str = "std") -> dict:
         raise StudyError(f"no usable participant records (<participant>/{STUDY_JSON}) under {root}{why}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    rows = rows_of(records)
+    board_files, board_warns, boards = storyboards(records, out / "storyboards")
+    rows = rows_of(records, boards)
     files = [_write_csv(out / "study.csv", rows, CSV_COLUMNS)]
     cond_rows = by_condition(rows)
     if cond_rows:
@@ -691,8 +727,7 @@ def report(root, out, error: str = "std") -> dict:
                            legend=[(good, "Q4 Performance: higher is better"), (bad, "others: lower is better")],
                            xlabels=[f"Q{i + 1}\n{t.title.split()[0]}" for i, t in enumerate(TLX_ITEMS)]))
     files.append(gallery(records, out / "gallery.png"))
-    boards, board_warns = storyboards(records, out / "storyboards")
-    files += boards
+    files += board_files
     warns = warns + board_warns
     sus_scores = [r["sus"]["score"] for r in records if r.get("sus")]
     work = [r["tlx"]["workload"] for r in records if r.get("tlx")]

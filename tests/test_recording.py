@@ -329,6 +329,50 @@ def test_storyboard_draws_every_step_from_the_file_alone(demo, tmp_path, capsys)
     assert "not a session folder" in capsys.readouterr().err
 
 
+def test_a_long_session_s_storyboard_goes_on_pages_no_taller_than_the_cap(demo, tmp_path, capsys):
+    """A storyboard was one PNG a row per step, however many: 218 px a step at the default size, so a
+    session of hundreds of steps made an image tens of thousands of pixels tall (past what viewers
+    show, and JPEG's 65535). Now pages of at most MAX_HEIGHT pixels: every step on one of them, in
+    order, each page but the last naming the next."""
+    import cv2
+
+    from model.cli import main
+    from model.storyboard import LABEL_H
+
+    size, gap, max_height = 192, 4, 8192  # the default cell size; the cap on a page's height (documented)
+    head_h, row_h = LABEL_H + 6, LABEL_H + size + gap
+    per = (max_height - head_h - LABEL_H) // row_h  # steps a page holds: 37
+    s = Session("chair", model=demo.model, resolution=32, history=8)
+    rec = Recorder("chair", weights_identity(kind="demo"), engine_settings(s))
+    n = 2 * per + 6
+    sketched = {0, per - 1, per, n - 1}  # either side of the first page break, and the last step
+    for i in range(n):
+        if i in sketched:
+            rec.generate(s, demo_sketches(demo.model)[0], V0)
+        else:
+            rec.reset(s)
+    sess = rec.save(tmp_path / "long.zip")
+    assert main(["session", "storyboard", str(sess), "--out", str(tmp_path / "board.png")]) == 0
+    assert cv2.imread(str(tmp_path / "board.png")).shape[0] <= max_height
+    out = capsys.readouterr().out
+    assert f"({n} steps, 3 pages: board_page2.png, board_page3.png beside it)" in out, out
+    assert not (tmp_path / "board_page4.png").exists()
+    pages = [cv2.imread(str(tmp_path / f)) for f in ("board.png", "board_page2.png", "board_page3.png")]
+    assert [p.shape[0] for p in pages] == [head_h + per * row_h + LABEL_H] * 2 + [head_h + 6 * row_h]
+    assert all(p.shape[0] <= max_height and p.shape[1] == 3 * size + 4 * gap for p in pages)
+    for k, page in enumerate(pages):
+        rows = (page.shape[0] - head_h) // row_h
+        for r in range(rows):  # step k * per + r: strokes in its sketch cell where it had a sketch
+            y = head_h + r * row_h + LABEL_H
+            cell = page[y : y + size, gap : gap + size]
+            assert ((cell.max(-1) < 100).mean() > 0.005) == (k * per + r in sketched), (k, r)
+        foot = page[head_h + rows * row_h :].astype(int)  # "... steps #37-#79 continue on board_page2.png"
+        assert (foot[..., 2] - foot[..., 0] > 60).any() == (k < 2), k
+    from model.storyboard import MAX_HEIGHT, steps_per_page
+
+    assert MAX_HEIGHT == max_height and (steps_per_page(64), steps_per_page(size), steps_per_page(1024)) == (90, per, 7)
+
+
 def test_replay_refuses_other_weights_unless_given(bundle, tmp_path, capsys):
     path, model = bundle
     mine = tmp_path / "mine.pt"

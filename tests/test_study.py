@@ -320,3 +320,56 @@ def test_participant_ids_that_differ_only_in_case_or_repeat_are_warned_about(tmp
     warn = [line for line in text.splitlines() if line.startswith("warning:") and "same" in line]
     assert len(warn) == 2, text
     assert any("P1" in w and "p1" in w for w in warn) and any("P2-backup" in w for w in warn)
+
+
+def test_storyboards_of_participants_with_the_same_id_never_replace_each_other(demo, tmp_path, capsys):
+    """Storyboards were named <participant>_<session>.png, so the copied folder P2-backup (ID P2)
+    replaced P2's, and P1's and p1's were one file on a case-insensitive disk (macOS, Windows): a task's
+    storyboard silently lost. Now every name is unique but for case (by folder, then -2), said in a
+    warning, and study.csv's storyboard column gives each task's own."""
+    import shutil
+
+    from model.cameras import View
+    from model.cli import main
+    from model.recording import Recorder, engine_settings, weights_identity
+    from model.session import Session
+    from model.storyboard import LABEL_H
+
+    def session(path, n):  # a session of n steps: a sketch, then n - 1 rescalings
+        s = Session("chair", model=demo.model, resolution=32, history=8)
+        rec = Recorder("chair", weights_identity(kind="demo"), engine_settings(s))
+        rec.generate(s, demo.sketches[0], View(30.0, 15.0))
+        for i in range(n - 1):
+            rec.set_scale(s, 1.0 + 0.1 * (i + 1))
+        if path.exists():
+            shutil.rmtree(path)
+        rec.save(path)
+
+    root = tmp_path / "study"
+    for n, pid in enumerate(("P1", "p1", "P2"), 1):
+        rec = new_record(pid)
+        rec["tasks"] = [_task_entry(0, session="task1_chair", steps=n)]
+        write_record(root, set_questionnaires(rec, [3] * 10, [3] * 6))
+        session(root / pid / "task1_chair", n)
+    shutil.copytree(root / "P2", root / "P2-backup")  # and the copy went on for a step
+    rec = read_record(root / "P2-backup" / STUDY_JSON)
+    rec["tasks"][0]["steps"] = 4
+    (root / "P2-backup" / STUDY_JSON).write_text(json.dumps(rec))
+    session(root / "P2-backup" / "task1_chair", 4)
+
+    out = tmp_path / "out"
+    assert main(["study", "report", str(root), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    boards = sorted(p.name for p in (out / "storyboards").iterdir())
+    assert boards == sorted(["P1_task1_chair.png", "p1_task1_chair-2.png", "P2_task1_chair.png",
+                             "P2-backup_task1_chair.png"]), boards
+    assert len({b.casefold() for b in boards}) == 4
+    assert "warning: P2 in P2-backup/: storyboards named P2-backup_task1_chair.png" in text
+    assert "warning: p1 in p1/: storyboards named p1_task1_chair-2.png" in text
+    assert "warning: P1 in P1/" not in text and "warning: P2 in P2/" not in text  # they keep their names
+    rows = list(csv.DictReader(open(out / "study.csv")))
+    assert sorted(r["storyboard"] for r in rows) == sorted(f"storyboards/{b}" for b in boards)
+    head_h, row_h = LABEL_H + 6, LABEL_H + 192 + 4
+    for r in rows:  # each row's storyboard is its own session's: as many steps as the row says
+        img = cv2.imread(str(out / r["storyboard"]))
+        assert img.shape[0] == head_h + int(r["steps"]) * row_h, r
