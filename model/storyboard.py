@@ -154,8 +154,9 @@ def _step_row(sf, i: int, step: dict, view: View, size: int, width: int) -> np.n
 def storyboard(sf, path, size: int = 192) -> list[Path]:
     """Write the storyboard of ``sf`` (a ``recording.SessionFile``) to ``path`` and, for a session
     longer than ``steps_per_page(size)`` steps, its further pages beside it (``page_path``); returns
-    the files written, first page first. A step whose mesh file cannot be read gets a cell saying
-    so; the rest of the board is drawn."""
+    the files written, first page first. Further pages that an earlier, longer storyboard left at
+    ``path`` are removed. A step whose mesh file cannot be read gets a cell saying so; the rest of
+    the board is drawn."""
     import cv2
 
     if not MIN_CELL <= size <= MAX_CELL:
@@ -188,4 +189,8 @@ def storyboard(sf, path, size: int = 192) -> list[Path]:
                   (GAP + 2, LABEL_H - 7), 0.45, (0, 0, 160))
             parts.append(foot)
         written.append(write_image(p, np.concatenate(parts, axis=0)))
+    k = n + 1  # the further pages of an earlier, longer board at ``path`` would pass for this one's
+    while page_path(path, k).is_file():
+        page_path(path, k).unlink()
+        k += 1
     return written

@@ -371,6 +371,12 @@ def test_a_long_session_s_storyboard_goes_on_pages_no_taller_than_the_cap(demo, 
     from model.storyboard import MAX_HEIGHT, steps_per_page
 
     assert MAX_HEIGHT == max_height and (steps_per_page(64), steps_per_page(size), steps_per_page(1024)) == (90, per, 7)
+    # a shorter session's board in the same place leaves none of the longer one's pages behind
+    short = Recorder("chair", weights_identity(kind="demo"), engine_settings(s))
+    short.generate(s, demo_sketches(demo.model)[0], V0)
+    assert main(["session", "storyboard", str(short.save(tmp_path / "short.zip")), "--out",
+                 str(tmp_path / "board.png")]) == 0
+    assert not (tmp_path / "board_page2.png").exists() and not (tmp_path / "board_page3.png").exists()
 
 
 def test_replay_refuses_other_weights_unless_given(bundle, tmp_path, capsys):
