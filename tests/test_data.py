@@ -292,3 +292,27 @@ def test_file_names_that_are_not_utf8_are_named_printably_in_the_failures(tmp_pa
         f"FAILED {sid}: {why}".encode("utf-8")  # printable: no lone surrogates
     assert "st\\xfchl.txt" in s["failures"]
     assert "b\\xe4d.obj" in s["failures"]["chair_b_d"]
+
+
+def test_import_fails_a_mesh_with_far_outliers_with_the_reason_unless_told_to_keep_them(tmp_path, capsys):
+    """A ball plus one stray triangle far away was imported as a speck in an empty unit cube (its
+    watertight grid 20 times too coarse), without a word; its failure is retried by the next run once the
+    file is mended, as a warned-about shape would not be (complete shapes are skipped)."""
+    from model.cli import main
+
+    meshes, out = tmp_path / "in", tmp_path / "out"
+    meshes.mkdir()
+    ball = trimesh.creation.icosphere(3, 0.5)
+    stray = trimesh.Trimesh([[20.0, 25.0, 10.0], [20.05, 25.0, 10.0], [20.0, 25.05, 10.0]], [[0, 1, 2]])
+    trimesh.util.concatenate([ball, stray]).export(meshes / "ball.obj")
+    argv = ["data", "import", "--category", "chair", "--meshes", str(meshes), "--out", str(out), "--workers", "0"]
+    assert main(argv) == 1
+    printed = capsys.readouterr().out
+    assert "FAILED chair_ball: MeshImportError: ball.obj: 3 vertices lie far outside the rest of the mesh" in printed
+    assert "--keep-outliers" in printed and "made 0 shapes" in printed
+    assert not store.is_complete(out, "chair_ball") and "chair_ball" in json.loads((out / "failures.json").read_text())
+    assert main(argv + ["--keep-outliers"]) == 0
+    assert "made 1 shapes" in capsys.readouterr().out
+    info = json.loads((store.shape_dir(out, "chair_ball") / "info.json").read_text())
+    assert len(info["warnings"]) == 1 and info["warnings"][0].startswith("ball.obj: 3 vertices lie far outside")
+    assert json.loads((out / "failures.json").read_text()) == {}

@@ -271,3 +271,58 @@ def test_a_text_mesh_saved_with_a_utf8_byte_order_mark_loads(tmp_path, ext):
     path.write_bytes(b"\xef\xbb\xbf" + b"".join(lines))  # the mark before the first vertex (or OFF)
     m = load_mesh_file(path)
     assert len(m.faces) == 12 and m.is_watertight
+
+
+def ball_with(extra, subdivisions=3):
+    """An icosphere of radius 0.5 at the origin, with ``extra`` (a mesh, or None) added."""
+    ball = trimesh.creation.icosphere(subdivisions, 0.5)
+    return ball if extra is None else trimesh.util.concatenate([ball, extra])
+
+
+def stray_triangle(at, size=0.05):
+    p = np.asarray(at, float)
+    return trimesh.Trimesh([p, p + (size, 0, 0), p + (0, size, 0)], [[0, 1, 2]], process=False)
+
+
+def test_far_outliers_finds_a_stray_triangle_and_a_broken_vertex_but_not_real_parts():
+    """A stray triangle 30 ball diameters away, or one vertex with a broken coordinate that drags a needle
+    out of the ball: normalization shrank the real shape to a speck (or a needle), without a word."""
+    stray = importer.far_outliers(ball_with(stray_triangle((20.0, 25.0, 10.0))))
+    assert stray["vertices"] == 3 and stray["faces"] == 1 and stray["area_frac"] < 1e-3
+    assert 19 < stray["shrink"] < 21  # bounding-box diagonals: with it and without it
+    ball = ball_with(None)
+    v = np.array(ball.vertices)
+    v[np.argmax(v[:, 1]), 1] = 4.0  # 3.5 diameters above the ball: its 6 faces make a needle
+    needle = importer.far_outliers(trimesh.Trimesh(v, ball.faces))
+    assert needle["vertices"] == 1 and needle["faces"] == 6 and needle["area_frac"] > 0.1  # no small part
+    assert 2.6 < needle["shrink"] < 2.8
+    # no finding: a clean ball, a box, two pieces side by side (scene file test), procedural shapes, a
+    # stray triangle near the shape, a low-poly post (16 vertices) reaching far out of a dense ball
+    assert importer.far_outliers(ball) is None
+    assert importer.far_outliers(trimesh.creation.box(extents=(0.4, 0.8, 0.5))) is None
+    assert importer.far_outliers(ball_with(stray_triangle((0.8, 0.0, 0.0)))) is None
+    from model.shapes import generate
+
+    for category in ("chair", "airplane"):
+        assert importer.far_outliers(generate(category, 0)[0]) is None
+    post = trimesh.creation.cylinder(radius=0.3, height=4.0, sections=8)
+    post.apply_translation((0.0, 0.0, 2.3))
+    assert importer.far_outliers(ball_with(post, subdivisions=5)) is None
+
+
+def test_import_warns_of_far_outliers_or_refuses_them_before_the_work(tmp_path):
+    path = tmp_path / "ball_and_stray.obj"
+    ball_with(stray_triangle((20.0, 25.0, 10.0))).export(path)
+    with pytest.raises(MeshImportError, match="--keep-outliers") as e:
+        import_mesh(path, resolution=32, outliers="refuse")
+    msg = str(e.value)
+    assert msg.startswith("ball_and_stray.obj: 3 vertices lie far outside the rest of the mesh (used by 1 face,")
+    assert "times too small" in msg and "delete them in a mesh editor" in msg
+    mesh, info = import_mesh(path, resolution=32)  # default: imported as it is, with the warning
+    assert mesh.is_watertight and len(info["warnings"]) == 1
+    assert info["warnings"][0].startswith("ball_and_stray.obj: 3 vertices") and "--keep" not in info["warnings"][0]
+    clean = tmp_path / "ball.obj"
+    ball_with(None).export(clean)
+    assert import_mesh(clean, resolution=32, outliers="refuse")[1]["warnings"] == []
+    with pytest.raises(ValueError, match="outliers"):
+        import_mesh(clean, resolution=32, outliers="drop")

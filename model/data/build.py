@@ -38,6 +38,7 @@ class Job:
     seed: int
     source: str | None = None  # mesh file for imports
     up: str = "y"
+    outliers: str = "refuse"  # imports: a few vertices far outside the rest (importer.far_outliers) fail the file, or "warn"
 
 
 def split_of(shape_id: str, fractions=(0.8, 0.1, 0.1)) -> str:
@@ -85,7 +86,7 @@ def _run_job(job: Job):
         else:
             from ..shapes.importer import import_mesh
 
-            mesh, info = import_mesh(job.source, up=job.up)
+            mesh, info = import_mesh(job.source, up=job.up, outliers=job.outliers)
             info = dict(info, category=job.category)
         pts, occ, sk, dp, nm = process_mesh(mesh, job.seed)
         if occ.sum() == 0:
@@ -190,12 +191,15 @@ COMPANIONS = (".mtl", ".png", ".jpg", ".jpeg", ".tga", ".bmp", ".tif", ".tiff", 
               ".webp")
 
 
-def import_jobs(category: str, meshes: Path, up: str = "y", exclude: Path | None = None
-                ) -> tuple[list[Job], dict[str, str]]:
+def import_jobs(category: str, meshes: Path, up: str = "y", exclude: Path | None = None,
+                keep_outliers: bool = False) -> tuple[list[Job], dict[str, str]]:
     """Jobs for every file in ``meshes`` and its subfolders (but not in ``exclude``, the output
     dataset); returns also the files that cannot even be tried, by their path in ``meshes``. Hidden
     files and folders and ``COMPANIONS`` (materials, textures) are passed over without a word. A
-    file's shape id is ``{category}_`` and its path in ``meshes`` without the suffix, ``/`` as ``_``."""
+    file's shape id is ``{category}_`` and its path in ``meshes`` without the suffix, ``/`` as ``_``.
+    A mesh with a few vertices far outside the rest (``importer.far_outliers``: a stray triangle, a
+    broken coordinate) fails with the reason, unless ``keep_outliers`` (then it is imported as it
+    is, the warning in its ``info.json``)."""
     from ..shapes.importer import SUPPORTED
 
     meshes = Path(meshes)
@@ -223,15 +227,16 @@ def import_jobs(category: str, meshes: Path, up: str = "y", exclude: Path | None
             rejected[name] = f"same shape id {sid} as {named[sid]} (rename one of them)"
             continue
         named[sid] = name
-        jobs.append(Job(sid, category, zlib.crc32(sid.encode()), str(p.resolve()), up))
+        jobs.append(Job(sid, category, zlib.crc32(sid.encode()), str(p.resolve()), up,
+                        "warn" if keep_outliers else "refuse"))
     if not jobs:
         raise ValueError(f"{meshes} holds no mesh files ({', '.join(SUPPORTED)})")
     return jobs, rejected
 
 
 def import_meshes(category: str, meshes: Path, out: Path, up: str = "y", split: str = "test",
-                  workers: int = 2) -> dict:
-    jobs, rejected = import_jobs(category, meshes, up, exclude=out)
+                  workers: int = 2, keep_outliers: bool = False) -> dict:
+    jobs, rejected = import_jobs(category, meshes, up, exclude=out, keep_outliers=keep_outliers)
     splits = {j.shape_id: (split_of(j.shape_id) if split == "auto" else split) for j in jobs}
     meta = {"category": category, "source": "import", "meshes": str(Path(meshes).resolve()), "up": up,
             "views": 120, "img": 256, "query_points": N_QUERY_POINTS}

@@ -81,6 +81,9 @@ OFFSET_VOXELS = 0.55
 CLOSE_VOXELS = 1
 BAND_VOXELS = 3.0
 MIN_COMPONENT = 0.01
+#: the end of ``import_mesh(outliers="refuse")``'s message (``data import`` has the option)
+OUTLIER_ADVICE = "import the file again, or import it as it is with --keep-outliers"
+FAR_FEW = 4  # ``far_outliers``: vertices always set aside per side; so few far ones are stray whatever their area
 
 
 class MeshImportError(ValueError):
@@ -177,6 +180,64 @@ def _as_single_mesh(loaded, name: str, fmt: str = "mesh") -> trimesh.Trimesh:
     if sv[2] < 1e-6 * math.sqrt(len(pts)):
         raise MeshImportError(f"{name}: flat mesh, all vertices lie in one plane; a shape needs volume")
     return mesh
+
+
+def far_outliers(mesh: trimesh.Trimesh) -> dict | None:
+    """A few vertices far outside the rest of ``mesh`` -- a stray triangle far away, a vertex with
+    a broken coordinate that drags a needle out of the shape -- or ``None``. Normalization to
+    bounding-box diagonal 1 would shrink the real shape to a small part of the unit cube.
+
+    The criterion (scale-free): the *bulk box* is the bounding box of the vertices left after
+    setting aside, on each side of each axis, the ``t`` most extreme ones, ``t = max(4, 1 %`` of
+    the vertices); *far* vertices lie farther from the bulk box than its own diagonal. A finding
+    needs far vertices that are either at most ``FAR_FEW`` (4: a stray triangle or quad, one
+    broken vertex however large the needle or fin its faces make) or whose faces (those using a
+    far vertex) have an area of less than 1 % of the squared bounding-box diagonal: a real part
+    reaching that far out of a small densely meshed bulk (a low-poly wing beside a detailed
+    engine) has far more surface. On the 32 real meshes of ../shared/realval (read Y up or Z up)
+    no vertex lies more than 0.18 bulk diagonals outside the bulk box, on 1000 procedural
+    airplanes and 150 chairs and animals each none more than 0.49 (a low-poly wing tip; its faces
+    have 15 % of the squared diagonal).
+
+    Returns ``vertices`` and ``faces`` (the far ones and the faces using them), ``area_frac``
+    (their share of the surface) and ``shrink`` (bounding-box diagonal with them / without them:
+    how many times smaller the shape comes out)."""
+    v = np.asarray(mesh.vertices, np.float64)
+    n = len(v)
+    t = max(FAR_FEW, math.ceil(0.01 * n))
+    if n <= 2 * t + 1:
+        return None
+    s = np.sort(v, axis=0)
+    lo, hi = s[t], s[n - 1 - t]
+    bulk = float(np.linalg.norm(hi - lo))
+    if not bulk > 0:
+        return None
+    out = np.linalg.norm(np.maximum(lo - v, 0.0) + np.maximum(v - hi, 0.0), axis=1)
+    far = out > bulk
+    if not far.any():
+        return None
+    faces = far[np.asarray(mesh.faces)].any(axis=1)
+    full = float(np.linalg.norm(np.ptp(v, axis=0)))
+    area = float(mesh.area_faces[faces].sum())
+    if far.sum() > FAR_FEW and area >= 0.01 * full**2:
+        return None
+    rest = float(np.linalg.norm(np.ptp(v[~far], axis=0)))
+    return {"vertices": int(far.sum()), "faces": int(faces.sum()),
+            "area_frac": area / max(float(mesh.area), 1e-300), "shrink": full / max(rest, 1e-300)}
+
+
+def far_outlier_message(name: str, mesh: trimesh.Trimesh, advice: str = "import the file again") -> str | None:
+    """What to tell the user about ``far_outliers(mesh)`` of the file ``name`` (``None`` when there
+    are none), ending with what to do: delete them and ``advice``."""
+    far = far_outliers(mesh)
+    if far is None:
+        return None
+    k, f = far["vertices"], far["faces"]
+    return (f"{name}: {k} {'vertex lies' if k == 1 else 'vertices lie'} far outside the rest of the mesh (used by "
+            f"{f} face{'' if f == 1 else 's'}, {100 * far['area_frac']:.2g} % of its surface: a stray piece or a "
+            f"broken coordinate?); fitted into the unit cube together with {'it' if k == 1 else 'them'}, the shape "
+            f"comes out {far['shrink']:.1f} times too small, its thin parts lost; delete "
+            f"{'it' if k == 1 else 'them'} in a mesh editor and {advice}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -504,21 +565,35 @@ def watertight(
     return (out, fusion) if return_fusion else out
 
 
-def import_mesh(path, up: str = "y", resolution: int = DEFAULT_RESOLUTION) -> tuple[trimesh.Trimesh, dict]:
+def import_mesh(path, up: str = "y", resolution: int = DEFAULT_RESOLUTION, outliers: str = "warn"
+                ) -> tuple[trimesh.Trimesh, dict]:
     """Load ``path``, make it watertight and normalize it again: ``(mesh, info)``.
+
+    ``outliers``: what to do with a few vertices far outside the rest (``far_outliers``):
+    ``"warn"`` imports the mesh as it is with a warning in ``info``, ``"refuse"`` raises
+    ``MeshImportError`` (its message ends with ``OUTLIER_ADVICE``, the option of ``data import``) before the
+    watertighting.
 
     ``info``: ``source_file`` (file name), ``up``, ``resolution``, ``faces_in``, ``faces_out``,
     ``watertight_input`` (the loaded mesh's edges were all shared by two faces), ``bodies_in``
     (connected pieces of the input), ``components_out`` (solid pieces kept),
     ``components_dropped``, ``watertight_output``, ``cavity_voxels`` (free grid points filled
     as enclosed or narrow-mouthed cavities), ``volume`` (of the normalized result) and
-    ``seconds``."""
+    ``seconds``; ``warnings``: what the user should hear although the import went through, for
+    a person, each naming the file (``far_outlier_message``; empty when all is well)."""
     t0 = time.perf_counter()
     src = load_mesh_file(path, up)
+    name = os.path.basename(str(path))
+    if outliers not in ("warn", "refuse"):
+        raise ValueError(f"outliers must be 'warn' or 'refuse', not {outliers!r}")
+    far = far_outlier_message(name, src, OUTLIER_ADVICE if outliers == "refuse" else "import the file again")
+    if far and outliers == "refuse":
+        raise MeshImportError(far)
+    warnings = [far] if far else []
     wt, fusion = watertight(src, resolution=resolution, return_fusion=True)
     out = normalize_mesh(wt)
     info = {
-        "source_file": os.path.basename(str(path)),
+        "source_file": name,
         "up": up,
         "resolution": int(resolution),
         "faces_in": int(len(src.faces)),
@@ -531,6 +606,7 @@ def import_mesh(path, up: str = "y", resolution: int = DEFAULT_RESOLUTION) -> tu
         "cavity_voxels": fusion.cavity_voxels,
         "volume": float(out.volume),
         "seconds": round(time.perf_counter() - t0, 3),
+        "warnings": warnings,
     }
     log.debug("imported %s", info)
     return out, info
