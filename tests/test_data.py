@@ -1,5 +1,6 @@
 import json
 import os
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -291,7 +292,7 @@ def test_file_names_that_are_not_utf8_are_named_printably_in_the_failures(tmp_pa
     for sid, why in s["failures"].items():
         f"FAILED {sid}: {why}".encode("utf-8")  # printable: no lone surrogates
     assert "st\\xfchl.txt" in s["failures"]
-    assert "b\\xe4d.obj" in s["failures"]["chair_b_d"]
+    assert "b\\xe4d.obj" in s["failures"]["chair_b_d_%08x" % zlib.crc32(b"b\xe4d")]  # not UTF-8: with a hash
 
 
 def test_import_fails_a_mesh_with_far_outliers_with_the_reason_unless_told_to_keep_them(tmp_path, capsys):
@@ -316,3 +317,25 @@ def test_import_fails_a_mesh_with_far_outliers_with_the_reason_unless_told_to_ke
     info = json.loads((store.shape_dir(out, "chair_ball") / "info.json").read_text())
     assert len(info["warnings"]) == 1 and info["warnings"][0].startswith("ball.obj: 3 vertices lie far outside")
     assert json.loads((out / "failures.json").read_text()) == {}
+
+
+def test_names_that_are_not_ascii_get_distinct_stable_shape_ids(tmp_path):
+    """стул.obj and стол.obj (chair, table) both became chair_____ (every letter a _): the second was
+    rejected as the same shape id, though they are two meshes. Accents are dropped (stühl -> stuhl);
+    other letters keep a hash of the name; ASCII names keep their ids."""
+    meshes = tmp_path / "in"
+    (meshes / "дом").mkdir(parents=True)
+    ball = trimesh.creation.icosphere(1, 0.3)
+    names = ("стул.obj", "стол.obj", "кресло.obj", "дом/стул.obj", "stühl.obj", "ﬁne.obj", "a b.obj", "ball.obj")
+    for name in names:
+        ball.export(meshes / name)
+    jobs, rejected = build.import_jobs("chair", meshes)
+    ids = {Path(j.source).relative_to(meshes).as_posix(): j.shape_id for j in jobs}
+    assert not rejected and set(ids) == set(names) and len(set(ids.values())) == len(names)
+    assert ids["стул.obj"] == "chair_" + "____" + "_33a0b0eb"  # the same on every run and machine: a CRC-32
+    assert ids["стол.obj"] == "chair_" + "____" + "_%08x" % zlib.crc32("стол".encode())
+    assert ids["дом/стул.obj"] == "chair_" + "___" + "_" + "____" + "_%08x" % zlib.crc32("дом/стул".encode())
+    assert ids["stühl.obj"] == "chair_stuhl" and ids["ﬁne.obj"] == "chair_fine"
+    assert ids["a b.obj"] == "chair_a_b" and ids["ball.obj"] == "chair_ball"
+    assert build.id_text("st\u00fchl") == build.id_text("stu\u0308hl") == "stuhl"  # NFC or macOS's NFD
+    assert build.import_jobs("chair", meshes)[0] == jobs

@@ -15,6 +15,7 @@ import os
 import re
 import shutil
 import time
+import unicodedata
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -191,12 +192,28 @@ COMPANIONS = (".mtl", ".png", ".jpg", ".jpeg", ".tga", ".bmp", ".tif", ".tiff", 
               ".webp")
 
 
+def id_text(name: str) -> str:
+    """``name`` (a mesh's path in the mesh folder, without its suffix) in the characters of a shape
+    id, ``A-Z a-z 0-9 _ . -``, every other character as ``_``. A name that is not ASCII is first
+    transliterated (Unicode NFKD without the accents: ``stühl`` -> ``stuhl``, the same in NFC and in
+    macOS's NFD); if that still leaves characters outside ASCII (``стул``, a byte that is not UTF-8),
+    ``_`` and a CRC-32 of the name's bytes (8 hex digits) are appended, so such names keep distinct
+    ids, the same on every run (``стул`` -> ``_____33a0b0eb``). ASCII names are as they were."""
+    safe = re.sub(r"[^A-Za-z0-9_.-]", "_", name)
+    if name.isascii():
+        return safe
+    plain = "".join(c for c in unicodedata.normalize("NFKD", name) if not unicodedata.combining(c))
+    text = re.sub(r"[^A-Za-z0-9_.-]", "_", plain)
+    return text if plain.isascii() else f"{text}_{zlib.crc32(os.fsencode(name)):08x}"
+
+
 def import_jobs(category: str, meshes: Path, up: str = "y", exclude: Path | None = None,
                 keep_outliers: bool = False) -> tuple[list[Job], dict[str, str]]:
     """Jobs for every file in ``meshes`` and its subfolders (but not in ``exclude``, the output
     dataset); returns also the files that cannot even be tried, by their path in ``meshes``. Hidden
     files and folders and ``COMPANIONS`` (materials, textures) are passed over without a word. A
-    file's shape id is ``{category}_`` and its path in ``meshes`` without the suffix, ``/`` as ``_``.
+    file's shape id is ``{category}_`` and its path in ``meshes`` without the suffix, ``/`` as ``_``
+    (``id_text``: other characters too; a name that is not ASCII transliterated, or with a hash).
     A mesh with a few vertices far outside the rest (``importer.far_outliers``: a stray triangle, a
     broken coordinate) fails with the reason, unless ``keep_outliers`` (then it is imported as it
     is, the warning in its ``info.json``)."""
@@ -220,7 +237,7 @@ def import_jobs(category: str, meshes: Path, up: str = "y", exclude: Path | None
         if p.suffix.lower() not in SUPPORTED:
             rejected[name] = f"unsupported file type {p.suffix!r} (supported: {', '.join(SUPPORTED)})"
             continue
-        sid = f"{category}_" + re.sub(r"[^A-Za-z0-9_.-]", "_", rel.with_suffix("").as_posix())
+        sid = f"{category}_" + id_text(rel.with_suffix("").as_posix())
         if len(sid) > MAX_ID_LENGTH:  # (sid is ASCII: one byte a character)
             sid = f"{sid[:MAX_ID_LENGTH - 9]}_{zlib.crc32(os.fsencode(name)):08x}"
         if sid in named:  # one shape folder per id: a second file would overwrite (or mix with) the first
