@@ -339,3 +339,24 @@ def test_names_that_are_not_ascii_get_distinct_stable_shape_ids(tmp_path):
     assert ids["a b.obj"] == "chair_a_b" and ids["ball.obj"] == "chair_ball"
     assert build.id_text("st\u00fchl") == build.id_text("stu\u0308hl") == "stuhl"  # NFC or macOS's NFD
     assert build.import_jobs("chair", meshes)[0] == jobs
+
+
+def test_rerunning_an_import_with_another_up_axis_is_refused_before_anything_is_written(tmp_path, capsys):
+    """An import rerun into its dataset with --up z instead of y rewrote meta.json's "up" for the shapes
+    imported Y up (and would have put Z-up shapes beside them)."""
+    from model.cli import main
+
+    meshes, out = tmp_path / "in", tmp_path / "out"
+    meshes.mkdir()
+    trimesh.creation.icosphere(1, 0.3).export(meshes / "ball.obj")
+    argv = ["data", "import", "--category", "chair", "--meshes", str(meshes), "--out", str(out), "--workers", "0"]
+    assert main(argv) == 0
+    before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    capsys.readouterr()
+    assert main(argv + ["--up", "z"]) == 2
+    err = capsys.readouterr().err
+    assert f"error: {out} holds meshes imported with --up y, not --up z: rerun with --up y" in err, err
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before  # nothing written
+    assert json.loads((out / "meta.json").read_text())["up"] == "y"
+    assert main(argv + ["--up", "y"]) == 0  # the same axis (the default) goes on
+    assert "made 0 shapes, skipped 1" in capsys.readouterr().out

@@ -112,7 +112,8 @@ def _init_worker(out: str):
 
 def run_jobs(jobs: list[Job], out: Path, workers: int, splits: dict[str, str], meta: dict) -> dict:
     """Make every job not yet complete in ``out``; write splits, meta and failures. Returns a
-    summary with the throughput."""
+    summary with the throughput. A folder holding another category's dataset, or meshes imported
+    with another up axis (``meta["up"]``), is refused before anything is written."""
     from tqdm import tqdm
 
     out = Path(out)
@@ -122,6 +123,10 @@ def run_jobs(jobs: list[Job], out: Path, workers: int, splits: dict[str, str], m
         prev = store.read_json(old_meta)
         if prev.get("category") != meta["category"]:
             raise ValueError(f"{out} holds a {prev.get('category')} dataset, not {meta['category']}")
+        if "up" in meta and prev.get("up", meta["up"]) != meta["up"]:  # its shapes' pose would be mixed, its meta wrong
+            raise ValueError(f"{out} holds meshes imported with --up {prev['up']}, not --up {meta['up']}: rerun with "
+                             f"--up {prev['up']}, or import these meshes into another folder (train --data takes "
+                             f"several)")
     store.write_json(old_meta, dict(meta, format=store.FORMAT_VERSION))
     pending = [j for j in jobs if not store.is_complete(out, j.shape_id)]
     skipped = len(jobs) - len(pending)
