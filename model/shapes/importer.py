@@ -194,10 +194,11 @@ def far_outliers(mesh: trimesh.Trimesh) -> dict | None:
     broken vertex however large the needle or fin its faces make) or whose faces (those using a
     far vertex) have an area of less than 1 % of the squared bounding-box diagonal: a real part
     reaching that far out of a small densely meshed bulk (a low-poly wing beside a detailed
-    engine) has far more surface. On the 32 real meshes of ../shared/realval (read Y up or Z up)
-    no vertex lies more than 0.18 bulk diagonals outside the bulk box, on 1000 procedural
-    airplanes and 150 chairs and animals each none more than 0.49 (a low-poly wing tip; its faces
-    have 15 % of the squared diagonal).
+    engine) has far more surface. (So a real part reaching that far with at most 4 vertices out
+    there, one long box, is reported too; ``data import --keep-outliers`` takes it.) On the 32
+    real meshes of ../shared/realval (read Y up or Z up) no vertex lies more than 0.18 bulk
+    diagonals outside the bulk box, on 1000 procedural airplanes and 150 chairs and animals each
+    none more than 0.49 (a low-poly wing tip; its faces have 15 % of the squared diagonal).
 
     Returns ``vertices`` and ``faces`` (the far ones and the faces using them), ``area_frac``
     (their share of the surface) and ``shrink`` (bounding-box diagonal with them / without them:
