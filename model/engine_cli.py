@@ -407,6 +407,8 @@ def reconstruct(args) -> int:
             from .shapes.importer import import_mesh
 
             mesh_in, info = import_mesh(start_mesh, up=args.up)
+            for w in info.get("warnings") or []:  # e.g. a few vertices far outside the rest (the shape shrunk)
+                print(f"warning: {w}")
         inputs = []
         for st in steps:
             sketch, notes = read_sketch(st["sketch"])

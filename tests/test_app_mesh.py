@@ -37,6 +37,7 @@ def test_an_opened_mesh_becomes_the_shape_as_an_undoable_recorded_step(window, t
     assert w.open_mesh(_block(tmp_path), steps=3)
     assert w.has_shape and w.shape.kind == "mesh" and w.shape.n_faces > 0
     assert "Opened block.obj" in w.last_message and "volume IoU" in w.last_message
+    assert "far outside" not in w.last_message
     assert w.act_mirror.isChecked()  # a symmetric block keeps Mirror
     assert w._mesh_progress is None
     texts = [w.timeline_list.item(i).text() for i in range(w.timeline_list.count())]
@@ -51,6 +52,15 @@ def test_an_opened_mesh_becomes_the_shape_as_an_undoable_recorded_step(window, t
     np.testing.assert_array_equal(np.asarray(v.shape.mesh.vertices), np.asarray(w.shape.mesh.vertices))
     w.undo_shape()
     assert not w.has_shape
+
+
+def test_a_mesh_with_a_stray_triangle_far_away_opens_with_a_warning_of_it(window, tmp_path):
+    m = trimesh.util.concatenate([trimesh.load(_block(tmp_path)),
+                                  trimesh.Trimesh([[5, 5, 5], [5.1, 5, 5], [5, 5.1, 5]], [[0, 1, 2]])])
+    m.export(tmp_path / "stray.obj")
+    assert window.open_mesh(str(tmp_path / "stray.obj"), steps=0)
+    assert "Opened stray.obj" in window.last_message, window.last_message
+    assert "3 vertices lie far outside the rest" in window.last_message, window.last_message
 
 
 def test_mirror_goes_off_for_a_lopsided_mesh_and_a_cancel_changes_nothing(window, tmp_path, monkeypatch):

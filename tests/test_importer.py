@@ -310,6 +310,25 @@ def test_far_outliers_finds_a_stray_triangle_and_a_broken_vertex_but_not_real_pa
     assert importer.far_outliers(ball_with(post, subdivisions=5)) is None
 
 
+
+def test_far_outliers_of_a_mesh_of_few_vertices_go_by_its_pieces():
+    """A box-modelled stool (five 8-vertex blocks, 40 vertices): setting 4 vertices aside per side left no bulk
+    box to measure from, so a stray triangle far away went unreported; its pieces show it."""
+    seat = trimesh.creation.box((0.5, 0.05, 0.5))
+    seat.apply_translation((0, 0.45, 0))
+    legs = [trimesh.creation.box((0.05, 0.45, 0.05)).apply_translation((x, 0.2, z))
+            for x in (-0.2, 0.2) for z in (-0.2, 0.2)]
+    stool = trimesh.util.concatenate([seat, *legs])
+    assert importer.far_outliers(stool) is None  # separate blocks side by side: no finding
+    found = importer.far_outliers(trimesh.util.concatenate([stool, stray_triangle((6.0, 5.0, 4.0))]))
+    assert found is not None and found["vertices"] == 3 and found["faces"] == 1, found
+    assert found["shrink"] > 10
+    block = trimesh.creation.box((0.5, 0.3, 0.4))  # 8 vertices and a stray: 11 vertices in all
+    assert importer.far_outliers(trimesh.util.concatenate([block, stray_triangle((5.0, 5.0, 5.0))]))["faces"] == 1
+    near = trimesh.util.concatenate([stool, stray_triangle((0.5, 0.3, 0.0))])  # a stray beside the stool
+    assert importer.far_outliers(near) is None
+
+
 def test_import_warns_of_far_outliers_or_refuses_them_before_the_work(tmp_path):
     path = tmp_path / "ball_and_stray.obj"
     ball_with(stray_triangle((20.0, 25.0, 10.0))).export(path)

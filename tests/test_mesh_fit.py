@@ -193,6 +193,14 @@ def test_reconstruct_starts_from_a_mesh_and_edits_it(demo_bundle, chair, tmp_pat
                  "--fit-steps", "3", "--resolution", "32", "--threads", "1", "-o", str(out)]) == 0
     text = capsys.readouterr().out
     assert "step 0: opened" in text and "volume IoU" in text and out.exists()
+    assert "warning" not in text
+    stray = trimesh.util.concatenate([chair, trimesh.Trimesh([[5, 5, 5], [5.1, 5, 5], [5, 5.1, 5]], [[0, 1, 2]])])
+    stray.export(tmp_path / "stray.obj")  # a stray triangle far away: the block comes out a speck
+    assert main(["reconstruct", "--category", "chair", "--weights", str(demo_bundle), "--mesh",
+                 str(tmp_path / "stray.obj"), "--fit-steps", "0", "--resolution", "32", "--threads", "1",
+                 "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "warning: stray.obj: 3 vertices lie far outside the rest" in text, text
     assert main(["reconstruct", "--category", "chair", "--weights", str(demo_bundle), "--mesh",
                  str(tmp_path / "none.obj"), "-o", str(out)]) == 2
     assert "none.obj" in capsys.readouterr().err

@@ -187,23 +187,54 @@ def far_outliers(mesh: trimesh.Trimesh) -> dict | None:
     a broken coordinate that drags a needle out of the shape -- or ``None``. Normalization to
     bounding-box diagonal 1 would shrink the real shape to a small part of the unit cube.
 
-    The criterion (scale-free): the *bulk box* is the bounding box of the vertices left after
-    setting aside, on each side of each axis, the ``t`` most extreme ones, ``t = max(4, 1 %`` of
-    the vertices); *far* vertices lie farther from the bulk box than its own diagonal. A finding
-    needs far vertices that are either at most ``FAR_FEW`` (4: a stray triangle or quad, one
-    broken vertex however large the needle or fin its faces make) or whose faces (those using a
-    far vertex) have an area of less than 1 % of the squared bounding-box diagonal: a real part
-    reaching that far out of a small densely meshed bulk (a low-poly wing beside a detailed
-    engine) has far more surface. (So a real part reaching that far with at most 4 vertices out
-    there, one long box, is reported too; ``data import --keep-outliers`` takes it.) On the 32
-    real meshes of ../shared/realval (read Y up or Z up) no vertex lies more than 0.18 bulk
-    diagonals outside the bulk box, on 1000 procedural airplanes and 150 chairs and animals each
-    none more than 0.49 (a low-poly wing tip; its faces have 15 % of the squared diagonal).
+    Two criteria, scale-free; either makes a finding:
+
+    - by vertices (``_far_vertices``): the *bulk box* is the bounding box of the vertices left after
+      setting aside, on each side of each axis, the ``t`` most extreme ones, ``t = max(4, 1 %`` of
+      the vertices); *far* vertices lie farther from the bulk box than its own diagonal. A finding
+      needs far vertices that are either at most ``FAR_FEW`` (4: a stray triangle or quad, one
+      broken vertex however large the needle or fin its faces make) or whose faces (those using a
+      far vertex) have an area of less than 1 % of the squared bounding-box diagonal: a real part
+      reaching that far out of a small densely meshed bulk (a low-poly wing beside a detailed
+      engine) has far more surface. Known false finding: a real part that far out with at most 4
+      vertices of its own out there (one long box); ``data import --keep-outliers`` takes it.
+    - by pieces (``_far_pieces``), for meshes of few vertices, where setting ``t`` aside per side
+      leaves no bulk (a box-modelled chair of 8-vertex blocks): the bulk box is that of the largest
+      connected pieces (faces joined by shared edges) that together hold 90 % of the surface; far pieces
+      lie farther from it than its diagonal and have less than 1 % of the surface together.
+
+    On the 32 real meshes of ../shared/realval (read Y up or Z up) neither fires (no vertex more than
+    0.18 bulk diagonals outside the bulk box); on 1000 procedural airplanes and 150 chairs and
+    animals each no vertex more than 0.49 (a low-poly wing tip; its faces have 15 % of the squared
+    diagonal).
 
     Returns ``vertices`` and ``faces`` (the far ones and the faces using them), ``area_frac``
     (their share of the surface) and ``shrink`` (bounding-box diagonal with them / without them:
     how many times smaller the shape comes out)."""
     v = np.asarray(mesh.vertices, np.float64)
+    if len(v) < 4 or not len(mesh.faces):
+        return None
+    far = _far_vertices(mesh, v)
+    if far is None:
+        far = _far_pieces(mesh, v)
+    if far is None:
+        return None
+    faces = far[np.asarray(mesh.faces)].any(axis=1)
+    area = float(mesh.area_faces[faces].sum())
+    full = float(np.linalg.norm(np.ptp(v, axis=0)))
+    rest = float(np.linalg.norm(np.ptp(v[~far], axis=0)))
+    return {"vertices": int(far.sum()), "faces": int(faces.sum()),
+            "area_frac": area / max(float(mesh.area), 1e-300), "shrink": full / max(rest, 1e-300)}
+
+
+def _box_gap(lo, hi, plo, phi) -> np.ndarray:
+    """The distance from the box ``lo``-``hi`` of points ``plo``-``phi`` (boxes: (..., 3) corners, 0 inside or
+    touching)."""
+    return np.linalg.norm(np.maximum(lo - phi, 0.0) + np.maximum(plo - hi, 0.0), axis=-1)
+
+
+def _far_vertices(mesh: trimesh.Trimesh, v: np.ndarray) -> np.ndarray | None:
+    """``far_outliers``'s first criterion: a mask of the far vertices, or None."""
     n = len(v)
     t = max(FAR_FEW, math.ceil(0.01 * n))
     if n <= 2 * t + 1:
@@ -213,18 +244,44 @@ def far_outliers(mesh: trimesh.Trimesh) -> dict | None:
     bulk = float(np.linalg.norm(hi - lo))
     if not bulk > 0:
         return None
-    out = np.linalg.norm(np.maximum(lo - v, 0.0) + np.maximum(v - hi, 0.0), axis=1)
-    far = out > bulk
+    far = _box_gap(lo, hi, v, v) > bulk
     if not far.any():
         return None
     faces = far[np.asarray(mesh.faces)].any(axis=1)
     full = float(np.linalg.norm(np.ptp(v, axis=0)))
-    area = float(mesh.area_faces[faces].sum())
-    if far.sum() > FAR_FEW and area >= 0.01 * full**2:
+    if far.sum() > FAR_FEW and float(mesh.area_faces[faces].sum()) >= 0.01 * full**2:
         return None
-    rest = float(np.linalg.norm(np.ptp(v[~far], axis=0)))
-    return {"vertices": int(far.sum()), "faces": int(faces.sum()),
-            "area_frac": area / max(float(mesh.area), 1e-300), "shrink": full / max(rest, 1e-300)}
+    return far
+
+
+def _far_pieces(mesh: trimesh.Trimesh, v: np.ndarray) -> np.ndarray | None:
+    """``far_outliers``'s second criterion: a mask of the vertices of the far pieces, or None."""
+    f = np.asarray(mesh.faces)
+    labels = trimesh.graph.connected_component_labels(mesh.face_adjacency, node_count=len(f))
+    k = int(labels.max()) + 1
+    if k < 2:
+        return None
+    area = np.bincount(labels, weights=mesh.area_faces, minlength=k)
+    total = float(area.sum())
+    if not total > 0:
+        return None
+    corners = v[f]  # (F, 3, 3)
+    plo = np.full((k, 3), np.inf)
+    phi = np.full((k, 3), -np.inf)
+    np.minimum.at(plo, labels, corners.min(axis=1))
+    np.maximum.at(phi, labels, corners.max(axis=1))
+    order = np.argsort(-area, kind="stable")
+    main = order[: int(np.searchsorted(np.cumsum(area[order]), 0.9 * total)) + 1]
+    lo, hi = plo[main].min(axis=0), phi[main].max(axis=0)
+    bulk = float(np.linalg.norm(hi - lo))
+    if not bulk > 0:
+        return None
+    out = _box_gap(lo, hi, plo, phi) > bulk
+    if not out.any() or float(area[out].sum()) >= 0.01 * total:
+        return None
+    far = np.zeros(len(v), bool)
+    far[f[out[labels]].ravel()] = True
+    return far
 
 
 def far_outlier_message(name: str, mesh: trimesh.Trimesh, advice: str = "import the file again") -> str | None:
