@@ -338,6 +338,9 @@ class SketchCanvas(QtWidgets.QWidget):
         if e.button() == QtCore.Qt.MouseButton.LeftButton:
             self._end_left_drag()  # (when the last release never came)
             self._last_event = (QtCore.QPointF(e.position()), e.modifiers())
+            if self._toast:  # drawing again: the message (still in the status bar) stops covering the drawing
+                self._toast_timer.stop()
+                self._clear_toast()
         eraser_end, self._stylus_eraser = self._stylus_eraser or self._is_eraser_end(e), False
         if e.button() == QtCore.Qt.MouseButton.LeftButton and eraser_end:
             self._stroke_started = time.monotonic()

@@ -195,3 +195,18 @@ def test_the_line_and_mask_brush_show_their_dot_while_the_button_is_held(canvas)
         held = (np.abs(grab_array(c).astype(int) - blank).sum(-1) > 30).sum()
         QTest.mouseRelease(c, LEFT, NOMOD, c.to_widget(0.5, 0.5))
         assert held > 0, tool  # the dot the release will draw is there already
+
+
+def test_a_message_on_the_canvas_goes_when_a_stroke_starts_not_over_the_drawing(canvas):
+    """The toast (a message for 3.5 s, in the middle of the canvas) stayed over the drawing while the user drew
+    on; a left press now takes it away (the status bar keeps the message). A right-drag (turning the view) keeps it."""
+    c = canvas
+    c.show_toast("Canvas cleared (Ctrl+Z brings it back).")
+    QTest.mousePress(c, RIGHT, NOMOD, c.to_widget(0.5, 0.5))
+    QTest.mouseRelease(c, RIGHT, NOMOD, c.to_widget(0.5, 0.5))
+    assert c.toast
+    QTest.mousePress(c, LEFT, NOMOD, c.to_widget(0.5, 0.5))
+    assert c.toast == ""
+    _move(c, 0.6, 0.6, LEFT)
+    QTest.mouseRelease(c, LEFT, NOMOD, c.to_widget(0.6, 0.6))
+    assert len(c.strokes) == 1 and c.toast == ""
