@@ -471,18 +471,21 @@ def _natural(s: str):
 
 CSV_COLUMNS = (["participant", "task", "name", "category", "practice", "restarted", *[f"condition_{k}" for k in CONDITIONS],
                 "seconds", "views", "edits", "steps", *INTERACTION_KEYS, "sus_score"] + [f"sus_q{i}" for i in range(1, 11)] + [f"tlx_{k}" for k in TLX_KEYS]
-               + ["tlx_workload", "completed", "session", "mesh", "storyboard"])
+               + ["tlx_workload", "completed", "session", "mesh", "storyboard", "folder"])
 
 
 def rows_of(records: list[dict], boards: dict | None = None) -> list[dict]:
     """One row per participant and task (``CSV_COLUMNS``); ``boards`` (from ``storyboards``):
-    each task's storyboard, as the ``storyboard`` column gives it (relative to the report)."""
+    each task's storyboard, as the ``storyboard`` column gives it (relative to the report). ``folder``
+    is the participant's folder in the study (``session`` and ``mesh`` are in it), which tells apart
+    two participants whose IDs are the same."""
     rows = []
     for ri, r in enumerate(records):
         sus = (r.get("sus") or {}).get("answers") or [None] * 10
         tlx = (r.get("tlx") or {}).get("answers") or [None] * 6
         base = {"participant": r.get("participant"), "sus_score": (r.get("sus") or {}).get("score"),
-                "tlx_workload": (r.get("tlx") or {}).get("workload"), "completed": int(bool(r.get("completed")))}
+                "tlx_workload": (r.get("tlx") or {}).get("workload"), "completed": int(bool(r.get("completed"))),
+                "folder": Path(r["_dir"]).name if r.get("_dir") else None}
         base.update({f"sus_q{i + 1}": v for i, v in enumerate(sus)})
         base.update({f"tlx_{k}": v for k, v in zip(TLX_KEYS, tlx)})
         if not r.get("tasks"):  # no task done (aborted during the first): a row all the same, its task empty

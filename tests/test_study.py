@@ -373,3 +373,7 @@ def test_storyboards_of_participants_with_the_same_id_never_replace_each_other(d
     for r in rows:  # each row's storyboard is its own session's: as many steps as the row says
         img = cv2.imread(str(out / r["storyboard"]))
         assert img.shape[0] == head_h + int(r["steps"]) * row_h, r
+    # the folder column finds each row's session (its path is in the participant's folder, not named by the ID)
+    assert sorted(r["folder"] for r in rows) == ["P1", "P2", "P2-backup", "p1"]
+    for r in rows:
+        assert (root / r["folder"] / r["session"]).exists() and r["storyboard"].startswith(f"storyboards/{r['folder']}_")
