@@ -406,7 +406,7 @@ def reconstruct(args) -> int:
         if start_mesh:
             from .shapes.importer import import_mesh
 
-            mesh_in, info = import_mesh(start_mesh, up=args.up)
+            mesh_in, info = import_mesh(start_mesh, up=args.up, outliers="drop")  # as File > Open mesh
             for w in info.get("warnings") or []:  # e.g. a few vertices far outside the rest (the shape shrunk)
                 print(f"warning: {w}")
         inputs = []

@@ -54,13 +54,18 @@ def test_an_opened_mesh_becomes_the_shape_as_an_undoable_recorded_step(window, t
     assert not w.has_shape
 
 
-def test_a_mesh_with_a_stray_triangle_far_away_opens_with_a_warning_of_it(window, tmp_path):
+def test_a_mesh_with_a_stray_triangle_far_away_opens_without_it_and_says_so(window, tmp_path):
+    """A stray triangle far away made the opened shape a speck in the unit cube, without a word; it is left out
+    (as the tiny separate pieces are), and the message says so."""
+    assert window.open_mesh(_block(tmp_path), steps=0)
+    clean = window.shape.extents
     m = trimesh.util.concatenate([trimesh.load(_block(tmp_path)),
                                   trimesh.Trimesh([[5, 5, 5], [5.1, 5, 5], [5, 5.1, 5]], [[0, 1, 2]])])
     m.export(tmp_path / "stray.obj")
     assert window.open_mesh(str(tmp_path / "stray.obj"), steps=0)
     assert "Opened stray.obj" in window.last_message, window.last_message
-    assert "3 vertices lie far outside the rest" in window.last_message, window.last_message
+    assert "3 vertices lie far outside the rest" in window.last_message and "left out" in window.last_message
+    np.testing.assert_allclose(window.shape.extents, clean, rtol=0.05)  # the block at its own size, not a speck
 
 
 def test_mirror_goes_off_for_a_lopsided_mesh_and_a_cancel_changes_nothing(window, tmp_path, monkeypatch):

@@ -343,5 +343,10 @@ def test_import_warns_of_far_outliers_or_refuses_them_before_the_work(tmp_path):
     clean = tmp_path / "ball.obj"
     ball_with(None).export(clean)
     assert import_mesh(clean, resolution=32, outliers="refuse")[1]["warnings"] == []
+    # "drop" (the app's File > Open mesh): the stray left out, the ball at its own size, and said
+    ball, _ = import_mesh(clean, resolution=32, outliers="drop")
+    dropped, info = import_mesh(path, resolution=32, outliers="drop")
+    assert len(info["warnings"]) == 1 and "left out" in info["warnings"][0] and "3 vertices" in info["warnings"][0]
+    np.testing.assert_allclose(dropped.extents, ball.extents, atol=0.02)
     with pytest.raises(ValueError, match="outliers"):
-        import_mesh(clean, resolution=32, outliers="drop")
+        import_mesh(clean, resolution=32, outliers="cut")

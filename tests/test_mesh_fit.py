@@ -200,7 +200,7 @@ def test_reconstruct_starts_from_a_mesh_and_edits_it(demo_bundle, chair, tmp_pat
                  str(tmp_path / "stray.obj"), "--fit-steps", "0", "--resolution", "32", "--threads", "1",
                  "-o", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "warning: stray.obj: 3 vertices lie far outside the rest" in text, text
+    assert "warning: stray.obj: 3 vertices lie far outside the rest" in text and "left out" in text, text
     assert main(["reconstruct", "--category", "chair", "--weights", str(demo_bundle), "--mesh",
                  str(tmp_path / "none.obj"), "-o", str(out)]) == 2
     assert "none.obj" in capsys.readouterr().err

@@ -209,8 +209,8 @@ def far_outliers(mesh: trimesh.Trimesh) -> dict | None:
     diagonal).
 
     Returns ``vertices`` and ``faces`` (the far ones and the faces using them), ``area_frac``
-    (their share of the surface) and ``shrink`` (bounding-box diagonal with them / without them:
-    how many times smaller the shape comes out)."""
+    (their share of the surface), ``shrink`` (bounding-box diagonal with them / without them:
+    how many times smaller the shape comes out) and ``mask`` (the far vertices, a bool per vertex)."""
     v = np.asarray(mesh.vertices, np.float64)
     if len(v) < 4 or not len(mesh.faces):
         return None
@@ -224,7 +224,7 @@ def far_outliers(mesh: trimesh.Trimesh) -> dict | None:
     full = float(np.linalg.norm(np.ptp(v, axis=0)))
     rest = float(np.linalg.norm(np.ptp(v[~far], axis=0)))
     return {"vertices": int(far.sum()), "faces": int(faces.sum()),
-            "area_frac": area / max(float(mesh.area), 1e-300), "shrink": full / max(rest, 1e-300)}
+            "area_frac": area / max(float(mesh.area), 1e-300), "shrink": full / max(rest, 1e-300), "mask": far}
 
 
 def _box_gap(lo, hi, plo, phi) -> np.ndarray:
@@ -284,18 +284,34 @@ def _far_pieces(mesh: trimesh.Trimesh, v: np.ndarray) -> np.ndarray | None:
     return far
 
 
-def far_outlier_message(name: str, mesh: trimesh.Trimesh, advice: str = "import the file again") -> str | None:
-    """What to tell the user about ``far_outliers(mesh)`` of the file ``name`` (``None`` when there
-    are none), ending with what to do: delete them and ``advice``."""
-    far = far_outliers(mesh)
+def far_outlier_message(name: str, mesh: trimesh.Trimesh, advice: str = "import the file again",
+                        far: dict | None = None) -> str | None:
+    """What to tell the user about ``far_outliers(mesh)`` (or ``far``, found already) of the file
+    ``name`` (``None`` when there are none), ending with what to do: delete them and ``advice``."""
+    far = far_outliers(mesh) if far is None else far
     if far is None:
         return None
-    k, f = far["vertices"], far["faces"]
-    return (f"{name}: {k} {'vertex lies' if k == 1 else 'vertices lie'} far outside the rest of the mesh (used by "
-            f"{f} face{'' if f == 1 else 's'}, {100 * far['area_frac']:.2g} % of its surface: a stray piece or a "
-            f"broken coordinate?); fitted into the unit cube together with {'it' if k == 1 else 'them'}, the shape "
-            f"comes out {far['shrink']:.1f} times too small, its thin parts lost; delete "
+    k = far["vertices"]
+    return (f"{name}: {_far_what(far)}; fitted into the unit cube together with {'it' if k == 1 else 'them'}, the "
+            f"shape comes out {far['shrink']:.1f} times too small, its thin parts lost; delete "
             f"{'it' if k == 1 else 'them'} in a mesh editor and {advice}")
+
+
+def _far_what(far: dict) -> str:
+    k, f = far["vertices"], far["faces"]
+    return (f"{k} {'vertex lies' if k == 1 else 'vertices lie'} far outside the rest of the mesh (used by "
+            f"{f} face{'' if f == 1 else 's'}, {100 * far['area_frac']:.2g} % of its surface: a stray piece or a "
+            f"broken coordinate?)")
+
+
+def drop_far_outliers(mesh: trimesh.Trimesh, far: dict) -> trimesh.Trimesh:
+    """``mesh`` without the far vertices of ``far`` (``far_outliers``) and the faces using them, normalized
+    again (``parts.normalize_mesh``): the shape at its own size. A broken vertex's faces leave a hole,
+    which the watertighting closes as it closes other small holes."""
+    keep = ~far["mask"][np.asarray(mesh.faces)].any(axis=1)
+    out = trimesh.Trimesh(mesh.vertices, np.asarray(mesh.faces)[keep], process=False)
+    out.remove_unreferenced_vertices()
+    return normalize_mesh(out)
 
 
 # --------------------------------------------------------------------------------------------
@@ -630,7 +646,9 @@ def import_mesh(path, up: str = "y", resolution: int = DEFAULT_RESOLUTION, outli
     ``outliers``: what to do with a few vertices far outside the rest (``far_outliers``):
     ``"warn"`` imports the mesh as it is with a warning in ``info``, ``"refuse"`` raises
     ``MeshImportError`` (its message ends with ``OUTLIER_ADVICE``, the option of ``data import``) before the
-    watertighting.
+    watertighting, ``"drop"`` leaves them and their faces out (``drop_far_outliers``; as the small
+    separate pieces are left out after the watertighting), saying so in ``info["warnings"]`` (the app's
+    File > Open mesh and ``reconstruct --mesh``: the shape to edit at its own size).
 
     ``info``: ``source_file`` (file name), ``up``, ``resolution``, ``faces_in``, ``faces_out``,
     ``watertight_input`` (the loaded mesh's edges were all shared by two faces), ``bodies_in``
@@ -642,12 +660,19 @@ def import_mesh(path, up: str = "y", resolution: int = DEFAULT_RESOLUTION, outli
     t0 = time.perf_counter()
     src = load_mesh_file(path, up)
     name = os.path.basename(str(path))
-    if outliers not in ("warn", "refuse"):
-        raise ValueError(f"outliers must be 'warn' or 'refuse', not {outliers!r}")
-    far = far_outlier_message(name, src, OUTLIER_ADVICE if outliers == "refuse" else "import the file again")
-    if far and outliers == "refuse":
-        raise MeshImportError(far)
-    warnings = [far] if far else []
+    if outliers not in ("warn", "refuse", "drop"):
+        raise ValueError(f"outliers must be 'warn', 'refuse' or 'drop', not {outliers!r}")
+    found = far_outliers(src)
+    warnings = []
+    if found is not None and outliers == "drop":
+        src = drop_far_outliers(src, found)
+        warnings.append(f"{name}: {_far_what(found)}: left out, so that the shape keeps its own size")
+    elif found is not None:
+        far = far_outlier_message(name, src, OUTLIER_ADVICE if outliers == "refuse" else "import the file again",
+                                  far=found)
+        if outliers == "refuse":
+            raise MeshImportError(far)
+        warnings.append(far)
     wt, fusion = watertight(src, resolution=resolution, return_fusion=True)
     out = normalize_mesh(wt)
     info = {
