@@ -118,7 +118,7 @@ def _data_import(a) -> int:
 
     check_output_folder(a.out, "the dataset")
     s = import_meshes(a.category, Path(a.meshes), Path(a.out), up=a.up, split=a.split, workers=a.workers,
-                      keep_outliers=a.keep_outliers)
+                      keep_outliers=a.keep_outliers, drop_outliers=a.drop_outliers)
     _print_summary(s)
     return 0 if s["made"] + s["skipped"] > 0 else 1
 
@@ -460,9 +460,12 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("--up", choices=("y", "z"), default="y")
     i.add_argument("--split", choices=("test", "train", "auto"), default="test")
     i.add_argument("--workers", type=int_at_least(0), default=2)
-    i.add_argument("--keep-outliers", action="store_true",
-                   help="import a mesh with a few vertices far outside the rest (a stray triangle, a broken "
-                   "coordinate) as it is, shrunk with them, instead of failing it with the reason")
+    far = i.add_mutually_exclusive_group()
+    far.add_argument("--keep-outliers", action="store_true",
+                     help="import a mesh with a few vertices far outside the rest (a stray triangle, a broken "
+                     "coordinate) as it is, shrunk with them, instead of failing it with the reason")
+    far.add_argument("--drop-outliers", action="store_true",
+                     help="import such a mesh without them (and their faces), as File > Open mesh does")
     i.set_defaults(func=_data_import)
 
     rs = data.add_parser("resample", help="a copy of a dataset with its occupancy samples drawn again (tighter near "

@@ -317,6 +317,13 @@ def test_import_fails_a_mesh_with_far_outliers_with_the_reason_unless_told_to_ke
     info = json.loads((store.shape_dir(out, "chair_ball") / "info.json").read_text())
     assert len(info["warnings"]) == 1 and info["warnings"][0].startswith("ball.obj: 3 vertices lie far outside")
     assert json.loads((out / "failures.json").read_text()) == {}
+    # --drop-outliers: the ball without the stray (at its own size), said in info.json
+    dropped = tmp_path / "dropped"
+    assert main(argv[:-4] + ["--out", str(dropped), "--workers", "0", "--drop-outliers"]) == 0
+    info = json.loads((store.shape_dir(dropped, "chair_ball") / "info.json").read_text())
+    assert len(info["warnings"]) == 1 and "left out" in info["warnings"][0] and info["faces_in"] == len(ball.faces)
+    with pytest.raises(SystemExit):
+        main(argv + ["--keep-outliers", "--drop-outliers"])
 
 
 def test_names_that_are_not_ascii_get_distinct_stable_shape_ids(tmp_path):

@@ -39,7 +39,8 @@ class Job:
     seed: int
     source: str | None = None  # mesh file for imports
     up: str = "y"
-    outliers: str = "refuse"  # imports: a few vertices far outside the rest (importer.far_outliers) fail the file, or "warn"
+    outliers: str = "refuse"  # imports: a few vertices far outside the rest (importer.far_outliers) fail the file, or
+    # "warn" (kept), or "drop" (left out)
 
 
 def split_of(shape_id: str, fractions=(0.8, 0.1, 0.1)) -> str:
@@ -213,7 +214,7 @@ def id_text(name: str) -> str:
 
 
 def import_jobs(category: str, meshes: Path, up: str = "y", exclude: Path | None = None,
-                keep_outliers: bool = False) -> tuple[list[Job], dict[str, str]]:
+                keep_outliers: bool = False, drop_outliers: bool = False) -> tuple[list[Job], dict[str, str]]:
     """Jobs for every file in ``meshes`` and its subfolders (but not in ``exclude``, the output
     dataset); returns also the files that cannot even be tried, by their path in ``meshes``. Hidden
     files and folders and ``COMPANIONS`` (materials, textures) are passed over without a word. A
@@ -221,7 +222,10 @@ def import_jobs(category: str, meshes: Path, up: str = "y", exclude: Path | None
     (``id_text``: other characters too; a name that is not ASCII transliterated, or with a hash).
     A mesh with a few vertices far outside the rest (``importer.far_outliers``: a stray triangle, a
     broken coordinate) fails with the reason, unless ``keep_outliers`` (then it is imported as it
-    is, the warning in its ``info.json``)."""
+    is, the warning in its ``info.json``) or ``drop_outliers`` (imported without them, as
+    ``import_mesh(outliers="drop")``; that said in its ``info.json``)."""
+    if keep_outliers and drop_outliers:
+        raise ValueError("keep the far outliers or drop them, not both")
     from ..shapes.importer import SUPPORTED
 
     meshes = Path(meshes)
@@ -250,15 +254,16 @@ def import_jobs(category: str, meshes: Path, up: str = "y", exclude: Path | None
             continue
         named[sid] = name
         jobs.append(Job(sid, category, zlib.crc32(sid.encode()), str(p.resolve()), up,
-                        "warn" if keep_outliers else "refuse"))
+                        "drop" if drop_outliers else "warn" if keep_outliers else "refuse"))
     if not jobs:
         raise ValueError(f"{meshes} holds no mesh files ({', '.join(SUPPORTED)})")
     return jobs, rejected
 
 
 def import_meshes(category: str, meshes: Path, out: Path, up: str = "y", split: str = "test",
-                  workers: int = 2, keep_outliers: bool = False) -> dict:
-    jobs, rejected = import_jobs(category, meshes, up, exclude=out, keep_outliers=keep_outliers)
+                  workers: int = 2, keep_outliers: bool = False, drop_outliers: bool = False) -> dict:
+    jobs, rejected = import_jobs(category, meshes, up, exclude=out, keep_outliers=keep_outliers,
+                                 drop_outliers=drop_outliers)
     splits = {j.shape_id: (split_of(j.shape_id) if split == "auto" else split) for j in jobs}
     meta = {"category": category, "source": "import", "meshes": str(Path(meshes).resolve()), "up": up,
             "views": 120, "img": 256, "query_points": N_QUERY_POINTS}

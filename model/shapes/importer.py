@@ -82,7 +82,8 @@ CLOSE_VOXELS = 1
 BAND_VOXELS = 3.0
 MIN_COMPONENT = 0.01
 #: the end of ``import_mesh(outliers="refuse")``'s message (``data import`` has the option)
-OUTLIER_ADVICE = "import the file again, or import it as it is with --keep-outliers"
+OUTLIER_ADVICE = ("import the file again, or import it without them with --drop-outliers, or as it is with "
+                  "--keep-outliers")
 FAR_FEW = 4  # ``far_outliers``: vertices always set aside per side; so few far ones are stray whatever their area
 
 
