@@ -205,7 +205,7 @@ def far_outliers(mesh: trimesh.Trimesh) -> dict | None:
       lie farther from it than its diagonal and have less than 1 % of the surface together.
 
     On the 32 real meshes of ../shared/realval (read Y up or Z up) neither fires (no vertex more than
-    0.18 bulk diagonals outside the bulk box); on 1000 procedural airplanes and 150 chairs and
+    0.18 bulk diagonals outside the bulk box, no piece more than 0.058 outside its pieces' bulk box); on 1000 procedural airplanes and 150 chairs and
     animals each no vertex more than 0.49 (a low-poly wing tip; its faces have 15 % of the squared
     diagonal).
 
