@@ -207,7 +207,7 @@ def far_outliers(mesh: trimesh.Trimesh) -> dict | None:
     On the 32 real meshes of ../shared/realval (read Y up or Z up) neither fires (no vertex more than
     0.18 bulk diagonals outside the bulk box, no piece more than 0.058 outside its pieces' bulk box); on 1000 procedural airplanes and 150 chairs and
     animals each no vertex more than 0.49 (a low-poly wing tip; its faces have 15 % of the squared
-    diagonal).
+    diagonal) and no piece out at all (``scripts/far_outlier_check.py``).
 
     Returns ``vertices`` and ``faces`` (the far ones and the faces using them), ``area_frac``
     (their share of the surface), ``shrink`` (bounding-box diagonal with them / without them:
