@@ -11,12 +11,10 @@ from __future__ import annotations
 
 import argparse
 import glob
-import math
 import sys
 from pathlib import Path
 
 import numpy as np
-import trimesh
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -24,34 +22,19 @@ from model.shapes import importer as I  # noqa: E402
 
 
 def vertex_margin(mesh) -> float:
-    """The largest vertex distance from the vertex bulk box (``_far_vertices``'s), in bulk diagonals."""
+    """The largest vertex distance from the vertex bulk box (``importer.vertex_bulk``), in bulk diagonals."""
     v = np.asarray(mesh.vertices, np.float64)
-    n = len(v)
-    t = max(I.FAR_FEW, math.ceil(0.01 * n))
-    if n <= 2 * t + 1:
-        return 0.0
-    s = np.sort(v, axis=0)
-    lo, hi = s[t], s[n - 1 - t]
-    bulk = float(np.linalg.norm(hi - lo))
-    return float(I._box_gap(lo, hi, v, v).max() / bulk) if bulk > 0 else 0.0
+    box = I.vertex_bulk(v)
+    return 0.0 if box is None else float(I.box_gap(box[0], box[1], v, v).max() / box[2])
 
 
 def piece_margin(mesh) -> float:
-    """The largest piece distance from the pieces' bulk box (``_far_pieces``'s), in bulk diagonals."""
-    v, f = np.asarray(mesh.vertices, np.float64), np.asarray(mesh.faces)
-    labels = trimesh.graph.connected_component_labels(mesh.face_adjacency, node_count=len(f))
-    k = int(labels.max()) + 1
-    if k < 2:
+    """The largest piece distance from the pieces' bulk box (``importer.piece_bulk``), in bulk diagonals."""
+    pieces = I.piece_bulk(mesh, np.asarray(mesh.vertices, np.float64))
+    if pieces is None:
         return 0.0
-    area = np.bincount(labels, weights=mesh.area_faces, minlength=k)
-    plo, phi = np.full((k, 3), np.inf), np.full((k, 3), -np.inf)
-    np.minimum.at(plo, labels, v[f].min(axis=1))
-    np.maximum.at(phi, labels, v[f].max(axis=1))
-    order = np.argsort(-area, kind="stable")
-    main = order[: int(np.searchsorted(np.cumsum(area[order]), 0.9 * area.sum())) + 1]
-    lo, hi = plo[main].min(axis=0), phi[main].max(axis=0)
-    bulk = float(np.linalg.norm(hi - lo))
-    return float(I._box_gap(lo, hi, plo, phi).max() / bulk) if bulk > 0 else 0.0
+    _, _, plo, phi, lo, hi, bulk = pieces
+    return float(I.box_gap(lo, hi, plo, phi).max() / bulk)
 
 
 def report(name: str, meshes) -> None:

@@ -228,14 +228,15 @@ def far_outliers(mesh: trimesh.Trimesh) -> dict | None:
             "area_frac": area / max(float(mesh.area), 1e-300), "shrink": full / max(rest, 1e-300), "mask": far}
 
 
-def _box_gap(lo, hi, plo, phi) -> np.ndarray:
+def box_gap(lo, hi, plo, phi) -> np.ndarray:
     """The distance from the box ``lo``-``hi`` of points ``plo``-``phi`` (boxes: (..., 3) corners, 0 inside or
     touching)."""
     return np.linalg.norm(np.maximum(lo - phi, 0.0) + np.maximum(plo - hi, 0.0), axis=-1)
 
 
-def _far_vertices(mesh: trimesh.Trimesh, v: np.ndarray) -> np.ndarray | None:
-    """``far_outliers``'s first criterion: a mask of the far vertices, or None."""
+def vertex_bulk(v: np.ndarray) -> tuple | None:
+    """``far_outliers``'s vertex bulk box of the vertices ``v`` (N, 3): ``(lo, hi, diagonal)``, or None where
+    setting the ``t`` most extreme aside per side leaves no box."""
     n = len(v)
     t = max(FAR_FEW, math.ceil(0.01 * n))
     if n <= 2 * t + 1:
@@ -243,20 +244,13 @@ def _far_vertices(mesh: trimesh.Trimesh, v: np.ndarray) -> np.ndarray | None:
     s = np.sort(v, axis=0)
     lo, hi = s[t], s[n - 1 - t]
     bulk = float(np.linalg.norm(hi - lo))
-    if not bulk > 0:
-        return None
-    far = _box_gap(lo, hi, v, v) > bulk
-    if not far.any():
-        return None
-    faces = far[np.asarray(mesh.faces)].any(axis=1)
-    full = float(np.linalg.norm(np.ptp(v, axis=0)))
-    if far.sum() > FAR_FEW and float(mesh.area_faces[faces].sum()) >= 0.01 * full**2:
-        return None
-    return far
+    return (lo, hi, bulk) if bulk > 0 else None
 
 
-def _far_pieces(mesh: trimesh.Trimesh, v: np.ndarray) -> np.ndarray | None:
-    """``far_outliers``'s second criterion: a mask of the vertices of the far pieces, or None."""
+def piece_bulk(mesh: trimesh.Trimesh, v: np.ndarray) -> tuple | None:
+    """``far_outliers``'s pieces of ``mesh`` (vertices ``v``) and their bulk box: ``(labels, area, plo, phi,
+    lo, hi, diagonal)`` (each face's piece, each piece's area and box, the box of the largest pieces holding
+    90 % of the surface), or None for a mesh of one piece or no area."""
     f = np.asarray(mesh.faces)
     labels = trimesh.graph.connected_component_labels(mesh.face_adjacency, node_count=len(f))
     k = int(labels.max()) + 1
@@ -275,13 +269,36 @@ def _far_pieces(mesh: trimesh.Trimesh, v: np.ndarray) -> np.ndarray | None:
     main = order[: int(np.searchsorted(np.cumsum(area[order]), 0.9 * total)) + 1]
     lo, hi = plo[main].min(axis=0), phi[main].max(axis=0)
     bulk = float(np.linalg.norm(hi - lo))
-    if not bulk > 0:
+    return (labels, area, plo, phi, lo, hi, bulk) if bulk > 0 else None
+
+
+def _far_vertices(mesh: trimesh.Trimesh, v: np.ndarray) -> np.ndarray | None:
+    """``far_outliers``'s first criterion: a mask of the far vertices, or None."""
+    box = vertex_bulk(v)
+    if box is None:
         return None
-    out = _box_gap(lo, hi, plo, phi) > bulk
-    if not out.any() or float(area[out].sum()) >= 0.01 * total:
+    lo, hi, bulk = box
+    far = box_gap(lo, hi, v, v) > bulk
+    if not far.any():
+        return None
+    faces = far[np.asarray(mesh.faces)].any(axis=1)
+    full = float(np.linalg.norm(np.ptp(v, axis=0)))
+    if far.sum() > FAR_FEW and float(mesh.area_faces[faces].sum()) >= 0.01 * full**2:
+        return None
+    return far
+
+
+def _far_pieces(mesh: trimesh.Trimesh, v: np.ndarray) -> np.ndarray | None:
+    """``far_outliers``'s second criterion: a mask of the vertices of the far pieces, or None."""
+    pieces = piece_bulk(mesh, v)
+    if pieces is None:
+        return None
+    labels, area, plo, phi, lo, hi, bulk = pieces
+    out = box_gap(lo, hi, plo, phi) > bulk
+    if not out.any() or float(area[out].sum()) >= 0.01 * float(area.sum()):
         return None
     far = np.zeros(len(v), bool)
-    far[f[out[labels]].ravel()] = True
+    far[np.asarray(mesh.faces)[out[labels]].ravel()] = True
     return far
 
 
