@@ -47,10 +47,8 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
     from app_support import pump
-    from PySide6 import QtWidgets
+    from PySide6 import QtCore, QtWidgets
     from PySide6.QtTest import QTest
-
-    from PySide6 import QtCore
 
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(["qwait_gil"])  # noqa: F841
 
