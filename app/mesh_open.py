@@ -115,7 +115,7 @@ def open_mesh_job(path: Path, wrec, progress: FitProgress, mirror_fixed: bool, s
 
         s, rec = holder.session, wrec.recorder
         mesh, info = import_mesh(path, up=up, resolution=IMPORT_RESOLUTION, outliers="drop")
-        notes = list(info.get("warnings") or [])  # e.g. a few vertices far outside the rest (the shape shrunk)
+        notes = list(info.get("warnings") or [])  # e.g. the few vertices far outside the rest left out
         if info.get("components_dropped"):
             notes.append(f"{info['components_dropped']} tiny separate piece(s) left out")
         keep, sym = keeps_mirror(mesh)

@@ -407,7 +407,7 @@ def reconstruct(args) -> int:
             from .shapes.importer import import_mesh
 
             mesh_in, info = import_mesh(start_mesh, up=args.up, outliers="drop")  # as File > Open mesh
-            for w in info.get("warnings") or []:  # e.g. a few vertices far outside the rest (the shape shrunk)
+            for w in info.get("warnings") or []:  # e.g. the few vertices far outside the rest left out
                 print(f"warning: {w}")
         inputs = []
         for st in steps:
