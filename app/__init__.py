@@ -4,6 +4,8 @@ engine is reached through ``model.session.Session`` only, from one worker thread
 Modules:
     cli          ``ga-sketching [app]`` entry point (``app`` -> ``main_window.run``)
     main_window  the window: wires canvas, viewer, controls and engine; holds the app state
+    window_*     the window's parts, one concern each (mixins of ``MainWindow``): ui (actions, menus,
+                 widgets), engine, canvas, view, shape, inputs, export, files, weights, study, feedback
     canvas       sketch canvas widget (drawing, view drag, wheel, backdrop, cue points, hints)
     sketch       Qt-free drawing model: strokes, sketch states, histories, drafts, rasterizing,
                  loading sketch images

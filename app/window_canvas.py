@@ -1,0 +1,272 @@
+"""The main window's canvas editing: the drawing tools, strokes, the selection, clearing and the
+mask, undo and redo of canvas edits, loading a sketch image, the reference photos (shown under
+the strokes, never given to the model), and the pen, brush and smoothing sliders.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from PySide6 import QtCore, QtWidgets
+
+from .sketch import Sketch, Stroke, Tool, load_sketch_image
+from .underlay import DEFAULT_OPACITY, Underlay, load_underlay_image
+
+DUPLICATE_OFFSET = (12 / 256, 12 / 256)
+"""Where Duplicate selection puts the copy (normalized: 12 pixels right and down at 256)."""
+
+SKETCH_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp")
+IMAGE_FILTER = "Sketch images (" + " ".join(f"*{s}" for s in SKETCH_SUFFIXES) + ");;All files (*)"
+
+PHOTO_COVERAGE = 0.2
+"""A loaded sketch image whose binarized ink covers more than this fraction of its square (before
+thin lines are made of thick ones) is said to look like a photo (line drawings cover a few percent)."""
+
+
+class CanvasMixin:
+    """Editing the sketch on the canvas, and the view's reference photo."""
+
+    def set_tool(self, tool: Tool) -> None:
+        self.canvas.tool = tool
+        self.act_adjust_photo.setChecked(False)
+        if tool is Tool.SELECT:
+            self.canvas.setCursor(QtCore.Qt.CursorShape.CrossCursor)
+        else:
+            self.canvas.set_selection(None)
+            self.canvas.unsetCursor()
+        if not self.tool_actions[tool if tool is not Tool.UNMASK else Tool.MASK].isChecked():
+            self.tool_actions[tool].setChecked(True)
+        self.canvas.update()
+
+    def _set_sketch(self, state: Sketch, clean: bool = False) -> None:
+        self.history.push(state)
+        if clean:
+            self.history.mark_clean()
+        self._refresh_all()
+        if not clean:
+            self._canvas_autosave_timer.start()  # strokes not generated yet are autosaved too
+
+    def _log(self, kind: str, **data) -> None:
+        """An event of the session's interaction log (``Recorder.log``), with the canvas view."""
+        rec = self._wrec.recorder
+        if rec is not None:
+            rec.log(kind, view=[int(self.key[0]), int(self.key[1])], **data)
+
+    def _on_stroke(self, stroke: Stroke) -> None:
+        self._set_sketch(self.history.current.add(stroke))
+        self._log("stroke", tool=stroke.tool.value, points=len(stroke.points),
+                  seconds=round(self.canvas.last_stroke_seconds, 3))
+
+    # -- the selection (Select tool) -------------------------------------------------------------
+
+    def _on_selection_made(self, lasso) -> None:
+        sel = self.history.current.select(lasso)
+        if sel is None:
+            self.notify("Nothing is drawn inside the lasso.")
+            return
+        self.canvas.set_selection(sel)
+        self.notify("Selected: drag it to move it, the wheel over it scales it; Delete removes it, Ctrl+D copies it, "
+                    "H mirrors it.", toast=False)
+
+    def select_all(self) -> None:
+        self.set_tool(Tool.SELECT)
+        whole = ((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0))
+        self._on_selection_made(whole)
+
+    def edit_selection(self, op: str, offset: tuple[float, float] | None = None, factor: float = 1.0) -> None:
+        """Move (by ``offset``), duplicate (the copy ``DUPLICATE_OFFSET`` away unless ``offset``
+        says), delete, flip or scale (by ``factor``) the selected part of the drawing: one undoable
+        canvas edit, the selection following the part (``Sketch.edit_selection``)."""
+        sel = self.canvas.selection
+        if sel is None:
+            self.notify("Nothing is selected: draw a lasso around a part with the Select tool (V).")
+            return
+        if offset is None:
+            offset = DUPLICATE_OFFSET if op == "duplicate" else (0.0, 0.0)
+        try:
+            new, after = self.history.current.edit_selection(sel, op, offset, factor)
+        except ValueError as e:
+            self.notify(f"The selection cannot be edited: {e}")
+            return
+        self._set_sketch(new)
+        self.canvas.set_selection(after)
+        self._log("selection", op=op)
+        if op == "duplicate":
+            self.notify("Copied: drag the copy where it belongs.", toast=False)
+
+    # -- clearing, the mask, undo and redo, sketch images -------------------------------------------
+
+    def clear_canvas(self) -> None:
+        cur = self.history.current
+        if cur.base is None and not cur.ink:  # nothing to clear: say so, and where the mask goes
+            self.notify("The sketch is empty; Clear mask (Shift+C) removes the editing mask." if cur.mask
+                        else "The sketch is already empty.")
+            return
+        self._set_sketch(cur.cleared())
+        self._log("clear")
+        self.notify("Canvas cleared (Ctrl+Z brings it back).")
+
+    def clear_mask(self) -> None:
+        if self.history.current.mask:
+            self._set_sketch(self.history.current.mask_cleared())
+            self._log("clear_mask")
+
+    def invert_mask(self) -> None:
+        cur = self.history.current
+        self._set_sketch(cur.mask_inverted())
+        self._log("invert_mask")
+        self.notify("Mask inverted: the edit changes everything but the region painted before (Ctrl+Z undoes)."
+                    if cur.has_mask else "Mask inverted: the whole canvas is masked.", toast=False)
+
+    def undo_stroke(self) -> None:
+        if self.history.can_undo:
+            self.history.undo()
+            self._log("undo_stroke")
+            self._refresh_all()
+            self._canvas_autosave_timer.start()
+
+    def redo_stroke(self) -> None:
+        if self.history.can_redo:
+            self.history.redo()
+            self._log("redo_stroke")
+            self._refresh_all()
+            self._canvas_autosave_timer.start()
+
+    def load_sketch_dialog(self) -> None:
+        path = self._open_dialog("Load a sketch image", "sketch", IMAGE_FILTER)
+        if path:
+            self.load_sketch(path)
+
+    def load_sketch(self, path: str | Path) -> bool:
+        """Put a sketch image on the canvas (replacing its ink; undoable). A file that is not a
+        readable sketch leaves the canvas unchanged and says why."""
+        stats: dict = {}
+        try:
+            img = load_sketch_image(path, stats)
+        except ValueError as e:
+            self.report_error(f"Could not load the sketch: {e}")
+            return False
+        self._set_sketch(self.history.current.with_base(img, "image", keep_ink=False))
+        self._log("load_sketch")
+        if stats["coverage"] > PHOTO_COVERAGE:
+            self.notify(f"Loaded {Path(path).name}, but {stats['coverage']:.0%} of it came out as ink: it looks like "
+                        "a photo, not a line drawing. To trace over it instead, undo (Ctrl+Z) and use File > Load "
+                        "reference photo (Ctrl+Alt+O), or drop it with Shift held.", toast=False)
+        else:
+            self.notify(f"Loaded {Path(path).name}. Press Generate (G) to build the shape.")
+        return True
+
+    # -- reference photos (shown under the strokes, never given to the model) ----------------------
+
+    def load_photo_dialog(self) -> None:
+        path = self._open_dialog("Load a reference photo", "photo", IMAGE_FILTER)
+        if path:
+            self.load_photo(path)
+
+    def load_photo(self, path: str | Path) -> bool:
+        """Show the image at ``path`` under the strokes of the current view (replacing that view's
+        photo, keeping its opacity). A file that is not a readable image changes nothing and says why."""
+        if not self.conditions.get("photo", True):
+            self.notify("Reference photos are not part of this study task.")
+            return False
+        try:
+            img = load_underlay_image(path)
+        except ValueError as e:
+            self.report_error(f"Could not load the reference photo: {e}")
+            return False
+        old = self.underlays.get(self.key)
+        self.underlays[self.key] = Underlay(img, self.key, Path(path).name,
+                                            opacity=old.opacity if old is not None else DEFAULT_OPACITY)
+        self.act_show_photo.setChecked(True)
+        self._photo_changed("load_photo")
+        self.notify(f"{Path(path).name} is under your strokes at {self._view_text(self.key)} (only there; the model "
+                    "does not see it). View > Reference photo moves, scales (Shift+T), fades or removes it.")
+        return True
+
+    @property
+    def photo(self) -> Underlay | None:
+        """The current view's reference photo, or None."""
+        return self.underlays.get(self.key)
+
+    def _photo_changed(self, event: str | None = None) -> None:
+        self.canvas.set_underlay(self.photo)
+        self._update_photo_actions()
+        self._refresh_title()
+        if event:
+            self._log(event)
+        self._autosave()
+
+    def _update_photo_actions(self) -> None:
+        u = self.photo
+        for a in (self.act_adjust_photo, self.act_fit_photo, self.act_flip_photo, self.act_remove_photo):
+            a.setEnabled(u is not None)
+        if u is None and self.act_adjust_photo.isChecked():
+            self.act_adjust_photo.setChecked(False)
+        for o, a in self.photo_opacity_actions.items():
+            a.setEnabled(u is not None)
+            a.setChecked(u is not None and abs(u.opacity - o) < 1e-6)
+
+    def _on_adjust_photo(self, on: bool) -> None:
+        if on and self.photo is None:
+            self.act_adjust_photo.setChecked(False)
+            self.notify("This view has no reference photo: File > Load reference photo (Ctrl+Alt+O).")
+            return
+        if on:
+            self.act_show_photo.setChecked(True)
+            self.canvas.set_selection(None)
+        self.canvas.set_adjust_underlay(on)
+        if on:
+            self.notify("Drag to move the reference photo, turn the wheel to scale it; Shift+T or a tool when done.")
+        elif self.canvas.tool is Tool.SELECT:
+            self.canvas.setCursor(QtCore.Qt.CursorShape.CrossCursor)
+
+    def _on_underlay_adjusted(self, u: Underlay) -> None:
+        if self.photo is None or u.view != self.key:
+            return
+        self.underlays[self.key] = u
+        self._photo_changed()
+
+    def fit_photo(self) -> None:
+        if self.photo is not None:
+            self.underlays[self.key] = self.photo.fitted()
+            self._photo_changed()
+
+    def flip_photo(self) -> None:
+        if self.photo is not None:
+            self.underlays[self.key] = self.photo.flipped()
+            self._photo_changed()
+
+    def set_photo_opacity(self, opacity: float) -> None:
+        if self.photo is not None:
+            self.underlays[self.key] = self.photo.with_opacity(opacity)
+            self._photo_changed()
+
+    def remove_photo(self) -> None:
+        u = self.underlays.pop(self.key, None)
+        if u is not None:
+            self._photo_changed("remove_photo")
+            self.notify(f"Removed the reference photo {u.name} (File > Load reference photo brings one back).")
+
+    # -- the pen, brush and smoothing sliders ---------------------------------------------------
+
+    def _on_pen_size(self, v: int) -> None:
+        self.canvas.pen_px = float(v)
+        self._update_slider_label(self.pen_slider)
+
+    def _on_brush_size(self, v: int) -> None:
+        self.canvas.brush_px = float(v)
+        self._update_slider_label(self.brush_slider)
+
+    def _on_smoothing(self, v: int) -> None:
+        self.canvas.smoothing = float(v)
+        self._update_slider_label(self.smooth_slider)
+        self.canvas.update()
+
+    @staticmethod
+    def _bump(slider: QtWidgets.QSlider, d: int) -> None:
+        slider.setValue(slider.value() + d)
+
+    def _update_slider_label(self, s) -> None:
+        lab = self._slider_labels.get(s)
+        if lab is not None:
+            lab.setText(f"{s.value()}{lab.property('unit')}")

@@ -1,0 +1,178 @@
+"""The main window's export: File > Export (a mesh file) and Export options, and the pictures: the
+sketch image, the 3D view image and the turntable animation.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+from PySide6 import QtGui, QtWidgets
+
+from model.session import EXPORT_FORMATS, ExportOptions, kept_extents
+
+from .engine import Reply
+
+EXPORT_FILTER = "Wavefront OBJ (*.obj);;Stanford PLY (*.ply);;STL (*.stl);;glTF binary (*.glb)"
+
+TURNTABLE_SIDE = 480
+"""The longest side of a turntable animation's frames (px)."""
+
+
+class ExportMixin:
+    """Writing the shape and pictures of it to files."""
+
+    def export_dialog(self) -> None:
+        if not self.has_shape:
+            self.notify("There is no shape to export yet.")
+            return
+        path, filt = QtWidgets.QFileDialog.getSaveFileName(
+            self, "Export the shape", self.prefs.start("export", f"{self.category}.obj"), EXPORT_FILTER)
+        if path:
+            self.prefs.remember("export", path)
+            path = self._with_suffix(path, EXPORT_FORMATS, "." + filt.split("*.")[1].split(")")[0]
+                                     if "*." in filt else ".obj")
+            if path:
+                self.export_to(path)
+
+    def export_to(self, path: str | Path) -> bool:
+        """Export the shape to ``path`` as File > Export options say (``self.export_options``)."""
+        if not self.ready or not self.has_shape:
+            self.notify("There is no shape to export yet.")
+            return False
+        p, opt = Path(path), self.export_options
+        if opt.resolution:
+            self.notify(f"Exporting at {opt.resolution}\u00b3\u2026", toast=False)
+        self.engine.submit("export", lambda h: (h.session.export(p, opt), opt), channel="export")
+        return True
+
+    def _reply_export(self, r: Reply) -> None:
+        if r.error:
+            self.report_error(f"Could not export: {r.error}")
+        else:
+            path, opt = r.value
+            self.notify(f"Saved {path} ({opt.describe(glb=Path(path).suffix.lower() == '.glb')}).", toast=False)
+
+    def export_options_dialog(self) -> None:
+        from .export_options import ExportOptionsDialog
+
+        dlg = ExportOptionsDialog(self.export_options, self)
+        if dlg.exec() == QtWidgets.QDialog.DialogCode.Accepted:
+            self.set_export_options(dlg.options())
+
+    @property
+    def export_options(self) -> ExportOptions:
+        """How Export writes the shape (File > Export options; kept between runs)."""
+        return self._export_options
+
+    @export_options.setter
+    def export_options(self, options: ExportOptions) -> None:
+        self._export_options = options
+        # the worker works out the mesh's pieces with each shape while they are dropped (the status bar's size)
+        self.engine.holder.pieces_wanted = bool(options.min_part)
+
+    def set_export_options(self, options: ExportOptions) -> None:
+        self.export_options = options.check()
+        self.notify(f"Export: {options.describe()}.", toast=False)
+        self._refresh_status()  # the size in the status bar is in the export's unit
+
+    def _export_extents(self, st) -> tuple | None:
+        """The size of ``st``'s mesh as Export writes it: without the pieces Export options drop (smoothing,
+        which moves the surface by a percent or two, left out)."""
+        if self.export_options.min_part and st.pieces:
+            return kept_extents(st.pieces, self.export_options.min_part)
+        return st.extents
+
+    # -- pictures ------------------------------------------------------------------------------
+
+    def _image_dialog(self, title: str, name: str) -> str | None:
+        path, filt = QtWidgets.QFileDialog.getSaveFileName(self, title, self.prefs.start("image", name),
+                                                           "PNG images (*.png);;JPEG images (*.jpg);;All files (*)")
+        if not path:
+            return None
+        self.prefs.remember("image", path)
+        known = {"." + bytes(f).decode().lower() for f in QtGui.QImageWriter.supportedImageFormats()}
+        return self._with_suffix(path, known, ".jpg" if "*.jpg" in filt else ".png")
+
+    def save_sketch_image_dialog(self) -> None:
+        path = self._image_dialog("Save the sketch image", f"{self.category}-sketch-{self.key[0]}-{self.key[1]}.png")
+        if path:
+            self.save_sketch_image(path)
+
+    def save_turntable_dialog(self) -> None:
+        path, _ = QtWidgets.QFileDialog.getSaveFileName(self, "Save the turntable animation", self.prefs.start(
+            "image", f"{self.category}-turntable.gif"), "Animated GIF (*.gif);;All files (*)")
+        if path:
+            self.prefs.remember("image", path)
+            path = self._with_suffix(path, {".gif"}, ".gif")
+            if path:
+                self.save_turntable(path)
+
+    def save_turntable(self, path: str | Path, frames: int | None = None) -> bool:
+        """An animated GIF of one turn of the 3D viewer's camera about the shape (``MeshViewer.turntable``;
+        ``frames``: its default, 36), frames at most ``TURNTABLE_SIDE`` px a side, 3 s a turn, looping;
+        written atomically (a name without ``.gif`` gets it)."""
+        from PIL import Image
+
+        p = Path(path)
+        if p.suffix.lower() != ".gif":
+            p = p.with_name(p.name + ".gif")
+        if not self.viewer.shows_mesh:
+            self.notify("There is no shape to turn yet: draw and Generate (G) first.")
+            return False
+        if not p.parent.is_dir():
+            self.report_error(f"Could not save the turntable animation: the folder {p.parent} does not exist.")
+            return False
+        self.statusBar().showMessage("Rendering the turntable\u2026")
+        QtWidgets.QApplication.processEvents()
+        images = []
+        for arr in (self.viewer.turntable(frames) if frames else self.viewer.turntable()):
+            im = Image.fromarray(np.ascontiguousarray(arr[..., :3]))
+            im.thumbnail((TURNTABLE_SIDE, TURNTABLE_SIDE))
+            images.append(im.convert("P", palette=Image.Palette.ADAPTIVE))
+        tmp = p.with_name(f".{p.name}.part")
+        try:
+            images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
+                           duration=round(3000 / len(images)), loop=0)
+            os.replace(tmp, p)
+        except OSError as e:
+            tmp.unlink(missing_ok=True)
+            self.report_error(f"Could not save the turntable animation to {p}: {e.strerror or e}.")
+            return False
+        self.notify(f"Saved the turntable animation ({len(images)} frames) to {p}.", toast=False)
+        return True
+
+    def save_view_image_dialog(self) -> None:
+        path = self._image_dialog("Save the 3D view image", f"{self.category}-3d.png")
+        if path:
+            self.save_view_image(path)
+
+    def save_sketch_image(self, path: str | Path) -> bool:
+        """The canvas's image at this view (256\u00b2, dark lines on white) as a picture file."""
+        img = self.history.current.raster() > 0.5
+        if not img.any():
+            self.notify("The canvas is empty: there is no sketch to save.")
+            return False
+        return self._save_picture(np.where(img, 0, 255).astype(np.uint8), path, "sketch")
+
+    def save_view_image(self, path: str | Path) -> bool:
+        """What the 3D viewer shows, at its size, as a picture file."""
+        return self._save_picture(np.asarray(self.viewer.screenshot())[..., :3], path, "3D view")
+
+    def _save_picture(self, arr: np.ndarray, path: str | Path, what: str) -> bool:
+        p = Path(path)
+        if not p.suffix:
+            p = p.with_suffix(".png")
+        arr = np.ascontiguousarray(arr)
+        fmt = QtGui.QImage.Format.Format_Grayscale8 if arr.ndim == 2 else QtGui.QImage.Format.Format_RGB888
+        img = QtGui.QImage(arr.data, arr.shape[1], arr.shape[0], arr.strides[0], fmt).copy()
+        if not p.parent.is_dir():
+            self.report_error(f"Could not save the {what} image: the folder {p.parent} does not exist.")
+            return False
+        if not img.save(str(p)):
+            self.report_error(f"Could not save the {what} image to {p}: it cannot be written there "
+                              "(a folder without write permission, or an unknown picture type).")
+            return False
+        self.notify(f"Saved the {what} image to {p}.", toast=False)
+        return True

@@ -1,0 +1,425 @@
+"""The main window's session files: Save and Open session, autosave and crash recovery, Open recent,
+Play back session, what work is unsaved (the title's mark, the questions before discarding it),
+and files dropped on the window.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+import types
+from pathlib import Path
+
+from PySide6 import QtCore, QtGui, QtWidgets
+from shiboken6 import isValid
+
+from model.cameras import View
+from model.recording import (
+    RULE_KEYS,
+    SessionFileError,
+    describe_weights,
+    engine_settings,
+    load_session,
+    recorded_bf16,
+    replay_steps,
+    resume_start,
+)
+
+from .engine import Reply, shape_state
+from .session_io import canvas_restore, canvas_snapshot, underlays_restore
+from .sketch import SketchHistory
+from .window_canvas import SKETCH_SUFFIXES
+
+log = logging.getLogger("app.main_window")  # the window's log: one name for all its parts
+
+SESSION_OPEN_FILTER = "GA-Sketching sessions (session.json *.zip);;All files (*)"
+SESSION_SAVE_FILTER = "Session folder (*);;Session archive (*.zip)"
+
+
+class FilesMixin:
+    """Session files, autosave, recovery, and dropped files."""
+
+    def _canvas_snapshot(self) -> tuple[dict, dict]:
+        return canvas_snapshot(self.key, self.history, self.drafts, self.underlays.values())
+
+    def save_session(self) -> None:
+        """Save to the session file the work came from or was last saved to; the first time, ask where."""
+        if self.session_file is not None and self.ready:
+            self.save_session_to(self.session_file)
+        else:
+            self.save_session_dialog()
+
+    def save_session_dialog(self) -> None:
+        if not self.ready:
+            self.notify(self._unavailable_text())
+            return
+        path, filt = QtWidgets.QFileDialog.getSaveFileName(
+            self, "Save the session", self.prefs.start("session", f"{self.category}-session"), SESSION_SAVE_FILTER)
+        if path:
+            self.prefs.remember("session", path)
+            if "zip" in filt:
+                path = self._with_suffix(path, {".zip"}, ".zip")
+            if path:
+                self.save_session_to(path)
+
+    def save_session_to(self, path: str | Path) -> bool:
+        """Save the recording and the canvas to ``path`` (a folder; ``.zip``: one archive), in the
+        worker, after the steps already asked for."""
+        if not self.ready:
+            self.notify(self._unavailable_text())
+            return False
+        canvas, images = self._canvas_snapshot()
+        p, wrec, marker = Path(path), self._wrec, self._work_marker()
+
+        def job(holder):
+            if wrec.recorder is None:
+                raise ValueError("there is no session to save yet")
+            return wrec.recorder.save(p, canvas, images), len(wrec.recorder), marker
+
+        self.engine.submit("save", job, channel="save")
+        return True
+
+    def _reply_save(self, r: Reply) -> None:
+        if r.error:
+            self.report_error(f"Could not save the session: {r.error}")
+        else:
+            path, n, self._saved_marker = r.value
+            self.session_file = Path(path)
+            self.notify(f"Saved the session ({n} step{'s' if n != 1 else ''}) to {path}.", toast=False)
+            self.prefs.add_recent(path)
+            self._sync_prefs()
+            self._refresh_title()
+
+    def _autosave(self) -> None:
+        """Autosave the recording and the canvas (in the worker; see ``AutosaveStore.save``)."""
+        if self.autosave is None or not self.act_autosave.isChecked():
+            return
+        self._canvas_autosave_timer.stop()
+        canvas, images = self._canvas_snapshot()
+        store, wrec, work = self.autosave, self._wrec, self.unsaved_work
+
+        def job(holder):
+            rec = wrec.recorder
+            if rec is None or not (len(rec) or work):  # nothing drawn, loaded or generated yet
+                return None
+            return store.save(rec, canvas, images)
+
+        self.engine.submit("autosave", job, channel="autosave")
+
+    def _reply_autosave(self, r: Reply) -> None:
+        if r.error:
+            self.last_error = f"Autosave failed: {r.error}"
+            self.notify(self.last_error, toast=False)
+
+    def open_session_dialog(self) -> None:
+        path = self._open_dialog("Open a session", "session", SESSION_OPEN_FILTER)
+        if path:
+            self.open_session(path)
+
+    def open_session(self, path: str | Path, confirm: bool = True, restored_slot: Path | None = None) -> bool:
+        """Open a session file and continue it: validate it here (a corrupt file, a missing image
+        or a newer format is a clear error and changes nothing), then replay its steps in the
+        worker into a fresh session from the factory; only when that worked are the session, the
+        recording and the canvas replaced. Returns whether the replay was started."""
+        if not self.ready:
+            self.notify(self._unavailable_text())
+            return False
+        if self.study.active:
+            self.notify("Sessions cannot be opened during a study.")
+            return False
+        if self.engine.busy_on("shape") or self._pending_open is not None:
+            self.notify("Still working on the last step\u2026")
+            return False
+        try:
+            sf = load_session(path)
+            canvas = canvas_restore(sf.canvas, sf.image) if sf.canvas else None
+            photos = underlays_restore(sf.canvas, sf.image)
+        except (SessionFileError, ValueError) as e:
+            self.report_error(f"Could not open the session: {e}")
+            if restored_slot is not None and self.autosave is not None:
+                self.autosave.forget(restored_slot)
+            return False
+        what = f"Open {Path(path).name}?" if restored_slot is None else "Restore the autosaved session?"
+        if confirm and self.unsaved_since_save and not self.ask(
+                f"{what} The current {self._work_words()} that are not saved will be lost."):
+            return False
+        factory, wrec, ident = self.factory, self._wrec, self._identity_fn
+        start = resume_start(sf.doc)
+
+        def job(holder):
+            t0 = time.perf_counter()
+            # fresh sessions: the old one is untouched; a closing window stops the replay between two steps
+            session, last = replay_steps(sf, factory, start, on_step=holder.check_closing)
+            notes = []
+            for cat, rec_id in sf.doc["weights"].items():
+                if any(s.get("category") == cat for s in sf.steps[start:]) or cat == session.category:
+                    cur = ident(cat)
+                    if (cur.get("kind"), cur.get("sha256")) != (rec_id.get("kind"), rec_id.get("sha256")):
+                        notes.append(f"recorded with {describe_weights(rec_id)}, now {describe_weights(cur)}: "
+                                     "the shapes may differ")
+            eng, now = sf.doc.get("engine") or {}, engine_settings(session)
+            diff = [k for k in ("resolution", *RULE_KEYS) if k in eng and eng[k] != now[k]]
+            if diff:
+                notes.append("recorded with other engine settings (" + ", ".join(
+                    f"{k} {eng[k]} vs {now[k]}" for k in diff) + "): the meshes may differ slightly")
+            if not session.bf16_possible and any(recorded_bf16(sf, st) for st in sf.steps[start:]):
+                notes.append("recorded under bf16 autocast (e.g. on a CPU with AMX), replayed in fp32 here: "
+                             "the meshes may differ slightly")
+            holder.session, holder.category = session, session.category
+            wrec.recorder = sf.recorder()
+            step = last if last is not None else types.SimpleNamespace(kind="open", seconds=time.perf_counter() - t0)
+            return (shape_state(session, step, pieces=holder.pieces_wanted), session.category, notes,
+                    len(sf.steps) - start)
+
+        self._pending_open = (Path(path), canvas, restored_slot, photos)
+        self.statusBar().showMessage(f"Opening {Path(path).name}: replaying {len(sf.steps) - start} steps\u2026")
+        self.engine.submit("open", job, channel="shape")
+        return True
+
+    def _reply_open(self, r: Reply) -> None:
+        path, canvas, slot, photos = self._pending_open or (None, None, None, {})
+        self._pending_open = None
+        if r.error:
+            self.report_error(f"Could not open the session: {r.error}")
+            if slot is not None and self.autosave is not None:
+                self.autosave.forget(slot)
+            return
+        st, cat, notes, n = r.value
+        self.engine.invalidate()  # replies about the old state (e.g. a reference) are stale now
+        self._reset_local()
+        if cat != self.category:
+            self.category = cat
+            self.category_box.blockSignals(True)
+            self.category_box.setCurrentText(cat)
+            self.category_box.blockSignals(False)
+        if canvas is not None:
+            self.key, self.history, self.drafts = canvas
+            self.view = View(float(self.key[0]), float(self.key[1]))
+        self.underlays = dict(photos)
+        self._apply_view()
+        self._set_shape(st)
+        if self.has_shape:
+            self._auto_shadow(False)
+            self._rotated_since_first = True
+            if self.history.current.base is None and not self.history.dirty:
+                self._request_reference()
+        what = "Restored the autosaved session" if slot is not None else f"Opened {path.name}"
+        self.notify(f"{what}: {n} step{'s' if n != 1 else ''} replayed; continue where it ended."
+                    + ("" if not notes else " Note: " + "; ".join(notes)), toast=True)
+        if slot is not None and self.autosave is not None:
+            self.autosave.discard(slot)
+        if slot is None and path is not None:
+            self.prefs.add_recent(path)
+            self._sync_prefs()
+            self._saved_marker = self._work_marker()  # the work is that file's
+            self.session_file = path.parent if path.name == "session.json" else path
+            self._refresh_title()
+        self._autosave()
+
+    def _offer_restore(self) -> None:
+        """After the first engine load: offer the autosave of an instance that died."""
+        if self.autosave is None or not self.ready:
+            return
+        try:
+            crashed = self.autosave.crashed()
+        except OSError as e:
+            log.warning("cannot look for autosaves: %s", e)
+            return
+        if not crashed:
+            return
+        c = crashed[0]
+        for other in crashed[1:]:
+            self.autosave.forget(other.slot)
+        what = f"{c.steps} shape step{'s' if c.steps != 1 else ''}" if c.steps else "sketches, no shape yet"
+        text = (f"GA-Sketching did not close properly last time (process {c.pid}). Restore the autosaved "
+                f"session ({what}, last saved {c.modified})?")
+        self.ask_restore(text, lambda yes, c=c: self._restore_answer(c, yes))
+
+    def ask_restore(self, text: str, answer) -> None:
+        """Offer to restore an autosave without blocking; ``answer(bool)`` gets the choice (tests
+        replace this). Without dialogs the offer stays in the status bar (File > Recover)."""
+        if not self.dialogs:
+            self.notify(text + " Use File > Recover autosave.", toast=False)
+            return
+        B = QtWidgets.QMessageBox.StandardButton
+        box = QtWidgets.QMessageBox(QtWidgets.QMessageBox.Icon.Question, "Restore the last session?", text,
+                                    B.Yes | B.No, self)
+        box.setDefaultButton(B.Yes)
+        box.buttonClicked.connect(lambda b: answer(box.standardButton(b) == B.Yes))
+        box.open()
+        self._restore_box = box
+
+    def _restore_answer(self, c, yes: bool) -> None:
+        if yes:  # the offer does not block: work done since the start is asked about, not replaced unasked
+            self.open_session(c.session, restored_slot=c.slot)
+        elif self.autosave is not None:
+            self.autosave.forget(c.slot)
+            self.notify("The autosave is kept: File > Recover autosave opens it later.", toast=False)
+
+    def recover_autosave(self) -> bool:
+        if self.autosave is None:
+            self.notify("Autosave is off.")
+            return False
+        try:
+            p = self.autosave.previous()
+        except OSError as e:
+            self.report_error(f"Cannot read the autosave folder: {e}")
+            return False
+        if p is None:
+            self.notify(f"There is no earlier autosave (in {self.autosave.root}).")
+            return False
+        # restored as a crash's autosave is: unsaved work of this window, not a file of the user's (no Save into
+        # the autosave folder, which is pruned; no Open recent entry)
+        return self.open_session(p, restored_slot=p.parent)
+
+    # -- Open recent, Play back session ------------------------------------------------------------
+
+    def _fill_recent_menu(self) -> None:
+        self.recent_menu.clear()
+        items = self.prefs.recent()
+        for i, path in enumerate(items):
+            a = self.recent_menu.addAction(f"&{i + 1} {Path(path).name}")
+            a.setToolTip(path)
+            a.triggered.connect(lambda _=False, p=path: self.open_recent(p))
+        if not items:
+            self.recent_menu.addAction("(none)").setEnabled(False)
+        else:
+            self.recent_menu.addSeparator()
+            self.recent_menu.addAction("Clear the list", self._clear_recent)
+        enabled = self.act_open_session.isEnabled()
+        for a in self.recent_menu.actions():
+            if a.toolTip() in items:
+                a.setEnabled(enabled)
+
+    def open_recent(self, path: str | Path) -> bool:
+        """File > Open recent: open ``path``, or, when it has gone, say so and drop it from the list."""
+        if not Path(path).exists():
+            self.prefs.remove_recent(path)
+            self._sync_prefs()
+            self.report_error(f"{path} no longer exists; it was removed from the recent sessions.")
+            return False
+        return self.open_session(path)
+
+    def _clear_recent(self) -> None:
+        self.prefs.clear_recent()
+        self._sync_prefs()
+
+    def playback_dialog(self) -> None:
+        path = self._open_dialog("Play back a session", "session", SESSION_OPEN_FILTER)
+        if path:
+            self.play_back(path)
+
+    def play_back(self, path: str | Path):
+        """Open a window that plays ``path`` back step by step (``app.playback``); a file that is
+        not a readable session is said, and nothing opens. Returns the window or None."""
+        from .playback import PlaybackWindow
+
+        try:
+            win = PlaybackWindow(load_session(path), self)
+        except (SessionFileError, ValueError) as e:
+            self.report_error(f"Could not play back the session: {e}")
+            return None
+        self._playbacks = [w for w in self._playbacks if isValid(w)] + [win]  # a closed one is deleted
+        win.show()
+        return win
+
+    # -- unsaved work ---------------------------------------------------------------------------
+
+    @property
+    def unsaved_work(self) -> bool:
+        """Work a fresh session would lose: a shape, strokes or a loaded image not generated yet, kept
+        drafts, reference photos, or a loaded point cloud (a recorded step a session file keeps)."""
+        return (self.has_shape or self.history.dirty or len(self.drafts) > 0 or bool(self.underlays)
+                or self.cloud is not None)
+
+    def _work_words(self) -> str:
+        """What the questions before discarding the work name: the point cloud too when one is loaded."""
+        return "shape, sketches and point cloud" if self.cloud is not None else "shape and sketches"
+
+    def _work_marker(self) -> tuple:
+        """What the work is now: the shape step (the object itself, held, so that no new one can
+        take its place) and the strokes, mask and loaded image of the current canvas and every kept
+        draft that were not generated yet (``SketchHistory.dirty``; generated ones are in the
+        shape's steps), the reference photos (each placement by identity: ``Underlay`` is
+        immutable) and the loaded point cloud (by identity: a load or a clear replaces it). The view
+        and a reference sketch are not work: both come back from the shape."""
+
+        def content(h: SketchHistory) -> tuple:
+            cur = h.current
+            if not h.dirty:
+                return (), (), None
+            return cur.ink, cur.mask, cur.base if cur.base_kind == "image" else None
+
+        photos = tuple(sorted(self.underlays.items(), key=lambda kv: kv[0]))  # photos by identity
+        return ((self.shape, content(self.history), photos, self.cloud)
+                + tuple((k, content(h)) for k, h in self.drafts.items()))
+
+    @property
+    def unsaved_since_save(self) -> bool:
+        """Work that no session file holds: ``unsaved_work`` changed since the last Save session
+        (or since the session file was opened)."""
+        if not self.unsaved_work:
+            return False
+        saved, now = self._saved_marker, self._work_marker()
+        if saved is None or len(saved) != len(now) or saved[0] is not now[0]:
+            return True
+
+        def same(a, b) -> bool:  # (ink, mask, image): strokes by value, an image by identity
+            return a[0] == b[0] and a[1] == b[1] and a[2] is b[2]
+
+        return not same(saved[1], now[1]) or saved[2] != now[2] or saved[3] is not now[3] or not all(
+            ka == kb and same(a, b) for (ka, a), (kb, b) in zip(saved[4:], now[4:]))
+
+    def _quit_question(self) -> str:
+        keep = (" The last autosave (after the last shape step) stays for File > Recover autosave."
+                if self.autosave is not None and self.act_autosave.isChecked() else "")
+        return f"Quit GA-Sketching? The current {self._work_words()} are not saved in a session file.{keep}"
+
+    # -- files dropped on the window --------------------------------------------------------------
+
+    def open_dropped(self, path: str | Path, photo: bool = False) -> bool:
+        """A file dropped on the window: a session (its folder, ``session.json`` or ``.zip``) is
+        opened, a sketch image loaded onto the canvas (``photo``, a drop with Shift held: shown
+        under the strokes as the view's reference photo), a mesh opened (``open_mesh``; a PLY with
+        faces), a point cloud loaded; anything else is said and changes nothing."""
+        from model.pointcloud import SUFFIXES as CLOUD_SUFFIXES
+
+        p = Path(path)
+        suffix = p.suffix.lower()
+        if (p.is_dir() and (p / "session.json").is_file()) or p.name == "session.json" or suffix == ".zip":
+            return self.open_session(p)
+        if suffix in SKETCH_SUFFIXES:
+            return self.load_photo(p) if photo else self.load_sketch(p)
+        from app.mesh_open import MESH_SUFFIXES, is_mesh_file
+
+        if is_mesh_file(p):
+            return self.open_mesh(p)
+        if suffix in CLOUD_SUFFIXES:
+            return self.load_points(p)
+        self.report_error(f"Cannot open {p.name} here: drop a sketch image ({', '.join(SKETCH_SUFFIXES)}), a saved "
+                          f"session (its folder, session.json or .zip), a mesh ({', '.join(MESH_SUFFIXES)}) or a "
+                          f"point cloud ({', '.join(CLOUD_SUFFIXES)}).")
+        return False
+
+    @staticmethod
+    def _dropped_files(mime: QtCore.QMimeData) -> list[str]:
+        return [u.toLocalFile() for u in mime.urls() if u.isLocalFile()] if mime.hasUrls() else []
+
+    def dragEnterEvent(self, e: QtGui.QDragEnterEvent) -> None:
+        if self._dropped_files(e.mimeData()):
+            e.acceptProposedAction()
+
+    def dragMoveEvent(self, e: QtGui.QDragMoveEvent) -> None:
+        if self._dropped_files(e.mimeData()):
+            e.acceptProposedAction()
+
+    def dropEvent(self, e: QtGui.QDropEvent) -> None:
+        files = self._dropped_files(e.mimeData())
+        if not files:
+            return
+        e.acceptProposedAction()
+        self.open_dropped(files[0], photo=bool(e.modifiers() & QtCore.Qt.KeyboardModifier.ShiftModifier))
+        if len(files) > 1:  # said after the opening's own message, which would hide it
+            rest = [Path(f).name for f in files[1:]]
+            skipped = ", ".join(rest[:3]) + (f" and {len(rest) - 3} more" if len(rest) > 3 else "")
+            self.notify(f"{self.last_message} One file at a time: {skipped} not opened.".strip())

@@ -1,0 +1,206 @@
+"""The main window's canvas view: turning it (sliders, right-drag, arrow keys), locking it, the
+3D viewer's options, the cue points at the view, View's lists of kept drafts and sketched views,
+and the reference sketch of the shape at the view (the canvas's base layer).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from PySide6 import QtWidgets
+
+from model.cameras import UI_ELEVATION_RANGE, View, project
+
+from .engine import Reply
+from .sketch import SketchHistory, view_key
+
+START_VIEW = View(30.0, 15.0)
+
+DRAG_DEG_PER_PX = (0.5, 0.3)
+"""Right-drag: degrees of azimuth and elevation per logical pixel."""
+
+
+class ViewMixin:
+    """The view the canvas draws at, and what follows it."""
+
+    def _on_view_sliders(self, _v=None) -> None:
+        self._update_slider_label(self.sender()) if isinstance(self.sender(), QtWidgets.QSlider) else None
+        self.set_view(self.az_slider.value(), self.el_slider.value())
+
+    def _on_view_drag(self, dx: float, dy: float) -> None:
+        az, el = self._drag_acc
+        az -= dx * DRAG_DEG_PER_PX[0]
+        el += dy * DRAG_DEG_PER_PX[1]
+        el = min(max(el, UI_ELEVATION_RANGE[0]), UI_ELEVATION_RANGE[1])
+        self._drag_acc = (az % 360.0, el)
+        self.set_view(az, el)
+
+    def rotate_by(self, daz: float, delev: float) -> None:
+        self.set_view(self.view.azimuth + daz, self.view.elevation + delev)
+
+    def set_view(self, azimuth: float, elevation: float) -> bool:
+        """Move the canvas to view ``(azimuth, elevation)`` (whole degrees; elevation clamped to
+        the UI range). Returns False when the view is locked."""
+        if self.act_lock.isChecked():
+            self.notify("The view is locked: press K to unlock it.")
+            return False
+        el = min(max(float(elevation), UI_ELEVATION_RANGE[0]), UI_ELEVATION_RANGE[1])
+        key = view_key(azimuth, el)
+        if not self.canvas.drawing and key == self.key:
+            return True
+        if self.canvas.drawing:
+            # (the status bar only: a message on the canvas would cover the stroke being drawn)
+            self.notify("Finish the stroke first: the view turns once the mouse button is up.", toast=False)
+            return False
+        if self.history.dirty:
+            self.drafts.keep(self.key, self.history)
+            self.notify(f"Your strokes at {self._view_text(self.key)} are kept: come back to that view to "
+                        "continue them (View > Kept drafts).")
+        left_photo = self.photo
+        self.key = key
+        self.view = View(float(key[0]), float(key[1]))
+        self._log("view")
+        if left_photo is not None and self.photo is None:
+            self.notify(f"The reference photo {left_photo.name} belongs to {self._view_text(left_photo.view)}: it "
+                        "shows there.")
+        restored = self.drafts.take(key)
+        if restored is not None:
+            self.history = restored
+            self.notify(f"Restored your strokes at {self._view_text(key)}.")
+        else:
+            self.history = SketchHistory()
+            if self.has_shape:
+                self._request_reference()
+        if self.has_shape:
+            self._rotated_since_first = True
+        self._apply_view()
+        self._refresh_all()
+        return True
+
+    @staticmethod
+    def _view_text(key) -> str:
+        return f"az {key[0]}\u00b0, el {key[1]:+d}\u00b0"
+
+    def _apply_view(self, initial: bool = False) -> None:
+        for s, v in ((self.az_slider, self.key[0]), (self.el_slider, self.key[1])):
+            if s.value() != v:
+                s.blockSignals(True)
+                s.setValue(v)
+                s.blockSignals(False)
+            self._update_slider_label(s)
+        acc = getattr(self, "_drag_acc", None)
+        if acc is None or view_key(*acc) != self.key:  # keep the fraction of a degree while dragging
+            self._drag_acc = (float(self.view.azimuth), float(self.view.elevation))
+        self.canvas.set_shadow(self.shadows.image(self.category, self.view))
+        if self.canvas.underlay is not self.photo:
+            self.canvas.set_underlay(self.photo)
+            self._update_photo_actions()
+        self._update_cue()
+        if self.act_follow.isChecked() or initial:
+            self.viewer.set_view(self.view)
+
+    def _update_cue(self) -> None:
+        st = self.shape
+        if st is None or st.n_views == 0 or len(st.points) == 0:
+            self.canvas.set_cue(None)
+            return
+        rows, cols, depth = project(st.points, self.view)
+        self.canvas.set_cue(rows, cols, depth, st.colors)
+
+    def _on_edges(self, on: bool) -> None:
+        self.viewer.set_edges(on)
+
+    def _on_ghost(self, on: bool) -> None:
+        prev = self._ghost_of
+        self.viewer.set_ghost(prev.mesh if on and prev is not None else None)
+
+    def _on_follow(self, on: bool) -> None:
+        if on:
+            self.viewer.set_view(self.view)
+
+    def _on_lock(self, locked: bool) -> None:
+        self.canvas.view_locked = locked
+        for s in (self.az_slider, self.el_slider):
+            s.setEnabled(not locked)
+        for a in (self.act_az_left, self.act_az_right, self.act_el_up, self.act_el_down):
+            a.setEnabled(not locked)
+        self.notify("View locked." if locked else "View unlocked.", toast=False)
+        self.canvas.update()
+
+    # -- View > Kept drafts and Sketched views ----------------------------------------------------
+
+    def _fill_drafts_menu(self) -> None:
+        self.drafts_menu.clear()
+        keys = self.drafts.keys()
+        if not keys:
+            a = self.drafts_menu.addAction("(none)")
+            a.setEnabled(False)
+        for k in keys:
+            a = self.drafts_menu.addAction(self._view_text(k))
+            a.setToolTip("Go to this view and continue its strokes")
+            a.triggered.connect(lambda _=False, k=k: self.set_view(*k))
+
+    def sketched_views(self) -> list[tuple[int, int]]:
+        """The views the current shape was sketched from (its steps up to now that carried a
+        sketch, as far back as the shape history reaches), in the order first used."""
+        out: list[tuple[int, int]] = []
+        st = self.shape
+        for e in (st.timeline if st is not None else ()):
+            if e.get("view") is not None and e.get("kind") in ("first", "refine", "edit", "scale"):
+                k = view_key(*e["view"])
+                if k not in out:
+                    out.append(k)
+            if e.get("current"):
+                break
+        return out
+
+    def _fill_sketched_menu(self) -> None:
+        self.sketched_menu.clear()
+        views = self.sketched_views()
+        if not views:
+            a = self.sketched_menu.addAction("(none yet)")
+            a.setEnabled(False)
+        for i, k in enumerate(views):
+            a = self.sketched_menu.addAction(f"{i + 1}. {self._view_text(k)}" + ("  (here)" if k == self.key else ""))
+            a.setToolTip("Turn the canvas to this view (its reference sketch shows the shape from there)")
+            a.triggered.connect(lambda _=False, k=k: self.set_view(*k))
+
+    # -- reference sketches --------------------------------------------------------------------
+
+    def refresh_reference(self) -> None:
+        if not self.has_shape:
+            self.notify("There is no shape yet: draw and press Generate (G) first.")
+            return
+        self._request_reference()
+
+    def _request_reference(self) -> None:
+        self._ref_wanted = self.key
+        self._pump_reference()
+
+    def _pump_reference(self) -> None:
+        """Keep at most one reference request in flight; the latest wanted view wins."""
+        if self._ref_wanted is None or self.engine.busy_on("reference") or not self.ready:
+            return
+        key, self._ref_wanted = self._ref_wanted, None
+        view = View(float(key[0]), float(key[1]))
+        self.engine.submit("reference", lambda h, v=view: (key, h.session.reference_sketch(v)),
+                           channel="reference")
+
+    def _reply_reference(self, r: Reply) -> None:
+        if r.error:
+            self.notify(f"No reference sketch: {r.error}", toast=False)
+        else:
+            key, ref = r.value
+            if key == self.key:
+                self._put_reference(ref.sketch)
+        self._pump_reference()
+
+    def _put_reference(self, sketch: np.ndarray, factor: float = 1.0) -> None:
+        """Make the reference sketch the base layer of the current canvas; the user's strokes
+        stay on top (scaled by ``factor`` about the centre after a global scaling)."""
+        h = self.history
+        was_clean = not h.dirty
+        cur = h.current.scaled(factor) if factor != 1.0 else h.current
+        new = cur.with_base(np.asarray(sketch, np.float32), "reference")
+        h.replace_or_push(new)
+        if was_clean:
+            h.mark_clean()

@@ -1,0 +1,230 @@
+"""The main window's engine choices and fresh starts: File > Use weights and Use the bundled weights,
+Edit > Preferences (device, mesh resolution, torch threads), New session, and switching the
+category (both start the session over).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from pathlib import Path
+
+from PySide6 import QtWidgets
+
+from model.shapes import CATEGORIES
+
+from .engine import Reply
+from .sessions import SessionOptions, make_factory
+from .sketch import SketchHistory
+
+
+def _with_threads(device_text: str, n: int) -> str:
+    """``Session.about``'s device row with its thread count replaced by ``n``."""
+    head = device_text.rsplit(", ", 1)[0] if "torch thread" in device_text else device_text
+    return f"{head}, {n} torch thread{'s' if n != 1 else ''}"
+
+
+class WeightsMixin:
+    """What the session runs with, and starting it over."""
+
+    def load_weights_dialog(self) -> None:
+        path = self._open_dialog("Use a weights bundle", "weights", "Weights bundles (*.pt);;All files (*)")
+        if path:
+            self.load_weights(path)
+
+    def load_weights(self, path: str | Path, confirm: bool = True) -> bool:
+        """Use the weights bundle at ``path`` (made by ``ga-sketching export-weights``) for every
+        category, now and at the next starts until File > Use the bundled weights. It is loaded in
+        the worker first: a file that is not a bundle, or whose tensors do not fit its network,
+        changes nothing and says why; then the session starts over with it. Returns whether the
+        check was sent."""
+        p = Path(path)
+        if not p.is_file():
+            self.report_error(f"Could not use the weights: {p} is not a file.")
+            return False
+        if self.engine.busy_on("shape") or self.study.active:
+            self.notify("The weights cannot change during a study task or while a step runs.")
+            return False
+        if confirm and self.unsaved_since_save and not self.ask(
+                f"Use {p.name}? The current {self._work_words()} that are not saved will be lost."):
+            return False
+        device = self.options.device
+
+        category = self.category
+
+        def job(holder):
+            from model.session import Session
+            from model.weights import load_model
+
+            model, description = load_model(p, device)
+            Session(category, model=model)  # what the session will be made of: e.g. a PIFu baseline's bundle is not
+            return str(description.get("category") or "")
+
+        def done(trained_on, error):
+            if error:
+                self.report_error(f"Could not use the weights {p.name}: {error}")
+                return
+            self.prefs.set_weights(str(p.resolve()))
+            self._sync_prefs()
+            self._use_options(dataclasses.replace(self.options, weights=str(p), random_weights=False))
+            what = f" (trained on {trained_on} shapes)" if trained_on else ""
+            self.notify(f"Using {p.name}{what} for every category (File > Use the bundled weights goes back).",
+                        toast=False)
+
+        self._call(job, done)
+        return True
+
+    def use_bundled_weights(self, confirm: bool = True) -> bool:
+        """Back to the bundled weights of each category (``assets/weights``), now and at the next starts."""
+        if self.options.weights is None and not self.options.random_weights:
+            self.notify("The bundled weights are in use.")
+            return False
+        if self.engine.busy_on("shape") or self.study.active:
+            self.notify("The weights cannot change during a study task or while a step runs.")
+            return False
+        if confirm and self.unsaved_since_save and not self.ask(
+                f"Use the bundled weights? The current {self._work_words()} that are not saved will be lost."):
+            return False
+        self.prefs.set_weights(None)
+        self._sync_prefs()
+        self._use_options(dataclasses.replace(self.options, weights=None, random_weights=False))
+        self.notify("Using the bundled weights.", toast=False)
+        return True
+
+    def _use_options(self, options: SessionOptions) -> None:
+        """A new engine factory from ``options``; the session starts over with a new recording."""
+        self.options = options
+        self.factory = make_factory(options)
+        self._identity_fn = self._options_identity
+        self.engine.invalidate()
+        self._reset_local()
+        self._load_session(self.category, fresh=True)
+
+    def preferences_dialog(self) -> None:
+        from model.config import cuda_devices
+
+        from .preferences import PreferencesDialog
+
+        about = dict(self.engine_about)
+        dlg = PreferencesDialog(self.prefs.engine(), cuda_devices(), about.get("device", ""), self)
+        if dlg.exec() == QtWidgets.QDialog.DialogCode.Accepted:
+            self.set_engine_preferences(dlg.engine())
+
+    def set_engine_preferences(self, engine: dict) -> None:
+        """Keep ``engine`` (``PreferencesDialog.engine``) for the next start; the threads are set now."""
+        old = self.prefs.engine()
+        self.prefs.set_engine(engine["device"], engine["resolution"], engine["threads"])
+        self._sync_prefs()
+        later = [k for k in ("device", "resolution") if engine[k] != old[k]]
+        if later:
+            self.notify(f"The new {' and '.join('mesh resolution' if k == 'resolution' else k for k in later)} "
+                        "will be used from the next start of the app.", toast=False)
+        if engine["threads"] != old["threads"]:
+            self.set_threads(engine["threads"])
+
+    def set_threads(self, threads: int) -> None:
+        """Set the engine's torch threads now (-1: all cores but one), in the worker."""
+        n = max(1, (os.cpu_count() or 2) - 1) if threads < 1 else int(threads)
+
+        def job(holder):
+            from model.session import set_threads
+
+            return set_threads(n)
+
+        def done(value, error):
+            if error:
+                self.report_error(f"Could not set the threads: {error}")
+                return
+            self.engine_about = [(k, v if k != "device" else _with_threads(v, value)) for k, v in self.engine_about]
+            self.notify(f"The engine uses {value} torch thread{'s' if value != 1 else ''} now.", toast=False)
+
+        self._call(job, done)
+
+    # -- New session and categories ---------------------------------------------------------------
+
+    def _reset_local(self) -> None:
+        self._wheel_timer.stop()
+        self._wheel_total = None
+        self._ref_wanted = None
+        self.canvas.preview_zoom = 1.0
+        self.drafts.clear()
+        self.history = SketchHistory()
+        self.underlays = {}
+        self.session_file = None
+        self.shape = None
+        self._fill_timeline()
+        self._rotated_since_first = False
+        self.viewer.set_mesh(None)
+        self._ghost_of = None
+        self.viewer.set_ghost(None)
+        self.cloud = None  # a reset, a category switch and an opened session start without one
+        self.viewer.set_points(None)
+        self._auto_shadow(True)
+        self._apply_view()
+
+    def new_session(self, confirm: bool = True) -> bool:
+        if self.study.state in ("starting", "saving"):  # the study's own fresh session is on its way
+            self.notify("The study is saving a task or getting the next one ready: a moment\u2026")
+            return False
+        if confirm and self.unsaved_since_save and not self.ask(f"Start a new session? The {self._work_words()} "
+                                                          "that are not saved in a session file will be lost."):
+            return False
+        self.engine.invalidate()
+        self._reset_local()
+        if self.engine_state == "ready":
+            wrec = self._wrec
+            # a new session starts with the category's default (a study task's locked setting stays)
+            mirror = self.mirror_mode if "mirror" in self.conditions else self._start_mirror(self.category)
+
+            def job(holder):
+                rec, s = wrec.recorder, holder.session
+                if rec is not None and len(rec):
+                    rec.reset(s)
+                    if s.mirror != mirror:
+                        rec.set_mirror(s, mirror)  # recorded, so that a replay's later steps see it too
+                else:
+                    s.reset()
+                    s.set_mirror(mirror)
+
+            self.engine.submit("reset", job, channel="shape")
+        else:
+            self._load_session(self.category)
+        self.notify("New session.", toast=False)
+        self._refresh_all()
+        return True
+
+    def _reply_reset(self, r: Reply) -> None:
+        if r.error:
+            self.report_error(f"Could not reset the session: {r.error}")
+        else:
+            self._autosave()
+
+    def _on_category_box(self, cat: str) -> None:
+        if cat == self.category:
+            return
+        if not self.switch_category(cat):
+            self.category_box.blockSignals(True)
+            self.category_box.setCurrentText(self.category)
+            self.category_box.blockSignals(False)
+
+    def switch_category(self, cat: str, confirm: bool = True) -> bool:
+        """Start a fresh session for ``cat`` (asks first when there is unsaved work)."""
+        if cat not in CATEGORIES:
+            raise ValueError(f"unknown category {cat!r}")
+        if cat == self.category:
+            return True
+        if self.study.locks_category:
+            self.notify(f"The category is fixed during a study task ({self.category}).")
+            return False
+        if confirm and self.unsaved_since_save and not self.ask(f"Switch to {cat}s? This starts a fresh session; "
+                                                          f"the current {self._work_words()} will be lost."):
+            return False
+        self.engine.invalidate()
+        self.category = cat
+        if self.category_box.currentText() != cat:
+            self.category_box.blockSignals(True)
+            self.category_box.setCurrentText(cat)
+            self.category_box.blockSignals(False)
+        self._reset_local()
+        self._load_session(cat)
+        return True
