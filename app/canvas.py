@@ -175,7 +175,7 @@ class SketchCanvas(QtWidgets.QWidget):
         self.update()
 
     def over_selection(self, pos: QtCore.QPointF) -> bool:
-        return self.selection is not None and point_in_polygon(self.selection.lasso, self.to_normalized(pos))
+        return self.selection is not None and point_in_polygon(self.selection.lasso, self.to_sketch(pos))
 
     def set_underlay(self, underlay: Underlay | None) -> None:
         """Show ``underlay`` under the strokes (None: no reference photo)."""
@@ -285,6 +285,15 @@ class SketchCanvas(QtWidgets.QWidget):
         a = self.area()
         return ((pos.x() - a.left()) / a.width(), (pos.y() - a.top()) / a.height())
 
+    def to_sketch(self, pos: QtCore.QPointF) -> tuple[float, float]:
+        """The sketch's normalized point shown at widget position ``pos``: ``to_normalized`` through the
+        wheel's scaling preview too (``preview_zoom``, about the image centre), so that a stroke, lasso or
+        selection drag made while the preview shows lands under the pointer, as it is shown (the
+        scaling's reply zooms those strokes like the shape)."""
+        x, y = self.to_normalized(pos)
+        z = self.preview_zoom
+        return (x, y) if z == 1.0 else (0.5 + (x - 0.5) / z, 0.5 + (y - 0.5) / z)
+
     def to_widget(self, x: float, y: float) -> QtCore.QPoint:
         """Normalized canvas coordinates -> integer widget position (for tests and scripts)."""
         a = self.area()
@@ -346,13 +355,13 @@ class SketchCanvas(QtWidgets.QWidget):
             self._stroke_started = time.monotonic()
             self.set_selection(None)
             self._current_tool = Tool.ERASER
-            self._current = [self.to_normalized(e.position())]
+            self._current = [self.to_sketch(e.position())]
             self.update()
         elif e.button() == QtCore.Qt.MouseButton.LeftButton and self.adjust_underlay:
             if self.underlay is not None:
                 self._ul_from, self._ul_start = self.to_normalized(e.position()), self.underlay
         elif e.button() == QtCore.Qt.MouseButton.LeftButton and self.tool is Tool.SELECT:
-            p = self.to_normalized(e.position())
+            p = self.to_sketch(e.position())
             if self.over_selection(e.position()):
                 self._sel_from, self._sel_offset = p, (0.0, 0.0)
             else:
@@ -362,7 +371,7 @@ class SketchCanvas(QtWidgets.QWidget):
         elif e.button() == QtCore.Qt.MouseButton.LeftButton:
             self._stroke_started = time.monotonic()
             self._current_tool = self._active_tool(e.modifiers())
-            p = self.to_normalized(e.position())
+            p = self.to_sketch(e.position())
             self._current = [p, p] if self._current_tool.straight else [p]
             self.update()
         elif e.button() == QtCore.Qt.MouseButton.RightButton:
@@ -377,7 +386,7 @@ class SketchCanvas(QtWidgets.QWidget):
     def _straight_end(self, start: tuple[float, float], pos: QtCore.QPointF, modifiers) -> tuple[float, float]:
         """The end of a straight stroke from ``start`` at the mouse's ``pos``; with Shift its angle
         snaps to a multiple of ``SNAP_DEGREES`` (the length kept)."""
-        x, y = self.to_normalized(pos)
+        x, y = self.to_sketch(pos)
         if not modifiers & QtCore.Qt.KeyboardModifier.ShiftModifier:
             return x, y
         dx, dy = x - start[0], y - start[1]
@@ -406,15 +415,15 @@ class SketchCanvas(QtWidgets.QWidget):
             p = self.to_normalized(e.position())
             self.underlay = self._ul_start.moved(p[0] - self._ul_from[0], p[1] - self._ul_from[1])
         elif self._sel_from is not None:
-            p = self.to_normalized(e.position())
+            p = self.to_sketch(e.position())
             self._sel_offset = (p[0] - self._sel_from[0], p[1] - self._sel_from[1])
         elif self._current is not None:
-            p = self.to_normalized(e.position())
+            p = self.to_sketch(e.position())
             if self._current_tool.straight:
                 self._current[-1] = self._straight_end(self._current[0], e.position(), e.modifiers())
             else:
                 q = self._current[-1]
-                side = self.area().width()
+                side = self.area().width() * self.preview_zoom
                 if math.hypot(p[0] - q[0], p[1] - q[1]) * side >= 0.75:
                     self._current.append(p)
         elif self._drag_last is not None:
@@ -439,14 +448,14 @@ class SketchCanvas(QtWidgets.QWidget):
             if moved.center != start.center:
                 self.underlayChanged.emit(moved)
         elif e.button() == QtCore.Qt.MouseButton.LeftButton and self._sel_from is not None:
-            p = self.to_normalized(e.position())
+            p = self.to_sketch(e.position())
             off = (p[0] - self._sel_from[0], p[1] - self._sel_from[1])
             self._sel_from, self._sel_offset = None, (0.0, 0.0)
             self.update()
             if round(off[0] * SIZE) or round(off[1] * SIZE):
                 self.selectionEdited.emit("move", off)
         elif e.button() == QtCore.Qt.MouseButton.LeftButton and self._current_tool is Tool.SELECT:
-            pts = self._current + [self.to_normalized(e.position())]
+            pts = self._current + [self.to_sketch(e.position())]
             self._current, self._current_tool = None, None
             self.update()
             # (another tool picked mid-lasso: the lasso is dropped, as a selection is when a tool is picked)
@@ -459,8 +468,8 @@ class SketchCanvas(QtWidgets.QWidget):
                 pts[-1] = self._straight_end(pts[0], e.position(), e.modifiers())
                 if pts[0] == pts[1]:
                     pts = pts[:1]
-            elif self.to_normalized(e.position()) != pts[-1]:
-                pts.append(self.to_normalized(e.position()))
+            elif self.to_sketch(e.position()) != pts[-1]:
+                pts.append(self.to_sketch(e.position()))
             if tool is Tool.PEN and self.smoothing > 0:
                 pts = list(smooth_points(pts, self.smoothing))
             if tool.area:
@@ -472,9 +481,10 @@ class SketchCanvas(QtWidgets.QWidget):
                     return
                 width = 1.0 / SIZE  # unused: the region inside the outline is the stroke
             elif tool is Tool.BAR:
-                width = BAR_PX / SIZE  # a band of the engine's size, whatever the widget's
+                width = BAR_PX / SIZE / self.preview_zoom  # a band of the engine's size, whatever the widget's
             else:
-                width = (self.pen_px if tool in (Tool.PEN, Tool.LINE) else self.brush_px) / self.area().width()
+                width = ((self.pen_px if tool in (Tool.PEN, Tool.LINE) else self.brush_px)
+                         / (self.area().width() * self.preview_zoom))  # as wide as shown
             stroke = Stroke(tool, tuple(pts), width)
             self.last_stroke_seconds = time.monotonic() - self._stroke_started
             self.update()
@@ -632,7 +642,7 @@ class SketchCanvas(QtWidgets.QWidget):
             target = target.copy()
             q = QtGui.QPainter(target)
             q.setRenderHint(QtGui.QPainter.RenderHint.Antialiasing)
-            self._paint_stroke(q, tool, cur, self.brush_px / a.width() * n, n, INK)
+            self._paint_stroke(q, tool, cur, self.brush_px / (a.width() * self.preview_zoom) * n, n, INK)
             q.end()
             if tool is Tool.ERASER:
                 ink = target
@@ -658,17 +668,17 @@ class SketchCanvas(QtWidgets.QWidget):
         p.setOpacity(MASK_OPACITY)
         p.drawImage(a, mask)
         if cur is not None and tool is Tool.MASK:
-            p.setPen(QtGui.QPen(MASK_COLOR, self.brush_px, QtCore.Qt.PenStyle.SolidLine,
+            p.setPen(QtGui.QPen(MASK_COLOR, self.brush_px / self.preview_zoom, QtCore.Qt.PenStyle.SolidLine,
                                 QtCore.Qt.PenCapStyle.RoundCap, QtCore.Qt.PenJoinStyle.RoundJoin))
             self._draw_line(p, [QtCore.QPointF(a.left() + x * a.width(), a.top() + y * a.height()) for x, y in cur])
         p.setOpacity(1.0)
         if cur is not None and tool is Tool.BAR:
             p.save()
             p.translate(a.topLeft())
-            self._paint_stroke(p, tool, cur, BAR_PX / SIZE * a.width(), a.width(), INK)
+            self._paint_stroke(p, tool, cur, BAR_PX / SIZE / self.preview_zoom * a.width(), a.width(), INK)
             p.restore()
         if cur is not None and tool in (Tool.PEN, Tool.LINE):
-            p.setPen(QtGui.QPen(INK, self.pen_px, QtCore.Qt.PenStyle.SolidLine,
+            p.setPen(QtGui.QPen(INK, self.pen_px / self.preview_zoom, QtCore.Qt.PenStyle.SolidLine,
                                 QtCore.Qt.PenCapStyle.RoundCap, QtCore.Qt.PenJoinStyle.RoundJoin))
             shown = smooth_points(cur, self.smoothing) if tool is Tool.PEN and self.smoothing > 0 else cur
             self._draw_line(p, [QtCore.QPointF(a.left() + x * a.width(), a.top() + y * a.height()) for x, y in shown])

@@ -210,3 +210,47 @@ def test_a_message_on_the_canvas_goes_when_a_stroke_starts_not_over_the_drawing(
     _move(c, 0.6, 0.6, LEFT)
     QTest.mouseRelease(c, LEFT, NOMOD, c.to_widget(0.6, 0.6))
     assert len(c.strokes) == 1 and c.toast == ""
+
+
+def test_a_stroke_drawn_while_the_wheel_previews_a_scaling_lands_under_the_pointer(canvas):
+    """While the mouse wheel's scaling is previewed (the debounce and the scale step: ``preview_zoom``, the drawing
+    shown zoomed about the centre), a stroke was drawn zoomed away from the pointer (at 0.94 for a pointer at 0.8,
+    zoom 1.46) and went into the shape there: the strokes are now mapped through the preview, so the scaling's reply,
+    which zooms them like the shape, puts them where they were drawn and shown."""
+    import numpy as np
+
+    from app.sketch import Stroke, Tool
+
+    c = canvas
+    z = 1.5
+    c.preview_zoom = z
+    blank = grab_array(c).astype(int)
+    for tool in (Tool.PEN, Tool.ERASER, Tool.MASK, Tool.BAR):
+        c.tool, c.strokes[:] = tool, []
+        QTest.mousePress(c, LEFT, NOMOD, c.to_widget(0.8, 0.2))
+        _move(c, 0.8, 0.3, LEFT)
+        _move(c, 0.8, 0.4, LEFT)
+        if tool is Tool.PEN:  # the line being drawn shows under the pointer, not zoomed away from it
+            ink = np.abs(grab_array(c).astype(int) - blank).sum(-1) > 60
+            ys, xs = np.nonzero(ink)
+            pointer = c.to_widget(0.8, 0.3)
+            assert len(xs) and abs(np.median(xs) - pointer.x()) <= 3, (np.median(xs), pointer.x())
+        QTest.mouseRelease(c, LEFT, NOMOD, c.to_widget(0.8, 0.4))
+        (s,) = c.strokes
+        shown = s.scaled(z)  # where the scaling's reply puts it
+        assert shown.points[0] == pytest.approx((0.8, 0.2), abs=0.005), tool
+        assert shown.points[-1] == pytest.approx((0.8, 0.4), abs=0.005), tool
+        if tool is Tool.ERASER:
+            assert shown.width * c.area().width() == pytest.approx(c.brush_px), tool  # as wide as its ring
+        if tool is Tool.BAR:
+            assert shown.width == pytest.approx(6.0 / 256), tool  # the band the model gets after the step
+    # and so is the Select tool's lasso
+    sel = []
+    c.selectionMade.connect(sel.append)
+    c.tool = Tool.SELECT
+    QTest.mousePress(c, LEFT, NOMOD, c.to_widget(0.75, 0.15))
+    for x, y in ((0.85, 0.15), (0.85, 0.45), (0.75, 0.45)):
+        _move(c, x, y, LEFT)
+    QTest.mouseRelease(c, LEFT, NOMOD, c.to_widget(0.75, 0.45))
+    (lasso,) = sel
+    assert Stroke(Tool.PEN, lasso, 0.01).scaled(z).points[2] == pytest.approx((0.85, 0.45), abs=0.005)
