@@ -75,6 +75,9 @@ def mesh_cell(mesh, view: View, size: int) -> np.ndarray:
 
 def step_label(i: int, step: dict) -> str:
     text = f"#{i} {step.get('kind', '?')}"
+    scale = step.get("scale")
+    if step.get("kind") == "scale" and isinstance(scale, (int, float)):
+        text += f" to {float(scale):.2f}"
     v = step.get("view")
     if isinstance(v, (list, tuple)) and len(v) == 2:
         text += f"  view ({float(v[0]):g}, {float(v[1]):g})"
@@ -83,6 +86,8 @@ def step_label(i: int, step: dict) -> str:
         text += f"  {secs:.2f} s"
     if step.get("mirror"):
         text += f"  mirror {step['mirror']}"
+    elif "mirror" in step:  # recorded as off (a file from before the setting was recorded has no key)
+        text += "  mirror off"
     if step.get("kind") == "category" and step.get("category"):
         text += f"  -> {step['category']}"
     return text

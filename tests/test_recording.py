@@ -291,6 +291,23 @@ def test_replay_command_reproduces_every_mesh(bundle, tmp_path, capsys):
     assert (out / "steps/0002_mask.png").exists()
 
 
+def test_step_labels_say_what_a_scale_or_mirror_step_did(demo):
+    """The storyboard's and Play back's label of a scale step said "#3 scale" without the size, and of a step with
+    Mirror off nothing about it (with it on: "mirror mean"), so a Mirror toggle read "#4 mirror 1.26 s", on or off
+    unknown; now "scale to 1.20" and "mirror off"."""
+    from model.storyboard import step_label
+
+    s, rec = record(demo.model, short=True)  # (the demo session starts with Mirror off)
+    rec.set_mirror(s, "mean")
+    rec.set_scale(s, 1.2)
+    rec.set_mirror(s, None)
+    labels = [step_label(i, st) for i, st in enumerate(rec.steps)]
+    assert labels[0].endswith("mirror off") and labels[2].endswith("mirror mean"), labels
+    assert labels[3].startswith("#3 scale to 1.20  ") and labels[3].endswith("mirror mean"), labels
+    assert labels[4].startswith("#4 mirror  ") and labels[4].endswith("mirror off"), labels
+    assert "mirror" not in step_label(0, {"kind": "generate", "view": [30, 15]})  # a file from before Mirror
+
+
 def test_storyboard_draws_every_step_from_the_file_alone(demo, tmp_path, capsys):
     import cv2
 
