@@ -212,9 +212,9 @@ class FeedbackMixin:
         self.act_undo_shape.setEnabled(self.ready and st is not None and st.can_undo and not shape_busy)
         self.act_redo_shape.setEnabled(self.ready and st is not None and st.can_redo and not shape_busy)
         self.act_export.setEnabled(self.ready and self.has_shape)
-        self.act_load_points.setEnabled(self.ready)
         study = getattr(self, "study", None)
         in_study = study is not None and study.active
+        self.act_load_points.setEnabled(self.ready and not in_study)
         self.act_open_mesh.setEnabled(self.ready and not shape_busy and not in_study)
         self.act_clear_points.setEnabled(self.ready and self.cloud is not None)
         self.act_reference.setEnabled(self.ready and self.has_shape)

@@ -94,6 +94,9 @@ class InputsMixin:
         if not self.ready:
             self.notify(self._unavailable_text())
             return False
+        if self.study.active:  # a study task's shape is sketched (meshes and sessions are not opened either)
+            self.notify("Point clouds cannot be loaded during a study.")
+            return False
         p, wrec, up = Path(path), self._wrec, self.mesh_up
 
         def job(holder):

@@ -57,7 +57,8 @@ class WeightsMixin:
             from model.weights import load_model
 
             model, description = load_model(p, device)
-            Session(category, model=model)  # what the session will be made of: e.g. a PIFu baseline's bundle is not
+            Session(category, model=model)  # refuses a model no session can run (a PIFu baseline's bundle),
+            # here, before the app starts over with it
             return str(description.get("category") or "")
 
         def done(trained_on, error):

@@ -620,7 +620,7 @@ def test_abort_while_a_task_saves_or_the_next_gets_ready_ends_the_study(make_win
     assert rec["aborted"] and rec["tasks"] == []
 
 
-def test_done_without_a_shape_and_abort_ask_first_and_meshes_are_not_opened_in_a_study(make_window, tmp_path):
+def test_done_without_a_shape_and_abort_ask_first_and_meshes_or_clouds_are_not_opened_in_a_study(make_window, tmp_path):
     import trimesh
 
     w = make_window(study_dir=tmp_path / "study")
@@ -635,12 +635,16 @@ def test_done_without_a_shape_and_abort_ask_first_and_meshes_are_not_opened_in_a
     trimesh.creation.box(extents=(0.5, 0.4, 0.3)).export(mesh)
     assert not w.act_open_mesh.isEnabled()
     assert not w.open_mesh(mesh) and "cannot be opened during a study" in w.last_message and not w.has_shape
+    cloud = tmp_path / "cloud.xyz"
+    np.savetxt(cloud, np.random.default_rng(0).uniform(-0.3, 0.3, (500, 3)))
+    assert not w.act_load_points.isEnabled()
+    assert not w.load_points(cloud) and "cannot be loaded during a study" in w.last_message
     w.ask = lambda q: True
     assert c.done_asked() and c.state == "starting" and c.index == 1  # told yes: done, the next task's prompt shows
     c.dialog.done(0)
     assert c.state == "task"
     c.abort_asked()
-    assert c.state == "idle" and w.act_open_mesh.isEnabled()
+    assert c.state == "idle" and w.act_open_mesh.isEnabled() and w.act_load_points.isEnabled()
     w.dialogs = False
 
 
