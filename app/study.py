@@ -254,7 +254,7 @@ class StudyController(QtCore.QObject):
         if self.state == "task":
             t = self.tasks[self.index]
             self.label.setText(f"{self.record['participant']} \u00b7 task {self.index + 1} of {len(self.tasks)}: "
-                               f"{t.prompt}  \u23f1 {_clock(self.elapsed)}")
+                               f"{t.prompt}  \u00b7 time {_clock(self.elapsed)}")  # (no clock glyph: fonts lack it)
 
     def _set_state(self, s: str) -> None:
         self.state = s

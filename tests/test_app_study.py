@@ -734,3 +734,17 @@ def test_a_study_stopped_before_its_questionnaires_goes_on_with_them(make_window
     dlg2.pid.setText("P1")
     dlg2._check()
     assert "has completed the study" in dlg2.error.text() and dlg2.result() != QtWidgets.QDialog.DialogCode.Accepted
+
+
+def test_the_study_bar_shows_its_clock_in_characters_its_font_has(make_window, tmp_path):
+    """The study bar's elapsed time came after a stopwatch sign (U+23F1) that common fonts lack (DejaVu, the
+    fallback of many Linux desktops): every participant saw a box before the time; now the bar is plain text."""
+    from PySide6 import QtGui
+
+    w = make_window(study_dir=tmp_path / "study")
+    assert w.study.begin("P1") and w.study.state == "task"
+    text = w.study.label.text()
+    assert "0:0" in text
+    fm = QtGui.QFontMetrics(w.study.label.font())
+    assert all(fm.inFontUcs4(ord(ch)) for ch in text), [ch for ch in text if not fm.inFontUcs4(ord(ch))]
+    w.study.abort()
