@@ -419,13 +419,19 @@ class StudyController(QtCore.QObject):
             entry["restarted"] = True  # the app stopped while this task ran: it was started again
         self._set_state("saving")
         record, root, run = self.record, self.root, self._run
+        work = self.w._work_marker()  # what the task's session file holds (its canvas is taken now)
         self.w.save_study_task(pdir / name, pdir / f"{name}.ply",
-                               lambda res, err, e=entry, n=name: self._saved(e, n, res, err, (record, root, run)))
+                               lambda res, err, e=entry, n=name: self._saved(e, n, res, err, (record, root, run), work))
         return True
 
-    def _saved(self, entry: dict, name: str, res, err, run_of=None) -> None:
+    def _saved(self, entry: dict, name: str, res, err, run_of=None, work=None) -> None:
         record, root, run = run_of if run_of is not None else (self.record, self.root, self._run)
         stale = run != self._run  # the study was aborted while the task saved
+        if not err and work is not None:
+            # the work is in the task's session file now: after the last task, starting the next participant or
+            # quitting does not ask about it as if it were not saved
+            self.w._saved_marker = work
+            self.w._refresh_title()
         if err:
             if stale:
                 self.w.report_error(f"Could not save the last task of the aborted study: {err}.")

@@ -748,3 +748,33 @@ def test_the_study_bar_shows_its_clock_in_characters_its_font_has(make_window, t
     fm = QtGui.QFontMetrics(w.study.label.font())
     assert all(fm.inFontUcs4(ord(ch)) for ch in text), [ch for ch in text if not fm.inFontUcs4(ord(ch))]
     w.study.abort()
+
+
+def test_after_a_participant_s_last_task_the_next_start_and_quitting_do_not_call_the_work_unsaved(make_window,
+                                                                                                   tmp_path):
+    """The last task's shape stays in the window after the study, saved in the task's session file, yet the title
+    marked it changed and starting the next participant asked "the current shape and sketches that are not saved
+    in a session file will be lost" (so did quitting): now the work a task saved counts as saved; what is drawn
+    after Done does not."""
+    from model.study import Task
+
+    w = make_window(study_dir=tmp_path / "study", tasks=[Task("chair", "Model a chair.", "chair")])
+    assert w.study.begin("P1") and w.study.state == "task"
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert w.has_shape and w.unsaved_since_save
+    assert w.study.done() and w.study.state == "questionnaire"
+    assert w.has_shape and not w.unsaved_since_save and not w.isWindowModified()
+    assert w.study.submit_questionnaires([3] * 10, [2] * 6)
+    asked = []
+    w.dialogs, w.ask = True, lambda q: (asked.append(q), True)[1]
+    assert w.study.begin("P2")
+    assert not asked  # nothing to lose: P1's task is in its session file
+    w.study.dialog.done(0)
+    draw_chair(w)  # P2's work, not saved yet: asked about
+    key(w, Qt.Key.Key_G)
+    assert w.study.done() and w.study.state == "questionnaire" and not w.unsaved_since_save
+    draw(w.canvas, [[(0.1, 0.1), (0.3, 0.1)]])  # drawn after Done: in no file
+    assert w.unsaved_since_save
+    w.study.abort()
+    w.dialogs = False
