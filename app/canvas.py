@@ -130,6 +130,7 @@ class SketchCanvas(QtWidgets.QWidget):
         """The selected part of the drawing (``Tool.SELECT``; ``Sketch.select``), or None."""
         self._sel_from: tuple[float, float] | None = None  # where a drag of the selection began
         self._sel_offset = (0.0, 0.0)
+        self._sel_wheel = 0.0
         self._ants = 0
         self._ants_timer = QtCore.QTimer(self, interval=200)
         self._ants_timer.timeout.connect(self._march)
@@ -165,6 +166,7 @@ class SketchCanvas(QtWidgets.QWidget):
         self.selection = selection
         self._sel_from, self._sel_offset = None, (0.0, 0.0)
         if self.selection is None:
+            self._sel_wheel = 0.0  # the wheel's turn over the selection not yet a whole notch (``wheelEvent``)
             self._ants_timer.stop()
         elif not self._ants_timer.isActive():
             self._ants_timer.start()
@@ -507,7 +509,13 @@ class SketchCanvas(QtWidgets.QWidget):
                     self.update()
                     self.underlayChanged.emit(scaled)
         elif steps and self.tool is Tool.SELECT and self.over_selection(e.position()) and self._sel_from is None:
-            self.selectionEdited.emit("scale", SELECTION_SCALE_STEP ** steps)
+            # whole notches only: a touchpad or a free-spinning wheel sends a notch in many small events, and
+            # each edit resamples the part's pixels (its lines thicken a little every time) and is an undo step
+            self._sel_wheel += steps
+            notches = int(self._sel_wheel)
+            if notches:
+                self._sel_wheel -= notches
+                self.selectionEdited.emit("scale", SELECTION_SCALE_STEP ** notches)
         elif steps:
             self.wheelSteps.emit(steps)
         e.accept()

@@ -254,3 +254,40 @@ def test_a_stroke_drawn_while_the_wheel_previews_a_scaling_lands_under_the_point
     QTest.mouseRelease(c, LEFT, NOMOD, c.to_widget(0.75, 0.45))
     (lasso,) = sel
     assert Stroke(Tool.PEN, lasso, 0.01).scaled(z).points[2] == pytest.approx((0.85, 0.45), abs=0.005)
+
+
+def _wheel(c, x, y, delta):
+    pos = QtCore.QPointF(c.to_widget(x, y))
+    ev = QtGui.QWheelEvent(pos, QtCore.QPointF(c.mapToGlobal(pos)), QtCore.QPoint(0, 0), QtCore.QPoint(0, delta),
+                           NONE, NOMOD, Qt.ScrollPhase.NoScrollPhase, False)
+    QtCore.QCoreApplication.sendEvent(c, ev)
+
+
+def test_a_touchpad_s_small_wheel_steps_over_a_selection_scale_it_once_a_notch(canvas):
+    """A touchpad or a high-resolution wheel sends one notch (120) as many small events (here 15 each); over a
+    selection each was a scale edit of 1.1 ** 0.125: eight undo steps a notch, each resampling the part's pixels,
+    whose 2-px lines came out about 6 px wide after one notch (a single 1.1 edit keeps them 2 px). Now the part is
+    scaled once per whole notch, either way."""
+    import numpy as np
+
+    from app.canvas import SELECTION_SCALE_STEP
+    from app.sketch import Sketch, Tool
+
+    c = canvas
+    base = np.zeros((256, 256), np.float32)
+    base[100:102, 80:170] = 1.0
+    c.set_sketch(Sketch(base=base, base_kind="reference"))
+    c.tool = Tool.SELECT
+    c.set_selection(c.sketch.select(((0.25, 0.25), (0.75, 0.25), (0.75, 0.75), (0.25, 0.75))))
+    edits = []
+    c.selectionEdited.connect(lambda op, v: edits.append((op, v)))
+    for _ in range(7):
+        _wheel(c, 0.5, 0.5, 15)
+    assert edits == []  # not a notch yet
+    _wheel(c, 0.5, 0.5, 15)
+    assert edits == [("scale", pytest.approx(SELECTION_SCALE_STEP))]
+    _wheel(c, 0.5, 0.5, 240)  # a mouse wheel's two notches in one event: as before
+    assert edits[1] == ("scale", pytest.approx(SELECTION_SCALE_STEP ** 2))
+    for _ in range(8):
+        _wheel(c, 0.5, 0.5, -15)
+    assert edits[2:] == [("scale", pytest.approx(1 / SELECTION_SCALE_STEP))]
