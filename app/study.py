@@ -143,6 +143,7 @@ class QuestionnaireDialog(QtWidgets.QDialog):
         outer.addWidget(scroll, 1)
         self.missing = QtWidgets.QLabel()
         self.missing.setStyleSheet("color: #a03000;")
+        self.missing.setWordWrap(True)  # the 16 items still to answer, one line, made the dialog ~950 px wide
         outer.addWidget(self.missing)
         bb = QtWidgets.QDialogButtonBox(QtWidgets.QDialogButtonBox.StandardButton.Ok)
         self.ok = bb.button(QtWidgets.QDialogButtonBox.StandardButton.Ok)

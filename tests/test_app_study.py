@@ -778,3 +778,15 @@ def test_after_a_participant_s_last_task_the_next_start_and_quitting_do_not_call
     assert w.unsaved_since_save
     w.study.abort()
     w.dialogs = False
+
+
+def test_the_questionnaires_keep_the_size_they_open_at_with_every_item_still_to_answer(qtbot):
+    """The line under the questions listing the items still to answer (all 16 at first) was one line, so the
+    dialog opened about 950 px wide instead of its 760 (wider than a small laptop's window); it wraps now."""
+    from app.study import QuestionnaireDialog
+
+    dlg = QuestionnaireDialog()
+    qtbot.addWidget(dlg)
+    dlg.show()
+    pump(50)
+    assert "TLX Q6" in dlg.missing.text() and dlg.width() <= 780, dlg.width()
