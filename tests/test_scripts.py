@@ -559,3 +559,74 @@ def test_mirror_modes_known_answers():
     assert mm.near_weight([View(30, 15)], 0.5) == 0.75
     np.testing.assert_array_equal(mm.symmetrise(vals, "near", 1.0)[5:], vals[5:])  # the seen half kept
     np.testing.assert_allclose(mm.symmetrise(vals, "near", 0.5), (vals + vals[::-1]) / 2)
+
+
+def test_retrain_overrides_for_another_machine(tmp_path):
+    """retrain.sh's optional STEPS, MORE_AGG, DATA, COUNT, DATA_WORKERS and TRAIN_ARGS (scripts/device_train.sh's
+    GPU run) reach every command, the later flags after the recipe's (argparse keeps the last), and the
+    descriptions name them; a malformed STEPS is refused before anything runs."""
+    run = tmp_path / "g"
+    r = _dry_run("retrain.sh", "chair", str(run), STEPS="4800,3200,4800,1600", MORE_AGG="1600",
+                 DATA=str(tmp_path / "d"), COUNT="400", DATA_WORKERS="16", TRAIN_ARGS="--batch 16 --workers 8")
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0] == f"ga-sketching data build --category chair --count 400 --out {tmp_path / 'd'} --workers 16"
+    trains = [ln for ln in lines if ln.startswith("ga-sketching train ")]
+    assert "--steps 4800,3200,4800,1600 " in trains[0] and "--steps 1600 " in trains[1]
+    assert all(f"--data {tmp_path / 'd'} " in ln and ln.endswith("--batch 16 --workers 8 --seed 0") for ln in trains)
+    assert all(ln.index("--threads 1") < ln.index("--batch 16") for ln in trains)
+    for d in (run, tmp_path / "g_agg"):
+        desc = json.loads((d / "description.json").read_text())
+        assert desc["data"].startswith(f"{tmp_path / 'd'}: 400 procedural chair shapes (ga-sketching data build --count 400")
+        assert "steps 4800,3200,4800,1600" in desc["recipe"] and "train arguments added: --batch 16 --workers 8" in desc["recipe"]
+    none = _dry_run("retrain.sh", "chair", str(run), MORE_AGG="0")
+    assert sum(ln.startswith("ga-sketching train ") for ln in none.stdout.splitlines()) == 1
+    for env, message in (({"STEPS": "5,5"}, "STEPS is four step counts"), ({"MORE_AGG": "x"}, "MORE_AGG must be"),
+                         ({"COUNT": "-1"}, "COUNT must be")):
+        bad = _dry_run("retrain.sh", "chair", str(run), **env)
+        assert bad.returncode == 2 and message in bad.stderr and not bad.stdout, bad.stderr
+
+
+def _stage_csv(path: Path, rows: list[tuple[int, float]]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("step,seconds,loss\n" + "".join(f"{s},{t},0.5\n" for s, t in rows))
+
+
+def test_device_steps_scales_the_recipe_to_the_budget(tmp_path):
+    """device_steps.py: each stage's seconds per step between its first and last logged rows (start-up in the
+    first row left out), one factor for every stage so the recipe fills the budget, capped; clear refusals."""
+    ds = _script_module("device_steps")
+    calib, agg = tmp_path / "calib", tmp_path / "calib_agg"
+    for stage, per in (("s2d", 0.01), ("s2d_ref", 0.02), ("single", 0.05), ("agg", 0.1)):
+        _stage_csv(calib / f"{stage}.csv", [(25, 30.0), (50, 30.0 + 25 * per)])  # 30 s of start-up before row one
+    _stage_csv(agg / "agg.csv", [(25, 5.0), (50, 5.0 + 25 * 0.08)])
+    assert ds.seconds_per_step(calib / "single.csv") == pytest.approx(0.05)
+    # recipe cost: 1200*0.01 + 800*0.02 + 1200*0.05 + 400*0.1 + 400*0.08 = 160 s; 480 s is 3 times it
+    steps, more, factor, per = ds.size(calib, agg, 480, [1200, 800, 1200, 400], 400)
+    assert factor == pytest.approx(3.0) and steps == [3600, 2400, 3600, 1200] and more == 1200
+    assert per == pytest.approx([0.01, 0.02, 0.05, 0.1, 0.08])
+    steps, more, factor, _ = ds.size(calib, agg, 80, [1200, 800, 1200, 400], 400)  # a slow machine: fewer steps
+    assert factor == pytest.approx(0.5) and steps == [600, 400, 600, 200] and more == 200
+    assert ds.size(calib, agg, 1e6, [1200, 800, 1200, 400], 0, max_factor=10)[:3] == ([12000, 8000, 12000, 4000], 0, 10)
+    with pytest.raises(ValueError, match="no time left"):
+        ds.size(calib, agg, -5, [1200, 800, 1200, 400], 400)
+    _stage_csv(agg / "agg.csv", [(25, 5.0)])
+    with pytest.raises(ValueError, match="two logged rows"):
+        ds.size(calib, agg, 480, [1200, 800, 1200, 400], 400)
+    with pytest.raises(ValueError, match="no such stage log"):
+        ds.seconds_per_step(tmp_path / "none.csv")
+    r = subprocess.run([sys.executable, str(ROOT / "scripts/device_steps.py"), str(calib), str(agg), "480",
+                        "1200,800,1200,400", "0"], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.split()[:3] == ["4500,3000,4500,1500", "0", "3.750"]  # 128 s without the second agg, r.stdout + r.stderr
+
+
+def test_device_train_refuses_without_a_gpu(tmp_path):
+    """device_train.sh on a machine whose torch sees no GPU stops before building anything, and says why."""
+    env = dict(os.environ, PYTHON=sys.executable, OUT=str(tmp_path / "out"), WORK=str(tmp_path / "w"),
+               GA_SKETCHING_DEVICE="cpu")
+    r = subprocess.run(["bash", str(ROOT / "scripts/device_train.sh"), "chair", "60"], env=env,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "torch sees no GPU here" in r.stderr, r.stderr
+    assert not (tmp_path / "w" / "data").exists()
+    bad = subprocess.run(["bash", str(ROOT / "scripts/device_train.sh"), "sofa"], env=env, capture_output=True, text=True)
+    assert bad.returncode == 2 and "usage: device_train.sh" in bad.stderr
