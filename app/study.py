@@ -38,6 +38,7 @@ from model.study import (
     TLX_ITEMS,
     StudyError,
     Task,
+    case_twin,
     check_participant_id,
     mark_resumed,
     new_record,
@@ -49,6 +50,16 @@ from model.study import (
 )
 
 log = logging.getLogger(__name__)
+
+
+def _twin_text(root: Path, pid: str) -> str:
+    """Why ``pid`` cannot start under ``root`` when a participant's ID there is the same but for case
+    (``model.study.case_twin``), or ''."""
+    twin = case_twin(root, pid)
+    if twin is None:
+        return ""
+    return (f"{twin} is already a participant in {root}, and {pid} differs from it only in case (one folder on "
+            f"macOS and Windows): type {twin} to go on with that participant, or choose another ID.")
 
 
 def _clock(seconds: float) -> str:
@@ -104,6 +115,10 @@ class ParticipantDialog(QtWidgets.QDialog):
             return
         if self.root is None:
             self.error.setText("Choose the study folder first.")
+            return
+        twin = _twin_text(self.root, pid)
+        if twin:
+            self.error.setText(twin)
             return
         if (self.root / pid / STUDY_JSON).exists():
             try:  # an unfinished study (the app stopped mid-way) goes on: begin() asks
@@ -313,6 +328,10 @@ class StudyController(QtCore.QObject):
             pid = check_participant_id(participant)
         except StudyError as e:
             self.w.report_error(str(e))
+            return False
+        twin = _twin_text(self.root, pid)
+        if twin:  # (a resumed participant typed in another case would start a second study from task 1)
+            self.w.report_error(twin)
             return False
         old = None
         if (self.root / pid / STUDY_JSON).exists():

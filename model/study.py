@@ -298,6 +298,19 @@ def check_participant_id(pid: str) -> str:
     return pid
 
 
+def case_twin(root, pid: str) -> str | None:
+    """The participant folder under ``root`` (one with a ``study.json``) whose ID is ``pid`` but for case (``p1``
+    for ``P1``), or None: on macOS and Windows the two are one folder, and elsewhere a mistyped ID would start a new
+    study beside the participant meant (one whose study stopped mid-way goes on only under its own ID)."""
+    root = Path(root)
+    if not root.is_dir():
+        return None
+    for d in sorted(root.iterdir()):
+        if d.name != pid and d.name.casefold() == pid.casefold() and (d / STUDY_JSON).is_file():
+            return d.name
+    return None
+
+
 def new_record(participant: str, tasks=DEFAULT_TASKS) -> dict:
     from .recording import app_version, utc_now
 

@@ -790,3 +790,33 @@ def test_the_questionnaires_keep_the_size_they_open_at_with_every_item_still_to_
     dlg.show()
     pump(50)
     assert "TLX Q6" in dlg.missing.text() and dlg.width() <= 780, dlg.width()
+
+
+def test_a_participant_id_typed_in_another_case_is_refused_naming_the_participant(make_window, tmp_path):
+    """After a crash in P1's second task the operator typed p1: a new study started for p1 at task 1, beside P1's
+    (on Linux two folders; on macOS and Windows one, with P1's record in it), and P1 never went on. Now an ID that
+    is an existing participant's but for case is refused, naming that participant, in the start dialog too."""
+    from app.study import ParticipantDialog
+    from model.study import DEFAULT_TASKS
+
+    root = tmp_path / "study"
+    w1 = make_window(study_dir=root)
+    assert w1.study.begin("P1")
+    draw_chair(w1)
+    key(w1, Qt.Key.Key_G)
+    assert w1.study.done() and w1.study.index == 1  # the app "crashes" in task 2
+
+    w2 = make_window(study_dir=root)
+    c = w2.study
+    assert not c.begin("p1", resume=True) and c.state == "idle"
+    assert "P1 is already a participant" in w2.last_error and "type P1" in w2.last_error
+    assert sorted(p.name for p in root.iterdir()) == ["P1"]
+    dlg = ParticipantDialog(w2, root, DEFAULT_TASKS)
+    dlg.pid.setText("p1")
+    dlg._check()
+    assert "P1 is already a participant" in dlg.error.text() and not hasattr(dlg, "participant")
+    dlg.deleteLater()
+    assert c.begin("P1", resume=True) and c.index == 1  # the participant meant goes on
+    c.abort()
+    assert c.begin("P2") and c.state == "task"  # other IDs as before
+    c.abort()
