@@ -325,7 +325,9 @@ def _check_output(out) -> Path:
     if p.suffix.lower() not in EXPORT_FORMATS:
         raise CliError(f"cannot write {p}: unknown format {p.suffix!r} (use one of {', '.join(EXPORT_FORMATS)})")
     if not p.parent.is_dir():
-        raise CliError(f"cannot write {p}: the folder {p.parent} does not exist")
+        from .data.store import missing_folder
+
+        raise CliError(f"cannot write {p}: {missing_folder(p.parent)}")
     return check_output_file(p, "the mesh")
 
 

@@ -111,7 +111,7 @@ from typing import Callable
 
 import numpy as np
 
-from .data.store import atomic_write_bytes, refuse_overwriting
+from .data.store import atomic_write_bytes, missing_folder, refuse_overwriting
 
 log = logging.getLogger(__name__)
 
@@ -606,7 +606,7 @@ def write_session(path, files: dict[str, bytes], doc: dict) -> Path:
                 z.writestr(rel, b)
             z.writestr(SESSION_JSON, data)
         if not path.parent.is_dir():
-            raise FileNotFoundError(f"cannot save to {path}: the folder {path.parent} does not exist")
+            raise FileNotFoundError(f"cannot save to {path}: {missing_folder(path.parent)}")
         _write_bytes(path, buf.getvalue())
         return path
     if path.exists() and not path.is_dir():
@@ -614,7 +614,7 @@ def write_session(path, files: dict[str, bytes], doc: dict) -> Path:
     if path.is_dir() and any(path.iterdir()) and not (path / SESSION_JSON).exists():
         raise ValueError(f"will not overwrite {path}: it is a folder that is not a session (no {SESSION_JSON})")
     if not path.parent.is_dir():
-        raise FileNotFoundError(f"cannot save to {path}: the folder {path.parent} does not exist")
+        raise FileNotFoundError(f"cannot save to {path}: {missing_folder(path.parent)}")
     tag = uuid.uuid4().hex[:8]
     tmp = path.parent / f".{path.name}.tmp-{tag}"
     old = path.parent / f".{path.name}.old-{tag}"

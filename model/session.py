@@ -95,6 +95,7 @@ import trimesh
 
 from .cameras import BG_DEPTH, IMG, View, grid_points, mirror_image, project
 from .config import resolve_device
+from .data.store import missing_folder
 from .extract import DEFAULT_RULE, Extraction, Extractor, Rule, check_mirror, mesh_from_grid
 from .lines import sketch_of
 from .nets.common import as_cameras, autocast_context, bf16_available
@@ -133,7 +134,7 @@ def export_format(path) -> str:
         raise ValueError(f"cannot export to {path}: unknown format {path.suffix!r} "
                          f"(use one of {', '.join(EXPORT_FORMATS)})")
     if not path.parent.is_dir():
-        raise FileNotFoundError(f"cannot export to {path}: the folder {path.parent} does not exist")
+        raise FileNotFoundError(f"cannot export to {path}: {missing_folder(path.parent)}")
     return ftype
 
 

@@ -296,3 +296,11 @@ def test_output_into_a_closed_pipe_ends_quietly(tmp_path):
     err = p.stderr.read().decode()
     p.wait(timeout=120)
     assert p.returncode == 141 and err == "", (p.returncode, err)
+
+
+def test_reconstruct_output_under_a_file_says_it_is_a_file(capsys, tmp_path, a_file):
+    """``-o plain.txt/o.obj`` said "the folder plain.txt does not exist"; now that it is a file, not a folder."""
+    err = _error(["reconstruct", "--category", "chair", "--sketch", tmp_path / "a.png", "--view", "30,15",
+                  "-o", a_file / "o.obj"], capsys)
+    assert f"{a_file} is a file, not a folder" in err and "does not exist" not in err, err
+    assert a_file.read_text() == "keep me\n"

@@ -934,3 +934,20 @@ def test_timeline_lists_the_reachable_states_and_goto_moves_along_it(demo):
         s.goto(4)
     s.generate(demo.sketches[1], V1)  # a new step drops the redo branch
     assert [e["kind"] for e in s.timeline()] == ["empty", "first", "refine"]
+
+
+def test_saving_or_exporting_under_a_file_says_it_is_a_file_not_a_missing_folder(demo, tmp_path):
+    """A path whose folder is a file was refused with "the folder X does not exist", X there for all to see (the
+    export, the session file, reconstruct's -o): now the message says X is a file, not a folder."""
+    from model.recording import write_session
+
+    s = _session(demo, resolution=32)
+    s.generate(demo.sketches[0], V0)
+    (tmp_path / "notes").write_text("x")
+    for write in (lambda p: s.export(p / "a.obj"), lambda p: write_session(p / "s.zip", {}, {}),
+                  lambda p: write_session(p / "s", {}, {})):
+        with pytest.raises(OSError) as e:
+            write(tmp_path / "notes")
+        assert "notes is a file, not a folder" in str(e.value) and "does not exist" not in str(e.value)
+        with pytest.raises(OSError, match="the folder .*missing does not exist"):
+            write(tmp_path / "missing")

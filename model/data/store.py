@@ -83,6 +83,13 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         raise
 
 
+def missing_folder(folder) -> str:
+    """Why files cannot be written into ``folder``, which is not a folder: "the folder F does not exist", or, where
+    a file has that name, "F is a file, not a folder"."""
+    f = Path(folder)
+    return f"{f} is a file, not a folder" if f.exists() else f"the folder {f} does not exist"
+
+
 def refuse_overwriting(out, inputs, what: str = "the output") -> None:
     """A ``ValueError`` when writing ``out`` would replace one of ``inputs``: ``out`` is one of them,
     or lies inside one that is a folder (a session's, a run's). Paths are compared resolved."""
