@@ -298,8 +298,7 @@ class ShapeMixin:
         if not self.ready or not self.has_shape:
             self.notify("Generate a shape first; the mouse wheel then scales it.")
             return
-        base = self._wheel_total if self._wheel_total is not None else self.shape.scale
-        total = float(np.clip(base * WHEEL_FACTOR ** steps, *SCALE_RANGE))
+        total = float(np.clip(self._scale_ahead() * WHEEL_FACTOR ** steps, *SCALE_RANGE))
         self._wheel_total = total
         self.canvas.preview_zoom = total / max(self.shape.scale, 1e-6)
         self.canvas.update()
@@ -308,9 +307,20 @@ class ShapeMixin:
             self._wheel_timer.stop()
             self._send_scale()
 
+    def _scale_ahead(self) -> float:
+        """The scale the shape is going to: the wheel's total not sent yet, else the one a scale step now running
+        was sent with (a notch turned meanwhile goes on from it, not from the shape's scale before the step:
+        it was lost), else the shape's."""
+        if self._wheel_total is not None:
+            return self._wheel_total
+        gen, total = getattr(self, "_scale_sent", None) or (None, None)
+        if gen is not None and self.engine.latest.get("shape") == gen and self.engine.busy_on("shape"):
+            return total
+        return self.shape.scale
+
     def reset_scale(self) -> None:
         """Back to the generated size (scale 1), like the wheel; says so when it is already."""
-        if self.has_shape and abs(self.shape.scale - 1.0) < 1e-6 and self._wheel_total is None:
+        if self.has_shape and abs(self._scale_ahead() - 1.0) < 1e-6:
             self.notify("The shape is at the size it was generated at.")
             return
         self.canvas.preview_zoom = 1.0 / max(self.shape.scale, 1e-6) if self.has_shape else 1.0
@@ -343,8 +353,11 @@ class ShapeMixin:
         # the feature tensor is scaled (paper Sec. 3.3); strokes drawn at this view and not generated yet go in
         # with the scaling, zoomed like the shape. A canvas that holds only what was generated from, or the
         # engine's own reference sketch, adds nothing: sent again it would count as one more view per wheel
-        # turn and pull the shape towards its own rendering.
-        zoomed = state.zoomed(factor).engine_image(self.category) if self.history.dirty else None
+        # turn and pull the shape towards its own rendering. With a mask painted the strokes are a masked edit
+        # still to generate (G): sent unmasked they would change the shape outside the mask, so the step scales
+        # the shape alone and they stay on the canvas, scaled with it (``_reply_scale``).
+        masked = state.has_mask
+        zoomed = state.zoomed(factor).engine_image(self.category) if self.history.dirty and not masked else None
         sketch, view = (zoomed, self.view) if zoomed is not None and zoomed.any() else (None, None)
         key, ref_view = self.key, self.view
         strokes = sketch_strokes(state) if sketch is not None else None
@@ -359,8 +372,8 @@ class ShapeMixin:
             ref = s.reference_sketch(ref_view) if st.n_views > 0 else None
             return st, ref, key, factor
 
-        self._pending_scale = (self.history, state)
-        self.engine.submit("scale", job, channel="shape")
+        self._pending_scale = (self.history, state, sketch is None and masked)
+        self._scale_sent = (self.engine.submit("scale", job, channel="shape"), total)
 
     def _reply_scale(self, r: Reply) -> None:
         if self._wheel_total is None:
@@ -371,24 +384,40 @@ class ShapeMixin:
             return
         st, ref, key, factor = r.value
         self._set_shape(st)
-        hist, sent = getattr(self, "_pending_scale", (None, None))
+        hist, sent, held = getattr(self, "_pending_scale", (None, None, False))
         if ref is not None and key == self.key and hist is self.history:
             cur = hist.current
             # the sketch went into the shape with the scaling: the canvas becomes the fresh
             # reference sketch (strokes drawn since the request stay, scaled, on top)
-            keep = () if cur is sent else tuple(s.scaled(factor) for s in cur.ink[len(sent.ink):])
             new = Sketch(base=np.asarray(ref.sketch, np.float32), base_kind="reference",
                          mask=tuple(m.scaled(factor) for m in cur.mask))
+            if not held:
+                kept = () if cur is sent else cur.ink[len(sent.ink):]
+            else:  # a masked edit's strokes were not sent: they stay on the canvas to generate, scaled with it
+                kept = _pending_ink(cur, hist.clean)
             # the canvas of the scaled shape starts over: an undo must not bring back the drawing at the
             # old size as strokes to generate from (Ctrl+Alt+Z takes the scaling itself back)
             hist.restart(new)
-            if keep:
-                hist.push(dataclasses.replace(new, ink=keep))
+            if kept is None:  # not strokes on top of what was generated from: the canvas as the wheel showed it
+                hist.push(cur.zoomed(factor))
+            elif kept:
+                hist.push(dataclasses.replace(new, ink=tuple(s.scaled(factor) for s in kept)))
         if self._wheel_total is not None:
             self.canvas.preview_zoom = self._wheel_total / max(st.scale, 1e-6)
         self.notify(f"Scale {st.scale:.2f}.", toast=False)
         self._refresh_all()
         self._autosave()
+
+
+def _pending_ink(state: Sketch, clean: Sketch) -> tuple | None:
+    """The strokes of ``state`` drawn on top of ``clean`` (what the shape was generated from, or the engine's
+    reference sketch): ``state``'s ink after ``clean``'s, with the same base; None when ``state`` is not
+    ``clean`` with strokes added (e.g. undone past it, or a loaded image)."""
+    n, a, b = len(clean.ink), state.base, clean.base
+    same_base = a is b or (a is not None and b is not None and np.array_equal(a, b))
+    if not same_base or len(state.ink) < n or any(s is not c for s, c in zip(state.ink, clean.ink)):
+        return None
+    return state.ink[n:]
 
 
 def _timeline_text(e: dict) -> str:

@@ -146,6 +146,7 @@ class WeightsMixin:
     def _reset_local(self) -> None:
         self._wheel_timer.stop()
         self._wheel_total = None
+        self._scale_sent = None
         self._ref_wanted = None
         self.canvas.preview_zoom = 1.0
         self.drafts.clear()

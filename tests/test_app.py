@@ -496,6 +496,113 @@ def test_the_wheel_at_the_scale_limit_adds_no_step(window):
     assert len(w.shape.timeline) == len(st.timeline) + 1
 
 
+def _wheel_notches(canvas, notches: int) -> None:
+    """A real mouse-wheel event over the middle of the canvas, ``notches`` notches away from the user."""
+    pos = QtCore.QPointF(canvas.to_widget(0.5, 0.5))
+    ev = QtGui.QWheelEvent(pos, canvas.mapToGlobal(pos), QtCore.QPoint(0, 0), QtCore.QPoint(0, 120 * notches),
+                           Qt.MouseButton.NoButton, Qt.KeyboardModifier.NoModifier, Qt.ScrollPhase.NoScrollPhase,
+                           False)
+    QtWidgets.QApplication.sendEvent(canvas, ev)
+
+
+def test_a_wheel_notch_turned_while_a_scale_step_runs_is_applied_after_it(make_window, factory):
+    """A notch turned while the worker ran a scale step started from the shape's scale before that step (the
+    wheel's total was None by then): two notches of 1.1 came out 1.10, one step, the second notch lost."""
+    import threading
+
+    entered, release = threading.Event(), threading.Event()
+
+    class GatedScale:
+        """The session; ``set_scale`` waits in the worker thread until the test releases it."""
+
+        def __init__(self, session):
+            self._s = session
+
+        def set_scale(self, *a, **k):
+            entered.set()
+            assert release.wait(20)
+            return self._s.set_scale(*a, **k)
+
+        def __getattr__(self, name):
+            return getattr(self._s, name)
+
+    w = make_window(session_factory=lambda c: GatedScale(factory(c)), sync=False)
+    assert wait_until(lambda: w.engine_state == "ready", 20) and not w.engine.sync
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert wait_until(lambda: w.has_shape and not w.engine.busy_on("shape"), 30), w.last_message
+    n = len(w.shape.timeline)
+    try:
+        _wheel_notches(w.canvas, 1)
+        assert wait_until(entered.is_set, 10)  # the debounce sent the step; the worker is in it
+        _wheel_notches(w.canvas, 1)  # a second notch meanwhile
+        assert w.canvas.preview_zoom == pytest.approx(1.21)  # previewed from the size the running step goes to
+    finally:
+        release.set()
+    assert wait_until(lambda: w.shape.scale == pytest.approx(1.21) and not w.engine.busy_on("shape"), 30), \
+        (w.shape.scale, w.last_message)
+    pump(2 * 200)  # no third step follows
+    assert w.shape.scale == pytest.approx(1.21) and not w.engine.busy_on("shape")
+    assert [e["scale"] for e in w.shape.timeline[n:]] == [pytest.approx(1.1), pytest.approx(1.21)]
+    assert w.canvas.preview_zoom == 1.0 and "1.21" in w.info_label.text()
+    # 0 (back to the generated size) while a step away from it runs: not "already at it", from the old scale
+    key(w, Qt.Key.Key_0)
+    assert wait_until(lambda: w.shape.scale == pytest.approx(1.0) and not w.engine.busy_on("shape"), 30)
+    n = len(w.shape.timeline)
+    entered.clear(), release.clear()
+    try:
+        _wheel_notches(w.canvas, 1)
+        assert wait_until(entered.is_set, 10)
+        key(w, Qt.Key.Key_0)
+        assert "at the size it was generated at" not in w.last_message
+    finally:
+        release.set()
+    assert wait_until(lambda: len(w.shape.timeline) == n + 2 and not w.engine.busy_on("shape"), 30), \
+        (w.shape.scale, w.last_message)
+    assert [e["scale"] for e in w.shape.timeline[n:]] == [pytest.approx(1.1), pytest.approx(1.0)]
+
+
+def test_the_wheel_keeps_a_pending_masked_edit_to_generate(window):
+    """A mask and strokes in it, then a wheel notch: the strokes went in with the scaling as an unmasked sketch
+    ("Scaled to 1.10 with a sketch at 120\u00b0"), changing the shape outside the mask, and left the canvas as
+    generated while the mask stayed. The scaling now scales the shape alone; the mask and the strokes stay on the
+    canvas, scaled with it as the wheel's preview showed them, for the masked edit."""
+    from app.window_shape import _timeline_text
+
+    w = window
+    generated(w)
+    w.set_view(120, 15)
+    key(w, Qt.Key.Key_M)
+    draw(w.canvas, [[(0.3, 0.2), (0.7, 0.2), (0.7, 0.45)]])
+    key(w, Qt.Key.Key_P)
+    draw(w.canvas, [[(0.35, 0.15), (0.5, 0.1), (0.65, 0.15)], [(0.4, 0.3), (0.6, 0.35)]])
+    before = w.history.current
+    assert before.has_mask and len(before.ink) == 2 and w.history.dirty
+    n_views = w.shape.n_views
+    _wheel_notches(w.canvas, 1)
+    st = w.shape
+    assert st.kind == "scale" and st.scale == pytest.approx(1.1)
+    assert st.n_views == n_views and st.timeline[-1]["view"] is None  # no sketch went in with the scaling
+    assert _timeline_text(st.timeline[-1]).startswith("Scaled to 1.10") and "sketch" not in _timeline_text(
+        st.timeline[-1])
+    h, cur = w.history, w.history.current
+    assert h.dirty and cur.base_kind == "reference"  # still to generate, over the scaled shape's reference
+    assert len(cur.ink) == 2 and len(cur.mask) == len(before.mask)
+    for got, was in zip(cur.ink + cur.mask, before.ink + before.mask):
+        np.testing.assert_allclose(np.asarray(got.points) - 0.5, (np.asarray(was.points) - 0.5) * 1.1, atol=1e-6)
+    assert cur.has_mask
+    # the edit then goes as one: masked, at this view, at the new scale
+    key(w, Qt.Key.Key_G)
+    assert w.shape.kind == "edit" and w.shape.scale == pytest.approx(1.1) and "Edited" in w.last_message
+    assert w.shape.n_views == n_views + 1 and not w.history.current.mask
+    # a mask alone (nothing drawn in it) does not send the canvas's reference sketch with a scaling either
+    key(w, Qt.Key.Key_M)
+    draw(w.canvas, [[(0.3, 0.6), (0.7, 0.6)]])
+    _wheel_notches(w.canvas, 1)
+    assert w.shape.kind == "scale" and w.shape.n_views == n_views + 1 and w.shape.timeline[-1]["view"] is None
+    assert w.history.current.has_mask and not w.history.current.ink
+
+
 # -- files ---------------------------------------------------------------------------------------
 
 def test_export_writes_meshes_trimesh_loads(window, tmp_path):
