@@ -230,6 +230,7 @@ class Engine(QtCore.QObject):
         self.latest: dict[str, int] = {}
         self._floor = 0  # replies at or below this generation are stale on every channel
         self.pending: dict[str, int] = {}
+        self._outstanding: dict[int, tuple[str, str]] = {}  # generation -> (kind, channel), until its reply
         self.dropped = 0
         self._thread: QtCore.QThread | None = None
         if not self.sync:
@@ -251,6 +252,7 @@ class Engine(QtCore.QObject):
         self.latest[channel] = gen
         was_busy = self.busy
         self.pending[channel] = self.pending.get(channel, 0) + 1
+        self._outstanding[gen] = (kind, channel)
         if not was_busy:
             self.busyChanged.emit(True)
         job = (gen, kind, channel, fn)
@@ -274,8 +276,13 @@ class Engine(QtCore.QObject):
     def busy_on(self, channel: str) -> bool:
         return self.pending.get(channel, 0) > 0
 
+    def pending_kinds(self, channel: str) -> list[str]:
+        """The kinds of the requests on ``channel`` whose replies have not come yet, oldest first."""
+        return [k for _, (k, c) in sorted(self._outstanding.items()) if c == channel]
+
     def _on_reply(self, reply: Reply) -> None:
         self.pending[reply.channel] = max(0, self.pending.get(reply.channel, 0) - 1)
+        self._outstanding.pop(reply.gen, None)
         if self.is_stale(reply):
             self.dropped += 1
             log.debug("dropped stale reply %s #%d", reply.kind, reply.gen)

@@ -98,6 +98,14 @@ CANVAS_AUTOSAVE_MS = 3000
 the last one, so that a crash loses at most that much drawing; shape steps autosave at once."""
 
 
+CLOSE_FINISHES = frozenset({"generate", "undo", "redo", "goto", "mirror", "scale"})
+"""The shape steps a closing window waits for and handles the reply of (a step of a few seconds each); an opened
+session's replay, a mesh fit and a reset are not waited for here (the replay and the fit stop at their next step)."""
+
+CLOSE_STEP_WAIT_MS = 120000
+"""How long a closing window waits for the running shape step's reply (then it closes without it, as before)."""
+
+
 class MainWindow(UiMixin, EngineMixin, CanvasMixin, ViewMixin, ShapeMixin, InputsMixin, ExportMixin,
                  FilesMixin, WeightsMixin, StudyMixin, FeedbackMixin, QtWidgets.QMainWindow):
     """The GA-Sketching window.
@@ -252,6 +260,9 @@ class MainWindow(UiMixin, EngineMixin, CanvasMixin, ViewMixin, ShapeMixin, Input
     # ================================================================= lifetime =============
 
     def closeEvent(self, e: QtGui.QCloseEvent) -> None:
+        if getattr(self, "_closing", False):  # a close while the first one waits for the running step
+            e.ignore()
+            return
         if self.dialogs and self.unsaved_since_save and not self.ask(self._quit_question()):
             e.ignore()
             return
@@ -262,14 +273,24 @@ class MainWindow(UiMixin, EngineMixin, CanvasMixin, ViewMixin, ShapeMixin, Input
         fitting = getattr(self, "_mesh_progress", None) is not None
         if fitting:
             self._mesh_progress.cancel()  # a fit stops at its next step (seconds), so the worker can finish
+        steps = self.engine.pending_kinds("shape")
+        if steps and set(steps) <= CLOSE_FINISHES:
+            # a shape step of a few seconds runs: its reply is handled as usual (the strokes it was generated
+            # from marked so, the shape shown, autosaved with them), so that the autosave's canvas matches its
+            # recorded steps (invalidated first, the step was recorded and its strokes autosaved as new ones)
+            self._closing = True  # (the events handled meanwhile may bring a second close: ignored)
+            self._say_finishing()
+            if not self.engine.wait_for("shape", CLOSE_STEP_WAIT_MS):
+                log.warning("the running shape step did not finish in %d ms; closing without its reply",
+                            CLOSE_STEP_WAIT_MS)
+            self._closing = False
         self.engine.invalidate()
         if self._canvas_autosave_timer.isActive():  # strokes of the last seconds, not autosaved yet
             self._autosave()
-            if not self.engine.wait_for("autosave"):
-                log.warning("the last autosave did not finish in time")
+        if self.engine.busy_on("autosave") and not self.engine.wait_for("autosave"):
+            log.warning("the last autosave did not finish in time")
         if self.engine.busy:  # the wait below can take the rest of a step: say why the window is still there
-            self.statusBar().showMessage("Finishing the step that is running, then closing\u2026")
-            self.statusBar().repaint()
+            self._say_finishing()
         self.engine.shutdown(60000 if fitting else 10000)
         if self.autosave is not None:
             try:
@@ -279,6 +300,11 @@ class MainWindow(UiMixin, EngineMixin, CanvasMixin, ViewMixin, ShapeMixin, Input
             self.autosave = None
         self.viewer.close_viewer()
         super().closeEvent(e)
+
+    def _say_finishing(self) -> None:
+        """Why a closing window is still there (its wait for the running step handles no input)."""
+        self.statusBar().showMessage("Finishing the step that is running, then closing\u2026")
+        self.statusBar().repaint()
 
 
 def build_parser() -> argparse.ArgumentParser:

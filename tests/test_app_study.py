@@ -547,6 +547,36 @@ def test_strokes_drawn_just_before_quitting_are_in_the_autosave(make_window, tmp
     assert w2.key == (120, 15) and w2.history.current.ink == ink and w2.history.dirty
 
 
+def test_closing_while_a_step_runs_autosaves_its_strokes_as_generated(make_window, factory):
+    """Generate, turn to 120\u00b0, draw, Generate and close at once, while that refine runs: the close handled the
+    step's reply only after dropping it, so the autosave recorded the step "Refined at 120\u00b0" with a canvas
+    on which the 120\u00b0 strokes were still new; after Recover autosave, G aggregated them a second time. The
+    close now waits for the step and handles its reply first (and a close with nothing to save still closes)."""
+    from app_support import SlowSession, wait_until
+
+    w1 = make_window(session_factory=lambda c: SlowSession(factory(c), delay=1.0), sync=False)
+    assert wait_until(lambda: w1.ready, 30)
+    draw_chair(w1)
+    key(w1, Qt.Key.Key_G)
+    assert wait_until(lambda: w1.has_shape and not w1.engine.busy, 30), w1.last_message
+    w1.set_view(120, 15)
+    assert wait_until(lambda: not w1.engine.busy, 30)  # the reference sketch
+    draw_chair(w1)
+    key(w1, Qt.Key.Key_G)
+    assert w1.engine.busy_on("shape") and w1._canvas_autosave_timer.isActive()
+    assert w1.close() and not w1.isVisible()
+    assert w1.shape.n_views == 2 and not w1.history.dirty  # the reply was handled before the window went
+    w2 = make_window()
+    assert w2.recover_autosave() and w2.shape.n_views == 2, w2.last_message
+    assert w2.key == (120, 15) and w2.history.current.ink and not w2.history.dirty  # generated, not new
+    w3 = make_window(session_factory=lambda c: SlowSession(factory(c), delay=1.0), sync=False, autosave_dir=False)
+    assert wait_until(lambda: w3.ready, 30)
+    draw_chair(w3)
+    key(w3, Qt.Key.Key_G)
+    assert w3.engine.busy_on("shape")
+    assert w3.close() and not w3.isVisible() and w3.has_shape
+
+
 def test_starting_a_study_asks_before_unsaved_work_goes(make_window, tmp_path):
     """Each task starts with an empty canvas: a study started over unsaved work (e.g. a restored autosave) asks
     first, and No keeps the work and starts nothing."""
