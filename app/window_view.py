@@ -52,9 +52,8 @@ class ViewMixin:
             self.notify("Finish the stroke first: the view turns once the mouse button is up.", toast=False)
             return False
         if self.history.dirty:
-            self.drafts.keep(self.key, self.history)
-            self.notify(f"Your strokes at {self._view_text(self.key)} are kept: come back to that view to "
-                        "continue them (View > Kept drafts).")
+            self.drafts.keep(self.key, self.history)  # (a draft once Generate's reply has marked what it used)
+            self.notify(self._left_strokes_text())
         left_photo = self.photo
         self.key = key
         self.view = View(float(key[0]), float(key[1]))
@@ -75,6 +74,20 @@ class ViewMixin:
         self._apply_view()
         self._refresh_all()
         return True
+
+    def _left_strokes_text(self) -> str:
+        """What becomes of the new strokes of the view the canvas leaves: a Generate that is running from them
+        takes them into the shape (its reply marks them generated and no draft is kept; only strokes drawn since
+        the Generate stay a draft), others are kept as a draft of that view."""
+        where = self._view_text(self.key)
+        kept = "come back to that view to continue them (View > Kept drafts)."
+        hist, used = getattr(self, "_pending_generate", (None, None, False, ""))[:2]
+        if "generate" not in self.engine.pending_kinds("shape") or hist is not self.history:
+            return f"Your strokes at {where} are kept: {kept}"
+        if self.history.current is used:
+            return f"Your strokes at {where} are being generated: they will be part of the shape."
+        return (f"Your strokes at {where} are being generated and will be part of the shape; those drawn since "
+                f"Generate are kept: {kept}")
 
     @staticmethod
     def _view_text(key) -> str:

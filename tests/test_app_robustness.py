@@ -335,3 +335,31 @@ def test_a_session_archive_named_without_zip_asks_before_replacing_the_archive_i
     w.save_session_dialog()
     w.dialogs = False
     assert old.read_bytes() != b"an earlier archive" and w.session_file == old
+
+
+def test_turning_away_while_generating_says_the_strokes_go_into_the_shape(make_window, factory):
+    """Generate, then turn the view before the reply: the message said the strokes were kept (View > Kept drafts),
+    but the reply takes them into the shape and drops the draft, so the menu never listed them. It says so now;
+    strokes drawn after pressing Generate stay a draft of their view, as it says."""
+    from app_support import SlowSession, draw
+
+    w = make_window(session_factory=lambda c: SlowSession(factory(c), delay=1.0), sync=False)
+    assert wait_until(lambda: w.ready, 30)
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert w.engine.busy_on("shape")
+    w.set_view(120, 15)
+    assert "are being generated: they will be part of the shape" in w.last_message, w.last_message
+    assert "Kept drafts" not in w.last_message
+    assert wait_until(lambda: w.has_shape and not w.engine.busy, 30), w.last_message
+    assert (30, 15) not in w.drafts and w.shape.n_views == 1  # as the message said: in the shape, no draft
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    draw(w.canvas, [[(0.2, 0.9), (0.8, 0.9)]])  # a stroke after Generate
+    assert w.engine.busy_on("shape")
+    w.set_view(200, 15)
+    assert "being generated and will be part of the shape" in w.last_message, w.last_message
+    assert "those drawn since Generate are kept" in w.last_message and "Kept drafts" in w.last_message
+    assert wait_until(lambda: w.shape.n_views == 2 and not w.engine.busy, 30), w.last_message
+    assert (120, 15) in w.drafts and dict(w.drafts.items())[(120, 15)].dirty  # the stroke drawn since, kept
+
