@@ -307,6 +307,18 @@ class MainWindow(UiMixin, EngineMixin, CanvasMixin, ViewMixin, ShapeMixin, Input
         self.statusBar().repaint()
 
 
+def _resolution(text: str) -> int:
+    """``--resolution``: a whole number of at least 4 (the least a session meshes at), else the parser refuses it
+    (0 gave the saved preference without a word)."""
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 4:
+        raise argparse.ArgumentTypeError(f"must be a whole number of at least 4 (e.g. 64, 128 or 256), not {text!r}")
+    return n
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="ga-sketching app", description="GA-Sketching desktop: model 3D shapes by "
                                 "sketching them from several views.")
@@ -317,8 +329,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="an untrained tiny network (development: the shapes are noise)")
     p.add_argument("--device", help="torch device for inference, e.g. cpu, cuda, cuda:1 or auto (default: "
                    "Edit > Preferences' choice, else the CPU)")
-    p.add_argument("--resolution", type=int, default=None, help="mesh resolution, marching cubes (default: Edit > "
-                   "Preferences' choice, else 128)")
+    p.add_argument("--resolution", type=_resolution, default=None, help="mesh resolution, marching cubes, at "
+                   "least 4 (default: Edit > Preferences' choice, else 128)")
     p.add_argument("--threads", type=int, default=None, help="torch threads, 0: torch's default (default: Edit > "
                    "Preferences' choice, else all cores but one, which stays free for the window)")
     p.add_argument("--sync", action="store_true", help="run the engine on the GUI thread (debugging)")
@@ -360,7 +372,8 @@ def session_options(args: argparse.Namespace, pref: dict, weights: str | None = 
     if args.weights or args.random_weights:
         weights = args.weights
     return SessionOptions(weights=weights, random_weights=args.random_weights,
-                          device=args.device or pref["device"], resolution=args.resolution or pref["resolution"],
+                          device=args.device or pref["device"],
+                          resolution=pref["resolution"] if args.resolution is None else args.resolution,
                           threads=None if threads == 0 else threads)
 
 

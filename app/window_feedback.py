@@ -41,7 +41,9 @@ class FeedbackMixin:
     """What the window tells and asks the user."""
 
     def notify(self, text: str, timeout: int = 6000, toast: bool = True) -> None:
-        """A message for the user: in the status bar and, briefly, on the canvas."""
+        """A message for the user: in the status bar and, briefly, on the canvas (without the trailing space of a
+        message whose last, optional part is empty)."""
+        text = text.rstrip()
         self.last_message = text
         self.statusBar().showMessage(text, timeout)
         if toast:

@@ -363,3 +363,14 @@ def test_turning_away_while_generating_says_the_strokes_go_into_the_shape(make_w
     assert wait_until(lambda: w.shape.n_views == 2 and not w.engine.busy, 30), w.last_message
     assert (120, 15) in w.drafts and dict(w.drafts.items())[(120, 15)].dirty  # the stroke drawn since, kept
 
+
+def test_step_messages_end_without_a_trailing_space(make_window):
+    """A refine said "Refined in 1.55 s from 2 views. " (the drawing tip after it empty), in the status bar too."""
+    w = make_window()
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    w.set_view(120, 15)
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert w.last_message.startswith("Refined in ") and w.last_message.endswith("from 2 views."), w.last_message
+    assert w.statusBar().currentMessage() == w.last_message
