@@ -230,7 +230,10 @@ class ShapeMixin:
             self.report_error(f"Could not {r.kind}: {r.error}")
             return
         self._set_shape(r.value)
-        self.notify(f"Shape {r.kind} done: {r.value.n_views} view{'s' if r.value.n_views != 1 else ''}.", toast=False)
+        views = f"{r.value.n_views} view{'s' if r.value.n_views != 1 else ''}"
+        here = next((i for i, e in enumerate(r.value.timeline) if e["current"]), None)
+        what = f"Went to shape step {here}" if r.kind == "goto" and here is not None else f"Shape {r.kind} done"
+        self.notify(f"{what}: {views}.", toast=False)
         if self.has_shape and not self.history.dirty:
             self._request_reference()
         self._autosave()

@@ -367,8 +367,9 @@ def test_shape_history_panel_lists_the_steps_and_a_click_goes_there(window):
     pump(50)
     assert w.shape.n_views == 1 and w.viewer.n_faces == first.n_faces
     assert w.timeline_list.currentRow() == 1 and w.timeline_list.item(2).font().italic()  # undone, redoable
+    assert w.last_message == "Went to shape step 1: 1 view."
     w.goto_shape(2)
-    assert w.shape.n_views == 2 and w.timeline_list.count() == 3
+    assert w.shape.n_views == 2 and w.timeline_list.count() == 3 and w.last_message == "Went to shape step 2: 2 views."
     steps = [st["kind"] for st in w._wrec.recorder.steps]
     assert steps[-2:] == ["undo", "redo"]  # recorded as the undo and redo they are
     w.new_session(confirm=False)
