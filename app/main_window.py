@@ -307,16 +307,24 @@ class MainWindow(UiMixin, EngineMixin, CanvasMixin, ViewMixin, ShapeMixin, Input
         self.statusBar().repaint()
 
 
-def _resolution(text: str) -> int:
-    """``--resolution``: a whole number of at least 4 (the least a session meshes at), else the parser refuses it
-    (0 gave the saved preference without a word)."""
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
-    if n < 4:
-        raise argparse.ArgumentTypeError(f"must be a whole number of at least 4 (e.g. 64, 128 or 256), not {text!r}")
-    return n
+def _whole_at_least(least: int, what: str):
+    """An argparse type: a whole number of at least ``least``, else the parser refuses it saying so (``what``: an
+    example of what is meant)."""
+    def parse(text: str) -> int:
+        try:
+            n = int(text)
+        except ValueError:
+            n = least - 1
+        if n < least:
+            raise argparse.ArgumentTypeError(f"must be a whole number of at least {least} ({what}), not {text!r}")
+        return n
+    return parse
+
+
+_resolution = _whole_at_least(4, "e.g. 64, 128 or 256")
+"""``--resolution``: at least 4, the least a session meshes at (0 gave the saved preference without a word)."""
+_threads = _whole_at_least(0, "0: torch's default")
+"""``--threads``: 0 or more (a negative count went on to torch)."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -331,7 +339,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "Edit > Preferences' choice, else the CPU)")
     p.add_argument("--resolution", type=_resolution, default=None, help="mesh resolution, marching cubes, at "
                    "least 4 (default: Edit > Preferences' choice, else 128)")
-    p.add_argument("--threads", type=int, default=None, help="torch threads, 0: torch's default (default: Edit > "
+    p.add_argument("--threads", type=_threads, default=None, help="torch threads, 0: torch's default (default: Edit > "
                    "Preferences' choice, else all cores but one, which stays free for the window)")
     p.add_argument("--sync", action="store_true", help="run the engine on the GUI thread (debugging)")
     p.add_argument("--study", metavar="DIR", help="study mode: ask for a participant ID and run the tasks; the "

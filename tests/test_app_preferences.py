@@ -82,7 +82,7 @@ def test_a_device_that_is_not_there_says_where_to_choose_another(make_window):
     assert w.act_preferences.isEnabled()
 
 
-def test_a_command_line_resolution_below_4_is_refused_by_the_parser(capsys):
+def test_a_command_line_resolution_below_4_or_negative_threads_are_refused_by_the_parser(capsys):
     """``--resolution 0`` used the saved preference without a word (``args.resolution or pref``): the parser refuses
     it, and anything else below 4 or not a number, saying why; a resolution given is used as is."""
     from app.main_window import build_parser, session_options
@@ -93,6 +93,12 @@ def test_a_command_line_resolution_below_4_is_refused_by_the_parser(capsys):
         assert e.value.code == 2
         assert f"--resolution: must be a whole number of at least 4 (e.g. 64, 128 or 256), not '{bad}'" in \
             capsys.readouterr().err
+    for bad in ("-1", "two"):
+        with pytest.raises(SystemExit):
+            build_parser().parse_args(["--threads", bad])
+        assert f"--threads: must be a whole number of at least 0 (0: torch's default), not '{bad}'" in \
+            capsys.readouterr().err
+    assert build_parser().parse_args(["--threads", "0"]).threads == 0
     pref = {"device": None, "resolution": 64, "threads": -1}
     assert session_options(build_parser().parse_args(["--resolution", "4"]), pref).resolution == 4
     assert session_options(build_parser().parse_args([]), pref).resolution == 64
