@@ -706,6 +706,20 @@ class Drafts:
     def clear(self) -> None:
         self._by_view.clear()
 
+    def zoom(self, factor: float) -> None:
+        """Every draft zoomed by ``factor`` about the image centre (the object origin), as a global scaling of the
+        shape zooms it: strokes, mask and reference sketch kept at the old size would no longer lie on the shape
+        when their view comes back. Each draft starts over from there, its clean state zoomed too, as the canvas
+        does after a scaling (an undo must not bring back the drawing at the old size)."""
+        if factor == 1.0:
+            return
+        for k, h in self._by_view.items():
+            new = SketchHistory()
+            new.restart(h.clean.zoomed(factor))
+            if h.current is not h.clean:
+                new.push(h.current.zoomed(factor))
+            self._by_view[k] = new
+
     def discard_clean(self) -> None:
         """Forget drafts that hold nothing new any more (e.g. they were generated from)."""
         for k in [k for k, h in self._by_view.items() if not h.dirty]:

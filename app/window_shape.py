@@ -387,6 +387,7 @@ class ShapeMixin:
             return
         st, ref, key, factor = r.value
         self._set_shape(st)
+        self.drafts.zoom(factor)  # the strokes kept at other views, drawn on the shape at its old size
         hist, sent, held = getattr(self, "_pending_scale", (None, None, False))
         if ref is not None and key == self.key and hist is self.history:
             cur = hist.current

@@ -604,6 +604,28 @@ def test_the_wheel_keeps_a_pending_masked_edit_to_generate(window):
     assert w.history.current.has_mask and not w.history.current.ink
 
 
+def test_strokes_kept_at_another_view_scale_with_the_shape(window):
+    """A draft kept at 120°, then a wheel notch at 30°: back at 120° the draft's strokes were at the old size
+    over the scaled shape; they come back zoomed by the scaling about the middle, still to generate."""
+    w = window
+    generated(w)
+    w.set_view(120, 15)
+    draw(w.canvas, [[(0.3, 0.3), (0.7, 0.35)], [(0.45, 0.6), (0.55, 0.8)]])
+    before = w.history.current
+    w.set_view(30, 15)
+    assert (120, 15) in w.drafts
+    _wheel_notches(w.canvas, 1)
+    assert w.shape.kind == "scale" and w.shape.scale == pytest.approx(1.1)
+    w.set_view(120, 15)
+    cur = w.history.current
+    assert w.history.dirty and len(cur.ink) == 2 and "Restored your strokes" in w.last_message
+    for got, was in zip(cur.ink, before.ink):
+        np.testing.assert_allclose(np.asarray(got.points) - 0.5, (np.asarray(was.points) - 0.5) * 1.1, atol=1e-6)
+        assert got.width == pytest.approx(was.width * 1.1)
+    w.history.undo()
+    assert not w.history.dirty  # the draft's undo goes back to the zoomed reference, not the old size
+
+
 # -- files ---------------------------------------------------------------------------------------
 
 def test_export_writes_meshes_trimesh_loads(window, tmp_path):
