@@ -375,7 +375,7 @@ class ShapeMixin:
             ref = s.reference_sketch(ref_view) if st.n_views > 0 else None
             return st, ref, key, factor
 
-        self._pending_scale = (self.history, state, sketch is None and masked)
+        self._pending_scale = (self.history, state, sketch is None and masked, sketch is not None)
         self._scale_sent = (self.engine.submit("scale", job, channel="shape"), total)
 
     def _reply_scale(self, r: Reply) -> None:
@@ -387,8 +387,11 @@ class ShapeMixin:
             return
         st, ref, key, factor = r.value
         self._set_shape(st)
+        hist, sent, held, with_sketch = getattr(self, "_pending_scale", (None, None, False, False))
+        if with_sketch and hist is not self.history:  # the canvas turned to another view during the step: the
+            hist.mark_clean(sent)  # strokes sent are in the shape now, not a draft to generate again
+            self.drafts.discard_clean()
         self.drafts.zoom(factor)  # the strokes kept at other views, drawn on the shape at its old size
-        hist, sent, held = getattr(self, "_pending_scale", (None, None, False))
         if ref is not None and key == self.key and hist is self.history:
             cur = hist.current
             # the sketch went into the shape with the scaling: the canvas becomes the fresh

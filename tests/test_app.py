@@ -626,6 +626,49 @@ def test_strokes_kept_at_another_view_scale_with_the_shape(window):
     assert not w.history.dirty  # the draft's undo goes back to the zoomed reference, not the old size
 
 
+def test_strokes_sent_with_a_scaling_are_no_draft_when_the_view_turned_during_the_step(make_window, factory):
+    """Strokes at 120\u00b0, a wheel notch (they go in with the scaling), the view turned to 30\u00b0 while that step runs:
+    the strokes were kept as a draft still to generate, and G back at 120\u00b0 put them in a second time. They are in
+    the shape once the reply comes."""
+    import threading
+
+    entered, release = threading.Event(), threading.Event()
+
+    class GatedScale:
+        def __init__(self, session):
+            self._s = session
+
+        def set_scale(self, *a, **k):
+            entered.set()
+            assert release.wait(20)
+            return self._s.set_scale(*a, **k)
+
+        def __getattr__(self, name):
+            return getattr(self._s, name)
+
+    w = make_window(session_factory=lambda c: GatedScale(factory(c)), sync=False)
+    assert wait_until(lambda: w.engine_state == "ready", 20) and not w.engine.sync
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert wait_until(lambda: w.has_shape and not w.engine.busy_on("shape"), 30), w.last_message
+    w.set_view(120, 15)
+    assert wait_until(lambda: not w.engine.busy, 20)
+    draw(w.canvas, [[(0.3, 0.3), (0.7, 0.35)]])
+    n_views = w.shape.n_views
+    try:
+        _wheel_notches(w.canvas, 1)
+        assert wait_until(entered.is_set, 10)  # the step, with the strokes, is in the worker
+        w.set_view(30, 15)
+        assert (120, 15) in w.drafts
+    finally:
+        release.set()
+    assert wait_until(lambda: w.shape.kind == "scale" and not w.engine.busy_on("shape"), 30), w.last_message
+    assert w.shape.n_views == n_views + 1  # the strokes went in with the scaling
+    assert (120, 15) not in w.drafts
+    w.set_view(120, 15)
+    assert not w.history.dirty
+
+
 # -- files ---------------------------------------------------------------------------------------
 
 def test_export_writes_meshes_trimesh_loads(window, tmp_path):
