@@ -277,6 +277,17 @@ def test_meshes_in_subfolders_are_imported_but_not_the_output_dataset(tmp_path):
     assert [j.shape_id for j in build.import_jobs("chair", only_nested)[0]] == ["chair_sub_c"]
 
 
+def test_a_single_mesh_file_as_the_mesh_folder_is_named_a_file_not_missing(tmp_path):
+    """``data import --meshes chair.obj`` (one file, not a folder) said 'mesh folder chair.obj does not
+    exist' of a file that is there."""
+    one = tmp_path / "chair.obj"
+    trimesh.creation.box().export(one)
+    with pytest.raises(NotADirectoryError, match="is a file, not a folder"):
+        build.import_jobs("chair", one)
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        build.import_jobs("chair", tmp_path / "nowhere")
+
+
 def test_file_names_that_are_not_utf8_are_named_printably_in_the_failures(tmp_path):
     """A Latin-1 name (st\\xfchl) in a failure: printing the summary to a strict UTF-8 terminal or
     file stopped the command with a UnicodeEncodeError after the work."""
