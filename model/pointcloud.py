@@ -121,6 +121,8 @@ def _read_ply(p: Path) -> tuple[np.ndarray, list[str]]:
         raise PointCloudError(f"cannot read the point cloud {p}: not a readable PLY file ({e})") from e
     if isinstance(obj, trimesh.Scene):
         geoms = list(obj.geometry.values())
+        if not geoms:  # a PLY of no vertices: check_points says it is empty
+            return np.zeros((0, 3)), []
         obj = geoms[0] if len(geoms) == 1 else None
     if isinstance(obj, trimesh.PointCloud):
         return np.asarray(obj.vertices), []

@@ -101,6 +101,9 @@ def test_a_z_up_cloud_is_turned_into_the_shapes_frame_as_a_z_up_mesh_is(tmp_path
         ("two.xyz", b"0.1 0.2\n0.3 0.4\n", "2 column"),
         ("ragged.txt", b"0.1 0.2 0.3\n0.1 0.2\n", "numeric columns"),
         ("empty.xyz", b"# nothing\n", "empty"),
+        # a PLY of no vertices said 'holds no single point set' of a cloud that is just empty
+        ("empty.ply", b"ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
+                      b"property float z\nend_header\n", r"empty \(no points\)"),
         ("nan.xyz", b"0.1 0.2 0.3\nnan 0 0\n", "NaN or infinite"),
         ("far.xyz", b"10 10 10\n11 12 13\n", "none of the 2 points"),
         ("garbage.npy", b"not an npy file", "not a readable .npy"),
