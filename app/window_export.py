@@ -124,6 +124,9 @@ class ExportMixin:
         if not p.parent.is_dir():
             self.report_error(f"Could not save the turntable animation: the folder {p.parent} does not exist.")
             return False
+        if p.is_dir():
+            self.report_error(f"Could not save the turntable animation: {p} is a folder; choose a file name.")
+            return False
         self.statusBar().showMessage("Rendering the turntable\u2026")
         QtWidgets.QApplication.processEvents()
         images = []
@@ -169,6 +172,9 @@ class ExportMixin:
         img = QtGui.QImage(arr.data, arr.shape[1], arr.shape[0], arr.strides[0], fmt).copy()
         if not p.parent.is_dir():
             self.report_error(f"Could not save the {what} image: the folder {p.parent} does not exist.")
+            return False
+        if p.is_dir():
+            self.report_error(f"Could not save the {what} image: {p} is a folder; choose a file name.")
             return False
         if not img.save(str(p)):
             self.report_error(f"Could not save the {what} image to {p}: it cannot be written there "

@@ -1077,6 +1077,20 @@ def test_turntable_animation_is_one_turn_of_the_shape_as_a_looping_gif(window, t
     assert sorted(p.name for p in tmp_path.glob("*.gif*")) == ["t.gif"]  # no part file left
 
 
+def test_a_picture_saved_to_the_name_of_a_folder_says_it_is_a_folder(window, tmp_path):
+    """Save 3D view image / sketch image onto a folder's name said 'a folder without write permission, or
+    an unknown picture type' (neither: it is a folder); the turntable said just 'Is a directory'."""
+    w = window
+    generated(w)
+    (tmp_path / "v.png").mkdir()
+    (tmp_path / "t.gif").mkdir()
+    for save, name in ((w.save_view_image, "v.png"), (w.save_sketch_image, "v.png"), (w.save_turntable, "t.gif")):
+        w.last_error = None
+        assert not save(tmp_path / name)
+        assert f"{tmp_path / name} is a folder" in w.last_error and "permission" not in w.last_error
+    assert sorted(p.name for p in tmp_path.glob("[tv]*")) == ["t.gif", "v.png"]  # nothing else written
+
+
 def test_viewer_edges_and_the_ghost_of_the_previous_shape(window):
     w = window
     key(w, Qt.Key.Key_W)
