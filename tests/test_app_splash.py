@@ -76,5 +76,5 @@ def test_a_bad_argument_closes_the_splash(qtbot, monkeypatch, capsys):
     monkeypatch.setattr(splash_screen, "start", lambda: made.append(real_start()) or made[-1])
     with pytest.raises(SystemExit) as e:
         cli.main(["app", "--resolution", "abc"])
-    assert e.value.code == 2 and "invalid int value" in capsys.readouterr().err
+    assert e.value.code == 2 and "--resolution: must be a whole number of at least 4" in capsys.readouterr().err
     assert len(made) == 1 and not made[0].isVisible()
