@@ -160,10 +160,23 @@ def _data_sheet(a) -> int:
     return 0
 
 
+def _refuse_replacing_inputs(out, a, what: str) -> None:
+    """A ``ValueError`` when writing ``out`` would replace the weights file ``a.weights`` or a file of the
+    dataset ``a.data`` (its meta.json, a shape's files): writing a new file into the dataset folder is fine."""
+    from .data.store import refuse_overwriting
+
+    refuse_overwriting(out, [getattr(a, "weights", None)], what)
+    o, data = Path(out).resolve(), Path(a.data).resolve()
+    if data in o.parents and o.exists():
+        raise ValueError(f"will not write {what} to {out}: that would replace a file of the dataset {a.data}; "
+                         "choose another place")
+
+
 def _figure(a) -> int:
     from .data.store import check_image_path, write_image
     from .sheets import qualitative_sheet
 
+    _refuse_replacing_inputs(a.out, a, "the image")
     check_output_file(check_image_path(a.out), "the image")
     _check_dataset(a.data)
     _weights_notice(a.weights, a.category)
@@ -284,6 +297,7 @@ def _eval(a) -> int:
     from .cameras import View
     from .evaluate import evaluate, format_row, write_json
 
+    _refuse_replacing_inputs(a.json, a, "the result")
     check_output_file(a.json, "the result")
     _check_dataset(a.data)
     _weights_notice(a.weights, a.category)
@@ -353,6 +367,7 @@ def _eval_merge(a) -> int:
 def _eval_completion(a) -> int:
     from .evaluate import COMPLETION_MODES, evaluate_completion, format_row, write_json
 
+    _refuse_replacing_inputs(a.json, a, "the result")
     check_output_file(a.json, "the result")
     _check_dataset(a.data)
     _weights_notice(a.weights, a.category)

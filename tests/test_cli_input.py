@@ -166,6 +166,35 @@ def test_json_outputs_under_a_file_are_refused_before_the_work(capsys, tmp_path,
     assert a_file.read_text() == "keep me\n"
 
 
+def test_eval_and_figure_outputs_that_would_replace_their_dataset_or_weights_are_refused(capsys, tmp_path,
+                                                                                          tiny_data, monkeypatch):
+    """``eval --json DATA/meta.json`` ran the whole evaluation and wrote its result over the dataset's
+    meta.json (the dataset no longer opened); ``--json WEIGHTS`` replaced the weights file."""
+    import model.evaluate as evaluate
+    import model.sheets as sheets
+
+    def no_work(*a, **kw):
+        raise AssertionError("the work ran before its output was checked")
+
+    for mod, name in ((evaluate, "evaluate"), (evaluate, "evaluate_completion"), (sheets, "qualitative_sheet")):
+        monkeypatch.setattr(mod, name, no_work)
+    meta = tiny_data / "meta.json"
+    before = meta.read_text()
+    wts = tmp_path / "w.pt"
+    wts.write_bytes(b"weights")
+    (tiny_data / "sheet.png").write_bytes(b"png")
+    for argv, out in (
+            (["eval", "--category", "chair", "--data", tiny_data, "--json", meta], meta),
+            (["eval", "--category", "chair", "--data", tiny_data, "--weights", wts, "--json", wts], wts),
+            (["eval-completion", "--category", "chair", "--data", tiny_data, "--weights", wts, "--json", meta], meta),
+            (["figure", "--category", "chair", "--data", tiny_data, "--out", tiny_data / "sheet.png"],
+             tiny_data / "sheet.png")):
+        err = _error(argv, capsys)
+        assert "will not write" in err and f"{out}" in err and "replace" in err, err
+    assert meta.read_text() == before and wts.read_bytes() == b"weights"
+    assert (tiny_data / "sheet.png").read_bytes() == b"png"
+
+
 def test_image_outputs_under_a_file_are_refused_before_the_work(capsys, tmp_path, tiny_data, a_file, monkeypatch):
     import model.sheets as sheets
 
