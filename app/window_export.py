@@ -147,6 +147,9 @@ class ExportMixin:
         return True
 
     def save_view_image_dialog(self) -> None:
+        if not (self.viewer.shows_mesh or self.viewer.shows_points):  # said before a file name is asked for
+            self.save_view_image("")
+            return
         path = self._image_dialog("Save the 3D view image", f"{self.category}-3d.png")
         if path:
             self.save_view_image(path)
@@ -160,7 +163,11 @@ class ExportMixin:
         return self._save_picture(np.where(img, 0, 255).astype(np.uint8), path, "sketch")
 
     def save_view_image(self, path: str | Path) -> bool:
-        """What the 3D viewer shows, at its size, as a picture file."""
+        """What the 3D viewer shows, at its size, as a picture file (a shape or a point cloud; an empty viewer is
+        refused, as the turntable is)."""
+        if not (self.viewer.shows_mesh or self.viewer.shows_points):
+            self.notify("There is no shape in the 3D view yet: draw and Generate (G) first.")
+            return False
         return self._save_picture(np.asarray(self.viewer.screenshot())[..., :3], path, "3D view")
 
     def _save_picture(self, arr: np.ndarray, path: str | Path, what: str) -> bool:

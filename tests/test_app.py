@@ -1077,6 +1077,21 @@ def test_turntable_animation_is_one_turn_of_the_shape_as_a_looping_gif(window, t
     assert sorted(p.name for p in tmp_path.glob("*.gif*")) == ["t.gif"]  # no part file left
 
 
+def test_the_3d_view_image_of_an_empty_viewer_is_refused_as_the_turntable_is(window, tmp_path, monkeypatch):
+    """Save 3D view image before any shape wrote a picture of the empty viewer's placeholder and said 'Saved'
+    (the sketch image and the turntable say there is nothing to save); the menu says so before asking for a name."""
+    w = window
+    assert not w.viewer.shows_mesh
+    monkeypatch.setattr(QtWidgets.QFileDialog, "getSaveFileName", lambda *a, **k: pytest.fail("asked for a name"))
+    w.last_message = ""
+    w.save_view_image_dialog()
+    assert "no shape" in w.last_message
+    assert not w.save_view_image(tmp_path / "v.png") and "no shape" in w.last_message
+    assert not (tmp_path / "v.png").exists()
+    generated(w)
+    assert w.save_view_image(tmp_path / "v.png") and (tmp_path / "v.png").is_file()
+
+
 def test_a_picture_saved_to_the_name_of_a_folder_says_it_is_a_folder(window, tmp_path):
     """Save 3D view image / sketch image onto a folder's name said 'a folder without write permission, or
     an unknown picture type' (neither: it is a folder); the turntable said just 'Is a directory'."""
