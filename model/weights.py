@@ -108,6 +108,10 @@ def load_bundle(path: Path, map_location=None) -> dict:
     path = Path(path)
     if not path.exists():
         raise WeightsError(f"weights file {path} does not exist")
+    if path.is_dir():
+        raise WeightsError(f"{path} is a folder, not a weights file (a bundle is one .pt file)")
+    if path.stat().st_size == 0:
+        raise WeightsError(f"weights file {path} is empty (0 bytes): an interrupted copy or download?")
     try:
         with warnings.catch_warnings():  # a plain pickle: the refusal below says it
             warnings.filterwarnings("ignore", message="Detected pickle protocol")

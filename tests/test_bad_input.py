@@ -5,6 +5,7 @@ permissions a plain write gives; malformed weights and eval files are named as s
 
 import json
 import os
+import re
 import stat
 
 import numpy as np
@@ -188,6 +189,22 @@ def test_weights_whose_contents_are_malformed_are_clear_errors(demo_bundle, tmp_
     no_desc = {k: v for k, v in b.items() if k != "description"}
     torch.save(no_desc, tmp_path / "no_desc.pt")
     assert load_model(tmp_path / "no_desc.pt")[1] == {}  # nothing to describe: loads, described as empty
+
+
+def test_a_folder_or_an_empty_file_as_weights_is_named_so_not_corrupt(tmp_path, capsys):
+    """``weights DIR`` / Load weights of a folder said 'is corrupt ... [Errno 21] Is a directory', and an empty
+    (0 byte: an interrupted copy) file 'is corrupt ...: EOFError'."""
+    from model.weights import WeightsError, bundle_info, load_model
+
+    empty = tmp_path / "empty.pt"
+    empty.write_bytes(b"")
+    for p, words in ((tmp_path, "is a folder, not a weights file"), (empty, "is empty (0 bytes)")):
+        for f in (load_model, bundle_info):
+            with pytest.raises(WeightsError, match=re.escape(f"{p} {words}")):
+                f(p)
+    assert _cli(["weights", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "is a folder" in err and "corrupt" not in err, err
 
 
 def test_wrong_category_weights_get_a_notice(demo, demo_bundle, capsys, tmp_path):
