@@ -325,6 +325,8 @@ def _eval(a) -> int:
 def _read_eval_json(path, keys=("category", "variant", "n_shapes", "views")) -> dict:
     """An ``eval`` JSON file, with ``keys`` at least: anything else is a ``ValueError`` naming the file."""
     p = Path(path)
+    if p.is_dir() or not p.exists():
+        raise ValueError(f"cannot read the eval JSON file {p}: {'it is a folder' if p.is_dir() else 'no such file'}")
     try:
         res = json.loads(p.read_text())
     except UnicodeDecodeError as e:

@@ -221,6 +221,19 @@ def test_paired_difference_known_answers(tmp_path, capsys):
     assert "too few shapes" in out and "nan" in out and "B lower" not in out
 
 
+def test_eval_table_and_compare_name_a_folder_or_a_missing_file_as_the_eval_json_they_cannot_read(tmp_path, capsys):
+    """``eval-table DIR`` / ``eval-compare DIR b.json`` said only '[Errno 21] Is a directory: ...' (and a missing
+    file '[Errno 2] No such file or directory: ...'), not which argument was wrong."""
+    missing = tmp_path / "nope.json"
+    for argv, words in ((["eval-table", str(tmp_path)], f"cannot read the eval JSON file {tmp_path}: it is a folder"),
+                        (["eval-compare", str(tmp_path), str(missing)],
+                         f"cannot read the eval JSON file {tmp_path}: it is a folder"),
+                        (["eval-table", str(missing)], f"cannot read the eval JSON file {missing}: no such file")):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: ") and words in err and "Errno" not in err, err
+
+
 def test_eval_compare_refuses_results_with_no_shape_in_common(tmp_path, capsys):
     """Two results of other categories, or of datasets without a shape in common, have nothing to pair: a clear
     error (was a table of nan rows, 'too few shapes', and exit status 0); a partial overlap is counted."""
