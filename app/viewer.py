@@ -57,6 +57,7 @@ class MeshViewer(QtWidgets.QWidget):
         self.region_faces = 0
         self._cloud_key = None
         self._view = None
+        self._fit = 1.0  # _fit_factor when the camera was framed
         self._placeholder = "Your 3D shape appears here"
         self._show_text(self._placeholder)
         self.plotter.add_axes(interactive=False, line_width=2, labels_off=False)
@@ -190,10 +191,28 @@ class MeshViewer(QtWidgets.QWidget):
         cam.position = tuple(3.0 * back)
         cam.up = tuple(up)
         cam.parallel_projection = True
-        w, h = max(1, self.plotter.width()), max(1, self.plotter.height())
-        cam.parallel_scale = 0.5 * max(1.0, h / w) * 1.02
+        self._fit = self._fit_factor()
+        cam.parallel_scale = 0.5 * self._fit * 1.02
         cam.clipping_range = (0.5, 6.0)
         self.plotter.update()
+
+    def _fit_factor(self) -> float:
+        """How much taller than 1 the camera's view must be to show the unit square's width too (the viewer
+        taller than wide)."""
+        w, h = max(1, self.plotter.width()), max(1, self.plotter.height())
+        return max(1.0, h / w)
+
+    def resizeEvent(self, e) -> None:  # noqa: N802 - Qt's name
+        """Keep the framing when the viewer changes shape (the splitter, the window): made taller than wide, the
+        camera's view grows so that the shape is not cut off at the sides (a zoom of the user's kept)."""
+        super().resizeEvent(e)
+        if self._view is None:
+            return
+        fit = self._fit_factor()
+        if abs(fit - self._fit) > 1e-9:
+            self.plotter.camera.parallel_scale *= fit / self._fit
+            self._fit = fit
+            self.plotter.update()
 
     def screenshot(self) -> np.ndarray:
         """(H, W, 3) uint8 rendering of the viewer."""

@@ -1106,6 +1106,29 @@ def test_a_picture_saved_to_the_name_of_a_folder_says_it_is_a_folder(window, tmp
     assert sorted(p.name for p in tmp_path.glob("[tv]*")) == ["t.gif", "v.png"]  # nothing else written
 
 
+def test_the_viewer_keeps_the_unit_cube_in_frame_when_it_is_made_narrow(window):
+    """Dragging the splitter so that the 3D viewer is taller than wide cut the shape off at its sides: the camera's
+    framing was worked out from the viewer's size only at a view change. A zoom of the user's is kept."""
+    w = window
+    generated(w)
+
+    def half_width():  # of the part of the shapes' plane the viewer shows
+        cam, p = w.viewer.plotter.camera, w.viewer.plotter
+        return cam.parallel_scale * p.width() / max(1, p.height())
+
+    assert half_width() >= 0.5
+    total = sum(w.splitter.sizes())
+    w.splitter.setSizes([total - 300, 300])
+    pump(100)
+    assert w.viewer.plotter.width() < w.viewer.plotter.height()
+    assert half_width() >= 0.5
+    w.viewer.plotter.camera.parallel_scale *= 0.5  # the user zooms in with the wheel
+    w.splitter.setSizes([total - 400, 400])
+    pump(100)
+    p = w.viewer.plotter
+    assert w.viewer.plotter.camera.parallel_scale * p.width() / p.height() == pytest.approx(0.5 * 1.02 / 2, rel=0.02)
+
+
 def test_viewer_edges_and_the_ghost_of_the_previous_shape(window):
     w = window
     key(w, Qt.Key.Key_W)
