@@ -110,7 +110,8 @@ class ExportMixin:
                 self.save_turntable(path)
 
     def save_turntable(self, path: str | Path, frames: int | None = None) -> bool:
-        """An animated GIF of one turn of the 3D viewer's camera about the shape (``MeshViewer.turntable``;
+        """An animated GIF of one turn of the 3D viewer's camera about the shape or the loaded point cloud
+        (``MeshViewer.turntable``;
         ``frames``: its default, 36), frames at most ``TURNTABLE_SIDE`` px a side, 3 s a turn, looping;
         written atomically (a name without ``.gif`` gets it)."""
         from PIL import Image
@@ -118,7 +119,7 @@ class ExportMixin:
         p = Path(path)
         if p.suffix.lower() != ".gif":
             p = p.with_name(p.name + ".gif")
-        if not self.viewer.shows_mesh:
+        if not (self.viewer.shows_mesh or self.viewer.shows_points):  # a loaded point cloud alone turns too
             self.notify("There is no shape to turn yet: draw and Generate (G) first.")
             return False
         if not p.parent.is_dir():

@@ -146,3 +146,18 @@ def test_a_loaded_point_cloud_alone_is_unsaved_work_that_is_asked_about(completi
     assert not w.open_session(tmp_path / "cloud.zip") and len(asked) == n + 1 and "point cloud" in asked[-1]
     w.ask = lambda q: True
     assert w.close() and not w.isVisible()
+
+
+def test_a_loaded_cloud_alone_can_be_turned_in_a_turntable_as_the_3d_view_image_saves_it(completion_window, demo,
+                                                                                           tmp_path):
+    """Save turntable animation with a point cloud loaded but no shape yet said 'There is no shape to turn yet'
+    while Save 3D view image saves the cloud's picture."""
+    from PIL import Image
+
+    w = completion_window
+    _scan_ply(demo, tmp_path / "scan.ply")
+    assert w.load_points(tmp_path / "scan.ply") and w.viewer.shows_points and not w.viewer.shows_mesh
+    assert w.save_view_image(tmp_path / "v.png")
+    assert w.save_turntable(tmp_path / "t.gif", frames=4), w.last_message
+    with Image.open(tmp_path / "t.gif") as im:
+        assert im.n_frames == 4
