@@ -775,7 +775,7 @@ def add_commands(subparsers) -> None:
                    help="edit mask of the preceding sketch (white = edit region): a masked edit")
     r.add_argument("-o", "--out", required=True, help="output mesh: .obj, .ply, .stl or .glb")
     r.add_argument("--weights", help="a weights file instead of the category's bundled weights")
-    r.add_argument("--points", metavar="FILE", help="a partial point cloud (.ply, .xyz/.txt, .npy) in the "
+    r.add_argument("--points", metavar="FILE", help="a partial point cloud (.ply, .xyz/.txt/.csv, .npy) in the "
                    "shapes' frame that conditions every step (needs completion weights)")
     r.add_argument("--mesh", metavar="FILE", help="start from this mesh (.obj, .off, .ply, .stl; made watertight "
                    "and fitted, as the app's File > Open mesh); the sketches then refine or, with a --mask, edit it")

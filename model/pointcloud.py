@@ -8,8 +8,10 @@ outside the cube are *dropped* and counted in a note (and a log warning); a clou
 inside the cube is an error (it is not in the shapes' frame: normalize it first).
 
 Readers (``read_points``): ``.ply`` (trimesh: a point cloud, or the vertices of a mesh), ``.xyz``
-/ ``.txt`` / ``.pts`` / ``.asc`` (one point per line, whitespace- or comma-separated columns
-``x y z [...]``, extra columns ignored, ``#`` comments), ``.npy`` (a plain numeric (N, 3) array;
+/ ``.txt`` / ``.pts`` / ``.asc`` / ``.csv`` (one point per line, whitespace- or comma-separated columns
+``x y z [...]``, extra columns ignored, ``#`` and ``//`` comments, a first line of words such as
+``x y z`` skipped as a header; a line that is not numbers, or has more or fewer of them than the
+first point's line, is an error naming its line number), ``.npy`` (a plain numeric (N, 3) array;
 pickled object arrays are refused). Every problem -- a missing or unreadable file, a wrong shape,
 NaN or infinite values, no points -- is a ``PointCloudError`` (a ``ValueError``) naming the file.
 
@@ -38,7 +40,7 @@ from .cameras import BG_DEPTH, View, unproject
 
 log = logging.getLogger(__name__)
 
-TEXT_SUFFIXES = (".xyz", ".txt", ".pts", ".asc")
+TEXT_SUFFIXES = (".xyz", ".txt", ".pts", ".asc", ".csv")
 SUFFIXES = (".ply", ".npy") + TEXT_SUFFIXES
 FILE_FILTER = "Point clouds (" + " ".join(f"*{s}" for s in SUFFIXES) + ");;All files (*)"
 """A Qt file-dialog filter of the readable formats."""
@@ -131,27 +133,82 @@ def _read_ply(p: Path) -> tuple[np.ndarray, list[str]]:
     raise PointCloudError(f"cannot read the point cloud {p}: the PLY holds no single point set")
 
 
+_COMMENTS = ("#", "//")
+
+
+def _strip_comment(line: str) -> str:
+    """``line`` without its comment (from the first ``#`` or ``//``) and with commas as spaces."""
+    for c in _COMMENTS:
+        i = line.find(c)
+        if i >= 0:
+            line = line[:i]
+    return line.replace(",", " ")
+
+
+def _numbers(fields: list[str]) -> bool:
+    try:
+        for f in fields:
+            float(f)
+    except ValueError:
+        return False
+    return True
+
+
+def _first_bad_line(lines: list[str], header: int | None) -> str:
+    """Why numpy could not read the columns: the first line (1-based) that is not numbers, or whose
+    count of numbers differs from the first point's line."""
+    first = None  # (line number, count of numbers)
+    for n, line in enumerate(lines, 1):
+        if n == header:
+            continue
+        fields = _strip_comment(line).split()
+        if not fields:
+            continue
+        if not _numbers(fields):
+            shown = line.strip()
+            shown = shown if len(shown) <= 40 else shown[:37] + "..."
+            return f"line {n} is not numbers ({shown!r}); expected numeric columns x y z per line"
+        if first is None:
+            first = (n, len(fields))
+        elif len(fields) != first[1]:
+            return (f"line {n} has {len(fields)} number(s) where line {first[0]} has {first[1]}; "
+                    "every line needs the same columns x y z [...]")
+    return "expected numeric columns x y z per line"
+
+
 def _read_text(p: Path) -> tuple[np.ndarray, list[str]]:
     try:
         text = p.read_text(errors="strict")
     except UnicodeDecodeError as e:
         raise PointCloudError(f"cannot read the point cloud {p}: not a text file of x y z columns") from e
+    lines = text.splitlines()
+    header = None  # a first non-comment line of words ("x y z", "X,Y,Z"): a header, skipped
+    for n, line in enumerate(lines, 1):
+        fields = _strip_comment(line).split()
+        if fields:
+            if not _numbers(fields):
+                header, header_text = n, line.strip()[:40]
+                lines[n - 1] = ""
+            break
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # "input contained no data": an empty cloud, reported below
-            a = np.loadtxt(io.StringIO(text.replace(",", " ")), dtype=np.float64, comments=("#", "//"), ndmin=2)
+            a = np.loadtxt(io.StringIO("\n".join(lines).replace(",", " ")), dtype=np.float64, comments=_COMMENTS,
+                           ndmin=2)
     except ValueError as e:
-        raise PointCloudError(f"cannot read the point cloud {p}: expected numeric columns x y z per line ({e})") from e
+        raise PointCloudError(f"cannot read the point cloud {p}: {_first_bad_line(lines, header)}") from e
     if a.size == 0:
         return np.zeros((0, 3)), []
     if a.shape[1] < 3:
         raise PointCloudError(f"cannot read the point cloud {p}: {a.shape[1]} column(s) per line, need x y z")
     notes = [f"used the first 3 of {a.shape[1]} columns"] if a.shape[1] > 3 else []
+    if header is not None:
+        notes.insert(0, f"skipped the header line {header} ({header_text!r})")
     return a[:, :3], notes
 
 
 def read_points(path, up: str = "y") -> tuple[np.ndarray, list[str]]:
-    """``(points (M, 3) float32, notes)`` from a ``.ply``, ``.xyz``/``.txt``/``.pts``/``.asc`` or
+    """``(points (M, 3) float32, notes)`` from a ``.ply``, ``.xyz``/``.txt``/``.pts``/``.asc``/``.csv`` or
     ``.npy`` file (see the module docstring); ``PointCloudError`` on any problem. ``up``: the file's
     up axis, ``"y"`` (the shapes' frame) or ``"z"`` (turned as ``shapes.importer`` turns a Z-up mesh:
     (x, y, z) -> (x, z, -y), which maps the unit cube onto itself), before the points outside the

@@ -97,9 +97,10 @@ def test_a_z_up_cloud_is_turned_into_the_shapes_frame_as_a_z_up_mesh_is(tmp_path
         ("a.obj", b"v 0 0 0\n", "unknown format '.obj'"),
         ("broken.ply", b"ply\nformat garbage\n", "not a readable PLY"),
         ("noise.ply", bytes(range(256)) * 4, "not a readable PLY"),
-        ("words.xyz", b"x y z\n1 2 3\n", "numeric columns"),
+        ("words.xyz", b"0.1 0.2 0.3\nx y z\n", r"words.xyz: line 2 is not numbers \('x y z'\)"),  # not a header
         ("two.xyz", b"0.1 0.2\n0.3 0.4\n", "2 column"),
-        ("ragged.txt", b"0.1 0.2 0.3\n0.1 0.2\n", "numeric columns"),
+        # ragged rows said numpy's 'the number of columns changed from 3 to 2 at row 2; use `usecols`...'
+        ("ragged.txt", b"0.1 0.2 0.3\n0.1 0.2\n", r"ragged.txt: line 2 has 2 number\(s\) where line 1 has 3"),
         ("empty.xyz", b"# nothing\n", "empty"),
         # a PLY of no vertices said 'holds no single point set' of a cloud that is just empty
         ("empty.ply", b"ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
@@ -116,6 +117,38 @@ def test_reader_errors_are_clear(tmp_path, name, content, match):
     with pytest.raises(PointCloudError, match=match) as e:
         read_points(tmp_path / name)
     assert isinstance(e.value, ValueError) and name in str(e.value)
+
+
+def test_text_clouds_skip_a_header_line_and_name_the_first_bad_line(tmp_path):
+    """A first line of words ("x y z", "X,Y,Z") is a header, skipped (it was refused); comment lines
+    before it too. A ragged row (2 or 4 numbers among rows of 3) or a line of words after the first
+    point names its line number, in one line (it was numpy's raw message)."""
+    p = _cloud(5)
+    rows = [" ".join(f"{v:.7f}" for v in r) for r in p]
+    for name, text in [("a.xyz", "x y z\n" + "\n".join(rows)),
+                       ("a.csv", "X,Y,Z\n" + "\n".join(r.replace(" ", ",") for r in rows) + "\n"),
+                       ("a.txt", "# scanner export\n// units: m\n\nx y z  # columns\n" + "\n".join(rows))]:
+        (tmp_path / name).write_text(text)
+        got, notes = read_points(tmp_path / name)
+        np.testing.assert_allclose(got, p, atol=1e-6)
+        assert len(notes) == 1 and notes[0].startswith("skipped the header line ")
+    (tmp_path / "plain.xyz").write_text("# a comment\n" + "\n".join(rows))
+    assert read_points(tmp_path / "plain.xyz")[1] == []  # no header: no note
+    for name, bad, match in [
+        ("two.xyz", "0.1 0.2", "line 5 has 2 number(s) where line 2 has 3"),
+        ("four.xyz", "0.1 0.2 0.3 0.4", "line 5 has 4 number(s) where line 2 has 3"),
+        ("words.xyz", "x y z", "line 5 is not numbers ('x y z')"),
+        ("csv.csv", "0.1,0.2,abc", "line 5 is not numbers ('0.1,0.2,abc')"),
+    ]:
+        (tmp_path / name).write_text("x y z\n" + "\n".join(rows[:3] + [bad] + rows[3:]) + "\n")
+        with pytest.raises(PointCloudError) as e:
+            read_points(tmp_path / name)
+        msg = str(e.value)
+        assert msg == f"cannot read the point cloud {tmp_path / name}: {msg.split(': ', 1)[1]}" and match in msg, msg
+        assert "\n" not in msg and "usecols" not in msg and "row" not in msg
+    (tmp_path / "hdr2.xyz").write_text("x y z\nnx ny nz\n" + "\n".join(rows))  # one header line only
+    with pytest.raises(PointCloudError, match="line 2 is not numbers"):
+        read_points(tmp_path / "hdr2.xyz")
 
 
 def test_npy_shapes_pickles_and_outside_points(tmp_path):
