@@ -188,16 +188,18 @@ def read_mask(path, notes: list | None = None) -> np.ndarray:
         raise CliError(f"{path}: {e}") from e
 
 
-def int_at_least(lo: int):
-    """An argparse type: a whole number of at least ``lo``."""
+def int_at_least(lo: int, hi: int | None = None, unit: str = ""):
+    """An argparse type: a whole number of at least ``lo`` (and at most ``hi``, if given; ``unit``,
+    e.g. ``"pixels"``, said after the range)."""
 
     def parse(text: str) -> int:
         try:
             n = int(text)
         except ValueError:
             n = lo - 1
-        if n < lo:
-            raise argparse.ArgumentTypeError(f"must be a whole number of at least {lo}, not {text!r}")
+        if n < lo or (hi is not None and n > hi):
+            what = f"of at least {lo}" if hi is None else f"from {lo} to {hi}"
+            raise argparse.ArgumentTypeError(f"must be a whole number {what}{' ' + unit if unit else ''}, not {text!r}")
         return n
 
     return parse

@@ -95,6 +95,7 @@ def _report(a) -> int:
 
 def add_commands(subparsers) -> None:
     from .engine_cli import int_at_least
+    from .storyboard import MAX_CELL, MIN_CELL
 
     s = subparsers.add_parser("session", help="session files: replay, storyboard").add_subparsers(dest="session_cmd", required=True)
     r = s.add_parser("replay", help="re-run a saved session headlessly; per-step IoU vs the recorded meshes")
@@ -109,7 +110,8 @@ def add_commands(subparsers) -> None:
                       "and from an overview (from the file alone)")
     sb.add_argument("session", metavar="SESSION", help="a session folder, its session.json, or a .zip")
     sb.add_argument("--out", required=True, metavar="PNG")
-    sb.add_argument("--size", type=int, default=192, help="cell size in pixels (default 192)")
+    sb.add_argument("--size", type=int_at_least(MIN_CELL, MAX_CELL, "pixels"), default=192,
+                    help=f"cell size in pixels, {MIN_CELL} to {MAX_CELL} (default 192)")
     sb.set_defaults(func=_storyboard)
 
     st = subparsers.add_parser("study", help="user studies: report").add_subparsers(dest="study_cmd", required=True)

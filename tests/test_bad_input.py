@@ -247,7 +247,8 @@ def test_storyboard_and_replay_never_write_into_the_session_they_read(demo, demo
         assert _cli(["session", "replay", sess, "--weights", demo_bundle, "--out", out]) == 2
         assert "will not write the replay" in capsys.readouterr().err
     assert {p: p.read_bytes() for p in sess.rglob("*") if p.is_file()} == before  # the session is intact
-    assert _cli(["session", "storyboard", sess, "--out", tmp_path / "b.jpg", "--size", "5000"]) == 2
+    with pytest.raises(SystemExit):  # refused by the parser
+        _cli(["session", "storyboard", sess, "--out", tmp_path / "b.jpg", "--size", "5000"])
     assert "64 to 1024 pixels" in capsys.readouterr().err
     assert _cli(["session", "storyboard", sess, "--out", tmp_path / "b.jpg"]) == 0
     assert (tmp_path / "b.jpg").read_bytes().startswith(b"\xff\xd8")

@@ -110,6 +110,19 @@ def test_replay_needs_points_to_measure_the_iou(capsys, tmp_path):
     assert not (tmp_path / "r").exists()
 
 
+def test_storyboard_size_is_refused_by_the_parser_before_the_session_is_read(capsys, tmp_path):
+    """``session storyboard --size 0`` read the whole session first and only then said the size was wrong
+    (or, for a session that is not there, only that); the parser refuses it in one line, naming the range."""
+    (tmp_path / "junk.zip").write_text("not a session")
+    for bad in ("0", "63", "-5", "1025", "big", "12.5"):
+        for sess in (tmp_path / "nowhere", tmp_path / "junk.zip"):
+            err = _usage_error(["session", "storyboard", sess, "--out", tmp_path / "b.png", "--size", bad], capsys)
+            line = err.strip().splitlines()[-1]
+            assert "argument --size" in line and f"whole number from 64 to 1024 pixels, not '{bad}'" in line, err
+            assert "session" not in line.split("argument --size", 1)[1], err  # nothing was read
+    assert not (tmp_path / "b.png").exists()
+
+
 # ----------------------------------------------------------------------------------------------
 # dataset folders
 # ----------------------------------------------------------------------------------------------

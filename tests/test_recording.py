@@ -339,7 +339,9 @@ def test_storyboard_draws_every_step_from_the_file_alone(demo, tmp_path, capsys)
         dark = (sketch.max(-1) < 100).mean()
         assert (dark > 0.005) == (kind in ("generate", "refine", "edit") or i == 4), (i, kind, dark)
     # bad input: a cell size too small, a file that is not a session
-    assert main(["session", "storyboard", str(sess), "--out", str(tmp_path / "c.png"), "--size", "8"]) == 2
+    with pytest.raises(SystemExit) as e:  # refused by the parser (tests/test_cli_input.py)
+        main(["session", "storyboard", str(sess), "--out", str(tmp_path / "c.png"), "--size", "8"])
+    assert e.value.code == 2
     assert "64 to 1024 pixels" in capsys.readouterr().err and not (tmp_path / "c.png").exists()
     (tmp_path / "x.zip").write_text("no")
     assert main(["session", "storyboard", str(tmp_path / "x.zip"), "--out", str(tmp_path / "c.png")]) == 2
