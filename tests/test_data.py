@@ -282,10 +282,18 @@ def test_a_single_mesh_file_as_the_mesh_folder_is_named_a_file_not_missing(tmp_p
     exist' of a file that is there."""
     one = tmp_path / "chair.obj"
     trimesh.creation.box().export(one)
-    with pytest.raises(NotADirectoryError, match="is a file, not a folder"):
+    from model.data.store import missing_folder
+
+    with pytest.raises(NotADirectoryError) as e:
         build.import_jobs("chair", one)
-    with pytest.raises(FileNotFoundError, match="does not exist"):
+    # store.missing_folder's words, as export / Save session / reconstruct -o say them, and the hint
+    assert str(e.value) == (f"cannot read the meshes: {missing_folder(one)}; data import reads a folder of "
+                            "mesh files (put the file in a folder of its own)")
+    assert f"{one} is a file, not a folder" in str(e.value)
+    with pytest.raises(FileNotFoundError) as e:
         build.import_jobs("chair", tmp_path / "nowhere")
+    assert str(e.value) == f"cannot read the meshes: {missing_folder(tmp_path / 'nowhere')}"
+    assert f"the folder {tmp_path / 'nowhere'} does not exist" in str(e.value)
 
 
 def test_file_names_that_are_not_utf8_are_named_printably_in_the_failures(tmp_path):

@@ -229,11 +229,12 @@ def import_jobs(category: str, meshes: Path, up: str = "y", exclude: Path | None
     from ..shapes.importer import SUPPORTED
 
     meshes = Path(meshes)
-    if meshes.is_file():
-        raise NotADirectoryError(f"mesh folder {meshes} is a file, not a folder: data import reads a folder "
-                                 "of mesh files (put the file in a folder of its own)")
-    if not meshes.is_dir():
-        raise FileNotFoundError(f"mesh folder {meshes} does not exist")
+    if not meshes.is_dir():  # the wording of export, Save session and reconstruct -o (store.missing_folder)
+        why = f"cannot read the meshes: {store.missing_folder(meshes)}"
+        if meshes.exists():
+            raise NotADirectoryError(f"{why}; data import reads a folder of mesh files (put the file in a folder "
+                                     "of its own)")
+        raise FileNotFoundError(why)
     skip = Path(exclude).resolve() if exclude is not None else None
     files = []
     for folder, subs, names in os.walk(meshes):
