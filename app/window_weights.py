@@ -17,6 +17,15 @@ from .engine import Reply
 from .sessions import SessionOptions, make_factory
 from .sketch import SketchHistory
 
+_PREF_WORDS = {"device": "device", "resolution": "mesh resolution"}
+
+
+def _engine_key(device, resolution) -> dict:
+    """A device and a mesh resolution as compared for "used from the next start": the device's name
+    lower-cased (None, or empty: the default), the resolution a whole number."""
+    dev = str(device).strip().lower() if device else ""
+    return {"device": dev or None, "resolution": int(resolution)}
+
 
 def _with_threads(device_text: str, n: int) -> str:
     """``Session.about``'s device row with its thread count replaced by ``n``."""
@@ -116,10 +125,22 @@ class WeightsMixin:
         old = self.prefs.engine()
         self.prefs.set_engine(engine["device"], engine["resolution"], engine["threads"])
         self._sync_prefs()
-        later = [k for k in ("device", "resolution") if engine[k] != old[k]]
+        # compared with what the running engine was started with (``self.options``: the preferences then, or
+        # the command line), not with the last preference: a choice back to the running one needs no restart
+        running = _engine_key(self.options.device, self.options.resolution)
+        was, now = _engine_key(old["device"], old["resolution"]), _engine_key(engine["device"], engine["resolution"])
+        changed = [k for k in ("device", "resolution") if now[k] != was[k]]
+        later = [k for k in changed if now[k] != running[k]]
+        said = []
         if later:
-            self.notify(f"The new {' and '.join('mesh resolution' if k == 'resolution' else k for k in later)} "
-                        "will be used from the next start of the app.", toast=False)
+            said.append(f"The new {' and '.join(_PREF_WORDS[k] for k in later)} will be used from the next start "
+                        "of the app.")
+        for k in changed:
+            if k not in later:  # e.g. 256 for a try, then back to the 128 the app started with
+                said.append(f"The {_PREF_WORDS[k]} is the one in use now "
+                            f"({'the default' if running[k] is None else running[k]}).")
+        if said:
+            self.notify(" ".join(said), toast=False)
         if engine["threads"] != old["threads"]:
             self.set_threads(engine["threads"])
 

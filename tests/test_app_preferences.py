@@ -72,6 +72,35 @@ def test_choices_are_kept_used_at_the_next_start_and_threads_at_once(make_window
     assert w3.prefs.engine() == {"device": None, "resolution": 128, "threads": -1}
 
 
+def test_a_choice_back_to_what_the_app_runs_with_is_not_said_to_wait_for_the_next_start(make_window):
+    """Mesh resolution 256 for the next start, then, in a later Preferences, back to the 128 the app started
+    with, said '... will be used from the next start of the app' (compared with the last preference, not with
+    the running engine); so did the device. Now it says that is the one in use."""
+    from app.sessions import SessionOptions
+
+    w = make_window()  # started with the defaults: the default device, 128
+    assert w.prefs.engine() == {"device": None, "resolution": 128, "threads": -1}
+    w.set_engine_preferences({"device": None, "resolution": 256, "threads": -1})
+    assert w.last_message == "The new mesh resolution will be used from the next start of the app."
+    w.set_engine_preferences({"device": None, "resolution": 128, "threads": -1})
+    assert w.last_message == "The mesh resolution is the one in use now (128)."
+    w.set_engine_preferences({"device": "auto", "resolution": 64, "threads": -1})
+    assert w.last_message == "The new device and mesh resolution will be used from the next start of the app."
+    w.set_engine_preferences({"device": None, "resolution": 64, "threads": -1})  # the device back, 64 kept
+    assert w.last_message == "The device is the one in use now (the default)."
+    w.set_engine_preferences({"device": "auto", "resolution": 128, "threads": -1})
+    assert w.last_message == ("The new device will be used from the next start of the app. The mesh resolution "
+                              "is the one in use now (128).")
+    assert w.prefs.engine() == {"device": "auto", "resolution": 128, "threads": -1}  # kept all the same
+    # started from the command line (--device CPU --resolution 256): those are the ones in use
+    w2 = make_window(options=SessionOptions(device="CPU", resolution=256))
+    w2.set_engine_preferences({"device": "cpu", "resolution": 256, "threads": -1})
+    assert w2.last_message == ("The device is the one in use now (cpu). The mesh resolution is the one in use "
+                               "now (256).")
+    w2.set_engine_preferences({"device": "cpu", "resolution": 64, "threads": -1})
+    assert w2.last_message == "The new mesh resolution will be used from the next start of the app."
+
+
 def test_a_device_that_is_not_there_says_where_to_choose_another(make_window):
     def factory(category):
         raise RuntimeError("device 'cuda' was asked for, but this torch build sees no CUDA device")
