@@ -664,6 +664,21 @@ class SketchHistory:
         self.states, self.index, self.clean, self.seen = [state], 0, state, None
         return state
 
+    def zoom(self, factor: float) -> None:
+        """This canvas zoomed by ``factor`` about the image centre (the object origin), as a global scaling of the
+        shape (or a shape undo or redo across one) zooms it: strokes, mask and reference sketch at the old size
+        would no longer lie on the shape. It starts over from there, its clean state zoomed too (an undo must not
+        bring back the drawing at the old size), the current state on top when it is not that one (still to
+        generate, unless it was the state a masked edit used, ``seen``)."""
+        if factor == 1.0:
+            return
+        clean, seen, cur = self.clean, self.seen, self.current
+        self.restart(clean.zoomed(factor))
+        if cur is not clean:
+            self.push(cur.zoomed(factor))
+            if cur is seen:
+                self.seen = self.current
+
     def mark_clean(self, state: Sketch | None = None, keep: bool = False) -> None:
         """``state`` (default: the current one) is what the shape was generated from; ``keep``: the state marked
         before stays clean too (``seen``)."""
@@ -707,18 +722,11 @@ class Drafts:
         self._by_view.clear()
 
     def zoom(self, factor: float) -> None:
-        """Every draft zoomed by ``factor`` about the image centre (the object origin), as a global scaling of the
-        shape zooms it: strokes, mask and reference sketch kept at the old size would no longer lie on the shape
-        when their view comes back. Each draft starts over from there, its clean state zoomed too, as the canvas
-        does after a scaling (an undo must not bring back the drawing at the old size)."""
-        if factor == 1.0:
-            return
-        for k, h in self._by_view.items():
-            new = SketchHistory()
-            new.restart(h.clean.zoomed(factor))
-            if h.current is not h.clean:
-                new.push(h.current.zoomed(factor))
-            self._by_view[k] = new
+        """Every draft zoomed by ``factor`` about the image centre (``SketchHistory.zoom``), as a global scaling of
+        the shape zooms it: strokes, mask and reference sketch kept at the old size would no longer lie on the
+        shape when their view comes back."""
+        for h in self._by_view.values():
+            h.zoom(factor)
 
     def discard_clean(self) -> None:
         """Forget drafts that hold nothing new any more (e.g. they were generated from)."""

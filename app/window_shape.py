@@ -229,7 +229,12 @@ class ShapeMixin:
         if r.error:
             self.report_error(f"Could not {r.kind}: {r.error}")
             return
+        factor = _scaling_between(self.shape, r.value)
         self._set_shape(r.value)
+        # back (or forward) across scale steps: the canvas and the drafts are zoomed with the shape, as the scaling
+        # zoomed them, so that they stay on it (a clean canvas then gets the reference sketch at its new size)
+        self.history.zoom(factor)
+        self.drafts.zoom(factor)
         views = f"{r.value.n_views} view{'s' if r.value.n_views != 1 else ''}"
         here = next((i for i, e in enumerate(r.value.timeline) if e["current"]), None)
         what = f"Went to shape step {here}" if r.kind == "goto" and here is not None else f"Shape {r.kind} done"
@@ -425,6 +430,26 @@ def _pending_ink(state: Sketch, clean: Sketch) -> tuple | None:
     if not same_base or len(state.ink) < n or any(s is not c for s, c in zip(state.ink, clean.ink)):
         return None
     return state.ink[n:]
+
+
+def _scaling_between(old: ShapeState | None, new: ShapeState) -> float:
+    """The zoom of the shape's scale steps between two states of one shape history (an undo, a redo, a go to
+    a step): the product of the scale changes of the "scale" steps passed, inverted going back. Other steps
+    that set the scale (an opened mesh, at its own size) replace the shape rather than resample it: no zoom."""
+    tl = new.timeline
+    if old is None or len(old.timeline) != len(tl):
+        return 1.0
+    a = next((i for i, e in enumerate(old.timeline) if e["current"]), None)
+    b = next((i for i, e in enumerate(tl) if e["current"]), None)
+    if a is None or b is None or a == b:
+        return 1.0
+    f = 1.0
+    for i in range(min(a, b) + 1, max(a, b) + 1):
+        if tl[i]["kind"] == "scale":
+            f *= tl[i]["scale"] / max(tl[i - 1]["scale"], 1e-6)
+    if abs(f - 1.0) < 1e-9:  # there and back again: nothing to zoom (nor the canvas's undo history to drop)
+        return 1.0
+    return f if b > a else 1.0 / f
 
 
 def _timeline_text(e: dict) -> str:

@@ -626,6 +626,72 @@ def test_strokes_kept_at_another_view_scale_with_the_shape(window):
     assert not w.history.dirty  # the draft's undo goes back to the zoomed reference, not the old size
 
 
+def _assert_zoomed(got, was, factor: float) -> None:
+    """The strokes ``got`` are ``was`` zoomed by ``factor`` about the middle of the canvas."""
+    assert len(got) == len(was)
+    for g, s in zip(got, was):
+        np.testing.assert_allclose(np.asarray(g.points) - 0.5, (np.asarray(s.points) - 0.5) * factor, atol=1e-6)
+        assert g.width == pytest.approx(s.width * factor)
+
+
+def test_a_shape_undo_or_redo_of_a_scaling_zooms_the_canvas_and_the_drafts_back(window):
+    """A wheel notch zooms the canvas's strokes and the drafts with the shape; Undo shape took the shape back to
+    its old size and left them at the new one (off the shape), and so did Redo and going to a step. They are
+    zoomed by the scale change of the scale steps passed, as the scaling zoomed them."""
+    w = window
+    generated(w)
+    w.set_view(120, 15)
+    draw(w.canvas, [[(0.3, 0.3), (0.7, 0.35)], [(0.45, 0.6), (0.55, 0.8)]])
+    w.set_view(30, 15)
+    draft = lambda: dict(w.drafts.items())[(120, 15)].current  # noqa: E731
+    was_draft = draft()
+    _wheel_notches(w.canvas, 1)
+    assert w.shape.kind == "scale" and w.shape.scale == pytest.approx(1.1)
+    _assert_zoomed(draft().ink, was_draft.ink, 1.1)
+    clean_ref = w.history.current
+    assert clean_ref.base_kind == "reference" and not w.history.dirty
+    # strokes and a mask still to generate, drawn over the scaled shape
+    key(w, Qt.Key.Key_M)
+    draw(w.canvas, [[(0.3, 0.2), (0.7, 0.2), (0.7, 0.45)]])
+    key(w, Qt.Key.Key_P)
+    draw(w.canvas, [[(0.2, 0.85), (0.8, 0.9)]])
+    drawn = w.history.current
+    w.undo_shape()
+    assert w.shape.scale == pytest.approx(1.0) and "Shape undo done" in w.last_message
+    cur = w.history.current
+    assert w.history.dirty and cur.has_mask
+    _assert_zoomed(cur.ink, drawn.ink, 1 / 1.1)
+    _assert_zoomed(cur.mask, drawn.mask, 1 / 1.1)
+    _assert_zoomed(draft().ink, was_draft.ink, 1.0)  # the draft is back at the size it was drawn at
+    w.redo_shape()
+    assert w.shape.scale == pytest.approx(1.1)
+    _assert_zoomed(w.history.current.ink, drawn.ink, 1.0)
+    _assert_zoomed(w.history.current.mask, drawn.mask, 1.0)
+    _assert_zoomed(draft().ink, was_draft.ink, 1.1)
+    # a step that is no scaling (Mirror) is passed without a zoom; going to a step, the scale steps passed are
+    # (back to the first shape: 1 / 1.21)
+    key(w, Qt.Key.Key_Y)
+    assert w.shape.kind == "mirror"
+    _assert_zoomed(w.history.current.ink, drawn.ink, 1.0)
+    _wheel_notches(w.canvas, 1)  # (the mask held: the strokes stay on the canvas, zoomed with the shape)
+    assert w.shape.kind == "scale" and w.shape.scale == pytest.approx(1.21)
+    _assert_zoomed(w.history.current.ink, drawn.ink, 1.1)
+    _assert_zoomed(draft().ink, was_draft.ink, 1.21)
+    first = next(i for i, e in enumerate(w.shape.timeline) if e["kind"] == "first")
+    w.goto_shape(first)
+    assert w.shape.timeline[first]["current"] and w.shape.scale == pytest.approx(1.0)
+    assert f"Went to shape step {first}" in w.last_message
+    _assert_zoomed(w.history.current.ink, drawn.ink, 1 / 1.1)
+    _assert_zoomed(draft().ink, was_draft.ink, 1.0)
+    # a clean canvas (the reference sketch alone) stays clean, and gets the reference sketch at the new size
+    w.set_view(200, 15)
+    ref = w.history.current.base
+    w.goto_shape(len(w.shape.timeline) - 1)
+    assert w.shape.scale == pytest.approx(1.21)
+    assert not w.history.dirty and w.history.current.base_kind == "reference"
+    assert not np.array_equal(w.history.current.base, ref)
+
+
 def test_strokes_sent_with_a_scaling_are_no_draft_when_the_view_turned_during_the_step(make_window, factory):
     """Strokes at 120\u00b0, a wheel notch (they go in with the scaling), the view turned to 30\u00b0 while that step runs:
     the strokes were kept as a draft still to generate, and G back at 120\u00b0 put them in a second time. They are in

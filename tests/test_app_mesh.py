@@ -9,7 +9,8 @@ import trimesh
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
 
-from app_support import GUI_MARKS, demo_one_thread, generated, pump  # noqa: E402,F401
+from app_support import GUI_MARKS, demo_one_thread, draw, generated, key, pump  # noqa: E402,F401
+from PySide6 import QtCore  # noqa: E402
 
 pytestmark = GUI_MARKS
 
@@ -150,6 +151,51 @@ def test_a_z_up_mesh_stands_up_when_read_with_z_up_kept_between_runs(window, tmp
     assert not np.allclose(load_mesh_file(out, up="y").bounds, here, atol=1e-3)
     w.close()
     assert make_window().mesh_up == "z"  # kept between runs
+
+
+def _zoomed(got, was, factor: float) -> None:
+    """The strokes ``got`` are ``was`` zoomed by ``factor`` about the middle of the canvas."""
+    assert len(got) == len(was)
+    for g, s in zip(got, was):
+        np.testing.assert_allclose(np.asarray(g.points) - 0.5, (np.asarray(s.points) - 0.5) * factor, atol=1e-6)
+
+
+def test_a_mask_over_an_opened_mesh_is_scaled_with_it_and_back_with_an_undo(window, tmp_path):
+    """An opened mesh (fitted from its own renders, sketched from no view of the user's) with a mask and strokes in
+    it on the canvas: a wheel notch scales the shape alone and zooms the mask and the strokes with it, as over a
+    sketched shape; Undo shape zooms them back. Undoing the opened mesh itself (a new shape at its own size, not a
+    scaling) leaves the canvas as it is, though the scale goes from 1 back to the earlier shape's."""
+    Qt = QtCore.Qt
+    w = window
+    assert w.open_mesh(_block(tmp_path), steps=0)
+    assert w.shape.kind == "mesh" and w.sketched_views() == []
+    key(w, Qt.Key.Key_M)
+    draw(w.canvas, [[(0.3, 0.2), (0.7, 0.2), (0.7, 0.45)]])
+    key(w, Qt.Key.Key_P)
+    draw(w.canvas, [[(0.4, 0.3), (0.6, 0.35)]])
+    before = w.history.current
+    assert before.has_mask and w.history.dirty
+    w._on_wheel(1)
+    assert w.shape.kind == "scale" and w.shape.scale == pytest.approx(1.1) and w.shape.timeline[-1]["view"] is None
+    cur = w.history.current
+    assert w.history.dirty and cur.has_mask
+    _zoomed(cur.mask, before.mask, 1.1)
+    _zoomed(cur.ink, before.ink, 1.1)
+    w.undo_shape()
+    assert w.shape.kind == "undo" and w.shape.scale == pytest.approx(1.0)
+    _zoomed(w.history.current.mask, before.mask, 1.0)
+    _zoomed(w.history.current.ink, before.ink, 1.0)
+    # a scaled shape, then a mesh opened over it (scale 1, its own size): undoing that is no zoom
+    w.new_session(confirm=False)
+    generated(w)
+    w._on_wheel(1)
+    assert w.open_mesh(_block(tmp_path), steps=0)
+    assert w.shape.scale == pytest.approx(1.0)
+    draw(w.canvas, [[(0.4, 0.3), (0.6, 0.35)]])
+    drawn = w.history.current
+    w.undo_shape()
+    assert w.shape.scale == pytest.approx(1.1)
+    _zoomed(w.history.current.ink, drawn.ink, 1.0)
 
 
 def test_the_fit_runs_in_the_worker_with_a_progress_dialog(make_window, demo, tmp_path, monkeypatch):

@@ -184,6 +184,38 @@ def test_scaling_strokes_and_zoomed():
     assert c.min() in range(94, 98) and c.max() in range(158, 162)
 
 
+def test_a_history_zoomed_starts_over_from_its_clean_state_zoomed_and_keeps_what_was_seen():
+    """``SketchHistory.zoom`` (a global scaling, or a shape undo across one, zooms the canvas and every draft):
+    the clean state zoomed, the current one zoomed on top and still to generate; a state a masked edit used
+    (``seen``) stays not to generate; a factor of 1 changes nothing."""
+    h = SketchHistory()
+    clean = h.push(h.current.add(_line()))
+    h.mark_clean()
+    cur = h.push(clean.add(_line(a=(0.3, 0.7), b=(0.6, 0.9))))
+    h.zoom(1.0)
+    assert h.current is cur and h.can_undo
+    h.zoom(1.25)
+    assert h.dirty and h.can_undo and not h.can_redo
+    for got, was in zip(h.current.ink, cur.ink):
+        np.testing.assert_allclose(np.asarray(got.points) - 0.5, (np.asarray(was.points) - 0.5) * 1.25)
+    assert h.undo() is h.clean and not h.dirty and not h.can_undo
+    np.testing.assert_allclose(np.asarray(h.clean.ink[0].points) - 0.5, (np.asarray(clean.ink[0].points) - 0.5) * 1.25)
+    # the canvas after a masked edit, Ctrl+Z'd back to the mask it used: not to generate, zoomed or not
+    e = SketchHistory()
+    used = e.push(e.current.add(_line()).add(Stroke(Tool.MASK, ((0.2, 0.2), (0.6, 0.6)), 0.05)))
+    e.mark_clean(used)
+    e.push(used.mask_cleared())
+    e.mark_clean(keep=True)
+    e.undo()
+    e.zoom(0.8)
+    assert e.current.has_mask and not e.dirty
+    # drafts are zoomed the same way, each in place
+    d = Drafts()
+    d.keep((30, 15), h)
+    d.zoom(0.8)
+    assert d.take((30, 15)) is h and h.current.ink[0].width == pytest.approx(clean.ink[0].width)
+
+
 def test_view_keys_and_drafts():
     assert view_key(-15.2, 14.6) == (345, 15) and view_key(360, 0) == (0, 0)
     d = Drafts()
