@@ -506,16 +506,11 @@ def _wheel_notches(canvas, notches: int) -> None:
     QtWidgets.QApplication.sendEvent(canvas, ev)
 
 
-def test_a_wheel_notch_turned_while_a_scale_step_runs_is_applied_after_it(make_window, factory):
-    """A notch turned while the worker ran a scale step started from the shape's scale before that step (the
-    wheel's total was None by then): two notches of 1.1 came out 1.10, one step, the second notch lost."""
-    import threading
-
-    entered, release = threading.Event(), threading.Event()
+def _gated_scale(factory, entered, release):
+    """A session factory for ``make_window``: ``factory``'s session, whose ``set_scale`` sets the
+    ``threading.Event`` ``entered`` and waits in the worker thread until the test sets ``release``."""
 
     class GatedScale:
-        """The session; ``set_scale`` waits in the worker thread until the test releases it."""
-
         def __init__(self, session):
             self._s = session
 
@@ -527,7 +522,16 @@ def test_a_wheel_notch_turned_while_a_scale_step_runs_is_applied_after_it(make_w
         def __getattr__(self, name):
             return getattr(self._s, name)
 
-    w = make_window(session_factory=lambda c: GatedScale(factory(c)), sync=False)
+    return lambda category: GatedScale(factory(category))
+
+
+def test_a_wheel_notch_turned_while_a_scale_step_runs_is_applied_after_it(make_window, factory):
+    """A notch turned while the worker ran a scale step started from the shape's scale before that step (the
+    wheel's total was None by then): two notches of 1.1 came out 1.10, one step, the second notch lost."""
+    import threading
+
+    entered, release = threading.Event(), threading.Event()
+    w = make_window(session_factory=_gated_scale(factory, entered, release), sync=False)
     assert wait_until(lambda: w.engine_state == "ready", 20) and not w.engine.sync
     draw_chair(w)
     key(w, Qt.Key.Key_G)
@@ -699,20 +703,7 @@ def test_strokes_sent_with_a_scaling_are_no_draft_when_the_view_turned_during_th
     import threading
 
     entered, release = threading.Event(), threading.Event()
-
-    class GatedScale:
-        def __init__(self, session):
-            self._s = session
-
-        def set_scale(self, *a, **k):
-            entered.set()
-            assert release.wait(20)
-            return self._s.set_scale(*a, **k)
-
-        def __getattr__(self, name):
-            return getattr(self._s, name)
-
-    w = make_window(session_factory=lambda c: GatedScale(factory(c)), sync=False)
+    w = make_window(session_factory=_gated_scale(factory, entered, release), sync=False)
     assert wait_until(lambda: w.engine_state == "ready", 20) and not w.engine.sync
     draw_chair(w)
     key(w, Qt.Key.Key_G)
