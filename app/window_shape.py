@@ -235,6 +235,9 @@ class ShapeMixin:
         # zoomed them, so that they stay on it (a clean canvas then gets the reference sketch at its new size)
         self.history.zoom(factor)
         self.drafts.zoom(factor)
+        if self._wheel_total is not None:  # a wheel notch not sent yet: previewed from the shape's new size
+            self.canvas.preview_zoom = self._wheel_total / max(r.value.scale, 1e-6)
+            self.canvas.update()
         views = f"{r.value.n_views} view{'s' if r.value.n_views != 1 else ''}"
         here = next((i for i, e in enumerate(r.value.timeline) if e["current"]), None)
         what = f"Went to shape step {here}" if r.kind == "goto" and here is not None else f"Shape {r.kind} done"
@@ -397,6 +400,8 @@ class ShapeMixin:
             hist.mark_clean(sent)  # strokes sent are in the shape now, not a draft to generate again
             self.drafts.discard_clean()
         self.drafts.zoom(factor)  # the strokes kept at other views, drawn on the shape at its old size
+        if hist is not self.history:  # the view turned during the step: the canvas there (a draft restored, strokes
+            self.history.zoom(factor)  # drawn since) lies on the shape at its old size too
         if ref is not None and key == self.key and hist is self.history:
             cur = hist.current
             # the sketch went into the shape with the scaling: the canvas becomes the fresh

@@ -696,6 +696,60 @@ def test_a_shape_undo_or_redo_of_a_scaling_zooms_the_canvas_and_the_drafts_back(
     assert not np.array_equal(w.history.current.base, ref)
 
 
+def test_a_draft_restored_while_a_scale_step_runs_is_zoomed_with_the_shape(make_window, factory):
+    """Strokes kept at 120°, a wheel notch at 30°, the view turned back to 120° while that step runs: the
+    draft became the canvas before the reply, so the reply's zoom of the drafts passed it by and its strokes
+    stayed at the old size over the scaled shape. The canvas turned to during the step is zoomed too."""
+    import threading
+
+    entered, release = threading.Event(), threading.Event()
+    w = make_window(session_factory=_gated_scale(factory, entered, release), sync=False)
+    assert wait_until(lambda: w.engine_state == "ready", 20) and not w.engine.sync
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert wait_until(lambda: w.has_shape and not w.engine.busy_on("shape"), 30), w.last_message
+    w.set_view(120, 15)
+    assert wait_until(lambda: not w.engine.busy, 20)
+    draw(w.canvas, [[(0.3, 0.3), (0.7, 0.35)], [(0.45, 0.6), (0.55, 0.8)]])
+    drawn = w.history.current
+    w.set_view(30, 15)
+    assert wait_until(lambda: not w.engine.busy, 20)
+    try:
+        _wheel_notches(w.canvas, 1)
+        assert wait_until(entered.is_set, 10)  # the step is in the worker
+        w.set_view(120, 15)
+        assert "Restored your strokes" in w.last_message
+    finally:
+        release.set()
+    assert wait_until(lambda: w.shape.kind == "scale" and not w.engine.busy, 30), w.last_message
+    assert w.shape.scale == pytest.approx(1.1) and w.history.dirty
+    _assert_zoomed(w.history.current.ink, drawn.ink, 1.1)
+    w.set_view(200, 15)  # a fresh canvas turned to during a step gets the scaled shape's reference sketch
+    assert wait_until(lambda: not w.engine.busy, 20)
+    assert w.history.current.base_kind == "reference" and not w.history.dirty
+
+
+def test_a_shape_undo_with_a_wheel_notch_pending_previews_from_the_new_size(window):
+    """A wheel notch previewed (not sent yet), then Undo shape back to a smaller scale: the canvas went on
+    previewing the notch from the scale before the undo, so it showed the shape 1.1 times larger where the
+    step to come takes it 1.21 times larger."""
+    w = window
+    generated(w)
+    _wheel_notches(w.canvas, 1)
+    assert w.shape.scale == pytest.approx(1.1)
+    w._send_scale = lambda: None  # the next notch waits (for the app's debounce timer)
+    try:
+        _wheel_notches(w.canvas, 1)
+        assert w.canvas.preview_zoom == pytest.approx(1.1) and w._wheel_total == pytest.approx(1.21)
+        w.undo_shape()
+        assert w.shape.scale == pytest.approx(1.0)
+        assert w.canvas.preview_zoom == pytest.approx(1.21)
+    finally:
+        del w._send_scale
+    w._send_scale()  # the notch goes: to 1.21, as previewed
+    assert w.shape.scale == pytest.approx(1.21) and w.canvas.preview_zoom == 1.0
+
+
 def test_strokes_sent_with_a_scaling_are_no_draft_when_the_view_turned_during_the_step(make_window, factory):
     """Strokes at 120\u00b0, a wheel notch (they go in with the scaling), the view turned to 30\u00b0 while that step runs:
     the strokes were kept as a draft still to generate, and G back at 120\u00b0 put them in a second time. They are in
