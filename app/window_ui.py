@@ -480,6 +480,11 @@ class UiMixin:
         grid.addWidget(self.check_cue, 1, 6)
         for s in self._slider_labels:
             self._update_slider_label(s)
+        # the canvas draws with the sizes the sliders show (its own defaults differ; a saved preference equal to
+        # a slider's value, or none in a study window, changes no value, so the slots would never run)
+        self._on_pen_size(self.pen_slider.value())
+        self._on_brush_size(self.brush_slider.value())
+        self._on_smoothing(self.smooth_slider.value())
 
         left = QtWidgets.QWidget()
         lv = QtWidgets.QVBoxLayout(left)
