@@ -596,8 +596,12 @@ class Recorder:
 
 
 def write_session(path, files: dict[str, bytes], doc: dict) -> Path:
-    """Write ``files`` plus ``session.json`` (last) to a folder or a ``.zip``, atomically."""
+    """Write ``files`` plus ``session.json`` (last) to a folder or a ``.zip``, atomically. A path named
+    ``session.json`` is the folder it is in, as ``load_session`` reads it (a save dialog, which goes into a
+    folder typed as the name, saves over a session folder only by picking its ``session.json``)."""
     path = Path(path)
+    if path.name == SESSION_JSON:
+        path = path.parent
     data = _json_bytes(doc)
     if path.suffix.lower() == ".zip":
         buf = io.BytesIO()

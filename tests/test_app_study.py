@@ -96,6 +96,28 @@ def test_save_open_continue_in_the_app(make_window, tmp_path):
     assert [s["kind"] for s in doc["steps"]] == ["generate", "refine", "edit", "scale", "refine", "undo"]
 
 
+def test_save_session_as_over_a_session_folder_by_picking_its_session_json(make_window, tmp_path, monkeypatch):
+    """Save session as, answered with an existing session folder's session.json (the file dialog goes into a
+    folder typed as the name, so picking that file is how one saves over the folder; the dialog itself asked
+    whether to replace it): the folder is saved over, not refused as 'a file of that name exists'."""
+    w = make_window()
+    model_three_steps(w, edit=False)
+    folder = tmp_path / "mine"
+    assert w.save_session_to(folder) and (folder / "session.json").is_file()
+    w.generate()  # one more step: the save over it has three
+    picked = []
+    monkeypatch.setattr(QtWidgets.QFileDialog, "getSaveFileName",
+                        staticmethod(lambda *a, **k: (picked.append(a), (str(folder / "session.json"),
+                                                                          "Session folder (*)"))[1]))
+    w.save_session_dialog()
+    assert picked and "Saved the session (3 steps)" in w.last_message, (w.last_message, w.last_error)
+    assert w.session_file == folder and not w.unsaved_since_save and w.windowTitle().startswith("mine")
+    from model.recording import load_session
+
+    assert len(load_session(folder).steps) == 3
+    assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".mine")]  # nothing left beside it
+
+
 def test_open_recent_lists_saved_and_opened_sessions_and_drops_gone_ones(make_window, tmp_path):
     w1 = make_window()
     model_three_steps(w1, edit=False)

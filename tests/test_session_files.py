@@ -330,6 +330,25 @@ def test_a_failed_zip_save_keeps_the_previous_archive(tmp_path, monkeypatch):
     assert [f.name for f in tmp_path.iterdir()] == ["s.zip"]  # no temporary left
 
 
+def test_saving_to_a_session_folders_session_json_saves_over_that_folder(tmp_path):
+    """A save dialog goes into a folder typed as the name, so a user saves over an existing session folder by
+    picking its session.json: that is the folder (as Open reads it), not 'a file of that name exists'."""
+    first = _recorder(1).save(tmp_path / "mine")
+    assert first == tmp_path / "mine"
+    p = _recorder(2).save(tmp_path / "mine" / "session.json")
+    assert p == tmp_path / "mine" and (p / "session.json").is_file() and not (p / "session.json").is_dir()
+    assert len(load_session(p).steps) == 2
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["mine"]  # nothing left beside it
+    fresh = tmp_path / "new"
+    fresh.mkdir()  # a new, empty folder with the name typed in it
+    assert _recorder(1).save(fresh / "session.json") == fresh and len(load_session(fresh).steps) == 1
+    with pytest.raises(ValueError, match="not a session"):  # a folder of other files is still not replaced
+        (tmp_path / "other").mkdir()
+        (tmp_path / "other" / "notes.txt").write_text("mine")
+        _recorder(1).save(tmp_path / "other" / "session.json")
+    assert (tmp_path / "other" / "notes.txt").read_text() == "mine"
+
+
 def test_unicode_names_round_trip(tmp_path):
     for name in ("séance 日本", "Ünïcödé.zip"):
         p = _recorder(1).save(tmp_path / name)
