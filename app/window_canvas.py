@@ -53,7 +53,13 @@ class CanvasMixin:
             rec.log(kind, view=[int(self.key[0]), int(self.key[1])], **data)
 
     def _on_stroke(self, stroke: Stroke) -> None:
-        self._set_sketch(self.history.current.add(stroke))
+        cur = self.history.current
+        if stroke.tool is Tool.ERASER and cur.base is None and not any(s.tool.adds for s in cur.ink):
+            # nothing drawn to erase: kept, the stroke would be an undo step that does nothing and make the empty
+            # canvas hold "strokes" (a kept draft of nothing when the view turns, work to save)
+            self.notify("Nothing to erase: the canvas has no strokes.")
+            return
+        self._set_sketch(cur.add(stroke))
         self._log("stroke", tool=stroke.tool.value, points=len(stroke.points),
                   seconds=round(self.canvas.last_stroke_seconds, 3))
 

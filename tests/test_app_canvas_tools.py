@@ -35,3 +35,29 @@ def test_the_eraser_and_mask_brush_are_as_wide_as_the_slider_says_from_the_start
         s = (w.history.current.mask if tool is Tool.MASK else w.history.current.ink)[-1]
         assert s.tool is tool and s.width * c.area().width() == pytest.approx(w.brush_slider.value())
         assert w._slider_labels[w.brush_slider].text() == f"{w.brush_slider.value()}px"
+
+
+def test_erasing_an_empty_canvas_keeps_no_draft_and_no_undo_step(window):
+    """The eraser dragged over an empty canvas (a novice trying the tools, or after Clear) was kept as a stroke:
+    an undo step that did nothing, and the empty canvas counted as strokes not generated, so turning the view
+    said "Your strokes at az 30° are kept" and kept a draft of nothing."""
+    from app.sketch import Tool
+
+    w = window
+    w.set_tool(Tool.ERASER)
+    draw(w.canvas, [[(0.2, 0.5), (0.8, 0.5)]])
+    assert not w.history.can_undo and not w.history.dirty and not w.act_undo.isEnabled()
+    assert "Nothing to erase" in w.last_message
+    key(w, Qt.Key.Key_Right)
+    assert w.key == (45, 15) and len(w.drafts) == 0 and "kept" not in w.last_message
+    w.set_tool(Tool.PEN)
+    draw(w.canvas, [[(0.2, 0.5), (0.8, 0.5)]])
+    key(w, Qt.Key.Key_C)  # cleared: nothing left to erase either
+    w.set_tool(Tool.ERASER)
+    n = len(w.history.states)
+    draw(w.canvas, [[(0.5, 0.4), (0.5, 0.6)]])
+    assert len(w.history.states) == n and not w.history.current.ink
+    key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)  # the undo brings the stroke back, as before
+    draw(w.canvas, [[(0.5, 0.4), (0.5, 0.6)]])  # and the eraser erases it
+    cur = w.history.current
+    assert [s.tool for s in cur.ink] == [Tool.PEN, Tool.ERASER] and not cur.raster()[128, 126:131].any()
