@@ -182,6 +182,8 @@ class MainWindow(UiMixin, EngineMixin, CanvasMixin, ViewMixin, ShapeMixin, Input
         self._calls: dict[str, object] = {}
         self._fresh_callback = None
         self._pending_open = None
+        self._restored_slot: Path | None = None
+        """A restored autosave's slot, removed once this window's own autosave holds its work."""
         self._restore_offered = False
         self.autosave: AutosaveStore | None = None
         if autosave_dir is not False:

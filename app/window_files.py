@@ -97,12 +97,13 @@ class FilesMixin:
         self._canvas_autosave_timer.stop()
         canvas, images = self._canvas_snapshot()
         store, wrec, work = self.autosave, self._wrec, self.unsaved_work
+        taken = self._restored_slot  # discarded once this autosave holds its work
 
         def job(holder):
             rec = wrec.recorder
             if rec is None or not (len(rec) or work):  # nothing drawn, loaded or generated yet
                 return None
-            return store.save(rec, canvas, images)
+            return store.save(rec, canvas, images), taken
 
         self.engine.submit("autosave", job, channel="autosave")
 
@@ -110,6 +111,10 @@ class FilesMixin:
         if r.error:
             self.last_error = f"Autosave failed: {r.error}"
             self.notify(self.last_error, toast=False)
+        elif r.value is not None and r.value[1] is not None and r.value[1] == self._restored_slot:
+            self._restored_slot = None
+            if self.autosave is not None:
+                self.autosave.discard(r.value[1])  # a restored autosave: this window's own holds its work now
 
     def open_session_dialog(self) -> None:
         path = self._open_dialog("Open a session", "session", SESSION_OPEN_FILTER)
@@ -207,7 +212,10 @@ class FilesMixin:
         self.notify(f"{what}: {n} step{'s' if n != 1 else ''} replayed; continue where it ended."
                     + ("" if not notes else " Note: " + "; ".join(notes)), toast=True)
         if slot is not None and self.autosave is not None:
-            self.autosave.discard(slot)
+            # not offered again as a crash; removed once this window's own autosave holds the work (not before:
+            # with autosave off, or a failed autosave, it would be the only copy left on disk)
+            self.autosave.forget(slot)
+            self._restored_slot = slot
         if slot is None and path is not None:
             self.prefs.add_recent(path)
             self._sync_prefs()

@@ -174,6 +174,7 @@ class WeightsMixin:
         self.history = SketchHistory()
         self.underlays = {}
         self.session_file = None
+        self._restored_slot = None  # the work restored from it is not this window's any more: it stays
         self.shape = None
         self._fill_timeline()
         self._rotated_since_first = False

@@ -516,6 +516,35 @@ def test_recover_autosave_restores_the_work_as_unsaved_not_as_a_file_of_the_user
     w2.dialogs = False
 
 
+def test_a_recovered_autosave_stays_on_disk_until_this_windows_autosave_holds_it(make_window, tmp_path,
+                                                                                monkeypatch):
+    """File > Recover autosave with File > Autosave off, or with an autosave that fails (a full disk): the
+    recovered autosave stays on disk (it was deleted at once, leaving the work only in memory), and goes once
+    this window's own autosave holds the work."""
+    from model.recording import AutosaveStore, load_session
+
+    w1 = make_window()
+    model_three_steps(w1, edit=False)
+    old = w1.autosave.slot
+    w1.close()  # a clean quit: its autosave stays for Recover
+    w2 = make_window()
+    w2.act_autosave.setChecked(False)
+    assert w2.recover_autosave() and w2.has_shape, w2.last_message
+    assert AutosaveStore.latest(old) is not None and not (old / "lock.json").exists()  # kept, not offered as a crash
+    assert AutosaveStore.latest(w2.autosave.slot) is None
+    w2.act_autosave.setChecked(True)
+    real = w2.autosave.save
+    monkeypatch.setattr(w2.autosave, "save", lambda *a, **k: (_ for _ in ()).throw(OSError(28, "No space left")))
+    w2._autosave()
+    pump(20)
+    assert "Autosave failed" in w2.last_error and AutosaveStore.latest(old) is not None  # still the only copy
+    monkeypatch.setattr(w2.autosave, "save", real)
+    w2._autosave()
+    pump(20)
+    assert len(load_session(AutosaveStore.latest(w2.autosave.slot)).steps) == 2
+    assert not old.exists()  # now w2's autosave holds the work: the recovered one goes
+
+
 def test_a_late_yes_to_the_restore_offer_asks_before_replacing_work_done_since(make_window, tmp_path, monkeypatch):
     """The crash-restore offer does not block: a user who draws and generates first and answers Yes later is
     asked before that work is replaced, and No keeps it (the offer's Yes was the old work's, not a new one's)."""
