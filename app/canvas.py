@@ -528,6 +528,19 @@ class SketchCanvas(QtWidgets.QWidget):
     def drawing(self) -> bool:
         return self._current is not None
 
+    @property
+    def dragging(self) -> bool:
+        """A left drag is in progress: a stroke or lasso drawn, the selection or the reference photo moved."""
+        return self._left_dragging()
+
+    def zoom_stroke(self, factor: float) -> None:
+        """The stroke (or lasso) being drawn zoomed by ``factor`` about the image centre, as the canvas's strokes
+        are when a scaling's reply zooms them with the shape mid-stroke: the points drawn before the reply stay
+        under the shape, joined to those drawn after it."""
+        if self._current is not None and factor != 1.0:
+            self._current = [(0.5 + (x - 0.5) * factor, 0.5 + (y - 0.5) * factor) for x, y in self._current]
+            self.update()
+
     # -- painting -------------------------------------------------------------------------------
 
     def _layers(self) -> tuple[QtGui.QImage, QtGui.QImage]:

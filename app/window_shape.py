@@ -309,6 +309,9 @@ class ShapeMixin:
         if not self.ready or not self.has_shape:
             self.notify("Generate a shape first; the mouse wheel then scales it.")
             return
+        if self.canvas.dragging:  # the stroke's points so far lie on the shape at its size now
+            self.notify("Finish the stroke first: the wheel scales the shape once the mouse button is up.", toast=False)
+            return
         total = float(np.clip(self._scale_ahead() * WHEEL_FACTOR ** steps, *SCALE_RANGE))
         self._wheel_total = total
         self.canvas.preview_zoom = total / max(self.shape.scale, 1e-6)
@@ -402,6 +405,8 @@ class ShapeMixin:
         self.drafts.zoom(factor)  # the strokes kept at other views, drawn on the shape at its old size
         if hist is not self.history:  # the view turned during the step: the canvas there (a draft restored, strokes
             self.history.zoom(factor)  # drawn since) lies on the shape at its old size too
+        if hist is not self.history or (ref is not None and key == self.key):
+            self.canvas.zoom_stroke(factor)  # a stroke being drawn meanwhile, zoomed with the canvas's strokes
         if ref is not None and key == self.key and hist is self.history:
             cur = hist.current
             # the sketch went into the shape with the scaling: the canvas becomes the fresh

@@ -6,8 +6,9 @@ import pytest
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
 
-from app_support import GUI_MARKS, demo_one_thread, draw, key, pump  # noqa: E402,F401
-from PySide6 import QtCore  # noqa: E402
+from app_support import GUI_MARKS, demo_one_thread, draw, draw_chair, generated, key, pump, wait_until  # noqa: E402,F401
+from PySide6 import QtCore, QtGui  # noqa: E402
+from PySide6.QtTest import QTest  # noqa: E402
 
 pytestmark = GUI_MARKS
 
@@ -61,3 +62,75 @@ def test_erasing_an_empty_canvas_keeps_no_draft_and_no_undo_step(window):
     draw(w.canvas, [[(0.5, 0.4), (0.5, 0.6)]])  # and the eraser erases it
     cur = w.history.current
     assert [s.tool for s in cur.ink] == [Tool.PEN, Tool.ERASER] and not cur.raster()[128, 126:131].any()
+
+
+def _wheel_notch(canvas, x, y, buttons=Qt.MouseButton.NoButton):
+    pos = QtCore.QPointF(canvas.to_widget(x, y))
+    ev = QtGui.QWheelEvent(pos, canvas.mapToGlobal(pos), QtCore.QPoint(0, 0), QtCore.QPoint(0, 120), buttons,
+                           Qt.KeyboardModifier.NoModifier, Qt.ScrollPhase.NoScrollPhase, False)
+    QtCore.QCoreApplication.sendEvent(canvas, ev)
+
+
+def test_the_wheel_turned_mid_stroke_does_not_scale_the_shape_under_the_stroke(window):
+    """A wheel notch while the left button drew a stroke scaled the shape under it: the points drawn before the notch
+    stayed where they were on the canvas while the shape grew 1.1x, so the stroke no longer lay where it was drawn
+    on the shape (and with the preview its points before and after the notch did not join)."""
+    w = window
+    generated(w)
+    c = w.canvas
+    steps = len(w.shape.timeline)
+    QTest.mousePress(c, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, c.to_widget(0.8, 0.2))
+    QTest.mouseMove(c, c.to_widget(0.8, 0.3))
+    _wheel_notch(c, 0.8, 0.3, Qt.MouseButton.LeftButton)
+    assert w.shape.scale == 1.0 and len(w.shape.timeline) == steps and c.preview_zoom == 1.0
+    assert "Finish the stroke first" in w.last_message
+    QTest.mouseMove(c, c.to_widget(0.8, 0.4))
+    QTest.mouseRelease(c, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, c.to_widget(0.8, 0.4))
+    s = w.history.current.ink[-1]
+    assert s.points[0] == pytest.approx((0.8, 0.2), abs=0.005) and s.points[-1] == pytest.approx((0.8, 0.4), abs=0.005)
+    _wheel_notch(c, 0.5, 0.5)  # the button up: the wheel scales the shape
+    assert w.shape.scale == pytest.approx(1.1)
+
+
+def test_a_stroke_drawn_while_a_scale_step_runs_stays_on_the_shape_when_it_replies(make_window, factory):
+    """A stroke begun while a wheel notch's scale step ran (drawn through the wheel's preview, on the shape as
+    shown) and still drawn when the step replied: the canvas's strokes were zoomed with the shape, the stroke
+    being drawn was not, so its points from before the reply lay 1.1x nearer the middle than where they were
+    drawn, and the stroke jumped where the reply came."""
+    import threading
+
+    entered, release = threading.Event(), threading.Event()
+
+    class GatedScale:
+        def __init__(self, session):
+            self._s = session
+
+        def set_scale(self, *a, **k):
+            entered.set()
+            assert release.wait(20)
+            return self._s.set_scale(*a, **k)
+
+        def __getattr__(self, name):
+            return getattr(self._s, name)
+
+    w = make_window(session_factory=lambda category: GatedScale(factory(category)), sync=False)
+    assert wait_until(lambda: w.engine_state == "ready", 20)
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert wait_until(lambda: w.has_shape and not w.engine.busy_on("shape"), 30), w.last_message
+    c = w.canvas
+    try:
+        _wheel_notch(c, 0.5, 0.5)
+        assert wait_until(entered.is_set, 10)  # the worker is in the scale step
+        assert c.preview_zoom == pytest.approx(1.1)
+        QTest.mousePress(c, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, c.to_widget(0.8, 0.2))
+        QTest.mouseMove(c, c.to_widget(0.8, 0.3))
+    finally:
+        release.set()
+    assert wait_until(lambda: w.shape.scale == pytest.approx(1.1) and not w.engine.busy_on("shape"), 30)
+    assert c.drawing and c.preview_zoom == 1.0
+    QTest.mouseMove(c, c.to_widget(0.8, 0.4))
+    QTest.mouseRelease(c, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, c.to_widget(0.8, 0.4))
+    s = w.history.current.ink[-1]
+    assert s.points[0] == pytest.approx((0.8, 0.2), abs=0.005), s.points  # under the pointer on the scaled shape
+    assert all(x == pytest.approx(0.8, abs=0.005) for x, _ in s.points), s.points
