@@ -796,8 +796,19 @@ def read_image(path: str | Path) -> np.ndarray:
         raise ValueError(f"{path.name} is too large to load (over {MAX_PIXELS:,} pixels) or its header is "
                          "damaged.") from None
     if img is None:
+        if data.size == 0:
+            raise ValueError(f"{path.name} is empty (0 bytes): not an image this app can read.")
+        fmt = _IMAGE_FORMATS.get(path.suffix.lower())
+        if fmt is not None:  # "use PNG or JPG" would be no help for a .png: the file itself is bad
+            raise ValueError(f"{path.name} is not an image this app can read: the file is damaged (cut short?) or "
+                             f"not really a {fmt} image. Save it again from the program that made it.")
         raise ValueError(f"{path.name} is not an image this app can read (use PNG or JPG).")
     return upright(img, exif_orientation(data))
+
+
+_IMAGE_FORMATS = {".png": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG", ".bmp": "BMP", ".tif": "TIFF", ".tiff": "TIFF",
+                  ".webp": "WebP"}
+"""The file name endings of the image formats OpenCV reads, and their names (``read_image``'s messages)."""
 
 
 def exif_orientation(data: np.ndarray) -> int:

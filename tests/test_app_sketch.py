@@ -614,3 +614,26 @@ def test_drawing_extent_and_the_tip_for_a_small_or_off_centre_first_drawing():
     assert "far from the middle" in drawing_tip(corner, "airplane")
     # the limits are below what every training sketch reached (scripts/sketch_extent.py)
     assert all(0.4 <= lo <= 0.6 and 0.09 <= off <= 0.13 for lo, off in DRAWING_EXTENT.values())
+
+
+def test_a_damaged_or_empty_image_file_says_so_not_use_png(tmp_path):
+    """A .png cut short (a download that stopped) or an empty .jpg was refused with "use PNG or JPG": no help
+    for a PNG or JPG file; the message says the file itself is damaged or empty."""
+    from app.underlay import load_underlay_image
+
+    img = np.full((120, 120), 255, np.uint8)
+    img[30:90, 58:62] = 0
+    good = _write(tmp_path / "whole.png", img)
+    data = good.read_bytes()
+    (tmp_path / "cut.png").write_bytes(data[: len(data) // 2])
+    (tmp_path / "empty.jpg").write_bytes(b"")
+    (tmp_path / "notes.txt").write_text("not an image")
+    for loader in (load_sketch_image, load_underlay_image):
+        with pytest.raises(ValueError, match="not an image this app can read") as e:
+            loader(tmp_path / "cut.png")
+        assert "damaged" in str(e.value) and "PNG image" in str(e.value) and "use PNG" not in str(e.value)
+        with pytest.raises(ValueError, match="empty") as e:
+            loader(tmp_path / "empty.jpg")
+        assert "use PNG" not in str(e.value)
+        with pytest.raises(ValueError, match=r"use PNG or JPG"):  # another kind of file: which ones to use
+            loader(tmp_path / "notes.txt")
