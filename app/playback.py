@@ -49,7 +49,7 @@ class PlaybackWindow(QtWidgets.QWidget):
         self.deleteLater()
 
     def _build(self) -> None:
-        from model.storyboard import step_views
+        from model.storyboard import step_meshes, step_views
 
         from .viewer import MeshViewer
 
@@ -86,7 +86,7 @@ class PlaybackWindow(QtWidgets.QWidget):
                          ("End", lambda: self.slider.setValue(self.slider.maximum())),
                          ("Space", self.play_button.toggle)):
             QtGui.QShortcut(QtGui.QKeySequence(keys), self, fn)
-        self.views = step_views(self.steps)
+        self.views, self.meshes = step_views(self.steps), step_meshes(self.steps)
         self.index = -1
         self.show_step(0)
 
@@ -109,7 +109,7 @@ class PlaybackWindow(QtWidgets.QWidget):
             side, side, QtCore.Qt.AspectRatioMode.KeepAspectRatio, QtCore.Qt.TransformationMode.SmoothTransformation))
         text = step_label(i, step) + f"   (step {i + 1} of {len(self.steps)})"
         try:
-            mesh = self.sf.mesh(step.get("mesh"))
+            mesh = self.sf.mesh(self.meshes[i])  # a step that kept the shape (a point cloud set) shows it
         except ValueError as e:
             mesh, text = None, text + f"  \u2014 {e}"
         self.viewer.set_mesh(mesh, "no shape after this step")

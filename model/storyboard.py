@@ -105,6 +105,22 @@ def step_views(steps: list[dict]) -> list[View]:
     return out
 
 
+SHAPE_KEPT = ("points",)
+"""Steps that leave the shape as it was (a point cloud set or cleared conditions the later steps only), so they
+record no mesh of their own; a ``mirror`` step without a result (no shape to extract again) is one too."""
+
+
+def step_meshes(steps: list[dict]) -> list[str | None]:
+    """The mesh file after every step: its own ``mesh``, or for a step that leaves the shape as it was
+    (``SHAPE_KEPT``, a ``mirror`` step without a result) the last earlier step's; None where there is no shape."""
+    out, mesh = [], None
+    for step in steps:
+        if not (step.get("kind") in SHAPE_KEPT or (step.get("kind") == "mirror" and step.get("result") is None)):
+            mesh = step.get("mesh")
+        out.append(mesh)
+    return out
+
+
 def steps_per_page(size: int) -> int:
     """How many steps one page holds at cell size ``size`` (its height within ``MAX_HEIGHT``,
     room for the line naming the next page included)."""
@@ -135,13 +151,13 @@ def _text(img: np.ndarray, text: str, org, scale: float, color) -> None:
     cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, color, 1, cv2.LINE_AA)
 
 
-def _step_row(sf, i: int, step: dict, view: View, size: int, width: int) -> np.ndarray:
+def _step_row(sf, i: int, step: dict, view: View, size: int, width: int, mesh_rel: str | None) -> np.ndarray:
     import cv2
 
     sketch = sf.sketch(step["sketch"]) if step.get("sketch") else None
     mask = sf.mask(step["mask"]) if step.get("mask") else None
     try:
-        mesh = sf.mesh(step.get("mesh"))
+        mesh = sf.mesh(mesh_rel)
         cells = [mesh_cell(mesh, view, size), mesh_cell(mesh, OVERVIEW, size)]
     except ValueError as e:
         log.warning("step %d: %s", i, e)
@@ -175,7 +191,7 @@ def storyboard(sf, path, size: int = 192) -> list[Path]:
         refuse_overwriting(p, [sf.path], "the storyboard")
     per, n = steps_per_page(size), len(paths)
     width = 3 * size + 4 * GAP
-    views = step_views(steps)
+    views, meshes = step_views(steps), step_meshes(steps)
     written = []
     for k, p in enumerate(paths):
         first, last = k * per, min(len(steps), (k + 1) * per) - 1
@@ -187,7 +203,7 @@ def storyboard(sf, path, size: int = 192) -> list[Path]:
         for j, name in enumerate(("sketch (mask tinted)", "after the step, its view", "overview (30, 20)")):
             cv2.putText(head, name, (GAP + j * (size + GAP) + 2, LABEL_H + 4), cv2.FONT_HERSHEY_SIMPLEX,
                         max(0.25, 0.38 * size / 192), (110, 110, 110), 1, cv2.LINE_AA)
-        parts = [head] + [_step_row(sf, i, steps[i], views[i], size, width) for i in range(first, last + 1)]
+        parts = [head] + [_step_row(sf, i, steps[i], views[i], size, width, meshes[i]) for i in range(first, last + 1)]
         if k + 1 < n:
             foot = np.full((LABEL_H, width, 3), 255, np.uint8)
             _text(foot, f"... steps #{last + 1}-#{len(steps) - 1} continue on {paths[k + 1].name}",

@@ -184,6 +184,35 @@ def test_play_back_shows_each_recorded_step_without_touching_the_session(make_wi
     assert not isValid(pb2)
 
 
+def test_play_back_of_a_point_cloud_step_shows_the_shape_it_kept(qtbot, completion_demo, tmp_path):
+    """A point cloud set or cleared leaves the shape as it was: Play back shows that shape at the cloud's
+    steps (it showed 'no shape after this step': they record no mesh of their own)."""
+    from app.playback import PlaybackWindow
+    from model.cameras import View
+    from model.recording import Recorder, engine_settings, load_session
+    from model.session import Session
+
+    s = Session("chair", model=completion_demo, resolution=32, history=8)
+    rec = Recorder("chair", None, engine_settings(s))
+    import cv2
+
+    sk = np.zeros((256, 256), np.float32)
+    for poly in chair_strokes(View(30.0, 15.0)):
+        pts = (np.asarray(poly) * 255).round().astype(np.int32)
+        cv2.polylines(sk, [pts], False, 1.0, 2)
+    rec.generate(s, sk, View(30.0, 15.0))
+    rec.set_points(s, np.random.default_rng(0).uniform(-0.3, 0.3, (500, 3)))
+    rec.set_points(s, None)
+    pb = PlaybackWindow(load_session(rec.save(tmp_path / "p.zip")))
+    qtbot.addWidget(pb)
+    faces = []
+    for i in range(3):
+        pb.slider.setValue(i)
+        faces.append(pb.viewer.n_faces)
+    assert faces[0] > 0 and faces == [faces[0]] * 3, faces
+    pb.close()
+
+
 def test_play_back_of_a_session_without_steps_says_so_and_leaves_no_window_behind(make_window, tmp_path, monkeypatch):
     """A session saved before its first step (strokes only) has nothing to play back: that is said,
     and no hidden window is left attached to the main window (one was, for every try); a later

@@ -348,6 +348,41 @@ def test_storyboard_draws_every_step_from_the_file_alone(demo, tmp_path, capsys)
     assert "not a session folder" in capsys.readouterr().err
 
 
+def test_a_point_cloud_step_s_storyboard_row_shows_the_shape_it_kept(completion_demo, tmp_path):
+    """Setting or clearing a point cloud leaves the shape as it was (it conditions the later steps): its row
+    shows that shape, as the row before it does, not 'no shape' (the step records no mesh of its own)."""
+    import cv2
+
+    from model.storyboard import LABEL_H, storyboard
+
+    s = Session("chair", model=completion_demo, resolution=32, history=8)
+    rec = Recorder("chair", weights_identity(kind="demo"), engine_settings(s))
+    sk0, _ = demo_sketches(completion_demo)
+    rec.generate(s, sk0, V0)
+    rec.set_points(s, np.random.default_rng(0).uniform(-0.3, 0.3, (500, 3)))
+    rec.set_points(s, None)
+    rec.reset(s)
+    sess = rec.save(tmp_path / "p.zip")
+    sf = load_session(sess)
+    assert [st["kind"] for st in sf.steps] == ["generate", "points", "points", "reset"]
+    size, gap = 96, 4
+    storyboard(sf, tmp_path / "b.png", size=size)
+    img = cv2.imread(str(tmp_path / "b.png"))
+    row_h = LABEL_H + size + gap
+
+    def cell(step, col):
+        y, x = LABEL_H + 6 + step * row_h + LABEL_H, gap + col * (size + gap)
+        return img[y : y + size, x : x + size]
+
+    for i in (1, 2):  # the cloud's steps: the generated shape, from the same views
+        for col in (1, 2):
+            np.testing.assert_array_equal(cell(i, col), cell(0, col))
+    assert (cell(3, 2).min(-1) < 200).mean() < 0.01  # after the reset: no shape
+    from model.storyboard import step_meshes  # (File > Play back session shows the same)
+
+    assert step_meshes(sf.steps) == [sf.steps[0]["mesh"]] * 3 + [None]
+
+
 def test_a_long_session_s_storyboard_goes_on_pages_no_taller_than_the_cap(demo, tmp_path, capsys):
     """A storyboard was one PNG a row per step, however many: 218 px a step at the default size, so a
     session of hundreds of steps made an image tens of thousands of pixels tall (past what viewers
