@@ -421,6 +421,10 @@ def load_records(root) -> tuple[list[dict], list[str]]:
         if problem:
             warns.append(f"{f} is damaged ({problem}); skipped")
             continue
+        for key, score, fn in (("sus", "score", sus_score), ("tlx", "workload", tlx_workload)):
+            q = r.get(key)
+            if q is not None and q.get(score) is None:  # answers without their score (a record edited or made
+                q[score] = round(fn(q["answers"]), 4)  # by hand): scored here, as the app scores them
         if not r.get("completed"):
             why = "aborted" if r.get("aborted") else "no questionnaires"
             warns.append(f"{r.get('participant', d.name)} did not complete the study ({why}); "

@@ -279,6 +279,30 @@ def test_a_hand_edited_record_that_cannot_be_reported_is_skipped_with_a_warning(
     assert [r["participant"] for r in rows] == ["P1"]
 
 
+def test_answers_whose_score_is_missing_are_scored_by_the_report(tmp_path, capsys):
+    """A record whose SUS and TLX answers lack their score and workload (edited or made by hand, null or left
+    out): the report stopped with a traceback (KeyError 'score'; TypeError from a null); it scores them."""
+    from model.cli import main
+
+    root = tmp_path / "study"
+    for pid, gone in (("P1", None), ("P2", "null")):
+        r = new_record(pid)
+        r["tasks"] = [_task_entry(0)]
+        set_questionnaires(r, [4, 2] * 5, [2, 1, 2, 4, 2, 1])
+        for key, score in (("sus", "score"), ("tlx", "workload")):
+            if gone is None:
+                del r[key][score]
+            else:
+                r[key][score] = None
+        write_record(root, r)
+    assert main(["study", "report", str(root), "--out", str(tmp_path / "out")]) == 0
+    assert "2 participants, 2 task rows" in capsys.readouterr().out
+    rows = list(csv.DictReader(open(tmp_path / "out" / "study.csv")))
+    assert [(r["sus_score"], r["tlx_workload"]) for r in rows] == [("75.0", str(round(tlx_workload([2, 1, 2, 4, 2, 1]), 4)))] * 2
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["sus_mean"] == 75.0
+
+
 def test_a_participant_who_did_no_task_still_has_a_row(tmp_path, capsys):
     """A participant who aborted during the first task (or whose tasks are all missing) was counted in
     "N participants" but had no row in study.csv at all: the table read as if they never took part."""
