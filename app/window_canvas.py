@@ -76,8 +76,18 @@ class CanvasMixin:
 
     def select_all(self) -> None:
         self.set_tool(Tool.SELECT)
-        whole = ((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0))
-        self._on_selection_made(whole)
+        cur = self.history.current
+        if not cur.has_ink:
+            self.notify("Nothing is drawn yet: there is nothing to select.")
+            return
+        # the canvas and every stroke's points: a stroke drawn on past the canvas's edge is taken whole (a lasso
+        # along the edge cut it there into pixels, and moving the drawing, e.g. to centre it, lost what lay past it)
+        xs, ys = [0.0, 1.0], [0.0, 1.0]
+        for s in cur.ink:
+            xs += [x for x, _ in s.points]
+            ys += [y for _, y in s.points]
+        x0, x1, y0, y1 = min(xs), max(xs), min(ys), max(ys)  # (a point on the lasso is inside it)
+        self._on_selection_made(((x0, y0), (x1, y0), (x1, y1), (x0, y1)))
 
     def edit_selection(self, op: str, offset: tuple[float, float] | None = None, factor: float = 1.0) -> None:
         """Move (by ``offset``), duplicate (the copy ``DUPLICATE_OFFSET`` away unless ``offset``

@@ -134,3 +134,28 @@ def test_a_stroke_drawn_while_a_scale_step_runs_stays_on_the_shape_when_it_repli
     s = w.history.current.ink[-1]
     assert s.points[0] == pytest.approx((0.8, 0.2), abs=0.005), s.points  # under the pointer on the scaled shape
     assert all(x == pytest.approx(0.8, abs=0.005) for x, _ in s.points), s.points
+
+
+def test_select_all_takes_a_stroke_drawn_past_the_edge_whole_and_moving_it_loses_nothing(window):
+    """Ctrl+A's lasso ran along the canvas's edge: a stroke drawn on past it was cut there into pixels, and moving
+    the drawing (to centre it, as the off-centre tip says) lost what lay past the edge and made the rest pixels.
+    On an empty canvas it said "Nothing is drawn inside the lasso" (no lasso was drawn)."""
+    import numpy as np
+
+    w = window
+    c = w.canvas
+    key(w, Qt.Key.Key_A, Qt.KeyboardModifier.ControlModifier)
+    assert "Nothing is drawn yet" in w.last_message and c.selection is None
+    w.set_tool(w.canvas.tool.PEN)
+    draw(c, [[(0.5, 0.5), (0.8, 0.5), (1.1, 0.5)], [(0.3, 0.3), (0.3, 0.6)]])
+    drawn = w.history.current
+    assert max(x for x, _ in drawn.ink[0].points) > 1.05  # the widget is wider than the canvas's square
+    key(w, Qt.Key.Key_A, Qt.KeyboardModifier.ControlModifier)
+    assert c.selection is not None and len(c.selection.strokes) == 2
+    draw(c, [[(0.5, 0.5), (0.3, 0.5)]])  # dragged 0.2 to the left
+    cur = w.history.current
+    assert len(cur.ink) == 2 and cur.base is None  # strokes, not pixels
+    row = np.nonzero(cur.raster()[128])[0]
+    assert row.max() >= 225  # the part drawn past the edge (to 1.1) is on the canvas now, to about 0.9
+    for moved, was in zip(cur.ink, drawn.ink):
+        assert np.allclose(np.asarray(moved.points) - np.asarray(was.points), (-51 / 256, 0.0))
