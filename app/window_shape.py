@@ -235,6 +235,7 @@ class ShapeMixin:
         # zoomed them, so that they stay on it (a clean canvas then gets the reference sketch at its new size)
         self.history.zoom(factor)
         self.drafts.zoom(factor)
+        self.canvas.zoom_stroke(factor)  # a stroke being drawn (Ctrl+Alt+Z with the button down) stays on the shape
         if self._wheel_total is not None:  # a wheel notch not sent yet: previewed from the shape's new size
             self.canvas.preview_zoom = self._wheel_total / max(r.value.scale, 1e-6)
             self.canvas.update()

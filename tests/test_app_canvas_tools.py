@@ -159,3 +159,21 @@ def test_select_all_takes_a_stroke_drawn_past_the_edge_whole_and_moving_it_loses
     assert row.max() >= 225  # the part drawn past the edge (to 1.1) is on the canvas now, to about 0.9
     for moved, was in zip(cur.ink, drawn.ink):
         assert np.allclose(np.asarray(moved.points) - np.asarray(was.points), (-51 / 256, 0.0))
+
+
+def test_a_stroke_drawn_through_a_shape_undo_of_a_scaling_stays_on_the_shape(window):
+    """Undo shape (Ctrl+Alt+Z) of a wheel's scaling while a stroke was being drawn: the canvas's strokes were zoomed
+    back with the shape, the stroke being drawn was not, so its points from before lay 1.1x off the shape."""
+    w = window
+    generated(w)
+    c = w.canvas
+    _wheel_notch(c, 0.5, 0.5)
+    assert w.shape.scale == pytest.approx(1.1)
+    QTest.mousePress(c, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, c.to_widget(0.8, 0.2))
+    QTest.mouseMove(c, c.to_widget(0.8, 0.3))
+    key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.AltModifier)
+    assert w.shape.scale == pytest.approx(1.0) and c.drawing
+    QTest.mouseRelease(c, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, c.to_widget(0.8, 0.3))
+    s = w.history.current.ink[-1]
+    on_shape = (0.5 + 0.3 / 1.1, 0.5 - 0.3 / 1.1)  # where (0.8, 0.2) on the 1.1x shape lies on the shape at 1.0
+    assert s.points[0] == pytest.approx(on_shape, abs=0.005), s.points
