@@ -574,7 +574,11 @@ def bar_chart(stats: list[dict], title: str, path, error: str = "std", colors=No
                   ncol=len(legend), frameon=False)
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, format="png")
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    atomic_write_bytes(path, buf.getvalue())  # as every other file of the report: never half a chart
     return path
 
 

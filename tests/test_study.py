@@ -2,6 +2,7 @@
 
 import csv
 import json
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -301,6 +302,37 @@ def test_answers_whose_score_is_missing_are_scored_by_the_report(tmp_path, capsy
     assert [(r["sus_score"], r["tlx_workload"]) for r in rows] == [("75.0", str(round(tlx_workload([2, 1, 2, 4, 2, 1]), 4)))] * 2
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["sus_mean"] == 75.0
+
+
+def test_a_report_stopped_while_it_draws_a_chart_leaves_the_earlier_chart_whole(tmp_path, monkeypatch):
+    """sus.png and tlx.png were written by matplotlib straight into place: a report stopped while writing one
+    (Ctrl-C, a full disk) left half a PNG where the earlier report's chart was. They are written atomically, as
+    every other file of the report."""
+    from matplotlib.figure import Figure
+
+    root = tmp_path / "study"
+    r = new_record("P1")
+    r["tasks"] = [_task_entry(0)]
+    write_record(root, set_questionnaires(r, [3] * 10, [3] * 6))
+    out = tmp_path / "out"
+    report(root, out)
+    before = (out / "sus.png").read_bytes()
+    real = Figure.savefig
+
+    def cut_off(self, f, **k):  # the chart's first 100 bytes written where it goes, then stopped
+        buf = __import__("io").BytesIO()
+        real(self, buf, **k)
+        if hasattr(f, "write"):
+            f.write(buf.getvalue()[:100])
+        else:
+            Path(f).write_bytes(buf.getvalue()[:100])
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Figure, "savefig", cut_off)
+    with pytest.raises(KeyboardInterrupt):
+        report(root, out)
+    assert (out / "sus.png").read_bytes() == before
+    assert not [f.name for f in out.iterdir() if f.name.endswith(".tmp")]
 
 
 def test_a_participant_who_did_no_task_still_has_a_row(tmp_path, capsys):
