@@ -272,6 +272,7 @@ class CanvasMixin:
     def _on_brush_size(self, v: int) -> None:
         self.canvas.brush_px = float(v)
         self._update_slider_label(self.brush_slider)
+        self.canvas.update()  # the brush's ring under the mouse (Shift+[ / Shift+] while it hovers)
 
     def _on_smoothing(self, v: int) -> None:
         self.canvas.smoothing = float(v)

@@ -177,3 +177,35 @@ def test_a_stroke_drawn_through_a_shape_undo_of_a_scaling_stays_on_the_shape(win
     s = w.history.current.ink[-1]
     on_shape = (0.5 + 0.3 / 1.1, 0.5 - 0.3 / 1.1)  # where (0.8, 0.2) on the 1.1x shape lies on the shape at 1.0
     assert s.points[0] == pytest.approx(on_shape, abs=0.005), s.points
+
+
+class _Paints(QtCore.QObject):
+    def __init__(self):
+        super().__init__()
+        self.n = 0
+
+    def eventFilter(self, obj, ev):
+        if ev.type() == QtCore.QEvent.Type.Paint:
+            self.n += 1
+        return False
+
+
+def test_the_brush_ring_under_the_mouse_follows_the_brush_size_keys_at_once(window):
+    """Shift+] (or the slider) changed the brush size while the eraser's ring hovered on the canvas, but the canvas
+    was not repainted: the ring kept the old size until the mouse moved."""
+    from app.sketch import Tool
+
+    w = window
+    c = w.canvas
+    w.set_tool(Tool.ERASER)
+    QTest.mouseMove(c, c.to_widget(0.5, 0.5))
+    pump(50)
+    paints = _Paints()
+    c.installEventFilter(paints)
+    try:
+        was = w.brush_slider.value()
+        w.brush_slider.setValue(was + 4)  # what Shift+] does
+        pump(50)
+        assert c.brush_px == was + 4 and paints.n >= 1
+    finally:
+        c.removeEventFilter(paints)
