@@ -59,6 +59,9 @@ class CanvasMixin:
             # canvas hold "strokes" (a kept draft of nothing when the view turns, work to save)
             self.notify("Nothing to erase: the canvas has no strokes.")
             return
+        if stroke.tool in (Tool.UNMASK, Tool.UNMASK_AREA) and not any(m.tool.adds for m in cur.mask):
+            self.notify("Nothing to remove: the canvas has no editing mask (Shift takes away from the mask).")
+            return
         self._set_sketch(cur.add(stroke))
         self._log("stroke", tool=stroke.tool.value, points=len(stroke.points),
                   seconds=round(self.canvas.last_stroke_seconds, 3))

@@ -209,3 +209,23 @@ def test_the_brush_ring_under_the_mouse_follows_the_brush_size_keys_at_once(wind
         assert c.brush_px == was + 4 and paints.n >= 1
     finally:
         c.removeEventFilter(paints)
+
+
+def test_taking_away_from_a_mask_that_is_not_there_keeps_no_draft(window):
+    """Shift + mask brush (or the Ctrl+Shift lasso) over a canvas without a mask was kept as a mask stroke: an undo
+    step that did nothing, and the empty canvas counted as holding strokes, so turning the view kept a draft of
+    nothing ("Your strokes at az 30° are kept")."""
+    from app.sketch import Tool
+
+    w = window
+    w.set_tool(Tool.MASK)
+    shift, ctrl = Qt.KeyboardModifier.ShiftModifier, Qt.KeyboardModifier.ControlModifier
+    draw(w.canvas, [[(0.5, 0.4), (0.5, 0.6)]], modifiers=shift)
+    draw(w.canvas, [[(0.3, 0.3), (0.6, 0.3), (0.6, 0.6), (0.3, 0.6)]], modifiers=shift | ctrl)
+    assert not w.history.can_undo and not w.history.dirty and not w.history.current.mask
+    assert "no editing mask" in w.last_message
+    key(w, Qt.Key.Key_Right)
+    assert w.key == (45, 15) and len(w.drafts) == 0
+    draw(w.canvas, [[(0.4, 0.5), (0.6, 0.5)]])  # a mask: Shift takes part of it away as before
+    draw(w.canvas, [[(0.5, 0.4), (0.5, 0.6)]], modifiers=shift)
+    assert [m.tool for m in w.history.current.mask] == [Tool.MASK, Tool.UNMASK]
