@@ -890,6 +890,34 @@ def test_after_a_participant_s_last_task_the_next_start_and_quitting_do_not_call
     w.dialogs = False
 
 
+def test_done_pressed_while_a_step_runs_saves_the_task_with_that_steps_strokes_as_generated(make_window, factory,
+                                                                                           tmp_path):
+    """Generate, then Done at once, while the step runs: the task's session file took the canvas before the
+    step's reply, so its strokes were saved as new (not generated; opened again they would go into the shape a
+    second time) and the window called its shape unsaved after the last task. Done now lets the step finish."""
+    from app_support import SlowSession, wait_until
+
+    from app.session_io import canvas_restore
+    from model.recording import load_session
+    from model.study import Task
+
+    w = make_window(session_factory=lambda c: SlowSession(factory(c), delay=1.0), sync=False,
+                    study_dir=tmp_path / "study", tasks=[Task("chair", "Model a chair.", "chair")])
+    assert wait_until(lambda: w.ready, 30)
+    assert w.study.begin("P1") and wait_until(lambda: w.study.state == "task", 30)
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert w.engine.busy_on("shape")
+    assert w.study.done()
+    assert wait_until(lambda: w.study.state == "questionnaire", 60), w.last_message
+    assert w.has_shape and not w.history.dirty and not w.unsaved_since_save
+    sf = load_session(tmp_path / "study" / "P1" / "task1_chair")
+    assert [st["kind"] for st in sf.steps] == ["generate"]
+    _, hist, _ = canvas_restore(sf.canvas, sf.image)
+    assert hist.current.ink and not hist.dirty  # the strokes are the shape's, not new ones
+    w.study.abort()
+
+
 def test_the_questionnaires_keep_the_size_they_open_at_with_every_item_still_to_answer(qtbot):
     """The line under the questions listing the items still to answer (all 16 at first) was one line, so the
     dialog opened about 950 px wide instead of its 760 (wider than a small laptop's window); it wraps now."""
