@@ -36,6 +36,17 @@ SESSION_OPEN_FILTER = "GA-Sketching sessions (session.json *.zip);;All files (*)
 SESSION_SAVE_FILTER = "Session folder (*);;Session archive (*.zip)"
 
 
+def _session_path(path: str | Path) -> Path:
+    """The session a path names: a folder session's ``session.json`` names its folder."""
+    p = Path(path)
+    return p.parent if p.name == "session.json" else p
+
+
+def _name(path: str | Path) -> str:
+    """A session's name for messages (its folder's, not "session.json")."""
+    return _session_path(path).name
+
+
 class FilesMixin:
     """Session files, autosave, recovery, and dropped files."""
 
@@ -144,7 +155,7 @@ class FilesMixin:
             if restored_slot is not None and self.autosave is not None:
                 self.autosave.forget(restored_slot)
             return False
-        what = f"Open {Path(path).name}?" if restored_slot is None else "Restore the autosaved session?"
+        what = f"Open {_name(path)}?" if restored_slot is None else "Restore the autosaved session?"
         if confirm and self.unsaved_since_save and not self.ask(
                 f"{what} The current {self._work_words()} that are not saved will be lost."):
             return False
@@ -177,7 +188,7 @@ class FilesMixin:
                     len(sf.steps) - start)
 
         self._pending_open = (Path(path), canvas, restored_slot, photos)
-        self.statusBar().showMessage(f"Opening {Path(path).name}: replaying {len(sf.steps) - start} steps\u2026")
+        self.statusBar().showMessage(f"Opening {_name(path)}: replaying {len(sf.steps) - start} steps\u2026")
         self.engine.submit("open", job, channel="shape")
         return True
 
@@ -208,7 +219,7 @@ class FilesMixin:
             self._rotated_since_first = True
             if self.history.current.base is None and not self.history.dirty:
                 self._request_reference()
-        what = "Restored the autosaved session" if slot is not None else f"Opened {path.name}"
+        what = "Restored the autosaved session" if slot is not None else f"Opened {_name(path)}"
         self.notify(f"{what}: {n} step{'s' if n != 1 else ''} replayed; continue where it ended."
                     + ("" if not notes else " Note: " + "; ".join(notes)), toast=True)
         if slot is not None and self.autosave is not None:
@@ -217,10 +228,10 @@ class FilesMixin:
             self.autosave.forget(slot)
             self._restored_slot = slot
         if slot is None and path is not None:
-            self.prefs.add_recent(path)
-            self._sync_prefs()
             self._saved_marker = self._work_marker()  # the work is that file's
-            self.session_file = path.parent if path.name == "session.json" else path
+            self.session_file = _session_path(path)
+            self.prefs.add_recent(self.session_file)  # the folder, as Save lists it (not one more "session.json")
+            self._sync_prefs()
             self._refresh_title()
         self._autosave()
 

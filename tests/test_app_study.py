@@ -142,6 +142,23 @@ def test_open_recent_lists_saved_and_opened_sessions_and_drops_gone_ones(make_wi
     assert [x.text() for x in w2.recent_menu.actions()] == ["(none)"]
 
 
+def test_a_folder_session_opened_by_its_session_json_is_listed_in_open_recent_by_its_folder(make_window, tmp_path):
+    """File > Open session picks a folder session's session.json: Open recent listed that file ("session.json"
+    for every folder session, and the folder a second time beside it once saved), not the session's folder."""
+    w1 = make_window()
+    model_three_steps(w1, edit=False)
+    a, b = tmp_path / "first", tmp_path / "second"
+    assert w1.save_session_to(a) and w1.save_session_to(b)
+    w2 = make_window(category="airplane")
+    w2.prefs.clear_recent()
+    for p in (a, b, a):
+        assert w2.open_session(p / "session.json") and f"Opened {p.name}: 2 steps" in w2.last_message, w2.last_error
+    assert w2.session_file == a and w2.prefs.recent() == [str(a.resolve()), str(b.resolve())]
+    w2._fill_recent_menu()
+    assert [x.text() for x in w2.recent_menu.actions() if not x.isSeparator()] == ["&1 first", "&2 second",
+                                                                                   "Clear the list"]
+
+
 def test_play_back_shows_each_recorded_step_without_touching_the_session(make_window, tmp_path):
     from app.playback import PlaybackWindow
     from model.recording import load_session
