@@ -390,7 +390,8 @@ class FilesMixin:
             ka == kb and same(a, b) for (ka, a), (kb, b) in zip(saved[4:], now[4:]))
 
     def _quit_question(self) -> str:
-        keep = (" The last autosave (after the last shape step) stays for File > Recover autosave."
+        keep = (" The autosave of it (strokes not generated yet included: quitting autosaves them) stays for File > "
+                "Recover autosave."
                 if self.autosave is not None and self.act_autosave.isChecked() else "")
         return f"Quit GA-Sketching? The current {self._work_words()} are not saved in a session file.{keep}"
 

@@ -636,7 +636,10 @@ def test_strokes_drawn_just_before_quitting_are_in_the_autosave(make_window, tmp
     draw(w1.canvas, [[(0.2, 0.9), (0.8, 0.9)]])  # and quit at once
     assert w1._canvas_autosave_timer.isActive()
     ink, slot = w1.history.current.ink, w1.autosave.slot
+    asked = []  # the question says so (it said "the last autosave (after the last shape step)", as if not)
+    w1.dialogs, w1.ask = True, lambda q: (asked.append(q), True)[1]
     w1.close()
+    assert asked and "not generated yet included" in asked[0] and "after the last shape step" not in asked[0]
     rec = AutosaveStore.latest(slot)
     assert rec is not None and load_session(rec).canvas is not None
     w2 = make_window()
