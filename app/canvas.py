@@ -16,7 +16,18 @@ import cv2
 import numpy as np
 from PySide6 import QtCore, QtGui, QtWidgets
 
-from .sketch import BAR_PX, PEN_MIN_PX, SIZE, Selection, Sketch, Stroke, Tool, point_in_polygon, smooth_points
+from .sketch import (
+    BAR_PX,
+    PEN_MIN_PX,
+    SIZE,
+    Selection,
+    Sketch,
+    Stroke,
+    Tool,
+    point_in_polygon,
+    reaches_image,
+    smooth_points,
+)
 from .underlay import Underlay
 
 INK = QtGui.QColor(25, 25, 30)
@@ -490,6 +501,9 @@ class SketchCanvas(QtWidgets.QWidget):
             stroke = Stroke(tool, tuple(pts), width)
             self.last_stroke_seconds = time.monotonic() - self._stroke_started
             self.update()
+            if not reaches_image(stroke):  # wholly in the grey margin beside the square: it would show nothing
+                self.strokeDropped.emit("Nothing was drawn: that stroke lay outside the canvas (the white square).")
+                return
             self.strokeFinished.emit(stroke)
         elif e.button() == QtCore.Qt.MouseButton.RightButton:
             self._drag_last = None

@@ -536,6 +536,16 @@ def _coverage(s: Stroke) -> np.ndarray:
     return _downsample(big)
 
 
+def reaches_image(s: Stroke) -> bool:
+    """Whether any of ``s`` lies on the canvas's image ([0, 1]^2): a stroke drawn wholly beside it (in the margin
+    of a canvas wider than its square) shows nothing and reaches neither the engine's image nor the mask."""
+    if any(0.0 <= x <= 1.0 and 0.0 <= y <= 1.0 for x, y in s.points):
+        return True
+    if s.tool.area and len(s.points) < 3:
+        return False
+    return bool((_coverage(s) > 0).any())  # (a line across the square, or a lasso around it)
+
+
 def _reach(s: Stroke) -> np.ndarray:
     """(SIZE, SIZE) bool: every pixel ``s`` touches at all, and its neighbours (where two strokes
     can change each other's pixels)."""

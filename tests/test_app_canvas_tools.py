@@ -229,3 +229,36 @@ def test_taking_away_from_a_mask_that_is_not_there_keeps_no_draft(window):
     draw(w.canvas, [[(0.4, 0.5), (0.6, 0.5)]])  # a mask: Shift takes part of it away as before
     draw(w.canvas, [[(0.5, 0.4), (0.5, 0.6)]], modifiers=shift)
     assert [m.tool for m in w.history.current.mask] == [Tool.MASK, Tool.UNMASK]
+
+
+def test_a_stroke_drawn_wholly_beside_the_canvas_square_is_not_kept(window):
+    """The canvas widget is wider than its square: a pen stroke drawn in the grey margin beside it showed nothing,
+    yet was kept: an invisible undo step, and the blank canvas counted as strokes, kept as a draft when the view
+    turned. A stroke that reaches the square (a line across it from margin to margin) is kept as before."""
+    from app.sketch import Tool
+
+    w = window
+    c = w.canvas
+    assert c.to_widget(-0.05, 0.5).x() > 0  # the margin is part of the widget
+    for tool in (Tool.PEN, Tool.LINE, Tool.BAR, Tool.MASK):
+        w.set_tool(tool)
+        draw(c, [[(-0.09, 0.3), (-0.05, 0.6)]])
+        assert not w.history.can_undo and not w.history.dirty, tool
+        assert "outside the canvas" in w.last_message, tool
+    w.set_tool(Tool.LINE)
+    draw(c, [[(-0.08, 0.5), (1.08, 0.5)]])  # across the square
+    assert len(w.history.current.ink) == 1 and w.history.current.raster()[128].all()
+    key(w, Qt.Key.Key_Right)
+    assert len(w.drafts) == 1  # (the line is a draft; the margin strokes were nothing)
+
+
+def test_reaches_image_for_strokes_beside_across_and_around_the_square():
+    from app.sketch import Stroke, Tool, reaches_image
+
+    beside = Stroke(Tool.PEN, ((-0.1, 0.2), (-0.05, 0.8)), 3 / 512)
+    across = Stroke(Tool.LINE, ((-0.1, 0.5), (1.1, 0.5)), 3 / 512)
+    edge = Stroke(Tool.PEN, ((-0.004, 0.5), (-0.004, 0.6)), 4 / 256)  # its width reaches over the edge
+    around = Stroke(Tool.MASK_AREA, ((-0.2, -0.2), (1.2, -0.2), (1.2, 1.2), (-0.2, 1.2)), 1 / 256)
+    inside = Stroke(Tool.PEN, ((0.5, 0.5),), 3 / 512)
+    assert not reaches_image(beside)
+    assert all(reaches_image(s) for s in (across, edge, around, inside))
