@@ -79,6 +79,15 @@ class FilesMixin:
         if not self.ready:
             self.notify(self._unavailable_text())
             return False
+        from .main_window import CLOSE_FINISHES, CLOSE_STEP_WAIT_MS
+
+        steps = self.engine.pending_kinds("shape")
+        if steps and set(steps) <= CLOSE_FINISHES:
+            # a step pressed just before Save: its reply marks its strokes generated before the canvas is taken
+            # (else the file held them as new ones, beside the step that used them), as quitting waits for it
+            self.statusBar().showMessage("Saving after the step that is running\u2026")
+            self.statusBar().repaint()
+            self.engine.wait_for("shape", CLOSE_STEP_WAIT_MS)
         canvas, images = self._canvas_snapshot()
         p, wrec, marker = Path(path), self._wrec, self._work_marker()
 

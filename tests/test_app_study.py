@@ -118,6 +118,30 @@ def test_save_session_as_over_a_session_folder_by_picking_its_session_json(make_
     assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".mine")]  # nothing left beside it
 
 
+def test_save_pressed_while_a_step_runs_saves_that_steps_strokes_as_generated(make_window, factory, tmp_path):
+    """Generate, then Save session at once, while the step runs: the file took the canvas before the step's
+    reply, so it held the step and its strokes as new ones (opened again, G put them into the shape a second
+    time) and the title stayed marked changed. Save now lets the step finish first, as quitting does."""
+    from app_support import SlowSession, wait_until
+
+    from app.session_io import canvas_restore
+    from model.recording import load_session
+
+    w = make_window(session_factory=lambda c: SlowSession(factory(c), delay=1.0), sync=False)
+    assert wait_until(lambda: w.ready, 30)
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert w.engine.busy_on("shape")
+    path = tmp_path / "mine.zip"
+    assert w.save_session_to(path)
+    assert wait_until(lambda: "Saved the session" in w.last_message and not w.engine.busy, 60), w.last_message
+    assert w.has_shape and not w.history.dirty and not w.unsaved_since_save and not w.isWindowModified()
+    sf = load_session(path)
+    assert [st["kind"] for st in sf.steps] == ["generate"]
+    _, hist, _ = canvas_restore(sf.canvas, sf.image)
+    assert hist.current.ink and not hist.dirty  # the strokes are the shape's, not new ones
+
+
 def test_open_recent_lists_saved_and_opened_sessions_and_drops_gone_ones(make_window, tmp_path):
     w1 = make_window()
     model_three_steps(w1, edit=False)
