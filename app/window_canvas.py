@@ -126,9 +126,11 @@ class CanvasMixin:
         self.notify("Canvas cleared (Ctrl+Z brings it back).")
 
     def clear_mask(self) -> None:
-        if self.history.current.mask:
-            self._set_sketch(self.history.current.mask_cleared())
-            self._log("clear_mask")
+        if not self.history.current.mask:  # said, not done without a word
+            self.notify("There is no editing mask to clear (the mask brush, M, paints one).")
+            return
+        self._set_sketch(self.history.current.mask_cleared())
+        self._log("clear_mask")
 
     def invert_mask(self) -> None:
         cur = self.history.current

@@ -262,3 +262,12 @@ def test_reaches_image_for_strokes_beside_across_and_around_the_square():
     inside = Stroke(Tool.PEN, ((0.5, 0.5),), 3 / 512)
     assert not reaches_image(beside)
     assert all(reaches_image(s) for s in (across, edge, around, inside))
+
+
+def test_clear_mask_without_a_mask_says_so(window):
+    """Clear mask (Shift+C) with no mask did nothing without a word."""
+    w = window
+    draw(w.canvas, [[(0.2, 0.5), (0.8, 0.5)]])
+    w.last_message = ""
+    key(w, Qt.Key.Key_C, Qt.KeyboardModifier.ShiftModifier)
+    assert "no editing mask" in w.last_message and len(w.history.current.ink) == 1 and not w.history.current.mask
