@@ -46,6 +46,9 @@ UNDERLAY_SCALE_STEP = 1.05
 """A wheel notch scales the reference photo by this (while adjusting it)."""
 ZOOM_STEP = 1.25
 """Zoom factor per wheel notch or Ctrl++ / Ctrl+-."""
+CUE_SUPERSAMPLE_MAX = 1200
+"""The spatial-cue layer is drawn supersampled 2x up to this many device pixels a side (its dots a few pixels
+across); a larger one (the canvas zoomed in) at its own size, anti-aliased."""
 
 
 def _polygon_area(pts) -> float:
@@ -574,15 +577,21 @@ class SketchCanvas(QtWidgets.QWidget):
         key = (id(self._cue), n)
         if self._cue_key != key:
             xs, ys, bgra = self._cue
-            big = 2 * n  # drawn at twice the size and averaged down: round dots
+            # small dots are drawn at twice the size and averaged down (round dots); a large layer (the canvas
+            # zoomed in: dots of several pixels) is drawn at its size, anti-aliased: at 2x a 400 % zoom's layer
+            # took ~200 MB and most of a second per Ctrl + wheel notch
+            ss = 2 if n <= CUE_SUPERSAMPLE_MAX else 1
+            big = ss * n
             img = np.zeros((big, big, 4), np.uint8)
             shift = 4
             r = int(round(max(1.2, side / 256.0 * 0.9) * big / side * (1 << shift)))
             cx = np.round(xs * big * (1 << shift)).astype(np.int64)
             cy = np.round(ys * big * (1 << shift)).astype(np.int64)
+            line = cv2.LINE_8 if ss > 1 else cv2.LINE_AA  # (over transparency AA blends premultiplied colours)
             for x, y, c in zip(cx.tolist(), cy.tolist(), bgra):
-                cv2.circle(img, (x, y), r, c, -1, cv2.LINE_8, shift)
-            img = np.ascontiguousarray(cv2.resize(img, (n, n), interpolation=cv2.INTER_AREA))
+                cv2.circle(img, (x, y), r, c, -1, line, shift)
+            if ss > 1:
+                img = np.ascontiguousarray(cv2.resize(img, (n, n), interpolation=cv2.INTER_AREA))
             q = QtGui.QImage(img.data, n, n, 4 * n, QtGui.QImage.Format.Format_ARGB32_Premultiplied)
             self._cue_img, self._cue_key = q.copy(), key
         return self._cue_img

@@ -291,3 +291,31 @@ def test_a_touchpad_s_small_wheel_steps_over_a_selection_scale_it_once_a_notch(c
     for _ in range(8):
         _wheel(c, 0.5, 0.5, -15)
     assert edits[2:] == [("scale", pytest.approx(1 / SELECTION_SCALE_STEP))]
+
+
+def test_the_points_layer_of_a_zoomed_in_canvas_is_not_drawn_at_twice_its_size(canvas):
+    """The spatial-cue dots were drawn at twice the layer's size and averaged down whatever the size: at 400 % zoom
+    (a 3000 px layer) that was a 144 MB image per Ctrl + wheel notch, most of a second on the GUI thread. Small
+    layers still are (round dots); a large one is drawn at its size, and its dots are where the points are."""
+    import tracemalloc
+
+    import numpy as np
+
+    c = canvas
+    rng = np.random.default_rng(0)
+    rows, cols = rng.integers(20, 236, 500), rng.integers(20, 236, 500)
+    c.set_cue(rows, cols, rng.random(500), rng.random((500, 3)) * 0.5 + 0.2)
+    n = 3000
+    tracemalloc.start()
+    try:
+        layer = c._cue_layer(n, n)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 2.2 * n * n * 4, peak / 1e6  # one layer's pixels (and a copy), not four
+    img = layer.convertToFormat(QtGui.QImage.Format.Format_ARGB32)
+    a = np.frombuffer(img.constBits(), np.uint8).reshape(n, img.bytesPerLine() // 4, 4)[:, :n]
+    y, x = int((rows[0] + 0.5) / 256 * n), int((cols[0] + 0.5) / 256 * n)
+    assert a[y, x, 3] > 150 and a[:, :, 3].mean() < 60  # a dot at a point; most of the layer clear
+    small = c._cue_layer(600, 600)  # (the small layer's path as before)
+    assert small.width() == 600
