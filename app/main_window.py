@@ -359,7 +359,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _open_when_ready(w: MainWindow, path: str, session: bool = True) -> None:
-    """Open ``path`` once the engine has loaded (polls): a session (given up when loading failed),
+    """Open ``path`` once the engine has loaded (polls): a session (given up when loading failed, saying so),
     or with ``session=False`` whatever ``open_dropped`` opens (which says why when it cannot; a
     sketch image goes onto the canvas even without a model: drawing needs none)."""
 
@@ -368,7 +368,7 @@ def _open_when_ready(w: MainWindow, path: str, session: bool = True) -> None:
             QtCore.QTimer.singleShot(100, attempt)
         elif not session:
             w.open_dropped(path)
-        elif w.ready:
+        else:  # without a model it says that the session was not opened, and why (was silent)
             w.open_session(path, confirm=False)
 
     QtCore.QTimer.singleShot(0, attempt)

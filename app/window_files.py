@@ -146,8 +146,9 @@ class FilesMixin:
         or a newer format is a clear error and changes nothing), then replay its steps in the
         worker into a fresh session from the factory; only when that worked are the session, the
         recording and the canvas replaced. Returns whether the replay was started."""
-        if not self.ready:
-            self.notify(self._unavailable_text())
+        if not self.ready:  # (said only that generation is unavailable, not that the session was not opened)
+            self.report_error(f"{_name(path)} was not opened: its steps are replayed by the model. "
+                              f"{self._unavailable_text()} File > Play back session shows it without the model.")
             return False
         if self.study.active:
             self.notify("Sessions cannot be opened during a study.")

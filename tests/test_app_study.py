@@ -142,6 +142,32 @@ def test_save_pressed_while_a_step_runs_saves_that_steps_strokes_as_generated(ma
     assert hist.current.ink and not hist.dirty  # the strokes are the shape's, not new ones
 
 
+def test_a_session_asked_for_at_start_without_a_model_says_it_was_not_opened(make_window, tmp_path):
+    """``ga-sketching app --open SESSION`` (or FILE, or a drop) without usable weights: the session was given up
+    without a word (or with only "Generation is unavailable"), as if it had opened empty. It says that the
+    session was not opened, why, and that Play back shows it without the model."""
+    from app_support import wait_until
+
+    from app.main_window import _open_when_ready
+    from model.recording import Recorder
+    from model.weights import WeightsError
+
+    rec = Recorder("chair", None, {"resolution": 32})
+    rec.record("generate", view=(30.0, 15.0), sketch=np.zeros((256, 256), np.float32))
+    path = rec.save(tmp_path / "mine")
+
+    def no_weights(category):
+        raise WeightsError(f"no bundled weights for {category} yet")
+
+    for session in (True, False):
+        w = make_window(session_factory=no_weights)
+        assert w.engine_state == "unavailable"
+        _open_when_ready(w, str(path / "session.json"), session=session)
+        assert wait_until(lambda w=w: "was not opened" in w.last_error, 5), (w.last_message, w.last_error)
+        assert w.last_error.startswith("mine was not opened") and "no bundled weights" in w.last_error
+        assert "Play back session" in w.last_error and not w.has_shape
+
+
 def test_open_recent_lists_saved_and_opened_sessions_and_drops_gone_ones(make_window, tmp_path):
     w1 = make_window()
     model_three_steps(w1, edit=False)
