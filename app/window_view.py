@@ -134,8 +134,8 @@ class ViewMixin:
         self.canvas.view_locked = locked
         for s in (self.az_slider, self.el_slider):
             s.setEnabled(not locked)
-        for a in (self.act_az_left, self.act_az_right, self.act_el_up, self.act_el_down):
-            a.setEnabled(not locked)
+        # (the arrow keys' actions stay enabled: pressed, ``set_view`` says the view is locked and how to unlock it;
+        # disabled, they did nothing without a word)
         self.notify("View locked." if locked else "View unlocked.", toast=False)
         self.canvas.update()
 

@@ -271,3 +271,17 @@ def test_clear_mask_without_a_mask_says_so(window):
     w.last_message = ""
     key(w, Qt.Key.Key_C, Qt.KeyboardModifier.ShiftModifier)
     assert "no editing mask" in w.last_message and len(w.history.current.ink) == 1 and not w.history.current.mask
+
+
+def test_an_arrow_key_with_the_view_locked_says_it_is_locked(window):
+    """With Lock view on, the arrow keys' actions were disabled: pressing one did nothing without a word (a right-drag
+    said "The view is locked: press K to unlock it")."""
+    w = window
+    key(w, Qt.Key.Key_K)
+    for k in (Qt.Key.Key_Right, Qt.Key.Key_Left, Qt.Key.Key_Up, Qt.Key.Key_Down):
+        w.last_message = ""
+        key(w, k)
+        assert w.key == (30, 15) and "locked" in w.last_message and "K" in w.last_message, k
+    key(w, Qt.Key.Key_K)
+    key(w, Qt.Key.Key_Right)
+    assert w.key == (45, 15)
