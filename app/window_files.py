@@ -47,6 +47,17 @@ def _name(path: str | Path) -> str:
     return _session_path(path).name
 
 
+def _local_time(stamp: str) -> str:
+    """A recorded UTC time (``2025-03-01T10:15:00.123Z``) as this computer's clock shows it, to the minute
+    (the raw text was UTC, hours off the user's clock); the text as it is when it is not such a time."""
+    from datetime import datetime
+
+    try:
+        return datetime.fromisoformat(str(stamp).replace("Z", "+00:00")).astimezone().strftime("%Y-%m-%d %H:%M")
+    except (ValueError, OverflowError, OSError):
+        return str(stamp)
+
+
 class FilesMixin:
     """Session files, autosave, recovery, and dropped files."""
 
@@ -261,7 +272,7 @@ class FilesMixin:
             self.autosave.forget(other.slot)
         what = f"{c.steps} shape step{'s' if c.steps != 1 else ''}" if c.steps else "sketches, no shape yet"
         text = (f"GA-Sketching did not close properly last time (process {c.pid}). Restore the autosaved "
-                f"session ({what}, last saved {c.modified})?")
+                f"session ({what}, last saved {_local_time(c.modified)})?")
         self.ask_restore(text, lambda yes, c=c: self._restore_answer(c, yes))
 
     def ask_restore(self, text: str, answer) -> None:

@@ -366,6 +366,28 @@ def test_autosave_after_every_step_and_restore_after_a_crash(make_window, tmp_pa
     assert not asked
 
 
+def test_the_restore_offer_gives_the_autosaves_time_on_this_computers_clock(make_window, tmp_path, monkeypatch):
+    """The offer said "last saved 2020-01-01T00:00:00.000Z": UTC, hours off the clock of a user elsewhere, in ISO
+    form. It says the local time, to the minute."""
+    import time
+
+    w1 = make_window()
+    model_three_steps(w1, edit=False)
+    monkeypatch.setenv("TZ", "Asia/Tokyo")  # UTC+9, no daylight saving
+    time.tzset()
+    try:
+        crashed = tmp_path / "autosave" / "20200101T000000-2-abcdef"
+        rec_dir = next(d for d in w1.autosave.slot.iterdir() if d.is_dir())
+        doc = json.loads((rec_dir / "session.json").read_text())
+        doc["modified"] = "2020-01-01T00:00:00.000Z"
+        (rec_dir / "session.json").write_text(json.dumps(doc))
+        w2, asked = _relaunch_after_crash(w1, crashed, make_window, monkeypatch)
+    finally:
+        monkeypatch.delenv("TZ")
+        time.tzset()
+    assert asked and "last saved 2020-01-01 09:00)" in asked[0], asked
+
+
 def test_corrupt_or_newer_session_changes_nothing(make_window, tmp_path):
     from model.recording import AutosaveStore
 
