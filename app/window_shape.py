@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import cv2
 import numpy as np
 from PySide6 import QtGui, QtWidgets
 
@@ -57,6 +58,9 @@ class ShapeMixin:
         view, hist = self.view, self.history
         strokes, base, wrec = sketch_strokes(state), state.base, self._wrec
         tip = drawing_tip(sketch, self.category) if not self.has_shape and mask is None else ""
+        if mask is not None and _changed_outside(state, hist.clean, mask):
+            tip = ("Only the masked region changed: what you drew or erased outside the mask leaves the shape as it "
+                   "was (paint the mask over it too, or clear the mask, Shift+C, and Generate to refine everywhere).")
 
         def job(holder):
             s = holder.session
@@ -430,6 +434,20 @@ class ShapeMixin:
         self.notify(f"Scale {st.scale:.2f}.", toast=False)
         self._refresh_all()
         self._autosave()
+
+
+OUTSIDE_MASK_PX = 20
+"""A masked edit says that strokes outside the mask change nothing when more pixels than this changed there."""
+
+
+def _changed_outside(state: Sketch, clean: Sketch | None, mask: np.ndarray) -> bool:
+    """Whether the canvas ``state`` differs from ``clean`` (what the shape was generated from, or the reference
+    sketch) by more than ``OUTSIDE_MASK_PX`` pixels away from the edit ``mask`` (grown by 4 px): strokes drawn or
+    erased there, which a masked edit does not use (features outside the mask are copied)."""
+    was = clean.raster() if clean is not None else np.zeros_like(state.raster())
+    changed = (state.raster() > 0) != (was > 0)
+    near = cv2.dilate(np.asarray(mask, np.uint8), np.ones((9, 9), np.uint8)) > 0
+    return int((changed & ~near).sum()) > OUTSIDE_MASK_PX
 
 
 def _pending_ink(state: Sketch, clean: Sketch) -> tuple | None:

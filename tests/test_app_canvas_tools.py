@@ -285,3 +285,26 @@ def test_an_arrow_key_with_the_view_locked_says_it_is_locked(window):
     key(w, Qt.Key.Key_K)
     key(w, Qt.Key.Key_Right)
     assert w.key == (45, 15)
+
+
+def test_a_masked_edit_says_when_strokes_outside_the_mask_were_left_out(window):
+    """A masked edit changes only the masked region: strokes drawn outside the mask changed nothing, and the reply
+    said just "Edited ..." (the strokes then counted as generated). It now says so, and how to use them."""
+    from app.sketch import Tool
+
+    w = window
+    generated(w)
+    w.set_view(120, 15)
+    w.set_tool(Tool.MASK)
+    draw(w.canvas, [[(0.3, 0.2), (0.7, 0.2), (0.7, 0.45)]])
+    w.set_tool(Tool.PEN)
+    draw(w.canvas, [[(0.4, 0.2), (0.6, 0.22)]])  # inside the mask
+    key(w, Qt.Key.Key_G)
+    assert w.shape.kind == "edit" and "Edited" in w.last_message and "outside the mask" not in w.last_message
+    w.set_tool(Tool.MASK)
+    draw(w.canvas, [[(0.3, 0.2), (0.7, 0.2), (0.7, 0.45)]])
+    w.set_tool(Tool.PEN)
+    draw(w.canvas, [[(0.4, 0.2), (0.6, 0.22)], [(0.1, 0.85), (0.45, 0.9)]])  # the second far from the mask
+    key(w, Qt.Key.Key_G)
+    assert w.shape.kind == "edit" and "Edited" in w.last_message
+    assert "outside the mask leaves the shape as it was" in w.last_message and "Shift+C" in w.last_message
