@@ -49,6 +49,10 @@ import sys
 from pathlib import Path
 
 
+def _steps(n: int) -> str:
+    return f"{n} step{'' if n == 1 else 's'}"  # ("1 steps")
+
+
 def _replay(a) -> int:
     from .engine_cli import check_output_folder
     from .recording import replay
@@ -62,7 +66,7 @@ def _replay(a) -> int:
     mn = "-" if rep.min_iou is None else f"{rep.min_iou:.4f}"
     bad = [f"step {r['index']} below {r['threshold']}" for r in rep.steps
            if r["iou"] is not None and r["iou"] < r["threshold"]]
-    print(f"{len(rep.steps)} steps in {rep.seconds:.1f} s; lowest IoU vs the recorded meshes {mn} "
+    print(f"{_steps(len(rep.steps))} in {rep.seconds:.1f} s; lowest IoU vs the recorded meshes {mn} "
           f"({'all match' if rep.ok else 'MISMATCH: ' + ', '.join(bad)}); wrote {out / 'replay.json'}")
     return 0 if rep.ok else 1
 
@@ -76,7 +80,7 @@ def _storyboard(a) -> int:
     sf = load_session(a.session)
     pages = storyboard(sf, a.out, size=a.size)
     more = f", {len(pages)} pages: " + ", ".join(p.name for p in pages[1:]) + " beside it" if len(pages) > 1 else ""
-    print(f"wrote {pages[0]} ({len(sf.steps)} steps{more})")
+    print(f"wrote {pages[0]} ({_steps(len(sf.steps))}{more})")
     return 0
 
 

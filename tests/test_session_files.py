@@ -349,6 +349,15 @@ def test_saving_to_a_session_folders_session_json_saves_over_that_folder(tmp_pat
     assert (tmp_path / "other" / "notes.txt").read_text() == "mine"
 
 
+def test_the_storyboard_command_counts_one_step_in_the_singular(tmp_path, capsys):
+    from model.cli import main
+
+    sess = _recorder(1).save(tmp_path / "one.zip")
+    assert main(["session", "storyboard", str(sess), "--out", str(tmp_path / "b.png"), "--size", "64"]) == 0
+    out = capsys.readouterr().out
+    assert "(1 step)" in out and "1 steps" not in out, out
+
+
 def test_unicode_names_round_trip(tmp_path):
     for name in ("séance 日本", "Ünïcödé.zip"):
         p = _recorder(1).save(tmp_path / name)
