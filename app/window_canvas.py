@@ -89,7 +89,10 @@ class CanvasMixin:
         for s in cur.ink:
             xs += [x for x, _ in s.points]
             ys += [y for _, y in s.points]
-        x0, x1, y0, y1 = min(xs), max(xs), min(ys), max(ys)  # (a point on the lasso is inside it)
+        # (a point on the lasso is inside it; the lasso's middle stays the canvas's, which H mirrors about and
+        # the wheel scales about)
+        x0, y0 = min(min(xs), 1.0 - max(xs)), min(min(ys), 1.0 - max(ys))
+        x1, y1 = 1.0 - x0, 1.0 - y0
         self._on_selection_made(((x0, y0), (x1, y0), (x1, y1), (x0, y1)))
 
     def edit_selection(self, op: str, offset: tuple[float, float] | None = None, factor: float = 1.0) -> None:

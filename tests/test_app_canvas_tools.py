@@ -159,6 +159,10 @@ def test_select_all_takes_a_stroke_drawn_past_the_edge_whole_and_moving_it_loses
     assert row.max() >= 225  # the part drawn past the edge (to 1.1) is on the canvas now, to about 0.9
     for moved, was in zip(cur.ink, drawn.ink):
         assert np.allclose(np.asarray(moved.points) - np.asarray(was.points), (-51 / 256, 0.0))
+    key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    key(w, Qt.Key.Key_A, Qt.KeyboardModifier.ControlModifier)
+    key(w, Qt.Key.Key_H)  # mirrored about the canvas's middle, as a lasso along its edges did
+    assert np.allclose([1.0 - x for x, _ in w.history.current.ink[1].points], [x for x, _ in drawn.ink[1].points])
 
 
 def test_a_stroke_drawn_through_a_shape_undo_of_a_scaling_stays_on_the_shape(window):
