@@ -176,7 +176,15 @@ class FilesMixin:
             if restored_slot is not None and self.autosave is not None:
                 self.autosave.forget(restored_slot)
             return False
-        what = f"Open {_name(path)}?" if restored_slot is None else "Restore the autosaved session?"
+        in_autosave = self.autosave is not None and self.autosave.slot_of(path) is not None
+        if in_autosave and restored_slot is None:
+            # an autosave opened by hand (its folder is named in docs/user_study.md): restored as Recover autosave
+            # restores one, as this window's unsaved work, not as a file of the user's that Save would write into
+            # the autosave folder, which is pruned (when no running instance's, it goes once this window's holds it)
+            slot = self.autosave.slot_of(path)
+            restored_slot = None if self.autosave.running(slot) else slot
+        what = (f"Open {_name(path)}?" if restored_slot is None and not in_autosave
+                else "Restore the autosaved session?")
         if confirm and self.unsaved_since_save and not self.ask(
                 f"{what} The current {self._work_words()} that are not saved will be lost."):
             return False
@@ -208,13 +216,13 @@ class FilesMixin:
             return (shape_state(session, step, pieces=holder.pieces_wanted), session.category, notes,
                     len(sf.steps) - start)
 
-        self._pending_open = (Path(path), canvas, restored_slot, photos)
+        self._pending_open = (Path(path), canvas, restored_slot, photos, in_autosave)
         self.statusBar().showMessage(f"Opening {_name(path)}: replaying {len(sf.steps) - start} steps\u2026")
         self.engine.submit("open", job, channel="shape")
         return True
 
     def _reply_open(self, r: Reply) -> None:
-        path, canvas, slot, photos = self._pending_open or (None, None, None, {})
+        path, canvas, slot, photos, in_autosave = self._pending_open or (None, None, None, {}, False)
         self._pending_open = None
         if r.error:
             self.report_error(f"Could not open the session: {r.error}")
@@ -240,7 +248,7 @@ class FilesMixin:
             self._rotated_since_first = True
             if self.history.current.base is None and not self.history.dirty:
                 self._request_reference()
-        what = "Restored the autosaved session" if slot is not None else f"Opened {_name(path)}"
+        what = "Restored the autosaved session" if slot is not None or in_autosave else f"Opened {_name(path)}"
         self.notify(f"{what}: {n} step{'s' if n != 1 else ''} replayed; continue where it ended."
                     + ("" if not notes else " Note: " + "; ".join(notes)), toast=True)
         if slot is not None and self.autosave is not None:
@@ -248,7 +256,7 @@ class FilesMixin:
             # with autosave off, or a failed autosave, it would be the only copy left on disk)
             self.autosave.forget(slot)
             self._restored_slot = slot
-        if slot is None and path is not None:
+        if slot is None and path is not None and not in_autosave:
             self._saved_marker = self._work_marker()  # the work is that file's
             self.session_file = _session_path(path)
             self.prefs.add_recent(self.session_file)  # the folder, as Save lists it (not one more "session.json")

@@ -1440,6 +1440,21 @@ class AutosaveStore:
                 best, best_t = rec, (rec / SESSION_JSON).stat().st_mtime
         return best
 
+    def slot_of(self, path) -> Path | None:
+        """The slot of this store's root that ``path`` (a session in it, opened by hand) lies in, or None."""
+        try:
+            rel = Path(path).resolve().relative_to(self.root.resolve())
+        except (ValueError, OSError):
+            return None
+        return self.root / rel.parts[0] if rel.parts else None
+
+    def running(self, slot: Path) -> bool:
+        """Whether ``slot`` is this instance's or that of an instance running on this host."""
+        if Path(slot).resolve() == self.slot.resolve():
+            return True
+        lock = self._lock(Path(slot))
+        return lock is not None and lock.get("host", self.host) == self.host and pid_alive(_pid(lock))
+
     def forget(self, slot: Path) -> None:
         """Stop offering ``slot`` as a crash to restore (its lock goes; the data stays)."""
         (Path(slot) / self.LOCK).unlink(missing_ok=True)

@@ -663,6 +663,29 @@ def test_a_recovered_autosave_stays_on_disk_until_this_windows_autosave_holds_it
     assert not old.exists()  # now w2's autosave holds the work: the recovered one goes
 
 
+def test_an_autosave_opened_by_hand_is_restored_as_unsaved_work_not_a_file_save_writes_into(make_window, tmp_path):
+    """File > Open session of a session.json in the autosave folder (docs/user_study.md names where it is): it
+    became the window's session file, so Ctrl+S saved into the autosave folder, which is pruned (the work gone
+    a few launches later) and Open recent listed it. It is restored as Recover autosave restores one; an
+    autosave of an instance still running is opened the same way and left where it is."""
+    from model.recording import AutosaveStore
+
+    w1 = make_window()
+    model_three_steps(w1, edit=False)
+    old = w1.autosave.slot
+    w1.close()
+    w2 = make_window()
+    w2.prefs.clear_recent()
+    assert w2.open_session(AutosaveStore.latest(old) / "session.json"), w2.last_error
+    assert "Restored the autosaved session: 2 steps" in w2.last_message and w2.has_shape
+    assert w2.session_file is None and w2.unsaved_since_save and w2.prefs.recent() == []
+    assert not old.exists()  # w2's own autosave holds it now, as after Recover autosave
+    w3 = make_window()
+    running = AutosaveStore.latest(w2.autosave.slot)
+    assert w3.open_session(running / "session.json") and w3.session_file is None and w3.prefs.recent() == []
+    assert AutosaveStore.latest(w2.autosave.slot) == running and (w2.autosave.slot / "lock.json").exists()
+
+
 def test_a_late_yes_to_the_restore_offer_asks_before_replacing_work_done_since(make_window, tmp_path, monkeypatch):
     """The crash-restore offer does not block: a user who draws and generates first and answers Yes later is
     asked before that work is replaced, and No keeps it (the offer's Yes was the old work's, not a new one's)."""
