@@ -444,8 +444,12 @@ def _changed_outside(state: Sketch, clean: Sketch | None, mask: np.ndarray) -> b
     """Whether the canvas ``state`` differs from ``clean`` (what the shape was generated from, or the reference
     sketch) by more than ``OUTSIDE_MASK_PX`` pixels away from the edit ``mask`` (grown by 4 px): strokes drawn or
     erased there, which a masked edit does not use (features outside the mask are copied)."""
-    was = clean.raster() if clean is not None else np.zeros_like(state.raster())
-    changed = (state.raster() > 0) != (was > 0)
+    clean = clean if clean is not None else Sketch()
+    if state.base_kind == "reference" and clean.base is not state.base:
+        # the engine's reference sketch came after the clean state (it arrived while the user drew, or R): the
+        # shape's own lines, not the user's changes
+        clean = dataclasses.replace(clean, base=state.base, base_kind="reference")
+    changed = (state.raster() > 0) != (clean.raster() > 0)
     near = cv2.dilate(np.asarray(mask, np.uint8), np.ones((9, 9), np.uint8)) > 0
     return int((changed & ~near).sum()) > OUTSIDE_MASK_PX
 

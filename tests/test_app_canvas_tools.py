@@ -312,3 +312,19 @@ def test_a_masked_edit_says_when_strokes_outside_the_mask_were_left_out(window):
     key(w, Qt.Key.Key_G)
     assert w.shape.kind == "edit" and "Edited" in w.last_message
     assert "outside the mask leaves the shape as it was" in w.last_message and "Shift+C" in w.last_message
+    # the reference sketch arriving after the mask and strokes (a slow engine) is the shape's, not a change outside
+    from app.sketch import SketchHistory
+
+    ref = w.history.current.base
+    w.set_view(200, 15)
+    w.history = SketchHistory()
+    w._refresh_all()
+    w.set_tool(Tool.MASK)
+    draw(w.canvas, [[(0.3, 0.2), (0.7, 0.2), (0.7, 0.45)]])
+    w.set_tool(Tool.PEN)
+    draw(w.canvas, [[(0.4, 0.2), (0.6, 0.22)]])
+    w._put_reference(ref)
+    w._refresh_all()
+    assert w.history.current.base_kind == "reference" and w.history.dirty
+    key(w, Qt.Key.Key_G)
+    assert w.shape.kind == "edit" and "outside the mask" not in w.last_message, w.last_message
