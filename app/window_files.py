@@ -90,6 +90,9 @@ class FilesMixin:
         if not self.ready:
             self.notify(self._unavailable_text())
             return False
+        if self._pending_open is not None:  # (its replay would have put the opened steps beside this canvas)
+            self.notify(f"Still opening {_name(self._pending_open[0])}\u2026 Save once it has opened.")
+            return False
         from .main_window import CLOSE_FINISHES, CLOSE_STEP_WAIT_MS
 
         steps = self.engine.pending_kinds("shape")

@@ -168,6 +168,33 @@ def test_a_session_asked_for_at_start_without_a_model_says_it_was_not_opened(mak
         assert "Play back session" in w.last_error and not w.has_shape
 
 
+def test_save_while_a_session_opens_is_refused_and_leaves_the_file_of_the_work_before(make_window, factory, tmp_path):
+    """Ctrl+S while File > Open session replays another session (seconds; an opened mesh is fitted again): the
+    save ran after the replay, so the work's own file got the opened session's steps beside the old canvas. It
+    is refused until the session has opened."""
+    from app_support import SlowSession, wait_until
+
+    from model.recording import load_session
+
+    w1 = make_window()
+    model_three_steps(w1, edit=False)
+    other = tmp_path / "other.zip"
+    assert w1.save_session_to(other)
+    w = make_window(session_factory=lambda c: SlowSession(factory(c), delay=0.5), sync=False)
+    assert wait_until(lambda: w.ready, 30)
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert wait_until(lambda: w.has_shape and not w.engine.busy, 30)
+    mine = tmp_path / "mine"
+    assert w.save_session_to(mine) and wait_until(lambda: not w.engine.busy, 30)
+    before = (mine / "session.json").read_bytes()
+    assert w.open_session(other, confirm=False) and w._pending_open is not None
+    assert not w.save_session_to(mine) and "Still opening other.zip" in w.last_message
+    assert wait_until(lambda: w._pending_open is None and not w.engine.busy, 60), w.last_message
+    assert (mine / "session.json").read_bytes() == before and len(load_session(mine).steps) == 1
+    assert w.session_file == other
+
+
 def test_open_recent_lists_saved_and_opened_sessions_and_drops_gone_ones(make_window, tmp_path):
     w1 = make_window()
     model_three_steps(w1, edit=False)
