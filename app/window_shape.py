@@ -339,6 +339,9 @@ class ShapeMixin:
 
     def reset_scale(self) -> None:
         """Back to the generated size (scale 1), like the wheel; says so when it is already."""
+        if self.canvas.dragging:  # as the wheel: the stroke's points so far lie on the shape at its size now
+            self.notify("Finish the stroke first: the shape is scaled once the mouse button is up.", toast=False)
+            return
         if self.has_shape and abs(self._scale_ahead() - 1.0) < 1e-6:
             self.notify("The shape is at the size it was generated at.")
             return

@@ -90,6 +90,13 @@ def test_the_wheel_turned_mid_stroke_does_not_scale_the_shape_under_the_stroke(w
     assert s.points[0] == pytest.approx((0.8, 0.2), abs=0.005) and s.points[-1] == pytest.approx((0.8, 0.4), abs=0.005)
     _wheel_notch(c, 0.5, 0.5)  # the button up: the wheel scales the shape
     assert w.shape.scale == pytest.approx(1.1)
+    QTest.mousePress(c, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, c.to_widget(0.2, 0.2))
+    QTest.mouseMove(c, c.to_widget(0.2, 0.3))
+    for k in (Qt.Key.Key_Plus, Qt.Key.Key_Minus, Qt.Key.Key_0):  # nor the keys that scale like it, mid-stroke
+        key(w, k)
+        assert w.shape.scale == pytest.approx(1.1) and c.preview_zoom == 1.0, k
+    QTest.mouseRelease(c, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, c.to_widget(0.2, 0.3))
+    assert w.history.current.ink[-1].points[0] == pytest.approx((0.2, 0.2), abs=0.005)
 
 
 def test_a_stroke_drawn_while_a_scale_step_runs_stays_on_the_shape_when_it_replies(make_window, factory):
