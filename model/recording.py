@@ -1287,6 +1287,36 @@ def pid_alive(pid: int) -> bool:
     return True
 
 
+def process_started(pid: int) -> float | None:
+    """When process ``pid`` started, in seconds since the epoch, where the system says (Linux's /proc), else None."""
+    try:
+        fields = Path(f"/proc/{int(pid)}/stat").read_text().rsplit(")", 1)[1].split()
+        ticks = int(fields[19])  # field 22, starttime (clock ticks after boot); the fields after the name start at 3
+        btime = next(int(line.split()[1]) for line in Path("/proc/stat").read_text().splitlines()
+                     if line.startswith("btime "))
+        return btime + ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError, StopIteration, OverflowError):
+        return None
+
+
+def lock_alive(lock: dict) -> bool:
+    """Whether the process that wrote ``lock`` (an autosave's ``{"pid", "started"}``) still runs: its process ID
+    is alive, and, where the system says when that process started, it started before the lock was written. (After
+    a reboot, a power cut say, another process may have the crashed app's ID: by the ID alone its autosave was
+    never offered, nor found by File > Recover autosave.)"""
+    pid = _pid(lock)
+    if not pid_alive(pid):
+        return False
+    try:
+        written = datetime.fromisoformat(str(lock.get("started")).replace("Z", "+00:00")).timestamp()
+    except (ValueError, OverflowError, OSError):
+        return True
+    began = process_started(pid)
+    # a minute's slack: boot time is in whole seconds, and a clock set forward meanwhile must not make a running
+    # instance's lock look stale (the crashed app ran, and the machine restarted, between the lock and the new ID)
+    return began is None or began <= written + 60.0
+
+
 def _pid(lock: dict) -> int:
     try:
         return int(lock.get("pid", -1))
@@ -1413,7 +1443,7 @@ class AutosaveStore:
             if lock is None or lock.get("host", self.host) != self.host:
                 continue
             pid = _pid(lock)
-            if pid_alive(pid):
+            if lock_alive(lock):
                 continue
             rec = self.latest(slot)
             if rec is None:
@@ -1433,7 +1463,7 @@ class AutosaveStore:
         best, best_t = None, -1.0
         for slot in self._slots():
             lock = self._lock(slot)
-            if lock is not None and lock.get("host", self.host) == self.host and pid_alive(_pid(lock)):
+            if lock is not None and lock.get("host", self.host) == self.host and lock_alive(lock):
                 continue
             rec = self.latest(slot)
             if rec is not None and (rec / SESSION_JSON).stat().st_mtime > best_t:
@@ -1453,7 +1483,7 @@ class AutosaveStore:
         if Path(slot).resolve() == self.slot.resolve():
             return True
         lock = self._lock(Path(slot))
-        return lock is not None and lock.get("host", self.host) == self.host and pid_alive(_pid(lock))
+        return lock is not None and lock.get("host", self.host) == self.host and lock_alive(lock)
 
     def forget(self, slot: Path) -> None:
         """Stop offering ``slot`` as a crash to restore (its lock goes; the data stays)."""

@@ -358,6 +358,32 @@ def test_the_storyboard_command_counts_one_step_in_the_singular(tmp_path, capsys
     assert "(1 step)" in out and "1 steps" not in out, out
 
 
+def test_an_autosave_whose_process_id_another_process_took_after_a_restart_is_offered(tmp_path):
+    """After a power cut the machine starts again and another process may get the crashed app's process ID: by
+    the ID alone its autosave counted as a running instance's, so it was never offered, nor found by File >
+    Recover autosave. A process that started after the lock was written is not its writer."""
+    import os
+
+    if not Path(f"/proc/{os.getpid()}/stat").is_file():
+        pytest.skip("this system does not say when a process started")
+    root = tmp_path / "autosave"
+    old = AutosaveStore(root)
+    old.acquire()
+    old.save(_recorder(1))
+    # the lock names this test's own (live) process, written long before it started: another run's, before a restart
+    (old.slot / "lock.json").write_text(json.dumps({"pid": os.getpid(), "host": old.host,
+                                                    "started": "2020-01-01T00:00:00.000Z"}))
+    me = AutosaveStore(root)
+    me.acquire()
+    assert [c.slot for c in me.crashed()] == [old.slot] and me.previous() is not None
+    from model.recording import lock_alive, utc_now
+
+    assert not me.running(old.slot)
+    assert lock_alive({"pid": os.getpid(), "started": utc_now()})  # this process's own lock: running
+    (old.slot / "lock.json").write_text(json.dumps({"pid": os.getpid(), "host": old.host, "started": utc_now()}))
+    assert me.crashed() == [] and me.running(old.slot)
+
+
 def test_unicode_names_round_trip(tmp_path):
     for name in ("séance 日本", "Ünïcödé.zip"):
         p = _recorder(1).save(tmp_path / name)
