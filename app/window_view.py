@@ -45,11 +45,14 @@ class ViewMixin:
             return False
         el = min(max(float(elevation), UI_ELEVATION_RANGE[0]), UI_ELEVATION_RANGE[1])
         key = view_key(azimuth, el)
-        if not self.canvas.drawing and key == self.key:
+        dragging = self.canvas.dragging  # a stroke or lasso drawn, the selection or the photo moved
+        if not dragging and key == self.key:
             return True
-        if self.canvas.drawing:
-            # (the status bar only: a message on the canvas would cover the stroke being drawn)
-            self.notify("Finish the stroke first: the view turns once the mouse button is up.", toast=False)
+        if dragging:
+            # (the status bar only: a message on the canvas would cover the stroke being drawn); a move of the
+            # selection or the photo would be lost with the canvas it was on
+            what = "stroke" if self.canvas.drawing else "move"
+            self.notify(f"Finish the {what} first: the view turns once the mouse button is up.", toast=False)
             return False
         if self.history.dirty:
             self.drafts.keep(self.key, self.history)  # (a draft once Generate's reply has marked what it used)

@@ -335,3 +335,29 @@ def test_a_masked_edit_says_when_strokes_outside_the_mask_were_left_out(window):
     assert w.history.current.base_kind == "reference" and w.history.dirty
     key(w, Qt.Key.Key_G)
     assert w.shape.kind == "edit" and "outside the mask" not in w.last_message, w.last_message
+
+
+def test_the_view_does_not_turn_while_the_selection_is_dragged(window):
+    """An arrow key pressed while the selection was dragged turned the view: the canvas the move was on went (kept
+    as a draft, the move cut short) and the drag went on over the new view's canvas. The view waits for the
+    button, as it does while a stroke is drawn."""
+    import numpy as np
+
+    w = window
+    c = w.canvas
+    draw(c, [[(0.3, 0.3), (0.3, 0.6)]])
+    drawn = w.history.current
+    key(w, Qt.Key.Key_A, Qt.KeyboardModifier.ControlModifier)
+    assert c.selection is not None
+    view = w.key
+    QTest.mousePress(c, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, c.to_widget(0.3, 0.45))
+    QTest.mouseMove(c, c.to_widget(0.4, 0.45))
+    assert c.dragging
+    key(w, Qt.Key.Key_Right)
+    assert w.key == view and "Finish the move first" in w.last_message
+    QTest.mouseMove(c, c.to_widget(0.5, 0.45))
+    QTest.mouseRelease(c, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, c.to_widget(0.5, 0.45))
+    moved = w.history.current
+    assert np.allclose(np.asarray(moved.ink[0].points)[:, 0] - np.asarray(drawn.ink[0].points)[:, 0], 0.2, atol=0.01)
+    key(w, Qt.Key.Key_Right)  # the button up: the view turns
+    assert w.key != view
