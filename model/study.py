@@ -280,7 +280,10 @@ def interaction_metrics(events: list[dict]) -> dict:
 
 
 def task_folder_name(index: int, task: Task) -> str:
-    return f"task{index + 1}_{re.sub(r'[^A-Za-z0-9_-]+', '-', task.name)}"
+    """``task<n>_<name>``: the name's letters and digits, any script's (a task named "椅子" was ``task1_-``), and
+    ``_``; every other run of characters a ``-``."""
+    name = re.sub(r"[^\w-]+", "-", task.name)
+    return f"task{index + 1}_{name}"
 
 
 # ----------------------------------------------------------------------------------------------

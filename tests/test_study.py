@@ -335,6 +335,17 @@ def test_a_report_stopped_while_it_draws_a_chart_leaves_the_earlier_chart_whole(
     assert not [f.name for f in out.iterdir() if f.name.endswith(".tmp")]
 
 
+def test_task_folders_keep_the_letters_of_any_script():
+    """A study run in Chinese or Greek: "椅子" and "飞机" both became task folders named only by their number
+    (task1_-, task2_-), and the storyboards P1_task1_-.png; the letters stay now, other characters still go."""
+    from model.study import task_folder_name
+
+    assert task_folder_name(0, Task("chair", name="椅子")) == "task1_椅子"
+    assert task_folder_name(1, Task("airplane", name="αεροπλάνο 2")) == "task2_αεροπλάνο-2"
+    assert task_folder_name(2, Task("chair", name="a/b\\c:d*?")) == "task3_a-b-c-d-"
+    assert task_folder_name(0, Task("chair", name="free_form-1")) == "task1_free_form-1"
+
+
 def test_a_participant_who_did_no_task_still_has_a_row(tmp_path, capsys):
     """A participant who aborted during the first task (or whose tasks are all missing) was counted in
     "N participants" but had no row in study.csv at all: the table read as if they never took part."""
