@@ -111,6 +111,36 @@ def generated(w):
     return w.shape
 
 
+def gated_scale_window(make_window, factory):
+    """``(window, entered, release)``: a threaded window (``make_window``, sessions of ``factory``) holding a
+    generated chair, whose session's ``set_scale`` sets the ``threading.Event`` ``entered`` and waits in the
+    worker thread until the test sets ``release`` (a scale step held running)."""
+    import threading
+
+    from PySide6 import QtCore
+
+    entered, release = threading.Event(), threading.Event()
+
+    class GatedScale:
+        def __init__(self, session):
+            self._s = session
+
+        def set_scale(self, *a, **k):
+            entered.set()
+            assert release.wait(20)
+            return self._s.set_scale(*a, **k)
+
+        def __getattr__(self, name):
+            return getattr(self._s, name)
+
+    w = make_window(session_factory=lambda category: GatedScale(factory(category)), sync=False)
+    assert wait_until(lambda: w.engine_state == "ready", 20) and not w.engine.sync
+    draw_chair(w)
+    key(w, QtCore.Qt.Key.Key_G)
+    assert wait_until(lambda: w.has_shape and not w.engine.busy_on("shape"), 30), w.last_message
+    return w, entered, release
+
+
 def grab_array(widget):
     """The widget's pixels at its logical size (HiDPI grabs are scaled down), (H, W, 3) uint8."""
     import numpy as np

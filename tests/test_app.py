@@ -23,6 +23,7 @@ from app_support import (  # noqa: E402,F401
     demo_one_thread,
     draw,
     draw_chair,
+    gated_scale_window,
     generated,
     grab_array,
     key,
@@ -506,36 +507,10 @@ def _wheel_notches(canvas, notches: int) -> None:
     QtWidgets.QApplication.sendEvent(canvas, ev)
 
 
-def _gated_scale(factory, entered, release):
-    """A session factory for ``make_window``: ``factory``'s session, whose ``set_scale`` sets the
-    ``threading.Event`` ``entered`` and waits in the worker thread until the test sets ``release``."""
-
-    class GatedScale:
-        def __init__(self, session):
-            self._s = session
-
-        def set_scale(self, *a, **k):
-            entered.set()
-            assert release.wait(20)
-            return self._s.set_scale(*a, **k)
-
-        def __getattr__(self, name):
-            return getattr(self._s, name)
-
-    return lambda category: GatedScale(factory(category))
-
-
 def test_a_wheel_notch_turned_while_a_scale_step_runs_is_applied_after_it(make_window, factory):
     """A notch turned while the worker ran a scale step started from the shape's scale before that step (the
     wheel's total was None by then): two notches of 1.1 came out 1.10, one step, the second notch lost."""
-    import threading
-
-    entered, release = threading.Event(), threading.Event()
-    w = make_window(session_factory=_gated_scale(factory, entered, release), sync=False)
-    assert wait_until(lambda: w.engine_state == "ready", 20) and not w.engine.sync
-    draw_chair(w)
-    key(w, Qt.Key.Key_G)
-    assert wait_until(lambda: w.has_shape and not w.engine.busy_on("shape"), 30), w.last_message
+    w, entered, release = gated_scale_window(make_window, factory)
     n = len(w.shape.timeline)
     try:
         _wheel_notches(w.canvas, 1)
@@ -700,14 +675,7 @@ def test_a_draft_restored_while_a_scale_step_runs_is_zoomed_with_the_shape(make_
     """Strokes kept at 120°, a wheel notch at 30°, the view turned back to 120° while that step runs: the
     draft became the canvas before the reply, so the reply's zoom of the drafts passed it by and its strokes
     stayed at the old size over the scaled shape. The canvas turned to during the step is zoomed too."""
-    import threading
-
-    entered, release = threading.Event(), threading.Event()
-    w = make_window(session_factory=_gated_scale(factory, entered, release), sync=False)
-    assert wait_until(lambda: w.engine_state == "ready", 20) and not w.engine.sync
-    draw_chair(w)
-    key(w, Qt.Key.Key_G)
-    assert wait_until(lambda: w.has_shape and not w.engine.busy_on("shape"), 30), w.last_message
+    w, entered, release = gated_scale_window(make_window, factory)
     w.set_view(120, 15)
     assert wait_until(lambda: not w.engine.busy, 20)
     draw(w.canvas, [[(0.3, 0.3), (0.7, 0.35)], [(0.45, 0.6), (0.55, 0.8)]])
@@ -754,14 +722,7 @@ def test_strokes_sent_with_a_scaling_are_no_draft_when_the_view_turned_during_th
     """Strokes at 120\u00b0, a wheel notch (they go in with the scaling), the view turned to 30\u00b0 while that step runs:
     the strokes were kept as a draft still to generate, and G back at 120\u00b0 put them in a second time. They are in
     the shape once the reply comes."""
-    import threading
-
-    entered, release = threading.Event(), threading.Event()
-    w = make_window(session_factory=_gated_scale(factory, entered, release), sync=False)
-    assert wait_until(lambda: w.engine_state == "ready", 20) and not w.engine.sync
-    draw_chair(w)
-    key(w, Qt.Key.Key_G)
-    assert wait_until(lambda: w.has_shape and not w.engine.busy_on("shape"), 30), w.last_message
+    w, entered, release = gated_scale_window(make_window, factory)
     w.set_view(120, 15)
     assert wait_until(lambda: not w.engine.busy, 20)
     draw(w.canvas, [[(0.3, 0.3), (0.7, 0.35)]])

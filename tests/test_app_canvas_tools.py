@@ -6,7 +6,17 @@ import pytest
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
 
-from app_support import GUI_MARKS, demo_one_thread, draw, draw_chair, generated, key, pump, wait_until  # noqa: E402,F401
+from app_support import (  # noqa: E402,F401
+    GUI_MARKS,
+    demo_one_thread,
+    draw,
+    draw_chair,
+    gated_scale_window,
+    generated,
+    key,
+    pump,
+    wait_until,
+)
 from PySide6 import QtCore, QtGui  # noqa: E402
 from PySide6.QtTest import QTest  # noqa: E402
 
@@ -104,27 +114,7 @@ def test_a_stroke_drawn_while_a_scale_step_runs_stays_on_the_shape_when_it_repli
     shown) and still drawn when the step replied: the canvas's strokes were zoomed with the shape, the stroke
     being drawn was not, so its points from before the reply lay 1.1x nearer the middle than where they were
     drawn, and the stroke jumped where the reply came."""
-    import threading
-
-    entered, release = threading.Event(), threading.Event()
-
-    class GatedScale:
-        def __init__(self, session):
-            self._s = session
-
-        def set_scale(self, *a, **k):
-            entered.set()
-            assert release.wait(20)
-            return self._s.set_scale(*a, **k)
-
-        def __getattr__(self, name):
-            return getattr(self._s, name)
-
-    w = make_window(session_factory=lambda category: GatedScale(factory(category)), sync=False)
-    assert wait_until(lambda: w.engine_state == "ready", 20)
-    draw_chair(w)
-    key(w, Qt.Key.Key_G)
-    assert wait_until(lambda: w.has_shape and not w.engine.busy_on("shape"), 30), w.last_message
+    w, entered, release = gated_scale_window(make_window, factory)
     c = w.canvas
     try:
         _wheel_notch(c, 0.5, 0.5)
