@@ -275,17 +275,14 @@ class MainWindow(UiMixin, EngineMixin, CanvasMixin, ViewMixin, ShapeMixin, Input
         fitting = getattr(self, "_mesh_progress", None) is not None
         if fitting:
             self._mesh_progress.cancel()  # a fit stops at its next step (seconds), so the worker can finish
-        steps = self.engine.pending_kinds("shape")
-        if steps and set(steps) <= CLOSE_FINISHES:
-            # a shape step of a few seconds runs: its reply is handled as usual (the strokes it was generated
-            # from marked so, the shape shown, autosaved with them), so that the autosave's canvas matches its
-            # recorded steps (invalidated first, the step was recorded and its strokes autosaved as new ones)
-            self._closing = True  # (the events handled meanwhile may bring a second close: ignored)
-            self._say_finishing()
-            if not self.engine.wait_for("shape", CLOSE_STEP_WAIT_MS):
-                log.warning("the running shape step did not finish in %d ms; closing without its reply",
-                            CLOSE_STEP_WAIT_MS)
-            self._closing = False
+        # a shape step of a few seconds runs: its reply is handled as usual (the strokes it was generated from
+        # marked so, the shape shown, autosaved with them), so that the autosave's canvas matches its recorded
+        # steps (invalidated first, the step was recorded and its strokes autosaved as new ones)
+        self._closing = True  # (the events handled meanwhile may bring a second close: ignored)
+        if not self.finish_shape_step(self._say_finishing):
+            log.warning("the running shape step did not finish in %d ms; closing without its reply",
+                        CLOSE_STEP_WAIT_MS)
+        self._closing = False
         self.engine.invalidate()
         if self._canvas_autosave_timer.isActive():  # strokes of the last seconds, not autosaved yet
             self._autosave()
@@ -302,6 +299,18 @@ class MainWindow(UiMixin, EngineMixin, CanvasMixin, ViewMixin, ShapeMixin, Input
             self.autosave = None
         self.viewer.close_viewer()
         super().closeEvent(e)
+
+    def finish_shape_step(self, say=None) -> bool:
+        """Wait for a running shape step of ``CLOSE_FINISHES`` and handle its reply (its strokes are then marked
+        generated), before the canvas is taken for good: closing, Save session, a study task's Done. ``say``: called
+        first when there is one to wait for (a word on why the window does not answer). False when it did not
+        finish in ``CLOSE_STEP_WAIT_MS``."""
+        steps = self.engine.pending_kinds("shape")
+        if not steps or not set(steps) <= CLOSE_FINISHES:
+            return True
+        if say is not None:
+            say()
+        return self.engine.wait_for("shape", CLOSE_STEP_WAIT_MS)
 
     def _say_finishing(self) -> None:
         """Why a closing window is still there (its wait for the running step handles no input)."""

@@ -438,15 +438,11 @@ class StudyController(QtCore.QObject):
         if self.index in (self.record.get("restarted") or []):
             entry["restarted"] = True  # the app stopped while this task ran: it was started again
         self._set_state("saving")
-        from .main_window import CLOSE_FINISHES, CLOSE_STEP_WAIT_MS
-
-        steps = self.w.engine.pending_kinds("shape")
-        if steps and set(steps) <= CLOSE_FINISHES:
-            # a step pressed just before Done: its reply marks its strokes generated before the canvas is taken for
-            # the task's session file (else they were saved as new ones), as a closing window waits for it
-            self.w.engine.wait_for("shape", CLOSE_STEP_WAIT_MS)
-            if self.state != "saving":  # pragma: no cover - nothing the participant does runs meanwhile
-                return False
+        # a step pressed just before Done: its reply marks its strokes generated before the canvas is taken for the
+        # task's session file (else they were saved as new ones), as a closing window waits for it
+        self.w.finish_shape_step()
+        if self.state != "saving":  # pragma: no cover - nothing the participant does runs meanwhile
+            return False
         record, root, run = self.record, self.root, self._run
         work = self.w._work_marker()  # what the task's session file holds (its canvas is taken now)
         self.w.save_study_task(pdir / name, pdir / f"{name}.ply",

@@ -93,15 +93,10 @@ class FilesMixin:
         if self._pending_open is not None:  # (its replay would have put the opened steps beside this canvas)
             self.notify(f"Still opening {_name(self._pending_open[0])}\u2026 Save once it has opened.")
             return False
-        from .main_window import CLOSE_FINISHES, CLOSE_STEP_WAIT_MS
-
-        steps = self.engine.pending_kinds("shape")
-        if steps and set(steps) <= CLOSE_FINISHES:
-            # a step pressed just before Save: its reply marks its strokes generated before the canvas is taken
-            # (else the file held them as new ones, beside the step that used them), as quitting waits for it
-            self.statusBar().showMessage("Saving after the step that is running\u2026")
-            self.statusBar().repaint()
-            self.engine.wait_for("shape", CLOSE_STEP_WAIT_MS)
+        # a step pressed just before Save: its reply marks its strokes generated before the canvas is taken (else
+        # the file held them as new ones, beside the step that used them), as quitting waits for it
+        self.finish_shape_step(lambda: (self.statusBar().showMessage("Saving after the step that is running\u2026"),
+                                        self.statusBar().repaint()))
         canvas, images = self._canvas_snapshot()
         p, wrec, marker = Path(path), self._wrec, self._work_marker()
 
