@@ -71,3 +71,37 @@ def test_a_bundle_the_session_cannot_use_is_refused_before_anything_changes(make
     w2 = make_window(options=SessionOptions(resolution=32, threads=None))
     assert w2.engine_state == "ready"
     assert "gone.pt" in w2.last_message and "bundled weights are in use" in w2.last_message, w2.last_message
+
+
+def test_a_bundle_moved_or_replaced_after_it_was_loaded_keeps_working_and_is_recorded_as_loaded(make_window,
+                                                                                               demo_bundle, tmp_path):
+    """File > Use weights' bundle is read once; a file moved away or replaced afterwards (a cleaned-up Downloads
+    folder, a newer export over it) did not stop the loaded network: a category switch made generation
+    unavailable ("No such file or directory"), and a replaced file was recorded as the weights of steps the old
+    network made (a replay then used the wrong weights)."""
+    import shutil
+
+    from app.sessions import SessionOptions
+    from model import weights
+    from model.nets import build_model
+    from model.nets.config import tiny_config
+    from model.recording import file_sha256
+
+    mine = tmp_path / "mine.pt"
+    shutil.copy(demo_bundle, mine)
+    loaded = file_sha256(mine)
+    w = make_window(session_factory=None, options=SessionOptions(weights=str(mine), resolution=32, threads=None))
+    assert w.engine_state == "ready", w.last_message
+    generated(w)
+    cfg = tiny_config()
+    weights.save_bundle(mine, build_model(cfg).state_dict(), cfg.to_dict(), {"note": "another network"})
+    assert file_sha256(mine) != loaded
+    assert w.switch_category("airplane", confirm=False)
+    assert w.engine_state == "ready", w.last_message
+    rec = w._wrec.recorder
+    assert rec.weights["airplane"]["sha256"] == loaded, rec.weights  # what the running network was loaded from
+    mine.unlink()
+    assert w.switch_category("chair", confirm=False)
+    assert w.engine_state == "ready", w.last_message
+    generated(w)  # the loaded network goes on making shapes
+    assert rec.weights["chair"]["sha256"] == loaded
