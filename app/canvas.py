@@ -103,7 +103,8 @@ class SketchCanvas(QtWidgets.QWidget):
         self.setFocusPolicy(QtCore.Qt.FocusPolicy.StrongFocus)
         self.setSizePolicy(QtWidgets.QSizePolicy.Policy.Expanding, QtWidgets.QSizePolicy.Policy.Expanding)
         self.setToolTip("Left-drag: draw with the current tool. Right-drag: rotate the view.\n"
-                        "Mouse wheel: scale the shape. Ctrl + wheel: zoom the canvas, middle-drag: pan it.\n"
+                        "Mouse wheel: scale the shape. Ctrl + wheel: zoom the canvas; Space + drag (or middle-drag)\n"
+                        "pans it.\n"
                         "Shift + mask brush: remove from the mask; Ctrl + mask: a lasso fills a region.\n"
                         "Shift + line or bar: angles in 15\u00b0 steps. Select tool: lasso, then drag.")
         self.tool = Tool.PEN
@@ -136,6 +137,13 @@ class SketchCanvas(QtWidgets.QWidget):
         self._current_tool: Tool | None = None
         self._drag_last: QtCore.QPointF | None = None
         self._pan_last: QtCore.QPointF | None = None
+        self._pan_button = QtCore.Qt.MouseButton.MiddleButton  # the button of the pan in progress (left: Space held)
+        self._space_held = False
+        """Space is held (the pointer over the canvas): a left drag (mouse, touchpad or pen) pans the zoomed
+        canvas instead of drawing (``_space_filter``)."""
+        self._space_filtering = False
+        self._hovered = False
+        self._cursor_before: tuple[bool, QtGui.QCursor] | None = None  # the cursor that the open hand replaced
         self._mouse: QtCore.QPointF | None = None
         self._last_event: tuple[QtCore.QPointF, object] | None = None  # the left drag's last (position, modifiers)
         self.zoom = 1.0
@@ -345,7 +353,118 @@ class SketchCanvas(QtWidgets.QWidget):
         release goes elsewhere when a dialog opens or the window is left mid-drag. A stroke (or lasso,
         move) is kept as drawn so far, and hovering afterwards neither draws nor turns the view."""
         self._end_left_drag()
-        self._drag_last = self._pan_last = None
+        self._drag_last = None
+        self._end_pan()
+
+    # -- Space + drag: the hand that pans the zoomed canvas ------------------------------------------
+
+    @property
+    def space_panning(self) -> bool:
+        """A left drag with Space held is panning the canvas (nothing is drawn)."""
+        return self._pan_last is not None and self._pan_button == QtCore.Qt.MouseButton.LeftButton
+
+    def _end_pan(self) -> None:
+        was_space = self.space_panning
+        self._pan_last = None
+        if was_space:
+            if self._space_held:
+                self.setCursor(QtCore.Qt.CursorShape.OpenHandCursor)
+            else:
+                self._restore_cursor()
+            self._watch_space(self._hovered)
+
+    def _restore_cursor(self) -> None:
+        if self._cursor_before is not None:
+            had, cursor = self._cursor_before
+            self._cursor_before = None
+            if had:
+                self.setCursor(cursor)
+            else:
+                self.unsetCursor()
+
+    def _watch_space(self, on: bool) -> None:
+        """Hear Space application-wide while the pointer is over the canvas (whichever widget has the keyboard
+        focus: a slider just moved, say), and while Space is held or its pan goes on (its release may come
+        anywhere). Only then: an application's event filter sees every event."""
+        app = QtWidgets.QApplication.instance()
+        if on and not self._space_filtering:
+            app.installEventFilter(self)
+            self._space_filtering = True
+        elif not on and self._space_filtering and not self._space_held and not self.space_panning:
+            app.removeEventFilter(self)
+            self._space_filtering = False
+
+    def _space_for_canvas(self) -> bool:
+        """Whether a Space press now is the canvas's hand (not a key typed into a field or pressing a button)."""
+        if not self.isVisible() or not self.isEnabled() or not self.window().isActiveWindow():
+            return False
+        if QtWidgets.QApplication.activePopupWidget() is not None or (
+                QtWidgets.QApplication.activeModalWidget() not in (None, self.window())):
+            return False
+        f = QtWidgets.QApplication.focusWidget()
+        if f is None or f is self:
+            return True
+        if f.window() is not self.window():
+            return False
+        text = (QtWidgets.QLineEdit, QtWidgets.QTextEdit, QtWidgets.QPlainTextEdit, QtWidgets.QAbstractSpinBox,
+                QtWidgets.QAbstractButton)
+        return not isinstance(f, text) and not (isinstance(f, QtWidgets.QComboBox) and f.isEditable())
+
+    def set_space_held(self, held: bool) -> None:
+        """Space went down (``held``) or up: while it is held the cursor is an open hand and a left drag pans."""
+        held = bool(held)
+        if held == self._space_held:
+            return
+        self._space_held = held
+        if held:
+            self._watch_space(True)
+            if self._cursor_before is None:
+                self._cursor_before = (self.testAttribute(QtCore.Qt.WidgetAttribute.WA_SetCursor), self.cursor())
+            if not self.space_panning:
+                self.setCursor(QtCore.Qt.CursorShape.OpenHandCursor)
+        else:
+            if not self.space_panning:  # (a pan goes on to the button's release)
+                self._restore_cursor()
+            self._watch_space(self._hovered)
+        self.update()
+
+    def eventFilter(self, obj, e) -> bool:
+        t = e.type()
+        if t in (QtCore.QEvent.Type.KeyPress, QtCore.QEvent.Type.KeyRelease) and e.key() == QtCore.Qt.Key.Key_Space:
+            if e.isAutoRepeat():
+                return self._space_held  # (the held key's repeats: nothing else gets them either)
+            if t == QtCore.QEvent.Type.KeyPress:
+                if self._space_held or not self._space_for_canvas():
+                    return self._space_held
+                self.set_space_held(True)
+                return True
+            if self._space_held:
+                self.set_space_held(False)
+                return True
+        elif t == QtCore.QEvent.Type.WindowDeactivate and obj is self.window():
+            self.set_space_held(False)  # its release goes to another window
+        return False
+
+    def keyPressEvent(self, e: QtGui.QKeyEvent) -> None:
+        if e.key() == QtCore.Qt.Key.Key_Space:  # (the canvas has the focus and the filter was not listening)
+            if not e.isAutoRepeat():
+                self.set_space_held(True)
+            e.accept()
+            return
+        super().keyPressEvent(e)
+
+    def keyReleaseEvent(self, e: QtGui.QKeyEvent) -> None:
+        if e.key() == QtCore.Qt.Key.Key_Space:
+            if not e.isAutoRepeat():
+                self.set_space_held(False)
+            e.accept()
+            return
+        super().keyReleaseEvent(e)
+
+    def enterEvent(self, e) -> None:
+        self._hovered = True
+        self._watch_space(True)
+        super().enterEvent(e)
 
     def _end_left_drag(self) -> None:
         if self._left_dragging() and self._last_event is not None:
@@ -367,7 +486,13 @@ class SketchCanvas(QtWidgets.QWidget):
                 self._toast_timer.stop()
                 self._clear_toast()
         eraser_end, self._stylus_eraser = self._stylus_eraser or self._is_eraser_end(e), False
-        if e.button() == QtCore.Qt.MouseButton.LeftButton and eraser_end:
+        if e.button() == QtCore.Qt.MouseButton.LeftButton and self._space_held and self._pan_last is None:
+            # Space + drag: the hand pans (a touchpad's, a one-button mouse's or a pen's middle-drag); nothing drawn
+            self._pan_last, self._pan_button = QtCore.QPointF(e.position()), QtCore.Qt.MouseButton.LeftButton
+            self.setCursor(QtCore.Qt.CursorShape.ClosedHandCursor)
+            if self.zoom == 1.0:  # the whole canvas shows: there is nowhere to pan to
+                self.show_toast("Space + drag pans a zoomed-in canvas: zoom in first (Ctrl + wheel, Ctrl++).")
+        elif e.button() == QtCore.Qt.MouseButton.LeftButton and eraser_end:
             self._stroke_started = time.monotonic()
             self.set_selection(None)
             self._current_tool = Tool.ERASER
@@ -395,8 +520,8 @@ class SketchCanvas(QtWidgets.QWidget):
                 self.lockedDragAttempt.emit()
             else:
                 self._drag_last = e.position()
-        elif e.button() == QtCore.Qt.MouseButton.MiddleButton:
-            self._pan_last = e.position()
+        elif e.button() == QtCore.Qt.MouseButton.MiddleButton and not self.space_panning:
+            self._pan_last, self._pan_button = QtCore.QPointF(e.position()), QtCore.Qt.MouseButton.MiddleButton
         e.accept()
 
     def _straight_end(self, start: tuple[float, float], pos: QtCore.QPointF, modifiers) -> tuple[float, float]:
@@ -421,10 +546,11 @@ class SketchCanvas(QtWidgets.QWidget):
             self._last_event = (QtCore.QPointF(e.position()), e.modifiers())
         if not buttons & QtCore.Qt.MouseButton.RightButton:
             self._drag_last = None
-        if not buttons & QtCore.Qt.MouseButton.MiddleButton:
-            self._pan_last = None
+        if self._pan_last is not None and not buttons & self._pan_button:
+            self._end_pan()  # the release went elsewhere
         self._mouse = e.position()
-        if self.tool is Tool.SELECT and self._current is None and self._sel_from is None and not self.adjust_underlay:
+        if (self.tool is Tool.SELECT and self._current is None and self._sel_from is None and not self.adjust_underlay
+                and not self._space_held and self._pan_last is None):
             over = self.over_selection(e.position())
             self.setCursor(QtCore.Qt.CursorShape.SizeAllCursor if over else QtCore.Qt.CursorShape.CrossCursor)
         if self._ul_from is not None:
@@ -455,7 +581,9 @@ class SketchCanvas(QtWidgets.QWidget):
         e.accept()
 
     def mouseReleaseEvent(self, e: QtGui.QMouseEvent) -> None:
-        if e.button() == QtCore.Qt.MouseButton.LeftButton and self._ul_from is not None:
+        if self._pan_last is not None and e.button() == self._pan_button:
+            self._end_pan()
+        elif e.button() == QtCore.Qt.MouseButton.LeftButton and self._ul_from is not None:
             p = self.to_normalized(e.position())
             moved = self._ul_start.moved(p[0] - self._ul_from[0], p[1] - self._ul_from[1])
             start, self._ul_from, self._ul_start = self._ul_start, None, None
@@ -510,8 +638,6 @@ class SketchCanvas(QtWidgets.QWidget):
             self.strokeFinished.emit(stroke)
         elif e.button() == QtCore.Qt.MouseButton.RightButton:
             self._drag_last = None
-        elif e.button() == QtCore.Qt.MouseButton.MiddleButton:
-            self._pan_last = None
         e.accept()
 
     def wheelEvent(self, e: QtGui.QWheelEvent) -> None:
@@ -539,6 +665,8 @@ class SketchCanvas(QtWidgets.QWidget):
 
     def leaveEvent(self, e) -> None:
         self._mouse = None
+        self._hovered = False
+        self._watch_space(False)
         self.update()
 
     @property
@@ -745,7 +873,7 @@ class SketchCanvas(QtWidgets.QWidget):
         p.drawRect(frame)
         self._paint_texts(p, frame)
         if (self._mouse is not None and self.tool in (Tool.ERASER, Tool.MASK) and frame.contains(self._mouse)
-                and not self.adjust_underlay):
+                and not self.adjust_underlay and not self._space_held and not self.space_panning):
             p.setPen(QtGui.QPen(QtGui.QColor(90, 90, 90), 1, QtCore.Qt.PenStyle.DashLine))
             p.drawEllipse(self._mouse, self.brush_px / 2, self.brush_px / 2)
         p.end()

@@ -319,3 +319,83 @@ def test_the_points_layer_of_a_zoomed_in_canvas_is_not_drawn_at_twice_its_size(c
     assert a[y, x, 3] > 150 and a[:, :, 3].mean() < 60  # a dot at a point; most of the layer clear
     small = c._cue_layer(600, 600)  # (the small layer's path as before)
     assert small.width() == 600
+
+
+def test_space_and_a_left_drag_pan_the_zoomed_canvas_and_draw_nothing(canvas):
+    """The zoomed canvas panned with the middle button only: a touchpad, a one-button mouse or a pen could not pan.
+    Space held makes the cursor an open hand and a left drag (a closed hand) pans, drawing nothing; the middle
+    button still pans; without Space the left button draws again."""
+    c = canvas
+    c.set_zoom(2.0)
+    start = c._center
+    QTest.keyPress(c, Qt.Key.Key_Space)
+    assert c.cursor().shape() == Qt.CursorShape.OpenHandCursor
+    for t in (QtCore.QEvent.Type.KeyRelease, QtCore.QEvent.Type.KeyPress):  # the held key's auto-repeat
+        QtCore.QCoreApplication.sendEvent(c, QtGui.QKeyEvent(t, Qt.Key.Key_Space, NOMOD, " ", True))
+    assert c.cursor().shape() == Qt.CursorShape.OpenHandCursor
+    QTest.mousePress(c, LEFT, NOMOD, c.to_widget(0.5, 0.5))
+    assert c.cursor().shape() == Qt.CursorShape.ClosedHandCursor
+    p0 = c.to_widget(0.5, 0.5)
+    _move_to(c, QtCore.QPoint(p0.x() - 100, p0.y() - 50), LEFT)
+    QTest.mouseRelease(c, LEFT, NOMOD, QtCore.QPoint(p0.x() - 100, p0.y() - 50))
+    side = c.area().width()
+    assert c._center == pytest.approx((start[0] + 100 / side, start[1] + 50 / side), abs=1e-6)
+    assert not c.strokes and not c.drawing
+    assert c.cursor().shape() == Qt.CursorShape.OpenHandCursor
+    QTest.keyRelease(c, Qt.Key.Key_Space)
+    assert c.cursor().shape() == Qt.CursorShape.ArrowCursor
+    draw_from = c.to_widget(0.5, 0.5)
+    QTest.mousePress(c, LEFT, NOMOD, draw_from)
+    _move_to(c, QtCore.QPoint(draw_from.x() + 40, draw_from.y()), LEFT)
+    QTest.mouseRelease(c, LEFT, NOMOD, QtCore.QPoint(draw_from.x() + 40, draw_from.y()))
+    assert len(c.strokes) == 1  # Space up: the left button draws
+    moved = c._center
+    QTest.mousePress(c, Qt.MouseButton.MiddleButton, NOMOD, draw_from)
+    _move_to(c, QtCore.QPoint(draw_from.x() + 30, draw_from.y()), Qt.MouseButton.MiddleButton)
+    QTest.mouseRelease(c, Qt.MouseButton.MiddleButton, NOMOD, QtCore.QPoint(draw_from.x() + 30, draw_from.y()))
+    assert c._center[0] == pytest.approx(moved[0] - 30 / side, abs=1e-6) and len(c.strokes) == 1
+
+
+def test_space_pans_while_another_widget_has_the_keyboard_focus(qtbot):
+    """The view slider just moved has the focus, the pointer is over the canvas: Space is the canvas's hand, and the
+    eraser end of a pen (a tablet's press) pans too rather than erasing. Space into a text field stays typing."""
+    from PySide6 import QtWidgets
+
+    from app.canvas import SketchCanvas
+
+    top = QtWidgets.QWidget()
+    qtbot.addWidget(top)
+    lay = QtWidgets.QVBoxLayout(top)
+    c, slider, field = SketchCanvas(), QtWidgets.QSlider(Qt.Orientation.Horizontal), QtWidgets.QLineEdit()
+    for wdg in (c, slider, field):
+        lay.addWidget(wdg)
+    top.resize(500, 600)
+    top.show()
+    top.activateWindow()
+    assert QTest.qWaitForWindowExposed(top) and QTest.qWaitForWindowActive(top)
+    strokes = []
+    c.strokeFinished.connect(strokes.append)
+    c.set_zoom(2.0)
+    slider.setFocus()
+    QtCore.QCoreApplication.sendEvent(c, QtGui.QEnterEvent(QtCore.QPointF(10, 10), QtCore.QPointF(10, 10),
+                                                            QtCore.QPointF(c.mapToGlobal(QtCore.QPoint(10, 10)))))
+    QTest.keyPress(slider, Qt.Key.Key_Space)
+    assert c._space_held and c.cursor().shape() == Qt.CursorShape.OpenHandCursor
+    start = c._center
+    c._stylus_eraser = True  # the press comes from the stylus's eraser end
+    p0 = c.to_widget(0.5, 0.5)
+    QTest.mousePress(c, LEFT, NOMOD, p0)
+    _move_to(c, QtCore.QPoint(p0.x() - 60, p0.y()), LEFT)
+    QTest.mouseRelease(c, LEFT, NOMOD, QtCore.QPoint(p0.x() - 60, p0.y()))
+    assert not strokes and c._center[0] > start[0]
+    QTest.keyRelease(slider, Qt.Key.Key_Space)
+    assert not c._space_held
+    field.setFocus()
+    QTest.keyClick(field, Qt.Key.Key_Space)
+    assert field.text() == " " and not c._space_held
+
+
+def _move_to(c, pos, buttons):
+    ev = QtGui.QMouseEvent(QtCore.QEvent.Type.MouseMove, QtCore.QPointF(pos), QtCore.QPointF(c.mapToGlobal(pos)),
+                           NONE, buttons, NOMOD)
+    QtCore.QCoreApplication.sendEvent(c, ev)

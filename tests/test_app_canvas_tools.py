@@ -351,3 +351,28 @@ def test_the_view_does_not_turn_while_the_selection_is_dragged(window):
     assert np.allclose(np.asarray(moved.ink[0].points)[:, 0] - np.asarray(drawn.ink[0].points)[:, 0], 0.2, atol=0.01)
     key(w, Qt.Key.Key_Right)  # the button up: the view turns
     assert w.key != view
+
+
+def test_space_drag_in_the_window_pans_the_zoomed_canvas_without_an_undo_step(window):
+    """Only the middle button panned the zoomed canvas. Space + left drag pans it now, with the view slider just
+    moved holding the keyboard focus: no stroke, no undo step, no draft."""
+    w = window
+    c = w.canvas
+    draw(c, [[(0.3, 0.3), (0.6, 0.3)]])
+    before = w.history.current
+    key(w, Qt.Key.Key_Equal, Qt.KeyboardModifier.ControlModifier)
+    assert c.zoom > 1.0
+    w.az_slider.setFocus()
+    p0 = c.to_widget(0.5, 0.5)
+    QTest.mouseMove(c, p0)
+    QtCore.QCoreApplication.sendEvent(c, QtGui.QEnterEvent(QtCore.QPointF(p0), QtCore.QPointF(p0),
+                                                            QtCore.QPointF(c.mapToGlobal(p0))))
+    QTest.keyPress(w.az_slider, Qt.Key.Key_Space)
+    start = c._center
+    QTest.mousePress(c, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, p0)
+    QTest.mouseMove(c, QtCore.QPoint(p0.x() + 80, p0.y() + 40))
+    QTest.mouseRelease(c, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier,
+                       QtCore.QPoint(p0.x() + 80, p0.y() + 40))
+    QTest.keyRelease(w.az_slider, Qt.Key.Key_Space)
+    assert c._center[0] < start[0] and c._center[1] < start[1]
+    assert w.history.current is before and not w.history.can_redo and len(w.history.states) == 2
