@@ -126,8 +126,14 @@ class EngineMixin:
         else:
             self.engine_state = "ready"
             log.info("engine ready: %s", self.category)
-            gone = None if self.options.weights else self.prefs.missing_weights()
-            if gone:  # File > Use weights' bundle of an earlier run is no longer there
+            # File > Use weights' bundle of an earlier run is no longer there: said once, where the bundled weights
+            # took its place (not where the command line chose others: --random-weights is not the bundled weights)
+            o = self.options
+            gone = None if o.weights or o.random_weights else self.prefs.missing_weights()
+            if gone == getattr(self, "_gone_said", None):
+                gone = None
+            if gone:
+                self._gone_said = gone
                 self.notify(f"The weights chosen with File > Use weights ({gone}) are gone: the bundled weights are "
                             "in use.", toast=True)
             else:

@@ -105,3 +105,23 @@ def test_a_bundle_moved_or_replaced_after_it_was_loaded_keeps_working_and_is_rec
     assert w.engine_state == "ready", w.last_message
     generated(w)  # the loaded network goes on making shapes
     assert rec.weights["chair"]["sha256"] == loaded
+
+
+def test_a_kept_bundle_that_has_gone_is_said_once_and_not_said_replaced_by_the_bundled_weights_when_others_run(
+        make_window, tmp_path):
+    """The bundle File > Use weights chose in an earlier run has gone: said at the start, not again at every
+    category switch (each toast said it anew), and never said "the bundled weights are in use" where the
+    command line runs others (--random-weights)."""
+    from app.sessions import SessionOptions
+
+    gone = tmp_path / "gone.pt"
+    w = make_window(options=SessionOptions(resolution=32, threads=None))
+    w.prefs.set("engine/weights", str(gone))
+    w._sync_prefs()
+    w2 = make_window(options=SessionOptions(resolution=32, threads=None))
+    assert "gone.pt" in w2.last_message and "bundled weights are in use" in w2.last_message, w2.last_message
+    assert w2.switch_category("airplane", confirm=False) and w2.engine_state == "ready"
+    assert "gone.pt" not in w2.last_message and "Ready" in w2.last_message, w2.last_message
+    w3 = make_window(options=SessionOptions(random_weights=True, resolution=32, threads=None))
+    assert w3.engine_state == "ready"
+    assert "bundled weights are in use" not in w3.last_message, w3.last_message
