@@ -464,9 +464,9 @@ class Sketch:
             ink += moved
         if not bake and not taken.any():
             base, kind = self.base, self.base_kind  # only whole strokes moved: the base layer as it was
-        elif out.any() or self.base is not None:
+        elif out.any():
             base, kind = out.astype(np.float32), "image"
-        else:
+        else:  # (every pixel deleted, or moved off the canvas: an empty canvas, not an empty image of the user's)
             base, kind = None, ""
         sketch = replace(self, base=base, base_kind=kind, ink=tuple(ink))
         if move is None:

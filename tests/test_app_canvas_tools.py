@@ -376,3 +376,20 @@ def test_space_drag_in_the_window_pans_the_zoomed_canvas_without_an_undo_step(wi
     QTest.keyRelease(w.az_slider, Qt.Key.Key_Space)
     assert c._center[0] < start[0] and c._center[1] < start[1]
     assert w.history.current is before and not w.history.can_redo and len(w.history.states) == 2
+
+
+def test_select_all_and_delete_on_a_reference_sketch_leaves_an_empty_canvas(window):
+    """Ctrl+A then Delete on the reference sketch of a new view left an empty "loaded image": strokes not
+    generated as far as the window knew (turning the view kept a draft of nothing, the work counted as changed).
+    Deleting everything leaves an empty canvas, which the next reference sketch (R) fills again."""
+    w = window
+    generated(w)
+    key(w, Qt.Key.Key_Right)
+    assert w.history.current.base_kind == "reference" and w.history.current.has_ink
+    key(w, Qt.Key.Key_A, Qt.KeyboardModifier.ControlModifier)
+    key(w, Qt.Key.Key_Delete)
+    cur = w.history.current
+    assert cur.base is None and not cur.ink and not cur.has_ink and cur.base_kind == ""
+    assert not w.history.dirty and w.history.can_undo
+    key(w, Qt.Key.Key_Right)
+    assert len(w.drafts) == 0 and "kept" not in w.last_message, w.last_message

@@ -637,3 +637,21 @@ def test_a_damaged_or_empty_image_file_says_so_not_use_png(tmp_path):
         assert "use PNG" not in str(e.value)
         with pytest.raises(ValueError, match=r"use PNG or JPG"):  # another kind of file: which ones to use
             loader(tmp_path / "notes.txt")
+
+
+def test_deleting_or_moving_off_every_pixel_of_the_base_leaves_no_base():
+    """A selection that took all of a reference sketch (Ctrl+A, Delete) left an all-empty base of kind "image":
+    a loaded drawing as far as the history knew, so the empty canvas was dirty."""
+    base = np.zeros((SIZE, SIZE), np.float32)
+    base[100:150, 100] = 1.0
+    sk = Sketch(base=base, base_kind="reference")
+    whole = ((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0))
+    for op, offset in (("delete", (0.0, 0.0)), ("move", (1.5, 0.0))):
+        new, _ = sk.edit_selection(sk.select(whole), op, offset)
+        assert new.base is None and new.base_kind == "" and not new.has_ink, op
+        h = SketchHistory()
+        h.replace_or_push(sk)
+        h.push(new)
+        assert not h.dirty, op
+    part, _ = sk.edit_selection(sk.select(((0.0, 0.0), (1.0, 0.0), (1.0, 0.5), (0.0, 0.5))), "delete")
+    assert part.base is not None and part.base_kind == "image" and part.has_ink  # what is left is the user's
