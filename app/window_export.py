@@ -12,8 +12,6 @@ from PySide6 import QtGui, QtWidgets
 
 from model.session import EXPORT_FORMATS, ExportOptions, kept_extents
 
-from .engine import Reply
-
 EXPORT_FILTER = "Wavefront OBJ (*.obj);;Stanford PLY (*.ply);;STL (*.stl);;glTF binary (*.glb)"
 
 TURNTABLE_SIDE = 480
@@ -44,14 +42,16 @@ class ExportMixin:
         p, opt = Path(path), self.export_options
         if opt.resolution:
             self.notify(f"Exporting at {opt.resolution}\u00b3\u2026", toast=False)
-        self.engine.submit("export", lambda h: (h.session.export(p, opt), opt), channel="export")
+        # a call of its own, answered also when stale: an export sent while another was written (one channel: the
+        # earlier reply was dropped), or a New session meanwhile, wrote its file, or failed, without a word
+        self._call(lambda h: (h.session.export(p, opt), opt), self._export_done)
         return True
 
-    def _reply_export(self, r: Reply) -> None:
-        if r.error:
-            self.report_error(f"Could not export: {r.error}")
+    def _export_done(self, value, error: str | None) -> None:
+        if error:
+            self.report_error(f"Could not export: {error}")
         else:
-            path, opt = r.value
+            path, opt = value
             self.notify(f"Saved {path} ({opt.describe(glb=Path(path).suffix.lower() == '.glb')}).", toast=False)
 
     def export_options_dialog(self) -> None:

@@ -1,0 +1,74 @@
+"""The 3D viewer and what is written from it (File > Export, the pictures), driven through the real window
+under Xvfb:
+
+    xvfb-run -a -s "-screen 0 1600x1000x24" .venv/bin/python -m pytest -q tests/test_app_viewer.py
+"""
+
+import threading
+
+import pytest
+
+pytest.importorskip("PySide6")
+pytest.importorskip("pyvistaqt")
+
+from app_support import GUI_MARKS, demo_one_thread, draw_chair, key, wait_until  # noqa: E402,F401
+from PySide6 import QtCore  # noqa: E402
+
+pytestmark = GUI_MARKS
+Qt = QtCore.Qt
+
+
+def _held_export_window(make_window, factory):
+    """``(window, entered, release)``: a threaded window holding a generated chair, whose session's ``export``
+    sets ``entered`` and waits in the worker until the test sets ``release`` (an export held running)."""
+    entered, release = threading.Event(), threading.Event()
+
+    class HeldExport:
+        def __init__(self, session):
+            self._s = session
+
+        def export(self, *a, **k):
+            entered.set()
+            assert release.wait(20)
+            return self._s.export(*a, **k)
+
+        def __getattr__(self, name):
+            return getattr(self._s, name)
+
+    w = make_window(session_factory=lambda category: HeldExport(factory(category)), sync=False)
+    assert wait_until(lambda: w.engine_state == "ready", 20) and not w.engine.sync
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert wait_until(lambda: w.has_shape and not w.engine.busy_on("shape"), 30), w.last_message
+    return w, entered, release
+
+
+def test_an_export_that_fails_while_another_is_queued_still_says_so(make_window, factory, tmp_path):
+    """Two exports in a row (an OBJ, then quickly an STL while the first was still being written): the first's
+    reply was dropped as stale, so its failure (here a folder that does not exist) was never reported; nor, had
+    it worked, that it was saved."""
+    w, entered, release = _held_export_window(make_window, factory)
+    bad, good = tmp_path / "gone" / "chair.obj", tmp_path / "chair.stl"
+    try:
+        assert w.export_to(bad)
+        assert wait_until(entered.is_set, 10)
+        assert w.export_to(good)
+    finally:
+        release.set()
+    assert wait_until(lambda: not w.engine.busy, 30)
+    assert good.is_file()
+    assert "Could not export" in w.last_error and "gone" in w.last_error, w.last_error
+
+
+def test_an_export_running_when_a_new_session_starts_still_says_it_was_saved(make_window, factory, tmp_path):
+    """File > New while an export was being written: the file was written, but its reply went stale with the
+    old session and the window never said so (or, had it failed, that it failed)."""
+    w, entered, release = _held_export_window(make_window, factory)
+    out = tmp_path / "kept chair \u00e9.glb"
+    try:
+        assert w.export_to(out)
+        assert wait_until(entered.is_set, 10)
+        assert w.new_session(confirm=False)
+    finally:
+        release.set()
+    assert wait_until(lambda: out.is_file() and f"Saved {out}" in w.last_message, 30), w.last_message
