@@ -58,8 +58,8 @@ class WeightsMixin:
                 f"Use {p.name}? The current {self._work_words()} that are not saved will be lost."):
             return False
         device = self.options.device
-
         category = self.category
+        before = self._work_marker()  # what the question above was about (or found nothing to lose)
 
         def job(holder):
             from model.session import Session
@@ -74,6 +74,16 @@ class WeightsMixin:
             if error:
                 self.report_error(f"Could not use the weights {p.name}: {error}")
                 return
+            # the check took a while: what the user did meanwhile is not lost without a word
+            if self.study.active or self.engine.busy_on("shape") or self.engine.busy_on("points"):
+                why = "a study task started" if self.study.active else "a step you asked for is running"
+                self.notify(f"{p.name} was not used: {why} while it was checked. Choose File > Use weights again "
+                            "when it is done.", toast=False)
+                return
+            if confirm and self._work_changed_since(before) and not self.ask(
+                    f"Use {p.name} now? The {self._work_words()} made while it was checked will be lost."):
+                self.notify(f"{p.name} was not used; your work is kept.", toast=False)
+                return
             self.prefs.set_weights(str(p.resolve()))
             self._sync_prefs()
             self._use_options(dataclasses.replace(self.options, weights=str(p), random_weights=False))
@@ -83,6 +93,16 @@ class WeightsMixin:
 
         self._call(job, done)
         return True
+
+    def _work_changed_since(self, marker: tuple) -> bool:
+        """Whether there is work now that was not there at ``marker`` (``_work_marker``), compared as
+        ``unsaved_since_save`` compares the work with the last save."""
+        saved = self._saved_marker
+        self._saved_marker = marker
+        try:
+            return self.unsaved_since_save
+        finally:
+            self._saved_marker = saved
 
     def use_bundled_weights(self, confirm: bool = True) -> bool:
         """Back to the bundled weights of each category (``assets/weights``), now and at the next starts."""

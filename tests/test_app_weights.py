@@ -7,7 +7,7 @@ import pytest
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
 
-from app_support import GUI_MARKS, demo_one_thread, draw_chair, generated, key  # noqa: E402,F401
+from app_support import GUI_MARKS, demo_one_thread, draw_chair, generated, key, wait_until  # noqa: E402,F401
 from PySide6 import QtCore  # noqa: E402
 
 pytestmark = GUI_MARKS
@@ -125,3 +125,52 @@ def test_a_kept_bundle_that_has_gone_is_said_once_and_not_said_replaced_by_the_b
     w3 = make_window(options=SessionOptions(random_weights=True, resolution=32, threads=None))
     assert w3.engine_state == "ready"
     assert "bundled weights are in use" not in w3.last_message, w3.last_message
+
+
+def test_work_done_while_the_bundle_is_checked_is_not_lost_without_a_question(make_window, demo_bundle, monkeypatch):
+    """File > Use weights checks the bundle in the worker (seconds for a large one) while the window stays usable:
+    strokes drawn meanwhile were wiped by the start-over without a question (the one asked before the check was
+    about the work then, or there was none)."""
+    import threading
+
+    import model.weights as mw
+    from app.sessions import SessionOptions
+
+    entered, release = threading.Event(), threading.Event()
+    real = mw.load_model
+
+    def gated(*a, **k):
+        entered.set()
+        assert release.wait(20)
+        return real(*a, **k)
+
+    monkeypatch.setattr(mw, "load_model", gated)
+    w = make_window(options=SessionOptions(resolution=32, threads=None), sync=False)
+    assert wait_until(lambda: w.engine_state == "ready", 20)
+    asked = []
+    w.ask = lambda q: asked.append(q) or False
+    assert w.load_weights(demo_bundle)  # nothing to lose yet: not asked
+    assert asked == [] and entered.wait(20)
+    draw_chair(w)  # while it is checked
+    strokes = w.history.current.ink
+    release.set()
+    assert wait_until(lambda: not w._calls, 20)
+    assert len(asked) == 1 and "made while it was checked will be lost" in asked[0], asked
+    assert w.history.current.ink == strokes and w.options.weights is None and w.prefs.weights() is None
+    assert "tiny.pt was not used; your work is kept" in w.last_message, w.last_message
+    w.ask = lambda q: asked.append(q) or True  # yes: the bundle is used
+    entered.clear()
+    assert w.load_weights(demo_bundle) and entered.wait(20)
+    draw_chair(w)
+    release.set()
+    assert wait_until(lambda: not w._calls and w.engine_state == "ready", 20)
+    assert w.options.weights == str(demo_bundle) and w.history.current.is_blank, w.last_message
+    # a step asked for while it is checked waits behind the check: the start-over would drop it
+    entered.clear()
+    release.clear()
+    assert w.load_weights(demo_bundle, confirm=False) and entered.wait(20)
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    release.set()
+    assert wait_until(lambda: not w._calls and not w.engine.busy, 30)
+    assert w.shape is not None and w.shape.n_faces > 0, w.last_message  # the step's shape is shown, not dropped
