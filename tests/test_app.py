@@ -1388,7 +1388,7 @@ def test_a_selected_part_of_the_reference_sketch_becomes_the_users_drawing(windo
     assert ref.base_kind == "reference" and not w.history.dirty and ref.raster().sum() > 200
     key(w, Qt.Key.Key_A, Qt.KeyboardModifier.ControlModifier)
     key(w, Qt.Key.Key_Delete)
-    assert not w.history.current.has_ink and w.history.dirty
+    assert not w.history.current.has_ink and not w.history.dirty  # an empty canvas, not an empty drawing
     key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
     assert w.history.current is ref
     lasso = [(0.0, 0.0), (0.5, 0.0), (0.5, 1.0), (0.0, 1.0)]  # the left half, moved up
