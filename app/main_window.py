@@ -184,6 +184,8 @@ class MainWindow(UiMixin, EngineMixin, CanvasMixin, ViewMixin, ShapeMixin, Input
         self._pending_open = None
         self._restored_slot: Path | None = None
         """A restored autosave's slot, removed once this window's own autosave holds its work."""
+        self._damaged_source: Path | None = None
+        """A session opened with damaged files left out: Save does not write over it unasked."""
         self._restore_offered = False
         self.autosave: AutosaveStore | None = None
         if autosave_dir is not False:

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
@@ -146,28 +147,35 @@ def underlays_restore(doc: dict | None, image: Callable[[str], np.ndarray]) -> d
     return out
 
 
-def canvas_restore(doc: dict, image: Callable[[str], np.ndarray]):
+def canvas_restore(doc: dict, image: Callable[[str], np.ndarray | None], generated: bool = True):
     """``(view key, history, drafts)`` from a canvas document; ``image(name)`` reads a base as a
-    (256, 256) uint8 image. Raises ``ValueError`` when the document is corrupt."""
+    (256, 256) uint8 image (None: the file is damaged, and the states it was the base of come back
+    without it, their strokes kept). ``generated=False``: no state counts as generated (the shape it
+    was generated from was left out). Raises ``ValueError`` when the document is corrupt."""
     try:
         if doc.get("format") != CANVAS_FORMAT:
             raise ValueError(f"canvas format {doc.get('format')!r}, this version reads {CANVAS_FORMAT}")
         strokes = [stroke_from_json(s) for s in doc["strokes"]]
-        bases = [np.asarray(image(b), np.float32) / 255.0 for b in doc["bases"]]
+        bases = []
+        for b in doc["bases"]:
+            img = image(b)
+            bases.append(None if img is None else np.asarray(img, np.float32) / 255.0)
 
         def hist(d) -> SketchHistory:
-            states = [Sketch(base=None if st["base"] is None else bases[st["base"]],
-                             ink=tuple(strokes[i] for i in st["ink"]), mask=tuple(strokes[i] for i in st["mask"]),
-                             base_kind=str(st.get("base_kind", "")) if st["base"] is not None else "")
-                      for st in d["states"]]
+            states = []
+            for st in d["states"]:
+                base = None if st["base"] is None else bases[st["base"]]
+                states.append(Sketch(base=base, ink=tuple(strokes[i] for i in st["ink"]),
+                                     mask=tuple(strokes[i] for i in st["mask"]),
+                                     base_kind=str(st.get("base_kind", "")) if base is not None else ""))
             if not states:
                 raise ValueError("a canvas history has no states")
             index = int(d["index"])
             if not 0 <= index < len(states):
                 raise ValueError(f"history index {index} out of range")
-            clean = d.get("clean")
+            clean = d.get("clean") if generated else None
             clean_state = states[int(clean)] if clean is not None else Sketch()
-            seen = d.get("seen")
+            seen = d.get("seen") if generated else None
             seen_state = states[int(seen)] if seen is not None and 0 <= int(seen) < len(states) else None
             return SketchHistory(states=states, index=index, clean=clean_state, limit=int(d.get("limit", 200)),
                                  seen=seen_state)
@@ -180,3 +188,57 @@ def canvas_restore(doc: dict, image: Callable[[str], np.ndarray]):
     except (KeyError, IndexError, TypeError, ValueError) as e:
         raise ValueError(f"the canvas part of the session is corrupt ({e})") from e
     return key, history, drafts
+
+
+REPLAY_FIELDS = ("sketch", "mask", "input", "points")
+"""The files of a step that replaying it reads (a step's ``base`` and ``mesh`` are a record only)."""
+
+
+@dataclass
+class Salvage:
+    """What of a session with damaged files can be opened (``salvage``)."""
+
+    session: object
+    """The ``SessionFile`` to replay: the steps before the first one whose input is damaged."""
+    canvas: tuple | None
+    """``canvas_restore``'s ``(key, history, drafts)``, damaged bases left out (None: no canvas)."""
+    photos: dict
+    """The reference photos whose files are readable."""
+    left_out: list[str]
+    """What was left out, each naming its file, for the user."""
+
+
+def salvage(sf, damaged: list[tuple[str, str, str]], start: int) -> Salvage:
+    """The part of ``sf`` (a ``SessionFile`` loaded with ``load_session(path, damaged)``) that opens despite its
+    ``damaged`` files: the steps up to the first one from ``start`` (``resume_start``) that reads a damaged file,
+    the canvas without its damaged images (their strokes kept), the readable reference photos."""
+    from dataclasses import replace
+
+    bad = {rel: what for rel, what, _ in damaged}
+    left: list[str] = []
+    steps = sf.steps
+    cut = next((i for i in range(start, len(steps)) if any(steps[i].get(f) in bad for f in REPLAY_FIELDS)), None)
+    if cut is not None:
+        rel = next(steps[cut][f] for f in REPLAY_FIELDS if steps[cut].get(f) in bad)
+        n = len(steps) - cut
+        left.append(f"the last {n} shape step{'s' if n != 1 else ''} (from step {cut + 1} of {len(steps)}, whose "
+                    f"{rel} is damaged)")
+        doc = {k: v for k, v in sf.doc.items() if k != "final_category"}  # (worked out again from the steps kept)
+        doc["steps"] = steps[:cut]
+        sf = replace(sf, doc=doc)
+    used = {s.get(f) for s in sf.steps[start:] for f in REPLAY_FIELDS}
+    for rel, what in bad.items():
+        if rel.startswith("canvas/"):
+            left.append(f"{rel} ({what})")
+        elif rel not in used and (cut is None or all(rel != steps[cut].get(f) for f in REPLAY_FIELDS)):
+            left.append(f"{rel} ({what}; not needed to open the session)")
+    canvas_doc = sf.canvas
+    canvas = photos = None
+    if canvas_doc:
+        canvas = canvas_restore(canvas_doc, lambda name: None if name in bad else sf.image(name),
+                                generated=cut is None)
+        if isinstance(canvas_doc.get("underlays"), list):
+            canvas_doc = {**canvas_doc, "underlays": [u for u in canvas_doc["underlays"]
+                                                      if not (isinstance(u, dict) and u.get("image") in bad)]}
+    photos = underlays_restore(canvas_doc, sf.image)
+    return Salvage(sf, canvas, photos, left)

@@ -26,7 +26,7 @@ from model.recording import (
 )
 
 from .engine import Reply, shape_state
-from .session_io import canvas_restore, canvas_snapshot, underlays_restore
+from .session_io import canvas_snapshot, salvage
 from .sketch import SketchHistory
 from .window_canvas import SKETCH_SUFFIXES
 
@@ -93,6 +93,8 @@ class FilesMixin:
         if self._pending_open is not None:  # (its replay would have put the opened steps beside this canvas)
             self.notify(f"Still opening {_name(self._pending_open[0])}\u2026 Save once it has opened.")
             return False
+        if self._over_damaged(path):
+            return False
         # a step pressed just before Save: its reply marks its strokes generated before the canvas is taken (else
         # the file held them as new ones, beside the step that used them), as quitting waits for it
         self.finish_shape_step(lambda: (self.statusBar().showMessage("Saving after the step that is running\u2026"),
@@ -106,6 +108,24 @@ class FilesMixin:
             return wrec.recorder.save(p, canvas, images), len(wrec.recorder), marker
 
         self.engine.submit("save", job, channel="save")
+        return True
+
+    def _over_damaged(self, path: str | Path) -> bool:
+        """Whether a save to ``path`` is refused: it is the session opened with damaged files left out (saving over
+        it would lose for good what they still hold); with dialogs the user may say to save over it anyway."""
+        src = self._damaged_source
+        try:
+            same = src is not None and _session_path(path).resolve() == src.resolve()
+        except OSError:
+            same = False
+        if not same:
+            return False
+        text = (f"{src} has damaged files that were left out when it was opened; saving over it loses them and the "
+                "steps after them for good.")
+        if self.dialogs and self.ask(f"{text} Save over it anyway?"):
+            self._damaged_source = None
+            return False
+        self.notify(f"Not saved: {text} Save session as\u2026 a new name.", toast=False)
         return True
 
     def _reply_save(self, r: Reply) -> None:
@@ -166,9 +186,11 @@ class FilesMixin:
             self.notify("Still working on the last step\u2026")
             return False
         try:
-            sf = load_session(path)
-            canvas = canvas_restore(sf.canvas, sf.image) if sf.canvas else None
-            photos = underlays_restore(sf.canvas, sf.image)
+            damaged: list = []
+            sf = load_session(path, damaged)  # a damaged image or two: the rest opens (salvage), and is said
+            start = resume_start(sf.doc)
+            saved = salvage(sf, damaged, start)
+            sf, canvas, photos, left_out = saved.session, saved.canvas, saved.photos, saved.left_out
         except (SessionFileError, ValueError) as e:
             self.report_error(f"Could not open the session: {e}")
             if restored_slot is not None and self.autosave is not None:
@@ -187,7 +209,6 @@ class FilesMixin:
                 f"{what} The current {self._work_words()} that are not saved will be lost."):
             return False
         factory, wrec, ident = self.factory, self._wrec, self._identity_fn
-        start = resume_start(sf.doc)
 
         def job(holder):
             t0 = time.perf_counter()
@@ -214,13 +235,13 @@ class FilesMixin:
             return (shape_state(session, step, pieces=holder.pieces_wanted), session.category, notes,
                     len(sf.steps) - start)
 
-        self._pending_open = (Path(path), canvas, restored_slot, photos, in_autosave)
+        self._pending_open = (Path(path), canvas, restored_slot, photos, in_autosave, left_out)
         self.statusBar().showMessage(f"Opening {_name(path)}: replaying {len(sf.steps) - start} steps\u2026")
         self.engine.submit("open", job, channel="shape")
         return True
 
     def _reply_open(self, r: Reply) -> None:
-        path, canvas, slot, photos, in_autosave = self._pending_open or (None, None, None, {}, False)
+        path, canvas, slot, photos, in_autosave, left_out = self._pending_open or (None, None, None, {}, False, [])
         self._pending_open = None
         if r.error:
             self.report_error(f"Could not open the session: {r.error}")
@@ -247,14 +268,24 @@ class FilesMixin:
             if self.history.current.base is None and not self.history.dirty:
                 self._request_reference()
         what = "Restored the autosaved session" if slot is not None or in_autosave else f"Opened {_name(path)}"
-        self.notify(f"{what}: {n} step{'s' if n != 1 else ''} replayed; continue where it ended."
-                    + ("" if not notes else " Note: " + "; ".join(notes)), toast=True)
+        text = (f"{what}: {n} step{'s' if n != 1 else ''} replayed; continue where it ended."
+                + ("" if not notes else " Note: " + "; ".join(notes)))
+        if left_out:
+            # the damaged file stays as it is: not the window's file (Save asks where), an autosave not discarded
+            where = _session_path(path)
+            self._damaged_source = where
+            text = (f"{text} Some of it was damaged and was left out: {'; '.join(left_out)}. {where} is left as it "
+                    "is (Save session asks for a new name, so that what it still holds is not overwritten).")
+            self.report_error(text)
+        else:
+            self.notify(text, toast=True)
         if slot is not None and self.autosave is not None:
             # not offered again as a crash; removed once this window's own autosave holds the work (not before:
-            # with autosave off, or a failed autosave, it would be the only copy left on disk)
+            # with autosave off, or a failed autosave, it would be the only copy left on disk); one with damaged
+            # files stays (pruned later like any earlier autosave)
             self.autosave.forget(slot)
-            self._restored_slot = slot
-        if slot is None and path is not None and not in_autosave:
+            self._restored_slot = None if left_out else slot
+        if slot is None and path is not None and not in_autosave and not left_out:
             self._saved_marker = self._work_marker()  # the work is that file's
             self.session_file = _session_path(path)
             self.prefs.add_recent(self.session_file)  # the folder, as Save lists it (not one more "session.json")

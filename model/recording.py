@@ -876,9 +876,15 @@ def _check_image_size(p: Path, rel: str, what: str, w: int, h: int) -> None:
         raise SessionFileError(f"{p}: {rel} ({what}) is {w}x{h}, expected {IMAGE_SIZE}x{IMAGE_SIZE}")
 
 
-def load_session(path) -> SessionFile:
+def load_session(path, damaged: list | None = None) -> SessionFile:
     """Read and validate a session folder, ``session.json`` or ``.zip``: the document and every
-    file it refers to (PNG sizes checked). Raises ``SessionFileError`` with a clear message."""
+    file it refers to (PNG sizes checked). Raises ``SessionFileError`` with a clear message.
+
+    ``damaged``: a list to collect the referenced files that are unreadable (a truncated or garbage PNG,
+    an image of the wrong size, a damaged point cloud) instead of raising, as ``(relative path, what,
+    message)``; such a file's bytes stay in ``files`` as they are (so that saving the session again writes
+    them back unchanged), and ``SessionFile.image`` of it raises. A missing file and a damaged
+    ``session.json`` still raise."""
     p = Path(path)
     if p.is_file() and p.name == SESSION_JSON:
         p = p.parent
@@ -901,31 +907,41 @@ def load_session(path) -> SessionFile:
     for rel, what in _referenced(doc):
         if not _safe_rel(rel):
             raise SessionFileError(f"{p} is corrupt: {what} has a bad file name {rel!r}")
-        if rel in files:
+        if rel in files or (damaged is not None and any(d[0] == rel for d in damaged)):
             continue
+        if not rel.lower().endswith((".png", ".npy", ".ply", ".obj")):
+            raise SessionFileError(f"{p}: {rel} ({what}) is neither a PNG, a PLY/OBJ mesh nor an NPY point cloud")
         data = reader.read(rel)
         if data is None:
             raise SessionFileError(f"{p} is incomplete: {rel} ({what}) is missing")
-        if rel.lower().endswith(".png"):
-            size = _png_size(data)
-            if data.startswith(b"\x89PNG\r\n\x1a\n") and size is not None:
-                _check_image_size(p, rel, what, *size)  # from the header: a huge image is not decoded
-            img = decode_png(data, f"{p}: {rel} ({what})", PHOTO_BACKGROUND if what == PHOTO_WHAT else 0.0)
-            _check_image_size(p, rel, what, img.shape[1], img.shape[0])
-        elif rel.lower().endswith(".npy"):
-            from .pointcloud import PointCloudError, points_from_npy
-
-            try:
-                points_from_npy(data, f"{p}: {rel} ({what})")
-            except PointCloudError as e:
-                raise SessionFileError(str(e)) from e
-            except MemoryError as e:  # a damaged header claiming a huge array
-                raise SessionFileError(f"{p}: {rel} ({what}) is corrupt: its header claims an array too large "
-                                       f"to read ({e})") from e
-        elif not rel.lower().endswith((".ply", ".obj")):
-            raise SessionFileError(f"{p}: {rel} ({what}) is neither a PNG, a PLY/OBJ mesh nor an NPY point cloud")
+        try:
+            _check_file(p, rel, what, data)
+        except SessionFileError as e:
+            if damaged is None:
+                raise
+            damaged.append((rel, what, str(e)))
         files[rel] = data
     return SessionFile(p, doc, files)
+
+
+def _check_file(p: Path, rel: str, what: str, data: bytes) -> None:
+    """Raise ``SessionFileError`` when ``data`` is not a usable ``rel`` of session ``p``."""
+    if rel.lower().endswith(".png"):
+        size = _png_size(data)
+        if data.startswith(b"\x89PNG\r\n\x1a\n") and size is not None:
+            _check_image_size(p, rel, what, *size)  # from the header: a huge image is not decoded
+        img = decode_png(data, f"{p}: {rel} ({what})", PHOTO_BACKGROUND if what == PHOTO_WHAT else 0.0)
+        _check_image_size(p, rel, what, img.shape[1], img.shape[0])
+    elif rel.lower().endswith(".npy"):
+        from .pointcloud import PointCloudError, points_from_npy
+
+        try:
+            points_from_npy(data, f"{p}: {rel} ({what})")
+        except PointCloudError as e:
+            raise SessionFileError(str(e)) from e
+        except MemoryError as e:  # a damaged header claiming a huge array
+            raise SessionFileError(f"{p}: {rel} ({what}) is corrupt: its header claims an array too large "
+                                   f"to read ({e})") from e
 
 
 # ----------------------------------------------------------------------------------------------

@@ -521,3 +521,20 @@ def test_a_replay_of_a_session_without_steps_is_refused_and_writes_nothing(tmp_p
         replay(empty, tmp_path / "out", model_for=lambda cat: None)
     assert main(["session", "replay", str(empty), "--out", str(tmp_path / "out")]) == 2
     assert "has no steps to replay" in capsys.readouterr().err and not (tmp_path / "out").exists()
+
+
+def test_load_session_can_collect_damaged_files_instead_of_raising(good):
+    """``load_session(path, damaged)``: a garbage referenced file is listed, the rest is read, and the damaged
+    file's bytes are kept as they are (a later save writes them back unchanged)."""
+    doc = json.loads((good / "session.json").read_text())
+    sketch, other = doc["steps"][1]["sketch"], doc["steps"][0]["sketch"]
+    (good / sketch).write_bytes(b"garbage")
+    with pytest.raises(SessionFileError, match="not a PNG"):
+        load_session(good)
+    damaged = []
+    sf = load_session(good, damaged)
+    assert [d[0] for d in damaged] == [sketch] and "not a PNG" in damaged[0][2]
+    assert sf.files[sketch] == b"garbage" and other in sf.files
+    (good / other).unlink()
+    with pytest.raises(SessionFileError, match="is missing"):  # (a missing one is not opened around)
+        load_session(good, [])
