@@ -178,9 +178,27 @@ class WeightsMixin:
                 self.report_error(f"Could not set the threads: {error}")
                 return
             self.engine_about = [(k, v if k != "device" else _with_threads(v, value)) for k, v in self.engine_about]
+            self._keep_threads(value)
             self.notify(f"The engine uses {value} torch thread{'s' if value != 1 else ''} now.", toast=False)
 
         self._call(job, done)
+
+    def _keep_threads(self, n: int) -> None:
+        """Keep ``n`` torch threads for the sessions made from now on: a category switch, an opened session
+        and File > Use weights make a new one, which set the threads the app started with (the count chosen
+        in Edit > Preferences lasted until the next category switch). The factory's network stays loaded."""
+        self.options = dataclasses.replace(self.options, threads=n)  # what ``_use_options`` makes its factory with
+        base = getattr(self.factory, "unthreaded", self.factory)
+
+        def factory(category: str, base=base):
+            from model.session import set_threads
+
+            session = base(category)
+            set_threads(n)
+            return session
+
+        factory.unthreaded = base
+        self.factory = factory
 
     # -- New session and categories ---------------------------------------------------------------
 

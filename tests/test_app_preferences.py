@@ -131,3 +131,23 @@ def test_a_command_line_resolution_below_4_or_negative_threads_are_refused_by_th
     pref = {"device": None, "resolution": 64, "threads": -1}
     assert session_options(build_parser().parse_args(["--resolution", "4"]), pref).resolution == 4
     assert session_options(build_parser().parse_args([]), pref).resolution == 64
+
+
+def test_threads_set_in_preferences_last_past_a_category_switch_and_new_weights(make_window, demo_bundle):
+    """Edit > Preferences sets the torch threads at once; the next session made (a category switch, an opened
+    session, File > Use weights) set them back to the count the app started with, while the dialog had said
+    "The engine uses 1 torch thread now"."""
+    import torch
+
+    from app.sessions import SessionOptions
+
+    w = make_window(session_factory=None, options=SessionOptions(weights=str(demo_bundle), resolution=32, threads=2))
+    assert w.engine_state == "ready" and torch.get_num_threads() == 2, w.last_message
+    w.set_engine_preferences({"device": None, "resolution": 128, "threads": 1})
+    assert torch.get_num_threads() == 1 and "uses 1 torch thread now" in w.last_message
+    assert w.switch_category("airplane", confirm=False) and w.engine_state == "ready", w.last_message
+    assert torch.get_num_threads() == 1
+    assert "1 torch thread" in dict(w.engine_about)["device"]
+    assert w.use_bundled_weights(confirm=False) is True
+    assert w.load_weights(demo_bundle, confirm=False) and w.engine_state == "ready", w.last_message
+    assert torch.get_num_threads() == 1
