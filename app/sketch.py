@@ -689,6 +689,29 @@ class SketchHistory:
             if cur is seen:
                 self.seen = self.current
 
+    def refresh_reference(self, base: np.ndarray) -> bool:
+        """Every state whose base is the engine's reference sketch gets ``base`` (the current shape's reference
+        sketch at this view) in its place, its strokes and mask as they were, and the clean and seen markers
+        follow: a draft kept while the shape changed, back at its view, lies over the shape as it is now, and
+        undoing its strokes does not bring the old shape's lines back. Returns whether any state changed."""
+        new = _readonly(base)
+        if new.shape != (SIZE, SIZE):
+            raise ValueError(f"a reference sketch must be ({SIZE}, {SIZE}), got {new.shape}")
+        stale: dict[int, bool] = {}  # by base array (states share them)
+        changed: dict[int, Sketch] = {}  # by state (all held in ``states``: no id is reused meanwhile)
+        for s in self.states:
+            if s.base_kind == "reference" and s.base is not None:
+                if id(s.base) not in stale:
+                    stale[id(s.base)] = not np.array_equal(s.base, new)
+                if stale[id(s.base)]:
+                    changed[id(s)] = replace(s, base=new)
+        if not changed:
+            return False
+        self.clean = changed.get(id(self.clean), self.clean)
+        self.seen = changed.get(id(self.seen), self.seen) if self.seen is not None else None
+        self.states = [changed.get(id(s), s) for s in self.states]
+        return True
+
     def mark_clean(self, state: Sketch | None = None, keep: bool = False) -> None:
         """``state`` (default: the current one) is what the shape was generated from; ``keep``: the state marked
         before stays clean too (``seen``)."""

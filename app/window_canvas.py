@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 from PySide6 import QtCore, QtWidgets
 
 from .sketch import Sketch, Stroke, Tool, load_sketch_image
@@ -115,6 +116,32 @@ class CanvasMixin:
         self._log("selection", op=op)
         if op == "duplicate":
             self.notify("Copied: drag the copy where it belongs.", toast=False)
+
+    # -- a kept draft back at its view ------------------------------------------------------------
+
+    def _draft_restored(self) -> None:
+        """(``set_view``) A kept draft became the canvas: ask for the current shape's reference sketch at its view,
+        which takes the place of the one the draft was drawn over (``_reference_for_draft``)."""
+        self._draft_ref = self.history if self.has_shape else None
+        if self._draft_ref is not None:
+            self._request_reference()
+
+    def _reference_for_draft(self, sketch) -> bool:
+        """The reference sketch at the current view arrived (``_reply_reference``): when it was asked for a restored
+        draft, every state of the draft drawn over an engine's reference sketch gets this one, the strokes kept
+        (``SketchHistory.refresh_reference``), and the user is told when it changed; a draft over its own
+        drawing (a loaded image, pixels moved) or over nothing keeps it. Returns whether it was such a reply (the
+        caller then puts nothing on the canvas)."""
+        h, self._draft_ref = getattr(self, "_draft_ref", None), None
+        if h is None or h is not self.history:
+            return False
+        if self.engine.busy_on("shape"):  # (a step from these strokes may be running: the shape changes anyway)
+            return True
+        if h.refresh_reference(np.asarray(sketch, np.float32)):
+            self._refresh_all()
+            self.notify(f"Restored your strokes at {self._view_text(self.key)}. The shape has changed since you drew "
+                        "them: the reference sketch under them is the current shape's.")
+        return True
 
     # -- clearing, the mask, undo and redo, sketch images -------------------------------------------
 

@@ -68,6 +68,7 @@ class ViewMixin:
         if restored is not None:
             self.history = restored
             self.notify(f"Restored your strokes at {self._view_text(key)}.")
+            self._draft_restored()  # (the reference sketch under them: the current shape's)
         else:
             self.history = SketchHistory()
             if self.has_shape:
@@ -186,6 +187,7 @@ class ViewMixin:
         if not self.has_shape:
             self.notify("There is no shape yet: draw and press Generate (G) first.")
             return
+        self._draft_ref = None  # (R puts the reference sketch on whatever the canvas holds)
         self._request_reference()
 
     def _request_reference(self) -> None:
@@ -206,7 +208,7 @@ class ViewMixin:
             self.notify(f"No reference sketch: {r.error}", toast=False)
         else:
             key, ref = r.value
-            if key == self.key:
+            if key == self.key and not self._reference_for_draft(ref.sketch):
                 self._put_reference(ref.sketch)
         self._pump_reference()
 

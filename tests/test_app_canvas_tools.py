@@ -393,3 +393,60 @@ def test_select_all_and_delete_on_a_reference_sketch_leaves_an_empty_canvas(wind
     assert not w.history.dirty and w.history.can_undo
     key(w, Qt.Key.Key_Right)
     assert len(w.drafts) == 0 and "kept" not in w.last_message, w.last_message
+
+
+def test_a_draft_restored_after_the_shape_changed_lies_over_the_current_shape_s_reference(window):
+    """Strokes kept at a view (a draft), the shape refined from another view, back at the first: the draft came
+    back over the old shape's reference sketch (what Generate then sent with the strokes) until R was pressed. Its
+    reference sketch is now the current shape's, the strokes as drawn; undoing them leaves that reference, clean."""
+    import numpy as np
+
+    from model.cameras import View
+
+    w = window
+    generated(w)
+    key(w, Qt.Key.Key_Right)
+    b = w.key
+    old_ref = w.history.current.base
+    assert w.history.current.base_kind == "reference"
+    draw(w.canvas, [[(0.1, 0.1), (0.3, 0.12)]])
+    drawn = w.history.current
+    key(w, Qt.Key.Key_Right)
+    key(w, Qt.Key.Key_Right)
+    assert b in w.drafts
+    key(w, Qt.Key.Key_A, Qt.KeyboardModifier.ControlModifier)  # the reference taken away and the chair drawn:
+    key(w, Qt.Key.Key_Delete)  # a refine that changes the shape
+    key(w, Qt.Key.Key_P)
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert w.shape.kind == "refine", w.last_message
+    now = np.asarray(w.engine.holder.session.reference_sketch(View(*map(float, b))).sketch, np.float32)
+    assert not np.array_equal(now, old_ref)  # (the shape changed at that view)
+    w.set_view(*b)
+    cur = w.history.current
+    assert cur.base_kind == "reference" and np.array_equal(cur.base, now)
+    assert cur.ink == drawn.ink and w.history.dirty
+    assert "Restored your strokes" in w.last_message and "current shape" in w.last_message, w.last_message
+    key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    assert np.array_equal(w.history.current.base, now) and not w.history.current.ink and not w.history.dirty
+    key(w, Qt.Key.Key_Right)  # nothing new there now: no draft
+    assert b not in w.drafts
+
+
+def test_a_draft_over_a_loaded_drawing_keeps_it_when_it_comes_back(window, tmp_path):
+    """Only the engine's reference sketch is replaced under a restored draft: a drawing the user loaded stays."""
+    import cv2
+    import numpy as np
+
+    w = window
+    generated(w)
+    key(w, Qt.Key.Key_Right)
+    b = w.key
+    img = np.full((256, 256), 255, np.uint8)
+    cv2.rectangle(img, (60, 60), (190, 200), 0, 2)
+    cv2.imwrite(str(tmp_path / "mine.png"), img)
+    assert w.load_sketch(tmp_path / "mine.png")
+    mine = w.history.current
+    key(w, Qt.Key.Key_Right)
+    w.set_view(*b)
+    assert w.history.current is mine and mine.base_kind == "image"

@@ -655,3 +655,24 @@ def test_deleting_or_moving_off_every_pixel_of_the_base_leaves_no_base():
         assert not h.dirty, op
     part, _ = sk.edit_selection(sk.select(((0.0, 0.0), (1.0, 0.0), (1.0, 0.5), (0.0, 0.5))), "delete")
     assert part.base is not None and part.base_kind == "image" and part.has_ink  # what is left is the user's
+
+
+def test_refresh_reference_replaces_the_engine_s_base_in_every_state_and_keeps_the_markers():
+    old, new = np.zeros((SIZE, SIZE), np.float32), np.zeros((SIZE, SIZE), np.float32)
+    old[50, 20:200], new[60, 20:200] = 1.0, 1.0
+    h = SketchHistory()
+    h.replace_or_push(Sketch(base=old, base_kind="reference"))
+    h.push(h.current.add(_line()))
+    h.push(h.current.add(_line(Tool.MASK, width=0.05)))
+    assert h.dirty and not h.refresh_reference(old.copy())  # the same lines: nothing changes
+    drawn = h.current
+    assert h.refresh_reference(new)
+    assert [np.array_equal(s.base, new) for s in h.states] == [True, True, True]
+    assert h.current.ink == drawn.ink and h.current.mask == drawn.mask and h.dirty
+    h.undo()
+    h.undo()
+    assert not h.dirty and h.current is h.clean  # the clean marker followed its state
+    mine = SketchHistory()
+    mine.push(Sketch(base=old, base_kind="image").add(_line()))
+    assert not mine.refresh_reference(new) and mine.current.base is not None
+    assert np.array_equal(mine.current.base, old)  # a loaded drawing is the user's: kept
