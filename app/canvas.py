@@ -140,7 +140,7 @@ class SketchCanvas(QtWidgets.QWidget):
         self._pan_button = QtCore.Qt.MouseButton.MiddleButton  # the button of the pan in progress (left: Space held)
         self._space_held = False
         """Space is held (the pointer over the canvas): a left drag (mouse, touchpad or pen) pans the zoomed
-        canvas instead of drawing (``_space_filter``)."""
+        canvas instead of drawing (``eventFilter``)."""
         self._space_filtering = False
         self._hovered = False
         self._cursor_before: tuple[bool, QtGui.QCursor] | None = None  # the cursor that the open hand replaced
@@ -702,8 +702,8 @@ class SketchCanvas(QtWidgets.QWidget):
     def _cue_layer(self, n: int, side: float) -> QtGui.QImage:
         """The spatial-cue dots, far to near, rendered once per (points, size) into a layer
         (with OpenCV: ~20x faster than 2000 QPainter ellipses, so the GUI thread stays free)."""
-        key = (id(self._cue), n)
-        if self._cue_key != key:
+        key = (self._cue, n)  # (the points themselves, held: a new set of them may get a freed one's id)
+        if self._cue_key is None or self._cue_key[0] is not self._cue or self._cue_key[1] != n:
             xs, ys, bgra = self._cue
             # small dots are drawn at twice the size and averaged down (round dots); a large layer (the canvas
             # zoomed in: dots of several pixels) is drawn at its size, anti-aliased: at 2x a 400 % zoom's layer

@@ -399,3 +399,30 @@ def _move_to(c, pos, buttons):
     ev = QtGui.QMouseEvent(QtCore.QEvent.Type.MouseMove, QtCore.QPointF(pos), QtCore.QPointF(c.mapToGlobal(pos)),
                            NONE, buttons, NOMOD)
     QtCore.QCoreApplication.sendEvent(c, ev)
+
+
+def test_the_points_layer_follows_new_points_set_twice_between_paints(canvas):
+    """The spatial-cue layer was cached by the id of the points: set twice before a paint (the view slider dragged
+    fast, a shape step and a view turn at once), the newest points could get the freed first set's id, and the
+    canvas showed the dots of a view it had left."""
+    import numpy as np
+
+    c = canvas
+
+    def cue(row):
+        c.set_cue(np.full(5, row), np.arange(5) * 10 + 50, np.zeros(5), np.full((5, 3), 0.5))
+
+    def dot_rows():
+        img = c._cue_layer(400, 400).convertToFormat(QtGui.QImage.Format.Format_ARGB32)
+        a = np.frombuffer(img.constBits(), np.uint8).reshape(400, img.bytesPerLine() // 4, 4)
+        return np.nonzero(a[..., 3].max(1))[0]
+
+    cue(30)
+    dot_rows()
+    for _ in range(5):  # (whether an id comes back is up to Python's allocator: a few tries)
+        cue(100)
+        cue(200)
+        rows = dot_rows()
+        assert abs(rows.mean() - 200.5 / 256 * 400) < 3, rows
+        cue(30)
+        dot_rows()
