@@ -12,7 +12,7 @@ changed; ``set_region`` the region a masked edit will change, orange and see-thr
 from __future__ import annotations
 
 import numpy as np
-from PySide6 import QtWidgets
+from PySide6 import QtCore, QtWidgets
 
 SHAPE_COLOR = (0.55, 0.7, 0.95)
 BACKGROUND = (1.0, 1.0, 1.0)
@@ -48,6 +48,7 @@ class MeshViewer(QtWidgets.QWidget):
         self.plotter.set_background(BACKGROUND)
         self.plotter.enable_parallel_projection()
         lay.addWidget(self.plotter.interactor)
+        self._no_keys()
         self.setToolTip("The generated shape. Left-drag: rotate, wheel: zoom, middle-drag: pan.")
         self.setMinimumSize(256, 256)
         self.n_faces = 0
@@ -62,6 +63,16 @@ class MeshViewer(QtWidgets.QWidget):
         self._show_text(self._placeholder)
         self.plotter.add_axes(interactive=False, line_width=2, labels_off=False)
         self._warm_up()
+
+    def _no_keys(self) -> None:
+        """The viewer is worked with the mouse only: a click in it leaves the keyboard focus where it was (the
+        canvas, whose keys the user goes on pressing), and keys that reach it do nothing. VTK's and pyvista's
+        own keys did things the window knew nothing of: 3 turned on red-blue stereo, Shift+W drew the shape as a
+        wire frame (Show edges unticked), Shift+R and Shift+V moved the camera off the canvas view."""
+        self.plotter.interactor.setFocusPolicy(QtCore.Qt.FocusPolicy.NoFocus)
+        self.plotter.iren.clear_key_event_callbacks()  # pyvista's: v isometric view, b picking, q a screenshot
+        # an observer of its own replaces the style's OnChar (vtkInteractorStyle's HandleObservers)
+        self.plotter.iren.style.AddObserver("CharEvent", lambda *_: None)
 
     def _show_text(self, text: str) -> None:
         self.plotter.remove_actor("placeholder")

@@ -72,3 +72,37 @@ def test_an_export_running_when_a_new_session_starts_still_says_it_was_saved(mak
     finally:
         release.set()
     assert wait_until(lambda: out.is_file() and f"Saved {out}" in w.last_message, 30), w.last_message
+
+
+def _camera(viewer):
+    cam = viewer.plotter.camera
+    return tuple(cam.position) + tuple(cam.focal_point) + tuple(cam.up) + (cam.parallel_scale,)
+
+
+def test_keys_pressed_after_a_click_in_the_viewer_do_not_change_it_behind_the_windows_back(make_window):
+    """Clicked into (to turn it with the mouse), the viewer took the keyboard: VTK's and pyvista's own keys then
+    turned on red-blue stereo (3), drew the shape as a wire frame (Shift+W, with Show edges unticked) or moved
+    the camera off the canvas view (Shift+R, Shift+V)."""
+    import numpy as np
+    from PySide6.QtTest import QTest
+
+    w = make_window()
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert w.has_shape
+    v, it = w.viewer, w.viewer.plotter.interactor
+    canvas_had = w.canvas.hasFocus()
+    at = QtCore.QPoint(it.width() // 2, it.height() // 2)
+    QTest.mousePress(it, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, at)
+    QTest.mouseMove(it, at + QtCore.QPoint(40, 0))
+    QTest.mouseRelease(it, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, at + QtCore.QPoint(40, 0))
+    assert not it.hasFocus() and w.canvas.hasFocus() == canvas_had  # the keys go on to where they went
+    v.set_view(w.view)
+    before = _camera(v)
+    shift = Qt.KeyboardModifier.ShiftModifier
+    for k, mod in ((Qt.Key.Key_3, None), (Qt.Key.Key_W, shift), (Qt.Key.Key_R, shift), (Qt.Key.Key_V, shift),
+                   (Qt.Key.Key_F, shift), (Qt.Key.Key_Q, None)):
+        key(it, k, mod)  # (sent to the viewer itself: as if it had the focus)
+    assert not v.plotter.render_window.GetStereoRender()
+    assert str(v._actor.prop.representation).lower().endswith("surface") and not v.shows_edges
+    np.testing.assert_allclose(_camera(v), before)
