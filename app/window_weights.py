@@ -86,9 +86,12 @@ class WeightsMixin:
                 return
             self.prefs.set_weights(str(p.resolve()))
             self._sync_prefs()
+            unkept = self.prefs.sync()  # (said once per window by _sync_prefs, then hidden by the line below)
             self._use_options(dataclasses.replace(self.options, weights=str(p), random_weights=False))
             what = f" (trained on {trained_on} shapes)" if trained_on else ""
-            self.notify(f"Using {p.name}{what} for every category (File > Use the bundled weights goes back).",
+            later = (f" It is used in this run only: {unkept} (start the app with --weights {p} to use it again)."
+                     if unkept else "")
+            self.notify(f"Using {p.name}{what} for every category (File > Use the bundled weights goes back).{later}",
                         toast=False)
 
         self._call(job, done)
@@ -145,6 +148,7 @@ class WeightsMixin:
         old = self.prefs.engine()
         self.prefs.set_engine(engine["device"], engine["resolution"], engine["threads"])
         self._sync_prefs()
+        unkept = self.prefs.sync()  # a next start would not see the choice: said, not "used from the next start"
         # compared with what the running engine was started with (``self.options``: the preferences then, or
         # the command line), not with the last preference: a choice back to the running one needs no restart
         running = _engine_key(self.options.device, self.options.resolution)
@@ -152,7 +156,11 @@ class WeightsMixin:
         changed = [k for k in ("device", "resolution") if now[k] != was[k]]
         later = [k for k in changed if now[k] != running[k]]
         said = []
-        if later:
+        if later and unkept:
+            flags = " and ".join(f"--{k}" for k in later)
+            said.append(f"The new {' and '.join(_PREF_WORDS[k] for k in later)} cannot be kept for the next start "
+                        f"of the app: {unkept} (give {flags} on the command line instead).")
+        elif later:
             said.append(f"The new {' and '.join(_PREF_WORDS[k] for k in later)} will be used from the next start "
                         "of the app.")
         for k in changed:

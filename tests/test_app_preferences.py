@@ -151,3 +151,20 @@ def test_threads_set_in_preferences_last_past_a_category_switch_and_new_weights(
     assert w.use_bundled_weights(confirm=False) is True
     assert w.load_weights(demo_bundle, confirm=False) and w.engine_state == "ready", w.last_message
     assert torch.get_num_threads() == 1
+
+
+def test_choices_that_cannot_be_kept_are_not_said_to_be_used_at_the_next_start(make_window, demo_bundle, tmp_path):
+    """A preferences file that cannot be written (its folder is a file here; a read-only home elsewhere): Edit >
+    Preferences said "The new device will be used from the next start of the app" and File > Use weights that
+    the bundle is used "for every category", right over the one warning that nothing is kept."""
+    from app.sessions import SessionOptions
+
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("a file where the preferences' folder would be")
+    w = make_window(settings=blocker / "preferences.ini", options=SessionOptions(resolution=32, threads=None))
+    w.set_engine_preferences({"device": "auto", "resolution": 64, "threads": -1})
+    assert w.prefs.sync() is not None  # this file cannot be written
+    assert "will be used from the next start" not in w.last_message, w.last_message
+    assert "cannot be kept for the next start" in w.last_message and "--device and --resolution" in w.last_message
+    assert w.load_weights(demo_bundle, confirm=False) and w.options.weights == str(demo_bundle)
+    assert "It is used in this run only" in w.last_message and "--weights" in w.last_message, w.last_message
