@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -317,6 +318,21 @@ class SketchCanvas(QtWidgets.QWidget):
         x, y = self.to_normalized(pos)
         z = self.preview_zoom
         return (x, y) if z == 1.0 else (0.5 + (x - 0.5) / z, 0.5 + (y - 0.5) / z)
+
+    def _reaches_view(self, stroke: Stroke) -> bool:
+        """Whether any of ``stroke`` lies on the part of the image the frame shows: beside the square (in the grey
+        margin of a canvas wider than tall) a zoomed-in canvas's image goes on, hidden, and a stroke drawn there
+        showed nothing while the model got it."""
+        if not reaches_image(stroke):
+            return False
+        f = self.frame()
+        (x0, y0), (x1, y1) = self.to_sketch(f.topLeft()), self.to_sketch(f.bottomRight())
+        sx, sy = x1 - x0, y1 - y0
+        if sx <= 0 or sy <= 0:
+            return True
+        shown = replace(stroke, points=tuple(((x - x0) / sx, (y - y0) / sy) for x, y in stroke.points),
+                        width=stroke.width / sx)  # the stroke in the frame's coordinates
+        return reaches_image(shown)
 
     def to_widget(self, x: float, y: float) -> QtCore.QPoint:
         """Normalized canvas coordinates -> integer widget position (for tests and scripts)."""
@@ -632,7 +648,7 @@ class SketchCanvas(QtWidgets.QWidget):
             stroke = Stroke(tool, tuple(pts), width)
             self.last_stroke_seconds = time.monotonic() - self._stroke_started
             self.update()
-            if not reaches_image(stroke):  # wholly in the grey margin beside the square: it would show nothing
+            if not self._reaches_view(stroke):  # wholly in the grey margin beside the square: it would show nothing
                 self.strokeDropped.emit("Nothing was drawn: that stroke lay outside the canvas (the white square).")
                 return
             self.strokeFinished.emit(stroke)

@@ -426,3 +426,37 @@ def test_the_points_layer_follows_new_points_set_twice_between_paints(canvas):
         assert abs(rows.mean() - 200.5 / 256 * 400) < 3, rows
         cue(30)
         dot_rows()
+
+
+def test_a_stroke_in_the_margin_beside_a_zoomed_in_canvas_is_not_kept(canvas):
+    """Zoomed in, the image goes on, hidden, past the white square: a stroke drawn in the grey margin beside it (a
+    canvas wider than tall) showed nothing yet was kept, and the model got it. It is dropped with the message that
+    says so at 100 %; one that crosses the square is kept."""
+    from app.sketch import Tool
+
+    c = canvas
+    c.resize(800, 500)
+    dropped = []
+    c.strokeDropped.connect(dropped.append)
+    c.set_zoom(2.0)
+    f = c.frame()
+    for tool in (Tool.PEN, Tool.LINE, Tool.MASK):
+        c.tool = tool
+        x = int(f.left()) - 60  # the margin left of the square
+        QTest.mousePress(c, LEFT, NOMOD, QtCore.QPoint(x, 200))
+        _move_to(c, QtCore.QPoint(x + 20, 260), LEFT)
+        QTest.mouseRelease(c, LEFT, NOMOD, QtCore.QPoint(x + 20, 260))
+        assert not c.strokes and len(dropped) == 1 and "outside the canvas" in dropped[0], tool
+        dropped.clear()
+    c.tool = Tool.LINE  # across the square from margin to margin: kept
+    QTest.mousePress(c, LEFT, NOMOD, QtCore.QPoint(int(f.left()) - 60, 250))
+    _move_to(c, QtCore.QPoint(int(f.right()) + 60, 250), LEFT)
+    QTest.mouseRelease(c, LEFT, NOMOD, QtCore.QPoint(int(f.right()) + 60, 250))
+    assert len(c.strokes) == 1 and not dropped
+    c.set_zoom(1.0)
+    c.tool = Tool.PEN  # at 100 % a stroke in the square is kept, one beside it dropped, as before
+    QTest.mousePress(c, LEFT, NOMOD, c.to_widget(0.5, 0.5))
+    QTest.mouseRelease(c, LEFT, NOMOD, c.to_widget(0.6, 0.5))
+    QTest.mousePress(c, LEFT, NOMOD, QtCore.QPoint(int(f.left()) - 60, 250))
+    QTest.mouseRelease(c, LEFT, NOMOD, QtCore.QPoint(int(f.left()) - 40, 250))
+    assert len(c.strokes) == 2 and len(dropped) == 1
