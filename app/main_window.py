@@ -146,6 +146,7 @@ class MainWindow(UiMixin, EngineMixin, CanvasMixin, ViewMixin, ShapeMixin, Input
         self.shadows = ShadowLibrary(shadows_root) if shadows_root else ShadowLibrary()
         self.engine = Engine(self, sync=sync)
         self.engine.replied.connect(self._on_reply)
+        self.engine.replied.connect(self._after_load)
         self.engine.dropped_reply.connect(self._on_dropped)
         self.engine.busyChanged.connect(self._on_busy)
 

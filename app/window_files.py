@@ -16,6 +16,7 @@ from shiboken6 import isValid
 from model.cameras import View
 from model.recording import (
     RULE_KEYS,
+    Recorder,
     SessionFileError,
     describe_weights,
     engine_settings,
@@ -23,6 +24,7 @@ from model.recording import (
     recorded_bf16,
     replay_steps,
     resume_start,
+    weights_identity,
 )
 
 from .engine import Reply, shape_state
@@ -145,10 +147,14 @@ class FilesMixin:
             return
         self._canvas_autosave_timer.stop()
         canvas, images = self._canvas_snapshot()
-        store, wrec, work = self.autosave, self._wrec, self.unsaved_work
+        store, wrec, work, cat = self.autosave, self._wrec, self.unsaved_work, self.category
         taken = self._restored_slot  # discarded once this autosave holds its work
 
         def job(holder):
+            if wrec.recorder is None and work:
+                # no model loaded (the app opens without weights, and the canvas works): the drawing is autosaved
+                # all the same, in a recording without steps (a model loaded later carries it on: switch_category)
+                wrec.recorder = Recorder(cat, weights_identity(kind="unknown"))
             rec = wrec.recorder
             if rec is None or not (len(rec) or work):  # nothing drawn, loaded or generated yet
                 return None
@@ -175,7 +181,8 @@ class FilesMixin:
         or a newer format is a clear error and changes nothing), then replay its steps in the
         worker into a fresh session from the factory; only when that worked are the session, the
         recording and the canvas replaced. Returns whether the replay was started."""
-        if not self.ready:  # (said only that generation is unavailable, not that the session was not opened)
+        if not self.ready and not self._sketches_only(path):
+            # (said only that generation is unavailable, not that the session was not opened)
             self.report_error(f"{_name(path)} was not opened: its steps are replayed by the model. "
                               f"{self._unavailable_text()} File > Play back session shows it without the model.")
             return False
@@ -209,13 +216,22 @@ class FilesMixin:
                 f"{what} The current {self._work_words()} that are not saved will be lost."):
             return False
         factory, wrec, ident = self.factory, self._wrec, self._identity_fn
+        self._pending_open = (Path(path), canvas, restored_slot, photos, in_autosave, left_out)
+        if not self.ready:  # sketches only (_sketches_only): nothing to replay, nothing the model must do
+
+            def sketches(holder):
+                wrec.recorder = sf.recorder()
+                return None, sf.doc.get("final_category") or sf.doc["category"], [], 0
+
+            self.engine.submit("open", sketches, channel="open")
+            return True
 
         def job(holder):
             t0 = time.perf_counter()
             # fresh sessions: the old one is untouched; a closing window stops the replay between two steps
             session, last = replay_steps(sf, factory, start, on_step=holder.check_closing)
             notes = []
-            for cat, rec_id in sf.doc["weights"].items():
+            for cat, rec_id in sf.doc["weights"].items() if sf.steps[start:] else ():  # (no steps: no shape)
                 if any(s.get("category") == cat for s in sf.steps[start:]) or cat == session.category:
                     cur = ident(cat)
                     if (cur.get("kind"), cur.get("sha256")) != (rec_id.get("kind"), rec_id.get("sha256")):
@@ -235,7 +251,6 @@ class FilesMixin:
             return (shape_state(session, step, pieces=holder.pieces_wanted), session.category, notes,
                     len(sf.steps) - start)
 
-        self._pending_open = (Path(path), canvas, restored_slot, photos, in_autosave, left_out)
         self.statusBar().showMessage(f"Opening {_name(path)}: replaying {len(sf.steps) - start} steps\u2026")
         self.engine.submit("open", job, channel="shape")
         return True
@@ -261,7 +276,8 @@ class FilesMixin:
             self.view = View(float(self.key[0]), float(self.key[1]))
         self.underlays = dict(photos)
         self._apply_view()
-        self._set_shape(st)
+        if st is not None:  # (None: sketches opened without a model)
+            self._set_shape(st)
         if self.has_shape:
             self._auto_shadow(False)
             self._rotated_since_first = True
@@ -270,6 +286,8 @@ class FilesMixin:
         what = "Restored the autosaved session" if slot is not None or in_autosave else f"Opened {_name(path)}"
         text = (f"{what}: {n} step{'s' if n != 1 else ''} replayed; continue where it ended."
                 + ("" if not notes else " Note: " + "; ".join(notes)))
+        if st is None:
+            text = f"{what}: its sketches, no shape yet. {self._unavailable_text()}"
         if left_out:
             # the damaged file stays as it is: not the window's file (Save asks where), an autosave not discarded
             where = _session_path(path)
@@ -293,15 +311,37 @@ class FilesMixin:
             self._refresh_title()
         self._autosave()
 
+    def _sketches_only(self, path) -> bool:
+        """Whether ``path`` is a session without steps (its canvas only), which opens without a model."""
+        try:
+            return load_session(path, []).steps == []
+        except (SessionFileError, ValueError):
+            return False
+
+    def _after_load(self, r: Reply) -> None:
+        """Every reply: after a first engine load that failed (no weights), offer the autosave of an instance
+        that died all the same (sketches open without a model; a successful load offers it in ``_reply_load``)."""
+        if r.kind == "load" and r.error and not self._restore_offered and not self.engine.is_stale(r):
+            self._restore_offered = True
+            QtCore.QTimer.singleShot(0, self, self._offer_restore)
+
     def _offer_restore(self) -> None:
-        """After the first engine load: offer the autosave of an instance that died."""
-        if self.autosave is None or not self.ready:
+        """After the first engine load: offer the autosave of an instance that died (without a model: only
+        sketches, no shape steps, can be restored; one with steps is said and stays offered)."""
+        if self.autosave is None or self.engine_state == "loading":
             return
         try:
             crashed = self.autosave.crashed()
         except OSError as e:
             log.warning("cannot look for autosaves: %s", e)
             return
+        if not self.ready:
+            steps = [c for c in crashed if c.steps]
+            crashed = [c for c in crashed if not c.steps]
+            if steps:
+                self.notify(f"The autosave of a run that did not close properly holds {steps[0].steps} shape "
+                            f"step{'s' if steps[0].steps != 1 else ''}, which need the model: it is kept, and "
+                            "offered again once weights are loaded.", toast=False)
         if not crashed:
             return
         c = crashed[0]

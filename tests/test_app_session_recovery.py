@@ -77,3 +77,66 @@ def test_a_damaged_step_sketch_opens_the_steps_before_it(make_window, tmp_path):
     assert w2.has_shape and w2.shape.n_faces == first and w2.shape.n_views == 1
     assert "the last 1 shape step (from step 2 of 2" in w2.last_error and steps[1]["sketch"] in w2.last_error
     assert (p / steps[1]["sketch"]).read_bytes() == b"not a png at all"
+
+
+def _no_model(category):
+    raise FileNotFoundError(f"no weights for {category} (test)")
+
+
+def _as_crashed(w, root):
+    """A copy of ``w``'s autosave in a slot of ``root`` whose lock names a process that has ended (a crash)."""
+    import shutil
+    import subprocess
+    import sys
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    slot = root / f"20200101T000000-{dead.pid}-abcdef"
+    shutil.copytree(w.autosave.slot, slot)
+    (slot / "lock.json").write_text(json.dumps({"pid": dead.pid, "host": w.autosave.host, "started": "x"}))
+    return slot
+
+
+def test_drawing_without_a_model_is_autosaved_and_restored_after_a_crash(make_window, tmp_path, monkeypatch):
+    """The app opens without weights and lets you draw: the drawing was never autosaved (a crash lost it), and
+    an autosave was offered only once a model had loaded. Now both work without a model."""
+    from app.main_window import MainWindow
+    from model.recording import AutosaveStore, load_session
+
+    w1 = make_window(session_factory=_no_model)
+    assert w1.engine_state == "unavailable"
+    draw_chair(w1)
+    assert w1._canvas_autosave_timer.isActive()
+    w1._canvas_autosave_timer.timeout.emit()  # (as its 3 s run out)
+    rec = AutosaveStore.latest(w1.autosave.slot)
+    assert rec is not None and load_session(rec).steps == [], w1.last_message
+    strokes = w1.history.current.ink
+    crashed = _as_crashed(w1, tmp_path / "autosave")
+    asked = []
+    monkeypatch.setattr(MainWindow, "ask_restore", lambda self, text, answer: (asked.append(text), answer(True)))
+    w2 = make_window(session_factory=_no_model)
+    assert wait_until(lambda: asked and w2.history.current.ink == strokes, 10), (asked, w2.last_message)
+    assert "sketches, no shape yet" in asked[0] and "Restored the autosaved session" in w2.last_message
+    assert w2.history.dirty and not w2.has_shape and w2.engine_state == "unavailable"
+    assert wait_until(lambda: not crashed.exists(), 10)  # w2's own autosave holds the drawing now
+    assert load_session(AutosaveStore.latest(w2.autosave.slot)).canvas is not None
+
+
+def test_an_autosave_with_shape_steps_waits_for_the_model(make_window, tmp_path, monkeypatch):
+    """Without a model an autosave with shape steps cannot be replayed: it is said, kept, and offered again by the
+    next window that has the model."""
+    from app.main_window import MainWindow
+
+    w1 = make_window()
+    draw_chair(w1)
+    key(w1, Qt.Key.Key_G)
+    assert w1.has_shape
+    crashed = _as_crashed(w1, tmp_path / "autosave")
+    asked = []
+    monkeypatch.setattr(MainWindow, "ask_restore", lambda self, text, answer: (asked.append(text), answer(True)))
+    w2 = make_window(session_factory=_no_model)
+    assert wait_until(lambda: "need the model" in w2.last_message, 10), w2.last_message
+    assert not asked and (crashed / "lock.json").exists()
+    w3 = make_window()
+    assert wait_until(lambda: w3.has_shape, 10) and asked and "1 shape step" in asked[0]
+
