@@ -145,6 +145,12 @@ class FilesMixin:
         """Autosave the recording and the canvas (in the worker; see ``AutosaveStore.save``)."""
         if self.autosave is None or not self.act_autosave.isChecked():
             return
+        if self._pending_open is not None:
+            # File > Open replays another session: its recording replaces this one's in the worker before the
+            # window shows its canvas, so an autosave now could put the opened steps beside this canvas; the open's
+            # reply autosaves (and a failed open's canvas is autosaved once this timer runs out)
+            self._canvas_autosave_timer.start()
+            return
         self._canvas_autosave_timer.stop()
         canvas, images = self._canvas_snapshot()
         store, wrec, work, cat = self.autosave, self._wrec, self.unsaved_work, self.category

@@ -140,3 +140,43 @@ def test_an_autosave_with_shape_steps_waits_for_the_model(make_window, tmp_path,
     w3 = make_window()
     assert wait_until(lambda: w3.has_shape, 10) and asked and "1 shape step" in asked[0]
 
+
+def test_a_canvas_autosave_while_a_session_opens_never_mixes_the_two(make_window, factory, tmp_path, monkeypatch):
+    """A canvas autosave that fired while File > Open replayed another session ran after the replay in the worker:
+    the opened session's steps were autosaved beside the old canvas (a crash then restored that mix). It waits for
+    the open; every autosave holds one session's steps with its own canvas."""
+    import threading
+
+    w1 = make_window()
+    draw_chair(w1)
+    key(w1, Qt.Key.Key_G)
+    p = _saved(w1, tmp_path / "s")
+    opened_ink = len(w1.history.current.ink)
+    entered, release = threading.Event(), threading.Event()
+
+    class Gated:
+        def __init__(self, session):
+            self._s = session
+
+        def generate(self, *a, **k):
+            entered.set()
+            assert release.wait(20)
+            return self._s.generate(*a, **k)
+
+        def __getattr__(self, name):
+            return getattr(self._s, name)
+
+    w2 = make_window(session_factory=lambda c: Gated(factory(c)), sync=False)
+    assert wait_until(lambda: w2.ready, 20)
+    saved = []
+    real = w2.autosave.save
+    monkeypatch.setattr(w2.autosave, "save", lambda rec, canvas, images: (
+        saved.append((len(rec), len(canvas["strokes"]))), real(rec, canvas, images))[1])
+    draw(w2.canvas, [[(0.2, 0.2), (0.8, 0.2)]])
+    assert w2.open_session(p, confirm=False) and entered.wait(20)
+    draw(w2.canvas, [[(0.2, 0.5), (0.8, 0.5)]])  # drawn while it opens
+    w2._canvas_autosave_timer.timeout.emit()  # (its 3 s run out)
+    release.set()
+    assert wait_until(lambda: w2._pending_open is None and w2.has_shape and not w2.engine.busy, 30), w2.last_message
+    assert (1, opened_ink) in saved, saved
+    assert all(steps == 0 or strokes == opened_ink for steps, strokes in saved), saved
