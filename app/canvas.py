@@ -111,7 +111,8 @@ class SketchCanvas(QtWidgets.QWidget):
         self.tool = Tool.PEN
         self.pen_px = 3.0
         self.smoothing = 0.0
-        """Pen strokes are smoothed by this many pixels at 256 (``smooth_points``; 0: as drawn)."""
+        """Pen strokes are smoothed by this many pixels at 256 at 100 % (``smooth_points``; 0: as drawn); by this
+        many screen pixels' worth when zoomed (``smoothing_px``)."""
         self.brush_px = 24.0
         self.view_locked = False
         self._sketch = Sketch()
@@ -318,6 +319,12 @@ class SketchCanvas(QtWidgets.QWidget):
         x, y = self.to_normalized(pos)
         z = self.preview_zoom
         return (x, y) if z == 1.0 else (0.5 + (x - 0.5) / z, 0.5 + (y - 0.5) / z)
+
+    def smoothing_px(self) -> float:
+        """The pen's smoothing in pixels at 256 now: ``smoothing`` at 100 %, less as the canvas is zoomed in (and as
+        the wheel's preview shows the drawing larger). The hand's jitter is a few screen pixels whatever the zoom:
+        smoothed by image pixels, a detail drawn at 400 % had its corners rounded four times as much as at 100 %."""
+        return self.smoothing / (self.zoom * self.preview_zoom)
 
     def _reaches_view(self, stroke: Stroke) -> bool:
         """Whether any of ``stroke`` lies on the part of the image the frame shows: beside the square (in the grey
@@ -631,7 +638,7 @@ class SketchCanvas(QtWidgets.QWidget):
             elif self.to_sketch(e.position()) != pts[-1]:
                 pts.append(self.to_sketch(e.position()))
             if tool is Tool.PEN and self.smoothing > 0:
-                pts = list(smooth_points(pts, self.smoothing))
+                pts = list(smooth_points(pts, self.smoothing_px()))
             if tool.area:
                 if len(pts) < 3 or _polygon_area(pts) * SIZE * SIZE < 16.0:
                     self.update()
@@ -868,7 +875,7 @@ class SketchCanvas(QtWidgets.QWidget):
         if cur is not None and tool in (Tool.PEN, Tool.LINE):
             p.setPen(QtGui.QPen(INK, self.pen_px / self.preview_zoom, QtCore.Qt.PenStyle.SolidLine,
                                 QtCore.Qt.PenCapStyle.RoundCap, QtCore.Qt.PenJoinStyle.RoundJoin))
-            shown = smooth_points(cur, self.smoothing) if tool is Tool.PEN and self.smoothing > 0 else cur
+            shown = smooth_points(cur, self.smoothing_px()) if tool is Tool.PEN and self.smoothing > 0 else cur
             self._draw_line(p, [QtCore.QPointF(a.left() + x * a.width(), a.top() + y * a.height()) for x, y in shown])
         if self.show_cue and self._cue is not None:
             p.drawImage(a, self._cue_layer(n, a.width()))

@@ -460,3 +460,35 @@ def test_a_stroke_in_the_margin_beside_a_zoomed_in_canvas_is_not_kept(canvas):
     QTest.mousePress(c, LEFT, NOMOD, QtCore.QPoint(int(f.left()) - 60, 250))
     QTest.mouseRelease(c, LEFT, NOMOD, QtCore.QPoint(int(f.left()) - 40, 250))
     assert len(c.strokes) == 2 and len(dropped) == 1
+
+
+def test_pen_smoothing_takes_the_same_jitter_out_whatever_the_zoom(canvas):
+    """The smoothing slider smoothed by pixels of the image: at 400 % a detail's corner (an L 20 px at 256 a side,
+    drawn 190 screen px wide) was rounded by 4.5 px at 256 with smoothing 8, four times what the same gesture
+    gives at 100 %. Smoothing follows the screen: at 400 % it is a quarter in image pixels."""
+    import numpy as np
+
+    from app.sketch import Tool
+
+    c = canvas
+    c.tool, c.smoothing = Tool.PEN, 8.0
+
+    def corner_gap(zoom):
+        c.set_zoom(1.0)
+        c.set_zoom(zoom)
+        c.strokes[:] = []
+        x0, y0 = c._center[0] - 60 / 256 / zoom, c._center[1] - 60 / 256 / zoom  # an L of 120/zoom px at 256
+        arm = 120 / 256 / zoom
+        pts = [(x0 + arm * t, y0) for t in np.linspace(0, 1, 25)] + [(x0 + arm, y0 + arm * t)
+                                                                    for t in np.linspace(0, 1, 25)[1:]]
+        QTest.mousePress(c, LEFT, NOMOD, c.to_widget(*pts[0]))
+        for p in pts[1:]:
+            _move(c, *p, LEFT)
+        QTest.mouseRelease(c, LEFT, NOMOD, c.to_widget(*pts[-1]))
+        (s,) = c.strokes
+        got = np.asarray(s.points)
+        return float(np.min(np.linalg.norm(got - (x0 + arm, y0), axis=1))) * 256 * zoom  # in 100 % pixels
+
+    at1, at4 = corner_gap(1.0), corner_gap(4.0)
+    assert c.smoothing_px() == pytest.approx(2.0)
+    assert at1 > 2.0 and at4 == pytest.approx(at1, rel=0.35), (at1, at4)  # the same rounding as the hand drew it
