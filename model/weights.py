@@ -15,6 +15,7 @@ from __future__ import annotations
 import io
 import json
 import logging
+import pickle
 import warnings
 from pathlib import Path
 
@@ -97,9 +98,18 @@ def _load_error(e: Exception) -> str:
     """torch.load's reason in one line: the safe unpickler's own reason without torch's advice to
     load with ``weights_only=False`` (never done here: a weights file is data, not code)."""
     text = str(e)
-    if "WeightsUnpickler error:" in text:
-        reason = text.split("WeightsUnpickler error:", 1)[1].strip().splitlines()
+    if "WeightsUnpickler error:" in text or "Weights only load failed" in text:
+        # torch 2.6+ opens with the advice to load it unsafely, then (after "WeightsUnpickler error:", or on a
+        # line of its own: "Trying to load unsupported GLOBAL posix.system ...", a file that would run code) why
+        body = (text.split("WeightsUnpickler error:", 1)[1] if "WeightsUnpickler error:" in text
+                else text.split("\n", 1)[1] if "\n" in text else "")
+        reason = [ln.strip() for ln in body.splitlines() if ln.strip() and "weights_only" not in ln
+                  and not ln.strip().startswith("Check the documentation")]
         return "refused by the safe loader (weights_only=True)" + (f": {reason[0]}" if reason else "")
+    if "PytorchStreamReader failed" in text:  # a truncated archive: miniz's reason, not its paragraph of advice
+        return text.split(". ", 1)[0].strip().rstrip(".") + " (the file is damaged or cut short)"
+    if isinstance(e, (KeyError, pickle.UnpicklingError)):  # torch's legacy reader on text or other bytes
+        return f"not a torch file ({type(e).__name__}: {text.strip() or '?'})"
     return text.strip().splitlines()[0] if text.strip() else type(e).__name__
 
 

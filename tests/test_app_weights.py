@@ -174,3 +174,32 @@ def test_work_done_while_the_bundle_is_checked_is_not_lost_without_a_question(ma
     release.set()
     assert wait_until(lambda: not w._calls and not w.engine.busy, 30)
     assert w.shape is not None and w.shape.n_faces > 0, w.last_message  # the step's shape is shown, not dropped
+
+
+def test_a_bundle_that_would_run_code_or_is_cut_short_is_refused_without_the_advice_to_load_it_unsafely(
+        make_window, demo_bundle, tmp_path):
+    """File > Use weights of a pickle that would run code (``os.system`` in it) was refused with torch's own
+    paragraph: "Re-running `torch.load` with `weights_only` set to `False` will likely succeed"; a bundle cut short
+    (an interrupted download) with miniz's paragraph of advice. Now: one line saying why."""
+    import os
+
+    import torch
+
+    from app.sessions import SessionOptions
+
+    class RunsCode:
+        def __reduce__(self):
+            return (os.system, ("echo this should never run",))
+
+    evil = tmp_path / "evil.pt"
+    torch.save({"kind": "ga-sketching-weights", "format": 2, "x": RunsCode()}, evil)
+    cut = tmp_path / "cut.pt"
+    cut.write_bytes(demo_bundle.read_bytes()[:-100])
+    w = make_window(options=SessionOptions(resolution=32, threads=None))
+    for p, why in ((evil, "refused by the safe loader (weights_only=True): Trying to load unsupported GLOBAL"),
+                   (cut, "(the file is damaged or cut short)")):
+        assert w.load_weights(p, confirm=False)
+        err = w.last_error
+        assert f"Could not use the weights {p.name}" in err and why in err, err
+        assert "likely succeed" not in err and "set to `False`" not in err and "If you are seeing" not in err, err
+        assert len(err.splitlines()) == 1 and w.prefs.weights() is None
