@@ -143,8 +143,13 @@ def load_bundle(path: Path, map_location=None) -> dict:
     b.setdefault("description", {})
     sd = {k: (v.float() if torch.is_floating_point(v) else v) for k, v in state.items()}
     try:
-        sd.update({k: dequantize(e) for k, e in quantized.items()})
-    except (KeyError, TypeError, RuntimeError, AttributeError) as e:
+        for k, e in quantized.items():
+            q, scale = e["q"], e["scale"]
+            # one scale per output channel: a scale of another length broadcast and loaded wrong weights silently
+            if q.dtype != torch.int8 or q.ndim < 1 or tuple(scale.shape) != (q.shape[0],):
+                raise ValueError(f"{k}: int8 values {tuple(q.shape)} {q.dtype} with scales {tuple(scale.shape)}")
+            sd[k] = dequantize(e)
+    except (KeyError, TypeError, RuntimeError, AttributeError, ValueError) as e:
         raise WeightsError(f"weights file {path} has a corrupt quantized tensor: {e}") from e
     b["state_dict"] = sd
     b["n_int8"] = len(quantized)

@@ -203,3 +203,26 @@ def test_a_bundle_that_would_run_code_or_is_cut_short_is_refused_without_the_adv
         assert f"Could not use the weights {p.name}" in err and why in err, err
         assert "likely succeed" not in err and "set to `False`" not in err and "If you are seeing" not in err, err
         assert len(err.splitlines()) == 1 and w.prefs.weights() is None
+
+
+def test_a_bundle_whose_int8_scales_do_not_fit_its_tensors_is_refused_not_loaded_wrong(make_window, demo_bundle,
+                                                                                       tmp_path):
+    """A damaged (or hand-made) bundle with one scale where a weight matrix needs one per output channel loaded:
+    the scale broadcast over every channel and the network ran with wrong weights, without a word."""
+    import torch
+
+    from app.sessions import SessionOptions
+    from model.weights import WeightsError, load_bundle
+
+    b = torch.load(demo_bundle, weights_only=True)
+    name = next(iter(b["quantized"]))
+    b["quantized"][name]["scale"] = b["quantized"][name]["scale"][:1]
+    bad = tmp_path / "one-scale.pt"
+    torch.save(b, bad)
+    with pytest.raises(WeightsError, match="one-scale.pt has a corrupt quantized tensor"):
+        load_bundle(bad)
+    w = make_window(options=SessionOptions(resolution=32, threads=None))
+    assert w.load_weights(bad, confirm=False)
+    assert "Could not use the weights one-scale.pt" in w.last_error and name in w.last_error, w.last_error
+    assert w.options.weights is None
+    assert load_bundle(demo_bundle)["n_int8"] == len(b["quantized"])  # a whole bundle loads as before
