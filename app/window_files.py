@@ -49,6 +49,17 @@ def _name(path: str | Path) -> str:
     return _session_path(path).name
 
 
+def _steps_words(steps: int) -> str:
+    return f"{steps} shape step{'s' if steps != 1 else ''}" if steps else "sketches, no shape yet"
+
+
+def _autosave_label(c) -> str:
+    """An autosave (``model.recording.Crashed``) as File > Recover autosave lists it: when it was last saved (this
+    computer's clock), its category and what it holds."""
+    when = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(c.mtime)) if c.mtime else _local_time(c.modified)
+    return f"{when}  \u2013  {c.category or '?'}, {_steps_words(c.steps)}"
+
+
 def _local_time(stamp: str) -> str:
     """A recorded UTC time (``2025-03-01T10:15:00.123Z``) as this computer's clock shows it, to the minute
     (the raw text was UTC, hours off the user's clock); the text as it is when it is not such a time."""
@@ -353,9 +364,11 @@ class FilesMixin:
         c = crashed[0]
         for other in crashed[1:]:
             self.autosave.forget(other.slot)
-        what = f"{c.steps} shape step{'s' if c.steps != 1 else ''}" if c.steps else "sketches, no shape yet"
+        more = len(crashed) - 1
         text = (f"GA-Sketching did not close properly last time (process {c.pid}). Restore the autosaved "
-                f"session ({what}, last saved {_local_time(c.modified)})?")
+                f"session ({_steps_words(c.steps)}, last saved {_local_time(c.modified)})?"
+                + (f" ({more} other autosave{'s' if more != 1 else ''} of runs that did not close properly: File > "
+                   "Recover autosave lists them.)" if more else ""))
         self.ask_restore(text, lambda yes, c=c: self._restore_answer(c, yes))
 
     def ask_restore(self, text: str, answer) -> None:
@@ -384,16 +397,30 @@ class FilesMixin:
             self.notify("Autosave is off.")
             return False
         try:
-            p = self.autosave.previous()
+            found = self.autosave.recoverable()
         except OSError as e:
             self.report_error(f"Cannot read the autosave folder: {e}")
             return False
-        if p is None:
+        if not found:
             self.notify(f"There is no earlier autosave (in {self.autosave.root}).")
             return False
+        i = 0 if len(found) == 1 else self.choose_autosave([_autosave_label(c) for c in found])
+        if i is None:
+            return False
+        p = found[i].session
         # restored as a crash's autosave is: unsaved work of this window, not a file of the user's (no Save into
         # the autosave folder, which is pruned; no Open recent entry)
         return self.open_session(p, restored_slot=p.parent)
+
+    def choose_autosave(self, labels: list[str]) -> int | None:
+        """Which of several autosaves (``labels``, newest first) File > Recover autosave restores: its index, or None
+        when cancelled (tests replace this). Without dialogs: the newest."""
+        if not self.dialogs:
+            return 0
+        text, ok = QtWidgets.QInputDialog.getItem(
+            self, "Recover autosave", f"{len(labels)} autosaves of earlier runs (newest first). Restore which?",
+            labels, 0, False)
+        return labels.index(text) if ok and text in labels else None
 
     # -- Open recent, Play back session ------------------------------------------------------------
 

@@ -292,7 +292,7 @@ class UiMixin:
                                          "Watch a saved session step by step in a window of its own (its sketches "
                                          "and meshes; the current session is not touched)", self.playback_dialog)
         self.act_recover = self._action("Recover autosave\u2026", None,
-                                        "Open the most recent autosave of an earlier run of the app",
+                                        "Restore an autosave of an earlier run of the app (which one, when there are several)",
                                         self.recover_autosave)
         self.act_autosave = self._action("Autosave", None, "Save the session automatically after every shape "
                                          "step (for recovery after a crash)", checkable=True,

@@ -1351,6 +1351,10 @@ class Crashed:
     """The newest loadable recording in the slot."""
     steps: int
     modified: str
+    category: str = ""
+    """The category the autosave ended in."""
+    mtime: float = 0.0
+    """When its ``session.json`` was written (seconds since the epoch)."""
 
 
 class AutosaveStore:
@@ -1458,33 +1462,49 @@ class AutosaveStore:
             lock = self._lock(slot)
             if lock is None or lock.get("host", self.host) != self.host:
                 continue
-            pid = _pid(lock)
             if lock_alive(lock):
                 continue
-            rec = self.latest(slot)
-            if rec is None:
-                continue
-            try:
-                doc = json.loads((rec / SESSION_JSON).read_text())
-            except (OSError, ValueError):
-                continue
-            steps = doc.get("steps")
-            out.append(Crashed(slot, pid, str(lock.get("started", "?")), rec,
-                               len(steps) if isinstance(steps, list) else 0, str(doc.get("modified", "?"))))
-        out.sort(key=lambda c: (c.session / SESSION_JSON).stat().st_mtime, reverse=True)
-        return out
+            entry = self._entry(slot, lock)
+            if entry is not None:
+                out.append(entry)
+        return self._newest_first(out)
 
-    def previous(self) -> Path | None:
-        """The newest autosave of another instance that is not running (crashed or closed)."""
-        best, best_t = None, -1.0
+    def _entry(self, slot: Path, lock: dict | None) -> Crashed | None:
+        """``slot``'s newest loadable autosave as a ``Crashed`` (None when it has none)."""
+        rec = self.latest(slot)
+        if rec is None:
+            return None
+        try:
+            doc = json.loads((rec / SESSION_JSON).read_text())
+            t = (rec / SESSION_JSON).stat().st_mtime
+        except (OSError, ValueError):
+            return None
+        steps = doc.get("steps") if isinstance(doc, dict) else None
+        cat = doc.get("final_category") or doc.get("category") if isinstance(doc, dict) else None
+        return Crashed(slot, _pid(lock or {}), str((lock or {}).get("started", "?")), rec,
+                        len(steps) if isinstance(steps, list) else 0, str(doc.get("modified", "?")),
+                        cat if isinstance(cat, str) else "", t)
+
+    @staticmethod
+    def _newest_first(entries: list[Crashed]) -> list[Crashed]:
+        return sorted(entries, key=lambda c: c.mtime, reverse=True)
+
+    def recoverable(self) -> list[Crashed]:
+        """The autosaves of other instances that are not running (crashed or closed), newest first."""
+        out = []
         for slot in self._slots():
             lock = self._lock(slot)
             if lock is not None and lock.get("host", self.host) == self.host and lock_alive(lock):
                 continue
-            rec = self.latest(slot)
-            if rec is not None and (rec / SESSION_JSON).stat().st_mtime > best_t:
-                best, best_t = rec, (rec / SESSION_JSON).stat().st_mtime
-        return best
+            entry = self._entry(slot, lock)
+            if entry is not None:
+                out.append(entry)
+        return self._newest_first(out)
+
+    def previous(self) -> Path | None:
+        """The newest autosave of another instance that is not running (crashed or closed)."""
+        found = self.recoverable()
+        return found[0].session if found else None
 
     def slot_of(self, path) -> Path | None:
         """The slot of this store's root that ``path`` (a session in it, opened by hand) lies in, or None."""

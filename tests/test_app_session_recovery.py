@@ -180,3 +180,39 @@ def test_a_canvas_autosave_while_a_session_opens_never_mixes_the_two(make_window
     assert wait_until(lambda: w2._pending_open is None and w2.has_shape and not w2.engine.busy, 30), w2.last_message
     assert (1, opened_ink) in saved, saved
     assert all(steps == 0 or strokes == opened_ink for steps, strokes in saved), saved
+
+
+def test_recover_autosave_lets_the_user_pick_among_several_newest_first(make_window, monkeypatch):
+    """File > Recover autosave took the newest autosave only: with several (several crashed or closed windows) the
+    others could not be restored. It lists them, newest first, with the local time, category and steps."""
+    import os
+    import time
+
+    from model.recording import AutosaveStore
+
+    made = []
+    for n in (0, 1, 2):  # sketches only, one shape step, two
+        w = make_window()
+        draw_chair(w)
+        for i in range(n):
+            w.set_view(30 + 90 * i, 15)
+            key(w, Qt.Key.Key_G)
+        w._autosave()
+        rec = AutosaveStore.latest(w.autosave.slot)
+        assert rec is not None
+        made.append((rec, [s.ink for s in w.history.states], w.shape.n_faces if w.has_shape else 0))
+        w.close()
+    stamps = [time.mktime((2024, 5, 1, 12, m, 0, 0, 0, -1)) for m in (10, 20, 30)]  # the last one made is newest
+    for t, (rec, _, _) in zip(stamps, made):
+        os.utime(rec / "session.json", (t, t))
+    w4 = make_window()
+    shown = []
+    monkeypatch.setattr(w4, "choose_autosave", lambda labels: (shown.append(labels), 1)[1])
+    assert w4.recover_autosave(), w4.last_message
+    labels = shown[0]
+    assert len(labels) == 3 and all("chair" in x for x in labels)
+    assert "2 shape steps" in labels[0] and "1 shape step" in labels[1] and "sketches, no shape yet" in labels[2]
+    assert labels[1].startswith("2024-05-01 12:20:00")  # this computer's clock
+    assert w4.has_shape and w4.shape.n_views == 1 and w4.shape.n_faces == made[1][2]  # the one picked
+    monkeypatch.setattr(w4, "choose_autosave", lambda labels: None)  # cancelled: nothing changes
+    assert not w4.recover_autosave() and w4.shape.n_views == 1
