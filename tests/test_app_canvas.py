@@ -492,3 +492,50 @@ def test_pen_smoothing_takes_the_same_jitter_out_whatever_the_zoom(canvas):
     at1, at4 = corner_gap(1.0), corner_gap(4.0)
     assert c.smoothing_px() == pytest.approx(2.0)
     assert at1 > 2.0 and at4 == pytest.approx(at1, rel=0.35), (at1, at4)  # the same rounding as the hand drew it
+
+
+def test_a_stroke_added_is_painted_onto_the_drawing_s_layer_not_every_stroke_anew(canvas, monkeypatch):
+    """Every canvas edit rendered every stroke anew (ink and mask layers): with a hundred strokes drawn that was
+    70 ms after each stroke, 290 ms at 400 % (a 2-core machine), and a mask stroke re-rendered all the ink. The stroke added is
+    painted onto the layer, an unchanged layer is kept; the pixels are those of a full render."""
+    import numpy as np
+
+    from app.canvas import INK, MASK_COLOR, SketchCanvas
+    from app.sketch import Sketch, Stroke, Tool
+
+    c = canvas
+    rng = np.random.default_rng(1)
+    base = np.zeros((256, 256), np.float32)
+    base[60:200, 128] = 1.0
+    sk = Sketch(base=base, base_kind="reference")
+    for _ in range(30):
+        sk = sk.add(Stroke(Tool.PEN, tuple(map(tuple, rng.random((8, 2)) * 0.8 + 0.1)), 3 / 500))
+    c.set_sketch(sk)
+    c._layers()
+    painted = []
+    real = SketchCanvas._paint_stroke
+    monkeypatch.setattr(SketchCanvas, "_paint_stroke", staticmethod(lambda *a: painted.append(a[1]) or real(*a)))
+
+    def pixels(img):
+        img = img.convertToFormat(QtGui.QImage.Format.Format_ARGB32)
+        return np.frombuffer(img.constBits(), np.uint8).reshape(img.height(), img.bytesPerLine()).copy()
+
+    for stroke in (Stroke(Tool.ERASER, ((0.4, 0.4), (0.6, 0.6)), 0.05), Stroke(Tool.PEN, ((0.2, 0.8), (0.8, 0.8)), 0.01),
+                   Stroke(Tool.MASK, ((0.3, 0.3), (0.7, 0.3)), 0.05)):
+        painted.clear()
+        ink_before = c._ink_cache
+        sk = sk.add(stroke)
+        c.set_sketch(sk)
+        ink, mask = c._layers()
+        assert painted == [stroke.tool], stroke.tool  # the stroke added, alone
+        assert (ink is ink_before) == (stroke.tool is Tool.MASK)  # a mask stroke leaves the ink layer as it was
+        n = ink.width()
+        assert np.array_equal(pixels(ink), pixels(SketchCanvas._render_strokes(sk.ink, sk.base, n, INK)))
+        assert np.array_equal(pixels(mask), pixels(SketchCanvas._render_strokes(sk.mask, None, n, MASK_COLOR)))
+    undone = Sketch(base=sk.base, base_kind=sk.base_kind, ink=sk.ink[:-1], mask=sk.mask)  # fewer strokes: anew
+    c.set_sketch(undone)
+    ink, _ = c._layers()
+    assert np.array_equal(pixels(ink), pixels(SketchCanvas._render_strokes(undone.ink, undone.base, ink.width(), INK)))
+    c.set_sketch(sk.with_base(None, ""))  # another base: anew
+    ink, _ = c._layers()
+    assert np.array_equal(pixels(ink), pixels(SketchCanvas._render_strokes(sk.ink, None, ink.width(), INK)))
