@@ -119,6 +119,7 @@ class EngineMixin:
         if r.error:
             self.engine_state = "unavailable"
             self.engine_error = r.error
+            self.engine_error_kind = r.exc_type  # what the unavailable text suggests (``_unavailable_text``)
             if "CUDA" in r.error:
                 self.engine_error += " (Edit > Preferences chooses the device for the next start)"
             self.notify(f"Generation is unavailable: {self.engine_error}", timeout=0, toast=False)

@@ -37,6 +37,11 @@ with a solid block under the seat from 3 of 4 views, with outlined legs from non
 (``scripts/thin_parts_check.py``)."""
 
 
+WEIGHTS_FAULTS = ("", "WeightsError", "TypeError", "FileNotFoundError")
+"""The engine's load errors (``Reply.exc_type``; "" unknown) that other weights can cure: a missing, corrupt or
+foreign bundle, or a network no session runs (a PIFu baseline's: TypeError)."""
+
+
 class FeedbackMixin:
     """What the window tells and asks the user."""
 
@@ -91,10 +96,15 @@ class FeedbackMixin:
     def _unavailable_text(self) -> str:
         if self.engine_state == "loading":
             return f"Loading the {self.category} model\u2026 drawing works meanwhile."
+        err = self.engine_error.rstrip()
+        err += "" if err.endswith((".", "?", "!")) else "."  # (a reason ending in brackets ran into the next line)
+        if getattr(self, "engine_error_kind", "") not in WEIGHTS_FAULTS:  # a device not there, a resolution refused:
+            # other weights would not help (they said "Start the app with --weights PATH")
+            return f"Generation is unavailable: {err} Drawing still works."
         if self.options.weights:  # File > Use weights' choice (kept between runs) or --weights
-            return (f"Generation is unavailable: {self.engine_error} Drawing still works. File > Use the bundled "
+            return (f"Generation is unavailable: {err} Drawing still works. File > Use the bundled "
                     "weights goes back to the app's own, File > Use weights takes another bundle.")
-        return (f"Generation is unavailable: {self.engine_error} Drawing still works. Start the app with "
+        return (f"Generation is unavailable: {err} Drawing still works. Start the app with "
                 "--weights PATH (a trained bundle) or --random-weights (development).")
 
     # -- Help ------------------------------------------------------------------------------------

@@ -168,3 +168,24 @@ def test_choices_that_cannot_be_kept_are_not_said_to_be_used_at_the_next_start(m
     assert "cannot be kept for the next start" in w.last_message and "--device and --resolution" in w.last_message
     assert w.load_weights(demo_bundle, confirm=False) and w.options.weights == str(demo_bundle)
     assert "It is used in this run only" in w.last_message and "--weights" in w.last_message, w.last_message
+
+
+def test_an_engine_that_cannot_start_for_its_device_does_not_suggest_other_weights(make_window):
+    """A kept GPU that is not here (or a refused resolution) left the engine unavailable, and the Generate button's
+    and status bar's tooltip said "Start the app with --weights PATH (a trained bundle) or --random-weights":
+    no weights would help. Missing weights still suggest them."""
+    from model.weights import WeightsError
+
+    def no_gpu(category):
+        raise RuntimeError("device 'cuda' was asked for, but this torch build sees no CUDA device")
+
+    w = make_window(session_factory=no_gpu)
+    assert w.engine_state == "unavailable"
+    for tip in (w.act_generate.toolTip(), w.engine_label.toolTip()):
+        assert "sees no CUDA device" in tip and "Edit > Preferences" in tip and "--weights" not in tip, tip
+
+    def no_weights(category):
+        raise WeightsError(f"weights file {category}.pt does not exist")
+
+    w2 = make_window(session_factory=no_weights)
+    assert "--weights PATH" in w2.act_generate.toolTip(), w2.act_generate.toolTip()
