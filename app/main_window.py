@@ -57,7 +57,7 @@ from model.session import ExportOptions
 from model.shapes import CATEGORIES
 
 from .engine import Engine, ShapeState
-from .session_io import autosave_root
+from .session_io import AUTOSAVE_ENV, autosave_root
 from .sessions import SessionFactory, SessionOptions, make_factory
 from .settings import Preferences
 from .shadows import ShadowLibrary
@@ -189,20 +189,32 @@ class MainWindow(UiMixin, EngineMixin, CanvasMixin, ViewMixin, ShapeMixin, Input
         """A session opened with damaged files left out: Save does not write over it unasked."""
         self._restore_offered = False
         self.autosave: AutosaveStore | None = None
+        autosave_off = ""  # why an autosave asked for cannot run (said once the window is built)
         if autosave_dir is not False:
             try:
                 self.autosave = AutosaveStore(Path(autosave_dir) if autosave_dir else autosave_root())
                 self.autosave.acquire()
                 self.autosave.prune()
             except OSError as e:
-                log.warning("autosave is off: cannot write to %s: %s",
-                            getattr(self.autosave, "root", autosave_dir), e)
+                where = getattr(self.autosave, "root", autosave_dir)
+                log.warning("autosave is off: cannot write to %s: %s", where, e)
+                autosave_off = (f"Autosave is off: cannot write to {where} ({getattr(e, 'strerror', None) or e}). "
+                                f"Work is kept only when you save it (File > Save session); set {AUTOSAVE_ENV} to "
+                                "a folder you can write to for autosave.")
+                try:  # (a lock written before the failure: not a crash to offer later)
+                    if self.autosave is not None and self.autosave.slot.is_dir():
+                        self.autosave.release()
+                except OSError:
+                    pass
                 self.autosave = None
 
         from .study import StudyController
 
         self.export_options = ExportOptions()
         self._build_ui()
+        if autosave_off:  # the user expects crash protection: said, not only logged
+            self.act_autosave.setToolTip(autosave_off)
+            self.report_error(autosave_off)
         self._restore_prefs()
         self.setAcceptDrops(True)
         self._saved_marker = None

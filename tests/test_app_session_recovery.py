@@ -216,3 +216,13 @@ def test_recover_autosave_lets_the_user_pick_among_several_newest_first(make_win
     assert w4.has_shape and w4.shape.n_views == 1 and w4.shape.n_faces == made[1][2]  # the one picked
     monkeypatch.setattr(w4, "choose_autosave", lambda labels: None)  # cancelled: nothing changes
     assert not w4.recover_autosave() and w4.shape.n_views == 1
+
+
+def test_an_autosave_folder_that_cannot_be_written_is_said_not_only_logged(make_window, tmp_path):
+    """The autosave folder could not be made (a file in the way, a read-only disk): autosave went off with a line in
+    the log only, so the user went on trusting it. The window says so, and what to do."""
+    (tmp_path / "blocked").write_text("a file, not a folder")
+    w = make_window(autosave_dir=tmp_path / "blocked" / "autosave")
+    assert w.autosave is None and not w.act_autosave.isChecked()
+    assert "Autosave is off: cannot write to" in w.last_error and "blocked" in w.last_error
+    assert "File > Save session" in w.last_error
