@@ -658,12 +658,23 @@ class SketchHistory:
 
     def replace_or_push(self, state: Sketch) -> Sketch:
         """Replace the only state of a fresh, untouched history (so that undo does not go back to
-        a blank canvas the user never saw as such), else push."""
+        a blank canvas the user never saw as such), else push. ``state`` the current one over a base when no state
+        has one yet (a new view's canvas drawn on before its reference sketch came): the base goes under every state,
+        so that undo takes back the strokes, not the reference sketch."""
         if len(self.states) == 1 and self.current.is_blank:
             was_clean = self.current is self.clean
             self.states[0] = state
             if was_clean:
                 self.clean = state
+            return state
+        cur = self.current
+        if (state.base is not None and all(s.base is None for s in self.states) and state.ink == cur.ink
+                and state.mask == cur.mask):
+            under = {id(s): replace(s, base=state.base, base_kind=state.base_kind) for s in self.states}
+            under[id(cur)] = state
+            self.clean = under.get(id(self.clean), self.clean)
+            self.seen = under.get(id(self.seen), self.seen) if self.seen is not None else None
+            self.states = [under[id(s)] for s in self.states]
             return state
         return self.push(state)
 

@@ -450,3 +450,24 @@ def test_a_draft_over_a_loaded_drawing_keeps_it_when_it_comes_back(window, tmp_p
     key(w, Qt.Key.Key_Right)
     w.set_view(*b)
     assert w.history.current is mine and mine.base_kind == "image"
+
+
+def test_ctrl_z_after_a_late_reference_sketch_takes_back_the_stroke_not_the_reference(window):
+    """A stroke drawn on a new view before its reference sketch came (the engine busy): the reference was pushed on
+    top, and Ctrl+Z took the reference sketch away, leaving the stroke. It goes under the strokes."""
+    from app.sketch import SketchHistory
+
+    w = window
+    generated(w)
+    key(w, Qt.Key.Key_Right)
+    ref = w.history.current.base
+    key(w, Qt.Key.Key_Right)
+    w.history = SketchHistory()  # (as before its reference sketch comes)
+    w._refresh_all()
+    draw(w.canvas, [[(0.1, 0.1), (0.3, 0.1)]])
+    w._put_reference(ref)
+    w._refresh_all()
+    assert w.history.current.base is ref and len(w.history.current.ink) == 1
+    key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    cur = w.history.current
+    assert not cur.ink and cur.base is ref and not w.history.dirty and not w.act_undo.isEnabled()

@@ -676,3 +676,29 @@ def test_refresh_reference_replaces_the_engine_s_base_in_every_state_and_keeps_t
     mine.push(Sketch(base=old, base_kind="image").add(_line()))
     assert not mine.refresh_reference(new) and mine.current.base is not None
     assert np.array_equal(mine.current.base, old)  # a loaded drawing is the user's: kept
+
+
+def test_a_reference_sketch_that_comes_after_strokes_goes_under_every_state():
+    """Strokes drawn on a new view before its reference sketch came (the engine busy with a Generate): the reference
+    was pushed on top, so the first Ctrl+Z took the reference sketch away and left the strokes."""
+    ref = np.zeros((SIZE, SIZE), np.float32)
+    ref[40:200, 100] = 1.0
+    h = SketchHistory()
+    a = h.push(h.current.add(_line()))
+    h.push(a.add(_line(a=(0.1, 0.9), b=(0.9, 0.9))))
+    cur = h.current
+    got = h.replace_or_push(cur.with_base(ref, "reference"))
+    assert got is h.current and len(h.states) == 3 and h.current.ink == cur.ink
+    assert all(s.base_kind == "reference" and np.array_equal(s.base, ref) for s in h.states)
+    assert h.dirty
+    h.undo()
+    assert len(h.current.ink) == 1 and h.current.base is not None  # Ctrl+Z takes back a stroke
+    h.undo()
+    assert h.current is h.clean and not h.dirty and np.array_equal(h.current.base, ref)
+    # a canvas that had a base (cleared since, say) gets a new one pushed, as before
+    h2 = SketchHistory()
+    h2.replace_or_push(Sketch(base=ref, base_kind="reference"))
+    h2.push(h2.current.cleared().add(_line()))
+    n = len(h2.states)
+    h2.replace_or_push(h2.current.with_base(ref, "reference"))
+    assert len(h2.states) == n + 1 and h2.states[n - 1].base is None
