@@ -179,11 +179,41 @@ def shape_state(session, step, n_points: int = CUE_POINTS, pieces: bool = False)
     )
 
 
+_CPU_OOM = ("DefaultCPUAllocator: can't allocate memory", "DefaultCPUAllocator: not enough memory")
+
+
+def _size_text(n: int) -> str:
+    for unit, k in (("GiB", 2 ** 30), ("MiB", 2 ** 20)):
+        if n >= k:
+            return f"{n / k:.2f} {unit}"
+    return f"{n} bytes"
+
+
+def _out_of_memory(e: BaseException, text: str) -> str | None:
+    """A job that ran out of memory, in one line for the user (torch's CUDA message is a paragraph of allocator
+    advice, its CPU one "[enforce fail at alloc_cpu.cpp:127] err == 0. DefaultCPUAllocator: ..."), else None.
+    A failed step changes nothing in the session (``Session._commit``), which the line says."""
+    import re
+
+    gpu = "CUDA out of memory" in text or type(e).__name__ == "OutOfMemoryError"
+    if not (gpu or isinstance(e, MemoryError) or any(m in text for m in _CPU_OOM)):
+        return None
+    m = re.search(r"[Tt]ried to allocate ([\d.]+ \w+)", text)
+    b = re.search(r"you tried to allocate (\d+) bytes", text)
+    size = _size_text(int(b.group(1))) if b else m.group(1) if m else ""
+    where = "the GPU" if gpu else "this computer"  # (after "Generation failed: ")
+    return (f"{where} ran out of memory{f' (the step needed {size} more)' if size else ''}; the shape is as it was. "
+            "A lower mesh resolution (Edit > Preferences) or closing other programs may help.")
+
+
 def _message(e: BaseException) -> str:
     text = str(e).strip() or type(e).__name__
+    oom = _out_of_memory(e, text)
+    if oom:
+        return oom
     if isinstance(e, (ValueError, OSError, RuntimeError, KeyError, TypeError)):
         return text
-    return f"{type(e).__name__}: {text}"
+    return f"{type(e).__name__}: {text}" if text != type(e).__name__ else text
 
 
 class _Worker(QtCore.QObject):

@@ -7,8 +7,8 @@ import pytest
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
 
-from app_support import GUI_MARKS, demo_one_thread  # noqa: E402,F401
-from PySide6 import QtWidgets  # noqa: E402
+from app_support import GUI_MARKS, demo_one_thread, draw_chair, generated, key  # noqa: E402,F401
+from PySide6 import QtCore, QtWidgets  # noqa: E402
 
 pytestmark = GUI_MARKS
 
@@ -189,3 +189,42 @@ def test_an_engine_that_cannot_start_for_its_device_does_not_suggest_other_weigh
 
     w2 = make_window(session_factory=no_weights)
     assert "--weights PATH" in w2.act_generate.toolTip(), w2.act_generate.toolTip()
+
+
+@pytest.mark.parametrize("error", [
+    "CUDA out of memory. Tried to allocate 2.00 GiB. GPU 0 has a total capacity of 79.19 GiB of which 1.06 GiB is "
+    "free. Including non-PyTorch memory, this process has 78.12 GiB memory in use.\\nIf reserved but unallocated "
+    "memory is large try setting PYTORCH_CUDA_ALLOC_CONF=expandable_segments:True to avoid fragmentation.",
+    "[enforce fail at alloc_cpu.cpp:127] err == 0. DefaultCPUAllocator: can't allocate memory: you tried to allocate "
+    "2147483648 bytes. Error code 12 (Cannot allocate memory)"])
+def test_a_step_that_runs_out_of_memory_says_so_in_one_line_and_what_may_help(make_window, factory, error):
+    """A step that ran out of memory (a 256³ mesh resolution on a small GPU or a full machine) said torch's own
+    text: a paragraph of allocator advice (PYTORCH_CUDA_ALLOC_CONF...) or "[enforce fail at alloc_cpu.cpp:127]
+    err == 0"; now one line: what ran out, that the shape is as it was, and what may help."""
+    import torch
+
+    class RunsOut:
+        def __init__(self, session):
+            self._s = session
+            self.fail = False
+
+        def generate(self, *a, **k):
+            if self.fail:
+                raise (torch.OutOfMemoryError if "CUDA" in error else RuntimeError)(error)
+            return self._s.generate(*a, **k)
+
+        def __getattr__(self, name):
+            return getattr(self._s, name)
+
+    made = []
+    w = make_window(session_factory=lambda c: made.append(RunsOut(factory(c))) or made[-1])
+    shape = generated(w)
+    made[-1].fail = True
+    draw_chair(w)
+    key(w, QtCore.Qt.Key.Key_G)
+    err = w.last_error
+    where = "the GPU" if "CUDA" in error else "this computer"
+    assert err.startswith(f"Generation failed: {where} ran out of memory (the step needed 2.00 GiB more)"), err
+    assert "the shape is as it was" in err and "Edit > Preferences" in err and "\n" not in err, err
+    assert "PYTORCH_CUDA_ALLOC_CONF" not in err and "enforce fail" not in err
+    assert w.shape is shape
