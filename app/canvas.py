@@ -625,7 +625,9 @@ class SketchCanvas(QtWidgets.QWidget):
             self._current, self._current_tool = None, None
             self.update()
             # (another tool picked mid-lasso: the lasso is dropped, as a selection is when a tool is picked)
-            if self.tool is Tool.SELECT and len(pts) >= 3 and _polygon_area(pts) * SIZE * SIZE >= 16.0:
+            # (a lasso wholly beside the zoomed square, where nothing shows, takes nothing: what it would take is hidden)
+            if (self.tool is Tool.SELECT and len(pts) >= 3 and _polygon_area(pts) * SIZE * SIZE >= 16.0
+                    and self._reaches_view(Stroke(Tool.MASK_AREA, tuple(pts), 1.0 / SIZE))):
                 self.selectionMade.emit(tuple(pts))
         elif e.button() == QtCore.Qt.MouseButton.LeftButton and self._current is not None:
             pts, tool = self._current, self._current_tool

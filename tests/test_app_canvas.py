@@ -539,3 +539,33 @@ def test_a_stroke_added_is_painted_onto_the_drawing_s_layer_not_every_stroke_ane
     c.set_sketch(sk.with_base(None, ""))  # another base: anew
     ink, _ = c._layers()
     assert np.array_equal(pixels(ink), pixels(SketchCanvas._render_strokes(sk.ink, None, ink.width(), INK)))
+
+
+def test_a_lasso_in_the_margin_beside_a_zoomed_in_canvas_selects_nothing_hidden(canvas):
+    """Zoomed in, a Select lasso drawn in the grey margin beside the square (where it does not even show) took the
+    hidden strokes of the image there; it takes nothing now. One that reaches the square selects."""
+    from app.sketch import Sketch, Stroke, Tool
+
+    c = canvas
+    c.resize(800, 500)
+    made = []
+    c.selectionMade.connect(made.append)
+    c.set_zoom(2.0)
+    f = c.frame()
+    x = int(f.left()) - 80
+    hidden = c.to_sketch(QtCore.QPointF(x + 30, 250))
+    assert 0.0 < hidden[0] < 1.0  # the margin shows no image, yet is over it
+    c.set_sketch(Sketch().add(Stroke(Tool.PEN, (hidden, (hidden[0] + 0.01, hidden[1])), 3 / 256)))
+    c.tool = Tool.SELECT
+
+    def lasso(x0, x1):
+        ring = [QtCore.QPoint(x0, 200), QtCore.QPoint(x1, 200), QtCore.QPoint(x1, 300), QtCore.QPoint(x0, 300)]
+        QTest.mousePress(c, LEFT, NOMOD, ring[0])
+        for p in ring[1:]:
+            _move_to(c, p, LEFT)
+        QTest.mouseRelease(c, LEFT, NOMOD, ring[-1])
+
+    lasso(x, x + 70)
+    assert not made
+    lasso(x, int(f.left()) + 40)  # into the square
+    assert len(made) == 1
