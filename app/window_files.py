@@ -510,6 +510,8 @@ class FilesMixin:
         (or since the session file was opened)."""
         if not self.unsaved_work:
             return False
+        if self.session_file is not None and not self.session_file.exists():
+            return True  # the file it was saved to has gone since (deleted, moved, a drive taken out)
         saved, now = self._saved_marker, self._work_marker()
         if saved is None or len(saved) != len(now) or saved[0] is not now[0]:
             return True

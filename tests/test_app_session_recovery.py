@@ -226,3 +226,22 @@ def test_an_autosave_folder_that_cannot_be_written_is_said_not_only_logged(make_
     assert w.autosave is None and not w.act_autosave.isChecked()
     assert "Autosave is off: cannot write to" in w.last_error and "blocked" in w.last_error
     assert "File > Save session" in w.last_error
+
+
+def test_quitting_asks_when_the_saved_session_has_gone_from_the_disk(make_window, tmp_path):
+    """The session folder the work was saved to was deleted (or moved, or its drive taken out) after the Save:
+    quitting asked nothing, as if the work were on disk. It asks, as for work never saved."""
+    import shutil
+
+    w = make_window()
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    p = _saved(w, tmp_path / "s")
+    assert w.session_file == p and not w.unsaved_since_save
+    shutil.rmtree(p)
+    assert w.unsaved_since_save
+    asked = []
+    w.dialogs, w.ask = True, lambda q: (asked.append(q), False)[1]
+    w.close()
+    assert asked and "not saved in a session file" in asked[0] and w.isVisible()
+    w.dialogs = False
