@@ -206,6 +206,12 @@ def load_model(path_or_category, device=None):
 
     p = _bundle_path(path_or_category)
     device = resolve_device(device)  # an unknown device is named as such, not blamed on the file
+    if device.type == "cuda" and device.index is not None and device.index >= torch.cuda.device_count():
+        # (a GPU chosen on a machine with more of them): torch.load's "Attempting to deserialize object on CUDA
+        # device 1" was said to be a corrupt weights file
+        n = torch.cuda.device_count()
+        raise RuntimeError(f"device {str(device)!r} was asked for, but this machine has {n} CUDA device"
+                           f"{'s' if n != 1 else ''} ({', '.join(f'cuda:{i}' for i in range(n)) or 'none'})")
     b = load_bundle(p, map_location=device)
     try:
         model = build_model(NetConfig.from_dict(b["net_config"]))

@@ -226,3 +226,19 @@ def test_a_bundle_whose_int8_scales_do_not_fit_its_tensors_is_refused_not_loaded
     assert "Could not use the weights one-scale.pt" in w.last_error and name in w.last_error, w.last_error
     assert w.options.weights is None
     assert load_bundle(demo_bundle)["n_int8"] == len(b["quantized"])  # a whole bundle loads as before
+
+
+def test_a_gpu_number_this_machine_does_not_have_is_named_not_blamed_on_the_weights(demo_bundle, monkeypatch):
+    """A device such as cuda:1 kept from a machine with two GPUs, on one with a single GPU: torch.load's
+    "Attempting to deserialize object on CUDA device 1" came out as "weights file ... is corrupt or not a
+    GA-Sketching weights file" (and the app then suggested other weights)."""
+    import torch
+
+    from model.weights import WeightsError, load_model
+
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    monkeypatch.setattr(torch.cuda, "device_count", lambda: 1)
+    with pytest.raises(RuntimeError) as e:
+        load_model(demo_bundle, "cuda:1")
+    assert not isinstance(e.value, WeightsError) and "corrupt" not in str(e.value)
+    assert "'cuda:1' was asked for, but this machine has 1 CUDA device (cuda:0)" in str(e.value), e.value
