@@ -60,7 +60,9 @@ class MeshViewer(QtWidgets.QWidget):
         self._view = None
         self._fit = 1.0  # _fit_factor when the camera was framed
         self._placeholder = "Your 3D shape appears here"
-        self._show_text(self._placeholder)
+        self._message = self._placeholder  # shown while there is no mesh
+        self._shown_text = None
+        self._show_text()
         self.plotter.add_axes(interactive=False, line_width=2, labels_off=False)
         self._warm_up()
 
@@ -74,11 +76,21 @@ class MeshViewer(QtWidgets.QWidget):
         # an observer of its own replaces the style's OnChar (vtkInteractorStyle's HandleObservers)
         self.plotter.iren.style.AddObserver("CharEvent", lambda *_: None)
 
-    def _show_text(self, text: str) -> None:
+    def _show_text(self) -> None:
+        """The message over the viewer while it shows no mesh (``set_mesh``'s): none with a mesh, and the
+        placeholder ("appears here") none over a point cloud either, which the 3D view image and the turntable
+        would keep in every picture of the cloud."""
+        text = "" if self.n_faces else self._message
+        if text == self._placeholder and self.n_points:
+            text = ""
+        if text == self._shown_text:
+            return
+        self._shown_text = text
         self.plotter.remove_actor("placeholder")
         if text:
             self.plotter.add_text(text, position="upper_edge", font_size=9, color=(0.35, 0.35, 0.4),
                                   name="placeholder")
+        self.plotter.update()
 
     def _warm_up(self) -> None:
         """Create the shape actor once with a speck of a mesh and render it, so that the shaders
@@ -101,7 +113,7 @@ class MeshViewer(QtWidgets.QWidget):
         if mesh is None or len(faces) == 0:
             self.n_faces = self.n_vertices = 0
             self._actor.SetVisibility(False)
-            self._show_text(message or self._placeholder)
+            self._message = message or self._placeholder
         else:
             v = np.asarray(mesh.vertices, np.float64)
             f = np.hstack([np.full((len(faces), 1), 3, np.int64), faces.astype(np.int64)]).ravel()
@@ -113,7 +125,7 @@ class MeshViewer(QtWidgets.QWidget):
             self._actor.mapper.dataset = poly
             self._actor.SetVisibility(True)
             self.n_faces, self.n_vertices = len(faces), len(v)
-            self._show_text("")
+        self._show_text()
         self.plotter.update()  # render on the next paint, not inside this call
 
     def set_edges(self, on: bool) -> None:
@@ -171,6 +183,7 @@ class MeshViewer(QtWidgets.QWidget):
                 self.plotter.remove_actor("cloud")
                 self.plotter.update()
             self.n_points, self._cloud_key = 0, None
+            self._show_text()
             return
         key = (points, float(scale))
         if self._cloud_key is not None and self._cloud_key[0] is points and self._cloud_key[1] == key[1]:
@@ -181,6 +194,7 @@ class MeshViewer(QtWidgets.QWidget):
         self.plotter.add_points(p * float(scale), color=CLOUD_COLOR, point_size=4.0, name="cloud",
                                 reset_camera=False, render_points_as_spheres=False)
         self.n_points, self._cloud_key = len(p), key
+        self._show_text()
         self.plotter.update()
 
     @property

@@ -106,3 +106,31 @@ def test_keys_pressed_after_a_click_in_the_viewer_do_not_change_it_behind_the_wi
     assert not v.plotter.render_window.GetStereoRender()
     assert str(v._actor.prop.representation).lower().endswith("surface") and not v.shows_edges
     np.testing.assert_allclose(_camera(v), before)
+
+
+def test_a_point_cloud_alone_is_shown_and_pictured_without_the_shape_placeholder(qtbot):
+    """A loaded point cloud with no shape yet: "Your 3D shape appears here" stayed written over it, in the
+    viewer and in every frame of its turntable and its 3D view image."""
+    import numpy as np
+
+    from app.viewer import MeshViewer
+
+    v = MeshViewer()
+    qtbot.addWidget(v)
+    v.resize(300, 300)
+    v.show()
+
+    def text():
+        return "placeholder" in v.plotter.actors
+
+    assert text()  # an empty viewer says where the shape will appear
+    cloud = np.random.default_rng(0).uniform(-0.3, 0.3, (500, 3))
+    v.set_points(cloud)
+    assert v.shows_points and not text()
+    v.set_mesh(None, "The shape is empty")  # a message of the step's stays, cloud or not
+    assert text()
+    v.set_mesh(None)
+    assert not text()
+    v.set_points(None)
+    assert text()
+    v.close_viewer()
