@@ -55,15 +55,16 @@ class EngineMixin:
         """Identity of the weights ``options`` give ``category`` (runs in the worker: hashing, after the
         factory has loaded them). A bundle given for every category (File > Use weights, ``--weights``) is
         read once per ``options`` (``make_factory`` keeps its network): its identity is the file's as it was
-        then, kept with the options, so that a file moved away or replaced since neither stops the loaded
-        network at the next category switch nor is recorded as the weights of steps it did not make."""
+        then, kept until ``_use_options`` makes a factory that reads it again, so that a file moved away or
+        replaced since neither stops the loaded network at the next category switch nor is recorded as the
+        weights of steps it did not make."""
         o = self.options
         if o.random_weights:
             return weights_identity(kind="random")
         if o.weights:
             kept = getattr(self, "_bundle_identity", None)
-            if kept is None or kept[0] is not o:
-                kept = self._bundle_identity = (o, weights_identity(o.weights))
+            if kept is None or kept[0] != o.weights:
+                kept = self._bundle_identity = (o.weights, weights_identity(o.weights))
             return dict(kept[1])
         from model.weights import weights_path
 

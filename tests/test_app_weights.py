@@ -96,6 +96,7 @@ def test_a_bundle_moved_or_replaced_after_it_was_loaded_keeps_working_and_is_rec
     cfg = tiny_config()
     weights.save_bundle(mine, build_model(cfg).state_dict(), cfg.to_dict(), {"note": "another network"})
     assert file_sha256(mine) != loaded
+    w.set_engine_preferences({"device": None, "resolution": 128, "threads": 1})  # (new options, same network)
     assert w.switch_category("airplane", confirm=False)
     assert w.engine_state == "ready", w.last_message
     rec = w._wrec.recorder
