@@ -298,6 +298,9 @@ class UiMixin:
                                          "step (for recovery after a crash)", checkable=True,
                                          checked=self.autosave is not None)
         self.act_autosave.setEnabled(self.autosave is not None)
+        # turned back on: the work done meanwhile is autosaved in a moment (as a canvas edit is), not only after
+        # the next step or edit
+        self.act_autosave.toggled.connect(lambda on: self._canvas_autosave_timer.start() if on else None)
         self.act_study_start = self._action("Start study\u2026", None,
                                             "Run a user-study session: participant ID, timed tasks, questionnaires",
                                             lambda: self.study.start_dialog())

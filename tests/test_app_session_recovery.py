@@ -245,3 +245,20 @@ def test_quitting_asks_when_the_saved_session_has_gone_from_the_disk(make_window
     w.close()
     assert asked and "not saved in a session file" in asked[0] and w.isVisible()
     w.dialogs = False
+
+
+def test_turning_autosave_back_on_autosaves_the_work_done_while_it_was_off(make_window):
+    """File > Autosave off, a shape made, Autosave on again: nothing was autosaved until the next step or edit, so
+    a crash meanwhile lost the work. Turning it on autosaves a moment later, as a canvas edit does."""
+    from model.recording import AutosaveStore, load_session
+
+    w = make_window()
+    w.act_autosave.setChecked(False)
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert w.has_shape and AutosaveStore.latest(w.autosave.slot) is None
+    w.act_autosave.setChecked(True)
+    assert w._canvas_autosave_timer.isActive()
+    w._canvas_autosave_timer.timeout.emit()  # (its 3 s run out)
+    rec = AutosaveStore.latest(w.autosave.slot)
+    assert rec is not None and len(load_session(rec).steps) == 1
