@@ -257,6 +257,7 @@ def test_turning_autosave_back_on_autosaves_the_work_done_while_it_was_off(make_
     draw_chair(w)
     key(w, Qt.Key.Key_G)
     assert w.has_shape and AutosaveStore.latest(w.autosave.slot) is None
+    w._canvas_autosave_timer.stop()  # (the strokes' 3 s ran out while it was off)
     w.act_autosave.setChecked(True)
     assert w._canvas_autosave_timer.isActive()
     w._canvas_autosave_timer.timeout.emit()  # (its 3 s run out)
