@@ -108,6 +108,12 @@ class FilesMixin:
             return False
         if self._over_damaged(path):
             return False
+        if self.autosave is not None and self.autosave.slot_of(path) is not None:
+            # (the app removes what is there: a restored autosave's folder once this window's holds the work, and
+            # at start every folder of it that holds no autosave; a session saved there went with it)
+            self.report_error(f"Not saved: {path} is inside the autosave folder ({self.autosave.root}), which the app "
+                              "clears out by itself. Save the session somewhere else.")
+            return False
         # a step pressed just before Save: its reply marks its strokes generated before the canvas is taken (else
         # the file held them as new ones, beside the step that used them), as quitting waits for it
         self.finish_shape_step(lambda: (self.statusBar().showMessage("Saving after the step that is running\u2026"),

@@ -263,3 +263,15 @@ def test_turning_autosave_back_on_autosaves_the_work_done_while_it_was_off(make_
     w._canvas_autosave_timer.timeout.emit()  # (its 3 s run out)
     rec = AutosaveStore.latest(w.autosave.slot)
     assert rec is not None and len(load_session(rec).steps) == 1
+
+
+def test_a_session_is_not_saved_into_the_autosave_folder_which_the_app_clears_out(make_window, tmp_path):
+    """Save session as into the autosave folder (where the file dialog opens after an autosave was opened by hand):
+    the next start's clean-up, or the restored autosave's removal, deleted the saved session. It is refused."""
+    w = make_window()
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    for target in (w.autosave.root / "mine", w.autosave.slot / "mine.zip"):
+        assert not w.save_session_to(target)
+        assert "inside the autosave folder" in w.last_error and not target.exists()
+    assert w.save_session_to(tmp_path / "mine")
