@@ -123,7 +123,7 @@ class EngineMixin:
             self.engine_error_kind = r.exc_type  # what the unavailable text suggests (``_unavailable_text``)
             if "CUDA" in r.error:
                 self.engine_error += " (Edit > Preferences chooses the device for the next start)"
-            self.notify(f"Generation is unavailable: {self.engine_error}", timeout=0, toast=False)
+            self.notify(self._unavailable_text(), timeout=0, toast=False)  # the way out too (was the reason only)
             log.warning("engine unavailable: %s", r.error)
         else:
             self.engine_state = "ready"

@@ -243,3 +243,16 @@ def test_a_gpu_number_this_machine_does_not_have_is_named_not_blamed_on_the_weig
         load_model(demo_bundle, "cuda:1")
     assert not isinstance(e.value, WeightsError) and "corrupt" not in str(e.value)
     assert "'cuda:1' was asked for, but this machine has 1 CUDA device (cuda:0)" in str(e.value), e.value
+
+
+def test_a_kept_bundle_that_cannot_be_read_at_the_start_says_the_way_back(make_window, demo_bundle, tmp_path):
+    """File > Use weights' bundle of an earlier run, damaged since (a copy cut short): the start said only
+    "Generation is unavailable: weights file ... is corrupt", not that File > Use the bundled weights goes back."""
+    from app.sessions import SessionOptions
+
+    cut = tmp_path / "cut.pt"
+    cut.write_bytes(demo_bundle.read_bytes()[:-100])
+    w = make_window(session_factory=None, options=SessionOptions(weights=str(cut), resolution=32, threads=None))
+    assert w.engine_state == "unavailable"
+    assert "cut.pt is corrupt" in w.last_message and "File > Use the bundled weights goes back" in w.last_message
+    assert w.use_bundled_weights(confirm=False) and w.options.weights is None
