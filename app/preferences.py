@@ -1,7 +1,8 @@
 """Edit > Preferences: where and how the engine runs. The inference device (the CPU, a CUDA GPU when
 this torch build sees one, or "a GPU when there is one") and the mesh resolution take effect the
 next time the app starts (the weights are loaded onto the device once, and a session's meshes keep
-one resolution, which its recording names); the torch threads take effect at once. The choices are
+one resolution, which its recording names), or at once where the engine could not start on the device it
+had (a GPU that is not here: there is no session to keep); the torch threads take effect at once. The choices are
 kept (``app.settings.Preferences.engine``); ``--device``, ``--resolution`` and ``--threads`` on the
 command line win over them for that run."""
 

@@ -145,7 +145,8 @@ class WeightsMixin:
             self.set_engine_preferences(dlg.engine())
 
     def set_engine_preferences(self, engine: dict) -> None:
-        """Keep ``engine`` (``PreferencesDialog.engine``) for the next start; the threads are set now."""
+        """Keep ``engine`` (``PreferencesDialog.engine``) for the next start; the threads are set now, and an engine
+        that could not start (its device is not here) starts now with another device."""
         old = self.prefs.engine()
         self.prefs.set_engine(engine["device"], engine["resolution"], engine["threads"])
         self._sync_prefs()
@@ -156,6 +157,19 @@ class WeightsMixin:
         was, now = _engine_key(old["device"], old["resolution"]), _engine_key(engine["device"], engine["resolution"])
         changed = [k for k in ("device", "resolution") if now[k] != was[k]]
         later = [k for k in changed if now[k] != running[k]]
+        if (self.engine_state == "unavailable" and now["device"] != running["device"] and not self.study.active
+                and self._identity_fn == self._options_identity):
+            # the engine did not start (a GPU not here): there is no session to keep, so it starts now with the
+            # new choice, the drawing kept (it said "from the next start": the app had to be closed and opened)
+            self._bundle_identity = None
+            self.options = dataclasses.replace(self.options, device=engine["device"],
+                                               resolution=int(engine["resolution"]))
+            self.factory = make_factory(self.options)
+            self.notify("The engine starts now with the new device…", toast=False)
+            self._load_session(self.category)
+            if engine["threads"] != old["threads"]:
+                self.set_threads(engine["threads"])
+            return
         said = []
         if later and unkept:
             flags = " and ".join(f"--{k}" for k in later)

@@ -228,3 +228,21 @@ def test_a_step_that_runs_out_of_memory_says_so_in_one_line_and_what_may_help(ma
     assert "the shape is as it was" in err and "Edit > Preferences" in err and "\n" not in err, err
     assert "PYTORCH_CUDA_ALLOC_CONF" not in err and "enforce fail" not in err
     assert w.shape is shape
+
+
+def test_an_engine_that_did_not_start_on_its_device_starts_when_another_is_chosen(make_window, demo_bundle):
+    """A GPU kept in the preferences is not here: generation is unavailable. Choosing the CPU in Edit > Preferences
+    said "The new device will be used from the next start of the app": the app had to be closed and opened again.
+    There is no session to keep, so the engine starts now, and the drawing stays."""
+    from app.sessions import SessionOptions
+
+    w = make_window(session_factory=None, options=SessionOptions(weights=str(demo_bundle), device="cuda:0",
+                                                                 resolution=32, threads=None))
+    assert w.engine_state == "unavailable" and "CUDA" in w.engine_error, w.engine_error
+    draw_chair(w)
+    strokes = w.history.current.ink
+    w.set_engine_preferences({"device": "cpu", "resolution": 64, "threads": -1})
+    assert w.engine_state == "ready", w.last_message
+    assert w.history.current.ink == strokes and w.options.device == "cpu" and w.options.resolution == 64
+    assert w.prefs.engine()["device"] == "cpu"  # kept for the next starts as well
+    generated(w)
