@@ -139,8 +139,14 @@ class CanvasMixin:
             return True
         if h.refresh_reference(np.asarray(sketch, np.float32)):
             self._refresh_all()
-            self.notify(f"Restored your strokes at {self._view_text(self.key)}. The shape has changed since you drew "
-                        "them: the reference sketch under them is the current shape's.")
+            where = self._view_text(self.key)
+            if h.current.base_kind == "reference":
+                self.notify(f"Restored your strokes at {where}. The shape has changed since you drew them: the "
+                            "reference sketch under them is the current shape's.")
+            else:  # the canvas holds the user's own drawing (loaded, or the old reference's pixels moved): kept
+                self.notify(f"Restored your strokes at {where}. The shape has changed since you drew them; your "
+                            "drawing here stays as it is (R puts the current shape's reference sketch under the "
+                            "strokes instead).")
         return True
 
     # -- clearing, the mask, undo and redo, sketch images -------------------------------------------

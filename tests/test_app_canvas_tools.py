@@ -434,7 +434,8 @@ def test_a_draft_restored_after_the_shape_changed_lies_over_the_current_shape_s_
 
 
 def test_a_draft_over_a_loaded_drawing_keeps_it_when_it_comes_back(window, tmp_path):
-    """Only the engine's reference sketch is replaced under a restored draft: a drawing the user loaded stays."""
+    """Only the engine's reference sketch is replaced under a restored draft: a drawing the user loaded stays, and
+    after the shape changed the message says so (not that the reference sketch under the strokes is the new one)."""
     import cv2
     import numpy as np
 
@@ -450,6 +451,18 @@ def test_a_draft_over_a_loaded_drawing_keeps_it_when_it_comes_back(window, tmp_p
     key(w, Qt.Key.Key_Right)
     w.set_view(*b)
     assert w.history.current is mine and mine.base_kind == "image"
+    key(w, Qt.Key.Key_Right)
+    key(w, Qt.Key.Key_Right)
+    key(w, Qt.Key.Key_A, Qt.KeyboardModifier.ControlModifier)
+    key(w, Qt.Key.Key_Delete)
+    key(w, Qt.Key.Key_P)
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert w.shape.kind == "refine", w.last_message
+    w.set_view(*b)
+    cur = w.history.current
+    assert cur.base_kind == "image" and np.array_equal(cur.base, mine.base) and cur.ink == mine.ink
+    assert "your drawing here stays" in w.last_message and "R puts" in w.last_message, w.last_message
 
 
 def test_ctrl_z_after_a_late_reference_sketch_takes_back_the_stroke_not_the_reference(window):
