@@ -21,9 +21,20 @@ TURNTABLE_SIDE = 480
 class ExportMixin:
     """Writing the shape and pictures of it to files."""
 
-    def export_dialog(self) -> None:
-        if not self.has_shape:
+    def _nothing_to_export(self) -> bool:
+        """Whether there is no shape to write (said, before a file name is asked for): none yet, or an empty one
+        (a step that found no surface), which the export refused only once the file name was chosen."""
+        if not self.ready or not self.has_shape:
             self.notify("There is no shape to export yet.")
+            return True
+        if self.shape.n_faces == 0:
+            self.notify("The shape is empty: there is nothing to export. Draw more clearly and Generate (G) again, "
+                        "or Undo shape (Ctrl+Alt+Z) back to the last shape.")
+            return True
+        return False
+
+    def export_dialog(self) -> None:
+        if self._nothing_to_export():
             return
         path, filt = QtWidgets.QFileDialog.getSaveFileName(
             self, "Export the shape", self.prefs.start("export", f"{self.category}.obj"), EXPORT_FILTER)
@@ -36,8 +47,7 @@ class ExportMixin:
 
     def export_to(self, path: str | Path) -> bool:
         """Export the shape to ``path`` as File > Export options say (``self.export_options``)."""
-        if not self.ready or not self.has_shape:
-            self.notify("There is no shape to export yet.")
+        if self._nothing_to_export():
             return False
         p, opt = Path(path), self.export_options
         if opt.resolution:

@@ -134,3 +134,25 @@ def test_a_point_cloud_alone_is_shown_and_pictured_without_the_shape_placeholder
     v.set_points(None)
     assert text()
     v.close_viewer()
+
+
+def test_an_empty_shape_is_not_offered_for_export_before_a_file_name_is_chosen(make_window, tmp_path, monkeypatch):
+    """A step that found no surface (the viewer says The shape is empty): Export asked for a file name and only
+    then said there was no shape to export; the pictures said so before asking."""
+    import dataclasses
+
+    import trimesh
+    from PySide6 import QtWidgets
+
+    w = make_window()
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert w.has_shape
+    w._set_shape(dataclasses.replace(w.shape, mesh=trimesh.Trimesh(), normals=None))
+    assert w.has_shape and w.shape.n_faces == 0
+    asked = []
+    monkeypatch.setattr(QtWidgets.QFileDialog, "getSaveFileName",
+                        staticmethod(lambda *a, **k: asked.append(a) or (str(tmp_path / "chair.obj"), "")))
+    w.export_dialog()
+    assert not asked and "The shape is empty" in w.last_message, w.last_message
+    assert not w.export_to(tmp_path / "chair.stl") and not (tmp_path / "chair.stl").exists()
