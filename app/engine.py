@@ -235,7 +235,10 @@ def _execute(job, holder: Holder) -> Reply:
         value = fn(holder)
         return Reply(gen, kind, channel, value=value, seconds=time.perf_counter() - t0)
     except Exception as e:  # every engine error reaches the user as a message
-        log.debug("job %s failed:\n%s", kind, traceback.format_exc())
+        # a bad input or a missing file is the user's message; anything else (an IndexError, an AttributeError: a
+        # bug) is logged with its traceback where a bug report finds it (it was at debug level: never shown)
+        expected = isinstance(e, (ValueError, OSError, RuntimeError, KeyError, TypeError, MemoryError, Closing))
+        (log.debug if expected else log.error)("job %s failed:\n%s", kind, traceback.format_exc())
         return Reply(gen, kind, channel, error=_message(e), exc_type=type(e).__name__,
                      seconds=time.perf_counter() - t0)
 

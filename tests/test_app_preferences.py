@@ -246,3 +246,29 @@ def test_an_engine_that_did_not_start_on_its_device_starts_when_another_is_chose
     assert w.history.current.ink == strokes and w.options.device == "cpu" and w.options.resolution == 64
     assert w.prefs.engine()["device"] == "cpu"  # kept for the next starts as well
     generated(w)
+
+
+def test_a_job_that_fails_with_a_bug_logs_its_traceback_and_a_bad_input_does_not(caplog):
+    """An engine job that failed for a bug (an IndexError) showed the user "IndexError: list index out of range" and
+    logged its traceback at debug level only, so that even ``-v`` gave a bug report nothing to go on."""
+    import logging
+
+    from app.engine import Engine
+
+    e = Engine(sync=True)
+    got = []
+    e.replied.connect(got.append)
+
+    def bug(holder):
+        return [][1]
+
+    def bad_input(holder):
+        raise ValueError("the sketch is empty")
+
+    with caplog.at_level(logging.INFO, logger="app.engine"):
+        e.submit("generate", bug, channel="shape")
+        e.submit("generate", bad_input, channel="shape")
+    assert [r.error for r in got] == ["IndexError: list index out of range", "the sketch is empty"]
+    errors = [r for r in caplog.records if r.levelno >= logging.ERROR]
+    assert len(errors) == 1 and "Traceback" in errors[0].getMessage() and "[][1]" in errors[0].getMessage()
+    e.shutdown()
