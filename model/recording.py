@@ -141,6 +141,10 @@ GPU) and the replay runs in fp32 (a CPU without native bf16, where emulated bf16
 a step): rounding alone moves the meshes by a few percent (three two-step chair sessions, bundled
 weights: IoU 0.978-0.988, mean 0.983, ``scripts/replay_precision.py``; docs/user_study.md)."""
 _ID_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,80}$")
+_SLOT_RE = re.compile(r"^\d{8}T\d{6}-\d+-[0-9a-f]{6}$")
+"""The name of an autosave slot (``AutosaveStore``: its start time, process ID and a random tag). Nothing else under
+the autosave folder is listed, restored or removed: ``$GA_SKETCHING_AUTOSAVE_DIR`` may name a folder that holds the
+user's own files too."""
 
 
 class SessionFileError(ValueError):
@@ -1442,7 +1446,7 @@ class AutosaveStore:
     def _slots(self) -> list[Path]:
         if not self.root.is_dir():
             return []
-        return [p for p in self.root.iterdir() if p.is_dir() and p != self.slot and _ID_RE.match(p.name)]
+        return [p for p in self.root.iterdir() if p.is_dir() and p != self.slot and _SLOT_RE.match(p.name)]
 
     def _lock(self, slot: Path) -> dict | None:
         torn = {"pid": -1, "host": self.host, "started": "?"}  # a torn lock: its writer is gone
@@ -1512,7 +1516,7 @@ class AutosaveStore:
             rel = Path(path).resolve().relative_to(self.root.resolve())
         except (ValueError, OSError):
             return None
-        return self.root / rel.parts[0] if rel.parts else None
+        return self.root / rel.parts[0] if rel.parts and _SLOT_RE.match(rel.parts[0]) else None
 
     def running(self, slot: Path) -> bool:
         """Whether ``slot`` is this instance's or that of an instance running on this host."""

@@ -271,7 +271,7 @@ def test_a_session_is_not_saved_into_the_autosave_folder_which_the_app_clears_ou
     w = make_window()
     draw_chair(w)
     key(w, Qt.Key.Key_G)
-    for target in (w.autosave.root / "mine", w.autosave.slot / "mine.zip"):
-        assert not w.save_session_to(target)
-        assert "inside the autosave folder" in w.last_error and not target.exists()
+    target = w.autosave.slot / "mine.zip"
+    assert not w.save_session_to(target)
+    assert "inside the autosave folder" in w.last_error and not target.exists()
     assert w.save_session_to(tmp_path / "mine")

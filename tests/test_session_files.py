@@ -288,26 +288,28 @@ def test_damaged_autosaves_and_locks_are_skipped_not_raised(tmp_path):
     root = tmp_path / "auto"
     me = AutosaveStore(root)
     me.acquire()
-    for name, text in (("list", "[1]"), ("number", "5"), ("null", "null")):
-        d = root / f"slot-{name}" / "rec"
+    for i, text in enumerate(("[1]", "5", "null")):  # a list, a number, null
+        d = root / f"20200101T00000{i}-1-abcdef" / "rec"
         d.mkdir(parents=True)
         (d / "session.json").write_text(text)
         assert AutosaveStore.latest(d.parent) is None
     good = _recorder(1)
+    names = {"list": "20200101T000000-2-000001", "inf": "20200101T000000-2-000002",
+             "huge": "20200101T000000-2-000003", "nan": "20200101T000000-2-000004", "str": "20200101T000000-2-000005"}
     for name, lock in (("list", "[1]"), ("inf", '{"pid": Infinity}'), ("huge", '{"pid": 100000000000000000000000}'),
                        ("nan", '{"pid": NaN}'), ("str", '"x"')):
-        slot = root / f"lock-{name}"
+        slot = root / names[name]
         (slot / good.id).mkdir(parents=True)
         good.save(slot / good.id)
         (slot / "lock.json").write_text(lock)
     found = me.crashed()  # every one of them is a crash whose writer is gone
-    assert sorted(c.slot.name for c in found) == sorted(f"lock-{n}" for n in ("list", "inf", "huge", "nan", "str"))
+    assert sorted(c.slot.name for c in found) == sorted(names.values())
     assert all(c.steps == 1 for c in found) and me.previous() is not None
-    slot = root / "lock-list"
+    slot = root / names["list"]
     doc = json.loads((slot / good.id / "session.json").read_text())
     doc["steps"] = 7
     (slot / good.id / "session.json").write_text(json.dumps(doc))
-    assert {c.slot.name: c.steps for c in me.crashed()}["lock-list"] == 0
+    assert {c.slot.name: c.steps for c in me.crashed()}[names["list"]] == 0
     me.prune()  # reads the same locks and autosaves
     assert me.slot.is_dir()
 
@@ -538,3 +540,23 @@ def test_load_session_can_collect_damaged_files_instead_of_raising(good):
     (good / other).unlink()
     with pytest.raises(SessionFileError, match="is missing"):  # (a missing one is not opened around)
         load_session(good, [])
+
+
+def test_an_autosave_folder_that_holds_the_users_own_folders_leaves_them_alone(tmp_path):
+    """``$GA_SKETCHING_AUTOSAVE_DIR`` set to a folder of the user's (Documents, say): every start's clean-up removed
+    each of its sub-folders that held no autosave, or more than five that held a saved session, and Recover listed
+    (then removed with the restored work) a folder of saved sessions. Only the app's own slots are touched."""
+    root = tmp_path / "Documents"
+    (root / "Photos").mkdir(parents=True)
+    (root / "Photos" / "cat.jpg").write_bytes(b"jpeg")
+    for i in range(7):
+        (root / f"chairs{i}").mkdir()
+        _recorder(1).save(root / f"chairs{i}" / "mine")  # a folder of saved sessions
+    old = AutosaveStore(root)
+    old.save(_recorder(1))  # a real autosave of a closed run
+    me = AutosaveStore(root, keep=1)
+    me.acquire()
+    assert [c.slot for c in me.recoverable()] == [old.slot] and me.slot_of(root / "chairs0" / "mine") is None
+    me.prune()
+    assert (root / "Photos" / "cat.jpg").exists() and all((root / f"chairs{i}" / "mine").is_dir() for i in range(7))
+    assert old.slot.is_dir() and me.slot_of(old.slot / "x") == old.slot
