@@ -185,6 +185,8 @@ class MainWindow(UiMixin, EngineMixin, CanvasMixin, ViewMixin, ShapeMixin, Input
         self._pending_open = None
         self._restored_slot: Path | None = None
         """A restored autosave's slot, removed once this window's own autosave holds its work."""
+        self._autosave_failed = ""
+        """Why the last autosave failed ("" when it worked)."""
         self._damaged_source: Path | None = None
         """A session opened with damaged files left out: Save does not write over it unasked."""
         self._restore_offered = False

@@ -186,6 +186,7 @@ class FilesMixin:
         self.engine.submit("autosave", job, channel="autosave")
 
     def _reply_autosave(self, r: Reply) -> None:
+        self._autosave_failed = r.error or ""
         if r.error:
             self.last_error = f"Autosave failed: {r.error}"
             self.notify(self.last_error, toast=False)
@@ -532,6 +533,9 @@ class FilesMixin:
         keep = (" The autosave of it (strokes not generated yet included: quitting autosaves them) stays for File > "
                 "Recover autosave."
                 if self.autosave is not None and self.act_autosave.isChecked() else "")
+        if keep and self._autosave_failed:  # (the autosave on quitting is likely to fail as well)
+            keep = (f" The last autosave failed ({self._autosave_failed}): it may not hold this work, so save it "
+                    "first (File > Save session as, to another drive if this one is full).")
         return f"Quit GA-Sketching? The current {self._work_words()} are not saved in a session file.{keep}"
 
     # -- files dropped on the window --------------------------------------------------------------

@@ -275,3 +275,20 @@ def test_a_session_is_not_saved_into_the_autosave_folder_which_the_app_clears_ou
     assert not w.save_session_to(target)
     assert "inside the autosave folder" in w.last_error and not target.exists()
     assert w.save_session_to(tmp_path / "mine")
+
+
+def test_the_quit_question_does_not_promise_an_autosave_that_failed(make_window, monkeypatch):
+    """With the autosave failing (a full disk), the quit question still said the autosave keeps the work for
+    File > Recover autosave. It says the autosave failed, and to save first; once it works again, as before."""
+    w = make_window()
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert "stays for File > Recover autosave" in w._quit_question()
+    real = w.autosave.save
+    monkeypatch.setattr(w.autosave, "save", lambda *a, **k: (_ for _ in ()).throw(OSError(28, "No space left")))
+    w._autosave()
+    q = w._quit_question()
+    assert "stays for File > Recover" not in q and "last autosave failed" in q and "No space left" in q
+    monkeypatch.setattr(w.autosave, "save", real)
+    w._autosave()
+    assert "stays for File > Recover autosave" in w._quit_question()
