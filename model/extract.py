@@ -246,8 +246,11 @@ def mesh_from_grid(values: np.ndarray, res: int, level: float = 0.5) -> trimesh.
     v = np.pad(values, 1, constant_values=min(float(values.min()), 0.0))
     verts, faces, _, _ = marching_cubes(v, level, spacing=(1.0 / res,) * 3)
     verts = verts - 0.5 - 1.0 / res
-    # skimage orients faces for "inside = below level"; we want outward normals for inside > level
-    return trimesh.Trimesh(verts, faces[:, ::-1], process=True)
+    # skimage orients faces for "inside = below level"; we want outward normals for inside > level. Its vertices
+    # are shared by the faces already; ``process`` would merge those that lie at one point (a corner whose value
+    # is the level: every edge there puts its vertex on it), leaving degenerate faces and edges of four faces: a
+    # mesh that is not watertight (a 256^3 export of a chair had 4 such edges, for 3D printing a broken STL)
+    return trimesh.Trimesh(verts, faces[:, ::-1], process=False)
 
 
 def _upsample_corners(vals: np.ndarray) -> np.ndarray:

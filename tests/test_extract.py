@@ -37,6 +37,19 @@ def test_corner_layout_and_empty_field():
         Extractor(ball_and_plate).coarse_to_fine(100, base=32)
 
 
+def test_a_corner_at_exactly_the_threshold_keeps_the_mesh_watertight():
+    """Marching cubes puts the vertex of every edge at a corner whose value is the threshold on that corner;
+    merged into one vertex they left degenerate faces and edges of four faces (a 256^3 export of a chair was
+    not watertight: a broken STL for a 3D printer)."""
+    v = np.zeros((7, 7, 7), np.float32)
+    v[2:5, 2:5, 2:5] = 1.0
+    v[3, 3, 2] = 0.5  # a corner of the solid's face at exactly the threshold
+    m = mesh_from_grid(v, 6)
+    assert len(m.faces) and m.is_watertight and m.is_winding_consistent and m.volume > 0
+    f = np.asarray(m.faces)
+    assert not ((f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 0] == f[:, 2])).any()
+
+
 def faint_blob(p):
     """A broad region just below the threshold (0.42) with a small peak (0.65) between the corners
     of a 16^3 grid: a part thinner than a cell whose neighbourhood reads 'almost inside'."""
