@@ -211,7 +211,8 @@ class Salvage:
 def salvage(sf, damaged: list[tuple[str, str, str]], start: int) -> Salvage:
     """The part of ``sf`` (a ``SessionFile`` loaded with ``load_session(path, damaged)``) that opens despite its
     ``damaged`` files: the steps up to the first one from ``start`` (``resume_start``) that reads a damaged file,
-    the canvas without its damaged images (their strokes kept), the readable reference photos."""
+    the canvas without its damaged images (their strokes kept), the readable reference photos; none of the canvas
+    when its part of ``session.json`` is corrupt."""
     from dataclasses import replace
 
     bad = {rel: what for rel, what, _ in damaged}
@@ -233,12 +234,16 @@ def salvage(sf, damaged: list[tuple[str, str, str]], start: int) -> Salvage:
         elif rel not in used and (cut is None or all(rel != steps[cut].get(f) for f in REPLAY_FIELDS)):
             left.append(f"{rel} ({what}; not needed to open the session)")
     canvas_doc = sf.canvas
-    canvas = photos = None
-    if canvas_doc:
-        canvas = canvas_restore(canvas_doc, lambda name: None if name in bad else sf.image(name),
-                                generated=cut is None)
-        if isinstance(canvas_doc.get("underlays"), list):
-            canvas_doc = {**canvas_doc, "underlays": [u for u in canvas_doc["underlays"]
-                                                      if not (isinstance(u, dict) and u.get("image") in bad)]}
-    photos = underlays_restore(canvas_doc, sf.image)
+    canvas, photos = None, {}
+    try:
+        if canvas_doc:
+            canvas = canvas_restore(canvas_doc, lambda name: None if name in bad else sf.image(name),
+                                    generated=cut is None)
+            if isinstance(canvas_doc.get("underlays"), list):
+                canvas_doc = {**canvas_doc, "underlays": [u for u in canvas_doc["underlays"]
+                                                          if not (isinstance(u, dict) and u.get("image") in bad)]}
+        photos = underlays_restore(canvas_doc, sf.image)
+    except ValueError as e:  # the canvas part of session.json is corrupt: the shape's steps open all the same
+        canvas, photos = None, {}
+        left.append(f"the canvas (its strokes not generated yet, kept drafts and reference photos: {e})")
     return Salvage(sf, canvas, photos, left)

@@ -292,3 +292,19 @@ def test_the_quit_question_does_not_promise_an_autosave_that_failed(make_window,
     monkeypatch.setattr(w.autosave, "save", real)
     w._autosave()
     assert "stays for File > Recover autosave" in w._quit_question()
+
+
+def test_a_corrupt_canvas_part_leaves_the_shape_to_open(make_window, tmp_path):
+    """The canvas part of session.json damaged (a stroke's points garbage): the whole session was refused. The
+    shape's steps open, and the message says the canvas was left out and why."""
+    w1 = make_window()
+    draw_chair(w1)
+    key(w1, Qt.Key.Key_G)
+    p = _saved(w1, tmp_path / "s")
+    doc = json.loads((p / "session.json").read_text())
+    doc["canvas"]["strokes"][0]["points"] = "garbage"
+    (p / "session.json").write_text(json.dumps(doc))
+    w2 = make_window()
+    assert w2.open_session(p, confirm=False), w2.last_error
+    assert w2.has_shape and w2.shape.n_faces == w1.shape.n_faces
+    assert "the canvas (" in w2.last_error and "left out" in w2.last_error and w2.session_file is None
