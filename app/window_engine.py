@@ -19,13 +19,22 @@ def _article(word: str) -> str:
     return ("an " if word[:1] in "aeiou" else "a ") + word
 
 
-def _about_rows(session, category: str, identity: dict | None) -> list[tuple[str, str]]:
+def _about_rows(session, category: str, identity: dict | None, trained_on: str | None = None) -> list[tuple[str, str]]:
     """(label, text) rows naming what ``session`` runs on (``Session.about``), for Help > About and
     the status bar's engine label; a session without ``about`` gets its category and weights."""
     about = getattr(session, "about", None)
-    if callable(about):
-        return about(identity)
-    return [("category", category), ("weights", describe_weights(identity))]
+    rows = about(identity) if callable(about) else [("category", category), ("weights", describe_weights(identity))]
+    # weights trained on another category (File > Use weights' bundle is used for every category): said, as the
+    # command line's notice says it (``Session.about`` leaves the description's category out)
+    description = getattr(session, "description", None)
+    trained = trained_on or (description.get("category") if isinstance(description, dict) else None)
+    if isinstance(trained, str) and trained and trained != category:
+        rows.append((TRAINED_ON, f"{trained} shapes, not {category} shapes: expect a poor {category}"))
+    return rows
+
+
+TRAINED_ON = "trained on"
+"""The About row of weights trained on another category than the session's (``_about_rows``)."""
 
 
 class EngineMixin:
@@ -38,6 +47,8 @@ class EngineMixin:
         self.engine_about = []
         factory, wrec, ident = self.factory, self._wrec, self._identity_fn
         mirror = self._start_mirror(category)
+        # a bundle given for every category: its description's category (the session's says "given model")
+        trained = self._bundle_trained_on if self.options.weights and ident == self._options_identity else None
 
         def load(holder, cat=category):
             holder.session = None
@@ -46,7 +57,7 @@ class EngineMixin:
             holder.category = cat
             idn = ident(cat)
             wrec.on_load(holder.session, cat, idn, fresh=fresh)
-            return _about_rows(holder.session, cat, idn)
+            return _about_rows(holder.session, cat, idn, trained() if trained is not None else None)
 
         self.engine.submit("load", load, channel="load")
         self._refresh_all()
@@ -70,6 +81,21 @@ class EngineMixin:
 
         p = weights_path(category)
         return weights_identity(p) if p.exists() else weights_identity(kind="unknown")
+
+    def _bundle_trained_on(self) -> str | None:
+        """The category the description of ``options.weights`` names (runs in the worker: read once per bundle,
+        with its identity, until ``_use_options`` reads it anew), None where it names none or cannot be read."""
+        from model.weights import WeightsError, load_bundle
+
+        o = self.options
+        kept = getattr(self, "_bundle_trained", None)
+        if kept is None or kept[0] != o.weights:
+            try:
+                cat = (load_bundle(o.weights).get("description") or {}).get("category")
+            except WeightsError:
+                cat = None
+            kept = self._bundle_trained = (o.weights, cat if isinstance(cat, str) else None)
+        return kept[1]
 
     def _call(self, fn, callback, kind: str = "call") -> int:
         """Run ``fn(holder)`` in the worker; ``callback(value, error)`` on the GUI thread, also when
@@ -139,7 +165,9 @@ class EngineMixin:
                 self.notify(f"The weights chosen with File > Use weights ({gone}) are gone: the bundled weights are "
                             "in use.", toast=True)
             else:
-                self.notify(f"Ready: draw {_article(self.category)} and press Generate (G).", toast=False)
+                other = dict(self.engine_about).get(TRAINED_ON)
+                self.notify(f"Ready: draw {_article(self.category)} and press Generate (G)."
+                            + (f" These weights were trained on {other}." if other else ""), toast=False)
             self._autosave()
             if not self._restore_offered:
                 self._restore_offered = True

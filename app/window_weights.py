@@ -127,7 +127,7 @@ class WeightsMixin:
     def _use_options(self, options: SessionOptions) -> None:
         """A new engine factory from ``options``; the session starts over with a new recording."""
         self.options = options
-        self._bundle_identity = None  # the new factory reads its bundle anew (``_options_identity``)
+        self._bundle_identity = self._bundle_trained = None  # the new factory reads its bundle anew
         self.factory = make_factory(options)
         self._identity_fn = self._options_identity
         self.engine.invalidate()

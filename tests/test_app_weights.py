@@ -256,3 +256,23 @@ def test_a_kept_bundle_that_cannot_be_read_at_the_start_says_the_way_back(make_w
     assert w.engine_state == "unavailable"
     assert "cut.pt is corrupt" in w.last_message and "File > Use the bundled weights goes back" in w.last_message
     assert w.use_bundled_weights(confirm=False) and w.options.weights is None
+
+
+def test_weights_trained_on_another_category_are_said_at_each_start_of_a_session_they_do_not_fit(
+        make_window, demo_bundle, tmp_path):
+    """File > Use weights' bundle is used for every category: after a switch to a category it was not trained on,
+    the window said only "Ready: draw a chair" (the command line says "trained on airplane shapes, not chair:
+    expect a poor chair"), and Help > About left the training category out."""
+    from app.sessions import SessionOptions
+    from model import weights
+
+    tiny = weights.load_bundle(demo_bundle)
+    planes = weights.save_bundle(tmp_path / "planes.pt", tiny["state_dict"], tiny["net_config"],
+                                 {"category": "airplane"})
+    w = make_window(session_factory=None, options=SessionOptions(weights=str(planes), resolution=32, threads=None),
+                    category="airplane")
+    assert w.engine_state == "ready" and "trained on" not in w.last_message, w.last_message
+    assert "trained on" not in dict(w.about_rows())
+    assert w.switch_category("chair", confirm=False) and w.engine_state == "ready"
+    assert "These weights were trained on airplane shapes, not chair shapes: expect a poor chair" in w.last_message
+    assert dict(w.about_rows())["trained on"].startswith("airplane shapes, not chair shapes")
