@@ -411,7 +411,11 @@ class FilesMixin:
         if not found:
             self.notify(f"There is no earlier autosave (in {self.autosave.root}).")
             return False
-        i = 0 if len(found) == 1 else self.choose_autosave([_autosave_label(c) for c in found])
+        labels: list[str] = []
+        for c in found:  # (each its own: the dialog answers with the text picked)
+            label = _autosave_label(c)
+            labels.append(label if label not in labels else f"{label} ({sum(x.startswith(label) for x in labels) + 1})")
+        i = 0 if len(found) == 1 else self.choose_autosave(labels)
         if i is None:
             return False
         p = found[i].session

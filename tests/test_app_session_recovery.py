@@ -308,3 +308,25 @@ def test_a_corrupt_canvas_part_leaves_the_shape_to_open(make_window, tmp_path):
     assert w2.open_session(p, confirm=False), w2.last_error
     assert w2.has_shape and w2.shape.n_faces == w1.shape.n_faces
     assert "the canvas (" in w2.last_error and "left out" in w2.last_error and w2.session_file is None
+
+
+def test_two_autosaves_alike_to_the_second_get_labels_of_their_own(make_window, monkeypatch):
+    """Two autosaves of the same time, category and steps had the same line in Recover's list, so picking the
+    second (the dialog answers with the text) restored the first."""
+    import os
+    import time
+
+    from model.recording import AutosaveStore
+
+    for _ in range(2):
+        w = make_window()
+        draw_chair(w)
+        w._autosave()
+        t = time.mktime((2024, 5, 1, 12, 0, 0, 0, 0, -1))
+        os.utime(AutosaveStore.latest(w.autosave.slot) / "session.json", (t, t))
+        w.close()
+    w3 = make_window()
+    shown = []
+    monkeypatch.setattr(w3, "choose_autosave", lambda labels: (shown.append(labels), None)[1])
+    assert not w3.recover_autosave()
+    assert len(shown[0]) == 2 and len(set(shown[0])) == 2
