@@ -186,8 +186,13 @@ class FilesMixin:
         self.engine.submit("autosave", job, channel="autosave")
 
     def _reply_autosave(self, r: Reply) -> None:
+        first = r.error and not self._autosave_failed
         self._autosave_failed = r.error or ""
-        if r.error:
+        if first:  # the first of a run of failures gets a message box: a crash now would lose the work
+            self.report_error(f"Autosave failed: {r.error}. Until it works again a crash loses the work since the "
+                              "last autosave: save the session (File > Save session as, to another drive if this "
+                              "one is full).")
+        elif r.error:
             self.last_error = f"Autosave failed: {r.error}"
             self.notify(self.last_error, toast=False)
         elif r.value is not None and r.value[1] is not None and r.value[1] == self._restored_slot:

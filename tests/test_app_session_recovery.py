@@ -330,3 +330,25 @@ def test_two_autosaves_alike_to_the_second_get_labels_of_their_own(make_window, 
     monkeypatch.setattr(w3, "choose_autosave", lambda labels: (shown.append(labels), None)[1])
     assert not w3.recover_autosave()
     assert len(shown[0]) == 2 and len(set(shown[0])) == 2
+
+
+def test_the_first_failed_autosave_of_a_run_is_a_message_box_not_only_a_status_line(make_window, monkeypatch):
+    """An autosave that failed (a full disk) said so in the status bar only, where the next message hid it. The first
+    failure of a run is an error (a message box with dialogs) saying what to do; the next ones stay in the status
+    bar, and a failure after one that worked is said again."""
+    w = make_window()
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    errors = []
+    monkeypatch.setattr(w, "report_error", lambda text: errors.append(text))
+    real = w.autosave.save
+    monkeypatch.setattr(w.autosave, "save", lambda *a, **k: (_ for _ in ()).throw(OSError(28, "No space left")))
+    w._autosave()
+    w._autosave()
+    assert len(errors) == 1 and "No space left" in errors[0] and "Save session as" in errors[0]
+    assert "Autosave failed" in w.last_error
+    monkeypatch.setattr(w.autosave, "save", real)
+    w._autosave()
+    monkeypatch.setattr(w.autosave, "save", lambda *a, **k: (_ for _ in ()).throw(OSError(28, "No space left")))
+    w._autosave()
+    assert len(errors) == 2
