@@ -135,7 +135,11 @@ class CanvasMixin:
         h, self._draft_ref = getattr(self, "_draft_ref", None), None
         if h is None or h is not self.history:
             return False
-        if self.engine.busy_on("shape"):  # (a step from these strokes may be running: the shape changes anyway)
+        if self.engine.busy_on("shape"):
+            # a shape step asked for since (Generate pressed at once): asked again, the reply comes after the step's,
+            # from the shape it makes (the step's own bookkeeping holds this draft's states: not changed under it)
+            self._draft_ref = h
+            self._request_reference()
             return True
         if h.refresh_reference(np.asarray(sketch, np.float32)):
             self._refresh_all()

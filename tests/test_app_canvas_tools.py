@@ -484,3 +484,38 @@ def test_ctrl_z_after_a_late_reference_sketch_takes_back_the_stroke_not_the_refe
     key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
     cur = w.history.current
     assert not cur.ink and cur.base is ref and not w.history.dirty and not w.act_undo.isEnabled()
+
+
+def test_a_draft_restored_and_generated_at_once_gets_the_new_shape_s_reference(make_window):
+    """The reference sketch asked for a restored draft came while a Generate pressed at once was running: it was
+    left out (the step holds the draft's states), and the draft's stale reference stayed under the strokes for
+    good. It is asked again and comes after the step, from the shape the step made."""
+    import numpy as np
+
+    from model.cameras import View
+
+    w = make_window(sync=False)
+    assert wait_until(lambda: w.engine_state == "ready", 20)
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert wait_until(lambda: w.has_shape and not w.engine.busy, 30), w.last_message
+    w.set_view(120, 15)
+    assert wait_until(lambda: not w.engine.busy, 20)
+    draw(w.canvas, [[(0.1, 0.1), (0.3, 0.12)]])
+    w.set_view(200, 15)
+    assert wait_until(lambda: not w.engine.busy, 20)
+    key(w, Qt.Key.Key_A, Qt.KeyboardModifier.ControlModifier)
+    key(w, Qt.Key.Key_Delete)
+    key(w, Qt.Key.Key_P)
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)  # the shape changes while the draft at 120 is away
+    assert wait_until(lambda: w.shape.kind == "refine" and not w.engine.busy, 30), w.last_message
+    w.set_view(120, 15)  # its reference sketch asked for...
+    key(w, Qt.Key.Key_G)  # ...and Generate pressed before it comes
+    assert wait_until(lambda: not w.engine.busy and w.shape.n_views == 3, 30), w.last_message
+    pump(50)
+    assert not w.engine.busy
+    now = np.asarray(w.engine.holder.session.reference_sketch(View(120.0, 15.0)).sketch, np.float32)
+    cur = w.history.current
+    assert cur.base_kind == "reference" and np.array_equal(cur.base, now) and len(cur.ink) == 1
+    assert not w.history.dirty  # generated: not a draft to keep
