@@ -104,8 +104,8 @@ class SketchCanvas(QtWidgets.QWidget):
         self.setFocusPolicy(QtCore.Qt.FocusPolicy.StrongFocus)
         self.setSizePolicy(QtWidgets.QSizePolicy.Policy.Expanding, QtWidgets.QSizePolicy.Policy.Expanding)
         self.setToolTip("Left-drag: draw with the current tool. Right-drag: rotate the view.\n"
-                        "Mouse wheel: scale the shape. Ctrl + wheel: zoom the canvas; Space + drag (or middle-drag)\n"
-                        "pans it.\n"
+                        "Mouse wheel: scale the shape. Ctrl + wheel: zoom the canvas.\n"
+                        "Space + drag (touchpad, pen) or middle-drag: pan the zoomed canvas.\n"
                         "Shift + mask brush: remove from the mask; Ctrl + mask: a lasso fills a region.\n"
                         "Shift + line or bar: angles in 15\u00b0 steps. Select tool: lasso, then drag.")
         self.tool = Tool.PEN
