@@ -481,10 +481,19 @@ class FilesMixin:
         from .playback import PlaybackWindow
 
         try:
-            win = PlaybackWindow(load_session(path), self)
+            damaged: list = []
+            sf = load_session(path, damaged)
+            needed = [d for d in damaged if not d[0].startswith("canvas/")]  # (it shows the steps, not the canvas)
+            if needed:
+                raise SessionFileError(needed[0][2])
+            win = PlaybackWindow(sf, self)
         except (SessionFileError, ValueError) as e:
             self.report_error(f"Could not play back the session: {e}")
             return None
+        if damaged:
+            self.notify(f"Playing back {_name(path)}; its damaged canvas image{'s' if len(damaged) != 1 else ''} "
+                        f"({', '.join(d[0] for d in damaged)}) {'are' if len(damaged) != 1 else 'is'} not needed for "
+                        "that.", toast=False)
         self._playbacks = [w for w in self._playbacks if isValid(w)] + [win]  # a closed one is deleted
         win.show()
         return win

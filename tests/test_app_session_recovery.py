@@ -352,3 +352,20 @@ def test_the_first_failed_autosave_of_a_run_is_a_message_box_not_only_a_status_l
     monkeypatch.setattr(w.autosave, "save", lambda *a, **k: (_ for _ in ()).throw(OSError(28, "No space left")))
     w._autosave()
     assert len(errors) == 2
+
+
+def test_play_back_shows_a_session_whose_canvas_image_is_damaged(make_window, tmp_path):
+    """File > Play back session shows the steps, not the canvas, yet a damaged canvas image refused it; a damaged
+    step sketch is still refused, naming it."""
+    w = make_window()
+    assert w.load_sketch(_sketch_png(tmp_path))
+    key(w, Qt.Key.Key_G)
+    draw(w.canvas, [[(0.2, 0.8), (0.8, 0.8)]])
+    p = _saved(w, tmp_path / "s")
+    doc = json.loads((p / "session.json").read_text())
+    (p / doc["canvas"]["bases"][0]).write_bytes(b"garbage")
+    pb = w.play_back(p)
+    assert pb is not None and doc["canvas"]["bases"][0] in w.last_message
+    pb.close()
+    (p / doc["steps"][0]["sketch"]).write_bytes(b"garbage")
+    assert w.play_back(p) is None and doc["steps"][0]["sketch"] in w.last_error
