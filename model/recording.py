@@ -1377,10 +1377,12 @@ class AutosaveStore:
         self.keep = keep
         self.slot = self.root / f"{time.strftime('%Y%m%dT%H%M%S')}-{os.getpid()}-{uuid.uuid4().hex[:6]}"
         self.host = socket.gethostname()
+        self._acquired = False  # between acquire and release: the lock is kept there
 
     # -- the lock -------------------------------------------------------------------------------
 
     def acquire(self) -> Path:
+        self._acquired = True
         self.slot.mkdir(parents=True, exist_ok=True)
         _write_bytes(self.slot / self.LOCK, _json_bytes({"pid": os.getpid(), "host": self.host,
                                                          "started": utc_now()}))
@@ -1389,6 +1391,7 @@ class AutosaveStore:
     def release(self) -> None:
         """A clean exit: remove the lock (the autosave stays, for File > Recover); an empty slot
         goes altogether."""
+        self._acquired = False
         try:
             (self.slot / self.LOCK).unlink()
         except FileNotFoundError:
@@ -1404,6 +1407,10 @@ class AutosaveStore:
         rename -- the commit point. Then other recordings of this slot and canvas files the new
         document does not use are removed."""
         d = self.slot / recorder.id
+        if self._acquired and not (self.slot / self.LOCK).exists():
+            # the slot was removed while the app ran (the autosave folder cleared by hand): without its lock this
+            # instance's autosave read as a closed run's, which another one would list, restore and then delete
+            self.acquire()
         files, doc = recorder.snapshot(canvas, canvas_images)
         for rel, data in files.items():
             p = d / rel

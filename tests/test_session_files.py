@@ -560,3 +560,21 @@ def test_an_autosave_folder_that_holds_the_users_own_folders_leaves_them_alone(t
     me.prune()
     assert (root / "Photos" / "cat.jpg").exists() and all((root / f"chairs{i}" / "mine").is_dir() for i in range(7))
     assert old.slot.is_dir() and me.slot_of(old.slot / "x") == old.slot
+
+
+def test_an_autosave_whose_slot_was_removed_while_running_puts_its_lock_back(tmp_path):
+    """The autosave folder cleared by hand while the app ran: the next autosave wrote the slot again without its
+    lock, so another instance listed this running one's autosave as a closed run's (Recover restored it, then
+    removed it). The lock comes back with it."""
+    root = tmp_path / "auto"
+    me = AutosaveStore(root)
+    me.acquire()
+    me.save(_recorder(1))
+    shutil.rmtree(root)
+    me.save(_recorder(1))
+    assert (me.slot / "lock.json").exists()
+    other = AutosaveStore(root)
+    other.acquire()
+    assert other.recoverable() == [] and other.running(me.slot)
+    me.release()
+    assert [c.slot for c in other.recoverable()] == [me.slot]
