@@ -194,9 +194,17 @@ class ExportMixin:
         if p.is_dir():
             self.report_error(f"Could not save the {what} image: {p} is a folder; choose a file name.")
             return False
-        if not img.save(str(p)):
-            self.report_error(f"Could not save the {what} image to {p}: it cannot be written there "
-                              "(a folder without write permission, or an unknown picture type).")
+        # written beside it, then put in its place: a write that fails part way (a full disk), or a type Qt cannot
+        # write (which QImage.save finds out only after emptying the file), left a picture of that name empty
+        tmp = p.with_name(f".{p.name}.part")
+        try:
+            if not img.save(str(tmp), p.suffix[1:].lower()):
+                raise OSError("")
+            os.replace(tmp, p)
+        except OSError as e:
+            tmp.unlink(missing_ok=True)
+            why = e.strerror or "a folder without write permission, a full disk, or an unknown picture type"
+            self.report_error(f"Could not save the {what} image to {p}: it cannot be written there ({why}).")
             return False
         self.notify(f"Saved the {what} image to {p}.", toast=False)
         return True

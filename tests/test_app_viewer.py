@@ -156,3 +156,33 @@ def test_an_empty_shape_is_not_offered_for_export_before_a_file_name_is_chosen(m
     w.export_dialog()
     assert not asked and "The shape is empty" in w.last_message, w.last_message
     assert not w.export_to(tmp_path / "chair.stl") and not (tmp_path / "chair.stl").exists()
+
+
+def test_a_picture_that_cannot_be_written_leaves_the_one_of_that_name_as_it_was(make_window, tmp_path, monkeypatch):
+    """Save 3D view image (or the sketch image) over an earlier picture: a write that failed part way (a full
+    disk) left that picture empty or half written; the new one is written beside it, then put in its place."""
+    from PySide6 import QtGui
+
+    w = make_window()
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    pics = tmp_path / "pictures"
+    pics.mkdir()
+    old = pics / "chair 3d.png"
+    assert w.save_view_image(old)
+    kept = old.read_bytes()
+    assert kept[:4] == b"\x89PNG"
+    real = QtGui.QImage.save
+
+    def full_disk(self, name, *a, **k):
+        with open(name, "wb") as f:
+            f.write(b"\x89PN")  # the first bytes, then the disk is full
+        return False
+
+    monkeypatch.setattr(QtGui.QImage, "save", full_disk)
+    w.last_error = ""
+    assert not w.save_view_image(old)
+    assert "Could not save the 3D view image" in w.last_error
+    assert old.read_bytes() == kept and sorted(p.name for p in pics.iterdir()) == ["chair 3d.png"]
+    monkeypatch.setattr(QtGui.QImage, "save", real)
+    assert w.save_sketch_image(pics / "sketch.jpg") and (pics / "sketch.jpg").read_bytes()[:2] == b"\xff\xd8"
