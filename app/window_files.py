@@ -368,6 +368,7 @@ class FilesMixin:
             steps = [c for c in crashed if c.steps]
             crashed = [c for c in crashed if not c.steps]
             if steps:
+                self._restore_offered = False  # offered by the first load that works (File > Use weights)
                 self.notify(f"The autosave of a run that did not close properly holds {steps[0].steps} shape "
                             f"step{'s' if steps[0].steps != 1 else ''}, which need the model: it is kept, and "
                             "offered again once weights are loaded.", toast=False)

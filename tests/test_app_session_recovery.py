@@ -122,9 +122,9 @@ def test_drawing_without_a_model_is_autosaved_and_restored_after_a_crash(make_wi
     assert load_session(AutosaveStore.latest(w2.autosave.slot)).canvas is not None
 
 
-def test_an_autosave_with_shape_steps_waits_for_the_model(make_window, tmp_path, monkeypatch):
-    """Without a model an autosave with shape steps cannot be replayed: it is said, kept, and offered again by the
-    next window that has the model."""
+def test_an_autosave_with_shape_steps_waits_for_the_model(make_window, factory, tmp_path, monkeypatch):
+    """Without a model an autosave with shape steps cannot be replayed: it is said, kept, and offered again once the
+    window has a model (it was offered only by the next start)."""
     from app.main_window import MainWindow
 
     w1 = make_window()
@@ -137,8 +137,13 @@ def test_an_autosave_with_shape_steps_waits_for_the_model(make_window, tmp_path,
     w2 = make_window(session_factory=_no_model)
     assert wait_until(lambda: "need the model" in w2.last_message, 10), w2.last_message
     assert not asked and (crashed / "lock.json").exists()
-    w3 = make_window()
-    assert wait_until(lambda: w3.has_shape, 10) and asked and "1 shape step" in asked[0]
+    w2.factory = factory  # weights loaded in that window (as File > Use weights does)
+    w2._load_session(w2.category)
+    assert wait_until(lambda: w2.has_shape, 10) and asked and "1 shape step" in asked[0]
+    asked.clear()
+    make_window()
+    pump(50)
+    assert not asked  # restored: not offered again
 
 
 def test_a_canvas_autosave_while_a_session_opens_never_mixes_the_two(make_window, factory, tmp_path, monkeypatch):
