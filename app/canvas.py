@@ -483,6 +483,16 @@ class SketchCanvas(QtWidgets.QWidget):
             return
         super().keyReleaseEvent(e)
 
+    def event(self, e: QtCore.QEvent) -> bool:
+        if (e.type() == QtCore.QEvent.Type.NativeGesture
+                and e.gestureType() == QtCore.Qt.NativeGestureType.ZoomNativeGesture):
+            # a touchpad's pinch (macOS, Linux): zooms the canvas about the fingers, as Ctrl + wheel does (Windows
+            # sends a pinch as Ctrl + wheel already); before, it did nothing
+            self.set_zoom(self.zoom * (1.0 + e.value()), e.position())
+            e.accept()
+            return True
+        return super().event(e)
+
     def enterEvent(self, e) -> None:
         self._hovered = True
         self._watch_space(True)

@@ -569,3 +569,30 @@ def test_a_lasso_in_the_margin_beside_a_zoomed_in_canvas_selects_nothing_hidden(
     assert not made
     lasso(x, int(f.left()) + 40)  # into the square
     assert len(made) == 1
+
+
+def test_a_touchpad_pinch_zooms_the_canvas_about_the_fingers(canvas):
+    """A pinch on a touchpad (macOS and Linux send it as a native zoom gesture) did nothing: only Ctrl + wheel
+    zoomed. It zooms about the fingers, in and out, within the canvas's zoom range."""
+    from app.canvas import ZOOM_MAX
+
+    c = canvas
+    dev = QtGui.QPointingDevice.primaryPointingDevice()
+
+    def pinch(value, x, y):
+        pos = QtCore.QPointF(c.to_widget(x, y))
+        ev = QtGui.QNativeGestureEvent(Qt.NativeGestureType.ZoomNativeGesture, dev, 2, pos, pos,
+                                       QtCore.QPointF(c.mapToGlobal(pos)), value, QtCore.QPointF(0, 0))
+        QtCore.QCoreApplication.sendEvent(c, ev)
+        return pos
+
+    under = c.to_normalized(QtCore.QPointF(c.to_widget(0.3, 0.3)))
+    pos = pinch(0.5, 0.3, 0.3)
+    assert c.zoom == pytest.approx(1.5)
+    assert c.to_normalized(pos) == pytest.approx(under, abs=1e-6)  # the point under the fingers stays there
+    for _ in range(10):
+        pinch(0.5, 0.3, 0.3)
+    assert c.zoom == ZOOM_MAX
+    for _ in range(20):
+        pinch(-0.5, 0.5, 0.5)
+    assert c.zoom == 1.0
