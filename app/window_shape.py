@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 from PySide6 import QtGui, QtWidgets
 
-from model.extract import MIRROR_DEFAULT, MIRRORS
+from model.extract import MIRROR_DEFAULT, MIRRORS, whole_scale
 
 from .engine import Reply, ShapeState, shape_state
 from .session_io import sketch_strokes
@@ -405,6 +405,7 @@ class ShapeMixin:
             self.report_error(f"Scaling failed: {r.error}")
             return
         st, ref, key, factor = r.value
+        before = self.shape
         self._set_shape(st)
         hist, sent, held, with_sketch = getattr(self, "_pending_scale", (None, None, False, False))
         if with_sketch and hist is not self.history:  # the canvas turned to another view during the step: the
@@ -434,9 +435,21 @@ class ShapeMixin:
                 hist.push(dataclasses.replace(new, ink=tuple(s.scaled(factor) for s in kept)))
         if self._wheel_total is not None:
             self.canvas.preview_zoom = self._wheel_total / max(st.scale, 1e-6)
-        self.notify(f"Scale {st.scale:.2f}.", toast=False)
+        self.notify(f"Scale {st.scale:.2f}." + _cut_off_note(before, st), toast=False)
         self._refresh_all()
         self._autosave()
+
+
+def _cut_off_note(before, after) -> str:
+    """What a scaling up says when the shape before it, grown by as much, would pass the faces of the cube the
+    feature tensor covers: the parts beyond are cut off there, so the shape stops growing whole."""
+    if before is None or after.scale <= before.scale + 1e-9:
+        return ""
+    limit = whole_scale(before.mesh.vertices, before.scale) if before.mesh is not None else None
+    if limit is None or after.scale <= limit * 1.001:
+        return ""
+    return (f" The shape no longer fits the modelling space: past scale {limit:.2f} its parts beyond the space's "
+            f"edges are cut off. Scroll back (or Ctrl+Alt+Z) to keep it whole.")
 
 
 OUTSIDE_MASK_PX = 20

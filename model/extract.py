@@ -40,6 +40,16 @@ class Extraction:
     evaluated: int
 
 
+def whole_scale(vertices, scale: float) -> float | None:
+    """The largest accumulated scale at which a shape meshed as ``vertices`` at accumulated ``scale``
+    still lies whole in the cube [-0.5, 0.5]^3 that the feature tensor covers, if it grew with the
+    scale: a larger global scale (the mouse wheel) cuts it off at the cube's faces. None without
+    vertices."""
+    v = np.asarray(vertices, np.float64).reshape(-1, 3)
+    reach = float(np.abs(v).max()) if len(v) else 0.0
+    return float(scale) * 0.5 / reach if reach > 0 else None
+
+
 def corner_points(res: int) -> np.ndarray:
     """(res+1, res+1, res+1, 3) float32 corner positions, indexed [ix, iy, iz]."""
     c = np.linspace(-0.5, 0.5, res + 1, dtype=np.float32)

@@ -498,6 +498,24 @@ def test_the_wheel_at_the_scale_limit_adds_no_step(window):
     assert len(w.shape.timeline) == len(st.timeline) + 1
 
 
+def test_scaling_up_past_the_modelling_space_says_the_shape_is_cut_off(window):
+    """The wheel went on to 'Scale 3.00' while the shape, pressed against the faces of the cube the feature tensor
+    covers, stopped growing (a chair of the bundled weights: 0.85 wide from scale 2 on): nothing said why."""
+    from model.extract import whole_scale
+
+    w = window
+    st = generated(w)
+    limit = whole_scale(st.mesh.vertices, st.scale)
+    assert limit is not None and limit > 1.05
+    w.set_scale(1.0 + 0.5 * (limit - 1.0))  # grown within the space: no word of it
+    assert w.shape.kind == "scale" and "no longer fits" not in w.last_message
+    w.set_scale(3.0)
+    assert w.shape.scale == pytest.approx(3.0) and "no longer fits the modelling space" in w.last_message
+    assert "Scale 3.00." in w.last_message
+    w.set_scale(1.0)  # scaling down says nothing of it
+    assert "no longer fits" not in w.last_message
+
+
 def _wheel_notches(canvas, notches: int) -> None:
     """A real mouse-wheel event over the middle of the canvas, ``notches`` notches away from the user."""
     pos = QtCore.QPointF(canvas.to_widget(0.5, 0.5))

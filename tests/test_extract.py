@@ -122,3 +122,12 @@ def test_a_resolution_below_the_base_grid_is_refused_not_answered_at_the_base():
     with pytest.raises(ValueError, match="power of two"):
         Extractor(ball_and_plate).coarse_to_fine(16, base=32)
     assert Extractor(ball_and_plate).coarse_to_fine(32, base=32).resolution == 32
+
+
+def test_whole_scale_is_where_a_shape_reaches_the_feature_cube():
+    from model.extract import whole_scale
+
+    v = np.array([[-0.25, 0.0, 0.1], [0.2, -0.1, 0.0]])
+    assert whole_scale(v, 1.0) == pytest.approx(2.0)  # 0.25 from the centre: twice as large reaches 0.5
+    assert whole_scale(v, 1.5) == pytest.approx(3.0)  # made at scale 1.5 already
+    assert whole_scale(np.zeros((0, 3)), 1.0) is None
