@@ -148,7 +148,7 @@ class EngineMixin:
             self.engine_error = r.error
             self.engine_error_kind = r.exc_type  # what the unavailable text suggests (``_unavailable_text``)
             if "CUDA" in r.error:
-                self.engine_error += " (Edit > Preferences chooses the device for the next start)"
+                self.engine_error += " (choose another device in Edit > Preferences: the engine then starts at once)"
             self.notify(self._unavailable_text(), timeout=0, toast=False)  # the way out too (was the reason only)
             log.warning("engine unavailable: %s", r.error)
         else:

@@ -239,6 +239,7 @@ def test_an_engine_that_did_not_start_on_its_device_starts_when_another_is_chose
     w = make_window(session_factory=None, options=SessionOptions(weights=str(demo_bundle), device="cuda:0",
                                                                  resolution=32, threads=None))
     assert w.engine_state == "unavailable" and "CUDA" in w.engine_error, w.engine_error
+    assert "choose another device in Edit > Preferences: the engine then starts at once" in w.last_message
     draw_chair(w)
     strokes = w.history.current.ink
     w.set_engine_preferences({"device": "cpu", "resolution": 64, "threads": -1})
@@ -270,5 +271,5 @@ def test_a_job_that_fails_with_a_bug_logs_its_traceback_and_a_bad_input_does_not
         e.submit("generate", bad_input, channel="shape")
     assert [r.error for r in got] == ["IndexError: list index out of range", "the sketch is empty"]
     errors = [r for r in caplog.records if r.levelno >= logging.ERROR]
-    assert len(errors) == 1 and "Traceback" in errors[0].getMessage() and "[][1]" in errors[0].getMessage()
+    assert len(errors) == 1 and "Traceback" in errors[0].getMessage() and ", in bug" in errors[0].getMessage()
     e.shutdown()
