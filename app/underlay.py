@@ -14,6 +14,7 @@ files as a grey PNG beside the canvas's other images.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -55,6 +56,8 @@ class Underlay:
             raise ValueError(f"opacity {self.opacity} is not in (0, 1]")
         if not MIN_SCALE <= self.scale <= MAX_SCALE:
             raise ValueError(f"scale {self.scale} is not in [{MIN_SCALE}, {MAX_SCALE}]")
+        if not all(0.0 <= c <= 1.0 for c in self.center):  # (NaN too) as ``moved`` keeps it: on the drawing area
+            raise ValueError(f"centre {self.center} is not on the drawing area ([0, 1] x [0, 1])")
 
     def rect(self) -> tuple[float, float, float, float]:
         """``(left, top, width, height)`` in normalized canvas coordinates."""
@@ -91,10 +94,15 @@ class Underlay:
     @classmethod
     def from_placement(cls, image: np.ndarray, d: dict) -> Underlay:
         """Inverse of ``placement``; raises ``ValueError`` for a corrupt entry."""
+        def on_canvas(v) -> float:  # (a centre that could never show, NaN or far off: back on the drawing area,
+            v = float(v)  # where a drag or Fit reference photo can reach it; the rest of the canvas is not lost)
+            return min(max(v, 0.0), 1.0) if math.isfinite(v) else 0.5
+
         try:
             return cls(image=np.asarray(image, np.uint8), view=(int(d["view"][0]) % 360, int(d["view"][1])),
                        name=str(d.get("name", "")), opacity=float(d.get("opacity", DEFAULT_OPACITY)),
-                       center=(float(d["center"][0]), float(d["center"][1])), scale=float(d.get("scale", 1.0)))
+                       center=(on_canvas(d["center"][0]), on_canvas(d["center"][1])),
+                       scale=float(d.get("scale", 1.0)))
         except (KeyError, IndexError, TypeError, ValueError) as e:
             raise ValueError(f"a reference photo of the canvas is corrupt ({e})") from e
 

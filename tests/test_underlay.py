@@ -72,6 +72,14 @@ def test_underlay_placement_moves_scales_and_round_trips():
         Underlay(np.zeros((10, 10), np.float32), (0, 0))
     with pytest.raises(ValueError, match="opacity"):
         Underlay(_photo(), (0, 0), opacity=0.0)
+    # a session file's photo placed where it could never show (NaN, far off) came back invisible, and no drag
+    # brought a NaN centre back; it comes back on the drawing area (the session's canvas is not refused for it)
+    for centre, want in (([float("nan"), 0.3], (0.5, 0.3)), ([0.5, float("inf")], (0.5, 0.5)),
+                         ([40.0, -2.0], (1.0, 0.0))):
+        got = Underlay.from_placement(s.image, dict(s.placement(), center=centre))
+        assert got.center == want and got.moved(-0.1, 0.1).center == pytest.approx((want[0] - 0.1, want[1] + 0.1))
+    with pytest.raises(ValueError, match="centre"):
+        Underlay(_photo(), (0, 0), center=(float("nan"), 0.5))
 
 
 def test_session_files_keep_reference_photos(tmp_path):
