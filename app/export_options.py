@@ -25,12 +25,17 @@ def ok_cancel_layout(dialog: QtWidgets.QDialog, form: QtWidgets.QLayout, *below:
 
 
 class ExportOptionsDialog(QtWidgets.QDialog):
-    def __init__(self, options: ExportOptions, parent=None):
+    def __init__(self, options: ExportOptions, parent=None, shown_resolution: int | None = None):
+        """``shown_resolution``: the session's mesh resolution (Edit > Preferences), where a finer surface offered
+        is no finer than the one shown."""
         super().__init__(parent)
         self.setWindowTitle("Export options")
         form = QtWidgets.QFormLayout()
         self.surface = QtWidgets.QComboBox()
         for value, text in RESOLUTIONS:
+            if value and shown_resolution and shown_resolution >= value:
+                text = (f"{text.split(' (')[0]} (no finer than shown: the mesh resolution is {shown_resolution}\u00b3, "
+                        "Edit > Preferences)")
             self.surface.addItem(text, value)
         self.smooth = QtWidgets.QSpinBox()
         self.smooth.setRange(0, 100)

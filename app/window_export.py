@@ -67,7 +67,7 @@ class ExportMixin:
     def export_options_dialog(self) -> None:
         from .export_options import ExportOptionsDialog
 
-        dlg = ExportOptionsDialog(self.export_options, self)
+        dlg = ExportOptionsDialog(self.export_options, self, shown_resolution=self.options.resolution)
         if dlg.exec() == QtWidgets.QDialog.DialogCode.Accepted:
             self.set_export_options(dlg.options())
 

@@ -8,6 +8,7 @@ so its field has a real surface; ~3 s once per module), at mesh resolution 32, w
 thread, so that a step takes a fraction of a second.
 """
 
+import dataclasses
 import time
 from pathlib import Path
 
@@ -811,6 +812,21 @@ def test_export_options_are_chosen_in_their_dialog_kept_between_runs_and_applied
     assert back.min_part.value() == 5
     back.surface.setCurrentIndex(1)
     assert back.options().resolution == 256
+
+
+def test_export_options_say_when_the_finer_surface_is_no_finer_than_shown(window, monkeypatch):
+    """At mesh resolution 256 (Edit > Preferences) 'Finer: 256³' was offered as finer: the export extracted the
+    field again, taking longer, for the same surface."""
+    from app.export_options import ExportOptionsDialog
+
+    w = window
+    seen = []
+    monkeypatch.setattr(ExportOptionsDialog, "exec", lambda dlg: seen.append(dlg.surface.itemText(1)) or 0)
+    for res in (256, 128):
+        monkeypatch.setattr(w, "options", dataclasses.replace(w.options, resolution=res))
+        w.export_options_dialog()
+    assert "no finer than shown: the mesh resolution is 256" in seen[0]
+    assert seen[1].startswith("Finer: 256") and "no finer" not in seen[1] and "takes longer" in seen[1]
 
 
 def test_bad_inputs_give_clear_messages_and_lose_nothing(window, tmp_path):
