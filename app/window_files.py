@@ -378,7 +378,8 @@ class FilesMixin:
         for other in crashed[1:]:
             self.autosave.forget(other.slot)
         more = len(crashed) - 1
-        text = (f"GA-Sketching did not close properly last time (process {c.pid}). Restore the autosaved "
+        proc = f" (process {c.pid})" if c.pid > 0 else ""  # (a torn lock names none: not "process -1")
+        text = (f"GA-Sketching did not close properly last time{proc}. Restore the autosaved "
                 f"session ({_steps_words(c.steps)}, last saved {_local_time(c.modified)})?"
                 + (f" ({more} other autosave{'s' if more != 1 else ''} of runs that did not close properly: File > "
                    "Recover autosave lists them.)" if more else ""))

@@ -374,3 +374,19 @@ def test_play_back_shows_a_session_whose_canvas_image_is_damaged(make_window, tm
     pb.close()
     (p / doc["steps"][0]["sketch"]).write_bytes(b"garbage")
     assert w.play_back(p) is None and doc["steps"][0]["sketch"] in w.last_error
+
+
+def test_the_crash_offer_of_a_torn_lock_names_no_process_minus_one(make_window, tmp_path, monkeypatch):
+    """A lock cut off mid-write (a power cut) is a crash whose process is unknown: the offer said "(process -1)"."""
+    from app.main_window import MainWindow
+
+    w1 = make_window()
+    draw_chair(w1)
+    w1._autosave()
+    crashed = _as_crashed(w1, tmp_path / "autosave")
+    (crashed / "lock.json").write_text('{"pid": 12')
+    asked = []
+    monkeypatch.setattr(MainWindow, "ask_restore", lambda self, text, answer: (asked.append(text), answer(False)))
+    make_window()
+    assert wait_until(lambda: asked, 10)
+    assert "did not close properly last time. Restore" in asked[0] and "process" not in asked[0]
