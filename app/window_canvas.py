@@ -117,28 +117,41 @@ class CanvasMixin:
         if op == "duplicate":
             self.notify("Copied: drag the copy where it belongs.", toast=False)
 
-    # -- a kept draft back at its view ------------------------------------------------------------
+    # -- the reference sketch arriving: a kept draft back at its view, the user's own drawing -------------
 
     def _draft_restored(self) -> None:
         """(``set_view``) A kept draft became the canvas: ask for the current shape's reference sketch at its view,
-        which takes the place of the one the draft was drawn over (``_reference_for_draft``)."""
-        self._draft_ref = self.history if self.has_shape else None
-        if self._draft_ref is not None:
+        which takes the place of the one the draft was drawn over (``_reference_arrived``)."""
+        self._ref_for = self.history if self.has_shape else None
+        if self._ref_for is not None:
             self._request_reference()
 
-    def _reference_for_draft(self, sketch) -> bool:
-        """The reference sketch at the current view arrived (``_reply_reference``): when it was asked for a restored
-        draft, every state of the draft drawn over an engine's reference sketch gets this one, the strokes kept
+    def _reference_asked_by_user(self) -> None:
+        """(``refresh_reference``) R: the reference sketch that comes goes onto whatever the canvas holds."""
+        self._ref_for = "user"
+
+    def _reference_arrived(self, sketch) -> bool:
+        """The reference sketch at the current view arrived (``_reply_reference``). Asked for a restored draft:
+        every state of the draft drawn over an engine's reference sketch gets this one, the strokes kept
         (``SketchHistory.refresh_reference``), and the user is told when it changed; a draft over its own
-        drawing (a loaded image, pixels moved) or over nothing keeps it. Returns whether it was such a reply (the
-        caller then puts nothing on the canvas)."""
-        h, self._draft_ref = getattr(self, "_draft_ref", None), None
-        if h is None or h is not self.history:
+        drawing (a loaded image, pixels moved) or over nothing keeps it. Asked by itself (a new view, a shape
+        step), it leaves a drawing of the user's not generated yet (a loaded image, moved pixels) where it is, and
+        says so. Returns whether it dealt with the reply (the caller then puts nothing on the canvas); asked with
+        R, it does not."""
+        asked, self._ref_for = getattr(self, "_ref_for", None), None
+        h = self.history
+        if isinstance(asked, str):
+            return False
+        if asked is not h:  # by itself (or for a draft no longer shown)
+            if h.dirty and h.current.base_kind == "image":
+                self.notify(f"The shape's reference sketch at {self._view_text(self.key)} came; your own drawing "
+                            "stays (R puts the reference sketch in its place).", toast=False)
+                return True
             return False
         if self.engine.busy_on("shape"):
             # a shape step asked for since (Generate pressed at once): asked again, the reply comes after the step's,
             # from the shape it makes (the step's own bookkeeping holds this draft's states: not changed under it)
-            self._draft_ref = h
+            self._ref_for = h
             self._request_reference()
             return True
         if h.refresh_reference(np.asarray(sketch, np.float32)):

@@ -187,7 +187,7 @@ class ViewMixin:
         if not self.has_shape:
             self.notify("There is no shape yet: draw and press Generate (G) first.")
             return
-        self._draft_ref = None  # (R puts the reference sketch on whatever the canvas holds)
+        self._reference_asked_by_user()  # (the reference sketch goes onto whatever the canvas holds)
         self._request_reference()
 
     def _request_reference(self) -> None:
@@ -208,7 +208,7 @@ class ViewMixin:
             self.notify(f"No reference sketch: {r.error}", toast=False)
         else:
             key, ref = r.value
-            if key == self.key and not self._reference_for_draft(ref.sketch):
+            if key == self.key and not self._reference_arrived(ref.sketch):
                 self._put_reference(ref.sketch)
         self._pump_reference()
 

@@ -519,3 +519,31 @@ def test_a_draft_restored_and_generated_at_once_gets_the_new_shape_s_reference(m
     cur = w.history.current
     assert cur.base_kind == "reference" and np.array_equal(cur.base, now) and len(cur.ink) == 1
     assert not w.history.dirty  # generated: not a draft to keep
+
+
+def test_a_late_reference_sketch_leaves_a_loaded_drawing_and_r_replaces_it(window, tmp_path):
+    """A sketch image loaded on a new view before its reference sketch came (the engine busy): the reference
+    sketch, arriving, took the loaded drawing's place (pushed on top). It stays, the user is told, and R (asked for)
+    puts the reference sketch in its place."""
+    import cv2
+    import numpy as np
+
+    from app.sketch import SketchHistory
+
+    w = window
+    generated(w)
+    key(w, Qt.Key.Key_Right)
+    w.history = SketchHistory()  # (as before its reference sketch comes)
+    w._refresh_all()
+    img = np.full((256, 256), 255, np.uint8)
+    cv2.rectangle(img, (60, 60), (190, 200), 0, 2)
+    cv2.imwrite(str(tmp_path / "mine.png"), img)
+    assert w.load_sketch(tmp_path / "mine.png")
+    mine = w.history.current
+    w._request_reference()  # the view's own request, replying late
+    assert w.history.current is mine and mine.base_kind == "image"
+    assert "your own drawing stays" in w.last_message and "R puts" in w.last_message, w.last_message
+    key(w, Qt.Key.Key_R)
+    assert w.history.current.base_kind == "reference"
+    key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    assert w.history.current is mine
