@@ -77,7 +77,11 @@ def _storyboard(a) -> int:
     from .storyboard import storyboard
 
     check_output_file(a.out, "the storyboard")
-    sf = load_session(a.session)
+    damaged: list = []  # a damaged sketch or mask (a copy cut short): its cell says so, the rest is drawn
+    sf = load_session(a.session, damaged)
+    for rel, what, why in damaged:
+        said = "its cell says so" if what.startswith("step") else "the storyboard does not show it"
+        print(f"warning: {rel} ({what}) cannot be read ({said}): {why}")
     pages = storyboard(sf, a.out, size=a.size)
     more = f", {len(pages)} pages: " + ", ".join(p.name for p in pages[1:]) + " beside it" if len(pages) > 1 else ""
     print(f"wrote {pages[0]} ({_steps(len(sf.steps))}{more})")

@@ -93,6 +93,15 @@ def step_label(i: int, step: dict) -> str:
     return text
 
 
+def step_images(sf, step: dict) -> tuple:
+    """``(sketch, mask, empty)`` of a step for its sketch cell (``sketch_cell``): the recorded sketch and mask
+    (None where there is none) and the text for a step without a sketch. A damaged image (a session read with
+    ``load_session(..., damaged)``) raises ``ValueError`` naming it."""
+    sketch = sf.sketch(step["sketch"]) if step.get("sketch") else None
+    mask = sf.mask(step["mask"]) if step.get("mask") else None
+    return sketch, mask, f"({step.get('kind', '?')}: no sketch)"
+
+
 def step_views(steps: list[dict]) -> list[View]:
     """The view of every step: its own, or for a step without one (undo, a Mirror toggle) the
     last earlier step's (``OVERVIEW`` before any)."""
@@ -154,15 +163,18 @@ def _text(img: np.ndarray, text: str, org, scale: float, color) -> None:
 def _step_row(sf, i: int, step: dict, view: View, size: int, width: int, mesh_rel: str | None) -> np.ndarray:
     import cv2
 
-    sketch = sf.sketch(step["sketch"]) if step.get("sketch") else None
-    mask = sf.mask(step["mask"]) if step.get("mask") else None
+    try:
+        sketch, mask, empty = step_images(sf, step)
+    except ValueError as e:  # a damaged sketch or mask (``load_session(..., damaged)``): the rest is drawn
+        log.warning("step %d: %s", i, e)
+        sketch, mask, empty = None, None, "unreadable sketch"
     try:
         mesh = sf.mesh(mesh_rel)
         cells = [mesh_cell(mesh, view, size), mesh_cell(mesh, OVERVIEW, size)]
     except ValueError as e:
         log.warning("step %d: %s", i, e)
         cells = [_cell("unreadable mesh", size)] * 2
-    cells.insert(0, sketch_cell(sketch, mask, size, f"({step.get('kind', '?')}: no sketch)"))
+    cells.insert(0, sketch_cell(sketch, mask, size, empty))
     row = np.full((LABEL_H + size + GAP, width, 3), 255, np.uint8)
     _text(row, step_label(i, step), (GAP + 2, LABEL_H - 7), 0.45, (30, 30, 30))
     for j, c in enumerate(cells):

@@ -749,3 +749,25 @@ def test_a_continued_recording_keeps_its_modified_time_until_a_new_step(demo, tm
     sf = load_session(rec.save(tmp_path / "s"))
     again = Recorder.from_session(sf)
     assert again.document()["modified"] == "2030-01-02T03:04:05.678Z" != again.created
+
+
+def test_a_storyboard_of_a_session_with_a_damaged_sketch_draws_the_rest(demo, tmp_path, capsys):
+    """One step sketch cut short (a copy that stopped) made ``session storyboard`` refuse the whole session (exit 2,
+    "not a readable PNG"), while File > Open session opens such a session without it: the board is drawn, the
+    damaged sketch's cell says so, and a warning names the file."""
+    import cv2
+
+    from model.cli import main
+    from model.storyboard import LABEL_H
+
+    _, rec = record(demo.model)
+    sess = rec.save(tmp_path / "s")
+    first = load_session(sess).steps[1]["sketch"]
+    (sess / first).write_bytes((sess / first).read_bytes()[:40])
+    board = tmp_path / "b.png"
+    assert main(["session", "storyboard", str(sess), "--out", str(board), "--size", "96"]) == 0
+    out = capsys.readouterr().out
+    assert f"warning: {first} (step 1's sketch) cannot be read (its cell says so)" in out and "wrote" in out, out
+    img = cv2.imread(str(board))
+    n = len(load_session(sess, []).steps)
+    assert img.shape[0] == LABEL_H + 6 + n * (LABEL_H + 96 + 4)  # every step has its row
