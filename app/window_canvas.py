@@ -81,7 +81,7 @@ class CanvasMixin:
     def select_all(self) -> None:
         self.set_tool(Tool.SELECT)
         cur = self.history.current
-        if not cur.has_ink:
+        if not cur.has_ink and not any(s.tool.adds for s in cur.ink):  # (strokes moved past the edge: selectable)
             self.notify("Nothing is drawn yet: there is nothing to select.")
             return
         # the canvas and every stroke's points: a stroke drawn on past the canvas's edge is taken whole (a lasso

@@ -547,3 +547,20 @@ def test_a_late_reference_sketch_leaves_a_loaded_drawing_and_r_replaces_it(windo
     assert w.history.current.base_kind == "reference"
     key(w, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
     assert w.history.current is mine
+
+
+def test_select_all_takes_back_strokes_moved_past_the_canvas_edge(window):
+    """A drawing dragged wholly past the canvas's edge (moving the selection): its strokes are kept (work, a draft
+    when the view turns) but Ctrl+A said "Nothing is drawn yet", so they could not be selected and dragged back."""
+    w = window
+    c = w.canvas
+    draw(c, [[(0.6, 0.4), (0.8, 0.45)]])
+    key(w, Qt.Key.Key_A, Qt.KeyboardModifier.ControlModifier)
+    w.edit_selection("move", (0.5, 0.0))  # (a drag past the edge of the widget too)
+    cur = w.history.current
+    assert not cur.has_ink and len(cur.ink) == 1 and w.history.dirty
+    key(w, Qt.Key.Key_Escape)
+    key(w, Qt.Key.Key_A, Qt.KeyboardModifier.ControlModifier)
+    assert c.selection is not None and len(c.selection.strokes) == 1, w.last_message
+    w.edit_selection("move", (-0.5, 0.0))
+    assert w.history.current.has_ink
