@@ -91,7 +91,7 @@ class PlaybackWindow(QtWidgets.QWidget):
         self.show_step(0)
 
     def show_step(self, i: int) -> None:
-        from model.storyboard import sketch_cell, step_label
+        from model.storyboard import sketch_cell, step_images, step_label
 
         i = int(min(max(i, 0), len(self.steps) - 1))
         if self.slider.value() != i:
@@ -99,15 +99,18 @@ class PlaybackWindow(QtWidgets.QWidget):
             return
         self.index = i
         step = self.steps[i]
-        sketch = self.sf.sketch(step["sketch"]) if step.get("sketch") else None
-        mask = self.sf.mask(step["mask"]) if step.get("mask") else None
-        cell = sketch_cell(sketch, mask, 256, f"({step.get('kind', '?')}: no sketch)")
+        unreadable = ""
+        try:
+            sketch, mask, empty = step_images(self.sf, step)
+        except ValueError as e:  # a damaged sketch or mask (``load_session(..., damaged)``): the rest plays
+            sketch, mask, empty, unreadable = None, None, "unreadable sketch", f"  \u2014 {e}"
+        cell = sketch_cell(sketch, mask, 256, empty)
         rgb = np.ascontiguousarray(cell[..., ::-1])  # OpenCV's BGR -> RGB
         img = QtGui.QImage(rgb.data, 256, 256, rgb.strides[0], QtGui.QImage.Format.Format_RGB888).copy()
         side = max(256, min(self.sketch_label.width(), self.sketch_label.height()) - 4)
         self.sketch_label.setPixmap(QtGui.QPixmap.fromImage(img).scaled(
             side, side, QtCore.Qt.AspectRatioMode.KeepAspectRatio, QtCore.Qt.TransformationMode.SmoothTransformation))
-        text = step_label(i, step) + f"   (step {i + 1} of {len(self.steps)})"
+        text = step_label(i, step) + f"   (step {i + 1} of {len(self.steps)})" + unreadable
         try:
             mesh = self.sf.mesh(self.meshes[i])  # a step that kept the shape (a point cloud set) shows it
         except ValueError as e:

@@ -1,0 +1,55 @@
+"""File > Play back session's window (app.playback) on sessions that are not whole: a damaged step sketch."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("PySide6")
+pytest.importorskip("pyvistaqt")
+
+from app_support import GUI_MARKS, chair_strokes, demo_one_thread  # noqa: E402,F401
+
+pytestmark = GUI_MARKS
+
+
+def _three_steps(demo, tmp_path):
+    import cv2
+
+    from model.cameras import View
+    from model.recording import Recorder, engine_settings
+    from model.session import Session
+
+    s = Session("chair", model=demo.model, resolution=32, history=8)
+    rec = Recorder("chair", None, engine_settings(s))
+    for az in (30.0, 90.0, 150.0):
+        sk = np.zeros((256, 256), np.float32)
+        for poly in chair_strokes(View(az, 15.0)):
+            cv2.polylines(sk, [(np.asarray(poly) * 255).round().astype(np.int32)], False, 1.0, 2)
+        rec.generate(s, sk, View(az, 15.0))
+    return rec.save(tmp_path / "three")
+
+
+def test_a_damaged_step_sketch_is_said_at_its_step_and_the_rest_plays(qtbot, demo, tmp_path):
+    """A session read with its damaged files left out (``load_session(path, damaged)``, as File > Open session
+    reads one): the playback window raised at the damaged sketch's step, so the session could not be played at
+    all; the step now says its sketch cannot be read, and shows its mesh, and every other step plays."""
+    from app.playback import PlaybackWindow
+    from model.recording import load_session
+
+    path = _three_steps(demo, tmp_path)
+    rel = load_session(path).steps[1]["sketch"]
+    (path / rel).write_bytes((path / rel).read_bytes()[:40])  # a copy cut short
+    damaged = []
+    sf = load_session(path, damaged)
+    assert [d[0] for d in damaged] == [rel]
+    pb = PlaybackWindow(sf)
+    qtbot.addWidget(pb)
+    for i in range(3):
+        pb.slider.setValue(i)
+        assert pb.index == i and pb.viewer.n_faces > 0 and not pb.sketch_label.pixmap().isNull()
+        assert (rel in pb.step_label.text()) == (i == 1), pb.step_label.text()
+    pb.play_button.setChecked(True)  # plays through it
+    pb.slider.setValue(0)
+    pb._tick()
+    pb._tick()
+    assert pb.index == 2
+    pb.close()
