@@ -131,9 +131,12 @@ def load_bundle(path: Path, map_location=None) -> dict:
                            f"(expected format {BUNDLE_FORMAT}): {_load_error(e)}") from e
     if not isinstance(b, dict) or b.get("kind") != KIND:
         raise WeightsError(f"{path} is not a GA-Sketching weights file (expected kind {KIND!r}, format {BUNDLE_FORMAT})")
-    if b.get("format") not in READABLE_FORMATS:
-        raise WeightsError(f"{path} has weights format {b.get('format')}; this version reads formats "
-                           f"{', '.join(map(str, READABLE_FORMATS))}")
+    fmt = b.get("format")
+    if isinstance(fmt, bool) or fmt not in READABLE_FORMATS:  # (True == 1, and "2" read as "format 2")
+        newer = isinstance(fmt, int) and not isinstance(fmt, bool) and fmt > max(READABLE_FORMATS)
+        raise WeightsError(f"{path} has weights format {fmt!r}; this version reads formats "
+                           f"{', '.join(map(str, READABLE_FORMATS))}"
+                           + (" (it was written by a newer GA-Sketching: update the app to use it)" if newer else ""))
     state, quantized = b.get("state_dict"), b.pop("quantized", {})
     if (not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values())
             or not isinstance(quantized, dict) or not isinstance(b.get("net_config"), dict)

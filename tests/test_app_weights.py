@@ -276,3 +276,23 @@ def test_weights_trained_on_another_category_are_said_at_each_start_of_a_session
     assert w.switch_category("chair", confirm=False) and w.engine_state == "ready"
     assert "These weights were trained on airplane shapes, not chair shapes: expect a poor chair" in w.last_message
     assert dict(w.about_rows())["trained on"].startswith("airplane shapes, not chair shapes")
+
+
+def test_a_bundle_of_a_newer_or_odd_format_says_which_and_what_to_do(make_window, demo_bundle, tmp_path):
+    """A bundle whose format is the text "2" was refused as "has weights format 2; this version reads formats 1, 2"
+    (a contradiction on its face), one with format True was read as format 1, and a newer format said nothing of
+    updating the app."""
+    import torch
+
+    from app.sessions import SessionOptions
+
+    b = torch.load(demo_bundle, weights_only=True)
+    w = make_window(options=SessionOptions(resolution=32, threads=None))
+    for fmt, said in ((3, "has weights format 3; this version reads formats 1, 2 (it was written by a newer "
+                          "GA-Sketching: update the app to use it)"),
+                      ("2", "has weights format '2'; this version reads formats 1, 2"),
+                      (True, "has weights format True")):
+        p = tmp_path / "odd.pt"
+        torch.save(dict(b, format=fmt), p)
+        assert w.load_weights(p, confirm=False)
+        assert said in w.last_error and w.options.weights is None, w.last_error
