@@ -213,10 +213,7 @@ class SketchCanvas(QtWidgets.QWidget):
             self._end_left_drag()  # turned off mid-drag: the photo stays (and is kept) where it is shown
         self.adjust_underlay = bool(on)
         self._ul_from = self._ul_start = None
-        if on:
-            self.setCursor(QtCore.Qt.CursorShape.SizeAllCursor)
-        else:
-            self.unsetCursor()
+        self.set_tool_cursor(QtCore.Qt.CursorShape.SizeAllCursor if on else None)
         self.update()
 
     def _underlay_qimage(self) -> QtGui.QImage:
@@ -394,6 +391,16 @@ class SketchCanvas(QtWidgets.QWidget):
             else:
                 self._restore_cursor()
             self._watch_space(self._hovered)
+
+    def set_tool_cursor(self, shape: QtCore.Qt.CursorShape | None) -> None:
+        """The cursor of the tool in use (None: the default). While Space is held it is the one the hand gives back
+        (a tool picked meanwhile took the hand away, and Space's release brought back the old tool's cursor)."""
+        if self._space_held or self.space_panning:
+            self._cursor_before = (shape is not None, QtGui.QCursor(shape) if shape is not None else QtGui.QCursor())
+        elif shape is None:
+            self.unsetCursor()
+        else:
+            self.setCursor(shape)
 
     def _restore_cursor(self) -> None:
         if self._cursor_before is not None:

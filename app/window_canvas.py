@@ -31,10 +31,10 @@ class CanvasMixin:
         self.canvas.tool = tool
         self.act_adjust_photo.setChecked(False)
         if tool is Tool.SELECT:
-            self.canvas.setCursor(QtCore.Qt.CursorShape.CrossCursor)
+            self.canvas.set_tool_cursor(QtCore.Qt.CursorShape.CrossCursor)
         else:
             self.canvas.set_selection(None)
-            self.canvas.unsetCursor()
+            self.canvas.set_tool_cursor(None)
         if not self.tool_actions[tool if tool is not Tool.UNMASK else Tool.MASK].isChecked():
             self.tool_actions[tool].setChecked(True)
         self.canvas.update()
@@ -292,7 +292,7 @@ class CanvasMixin:
         if on:
             self.notify("Drag to move the reference photo, turn the wheel to scale it; Shift+T or a tool when done.")
         elif self.canvas.tool is Tool.SELECT:
-            self.canvas.setCursor(QtCore.Qt.CursorShape.CrossCursor)
+            self.canvas.set_tool_cursor(QtCore.Qt.CursorShape.CrossCursor)
 
     def _on_underlay_adjusted(self, u: Underlay) -> None:
         if self.photo is None or u.view != self.key:

@@ -564,3 +564,18 @@ def test_select_all_takes_back_strokes_moved_past_the_canvas_edge(window):
     assert c.selection is not None and len(c.selection.strokes) == 1, w.last_message
     w.edit_selection("move", (-0.5, 0.0))
     assert w.history.current.has_ink
+
+
+def test_a_tool_picked_while_space_is_held_keeps_the_hand_and_gets_its_cursor_after(window):
+    """V pressed while Space was held (the hand showing) put the Select tool's cross in the hand's place, and Space's
+    release then brought back the pen's arrow for the Select tool."""
+    w = window
+    c = w.canvas
+    QTest.keyPress(c, Qt.Key.Key_Space)
+    assert c.cursor().shape() == Qt.CursorShape.OpenHandCursor
+    key(w, Qt.Key.Key_V)
+    assert c.tool is c.tool.SELECT and c.cursor().shape() == Qt.CursorShape.OpenHandCursor
+    QTest.keyRelease(c, Qt.Key.Key_Space)
+    assert c.cursor().shape() == Qt.CursorShape.CrossCursor
+    key(w, Qt.Key.Key_P)
+    assert c.cursor().shape() == Qt.CursorShape.ArrowCursor
