@@ -71,6 +71,15 @@ def _local_time(stamp: str) -> str:
         return str(stamp)
 
 
+
+def _recorder(wrec, category: str) -> Recorder:
+    """The window's recording (in the worker). With no model loaded (the app opens without weights, and the canvas
+    works) there is none: the drawing is saved and autosaved all the same, in a recording without steps (a model
+    loaded later carries it on: switch_category)."""
+    if wrec.recorder is None:
+        wrec.recorder = Recorder(category, weights_identity(kind="unknown"))
+    return wrec.recorder
+
 class FilesMixin:
     """Session files, autosave, recovery, and dropped files."""
 
@@ -79,13 +88,20 @@ class FilesMixin:
 
     def save_session(self) -> None:
         """Save to the session file the work came from or was last saved to; the first time, ask where."""
-        if self.session_file is not None and self.ready:
+        if self.session_file is not None and self._can_file:
             self.save_session_to(self.session_file)
         else:
             self.save_session_dialog()
 
+    @property
+    def _can_file(self) -> bool:
+        """Whether sessions can be saved, opened and recovered now: with a model, or with none (the app opened
+        without weights still lets you draw: the drawing is saved in a session without steps, which opens without
+        a model), not while one loads."""
+        return self.engine_state != "loading"
+
     def save_session_dialog(self) -> None:
-        if not self.ready:
+        if not self._can_file:
             self.notify(self._unavailable_text())
             return
         path, filt = QtWidgets.QFileDialog.getSaveFileName(
@@ -100,7 +116,7 @@ class FilesMixin:
     def save_session_to(self, path: str | Path) -> bool:
         """Save the recording and the canvas to ``path`` (a folder; ``.zip``: one archive), in the
         worker, after the steps already asked for."""
-        if not self.ready:
+        if not self._can_file:
             self.notify(self._unavailable_text())
             return False
         if self._pending_open is not None:  # (its replay would have put the opened steps beside this canvas)
@@ -119,12 +135,10 @@ class FilesMixin:
         self.finish_shape_step(lambda: (self.statusBar().showMessage("Saving after the step that is running\u2026"),
                                         self.statusBar().repaint()))
         canvas, images = self._canvas_snapshot()
-        p, wrec, marker = Path(path), self._wrec, self._work_marker()
+        p, wrec, marker, cat = Path(path), self._wrec, self._work_marker(), self.category
 
         def job(holder):
-            if wrec.recorder is None:
-                raise ValueError("there is no session to save yet")
-            return wrec.recorder.save(p, canvas, images), len(wrec.recorder), marker
+            return _recorder(wrec, cat).save(p, canvas, images), len(wrec.recorder), marker
 
         self.engine.submit("save", job, channel="save")
         return True
@@ -174,11 +188,7 @@ class FilesMixin:
         taken = self._restored_slot  # discarded once this autosave holds its work
 
         def job(holder):
-            if wrec.recorder is None and work:
-                # no model loaded (the app opens without weights, and the canvas works): the drawing is autosaved
-                # all the same, in a recording without steps (a model loaded later carries it on: switch_category)
-                wrec.recorder = Recorder(cat, weights_identity(kind="unknown"))
-            rec = wrec.recorder
+            rec = _recorder(wrec, cat) if work else wrec.recorder
             if rec is None or not (len(rec) or work):  # nothing drawn, loaded or generated yet
                 return None
             return store.save(rec, canvas, images), taken

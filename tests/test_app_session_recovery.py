@@ -122,6 +122,27 @@ def test_drawing_without_a_model_is_autosaved_and_restored_after_a_crash(make_wi
     assert load_session(AutosaveStore.latest(w2.autosave.slot)).canvas is not None
 
 
+def test_a_drawing_without_a_model_is_saved_and_opened_by_hand(make_window, tmp_path):
+    """Without weights the drawing was autosaved but File > Save session, Save as, Open session and Recover
+    autosave were greyed out (and Save said only that generation is unavailable): the drawing could not be kept
+    anywhere by hand. They work for sketches; a session with shape steps is still refused, saying why."""
+    from model.recording import load_session
+
+    w1 = make_window(session_factory=_no_model)
+    assert w1.engine_state == "unavailable"
+    assert all(a.isEnabled() for a in (w1.act_save_session, w1.act_save_session_as, w1.act_open_session,
+                                       w1.act_recover))
+    draw_chair(w1)
+    strokes = w1.history.current.ink
+    path = _saved(w1, tmp_path / "sketches")
+    assert "Saved the session (0 steps)" in w1.last_message and not w1.unsaved_since_save
+    assert load_session(path).steps == [] and load_session(path).canvas is not None
+    w2 = make_window(session_factory=_no_model)
+    assert w2.open_session(path)
+    assert wait_until(lambda: w2.history.current.ink == strokes, 10), w2.last_message
+    assert w2.engine_state == "unavailable" and not w2.has_shape
+
+
 def test_an_autosave_with_shape_steps_waits_for_the_model(make_window, factory, tmp_path, monkeypatch):
     """Without a model an autosave with shape steps cannot be replayed: it is said, kept, and offered again once the
     window has a model (it was offered only by the next start)."""
