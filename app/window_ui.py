@@ -227,7 +227,7 @@ class UiMixin:
         self.act_cue = self._action("Points", "D", "Show colorful points sampled from the shape over the canvas",
                                     self._refresh_canvas_state, checkable=True, checked=True)
         self.act_zoom_in = self._action("Zoom canvas in", ["Ctrl++", "Ctrl+="], "Zoom the canvas in to draw details "
-                                        "(Ctrl + wheel; middle-drag pans)",
+                                        "(Ctrl + wheel or a pinch; Space + drag or middle-drag pans)",
                                         lambda: self.canvas.set_zoom(self.canvas.zoom * ZOOM_STEP))
         self.act_zoom_out = self._action("Zoom canvas out", "Ctrl+-", "Zoom the canvas out",
                                          lambda: self.canvas.set_zoom(self.canvas.zoom / ZOOM_STEP))
