@@ -494,18 +494,27 @@ class FilesMixin:
 
         try:
             damaged: list = []
-            sf = load_session(path, damaged)
-            needed = [d for d in damaged if not d[0].startswith("canvas/")]  # (it shows the steps, not the canvas)
-            if needed:
-                raise SessionFileError(needed[0][2])
+            sf = load_session(path, damaged)  # damaged files left out: the window says so at their steps
             win = PlaybackWindow(sf, self)
         except (SessionFileError, ValueError) as e:
             self.report_error(f"Could not play back the session: {e}")
             return None
         if damaged:
-            self.notify(f"Playing back {_name(path)}; its damaged canvas image{'s' if len(damaged) != 1 else ''} "
-                        f"({', '.join(d[0] for d in damaged)}) {'are' if len(damaged) != 1 else 'is'} not needed for "
-                        "that.", toast=False)
+            bad = {d[0] for d in damaged}
+            # what the window shows of a step: its sketch and mask (the sketch cell) and its mesh
+            hit = [(i + 1, f, st[f]) for i, st in enumerate(sf.steps) for f in ("sketch", "mask")
+                   if st.get(f) in bad]
+            parts = []
+            if hit:
+                parts.append(", ".join(f"step {n}'s {f} ({rel})" for n, f, rel in hit)
+                             + f" {'is' if len(hit) == 1 else 'are'} damaged: the step says so and shows its mesh")
+            shown = {rel for _, _, rel in hit}
+            rest = [d[0] for d in damaged if d[0] not in shown]
+            if rest:
+                parts.append(f"{', '.join(rest)} {'are' if len(rest) != 1 else 'is'} damaged but not needed to "
+                             "play it back")
+            self.notify(f"Playing back {_name(path)}: " + "; ".join(parts) + ". The files are left as they are.",
+                        toast=False)
         self._playbacks = [w for w in self._playbacks if isValid(w)] + [win]  # a closed one is deleted
         win.show()
         return win

@@ -393,8 +393,28 @@ def test_play_back_shows_a_session_whose_canvas_image_is_damaged(make_window, tm
     pb = w.play_back(p)
     assert pb is not None and doc["canvas"]["bases"][0] in w.last_message
     pb.close()
-    (p / doc["steps"][0]["sketch"]).write_bytes(b"garbage")
-    assert w.play_back(p) is None and doc["steps"][0]["sketch"] in w.last_error
+
+
+def test_play_back_plays_a_session_whose_step_sketch_is_damaged_and_names_the_step(make_window, tmp_path):
+    """File > Play back session refused a session with a damaged step sketch ('not a readable PNG'), though its
+    window shows such a step (it says so, with the step's mesh): it plays, and the message names the step."""
+    w = make_window()
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    w.set_view(120, 15)
+    draw(w.canvas, [[(0.3, 0.3), (0.7, 0.3)]])
+    key(w, Qt.Key.Key_G)
+    p = _saved(w, tmp_path / "s")
+    rel = json.loads((p / "session.json").read_text())["steps"][1]["sketch"]
+    (p / rel).write_bytes((p / rel).read_bytes()[:40])  # cut short
+    before = (p / rel).read_bytes()
+    pb = w.play_back(p)
+    assert pb is not None, w.last_error
+    assert f"step 2's sketch ({rel}) is damaged" in w.last_message, w.last_message
+    pb.slider.setValue(1)
+    assert rel in pb.step_label.text() and pb.viewer.n_faces > 0
+    pb.close()
+    assert (p / rel).read_bytes() == before
 
 
 def test_the_crash_offer_of_a_torn_lock_names_no_process_minus_one(make_window, tmp_path, monkeypatch):
