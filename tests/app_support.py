@@ -111,34 +111,50 @@ def generated(w):
     return w.shape
 
 
-def gated_scale_window(make_window, factory):
-    """``(window, entered, release)``: a threaded window (``make_window``, sessions of ``factory``) holding a
-    generated chair, whose session's ``set_scale`` sets the ``threading.Event`` ``entered`` and waits in the
-    worker thread until the test sets ``release`` (a scale step held running)."""
+def gated_factory(factory, method: str):
+    """``(session_factory, entered, release)``: sessions of ``factory`` whose ``method`` (``"set_scale"``,
+    ``"export"``, ``"generate"``...) sets the ``threading.Event`` ``entered`` and waits in the worker thread until
+    the test sets ``release`` (a step held running)."""
     import threading
-
-    from PySide6 import QtCore
 
     entered, release = threading.Event(), threading.Event()
 
-    class GatedScale:
+    class Gated:
         def __init__(self, session):
             self._s = session
 
-        def set_scale(self, *a, **k):
-            entered.set()
-            assert release.wait(20)
-            return self._s.set_scale(*a, **k)
-
         def __getattr__(self, name):
-            return getattr(self._s, name)
+            attr = getattr(self._s, name)
+            if name != method:
+                return attr
 
-    w = make_window(session_factory=lambda category: GatedScale(factory(category)), sync=False)
+            def held(*a, **k):
+                entered.set()
+                assert release.wait(20)
+                return attr(*a, **k)
+
+            return held
+
+    return (lambda category: Gated(factory(category))), entered, release
+
+
+def gated_window(make_window, factory, method: str):
+    """``(window, entered, release)``: a threaded window (``make_window``) holding a generated chair, whose
+    session's ``method`` is held running as ``gated_factory`` says."""
+    from PySide6 import QtCore
+
+    sessions, entered, release = gated_factory(factory, method)
+    w = make_window(session_factory=sessions, sync=False)
     assert wait_until(lambda: w.engine_state == "ready", 20) and not w.engine.sync
     draw_chair(w)
     key(w, QtCore.Qt.Key.Key_G)
     assert wait_until(lambda: w.has_shape and not w.engine.busy_on("shape"), 30), w.last_message
     return w, entered, release
+
+
+def gated_scale_window(make_window, factory):
+    """``gated_window`` holding ``set_scale`` (a scale step held running)."""
+    return gated_window(make_window, factory, "set_scale")
 
 
 def grab_array(widget):

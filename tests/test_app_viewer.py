@@ -4,50 +4,24 @@ under Xvfb:
     xvfb-run -a -s "-screen 0 1600x1000x24" .venv/bin/python -m pytest -q tests/test_app_viewer.py
 """
 
-import threading
 
 import pytest
 
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
 
-from app_support import GUI_MARKS, demo_one_thread, draw_chair, key, wait_until  # noqa: E402,F401
+from app_support import GUI_MARKS, demo_one_thread, draw_chair, gated_window, key, wait_until  # noqa: E402,F401
 from PySide6 import QtCore  # noqa: E402
 
 pytestmark = GUI_MARKS
 Qt = QtCore.Qt
 
 
-def _held_export_window(make_window, factory):
-    """``(window, entered, release)``: a threaded window holding a generated chair, whose session's ``export``
-    sets ``entered`` and waits in the worker until the test sets ``release`` (an export held running)."""
-    entered, release = threading.Event(), threading.Event()
-
-    class HeldExport:
-        def __init__(self, session):
-            self._s = session
-
-        def export(self, *a, **k):
-            entered.set()
-            assert release.wait(20)
-            return self._s.export(*a, **k)
-
-        def __getattr__(self, name):
-            return getattr(self._s, name)
-
-    w = make_window(session_factory=lambda category: HeldExport(factory(category)), sync=False)
-    assert wait_until(lambda: w.engine_state == "ready", 20) and not w.engine.sync
-    draw_chair(w)
-    key(w, Qt.Key.Key_G)
-    assert wait_until(lambda: w.has_shape and not w.engine.busy_on("shape"), 30), w.last_message
-    return w, entered, release
-
-
 def test_an_export_that_fails_while_another_is_queued_still_says_so(make_window, factory, tmp_path):
     """Two exports in a row (an OBJ, then quickly an STL while the first was still being written): the first's
     reply was dropped as stale, so its failure (here a folder that does not exist) was never reported; nor, had
     it worked, that it was saved."""
-    w, entered, release = _held_export_window(make_window, factory)
+    w, entered, release = gated_window(make_window, factory, "export")
     bad, good = tmp_path / "gone" / "chair.obj", tmp_path / "chair.stl"
     try:
         assert w.export_to(bad)
@@ -63,7 +37,7 @@ def test_an_export_that_fails_while_another_is_queued_still_says_so(make_window,
 def test_an_export_running_when_a_new_session_starts_still_says_it_was_saved(make_window, factory, tmp_path):
     """File > New while an export was being written: the file was written, but its reply went stale with the
     old session and the window never said so (or, had it failed, that it failed)."""
-    w, entered, release = _held_export_window(make_window, factory)
+    w, entered, release = gated_window(make_window, factory, "export")
     out = tmp_path / "kept chair \u00e9.glb"
     try:
         assert w.export_to(out)
