@@ -179,14 +179,16 @@ def _write_bytes(path: Path, data: bytes) -> None:
     atomic_write_bytes(Path(path), data)
 
 
-_SHA_CACHE: dict[tuple[str, int, int], str] = {}
+_SHA_CACHE: dict[tuple[str, int, int, int, int], str] = {}
 
 
 def file_sha256(path) -> str:
-    """sha256 hex digest of a file (cached by path, size and modification time)."""
+    """sha256 hex digest of a file (cached by path, size, modification time, inode and status change time: a
+    file put in its place with the same size and modification time, ``cp -p`` or a rename over it, is hashed
+    again)."""
     p = Path(path).resolve()
     st = p.stat()
-    key = (str(p), st.st_size, st.st_mtime_ns)
+    key = (str(p), st.st_size, st.st_mtime_ns, st.st_ino, st.st_ctime_ns)
     if key not in _SHA_CACHE:
         h = hashlib.sha256()
         with open(p, "rb") as f:

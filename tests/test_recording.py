@@ -771,3 +771,23 @@ def test_a_storyboard_of_a_session_with_a_damaged_sketch_draws_the_rest(demo, tm
     img = cv2.imread(str(board))
     n = len(load_session(sess, []).steps)
     assert img.shape[0] == LABEL_H + 6 + n * (LABEL_H + 96 + 4)  # every step has its row
+
+
+def test_file_sha256_hashes_a_file_put_in_place_with_the_same_size_and_mtime_again(tmp_path):
+    """The weights' sha256 was cached by (path, size, mtime): a bundle replaced by another of the same size and
+    modification time (``cp -p``, a sync tool) kept the old file's hash, so a session recorded with it named the
+    wrong weights. The inode and status change time are part of the key."""
+    import hashlib
+
+    from model.recording import file_sha256
+
+    p = tmp_path / "w.pt"
+    p.write_bytes(b"a" * 64)
+    st = p.stat()
+    assert file_sha256(p) == hashlib.sha256(b"a" * 64).hexdigest()
+    other = tmp_path / "other.pt"
+    other.write_bytes(b"b" * 64)
+    os.utime(other, ns=(st.st_atime_ns, st.st_mtime_ns))  # cp -p: the same modification time
+    os.replace(other, p)
+    assert (p.stat().st_size, p.stat().st_mtime_ns) == (st.st_size, st.st_mtime_ns)
+    assert file_sha256(p) == hashlib.sha256(b"b" * 64).hexdigest()
