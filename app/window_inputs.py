@@ -42,6 +42,9 @@ class InputsMixin:
             self.notify("Meshes cannot be opened during a study.")
             return False
         p = Path(path)
+        if p.is_dir():
+            self.report_error(f"Could not open the mesh: {p} is a folder, not a mesh file; choose a file in it.")
+            return False
         if not p.is_file():
             self.report_error(f"Could not open the mesh: {p} does not exist.")
             return False

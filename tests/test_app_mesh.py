@@ -96,6 +96,9 @@ def test_bad_mesh_files_and_dropped_plys(window, tmp_path, monkeypatch):
     assert not w.has_shape and "Could not open the mesh" in w.last_error and "broken.obj" in w.last_error
     assert not w.open_mesh(tmp_path / "none.stl")
     assert "does not exist" in w.last_error
+    (tmp_path / "folder.obj").mkdir()  # said "does not exist" of a folder that does
+    assert not w.open_mesh(tmp_path / "folder.obj")
+    assert "is a folder, not a mesh file" in w.last_error and "does not exist" not in w.last_error
     # a PLY with faces is opened as a mesh, one without as a point cloud (which the demo weights refuse)
     cloud = tmp_path / "cloud.ply"
     trimesh.PointCloud(np.random.default_rng(0).uniform(-0.3, 0.3, (200, 3))).export(cloud)
