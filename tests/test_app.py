@@ -1659,6 +1659,47 @@ def test_cli_opens_a_file_given_on_the_command_line(qtbot, monkeypatch, tmp_path
         assert (seen.get("ink") is True) if want == "ink" else any(want in m for m in seen["messages"]), seen
 
 
+def test_a_file_or_an_app_option_without_the_app_command_opens_the_window(tmp_path, monkeypatch, capsys):
+    """``ga-sketching FILE`` (how a desktop file association calls it) and ``ga-sketching --category
+    airplane`` went to the headless command line, which said "invalid choice": they start the window as
+    ``ga-sketching app ...`` does; the headless commands still go to ``model.cli``; a missing file or an
+    unknown word is said, naming ``ga-sketching app FILE``."""
+    import argparse
+
+    import app.main_window as mw
+    import model.cli as mc
+    from app import cli
+
+    calls = []
+    monkeypatch.setattr(mw, "run", lambda argv, splash=None: calls.append(("app", argv)) or 0)
+    monkeypatch.setattr(mc, "main", lambda argv=None: calls.append(("headless", argv)) or 0)
+    session = tmp_path / "mine"
+    session.mkdir()
+    (tmp_path / "chair.zip").write_bytes(b"PK")
+    for argv in ([str(tmp_path / "chair.zip"), "--no-splash"], [str(session), "--no-splash"],
+                 ["--category", "airplane", "--no-splash"], ["--category=animal", "--no-splash"],
+                 ["-v", str(session), "--no-splash"]):
+        calls.clear()
+        assert cli.main(argv) == 0 and calls == [("app", argv)], argv
+    calls.clear()
+    assert cli.main(["app", "--no-splash", str(session)]) == 0 and calls == [("app", ["--no-splash", str(session)])]
+    for argv in (["weights", "--json"], ["-v", "data", "build"], ["--help"]):
+        calls.clear()
+        assert cli.main(argv) == 0 and calls == [("headless", argv)], argv
+    calls.clear()
+    assert cli.main([str(tmp_path / "gone.zip")]) == 2 and not calls
+    err = capsys.readouterr().err
+    assert "gone.zip" in err and "no such file" in err and "ga-sketching app FILE" in err
+    assert cli.main(["trian"]) == 2 and not calls
+    err = capsys.readouterr().err
+    assert "'trian' is not a command" in err and "train" in err and "ga-sketching app FILE" in err
+    # the lists the choice is made by are the parsers' own
+    sub = next(a for a in mc.build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    assert set(sub.choices) == cli.HEADLESS_COMMANDS
+    app_opts = {o for a in mw.build_parser()._actions for o in a.option_strings}
+    assert app_opts - {"-h", "--help", "-v", "--verbose"} == cli.APP_OPTIONS
+
+
 def test_traced_session_redraws_a_generated_sketch_at_two_views(window):
     """The screenshot script's traced session: pen strokes copying a generated animal head's
     sketch at two views, each generated (the README's animal screenshot)."""
