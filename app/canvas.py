@@ -59,6 +59,13 @@ def _polygon_area(pts) -> float:
     return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
 
 
+def _shown_px(tool: Tool, width: float, n: int) -> float:
+    """How wide a stroke of ``tool`` and ``width`` (a fraction of the image's side) is drawn on a layer of ``n``
+    pixels: as wide as the engine's image has it (``Stroke.raster_width``), so that the canvas shows what the model
+    gets at every zoom (a pen stroke drawn at 400 % was 2 px wide for the model and a hairline at 100 %)."""
+    return Stroke(tool, ((0.0, 0.0),), width).raster_width() / SIZE * n
+
+
 def _base_image(base: np.ndarray, n: int) -> QtGui.QImage:
     """(256, 256) float ink -> (n, n) ARGB32 QImage: ink colour with alpha = ink, upsampled
     smoothly (blurred by about a third of a source pixel and re-sharpened around half
@@ -760,7 +767,7 @@ class SketchCanvas(QtWidgets.QWidget):
         p.setRenderHint(QtGui.QPainter.RenderHint.Antialiasing)
         p.setRenderHint(QtGui.QPainter.RenderHint.SmoothPixmapTransform)
         for s in strokes[len(old_strokes):]:
-            cls._paint_stroke(p, s.tool, s.points, s.width * n, n, color)
+            cls._paint_stroke(p, s.tool, s.points, _shown_px(s.tool, s.width, n), n, color)
         p.end()
         return out
 
@@ -804,7 +811,7 @@ class SketchCanvas(QtWidgets.QWidget):
         if base is not None:
             p.drawImage(QtCore.QRectF(0, 0, n, n), _base_image(base, n))
         for s in strokes:
-            cls._paint_stroke(p, s.tool, s.points, s.width * n, n, color)
+            cls._paint_stroke(p, s.tool, s.points, _shown_px(s.tool, s.width, n), n, color)
         p.end()
         return img
 
@@ -879,7 +886,8 @@ class SketchCanvas(QtWidgets.QWidget):
             target = target.copy()
             q = QtGui.QPainter(target)
             q.setRenderHint(QtGui.QPainter.RenderHint.Antialiasing)
-            self._paint_stroke(q, tool, cur, self.brush_px / (a.width() * self.preview_zoom) * n, n, INK)
+            self._paint_stroke(q, tool, cur, _shown_px(tool, self.brush_px / (a.width() * self.preview_zoom), n), n,
+                               INK)
             q.end()
             if tool is Tool.ERASER:
                 ink = target
@@ -912,10 +920,12 @@ class SketchCanvas(QtWidgets.QWidget):
         if cur is not None and tool is Tool.BAR:
             p.save()
             p.translate(a.topLeft())
-            self._paint_stroke(p, tool, cur, BAR_PX / SIZE / self.preview_zoom * a.width(), a.width(), INK)
+            self._paint_stroke(p, tool, cur, _shown_px(tool, BAR_PX / SIZE / self.preview_zoom, a.width()), a.width(),
+                               INK)
             p.restore()
         if cur is not None and tool in (Tool.PEN, Tool.LINE):
-            p.setPen(QtGui.QPen(INK, self.pen_px / self.preview_zoom, QtCore.Qt.PenStyle.SolidLine,
+            shown_px = _shown_px(tool, self.pen_px / (a.width() * self.preview_zoom), a.width())  # as it will be kept
+            p.setPen(QtGui.QPen(INK, shown_px, QtCore.Qt.PenStyle.SolidLine,
                                 QtCore.Qt.PenCapStyle.RoundCap, QtCore.Qt.PenJoinStyle.RoundJoin))
             shown = smooth_points(cur, self.smoothing_px()) if tool is Tool.PEN and self.smoothing > 0 else cur
             self._draw_line(p, [QtCore.QPointF(a.left() + x * a.width(), a.top() + y * a.height()) for x, y in shown])

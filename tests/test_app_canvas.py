@@ -596,3 +596,40 @@ def test_a_touchpad_pinch_zooms_the_canvas_about_the_fingers(canvas):
     for _ in range(20):
         pinch(-0.5, 0.5, 0.5)
     assert c.zoom == 1.0
+
+
+def _ink_across(c, img, x: float) -> float:
+    """How many screen pixels of ink a grab has down the column at normalized ``x`` (darkness summed: a line's
+    width, anti-aliased edges included)."""
+    import numpy as np
+
+    f = c.frame()
+    col = img[int(f.top()) + 2:int(f.bottom()) - 2, c.to_widget(x, 0.5).x()].astype(float).mean(-1)  # inside the frame
+    return float(np.clip((255.0 - col) / (255.0 - 26.7), 0, 1).sum())
+
+
+def test_a_pen_stroke_shows_as_wide_as_the_model_gets_it_at_every_zoom(canvas):
+    """A pen stroke drawn at 400 % was kept 0.75 px wide at 100 % (the pen's 3 screen pixels at that zoom) and
+    showed as a hairline there, while the model gets every pen line 2 px wide at 256 (``Stroke.raster_width``).
+    Strokes are shown at the model's width, whatever the zoom they were drawn at, while drawn and once kept."""
+    from app.sketch import SIZE, Sketch, Tool
+
+    c = canvas
+    c.tool = Tool.PEN
+    c.set_zoom(4.0)
+    QTest.mousePress(c, LEFT, NOMOD, c.to_widget(0.45, 0.5))
+    _move(c, 0.5, 0.5, LEFT)
+    _move(c, 0.55, 0.5, LEFT)
+    model_px = 2.0 / SIZE * c.area().width()  # the model's 2 px at 256, on the screen now
+    held = _ink_across(c, grab_array(c), 0.5)
+    QTest.mouseRelease(c, LEFT, NOMOD, c.to_widget(0.55, 0.5))
+    assert len(c.strokes) == 1
+    stroke = c.strokes[0]
+    c.set_sketch(Sketch().add(stroke))
+    for zoom in (4.0, 2.0, 1.0):
+        c.set_zoom(zoom)
+        want = stroke.raster_width() / SIZE * c.area().width()
+        got = _ink_across(c, grab_array(c), 0.5)
+        assert got == pytest.approx(want, abs=0.8), zoom
+    assert held == pytest.approx(model_px, abs=0.8)  # drawn as it will be kept
+
