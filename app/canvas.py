@@ -881,13 +881,15 @@ class SketchCanvas(QtWidgets.QWidget):
         ink, mask = self._layers()
         n = ink.width()
         cur, tool = self._current, self._current_tool
-        if cur is not None and tool in (Tool.ERASER, Tool.UNMASK):
+        if cur is not None and tool in (Tool.ERASER, Tool.MASK, Tool.UNMASK):
+            # the brush stroke painted onto (a copy of) its layer, as it will be kept: a mask stroke drawn over the
+            # translucent mask with its own opacity showed the overlap darker until the release
             target = ink if tool is Tool.ERASER else mask
             target = target.copy()
             q = QtGui.QPainter(target)
             q.setRenderHint(QtGui.QPainter.RenderHint.Antialiasing)
             self._paint_stroke(q, tool, cur, _shown_px(tool, self.brush_px / (a.width() * self.preview_zoom), n), n,
-                               INK)
+                               MASK_COLOR if tool is Tool.MASK else INK)
             q.end()
             if tool is Tool.ERASER:
                 ink = target
@@ -912,10 +914,6 @@ class SketchCanvas(QtWidgets.QWidget):
             p.drawImage(a, ink)
         p.setOpacity(MASK_OPACITY)
         p.drawImage(a, mask)
-        if cur is not None and tool is Tool.MASK:
-            p.setPen(QtGui.QPen(MASK_COLOR, self.brush_px / self.preview_zoom, QtCore.Qt.PenStyle.SolidLine,
-                                QtCore.Qt.PenCapStyle.RoundCap, QtCore.Qt.PenJoinStyle.RoundJoin))
-            self._draw_line(p, [QtCore.QPointF(a.left() + x * a.width(), a.top() + y * a.height()) for x, y in cur])
         p.setOpacity(1.0)
         if cur is not None and tool is Tool.BAR:
             p.save()

@@ -633,3 +633,22 @@ def test_a_pen_stroke_shows_as_wide_as_the_model_gets_it_at_every_zoom(canvas):
         assert got == pytest.approx(want, abs=0.8), zoom
     assert held == pytest.approx(model_px, abs=0.8)  # drawn as it will be kept
 
+
+def test_a_mask_stroke_over_the_mask_looks_as_it_will_be_kept_while_drawn(canvas):
+    """The mask brush's stroke was drawn translucent over the translucent mask while the button was held, so the
+    overlap showed darker than the rest of the mask until the release; it is painted onto the mask's layer."""
+    from app.sketch import Sketch, Stroke, Tool
+
+    c = canvas
+    c.set_sketch(Sketch().add(Stroke(Tool.MASK, ((0.2, 0.5), (0.8, 0.5)), 0.2)))
+    c.tool = Tool.MASK
+    x, y = c.to_widget(0.5, 0.5).x(), c.to_widget(0.5, 0.5).y()
+    before = grab_array(c)[y, x].astype(int)
+    QTest.mousePress(c, LEFT, NOMOD, c.to_widget(0.5, 0.3))
+    _move(c, 0.5, 0.5, LEFT)
+    _move(c, 0.5, 0.7, LEFT)
+    held = grab_array(c)
+    QTest.mouseRelease(c, LEFT, NOMOD, c.to_widget(0.5, 0.7))
+    assert abs(held[y, x].astype(int) - before).max() <= 3, (held[y, x], before)  # the overlap: no darker
+    fresh = held[c.to_widget(0.5, 0.35).y(), x].astype(int)  # the new stroke alone: the mask's colour too
+    assert abs(fresh - before).max() <= 3, (fresh, before)
