@@ -932,9 +932,19 @@ class SketchCanvas(QtWidgets.QWidget):
         if cur is not None and (tool is Tool.SELECT or tool.area):
             self._paint_lasso(p, self._lasso_path(cur, a, close=False))
         elif self.selection is not None:
+            path = self._lasso_path(self.selection.lasso, a).translated(self._sel_offset[0] * a.width(),
+                                                                         self._sel_offset[1] * a.height())
+            path = p.transform().map(path)  # (through the wheel's preview) in widget coordinates
+            inner = frame.adjusted(1.5, 1.5, -1.5, -1.5)
+            if not inner.contains(path.boundingRect()):
+                # the selection goes on past the frame (Ctrl+A zoomed in: the whole image, its edges off-screen, and
+                # no ants showed at all): the ants run along the part of it the frame shows, its edges inside
+                clip = QtGui.QPainterPath()
+                clip.addRect(inner)
+                path = path.intersected(clip)
             p.save()
-            p.translate(self._sel_offset[0] * a.width(), self._sel_offset[1] * a.height())
-            self._paint_lasso(p, self._lasso_path(self.selection.lasso, a))
+            p.resetTransform()
+            self._paint_lasso(p, path)
             p.restore()
         if self.adjust_underlay and self.underlay is not None:
             p.setPen(QtGui.QPen(QtGui.QColor(40, 110, 200), 1.5, QtCore.Qt.PenStyle.DashLine))

@@ -652,3 +652,27 @@ def test_a_mask_stroke_over_the_mask_looks_as_it_will_be_kept_while_drawn(canvas
     assert abs(held[y, x].astype(int) - before).max() <= 3, (held[y, x], before)  # the overlap: no darker
     fresh = held[c.to_widget(0.5, 0.35).y(), x].astype(int)  # the new stroke alone: the mask's colour too
     assert abs(fresh - before).max() <= 3, (fresh, before)
+
+
+def test_a_selection_of_the_whole_drawing_shows_its_ants_when_zoomed_in(canvas):
+    """Ctrl+A selects the whole image (a lasso along its edges or past them); zoomed in, those edges lie off-screen
+    and the marching ants showed nowhere: the user saw no selection. The ants run along the frame's edges where the
+    selection goes on past them, at 100 % too (there they lay under the frame's border)."""
+    from app.sketch import Sketch, Stroke, Tool
+
+    c = canvas
+    sk = Sketch().add(Stroke(Tool.PEN, ((0.4, 0.5), (0.6, 0.5)), 2 / 256))
+    c.set_sketch(sk)
+    c.set_selection(sk.select(((-0.1, -0.1), (1.1, -0.1), (1.1, 1.1), (-0.1, 1.1))))
+    assert c.selection is not None
+    for zoom in (2.0, 1.0, 4.0):
+        c.set_zoom(zoom)
+        img = grab_array(c).astype(int).sum(-1)
+        f = c.frame()
+        top, left = int(f.top()), int(f.left())
+        mid = slice(left + 20, int(f.right()) - 20)
+        band = img[top + 1:top + 5, mid]  # just inside the frame's top edge
+        dark, white = (band < 200).any(0).mean(), (band > 700).any(0).mean()
+        assert dark > 0.3 and white > 0.3, (zoom, dark, white)  # black dashes on white: the ants
+        side = img[int(f.top()) + 20:int(f.bottom()) - 20, left + 1:left + 5]  # and down its left edge
+        assert (side < 200).any(1).mean() > 0.3, zoom
