@@ -4,7 +4,9 @@ The worker reads the file, makes it watertight and normalizes it (``model.shapes
 as ``data import`` does), turns Mirror off when the mesh is not its own mirror image (``mesh_fit.keeps_mirror``) (unless a study
 task fixes Mirror), and fits the session's features to it (``Session.open_mesh``, recorded as a
 ``mesh`` step). The fit takes tens of seconds on a CPU: a progress dialog shows its steps and can
-cancel it, which changes nothing. Nothing here does tensor math; the job only calls ``model``.
+cancel it, which changes nothing: the import stops between its stages (``import_mesh``'s ``should_stop``), the
+fit before its next step, and the dialog closes and says so at once. Nothing here does tensor math; the job only
+calls ``model``.
 """
 
 from __future__ import annotations
@@ -54,13 +56,15 @@ class Opened:
 
 class FitProgress(QtCore.QObject):
     """The fit's progress, from the worker thread to a progress dialog on the GUI thread, and the
-    dialog's Cancel back to the worker (``should_stop``)."""
+    dialog's Cancel back to the worker (``should_stop``). ``on_cancel()`` runs on the GUI thread at the
+    first cancel (the window says at once that nothing changed, while the worker stops)."""
 
     advanced = QtCore.Signal(int, int)
 
-    def __init__(self, parent: QtWidgets.QWidget, title: str, show: bool = True):
+    def __init__(self, parent: QtWidgets.QWidget, title: str, show: bool = True, on_cancel=None):
         super().__init__(parent)
         self.cancelled = threading.Event()
+        self.on_cancel = on_cancel
         self.dialog = None
         if show:
             d = QtWidgets.QProgressDialog(f"{title}\nReading the mesh and making it watertight\u2026", "Cancel",
@@ -79,7 +83,12 @@ class FitProgress(QtCore.QObject):
         self.last = (0, 0)
 
     def cancel(self) -> None:
+        if self.cancelled.is_set():
+            return
         self.cancelled.set()
+        self.close()  # at once: the worker stops at its next check (the import's next stage, the fit's next step)
+        if self.on_cancel is not None:
+            self.on_cancel()
 
     def should_stop(self) -> bool:
         return self.cancelled.is_set()
@@ -109,12 +118,18 @@ def open_mesh_job(path: Path, wrec, progress: FitProgress, mirror_fixed: bool, s
 
     def job(holder):
         from app.engine import shape_state
-        from model.mesh_fit import keeps_mirror
+        from model.mesh_fit import FitCancelled, keeps_mirror
         from model.recording import mesh_iou
-        from model.shapes.importer import import_mesh
+        from model.shapes.importer import ImportCancelled, import_mesh
 
         s, rec = holder.session, wrec.recorder
-        mesh, info = import_mesh(path, up=up, resolution=IMPORT_RESOLUTION, outliers="drop")
+        try:
+            mesh, info = import_mesh(path, up=up, resolution=IMPORT_RESOLUTION, outliers="drop",
+                                     should_stop=progress.should_stop)
+        except ImportCancelled as e:
+            raise FitCancelled(str(e)) from None  # the window's one word for a cancelled open
+        if progress.should_stop():
+            raise FitCancelled("the open was stopped after the import")
         notes = list(info.get("warnings") or [])  # e.g. the few vertices far outside the rest left out
         if info.get("components_dropped"):
             notes.append(f"{info['components_dropped']} tiny separate piece(s) left out")

@@ -48,7 +48,7 @@ class InputsMixin:
         if not p.is_file():
             self.report_error(f"Could not open the mesh: {p} does not exist.")
             return False
-        progress = FitProgress(self, f"Opening {p.name}", show=self.dialogs)
+        progress = FitProgress(self, f"Opening {p.name}", show=self.dialogs, on_cancel=self._mesh_cancelled)
         self._mesh_progress = progress
         job = open_mesh_job(p, self._wrec, progress, "mirror" in self.conditions, steps, up=self.mesh_up)
         self.statusBar().showMessage(f"Opening {p.name}: fitting the shape to it\u2026")
@@ -56,13 +56,19 @@ class InputsMixin:
         self._refresh_all()
         return True
 
+    def _mesh_cancelled(self) -> None:
+        """The progress dialog's Cancel (or closing the window): said at once, while the worker stops."""
+        self.notify("Opening the mesh was cancelled: nothing changed.")
+
     def _reply_open_mesh(self, r: Reply) -> None:
         progress, self._mesh_progress = getattr(self, "_mesh_progress", None), None
+        said = progress is not None and progress.cancelled.is_set()  # Cancel said so already
         if progress is not None:
             progress.close()
         if r.error:
             if r.exc_type == "FitCancelled":
-                self.notify("Opening the mesh was cancelled: nothing changed.")
+                if not said:
+                    self.notify("Opening the mesh was cancelled: nothing changed.")
             else:
                 self.report_error(f"Could not open the mesh: {r.error}")
             return
@@ -70,6 +76,8 @@ class InputsMixin:
         first = not self.has_shape
         self._set_shape(o.state)
         extra = " Mirror is off: the mesh is not its own mirror image." if o.mirror_off else ""
+        if said:  # the fit's last step was done as Cancel was pressed: the shape changed after all
+            extra += " (Cancel came after the fit had finished: Undo shape takes the mesh back.)"
         notes = f" ({'; '.join(o.notes)})" if o.notes else ""
         self.notify(f"Opened {o.name}{notes}: the shape matches it at volume IoU {o.iou:.2f} (after "
                     f"{o.state.seconds:.0f} s). Mask (M) a part and redraw it to edit; Undo shape takes it back.{extra} "

@@ -263,3 +263,55 @@ def test_the_dialogs_cancel_stops_the_threaded_fit_and_changes_nothing(make_wind
     assert progress.last[0] < steps and "cancelled: nothing changed" in w.last_message, w.last_message
     assert w.shape is None and not w.has_shape and w.act_mirror.isChecked() and w.act_open_mesh.isEnabled()
     assert w.timeline_list.count() == 0
+
+
+def test_cancel_while_the_mesh_is_read_stops_before_the_fit_and_says_so_at_once(make_window, demo, tmp_path,
+                                                                                 monkeypatch):
+    """A huge mesh is read and made watertight for tens of seconds before the fit: Cancel then hid the dialog, but
+    the import went on, the fit started, and only it stopped. Cancel says "nothing changed" at once, the import
+    stops at its next stage and the fit never starts."""
+    import threading
+    import time
+
+    from PySide6 import QtWidgets
+
+    from app import mesh_open
+    from model.session import Session
+    from model.shapes import importer
+
+    monkeypatch.setattr(mesh_open, "IMPORT_RESOLUTION", 64)
+    reading, release, later = threading.Event(), threading.Event(), []
+    far = importer.far_outliers
+
+    def slow_far_outliers(mesh):  # a stage of the import that takes long, as a 1.3M-face file's do
+        reading.set()
+        release.wait(60)
+        return far(mesh)
+
+    monkeypatch.setattr(importer, "far_outliers", slow_far_outliers)
+    wt = importer.watertight
+    monkeypatch.setattr(importer, "watertight", lambda *a, **k: later.append("watertight") or wt(*a, **k))
+    w = make_window(sync=False, dialogs=True, session_factory=lambda c: Session(c, model=demo.model, resolution=32,
+                                                                                history=8, threads=1))
+    w.ask = lambda question: True
+    deadline = time.monotonic() + 20
+    while w.engine_state != "ready" and time.monotonic() < deadline:
+        pump(20)
+    assert w.engine_state == "ready" and not w.engine.sync
+    assert w.open_mesh(_block(tmp_path), steps=3)
+    progress = w._mesh_progress
+    deadline = time.monotonic() + 60
+    while not reading.is_set() and time.monotonic() < deadline:
+        pump(20)
+    assert reading.is_set()  # the worker is in the import
+    progress.dialog.findChild(QtWidgets.QPushButton).click()
+    pump(20)
+    # said at once, while the worker is still in the import
+    assert "cancelled: nothing changed" in w.last_message and not release.is_set(), w.last_message
+    assert progress.dialog is None
+    release.set()
+    deadline = time.monotonic() + 60
+    while w._mesh_progress is not None and time.monotonic() < deadline:
+        pump(20)
+    assert w._mesh_progress is None and later == [] and progress.last == (0, 0)  # no watertighting, no fit step
+    assert "cancelled: nothing changed" in w.last_message and not w.has_shape and w.act_open_mesh.isEnabled()

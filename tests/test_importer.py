@@ -350,3 +350,30 @@ def test_import_warns_of_far_outliers_or_refuses_them_before_the_work(tmp_path):
     np.testing.assert_allclose(dropped.extents, ball.extents, atol=0.02)
     with pytest.raises(ValueError, match="outliers"):
         import_mesh(clean, resolution=32, outliers="cut")
+
+
+def test_should_stop_stops_the_import_between_its_stages(tmp_path):
+    """File > Open mesh's Cancel: a 1.3M-face file took 28 s to read and watertight, and Cancel only stopped the
+    fit after it. ``should_stop`` is asked from reading the file through the watertighting's views and distance
+    chunks; True raises ImportCancelled at the next check, without working on."""
+    path = tmp_path / "cube.obj"
+    cube_soup().export(path)
+    asked = []
+
+    def stop_at(n):
+        def should_stop():
+            asked.append(n)
+            return len(asked) >= n
+        return should_stop
+
+    with pytest.raises(importer.ImportCancelled):
+        import_mesh(path, resolution=32, should_stop=stop_at(1))  # before the file is read
+    assert len(asked) == 1
+    for n in (3, 6, 40):  # in the carving's views, and further on
+        asked.clear()
+        with pytest.raises(importer.ImportCancelled):
+            import_mesh(path, resolution=32, should_stop=stop_at(n))
+        assert len(asked) == n  # stopped at the check that said so
+    asked.clear()
+    mesh, _ = import_mesh(path, resolution=32, should_stop=lambda: asked.append(0) or False)
+    assert mesh.is_watertight and len(asked) > 100  # asked all along (the 100 views among them), never stopped

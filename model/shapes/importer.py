@@ -91,15 +91,25 @@ class MeshImportError(ValueError):
     """A mesh file could not be turned into a shape; the message says why, for a person."""
 
 
+class ImportCancelled(Exception):
+    """``import_mesh``'s ``should_stop`` asked it to stop (File > Open mesh's Cancel); nothing was made."""
+
+
+def _check_stop(should_stop, where: str) -> None:
+    if should_stop is not None and should_stop():
+        raise ImportCancelled(f"the import was stopped {where}")
+
+
 # --------------------------------------------------------------------------------------------
 # loading
 
 
-def load_mesh_file(path, up: str = "y") -> trimesh.Trimesh:
+def load_mesh_file(path, up: str = "y", should_stop=None) -> trimesh.Trimesh:
     """Read ``path`` (one of ``SUPPORTED``) into one triangle mesh in the project's pose,
     normalized by ``parts.normalize_mesh``. Scenes with several objects are concatenated; the
     pieces' transforms are applied. ``up`` is the input's up axis, ``"y"`` or ``"z"`` (see the
-    module docstring). Raises ``MeshImportError`` with a human reason on bad input."""
+    module docstring). Raises ``MeshImportError`` with a human reason on bad input (``ImportCancelled`` when
+    ``should_stop()`` says so once the file is read)."""
     path = Path(path)
     up = str(up).lower()
     if up not in UP_AXES:
@@ -126,6 +136,7 @@ def load_mesh_file(path, up: str = "y") -> trimesh.Trimesh:
         loaded = trimesh.load(data, file_type=ext[1:], force="mesh", process=False, resolver=resolver)
     except Exception as e:  # trimesh raises many kinds of errors on broken files
         raise MeshImportError(f"{path.name}: could not read the file as {ext[1:].upper()} ({e})") from e
+    _check_stop(should_stop, "after reading the file")
     mesh = _as_single_mesh(loaded, path.name, ext[1:].upper())
     if up == "z":
         t = np.eye(4)
@@ -421,11 +432,14 @@ class _SurfaceDistance:
         self.tri = np.asarray(mesh.triangles, np.float64)
         self.tree = cKDTree(self.points)
 
-    def __call__(self, q: np.ndarray, upper: float = np.inf, k: int = 3, chunk: int = 200_000) -> np.ndarray:
-        """(N,) distances of the (N, 3) points ``q``; values beyond ``upper`` come back as ``upper``."""
+    def __call__(self, q: np.ndarray, upper: float = np.inf, k: int = 3, chunk: int = 200_000,
+                 should_stop=None) -> np.ndarray:
+        """(N,) distances of the (N, 3) points ``q``; values beyond ``upper`` come back as ``upper``
+        (``should_stop``: asked before each chunk, True raises ``ImportCancelled``)."""
         q = np.asarray(q, np.float64)
         out = np.full(len(q), upper, np.float64)
         for s in range(0, len(q), chunk):
+            _check_stop(should_stop, "in the distance field")
             p = q[s : s + chunk]
             d, idx = self.tree.query(
                 p, k=k, distance_upper_bound=upper * 1.5 if np.isfinite(upper) else np.inf
@@ -511,7 +525,9 @@ class Fusion:
         offset_voxels: float = OFFSET_VOXELS,
         close_voxels: int = CLOSE_VOXELS,
         min_component: float = MIN_COMPONENT,
+        should_stop=None,
     ):
+        """``should_stop()``: asked between the stages and views; True raises ``ImportCancelled``."""
         self.h = h = 1.0 / float(resolution)
         self.offset = offset_voxels * h
         self.band = max(BAND_VOXELS, offset_voxels + 2.0) * h
@@ -528,6 +544,7 @@ class Fusion:
         cand = np.ascontiguousarray(pts.T, np.float32)  # (3, N) points not yet known to be free
         cid = np.arange(len(pts))
         for view in sphere_views(views):
+            _check_stop(should_stop, "while carving the free space")
             if not len(cid):
                 break
             depth = caster.depth(view)
@@ -545,10 +562,12 @@ class Fusion:
         solid[cid] = True
 
         # 2. signed distance near the surface
+        _check_stop(should_stop, "before the distance field")
         dist = _SurfaceDistance(mesh, spacing=h / 3.0)
         udf = np.full(len(pts), self.band)
         near = self._near_surface(dist.points)
-        udf[near] = dist(pts[near], upper=self.band, k=2)
+        udf[near] = dist(pts[near], upper=self.band, k=2, should_stop=should_stop)
+        _check_stop(should_stop, "after the distance field")
         f = np.where(solid, -udf, udf).reshape(shape)
 
         # 3. clean the solid on the grid: fill cavities that are enclosed or open to the outside
@@ -628,6 +647,7 @@ def watertight(
     close_voxels: int = CLOSE_VOXELS,
     min_component: float = MIN_COMPONENT,
     return_fusion: bool = False,
+    should_stop=None,
 ):
     """A watertight solid of ``mesh`` (any triangle soup: many pieces, open surfaces, inner
     faces), in the same frame as ``mesh``; see the module docstring for the method.
@@ -640,7 +660,8 @@ def watertight(
     narrower mouth is filled (0: only enclosed cavities). ``min_component``: solid pieces with a
     smaller fraction of the volume are dropped. With ``return_fusion`` the ``Fusion`` (its grid
     field, for checks) comes back too; it lives in the normalized frame (which is ``mesh``'s
-    own frame when ``mesh`` is already normalized, as ``load_mesh_file`` returns it)."""
+    own frame when ``mesh`` is already normalized, as ``load_mesh_file`` returns it). ``should_stop()`` is
+    asked between the stages; True raises ``ImportCancelled``."""
     if len(mesh.faces) == 0:
         raise MeshImportError("the mesh has no faces")
     lo, hi = mesh.bounds
@@ -650,15 +671,15 @@ def watertight(
     unit = mesh.copy()
     unit.apply_translation(-centre)
     unit.apply_scale(1.0 / diag)
-    fusion = Fusion(unit, resolution, views, image, offset_voxels, close_voxels, min_component)
+    fusion = Fusion(unit, resolution, views, image, offset_voxels, close_voxels, min_component, should_stop)
     out = fusion.mesh()
     out.apply_scale(diag)
     out.apply_translation(centre)
     return (out, fusion) if return_fusion else out
 
 
-def import_mesh(path, up: str = "y", resolution: int = DEFAULT_RESOLUTION, outliers: str = "warn"
-                ) -> tuple[trimesh.Trimesh, dict]:
+def import_mesh(path, up: str = "y", resolution: int = DEFAULT_RESOLUTION, outliers: str = "warn",
+                should_stop=None) -> tuple[trimesh.Trimesh, dict]:
     """Load ``path``, make it watertight and normalize it again: ``(mesh, info)``.
 
     ``outliers``: what to do with a few vertices far outside the rest (``far_outliers``):
@@ -674,12 +695,17 @@ def import_mesh(path, up: str = "y", resolution: int = DEFAULT_RESOLUTION, outli
     ``components_dropped``, ``watertight_output``, ``cavity_voxels`` (free grid points filled
     as enclosed or narrow-mouthed cavities), ``volume`` (of the normalized result) and
     ``seconds``; ``warnings``: what the user should hear although the import went through, for
-    a person, each naming the file (``far_outlier_message``; empty when all is well)."""
+    a person, each naming the file (``far_outlier_message``; empty when all is well).
+
+    ``should_stop()`` (File > Open mesh's Cancel) is asked between the stages (after reading the file, in the
+    watertighting's views and distance chunks); True raises ``ImportCancelled`` within about a second."""
     t0 = time.perf_counter()
-    src = load_mesh_file(path, up)
-    name = os.path.basename(str(path))
     if outliers not in ("warn", "refuse", "drop"):
         raise ValueError(f"outliers must be 'warn', 'refuse' or 'drop', not {outliers!r}")
+    _check_stop(should_stop, "before reading the file")
+    src = load_mesh_file(path, up, should_stop)
+    name = os.path.basename(str(path))
+    _check_stop(should_stop, "after reading the file")
     found = far_outliers(src)
     warnings = []
     if found is not None and outliers == "drop":
@@ -691,7 +717,8 @@ def import_mesh(path, up: str = "y", resolution: int = DEFAULT_RESOLUTION, outli
         if outliers == "refuse":
             raise MeshImportError(far)
         warnings.append(far)
-    wt, fusion = watertight(src, resolution=resolution, return_fusion=True)
+    _check_stop(should_stop, "before the watertighting")
+    wt, fusion = watertight(src, resolution=resolution, return_fusion=True, should_stop=should_stop)
     out = normalize_mesh(wt)
     info = {
         "source_file": name,
