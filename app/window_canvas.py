@@ -53,7 +53,23 @@ class CanvasMixin:
         if rec is not None:
             rec.log(kind, view=[int(self.key[0]), int(self.key[1])], **data)
 
+    def _opening(self) -> bool:
+        """Whether File > Open (or Recover autosave) is replaying a session now: its canvas takes this one's place
+        once it has opened, so an edit of the canvas made meanwhile would be lost without a word. It is refused,
+        and said (the canvas shows what it held); returns True then."""
+        pending = getattr(self, "_pending_open", None)
+        if pending is None:
+            return False
+        p = Path(pending[0])
+        name = p.parent.name if p.name == "session.json" else p.name
+        self.notify(f"Still opening {name}\u2026 Its canvas takes this one's place once it has opened, so nothing "
+                    "is drawn or changed on the canvas until then: draw again when it has opened.", toast=False)
+        self._refresh_all()  # (a stroke just drawn goes from the canvas)
+        return True
+
     def _on_stroke(self, stroke: Stroke) -> None:
+        if self._opening():
+            return
         cur = self.history.current
         if stroke.tool is Tool.ERASER and cur.base is None and not any(s.tool.adds for s in cur.ink):
             # nothing drawn to erase: kept, the stroke would be an undo step that does nothing and make the empty
@@ -100,6 +116,8 @@ class CanvasMixin:
         """Move (by ``offset``), duplicate (the copy ``DUPLICATE_OFFSET`` away unless ``offset``
         says), delete, flip or scale (by ``factor``) the selected part of the drawing: one undoable
         canvas edit, the selection following the part (``Sketch.edit_selection``)."""
+        if self._opening():
+            return
         sel = self.canvas.selection
         if sel is None:
             self.notify("Nothing is selected: draw a lasso around a part with the Select tool (V).")
@@ -169,6 +187,8 @@ class CanvasMixin:
     # -- clearing, the mask, undo and redo, sketch images -------------------------------------------
 
     def clear_canvas(self) -> None:
+        if self._opening():
+            return
         cur = self.history.current
         if cur.base is None and not cur.ink:  # nothing to clear: say so, and where the mask goes
             self.notify("The sketch is empty; Clear mask (Shift+C) removes the editing mask." if cur.mask
@@ -179,6 +199,8 @@ class CanvasMixin:
         self.notify("Canvas cleared (Ctrl+Z brings it back).")
 
     def clear_mask(self) -> None:
+        if self._opening():
+            return
         if not self.history.current.mask:  # said, not done without a word
             self.notify("There is no editing mask to clear (the mask brush, M, paints one).")
             return
@@ -186,6 +208,8 @@ class CanvasMixin:
         self._log("clear_mask")
 
     def invert_mask(self) -> None:
+        if self._opening():
+            return
         cur = self.history.current
         self._set_sketch(cur.mask_inverted())
         self._log("invert_mask")
@@ -193,6 +217,8 @@ class CanvasMixin:
                     if cur.has_mask else "Mask inverted: the whole canvas is masked.", toast=False)
 
     def undo_stroke(self) -> None:
+        if self._opening():
+            return
         if self.history.can_undo:
             self.history.undo()
             self._log("undo_stroke")
@@ -200,6 +226,8 @@ class CanvasMixin:
             self._canvas_autosave_timer.start()
 
     def redo_stroke(self) -> None:
+        if self._opening():
+            return
         if self.history.can_redo:
             self.history.redo()
             self._log("redo_stroke")
@@ -214,6 +242,8 @@ class CanvasMixin:
     def load_sketch(self, path: str | Path) -> bool:
         """Put a sketch image on the canvas (replacing its ink; undoable). A file that is not a
         readable sketch leaves the canvas unchanged and says why."""
+        if self._opening():
+            return False
         stats: dict = {}
         try:
             img = load_sketch_image(path, stats)
@@ -240,6 +270,8 @@ class CanvasMixin:
     def load_photo(self, path: str | Path) -> bool:
         """Show the image at ``path`` under the strokes of the current view (replacing that view's
         photo, keeping its opacity). A file that is not a readable image changes nothing and says why."""
+        if self._opening():
+            return False
         if not self.conditions.get("photo", True):
             self.notify("Reference photos are not part of this study task.")
             return False
@@ -316,6 +348,8 @@ class CanvasMixin:
             self._photo_changed()
 
     def remove_photo(self) -> None:
+        if self._opening():
+            return
         u = self.underlays.pop(self.key, None)
         if u is not None:
             self._photo_changed("remove_photo")

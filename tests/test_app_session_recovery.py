@@ -431,3 +431,53 @@ def test_the_crash_offer_of_a_torn_lock_names_no_process_minus_one(make_window, 
     make_window()
     assert wait_until(lambda: asked, 10)
     assert "did not close properly last time. Restore" in asked[0] and "process" not in asked[0]
+
+
+def _held_open(make_window, factory, tmp_path):
+    """``(w, path, release)``: a threaded window replaying File > Open of a saved one-step session, its replay held
+    in the worker until the test sets ``release``; its canvas holds one stroke of its own."""
+    import threading
+
+    w1 = make_window()
+    draw_chair(w1)
+    key(w1, Qt.Key.Key_G)
+    p = _saved(w1, tmp_path / "s")
+    entered, release = threading.Event(), threading.Event()
+
+    class Gated:
+        def __init__(self, session):
+            self._s = session
+
+        def generate(self, *a, **k):
+            entered.set()
+            assert release.wait(20)
+            return self._s.generate(*a, **k)
+
+        def __getattr__(self, name):
+            return getattr(self._s, name)
+
+    w = make_window(session_factory=lambda c: Gated(factory(c)), sync=False)
+    assert wait_until(lambda: w.ready, 20)
+    draw(w.canvas, [[(0.2, 0.2), (0.8, 0.2)]])
+    assert w.open_session(p, confirm=False) and entered.wait(20)
+    return w, p, release
+
+
+def test_drawing_while_a_session_opens_is_refused_and_said_not_lost_when_it_opens(make_window, factory, tmp_path):
+    """Strokes drawn (or a canvas cleared, a sketch loaded) while File > Open replayed a session went without a
+    word once it opened (its canvas took the canvas's place). They are refused meanwhile, and the status bar says
+    why and when to draw again."""
+    w, p, release = _held_open(make_window, factory, tmp_path)
+    try:
+        before = w.history.current.ink
+        draw(w.canvas, [[(0.2, 0.5), (0.8, 0.5)]])
+        assert w.history.current.ink == before and "Still opening s" in w.last_message, w.last_message
+        w.clear_canvas()
+        assert w.history.current.ink == before
+        assert not w.load_sketch(_sketch_png(tmp_path)) and w.history.current.base is None
+    finally:
+        release.set()
+    assert wait_until(lambda: w._pending_open is None and w.has_shape and not w.engine.busy, 30), w.last_message
+    draw(w.canvas, [[(0.2, 0.5), (0.8, 0.5)]])  # once it has opened, drawing works again
+    assert w.history.dirty
+
