@@ -143,6 +143,16 @@ class FilesMixin:
         self.engine.submit("save", job, channel="save")
         return True
 
+    def new_session(self, confirm: bool = True) -> bool:
+        """File > New (``WeightsMixin.new_session``), refused while File > Open replays a session: the replay goes on
+        in the worker and puts the opened session's recording in place, so the new session's reset was recorded on
+        top of the opened steps (and the window said "New session" while it held them)."""
+        if self._pending_open is not None:
+            self.notify(f"Still opening {_name(self._pending_open[0])}\u2026 File > New starts a new session once it "
+                        "has opened.", toast=False)
+            return False
+        return super().new_session(confirm)
+
     def _over_damaged(self, path: str | Path) -> bool:
         """Whether a save to ``path`` is refused: it is the session opened with damaged files left out (saving over
         it would lose for good what they still hold); with dialogs the user may say to save over it anyway."""

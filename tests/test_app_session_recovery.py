@@ -481,3 +481,19 @@ def test_drawing_while_a_session_opens_is_refused_and_said_not_lost_when_it_open
     draw(w.canvas, [[(0.2, 0.5), (0.8, 0.5)]])  # once it has opened, drawing works again
     assert w.history.dirty
 
+
+def test_new_while_a_session_opens_is_refused_and_records_no_reset_on_the_opened_steps(make_window, factory,
+                                                                                       tmp_path):
+    """File > New pressed while File > Open replayed a session said "New session", but the replay went on and put
+    the opened recording in place, and the reset was recorded on top of its steps. New is refused until it has
+    opened; the recording is the opened session's alone."""
+    w, p, release = _held_open(make_window, factory, tmp_path)
+    try:
+        assert not w.new_session(confirm=False)
+        assert "Still opening s" in w.last_message and "File > New" in w.last_message, w.last_message
+    finally:
+        release.set()
+    assert wait_until(lambda: w._pending_open is None and w.has_shape and not w.engine.busy, 30), w.last_message
+    kinds = [s["kind"] for s in w._wrec.recorder.steps]
+    assert kinds == [s["kind"] for s in json.loads((p / "session.json").read_text())["steps"]], kinds
+    assert "reset" not in kinds and w.session_file == p
