@@ -344,6 +344,12 @@ class SketchCanvas(QtWidgets.QWidget):
                         width=stroke.width / sx)  # the stroke in the frame's coordinates
         return reaches_image(shown)
 
+    def brush_ring_px(self) -> float:
+        """The diameter of the eraser's and mask brush's ring under the mouse, in logical pixels: as wide as the brush
+        paints (and the model gets it: at least a pixel at 256; a 4 px brush at 400 % painted twice its ring)."""
+        side = self.area().width() * self.preview_zoom
+        return _shown_px(Tool.ERASER, self.brush_px / side, side)
+
     def to_widget(self, x: float, y: float) -> QtCore.QPoint:
         """Normalized canvas coordinates -> integer widget position (for tests and scripts)."""
         a = self.area()
@@ -958,7 +964,8 @@ class SketchCanvas(QtWidgets.QWidget):
         if (self._mouse is not None and self.tool in (Tool.ERASER, Tool.MASK) and frame.contains(self._mouse)
                 and not self.adjust_underlay and not self._space_held and not self.space_panning):
             p.setPen(QtGui.QPen(QtGui.QColor(90, 90, 90), 1, QtCore.Qt.PenStyle.DashLine))
-            p.drawEllipse(self._mouse, self.brush_px / 2, self.brush_px / 2)
+            r = self.brush_ring_px() / 2
+            p.drawEllipse(self._mouse, r, r)
         p.end()
 
     @staticmethod

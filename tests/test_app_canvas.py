@@ -676,3 +676,28 @@ def test_a_selection_of_the_whole_drawing_shows_its_ants_when_zoomed_in(canvas):
         assert dark > 0.3 and white > 0.3, (zoom, dark, white)  # black dashes on white: the ants
         side = img[int(f.top()) + 20:int(f.bottom()) - 20, left + 1:left + 5]  # and down its left edge
         assert (side < 200).any(1).mean() > 0.3, zoom
+
+
+def test_the_brush_ring_is_as_wide_as_the_brush_paints_when_zoomed_in(canvas):
+    """A small brush at 400 %: its stroke is at least a pixel wide at 256 (what the model gets, and shown so), twice
+    the 4 px ring that hovered under the mouse. The ring is as wide as the brush paints."""
+    import numpy as np
+
+    from app.sketch import SIZE, Tool
+
+    c = canvas
+    c.tool, c.brush_px = Tool.MASK, 4.0
+    c.set_zoom(4.0)
+    QTest.mouseClick(c, LEFT, NOMOD, c.to_widget(0.5, 0.5))
+    assert len(c.strokes) == 1
+    painted = c.strokes[0].raster_width() / SIZE * c.area().width()  # the dot it paints, on the screen
+    assert painted > 6
+    c.strokes.clear()
+    at = c.to_widget(0.5, 0.5)
+    _move(c, 0.5, 0.5, NONE)  # hovering: the ring
+    img = grab_array(c).astype(int).sum(-1)
+    y, x = at.y(), at.x()
+    ys, xs = np.nonzero(img[y - 20:y + 21, x - 20:x + 21] < 600)
+    assert len(xs) > 0
+    ring = max(xs.max() - xs.min(), ys.max() - ys.min())
+    assert ring == pytest.approx(painted, abs=2.0), (ring, painted)
