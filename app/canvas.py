@@ -887,20 +887,26 @@ class SketchCanvas(QtWidgets.QWidget):
         ink, mask = self._layers()
         n = ink.width()
         cur, tool = self._current, self._current_tool
+        ink_at = mask_at = a  # where the layers are drawn
         if cur is not None and tool in (Tool.ERASER, Tool.MASK, Tool.UNMASK):
             # the brush stroke painted onto (a copy of) its layer, as it will be kept: a mask stroke drawn over the
             # translucent mask with its own opacity showed the overlap darker until the release
-            target = ink if tool is Tool.ERASER else mask
-            target = target.copy()
+            # Only the part the frame shows is copied: zoomed in, the layer is 4x the frame a side (16x its pixels),
+            # and copying all of it at every mouse move made a brush stroke at 400 % lag
+            r = self._shown_part(p, a, frame, n)
+            target = (ink if tool is Tool.ERASER else mask).copy(r)
             q = QtGui.QPainter(target)
             q.setRenderHint(QtGui.QPainter.RenderHint.Antialiasing)
+            q.translate(-r.x(), -r.y())
             self._paint_stroke(q, tool, cur, _shown_px(tool, self.brush_px / (a.width() * self.preview_zoom), n), n,
                                MASK_COLOR if tool is Tool.MASK else INK)
             q.end()
+            at = QtCore.QRectF(a.left() + r.x() * a.width() / n, a.top() + r.y() * a.height() / n,
+                               r.width() * a.width() / n, r.height() * a.height() / n)
             if tool is Tool.ERASER:
-                ink = target
+                ink, ink_at = target, at
             else:
-                mask = target
+                mask, mask_at = target, at
         if self.selection is not None and self._sel_offset != (0.0, 0.0):
             # dragging the selection: what the lasso holds follows the mouse (pixels of the layer;
             # the sketch itself changes on release)
@@ -917,9 +923,9 @@ class SketchCanvas(QtWidgets.QWidget):
             p.drawImage(a, ink)
             p.restore()
         else:
-            p.drawImage(a, ink)
+            p.drawImage(ink_at, ink)
         p.setOpacity(MASK_OPACITY)
-        p.drawImage(a, mask)
+        p.drawImage(mask_at, mask)
         p.setOpacity(1.0)
         if cur is not None and tool is Tool.BAR:
             p.save()
@@ -967,6 +973,21 @@ class SketchCanvas(QtWidgets.QWidget):
             r = self.brush_ring_px() / 2
             p.drawEllipse(self._mouse, r, r)
         p.end()
+
+    @staticmethod
+    def _shown_part(p: QtGui.QPainter, a: QtCore.QRectF, frame: QtCore.QRectF, n: int) -> QtCore.QRect:
+        """The pixels of a layer of ``n`` a side drawn over ``a`` (through ``p``'s transform: the wheel's preview)
+        that the frame shows, a pixel more each way."""
+        inv, ok = p.transform().inverted()
+        vis = (inv.mapRect(frame) if ok else QtCore.QRectF(frame)).intersected(a)
+        if vis.isEmpty():
+            return QtCore.QRect(0, 0, n, n)
+        k = n / a.width()
+        x0 = max(0, math.floor((vis.left() - a.left()) * k) - 1)
+        y0 = max(0, math.floor((vis.top() - a.top()) * k) - 1)
+        x1 = min(n, math.ceil((vis.right() - a.left()) * k) + 1)
+        y1 = min(n, math.ceil((vis.bottom() - a.top()) * k) + 1)
+        return QtCore.QRect(x0, y0, max(1, x1 - x0), max(1, y1 - y0))
 
     @staticmethod
     def _draw_line(p: QtGui.QPainter, pts: list[QtCore.QPointF]) -> None:

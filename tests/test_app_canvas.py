@@ -701,3 +701,41 @@ def test_the_brush_ring_is_as_wide_as_the_brush_paints_when_zoomed_in(canvas):
     assert len(xs) > 0
     ring = max(xs.max() - xs.min(), ys.max() - ys.min())
     assert ring == pytest.approx(painted, abs=2.0), (ring, painted)
+
+
+def test_a_brush_stroke_at_400_percent_copies_only_the_part_of_its_layer_shown(canvas, monkeypatch):
+    """While the eraser or mask brush was dragged, its whole layer was copied at every mouse move to paint the stroke
+    on: at 400 % that is 16x the frame's pixels (~90 MB a move on a HiDPI screen), and the stroke lagged. Only the
+    part the frame shows is, and it shows just as the stroke is kept."""
+    from app.canvas import SketchCanvas
+    from app.sketch import Sketch, Stroke, Tool
+
+    c = canvas
+    base = Sketch().add(Stroke(Tool.PEN, ((0.3, 0.3), (0.7, 0.7)), 2 / 256)).add(
+        Stroke(Tool.MASK, ((0.3, 0.5), (0.7, 0.5)), 0.05))
+    seen = []
+    paint = SketchCanvas._paint_stroke
+
+    def spy(p, tool, points, width_px, n, color):
+        if points is c._current:
+            seen.append((tool, p.device().width(), p.device().height()))
+        paint(p, tool, points, width_px, n, color)
+
+    monkeypatch.setattr(SketchCanvas, "_paint_stroke", staticmethod(spy))
+    c.set_zoom(4.0)
+    dpr, side = c.devicePixelRatioF(), c.frame().width()
+    for tool in (Tool.MASK, Tool.ERASER):
+        c.set_sketch(base)
+        c.tool, c.strokes[:] = tool, []
+        QTest.mousePress(c, LEFT, NOMOD, c.to_widget(0.47, 0.45))
+        _move(c, 0.5, 0.5, LEFT)
+        _move(c, 0.53, 0.55, LEFT)
+        held = grab_array(c).astype(int)
+        QTest.mouseRelease(c, LEFT, NOMOD, c.to_widget(0.53, 0.55))
+        assert seen and all(t is tool and max(w, h) <= side * dpr + 4 for t, w, h in seen), (tool, seen[-1])
+        seen.clear()
+        c.set_sketch(base.add(c.strokes[0]))
+        kept = grab_array(c).astype(int)
+        f = c.frame()
+        inside = (slice(int(f.top()) + 2, int(f.bottom()) - 2), slice(int(f.left()) + 2, int(f.right()) - 2))
+        assert abs(held[inside] - kept[inside]).max() <= 40, tool  # in place: as it is kept
