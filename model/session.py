@@ -321,6 +321,13 @@ class _State:
     kind: str = ""  # the step that made it: first, refine, edit, scale, mirror, mesh, points, loaded
     view: tuple[float, float] | None = None  # (azimuth, elevation) of that step's sketch, if it had one
     fitted: bool = False  # made by open_mesh, or from a state that was: extracted with Session.fitted_rule
+    # a masked edit (and a scale or mirror step of one): the field outside the edit's dilated 3D mask is the
+    # shape's before the edit, not the edited tensor's (the encoder sees the whole tensor, so a local change of
+    # A moved the surface everywhere). ``weight`` (1, 1, N, N, N) float32 at ``base_scale``: where ``base``'s
+    # field counts (1 inside the mask, 0 outside the dilated mask); ``below``: the field under it, as
+    # ((tensor, weight or None), ...) from the bottom up, at ``base_scale`` too (``_EditStack``)
+    weight: torch.Tensor | None = None
+    below: tuple = ()
 
 
 _EMPTY = _State(None, 1.0, 1.0, None, None, 0, kind="empty")
@@ -433,6 +440,48 @@ def limit_malloc_fragmentation(threshold_mb: int = 4) -> bool:
         return bool(libc.mallopt(-3, int(threshold_mb) << 20))  # M_MMAP_THRESHOLD
     except (OSError, AttributeError):
         return False
+
+
+MAX_EDIT_LAYERS = 8
+"""Consecutive masked edits whose earlier fields the session keeps (each a feature tensor, 16 MB at 64\u00b3, and an
+encoder pass per extraction); past that the oldest is dropped, and its region reads the next one's field."""
+
+
+def edit_weight(dilated: np.ndarray) -> torch.Tensor:
+    """The (1, 1, N, N, N) float32 weight of an edit's field from its dilated 3D mask (N, N, N) bool: the mask
+    eroded by one cell. Sampled trilinearly it is exactly 0 at every point outside the dilated mask's cells (so
+    there the field is the one before the edit, bit for bit) and 1 well inside."""
+    from scipy import ndimage
+
+    core = ndimage.binary_erosion(np.asarray(dilated, bool), structure=np.ones((3, 3, 3), bool), border_value=1)
+    return torch.from_numpy(core.astype(np.float32)).view(1, 1, *core.shape)
+
+
+def sample_weight(w: torch.Tensor, p: np.ndarray) -> np.ndarray:
+    """A (1, 1, N, N, N) weight (cells over [-0.5, 0.5]^3, (Z, Y, X)) at (M, 3) points, trilinear, 0 outside."""
+    grid = torch.from_numpy(np.ascontiguousarray(p, np.float32) * 2.0).to(w.device).view(1, -1, 1, 1, 3)
+    w = F.grid_sample(w, grid, mode="bilinear", padding_mode="zeros", align_corners=False).view(-1).cpu().numpy()
+    return np.where(w > 1 - 1e-6, np.float32(1), w)  # well inside: 1 exactly (8 weights' sum may miss it)
+
+
+def _edited_field(fns: list, weights: list):
+    """The occupancy of a stack of masked edits: ``fns[j]`` the field of layer j's tensor, ``weights[j]`` where it
+    counts ((1, 1, N, N, N), None for the bottom layer); layer j's field is ``w * fns[j] + (1 - w) * layer j - 1``,
+    with only the points each weight needs decoded (the points outside an edit read the layer below exactly)."""
+
+    def at(j: int, p: np.ndarray) -> np.ndarray:
+        if j == 0 or weights[j] is None:
+            return fns[j](p)
+        w = sample_weight(weights[j], p)
+        out = np.zeros(len(p), np.float32)
+        hi, lo = w > 0, w < 1
+        if hi.any():
+            out[hi] = w[hi] * fns[j](np.ascontiguousarray(p[hi]))
+        if lo.any():
+            out[lo] += (1 - w[lo]) * at(j - 1, np.ascontiguousarray(p[lo]))
+        return out
+
+    return lambda p: at(len(fns) - 1, p)
 
 
 def _scaled_mesh(mesh: trimesh.Trimesh, factor: float) -> trimesh.Trimesh:
@@ -714,11 +763,41 @@ class Session:
         self._set_current(state, a, mesh)
 
     def _state(self, base: torch.Tensor, base_scale: float, scale: float, mesh: trimesh.Trimesh,
-               n_views: int, kind: str = "", view: View | None = None) -> _State:
+               n_views: int, kind: str = "", view: View | None = None, stack=None) -> _State:
+        weight, below = (None, ()) if stack is None else stack
         return _State(base.detach().to("cpu"), float(base_scale), float(scale),
                       np.array(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int32).copy(),
                       int(n_views), self._mirror, kind, None if view is None else view.as_tuple(),
-                      self._cur.fitted or kind == "mesh")
+                      self._cur.fitted or kind == "mesh", weight, below)
+
+    def _edit_stack(self, dilated: np.ndarray) -> tuple:
+        """(weight, below) of a masked edit of the current state with dilated 3D mask ``dilated``, at the
+        current scale: the current field (its tensor at this scale and its own stack) goes under the edit."""
+        cur = self._cur
+        rel = cur.scale / cur.base_scale
+
+        def at_scale(t):
+            return t if t is None or rel == 1.0 else resample_features(t, rel)
+
+        below = tuple((at_scale(a), at_scale(w)) for a, w in cur.below)
+        below += ((cur.base if rel == 1.0 else self._A.detach().float().cpu(), at_scale(cur.weight)),)
+        return edit_weight(dilated), below[-MAX_EDIT_LAYERS:] if len(below) > MAX_EDIT_LAYERS else below
+
+    def _layers(self, state: _State, scale: float) -> list:
+        """``state``'s stack at ``scale`` on the device, bottom first: [(tensor, weight or None), ...] without its
+        own tensor (empty for a state that is not a masked edit's)."""
+        if state.weight is None:
+            return []
+        rel = float(scale) / state.base_scale
+
+        def dev(t):
+            if t is None:
+                return None
+            t = t.to(self.device).float()
+            return t if rel == 1.0 else resample_features(t, rel)
+
+        out = [(dev(a), dev(w)) for a, w in state.below]
+        return out + [(None, dev(state.weight))]
 
     def _result(self, kind: str, t0: float, timings=None, evaluated=0, edit_mask=None) -> StepResult:
         mesh = self._mesh if self._mesh is not None else trimesh.Trimesh()
@@ -840,12 +919,16 @@ class Session:
         return self.rule if b == self.rule.base_resolution else dataclasses.replace(self.rule, base_resolution=b)
 
     def extraction(self, a: torch.Tensor | None = None, dense: bool = False, resolution: int | None = None,
-                   timings: dict | None = None, scale: float | None = None, fitted: bool | None = None) -> Extraction:
+                   timings: dict | None = None, scale: float | None = None, fitted: bool | None = None,
+                   state: _State | None = None) -> Extraction:
         """Occupancy corner grid of ``a`` (default: the current A, at ``scale``, default the
         current scale): coarse-to-fine within ``clip_radius`` (default), or dense over the whole
         cube (the official code's path, kept for comparison). ``evaluated`` counts the points
         the decoder saw. ``fitted`` (default: whether the current state is): extract with
-        ``fitted_rule``."""
+        ``fitted_rule``. ``state`` (default: the current one when ``a`` is the current A): the state whose
+        masked edits keep the field outside their masks as it was."""
+        if state is None and (a is None or a is self._A):
+            state = self._cur
         a = self._A if a is None else a
         if a is None:
             raise ValueError("there is no shape yet")
@@ -854,20 +937,24 @@ class Session:
         counter = [0]
         with torch.inference_mode(), self._autocast():
             t = time.perf_counter()
-            feats = self.model.encode(a)
+            layers = [] if state is None else self._layers(state, self.scale if scale is None else scale)
+            if layers:
+                layers[-1] = (a, layers[-1][1])
+            feats = [self.model.encode(x) for x, _ in layers] if layers else [self.model.encode(a)]
             timings["encode"] = time.perf_counter() - t
             t = time.perf_counter()
             radius = None if dense else self.clip_radius(scale)
-            ext = Extractor(self._occ_fn(feats, radius, counter), self.threshold, batch=self.decode_chunk,
-                            mirror=self._mirror)
+            fns = [self._occ_fn(f, radius, counter) for f in feats]
+            occ = fns[0] if not layers else _edited_field(fns, [w for _, w in layers])
+            ext = Extractor(occ, self.threshold, batch=self.decode_chunk, mirror=self._mirror)
             fitted = self._cur.fitted if fitted is None else fitted
             out = ext.dense(res) if dense else ext.extract(res, self.fitted_rule if fitted else self.rule)
             timings["extract"] = time.perf_counter() - t
         return Extraction(out.values, out.resolution, counter[0])
 
-    def _mesh_of(self, a: torch.Tensor, timings: dict, scale: float, fitted: bool | None = None
-                 ) -> tuple[trimesh.Trimesh, int]:
-        ext = self.extraction(a, timings=timings, scale=scale, fitted=fitted)
+    def _mesh_of(self, a: torch.Tensor, timings: dict, scale: float, fitted: bool | None = None,
+                 state: _State | None = None) -> tuple[trimesh.Trimesh, int]:
+        ext = self.extraction(a, timings=timings, scale=scale, fitted=fitted, state=state)
         t = time.perf_counter()
         mesh = mesh_from_grid(ext.values, ext.resolution, self.threshold)
         timings["marching_cubes"] = time.perf_counter() - t
@@ -965,8 +1052,11 @@ class Session:
                     edit_mask = edit_mask | mirrored
             timings["aggregate"] = time.perf_counter() - t - timings.get("mask", 0.0)
             a = a.float()
-        mesh, evaluated = self._mesh_of(a, timings, self.scale)
-        st = self._state(a, self.scale, self.scale, mesh, self.n_views + 1, kind, view)
+        stack = None if edit_mask is None else self._edit_stack(edit_mask)
+        probe = None if stack is None else _State(None, self.scale, self.scale, None, None, 0, weight=stack[0],
+                                                  below=stack[1])
+        mesh, evaluated = self._mesh_of(a, timings, self.scale, state=probe if probe is not None else _EMPTY)
+        st = self._state(a, self.scale, self.scale, mesh, self.n_views + 1, kind, view, stack)
         timings["bvh"] = self._commit(st, a, mesh)
         res = self._result(kind, t0, timings, evaluated, edit_mask)
         log.debug("%s step in %.3f s: %s", kind, res.seconds, timings)
@@ -1021,9 +1111,10 @@ class Session:
         a_s = base if rel == 1.0 else resample_features(base, rel)
         timings["resample"] = time.perf_counter() - t
         if s is None:
-            mesh, evaluated = self._mesh_of(a_s, timings, total)
+            mesh, evaluated = self._mesh_of(a_s, timings, total, state=cur)
             st = _State(cur.base, cur.base_scale, total, np.array(mesh.vertices, np.float64),
-                        np.asarray(mesh.faces, np.int32).copy(), cur.n_views, self._mirror, "scale", fitted=cur.fitted)
+                        np.asarray(mesh.faces, np.int32).copy(), cur.n_views, self._mirror, "scale", fitted=cur.fitted,
+                        weight=cur.weight, below=cur.below)
             timings["bvh"] = self._commit(st, a_s, mesh)
             return self._result("scale", t0, timings, evaluated)
         with torch.inference_mode(), self._autocast():
@@ -1036,7 +1127,7 @@ class Session:
             t = time.perf_counter()
             a = self.model.aggregate(a_s, V, n_prev=cur.n_views).float()
             timings["aggregate"] = time.perf_counter() - t
-        mesh, evaluated = self._mesh_of(a, timings, total)
+        mesh, evaluated = self._mesh_of(a, timings, total, state=_EMPTY)
         st = self._state(a, total, total, mesh, cur.n_views + 1, "scale", view)
         timings["bvh"] = self._commit(st, a, mesh)
         return self._result("scale", t0, timings, evaluated)
@@ -1055,12 +1146,13 @@ class Session:
         cur = self._cur
         timings: dict[str, float] = {}
         try:
-            mesh, evaluated = self._mesh_of(self._A, timings, cur.scale)
+            mesh, evaluated = self._mesh_of(self._A, timings, cur.scale, state=cur)
         except BaseException:
             self._mirror = old  # nothing changed
             raise
         st = _State(cur.base, cur.base_scale, cur.scale, np.array(mesh.vertices, np.float64),
-                    np.asarray(mesh.faces, np.int32).copy(), cur.n_views, mode, "mirror", fitted=cur.fitted)
+                    np.asarray(mesh.faces, np.int32).copy(), cur.n_views, mode, "mirror", fitted=cur.fitted,
+                    weight=cur.weight, below=cur.below)
         timings["bvh"] = self._commit(st, self._A, mesh)
         return self._result("mirror", t0, timings, evaluated)
 
@@ -1094,7 +1186,7 @@ class Session:
         a, losses = mf.fit_features(self.model, a, points, inside, steps, autocast=self._autocast,
                                     progress=progress, should_stop=should_stop)
         timings["fit"] = time.perf_counter() - t
-        mesh_out, evaluated = self._mesh_of(a, timings, 1.0, fitted=True)
+        mesh_out, evaluated = self._mesh_of(a, timings, 1.0, fitted=True, state=_EMPTY)
         st = self._state(a, 1.0, 1.0, mesh_out, len(views), "mesh")
         timings["bvh"] = self._commit(st, a, mesh_out)
         return self._result("mesh", t0, timings, evaluated)
@@ -1294,7 +1386,8 @@ class Session:
     @_one_thread
     def state_dict(self) -> dict:
         """The current state as plain tensors and python values (``torch.save`` /
-        ``torch.load(weights_only=True)`` safe). The history is not included."""
+        ``torch.load(weights_only=True)`` safe). The history is not included, nor a masked edit's earlier fields
+        (``_State.below``): the loaded state keeps its mesh, and a later extraction of it reads its tensor alone."""
         cur = self._cur
         return {
             "kind": STATE_KIND,
@@ -1336,7 +1429,7 @@ class Session:
             if verts is None or faces is None:
                 self._mirror = mirror
                 a = base.float() if scale == base_scale else resample_features(base.float(), scale / base_scale)
-                mesh, _ = self._mesh_of(a.to(self.device), {}, scale, fitted=fitted)
+                mesh, _ = self._mesh_of(a.to(self.device), {}, scale, fitted=fitted, state=_EMPTY)
                 verts, faces = np.asarray(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int32)
             else:
                 verts = np.asarray(verts, np.float64).reshape(-1, 3)

@@ -317,6 +317,57 @@ def test_edit_region_is_the_region_the_edit_then_changes_and_changes_nothing(dem
         region_mesh(np.zeros((4, 4), bool))
 
 
+def _outside_vertices(mesh, dilated):
+    """The vertices of ``mesh`` (rounded) more than a cell away from the (Z, Y, X) mask ``dilated``."""
+    from scipy import ndimage
+
+    n = dilated.shape[0]
+    near = ndimage.binary_dilation(dilated, np.ones((3, 3, 3), bool))
+    v = np.asarray(mesh.vertices)
+    i = np.clip(np.floor((v + 0.5) * n).astype(int), 0, n - 1)
+    return {tuple(p) for p in np.round(v[~near[i[:, 2], i[:, 1], i[:, 0]]], 6)}
+
+
+@pytest.mark.parametrize("mirror", [None, "mean"])
+def test_masked_edit_leaves_the_surface_outside_its_dilated_mask_as_it_was(demo, mirror):
+    """The edited tensor is the old one outside the dilated 3D mask, but the encoder sees the whole tensor, so the
+    surface moved everywhere (with the bundled chair weights 2231 of 9526 filled cells outside the mask flipped):
+    outside the mask the field is the one before the edit, so the surface there stays vertex for vertex, after a
+    wheel scaling too, through a second edit, and when the shape is extracted again (Mirror toggled); undo and
+    redo give each mesh back exactly."""
+    mask = np.zeros((IMG, IMG), bool)
+    mask[150:, 40:140] = True  # the lower left: legs on one side
+    s = _session(demo)
+    s.mirror = mirror
+    s.generate(demo.sketches[0], V0)
+    s.generate(demo.sketches[1], V1)
+    s.set_scale(1.1)  # a wheel notch before the edit
+    before = s.mesh
+    r = s.generate(demo.sketches[1], V0, mask)
+    dil = r.edit_mask
+    assert r.kind == "edit" and 0 < dil.sum() < dil.size / 3
+    kept = _outside_vertices(before, dil)
+    assert len(kept) > 100 and _outside_vertices(s.mesh, dil) == kept
+    assert not np.array_equal(np.asarray(s.mesh.vertices), np.asarray(before.vertices))  # the edit did something
+    edited = s.mesh
+    s.set_mirror(None if mirror else "mean")  # extracted again, from the same steps
+    s.set_mirror(mirror)
+    np.testing.assert_array_equal(s.mesh.vertices, edited.vertices)
+    top = np.zeros((IMG, IMG), bool)
+    top[:90, 60:200] = True  # a second edit, of the back
+    r2 = s.generate(demo.sketches[0], V1, top)
+    both = r2.edit_mask | dil
+    assert len(_outside_vertices(edited, both)) > 50
+    assert _outside_vertices(s.mesh, both) == _outside_vertices(edited, both)
+    assert _outside_vertices(s.mesh, r2.edit_mask) == _outside_vertices(edited, r2.edit_mask)
+    second = s.mesh
+    for _ in range(4):
+        s.undo()
+    np.testing.assert_array_equal(s.mesh.vertices, before.vertices)
+    s.goto(len(s.timeline()) - 1)
+    np.testing.assert_array_equal(s.mesh.vertices, second.vertices)
+
+
 def test_masked_edit_adds_a_part():
     net = OracleNet("min")
     s = Session("chair", model=net, resolution=64)
