@@ -958,11 +958,16 @@ class SketchCanvas(QtWidgets.QWidget):
             p.resetTransform()
             self._paint_lasso(p, path)
             p.restore()
+        p.restore()
         if self.adjust_underlay and self.underlay is not None:
+            # (outside the wheel's preview, as the photo is: while a scaling's reply was awaited the outline was
+            # drawn scaled, off the photo)
+            p.save()
+            p.setClipRect(frame)
             p.setPen(QtGui.QPen(QtGui.QColor(40, 110, 200), 1.5, QtCore.Qt.PenStyle.DashLine))
             p.setBrush(QtCore.Qt.BrushStyle.NoBrush)
             p.drawRect(self.underlay_rect())
-        p.restore()
+            p.restore()
         p.setPen(QtGui.QPen(QtGui.QColor(150, 150, 160), 1))
         p.setBrush(QtCore.Qt.BrushStyle.NoBrush)
         p.drawRect(frame)

@@ -739,3 +739,23 @@ def test_a_brush_stroke_at_400_percent_copies_only_the_part_of_its_layer_shown(c
         f = c.frame()
         inside = (slice(int(f.top()) + 2, int(f.bottom()) - 2), slice(int(f.left()) + 2, int(f.right()) - 2))
         assert abs(held[inside] - kept[inside]).max() <= 40, tool  # in place: as it is kept
+
+
+def test_the_photo_s_outline_lies_on_the_photo_while_the_wheel_previews_a_scaling(canvas):
+    """Adjusting the reference photo while a scaling's reply was awaited (the drawing shown zoomed, the photo not):
+    its dashed outline was drawn zoomed with the drawing, off the photo."""
+    import numpy as np
+
+    from app.underlay import Underlay
+
+    c = canvas
+    c.set_underlay(Underlay(np.full((40, 60), 255, np.uint8), (0.5, 0.5), scale=0.5))
+    c.set_adjust_underlay(True)
+    c.preview_zoom = 1.5
+    img = grab_array(c).astype(int)
+    r = c.underlay_rect()
+    blue = (img[..., 2] - img[..., 0] > 60)  # the outline's blue dashes
+    ys, xs = np.nonzero(blue)
+    assert len(xs) > 20
+    assert (xs.min(), xs.max()) == pytest.approx((r.left(), r.right()), abs=2.5)
+    assert (ys.min(), ys.max()) == pytest.approx((r.top(), r.bottom()), abs=2.5)
