@@ -105,10 +105,11 @@ class FitProgress(QtCore.QObject):
             self.dialog.setLabelText(f"{self.title}\nFitting the shape to the mesh: step {step} of {steps}")
 
     def close(self) -> None:
-        if self.dialog is not None:
-            self.dialog.close()
-            self.dialog.deleteLater()
-            self.dialog = None
+        d, self.dialog = self.dialog, None
+        if d is not None:
+            d.canceled.disconnect(self.cancel)  # a QProgressDialog closed says "canceled": not the user's Cancel
+            d.close()
+            d.deleteLater()
 
 
 def open_mesh_job(path: Path, wrec, progress: FitProgress, mirror_fixed: bool, steps: int | None = None,
