@@ -25,9 +25,10 @@ def ok_cancel_layout(dialog: QtWidgets.QDialog, form: QtWidgets.QLayout, *below:
 
 
 class ExportOptionsDialog(QtWidgets.QDialog):
-    def __init__(self, options: ExportOptions, parent=None, shown_resolution: int | None = None):
+    def __init__(self, options: ExportOptions, parent=None, shown_resolution: int | None = None, original=None):
         """``shown_resolution``: the session's mesh resolution (Edit > Preferences), where a finer surface offered
-        is no finer than the one shown."""
+        is no finer than the one shown. ``original``: the mesh opened in this session (``app.mesh_open.OriginalSize``),
+        offered as "At the size of NAME" in place of the Height (this session only; ``use_original``)."""
         super().__init__(parent)
         self.setWindowTitle("Export options")
         form = QtWidgets.QFormLayout()
@@ -70,10 +71,30 @@ class ExportOptionsDialog(QtWidgets.QDialog):
         form.addRow("Smoothing", self.smooth)
         form.addRow("Drop pieces", self.min_part)
         form.addRow("Size", row)
+        self.original = None
+        if original is not None:
+            self.original = QtWidgets.QCheckBox(f"At the size of {original.name}: {original.height:.4g} tall in its "
+                                                "units (this session only)")
+            self.original.setToolTip("The opened mesh was scaled to the modelling size; this writes it at the file's "
+                                     "own size again (a .glb, in metres, takes the file's units as the unit above). "
+                                     "Other sessions use the Height as set here.")
+            form.addRow("", self.original)
+            self.original.toggled.connect(self._original_toggled)
         form.addRow("", self.ground)
         form.addRow("", self.z_up)
         ok_cancel_layout(self, form)
         self.set_options(options)
+        if self.original is not None:
+            self.original.setChecked(original.use)
+            self._original_toggled(original.use)
+
+    def _original_toggled(self, on: bool) -> None:
+        self.sized.setEnabled(not on)
+        self.height.setEnabled(not on and self.sized.isChecked())
+
+    def use_original(self) -> bool:
+        """Whether Export writes the opened mesh at its own size (this session)."""
+        return self.original is not None and self.original.isChecked()
 
     def set_options(self, o: ExportOptions) -> None:
         i = self.surface.findData(o.resolution)

@@ -52,6 +52,22 @@ class Opened:
     notes: list
     up: str = "y"
     """The up axis the file was read with (File > Up axis of opened files)."""
+    height: float | None = None
+    """The mesh's height in the file's own units (``import_mesh``'s ``source_height``): the opened shape is
+    scaled to the modelling size, and Export writes it this tall again (``OriginalSize``)."""
+
+
+@dataclass
+class OriginalSize:
+    """The size of the mesh opened last in this session (File > Open mesh), for Export: ``use`` (on at the open;
+    File > Export options turns it off or on) writes the shape ``height`` tall, in the file's own units, in place
+    of the kept Export options' height. Never kept between runs; a new or opened session forgets it."""
+
+    name: str
+    height: float
+    floor: int
+    """The engine's stale floor when it was opened: a later New or Open session moves it (``Engine.invalidate``)."""
+    use: bool = True
 
 
 class FitProgress(QtCore.QObject):
@@ -147,6 +163,7 @@ def open_mesh_job(path: Path, wrec, progress: FitProgress, mirror_fixed: bool, s
             s.mirror = old  # a cancelled or failed fit changes nothing
             raise
         st = shape_state(s, step, pieces=holder.pieces_wanted)
-        return Opened(st, path.name, float(mesh_iou(step.mesh, mesh)), sym, mirror_off, notes, up)
+        return Opened(st, path.name, float(mesh_iou(step.mesh, mesh)), sym, mirror_off, notes, up,
+                      info.get("source_height"))
 
     return job

@@ -5,6 +5,7 @@ sketch image, the 3D view image and the turntable animation.
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -50,25 +51,48 @@ class ExportMixin:
         if self._nothing_to_export():
             return False
         p, opt = Path(path), self.export_options
+        original = self.original_size
+        if original is not None and original.use:  # this session's opened mesh, at its own size
+            opt = replace(opt, height=original.height)
         if opt.resolution:
             self.notify(f"Exporting at {opt.resolution}\u00b3\u2026", toast=False)
         # a call of its own, answered also when stale: an export sent while another was written (one channel: the
         # earlier reply was dropped), or a New session meanwhile, wrote its file, or failed, without a word
-        self._call(lambda h: (h.session.export(p, opt), opt), self._export_done)
+        used = original if original is not None and original.use else None
+        self._call(lambda h: (h.session.export(p, opt), opt, used), self._export_done)
         return True
+
+    @property
+    def original_size(self):
+        """The size of the mesh opened in this session (``app.mesh_open.OriginalSize``), or None: none opened, or a
+        New or Open session since."""
+        o = getattr(self, "_original_size", None)
+        return o if o is not None and o.floor == self.engine._floor else None
 
     def _export_done(self, value, error: str | None) -> None:
         if error:
             self.report_error(f"Could not export: {error}")
         else:
-            path, opt = value
-            self.notify(f"Saved {path} ({opt.describe(glb=Path(path).suffix.lower() == '.glb')}).", toast=False)
+            path, opt, original = value
+            glb = Path(path).suffix.lower() == ".glb"
+            if original is None:
+                how = opt.describe(glb=glb)
+            else:
+                rest = replace(opt, height=None).describe(glb=glb)
+                how = (f"at the size of {original.name}: {original.height:.4g} tall in its units"
+                       + (f", taken as {opt.unit} (a .glb is in metres)" if glb else "")
+                       + ("" if rest == "as modelled" else f", {rest}"))
+            self.notify(f"Saved {path} ({how}).", toast=False)
 
     def export_options_dialog(self) -> None:
         from .export_options import ExportOptionsDialog
 
-        dlg = ExportOptionsDialog(self.export_options, self, shown_resolution=self.options.resolution)
+        original = self.original_size
+        dlg = ExportOptionsDialog(self.export_options, self, shown_resolution=self.options.resolution,
+                                  original=original)
         if dlg.exec() == QtWidgets.QDialog.DialogCode.Accepted:
+            if original is not None:
+                original.use = dlg.use_original()  # this session only: the kept options stay as they are
             self.set_export_options(dlg.options())
 
     @property
@@ -84,7 +108,13 @@ class ExportMixin:
 
     def set_export_options(self, options: ExportOptions) -> None:
         self.export_options = options.check()
-        self.notify(f"Export: {options.describe()}.", toast=False)
+        o = self.original_size
+        if o is not None and o.use:
+            rest = replace(options, height=None).describe()
+            self.notify(f"Export: at the size of {o.name}, {o.height:.4g} tall in its units, in this session"
+                        + ("" if rest == "as modelled" else f"; {rest}") + ".", toast=False)
+        else:
+            self.notify(f"Export: {options.describe()}.", toast=False)
         self._refresh_status()  # the size in the status bar is in the export's unit
 
     def _export_extents(self, st) -> tuple | None:

@@ -75,12 +75,20 @@ class InputsMixin:
         o = r.value
         first = not self.has_shape
         self._set_shape(o.state)
+        size = ""
+        if o.height and o.height > 0:
+            from app.mesh_open import OriginalSize
+
+            self._original_size = OriginalSize(o.name, float(o.height), self.engine._floor)
+            size = (f" It was {o.height:.4g} tall in the file's units and is shown scaled to the modelling size; "
+                    f"Export writes it {o.height:.4g} tall again in this session (File > Export options).")
         extra = " Mirror is off: the mesh is not its own mirror image." if o.mirror_off else ""
         if said:  # the fit's last step was done as Cancel was pressed: the shape changed after all
             extra += " (Cancel came after the fit had finished: Undo shape takes the mesh back.)"
         notes = f" ({'; '.join(o.notes)})" if o.notes else ""
         self.notify(f"Opened {o.name}{notes}: the shape matches it at volume IoU {o.iou:.2f} (after "
-                    f"{o.state.seconds:.0f} s). Mask (M) a part and redraw it to edit; Undo shape takes it back.{extra} "
+                    f"{o.state.seconds:.0f} s).{size} Mask (M) a part and redraw it to edit; Undo shape takes it back."
+                    f"{extra} "
                     f"Read with {o.up.upper()} up: lying on its side? Undo, choose File > {UP_AXIS_MENU}, open it again.",
                     timeout=12000, toast=False)
         if first:

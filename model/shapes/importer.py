@@ -106,10 +106,15 @@ def _check_stop(should_stop, where: str) -> None:
 
 def load_mesh_file(path, up: str = "y", should_stop=None) -> trimesh.Trimesh:
     """Read ``path`` (one of ``SUPPORTED``) into one triangle mesh in the project's pose,
-    normalized by ``parts.normalize_mesh``. Scenes with several objects are concatenated; the
+    normalized by ``parts.normalize_mesh`` (``read_mesh_file``: at the file's own size). Scenes with several objects are concatenated; the
     pieces' transforms are applied. ``up`` is the input's up axis, ``"y"`` or ``"z"`` (see the
     module docstring). Raises ``MeshImportError`` with a human reason on bad input (``ImportCancelled`` when
     ``should_stop()`` says so once the file is read)."""
+    return normalize_mesh(read_mesh_file(path, up, should_stop))
+
+
+def read_mesh_file(path, up: str = "y", should_stop=None) -> trimesh.Trimesh:
+    """``load_mesh_file``'s mesh before it is normalized: in the project's pose, at the file's own size and place."""
     path = Path(path)
     up = str(up).lower()
     if up not in UP_AXES:
@@ -142,7 +147,7 @@ def load_mesh_file(path, up: str = "y", should_stop=None) -> trimesh.Trimesh:
         t = np.eye(4)
         t[:3, :3] = Z_UP_TO_Y_UP
         mesh.apply_transform(t)
-    return normalize_mesh(mesh)
+    return mesh
 
 
 def ply_has_faces(path) -> bool:
@@ -694,7 +699,9 @@ def import_mesh(path, up: str = "y", resolution: int = DEFAULT_RESOLUTION, outli
     (connected pieces of the input), ``components_out`` (solid pieces kept),
     ``components_dropped``, ``watertight_output``, ``cavity_voxels`` (free grid points filled
     as enclosed or narrow-mouthed cavities), ``volume`` (of the normalized result) and
-    ``seconds``; ``warnings``: what the user should hear although the import went through, for
+    ``seconds``; ``source_height``: the height (the extent along up) of the mesh read, far outliers left out,
+    in the file's own units (a mesh file does not say which: the app's Export writes it at that size again);
+    ``warnings``: what the user should hear although the import went through, for
     a person, each naming the file (``far_outlier_message``; empty when all is well).
 
     ``should_stop()`` (File > Open mesh's Cancel) is asked between the stages (after reading the file, in the
@@ -703,12 +710,16 @@ def import_mesh(path, up: str = "y", resolution: int = DEFAULT_RESOLUTION, outli
     if outliers not in ("warn", "refuse", "drop"):
         raise ValueError(f"outliers must be 'warn', 'refuse' or 'drop', not {outliers!r}")
     _check_stop(should_stop, "before reading the file")
-    src = load_mesh_file(path, up, should_stop)
+    raw = read_mesh_file(path, up, should_stop)
+    scale = float(np.linalg.norm(raw.extents))  # file units per unit of ``src``
+    src = normalize_mesh(raw)
     name = os.path.basename(str(path))
     _check_stop(should_stop, "after reading the file")
     found = far_outliers(src)
     warnings = []
     if found is not None and outliers == "drop":
+        kept = src.vertices[np.unique(np.asarray(src.faces)[~found["mask"][np.asarray(src.faces)].any(axis=1)])]
+        scale *= float(np.linalg.norm(np.ptp(kept, axis=0)))  # drop_far_outliers normalizes again
         src = drop_far_outliers(src, found)
         warnings.append(f"{name}: {_far_what(found)}: left out, so that the shape keeps its own size")
     elif found is not None:
@@ -734,6 +745,7 @@ def import_mesh(path, up: str = "y", resolution: int = DEFAULT_RESOLUTION, outli
         "cavity_voxels": fusion.cavity_voxels,
         "volume": float(out.volume),
         "seconds": round(time.perf_counter() - t0, 3),
+        "source_height": float(src.extents[1]) * scale,
         "warnings": warnings,
     }
     log.debug("imported %s", info)
