@@ -840,8 +840,9 @@ class Session:
 
         mask2d (256, 256) bool; depth D (256, 256) (or (1, 1, 256, 256) tensor) predicted by
         Sketch2Depth; d_front / d_back (256, 256) front / back depth of the current mesh
-        (1 = background). A cell is in the mask iff its centre's nearest pixel is masked and its
-        depth z lies in [D_min - h, D_max + h] there, h = half a cell."""
+        (1 = background). A cell is in the mask iff its centre's nearest pixel is masked, shows a surface (of D or of
+        the current shape: a background pixel of both has nothing to add or remove, and took the cells at the far
+        end of the cube, z ~ 1) and its depth z lies in [D_min - h, D_max + h] there, h = half a cell."""
         from scipy import ndimage
 
         n = self.grid
@@ -853,7 +854,8 @@ class Session:
         d_max = np.minimum(np.maximum(d, df), db)
         pix, valid, z = self._cell_pixels(view)
         h = 0.5 / n
-        m3 = valid & np.asarray(mask2d, bool).reshape(-1)[pix]
+        surface = (d < BG_DEPTH) | (df < BG_DEPTH)
+        m3 = valid & (np.asarray(mask2d, bool) & surface).reshape(-1)[pix]
         m3 &= (z >= d_min.reshape(-1)[pix] - h) & (z <= d_max.reshape(-1)[pix] + h)
         m3 = m3.reshape(n, n, n)
         # the 3D max-pool of the paper (kernel k, stride 1, pad k // 2), separably

@@ -233,6 +233,25 @@ def test_3d_mask_known_answer_front_view(demo):
     np.testing.assert_array_equal(m3b, want_b)
 
 
+@pytest.mark.parametrize("view", [View(0.0, 0.0), View(30.0, 15.0), View(225.0, 45.0)])
+def test_3d_mask_of_background_pixels_is_empty(demo, view):
+    """A mask over pixels where neither the sketch's depth nor the current shape has a surface (a dab on empty
+    canvas) took the cells at the far end of the cube (z ~ 1, the background depth): it holds none, so the edit
+    changes nothing there and the window can say so; where D has a surface the cells are there as before."""
+    s = _session(demo)
+    mask = np.ones((IMG, IMG), bool)
+    bg = np.ones((IMG, IMG), np.float32)
+    m3, dil = s.edit_mask_3d(mask, bg, bg, bg, view)
+    assert not m3.any() and not dil.any()
+    d = bg.copy()
+    d[100:150, 100:150] = 0.5
+    m3, _ = s.edit_mask_3d(mask, d, bg, bg, view)
+    assert m3.any()
+    row, col, _ = project(grid_points(32)[m3], view)
+    r, c = np.floor(row + 0.5).astype(int), np.floor(col + 0.5).astype(int)
+    assert ((r >= 100) & (r < 150) & (c >= 100) & (c < 150)).all()
+
+
 def test_masked_edit_changes_no_feature_outside_the_dilated_mask(demo, monkeypatch):
     """Real (tiny) GASketch; the depth prediction is replaced by the shape's rendered depth so
     that the depth ranges are meaningful."""
