@@ -47,6 +47,9 @@ UNDERLAY_SCALE_STEP = 1.05
 """A wheel notch scales the reference photo by this (while adjusting it)."""
 ZOOM_STEP = 1.25
 """Zoom factor per wheel notch or Ctrl++ / Ctrl+-."""
+BASE_SMOOTH_MAX = 1024
+"""The reference sketch's (or a loaded image's) pixels are smoothed at up to this many pixels a side (``_base_image``);
+a larger layer (the canvas zoomed in) enlarges that."""
 CUE_SUPERSAMPLE_MAX = 1200
 """The spatial-cue layer is drawn supersampled 2x up to this many device pixels a side (its dots a few pixels
 across); a larger one (the canvas zoomed in) at its own size, anti-aliased."""
@@ -71,11 +74,14 @@ def _base_image(base: np.ndarray, n: int) -> QtGui.QImage:
     smoothly (blurred by about a third of a source pixel and re-sharpened around half
     coverage) so that binary reference lines do not show 256-pixel stair steps."""
     b = np.asarray(base, np.float32)
-    if n != b.shape[0]:
-        b = cv2.resize(b, (n, n), interpolation=cv2.INTER_LINEAR)
-        b = cv2.GaussianBlur(b, (0, 0), 0.35 * n / base.shape[0])
+    m = min(n, BASE_SMOOTH_MAX)  # smoothed at up to this size, then only enlarged (the blur grows with the size:
+    if m != b.shape[0]:  # at 400 % on a HiDPI screen, 1-6 s a Ctrl + wheel notch; the same look within an edge pixel)
+        b = cv2.resize(b, (m, m), interpolation=cv2.INTER_LINEAR)
+        b = cv2.GaussianBlur(b, (0, 0), 0.35 * m / base.shape[0])
         b = np.clip((b - 0.5) * 2.5 + 0.5, 0.0, 1.0)
     a = np.clip(b * 255.0, 0, 255).astype(np.uint8)
+    if n != m:
+        a = cv2.resize(a, (n, n), interpolation=cv2.INTER_LINEAR)
     h, w = a.shape
     bgra = np.empty((h, w, 4), np.uint8)
     bgra[..., 0], bgra[..., 1], bgra[..., 2] = INK.blue(), INK.green(), INK.red()

@@ -759,3 +759,32 @@ def test_the_photo_s_outline_lies_on_the_photo_while_the_wheel_previews_a_scalin
     assert len(xs) > 20
     assert (xs.min(), xs.max()) == pytest.approx((r.left(), r.right()), abs=2.5)
     assert (ys.min(), ys.max()) == pytest.approx((r.top(), r.bottom()), abs=2.5)
+
+
+def test_the_reference_sketch_of_a_zoomed_in_canvas_is_smoothed_at_a_bounded_size(monkeypatch):
+    """Each Ctrl + wheel notch re-renders the reference sketch's layer at the new size, and it was blurred at that
+    size (a blur as wide as 1/3 of a source pixel there): at 400 % on a HiDPI screen (a 6000 px layer) 1-6 s a notch.
+    It is smoothed at up to ``BASE_SMOOTH_MAX`` and enlarged, and looks the same."""
+    import cv2
+    import numpy as np
+
+    from app import canvas as mod
+    from app.sketch import Sketch, Stroke, Tool
+
+    sk = Sketch()
+    for p in (((0.2, 0.3), (0.8, 0.35)), ((0.5, 0.1), (0.45, 0.9)), ((0.1, 0.9), (0.9, 0.1))):
+        sk = sk.add(Stroke(Tool.PEN, p, 2 / 256))
+    base = sk.raster()
+    blurred = []
+    blur = cv2.GaussianBlur
+    monkeypatch.setattr(mod.cv2, "GaussianBlur", lambda a, *k, **kw: (blurred.append(a.shape), blur(a, *k, **kw))[1])
+    n = 3000
+    img = mod._base_image(base, n)
+    assert img.width() == n and img.height() == n
+    assert blurred and max(max(s) for s in blurred) <= getattr(mod, "BASE_SMOOTH_MAX", 1024), blurred
+    img = img.convertToFormat(QtGui.QImage.Format.Format_ARGB32)
+    got = np.frombuffer(img.constBits(), np.uint8).reshape(n, img.bytesPerLine() // 4, 4)[:, :n, 3] / 255.0
+    b = cv2.GaussianBlur(cv2.resize(base, (n, n), interpolation=cv2.INTER_LINEAR), (0, 0), 0.35 * n / 256)
+    want = np.clip((b - 0.5) * 2.5 + 0.5, 0.0, 1.0)  # smoothed at the layer's size: the look it had
+    assert np.abs(got - want).mean() < 0.01 and np.quantile(np.abs(got - want), 0.999) < 0.2
+    assert abs(got.sum() - want.sum()) < 0.01 * want.sum()
