@@ -101,6 +101,9 @@ class ShapeState:
     """The session's shape history after the step (``Session.timeline``: a dict per state)."""
     extents: tuple | None = None
     """The mesh's bounding-box size (x, y, z) in the shapes' frame (width, height, depth), or None."""
+    edit_cells: int | None = None
+    """A masked edit's cells of the 3D grid that it could change (its dilated 3D mask; 0: the mask reached no part
+    of the shape or of the new strokes, so nothing changed), None for other steps."""
 
     @property
     def pieces(self) -> tuple:
@@ -176,6 +179,7 @@ def shape_state(session, step, n_points: int = CUE_POINTS, pieces: bool = False)
         mirror=getattr(session, "mirror", None),
         timeline=tuple(session.timeline()) if hasattr(session, "timeline") else (),
         extents=tuple(float(v) for v in mesh.extents) if has_mesh else None,
+        edit_cells=None if getattr(step, "edit_mask", None) is None else int(np.count_nonzero(step.edit_mask)),
     )
 
 

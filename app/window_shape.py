@@ -93,6 +93,10 @@ class ShapeMixin:
         st = r.value
         if st.n_faces == 0:
             self.notify("The model returned an empty shape: try a clearer or larger sketch.")
+        elif edited and st.edit_cells == 0:  # (was "Edited in 0.9 s", the shape as it was)
+            self.notify("Nothing changed: the mask covers no part of the shape, nor of what you drew there, as seen "
+                        "from this view. Paint the mask over the part to change and Generate again (Ctrl+Z brings "
+                        "this mask back; Undo shape, Ctrl+Alt+Z, takes the step back).")
         else:
             verb = "Edited" if edited else ("Generated" if first else "Refined")
             self.notify(f"{verb} in {st.seconds:.2f} s from {st.n_views} view{'s' if st.n_views != 1 else ''}. "
