@@ -70,6 +70,10 @@ def main(argv: list[str] | None = None) -> int:
         from .main_window import run
 
         return run(rest, splash=splash)
+    if rest[:1] in (["-h"], ["--help"]):  # model.cli's help lists only the headless commands
+        print("ga-sketching [app] [FILE] [--category chair|airplane|animal] ...: the desktop window, opening FILE "
+              "(a session, sketch image, point cloud or mesh) if given; ga-sketching app --help lists its options.\n"
+              "The other commands are the headless tools:\n")
     from model.cli import main as headless
 
     return headless(rest)

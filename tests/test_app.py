@@ -1686,6 +1686,7 @@ def test_a_file_or_an_app_option_without_the_app_command_opens_the_window(tmp_pa
     for argv in (["weights", "--json"], ["-v", "data", "build"], ["--help"]):
         calls.clear()
         assert cli.main(argv) == 0 and calls == [("headless", argv)], argv
+    assert "ga-sketching app --help" in capsys.readouterr().out  # --help names the window, not only the tools
     calls.clear()
     assert cli.main([str(tmp_path / "gone.zip")]) == 2 and not calls
     err = capsys.readouterr().err
