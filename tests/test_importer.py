@@ -377,3 +377,45 @@ def test_should_stop_stops_the_import_between_its_stages(tmp_path):
     asked.clear()
     mesh, _ = import_mesh(path, resolution=32, should_stop=lambda: asked.append(0) or False)
     assert mesh.is_watertight and len(asked) > 100  # asked all along (the 100 views among them), never stopped
+
+
+def _box_obj(extra_vertices="", extra_faces="", scale=1.0) -> str:
+    b = trimesh.creation.box((0.6, 1.0, 0.4))
+    v = "\n".join(f"v {float(x) * scale!r} {float(y) * scale!r} {float(z) * scale!r}" for x, y, z in b.vertices)
+    f = "\n".join(f"f {a + 1} {c + 1} {d + 1}" for a, c, d in b.faces)
+    return f"{v}\n{extra_vertices}{f}\n{extra_faces}"
+
+
+def test_faces_on_a_nan_vertex_are_left_out_with_a_warning(tmp_path):
+    """One face on a vertex with a NaN coordinate (a broken export) refused the whole file ("non-finite vertex
+    coordinates"); the faces using such vertices are left out, and the import says so. A file of nothing else is
+    still refused."""
+    path = tmp_path / "broken_vertex.obj"
+    path.write_text(_box_obj("v nan 0 0\nv 0 inf 0\n", "f 1 2 9\nf 2 3 10\n"))
+    mesh, info = import_mesh(path, resolution=32)
+    assert mesh.is_watertight and info["source_height"] == pytest.approx(1.0)
+    assert any("2 faces on 2 vertices with broken coordinates (NaN or infinite)" in w and "left out" in w
+               for w in info["warnings"]), info["warnings"]
+    assert len(load_mesh_file(path).faces) == 12  # the box's own faces
+    only = tmp_path / "only_nan.obj"
+    only.write_text("v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    with pytest.raises(MeshImportError, match="non-finite"):
+        load_mesh_file(only)
+
+
+@pytest.mark.parametrize("scale", [1e-12, 1e12])
+def test_a_mesh_in_very_small_or_large_units_loads(tmp_path, scale):
+    """A box at 1e-12 (merged into one point by trimesh's fixed merging tolerance) or 1e12 (whose merging overflowed)
+    was refused as "every face has zero area"; vertices are merged at the mesh's own scale."""
+    path = tmp_path / "box.obj"
+    path.write_text(_box_obj(scale=scale))
+    mesh, info = import_mesh(path, resolution=32)
+    assert mesh.is_watertight and info["source_height"] == pytest.approx(scale, rel=1e-6)
+
+
+def test_a_file_of_points_only_says_it_is_a_point_cloud(tmp_path):
+    """An OBJ of vertices alone was "no faces found (not a valid OBJ file, or it holds no triangles)", as if broken."""
+    path = tmp_path / "scan.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n")
+    with pytest.raises(MeshImportError, match="only 4 points: a point cloud, not a mesh"):
+        load_mesh_file(path)

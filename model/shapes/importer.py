@@ -142,6 +142,13 @@ def read_mesh_file(path, up: str = "y", should_stop=None) -> trimesh.Trimesh:
     except Exception as e:  # trimesh raises many kinds of errors on broken files
         raise MeshImportError(f"{path.name}: could not read the file as {ext[1:].upper()} ({e})") from e
     _check_stop(should_stop, "after reading the file")
+    if isinstance(loaded, trimesh.Trimesh) and not len(loaded.faces):  # forced into a mesh, a file of points is empty
+        try:
+            points = trimesh.load(io.BytesIO(raw), file_type=ext[1:], process=False)
+        except Exception:
+            points = None
+        if isinstance(points, trimesh.PointCloud) and len(points.vertices):
+            loaded = points
     mesh = _as_single_mesh(loaded, path.name, ext[1:].upper())
     if up == "z":
         t = np.eye(4)
@@ -172,18 +179,39 @@ def _as_single_mesh(loaded, name: str, fmt: str = "mesh") -> trimesh.Trimesh:
     if isinstance(loaded, trimesh.Scene):
         geoms = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
         loaded = trimesh.util.concatenate(geoms) if geoms else trimesh.Trimesh()
+    if isinstance(loaded, trimesh.PointCloud):
+        loaded = trimesh.Trimesh(loaded.vertices, np.zeros((0, 3), np.int64), process=False)  # said below
     if not isinstance(loaded, trimesh.Trimesh):
         raise MeshImportError(f"{name}: the file holds no triangles, only a {type(loaded).__name__}")
     v = np.asarray(loaded.vertices, np.float64)
-    f = np.asarray(loaded.faces, np.int64)
+    f = np.asarray(loaded.faces, np.int64).reshape(-1, 3)
+    if len(f) == 0 and len(v):
+        raise MeshImportError(f"{name}: no faces found, only {len(v)} points: a point cloud, not a mesh (a shape "
+                              "needs faces)")
     if len(f) == 0 or len(v) == 0:
         raise MeshImportError(f"{name}: no faces found (not a valid {fmt} file, or it holds no triangles)")
-    if not np.isfinite(v).all():
-        raise MeshImportError(f"{name}: the mesh has non-finite vertex coordinates (NaN or inf)")
     if f.min() < 0 or f.max() >= len(v):
         raise MeshImportError(f"{name}: faces refer to vertices the file does not have")
-    mesh = trimesh.Trimesh(v, f, process=True)  # merges coincident vertices
+    broken = ~np.isfinite(v).all(axis=1)
+    dropped = (0, 0)
+    if broken.any():  # a broken export's NaN vertex: its faces are left out (the watertighting closes the hole)
+        on = broken[f].any(axis=1)
+        if on.all():
+            raise MeshImportError(f"{name}: the mesh has non-finite vertex coordinates (NaN or inf) in every face")
+        dropped = (int(on.sum()), int(np.unique(f[on][broken[f[on]]]).size))
+        f = f[~on]
+        v = np.where(broken[:, None], 0.0, v)  # unreferenced now (removed below)
+    # vertices merged at the mesh's own scale: trimesh's fixed tolerance (1e-8) merged a mesh in tiny units into
+    # one point, and its integer rounding overflowed for one in huge units
+    used = v[np.unique(f)]
+    centre = (used.min(0) + used.max(0)) / 2.0
+    size = float(np.linalg.norm(np.ptp(used, axis=0)))
+    k = size if np.isfinite(size) and size > 0 else 1.0
+    mesh = trimesh.Trimesh((v - centre) / k, f, process=True)  # merges coincident vertices
     mesh.remove_unreferenced_vertices()
+    mesh.vertices = np.asarray(mesh.vertices) * k + centre
+    if dropped[0]:
+        mesh.metadata["broken_faces"] = dropped
     diag0 = float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
     if not (mesh.area_faces > 1e-12 * diag0**2).any():
         raise MeshImportError(f"{name}: degenerate mesh, every face has zero area")
@@ -717,6 +745,11 @@ def import_mesh(path, up: str = "y", resolution: int = DEFAULT_RESOLUTION, outli
     _check_stop(should_stop, "after reading the file")
     found = far_outliers(src)
     warnings = []
+    broken = raw.metadata.get("broken_faces")
+    if broken:
+        nf, nv = broken
+        warnings.append(f"{name}: {nf} face{'s' if nf != 1 else ''} on {nv} {'vertices' if nv != 1 else 'vertex'} with "
+                        "broken coordinates (NaN or infinite) left out")
     if found is not None and outliers == "drop":
         kept = src.vertices[np.unique(np.asarray(src.faces)[~found["mask"][np.asarray(src.faces)].any(axis=1)])]
         scale *= float(np.linalg.norm(np.ptp(kept, axis=0)))  # drop_far_outliers normalizes again
