@@ -34,7 +34,7 @@ class InputsMixin:
         opened files, made watertight and fitted in the worker, with a progress dialog that can cancel; an undoable,
         recorded step. A file that cannot be read, or a cancel, changes nothing and says so. Returns whether
         the request was sent."""
-        from app.mesh_open import FitProgress, open_mesh_job
+        from app.mesh_open import FitProgress, is_mesh_file, open_mesh_job
 
         if not self._can_step():
             return False
@@ -47,6 +47,10 @@ class InputsMixin:
             return False
         if not p.is_file():
             self.report_error(f"Could not open the mesh: {p} does not exist.")
+            return False
+        if p.suffix.lower() == ".ply" and not is_mesh_file(p):  # as a dropped one is, a PLY of points alone
+            self.report_error(f"Could not open the mesh: {p.name} holds points and no faces, a point cloud: "
+                              "File > Load point cloud reads it.")
             return False
         progress = FitProgress(self, f"Opening {p.name}", show=self.dialogs, on_cancel=self._mesh_cancelled)
         self._mesh_progress = progress

@@ -104,6 +104,8 @@ def test_bad_mesh_files_and_dropped_plys(window, tmp_path, monkeypatch):
     trimesh.PointCloud(np.random.default_rng(0).uniform(-0.3, 0.3, (200, 3))).export(cloud)
     assert w.open_dropped(cloud)
     assert "point cloud" in w.last_error.lower()
+    assert not w.open_mesh(cloud)  # File > Open mesh of it: "not a valid PLY file" from the worker
+    assert "holds points and no faces" in w.last_error and "File > Load point cloud reads it" in w.last_error
     mesh_ply = tmp_path / "block.ply"
     trimesh.creation.box((0.5, 0.3, 0.4)).export(mesh_ply)
     w.open_dropped(mesh_ply)
