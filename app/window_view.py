@@ -87,6 +87,13 @@ class ViewMixin:
         kept = "come back to that view to continue them (View > Kept drafts)."
         hist, used = getattr(self, "_pending_generate", (None, None, False, ""))[:2]
         if "generate" not in self.engine.pending_kinds("shape") or hist is not self.history:
+            cur = self.history.current
+            if cur.has_mask:  # (was "Your strokes ... are kept": a mask painted to edit from another view)
+                clean = self.history.clean
+                drawn = cur.ink != (clean.ink if clean is not None else ())  # strokes since the last Generate
+                what, verb = ("mask and strokes", "are") if drawn else ("mask", "is")
+                return (f"Your {what} at {where} {verb} kept with that view: a mask edits the shape as seen from the "
+                        "view it was painted at, so come back to that view (View > Kept drafts) to draw the edit.")
             return f"Your strokes at {where} are kept: {kept}"
         if self.history.current is used:
             return f"Your strokes at {where} are being generated: they will be part of the shape."

@@ -44,3 +44,21 @@ def test_an_edit_whose_mask_reaches_no_part_of_the_shape_says_that_nothing_chang
     key(w, Qt.Key.Key_G)
     assert w.shape.kind == "edit" and w.shape.edit_cells > 0
     assert "Edited" in w.last_message and "Nothing changed" not in w.last_message
+
+
+def test_turning_away_from_a_painted_mask_says_that_the_mask_stays_with_its_view(window):
+    """A mask painted at one view, then the view turned to draw the edit from another: the status bar said
+    "Your strokes at az 30°, el +15° are kept" (no stroke was drawn) and Generate there refined everywhere. It says
+    that the mask stays with the view it was painted at; back there it is restored and the edit uses it."""
+    w = window
+    generated(w)
+    key(w, Qt.Key.Key_M)
+    draw(w.canvas, [[(0.3, 0.5), (0.7, 0.5), (0.7, 0.8), (0.3, 0.8)]])
+    assert w.history.current.has_mask
+    w.set_view(120, 15)
+    assert "Your mask at az 30" in w.last_message and "kept with that view" in w.last_message, w.last_message
+    assert not w.history.current.has_mask
+    w.set_view(30, 15)
+    assert w.history.current.has_mask
+    key(w, Qt.Key.Key_G)
+    assert w.shape.kind == "edit"
