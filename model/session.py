@@ -9,13 +9,18 @@ runs the paper's pipeline (Sec. 4):
 * later sketch:  ``d`` = front depth of the current mesh at the view (ray cast, ``model.render``),
   ``D = t*(S, d)``, ``V = lift(S, D)``, ``A = agg(A, V)``;
 * masked edit (Eq. 3-4): ``D_min = min(D, d_f)``, ``D_max = min(max(D, d_f), d_b)``; a cell of the
-  N^3 grid is in the 3D mask iff its centre projects into a masked pixel and its depth z lies in
+  N^3 grid is in the 3D mask iff its centre projects into a masked pixel showing a surface (of D or
+  of the current shape) and its depth z lies in
   ``[D_min - h, D_max + h]`` at that pixel (``h`` = half a cell, so that a range thinner than a
   cell still marks the cells it passes through; pixel values are read with *nearest* sampling at
   the projection of the cell centre, the same projection the lifting encoder uses). The mask is
   dilated with a 5^3 max-pool (k = 5, stride 1, pad 2), then ``A' = where(M, V, A)``,
   ``A'' = agg(A', V)``, ``A = where(M, A'', A)``: features outside the dilated mask are copied,
-  so they stay bit-for-bit unchanged;
+  so they stay bit-for-bit unchanged; and since the encoder sees all of A (a local change of A moved
+  the surface everywhere), the edit's occupancy is ``w * occ(A) + (1 - w) * occ_before`` with ``w``
+  the dilated mask eroded by a cell, sampled trilinearly: 0 outside the dilated mask, where the
+  surface stays vertex for vertex (``_State.weight`` / ``below``, up to ``MAX_EDIT_LAYERS`` edits in
+  a row; a refinement extracts A alone again);
 * then ``encode(A)``, coarse-to-fine occupancy (``model.extract``: the 33^3 corners densely,
   then only corners of cells near the surface at 64^3 and 128^3; decoder in chunks of 8192
   points under bf16 autocast where the CPU runs it natively, ``torch.inference_mode``) and
@@ -325,7 +330,7 @@ class _State:
     # shape's before the edit, not the edited tensor's (the encoder sees the whole tensor, so a local change of
     # A moved the surface everywhere). ``weight`` (1, 1, N, N, N) float32 at ``base_scale``: where ``base``'s
     # field counts (1 inside the mask, 0 outside the dilated mask); ``below``: the field under it, as
-    # ((tensor, weight or None), ...) from the bottom up, at ``base_scale`` too (``_EditStack``)
+    # ((tensor, weight or None), ...) from the bottom up, at ``base_scale`` too (``Session._edit_stack``)
     weight: torch.Tensor | None = None
     below: tuple = ()
 
