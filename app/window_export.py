@@ -64,10 +64,17 @@ class ExportMixin:
 
     @property
     def original_size(self):
-        """The size of the mesh opened in this session (``app.mesh_open.OriginalSize``), or None: none opened, or a
-        New or Open session since."""
+        """The size of the mesh opened in this session (``app.mesh_open.OriginalSize``), or None: none opened, a
+        New or Open session since, or the opened mesh undone."""
         o = getattr(self, "_original_size", None)
-        return o if o is not None and o.floor == self.engine._floor else None
+        if o is None or o.floor != self.engine._floor:
+            return None
+        line = list(self.shape.timeline) if self.shape is not None else []
+        here = next((i for i, t in enumerate(line) if t.get("current")), len(line))
+        if any(t.get("kind") == "mesh" for t in line[here + 1:]) and not any(
+                t.get("kind") == "mesh" for t in line[:here + 1]):
+            return None  # Undo shape took the opened mesh back (Redo brings it and its size back)
+        return o
 
     def _export_done(self, value, error: str | None) -> None:
         if error:

@@ -58,6 +58,13 @@ def test_an_opened_mesh_exports_at_its_own_size_this_session_only(make_window, t
     assert trimesh.load(out, force="mesh").extents[1] < 2.0
     w.original_size.use = True
 
+    # Undo shape takes the opened mesh back, and its size with it; Redo brings both back
+    w.undo_shape()
+    assert w.shape is None or w.shape.kind != "mesh"
+    assert w.original_size is None
+    w.redo_shape()
+    assert w.has_shape and w.original_size is not None and w.original_size.height == pytest.approx(90.0)
+
     # a new session forgets it; the next start keeps the options as they were
     w.new_session(confirm=False)
     assert w.original_size is None
