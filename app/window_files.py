@@ -153,6 +153,16 @@ class FilesMixin:
             return False
         return super().new_session(confirm)
 
+    def switch_category(self, cat: str, confirm: bool = True) -> bool:
+        """The category box (``WeightsMixin.switch_category``), refused while File > Open replays a session, as
+        New is: the switch was recorded on top of the opened steps, whose session the window then showed under the
+        other category."""
+        if self._pending_open is not None and cat != self.category:
+            self.notify(f"Still opening {_name(self._pending_open[0])}\u2026 The category can be switched once it "
+                        "has opened.", toast=False)
+            return False
+        return super().switch_category(cat, confirm)
+
     def _over_damaged(self, path: str | Path) -> bool:
         """Whether a save to ``path`` is refused: it is the session opened with damaged files left out (saving over
         it would lose for good what they still hold); with dialogs the user may say to save over it anyway."""

@@ -497,3 +497,20 @@ def test_new_while_a_session_opens_is_refused_and_records_no_reset_on_the_opened
     kinds = [s["kind"] for s in w._wrec.recorder.steps]
     assert kinds == [s["kind"] for s in json.loads((p / "session.json").read_text())["steps"]], kinds
     assert "reset" not in kinds and w.session_file == p
+
+
+def test_a_category_switch_while_a_session_opens_is_refused_and_records_nothing(make_window, factory, tmp_path):
+    """The category box switched while File > Open replayed a session: the switch was recorded on top of the
+    opened steps. It is refused until the session has opened (the box shows the category still in force)."""
+    w, p, release = _held_open(make_window, factory, tmp_path)
+    try:
+        assert not w.switch_category("airplane", confirm=False)
+        assert "Still opening s" in w.last_message and "category" in w.last_message, w.last_message
+        assert w.category == "chair" and w.category_box.currentText() == "chair"
+    finally:
+        release.set()
+    assert wait_until(lambda: w._pending_open is None and w.has_shape and not w.engine.busy, 30), w.last_message
+    assert wait_until(lambda: w.engine_state == "ready", 20)
+    kinds = [s["kind"] for s in w._wrec.recorder.steps]
+    assert kinds == [s["kind"] for s in json.loads((p / "session.json").read_text())["steps"]], kinds
+    assert w.category == "chair" and w._wrec.recorder.category == "chair"
