@@ -248,7 +248,10 @@ class FilesMixin:
         if self.study.active:
             self.notify("Sessions cannot be opened during a study.")
             return False
-        if self.engine.busy_on("shape") or self._pending_open is not None:
+        if self._pending_open is not None:  # (not "the last step": the user asked for no step)
+            self.notify(f"Still opening {_name(self._pending_open[0])}\u2026 Open another session once it has opened.")
+            return False
+        if self.engine.busy_on("shape"):
             self.notify("Still working on the last step\u2026")
             return False
         try:

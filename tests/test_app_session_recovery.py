@@ -514,3 +514,15 @@ def test_a_category_switch_while_a_session_opens_is_refused_and_records_nothing(
     kinds = [s["kind"] for s in w._wrec.recorder.steps]
     assert kinds == [s["kind"] for s in json.loads((p / "session.json").read_text())["steps"]], kinds
     assert w.category == "chair" and w._wrec.recorder.category == "chair"
+
+
+def test_open_while_a_session_opens_says_it_is_opening_not_working_on_a_step(make_window, factory, tmp_path):
+    """File > Open (or Open recent, Recover autosave) while another session was being opened said "Still working
+    on the last step", though no step had been asked for; it says which session is still opening."""
+    w, p, release = _held_open(make_window, factory, tmp_path)
+    try:
+        assert not w.open_session(p, confirm=False)
+        assert "Still opening s" in w.last_message and "last step" not in w.last_message, w.last_message
+    finally:
+        release.set()
+    assert wait_until(lambda: w._pending_open is None and w.has_shape and not w.engine.busy, 30), w.last_message
