@@ -313,7 +313,8 @@ class FilesMixin:
             return (shape_state(session, step, pieces=holder.pieces_wanted), session.category, notes,
                     len(sf.steps) - start)
 
-        self.statusBar().showMessage(f"Opening {_name(path)}: replaying {len(sf.steps) - start} steps\u2026")
+        n = len(sf.steps) - start
+        self.statusBar().showMessage(f"Opening {_name(path)}: replaying {n} step{'s' if n != 1 else ''}\u2026")
         self.engine.submit("open", job, channel="shape")
         return True
 

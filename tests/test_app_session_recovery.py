@@ -526,3 +526,13 @@ def test_open_while_a_session_opens_says_it_is_opening_not_working_on_a_step(mak
     finally:
         release.set()
     assert wait_until(lambda: w._pending_open is None and w.has_shape and not w.engine.busy, 30), w.last_message
+
+
+def test_opening_a_one_step_session_says_one_step_in_the_singular(make_window, factory, tmp_path):
+    """The status bar said "Opening s: replaying 1 steps…" while a one-step session opened."""
+    w, p, release = _held_open(make_window, factory, tmp_path)
+    try:
+        assert w.statusBar().currentMessage() == "Opening s: replaying 1 step\u2026", w.statusBar().currentMessage()
+    finally:
+        release.set()
+    assert wait_until(lambda: w._pending_open is None and w.has_shape and not w.engine.busy, 30), w.last_message
