@@ -243,7 +243,7 @@ class MainWindow(UiMixin, EngineMixin, CanvasMixin, ViewMixin, ShapeMixin, Input
             self.export_options = ExportOptions(**p.export_options()).check()
         except ValueError:
             self.export_options = ExportOptions()
-        for slider, key in ((self.pen_slider, "tools/pen"), (self.brush_slider, "tools/brush"),
+        for slider, key in ((self.brush_slider, "tools/brush"),
                             (self.smooth_slider, "tools/smoothing")):
             slider.setValue(p.int(key, slider.value(), slider.minimum(), slider.maximum()))
         for act, key in ((self.act_cue, "canvas/points"), (self.act_hints, "canvas/hints"),
@@ -257,7 +257,6 @@ class MainWindow(UiMixin, EngineMixin, CanvasMixin, ViewMixin, ShapeMixin, Input
         p.set("window/geometry", self.saveGeometry())
         p.set("window/splitter", self.splitter.saveState())
         if self._keep_tools:
-            p.set("tools/pen", self.pen_slider.value())
             p.set("tools/brush", self.brush_slider.value())
             p.set("tools/smoothing", self.smooth_slider.value())
             p.set("canvas/points", self.act_cue.isChecked())

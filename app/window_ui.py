@@ -258,11 +258,11 @@ class UiMixin:
         self.act_el_up = self._action("Elevation +15\u00b0", "Up", "Look from higher up", lambda: self.rotate_by(0, 15))
         self.act_el_down = self._action("Elevation -15\u00b0", "Down", "Look from lower down",
                                         lambda: self.rotate_by(0, -15))
-        self.act_pen_smaller = self._action("Pen smaller", "[", "Thinner pen", lambda: self._bump(self.pen_slider, -1))
-        self.act_pen_bigger = self._action("Pen bigger", "]", "Thicker pen", lambda: self._bump(self.pen_slider, 1))
-        self.act_brush_smaller = self._action("Brush smaller", "Shift+[", "Smaller eraser / mask brush",
+        # (no pen size: the model reads pen lines 2 px wide at 256 whatever was drawn, and the canvas shows them so;
+        # app/sketch.py PEN_MIN_PX, measured best)
+        self.act_brush_smaller = self._action("Brush smaller", ["[", "Shift+["], "Smaller eraser / mask brush",
                                               lambda: self._bump(self.brush_slider, -4))
-        self.act_brush_bigger = self._action("Brush bigger", "Shift+]", "Bigger eraser / mask brush",
+        self.act_brush_bigger = self._action("Brush bigger", ["]", "Shift+]"], "Bigger eraser / mask brush",
                                              lambda: self._bump(self.brush_slider, 4))
         self.act_scale_up = self._action("Scale up", ["+", "="], "Scale the shape up (like the wheel)",
                                          lambda: self._on_wheel(1))
@@ -404,8 +404,7 @@ class UiMixin:
                   self.act_preferences):
             m.addSeparator() if a is None else m.addAction(a)
         m = mb.addMenu("&Tools")
-        for a in list(self.tool_actions.values()) + [None, self.act_pen_smaller, self.act_pen_bigger,
-                                                    self.act_brush_smaller, self.act_brush_bigger, None,
+        for a in list(self.tool_actions.values()) + [None, self.act_brush_smaller, self.act_brush_bigger, None,
                                                     self.act_generate]:
             m.addSeparator() if a is None else m.addAction(a)
         m = mb.addMenu("&View")
@@ -438,8 +437,7 @@ class UiMixin:
 
     def _build_controls(self) -> None:
         """The sliders and toggles above the canvas; the canvas beside the 3D viewer."""
-        self.pen_slider = self._slider(1, 12, 3, "Pen size in canvas pixels ([ and ])", self._on_pen_size)
-        self.brush_slider = self._slider(4, 120, 28, "Eraser and mask brush size in canvas pixels (Shift+[ and Shift+])",
+        self.brush_slider = self._slider(4, 120, 28, "Eraser and mask brush size in canvas pixels ([ and ])",
                                          self._on_brush_size)
         self.smooth_slider = self._slider(0, SMOOTHING_MAX, 0, "Pen smoothing: takes the jitter of the hand out of "
                                           "free-form strokes (0: as drawn)", self._on_smoothing)
@@ -454,9 +452,9 @@ class UiMixin:
         grid = QtWidgets.QGridLayout()
         grid.setContentsMargins(6, 2, 6, 2)
         grid.setHorizontalSpacing(8)
-        for i, (name, s, unit) in enumerate((("Pen", self.pen_slider, "px"), ("Eraser/Mask", self.brush_slider, "px"),
-                                              ("Azimuth", self.az_slider, "\u00b0"),
+        for i, (name, s, unit) in enumerate((("Azimuth", self.az_slider, "\u00b0"),
                                               ("Elevation", self.el_slider, "\u00b0"),
+                                              ("Eraser/Mask", self.brush_slider, "px"),
                                               ("Smoothing", self.smooth_slider, ""))):
             r, c = divmod(i, 2)
             lab = QtWidgets.QLabel(name)
@@ -485,7 +483,6 @@ class UiMixin:
             self._update_slider_label(s)
         # the canvas draws with the sizes the sliders show (its own defaults differ; a saved preference equal to
         # a slider's value, or none in a study window, changes no value, so the slots would never run)
-        self._on_pen_size(self.pen_slider.value())
         self._on_brush_size(self.brush_slider.value())
         self._on_smoothing(self.smooth_slider.value())
 

@@ -62,7 +62,7 @@ def test_window_layout_controls_and_tooltips(window):
     assert sp.sizes()[0] > sizes[0]
     assert (w.az_slider.minimum(), w.az_slider.maximum()) == (0, 359)
     assert (w.el_slider.minimum(), w.el_slider.maximum()) == (-15, 45)
-    for s in (w.pen_slider, w.brush_slider, w.az_slider, w.el_slider, w.category_box, w.check_shadow, w.check_cue):
+    for s in (w.brush_slider, w.az_slider, w.el_slider, w.category_box, w.check_shadow, w.check_cue):
         assert s.toolTip(), s
     keys = [k.toString() for a in w.actions() for k in a.shortcuts()]
     assert len(keys) == len(set(keys)), sorted(k for k in keys if keys.count(k) > 1)  # no key does two things
@@ -91,9 +91,11 @@ def test_tool_shortcuts_and_sliders(window):
                     (Qt.Key.Key_P, Tool.PEN)):
         key(w, k)
         assert w.canvas.tool is tool
-    w.pen_slider.setValue(6)
     w.brush_slider.setValue(40)
-    assert w.canvas.pen_px == 6 and w.canvas.brush_px == 40
+    assert w.canvas.brush_px == 40
+    key(w, Qt.Key.Key_BracketLeft)  # [ and ] size the eraser and mask brush (the pen has one width: the model's)
+    assert w.brush_slider.value() == 36 and w.canvas.brush_px == 36
+    assert not hasattr(w, "pen_slider") and "Pen" not in [a.text() for a in w.actions() if "smaller" in a.text()]
     key(w, Qt.Key.Key_K)
     assert w.act_lock.isChecked() and not w.az_slider.isEnabled()
     assert not w.set_view(90, 0) and w.key == (30, 15)
@@ -970,8 +972,7 @@ def test_quick_guide_is_in_help_and_shown_once_at_the_first_start(make_window):
 
 def test_preferences_persist_between_runs_and_bad_values_are_defaults(make_window, tmp_path, _own_preferences):
     w = make_window()
-    defaults = (w.pen_slider.value(), w.brush_slider.value(), w.act_cue.isChecked(), w.act_follow.isChecked())
-    w.pen_slider.setValue(7)
+    defaults = (w.smooth_slider.value(), w.brush_slider.value(), w.act_cue.isChecked(), w.act_follow.isChecked())
     w.brush_slider.setValue(44)
     w.smooth_slider.setValue(4)
     w.act_cue.setChecked(False)
@@ -983,32 +984,32 @@ def test_preferences_persist_between_runs_and_bad_values_are_defaults(make_windo
     w.close()
     assert _own_preferences.exists()
     w2 = make_window()
-    assert (w2.pen_slider.value(), w2.brush_slider.value(), w2.act_cue.isChecked(), w2.act_follow.isChecked()) \
-        == (7, 44, False, False)
-    assert w2.canvas.pen_px == 7.0 and w2.splitter.sizes() == sizes
+    assert (w2.smooth_slider.value(), w2.brush_slider.value(), w2.act_cue.isChecked(), w2.act_follow.isChecked()) \
+        == (4, 44, False, False)
+    assert w2.canvas.brush_px == 44.0 and w2.splitter.sizes() == sizes
     assert w2.smooth_slider.value() == 4 and w2.canvas.smoothing == 4.0
     assert w2.prefs.start("export", "chair.obj") == str((tmp_path / "out" / "chair.obj").resolve())
     assert w2.prefs.start("sketch") == ""  # never used: the current folder
     w2.close()
     # a study window's tools start from the defaults for every participant (the layout is kept)
     w3 = make_window(study_dir=tmp_path / "study")
-    assert (w3.pen_slider.value(), w3.brush_slider.value(), w3.act_cue.isChecked(), w3.act_follow.isChecked()) \
+    assert (w3.smooth_slider.value(), w3.brush_slider.value(), w3.act_cue.isChecked(), w3.act_follow.isChecked()) \
         == defaults
     assert w3.splitter.sizes() == sizes
     w3.close()
     # a hand-edited file: unreadable values are their defaults, an out-of-range size too
-    _own_preferences.write_text("[tools]\npen=abc\nbrush=9999\n[canvas]\npoints=maybe\n[window]\ngeometry=xyz\n")
+    _own_preferences.write_text("[tools]\nsmoothing=abc\nbrush=9999\n[canvas]\npoints=maybe\n[window]\ngeometry=xyz\n")
     w4 = make_window()
-    assert (w4.pen_slider.value(), w4.brush_slider.value(), w4.act_cue.isChecked()) == defaults[:3]
+    assert (w4.smooth_slider.value(), w4.brush_slider.value(), w4.act_cue.isChecked()) == defaults[:3]
     # a preferences file that cannot be written: said once, nothing else lost
     (tmp_path / "a-file").write_text("")
     w5 = make_window(settings=tmp_path / "a-file" / "preferences.ini")
-    w5.pen_slider.setValue(5)
+    w5.brush_slider.setValue(48)
     w5._save_prefs()
     assert "Preferences are not kept: could not write the preferences file" in w5.last_message
     w5.notify("something else")
     w5._save_prefs()
-    assert w5.last_message == "something else" and w5.pen_slider.value() == 5
+    assert w5.last_message == "something else" and w5.brush_slider.value() == 48
 
 
 def _drag_events(w, paths):

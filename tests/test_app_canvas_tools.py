@@ -37,8 +37,7 @@ def test_the_eraser_and_mask_brush_are_as_wide_as_the_slider_says_from_the_start
 
     w = window
     c = w.canvas
-    assert (c.pen_px, c.brush_px, c.smoothing) == (w.pen_slider.value(), w.brush_slider.value(),
-                                                  w.smooth_slider.value())
+    assert (c.brush_px, c.smoothing) == (w.brush_slider.value(), w.smooth_slider.value())
     draw(c, [[(0.2, 0.5), (0.8, 0.5)]])
     for tool in (Tool.ERASER, Tool.MASK):
         w.set_tool(tool)
