@@ -91,7 +91,7 @@ class PlaybackWindow(QtWidgets.QWidget):
         self.show_step(0)
 
     def show_step(self, i: int) -> None:
-        from model.storyboard import sketch_cell, step_images, step_label
+        from model.storyboard import sketch_cell, step_label
 
         i = int(min(max(i, 0), len(self.steps) - 1))
         if self.slider.value() != i:
@@ -99,11 +99,21 @@ class PlaybackWindow(QtWidgets.QWidget):
             return
         self.index = i
         step = self.steps[i]
-        unreadable = ""
-        try:
-            sketch, mask, empty = step_images(self.sf, step)
-        except ValueError as e:  # a damaged sketch or mask (``load_session(..., damaged)``): the rest plays
-            sketch, mask, empty, unreadable = None, None, "unreadable sketch", f"  \u2014 {e}"
+        unreadable, empty = "", f"({step.get('kind', '?')}: no sketch)"
+        sketch = mask = None
+        # a damaged sketch or mask (``load_session(..., damaged)``) is said and left out, the rest of the step shown
+        # (a damaged mask: the sketch without its tint), and the rest of the session plays
+        for field in ("sketch", "mask"):
+            if step.get(field):
+                try:
+                    if field == "sketch":
+                        sketch = self.sf.sketch(step[field])
+                    else:
+                        mask = self.sf.mask(step[field])
+                except ValueError as e:
+                    unreadable += f"  \u2014 {e}"
+                    if field == "sketch":
+                        empty = "unreadable sketch"
         cell = sketch_cell(sketch, mask, 256, empty)
         rgb = np.ascontiguousarray(cell[..., ::-1])  # OpenCV's BGR -> RGB
         img = QtGui.QImage(rgb.data, 256, 256, rgb.strides[0], QtGui.QImage.Format.Format_RGB888).copy()

@@ -7,6 +7,7 @@ pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
 
 from app_support import GUI_MARKS, chair_strokes, demo_one_thread  # noqa: E402,F401
+from PySide6 import QtGui  # noqa: E402
 
 pytestmark = GUI_MARKS
 
@@ -52,4 +53,38 @@ def test_a_damaged_step_sketch_is_said_at_its_step_and_the_rest_plays(qtbot, dem
     pb._tick()
     pb._tick()
     assert pb.index == 2
+    pb.close()
+
+
+def test_a_damaged_mask_leaves_its_steps_sketch_shown(qtbot, demo, tmp_path):
+    """A masked edit whose mask file is damaged showed the step as 'unreadable sketch' (its sketch, which reads
+    well, was left out with the mask); the sketch shows, untinted, and the label names the damaged mask."""
+    import cv2
+
+    from app.playback import PlaybackWindow
+    from model.cameras import View
+    from model.recording import Recorder, engine_settings, load_session
+    from model.session import Session
+
+    s = Session("chair", model=demo.model, resolution=32, history=8)
+    rec = Recorder("chair", None, engine_settings(s))
+    sk = np.zeros((256, 256), np.float32)
+    for poly in chair_strokes(View(30.0, 15.0)):
+        cv2.polylines(sk, [(np.asarray(poly) * 255).round().astype(np.int32)], False, 1.0, 2)
+    rec.generate(s, sk, View(30.0, 15.0))
+    mask = np.zeros((256, 256), bool)
+    mask[20:120, 20:120] = True
+    rec.generate(s, sk, View(30.0, 15.0), mask=mask)
+    path = rec.save(tmp_path / "masked")
+    rel = load_session(path).steps[1]["mask"]
+    (path / rel).write_bytes((path / rel).read_bytes()[:40])
+    damaged = []
+    pb = PlaybackWindow(load_session(path, damaged))
+    qtbot.addWidget(pb)
+    assert [d[0] for d in damaged] == [rel]
+    pb.slider.setValue(1)
+    img = pb.sketch_label.pixmap().toImage().convertToFormat(QtGui.QImage.Format.Format_Grayscale8)
+    px = np.frombuffer(img.constBits(), np.uint8).reshape(img.height(), img.bytesPerLine())[:, : img.width()]
+    assert px.min() < 80, "the sketch's dark strokes are shown"  # (the 'unreadable sketch' cell's text is grey)
+    assert rel in pb.step_label.text() and pb.viewer.n_faces > 0
     pb.close()
