@@ -116,10 +116,8 @@ class PlaybackWindow(QtWidgets.QWidget):
                         empty = "unreadable sketch"
         cell = sketch_cell(sketch, mask, 256, empty)
         rgb = np.ascontiguousarray(cell[..., ::-1])  # OpenCV's BGR -> RGB
-        img = QtGui.QImage(rgb.data, 256, 256, rgb.strides[0], QtGui.QImage.Format.Format_RGB888).copy()
-        side = max(256, min(self.sketch_label.width(), self.sketch_label.height()) - 4)
-        self.sketch_label.setPixmap(QtGui.QPixmap.fromImage(img).scaled(
-            side, side, QtCore.Qt.AspectRatioMode.KeepAspectRatio, QtCore.Qt.TransformationMode.SmoothTransformation))
+        self._cell = QtGui.QImage(rgb.data, 256, 256, rgb.strides[0], QtGui.QImage.Format.Format_RGB888).copy()
+        self._fit_sketch()
         text = step_label(i, step) + f"   (step {i + 1} of {len(self.steps)})" + unreadable
         try:
             mesh = self.sf.mesh(self.meshes[i])  # a step that kept the shape (a point cloud set) shows it
@@ -128,6 +126,20 @@ class PlaybackWindow(QtWidgets.QWidget):
         self.viewer.set_mesh(mesh, "no shape after this step")
         self.viewer.set_view(self.views[i])
         self.step_label.setText(text)
+
+    def _fit_sketch(self) -> None:
+        """The step's sketch cell as large as its side of the window (again at every resize: it stayed as large
+        as it was first shown, a small square in a maximized window)."""
+        cell = getattr(self, "_cell", None)
+        if cell is None:
+            return
+        side = max(256, min(self.sketch_label.width(), self.sketch_label.height()) - 4)
+        self.sketch_label.setPixmap(QtGui.QPixmap.fromImage(cell).scaled(
+            side, side, QtCore.Qt.AspectRatioMode.KeepAspectRatio, QtCore.Qt.TransformationMode.SmoothTransformation))
+
+    def resizeEvent(self, e: QtGui.QResizeEvent) -> None:
+        super().resizeEvent(e)
+        self._fit_sketch()
 
     def _on_play(self, on: bool) -> None:
         self.play_button.setText("Pause" if on else "Play")

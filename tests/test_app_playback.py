@@ -6,7 +6,7 @@ import pytest
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
 
-from app_support import GUI_MARKS, chair_strokes, demo_one_thread  # noqa: E402,F401
+from app_support import GUI_MARKS, chair_strokes, demo_one_thread, wait_until  # noqa: E402,F401
 from PySide6 import QtGui  # noqa: E402
 
 pytestmark = GUI_MARKS
@@ -87,4 +87,22 @@ def test_a_damaged_mask_leaves_its_steps_sketch_shown(qtbot, demo, tmp_path):
     px = np.frombuffer(img.constBits(), np.uint8).reshape(img.height(), img.bytesPerLine())[:, : img.width()]
     assert px.min() < 80, "the sketch's dark strokes are shown"  # (the 'unreadable sketch' cell's text is grey)
     assert rel in pb.step_label.text() and pb.viewer.n_faces > 0
+    pb.close()
+
+
+def test_the_sketch_grows_with_the_window(qtbot, demo, tmp_path):
+    """The step's sketch was scaled to its side of the window when the step was shown, and stayed that size when
+    the window was made larger (a 256-pixel square in a maximized window)."""
+    from app.playback import PlaybackWindow
+    from model.recording import load_session
+
+    pb = PlaybackWindow(load_session(_three_steps(demo, tmp_path)))
+    qtbot.addWidget(pb)
+    pb.resize(700, 420)
+    pb.show()
+    assert wait_until(lambda: pb.isVisible(), 5)
+    pb.resize(1500, 950)
+    assert wait_until(lambda: pb.sketch_label.height() > 600, 10), pb.sketch_label.size()
+    side = min(pb.sketch_label.width(), pb.sketch_label.height())
+    assert pb.sketch_label.pixmap().width() >= side - 4 > 600
     pb.close()
