@@ -419,3 +419,15 @@ def test_a_file_of_points_only_says_it_is_a_point_cloud(tmp_path):
     path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n")
     with pytest.raises(MeshImportError, match="only 4 points: a point cloud, not a mesh"):
         load_mesh_file(path)
+
+
+def test_a_ply_with_a_long_header_is_still_a_mesh(tmp_path):
+    """A PLY whose header (many comments) ran past its first 4 KB read as a point cloud: dropped on the window it
+    went to Load point cloud, and File > Open mesh refused it."""
+    path = tmp_path / "commented.ply"
+    trimesh.creation.box((0.5, 0.3, 0.4)).export(path, encoding="ascii")
+    text = path.read_bytes()
+    magic, fmt, rest = text.split(b"\n", 2)
+    path.write_bytes(magic + b"\n" + fmt + b"\n" + b"comment made by a scanner\n" * 400 + rest)
+    assert importer.ply_has_faces(path)
+    assert len(load_mesh_file(path).faces) == 12

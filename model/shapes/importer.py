@@ -163,6 +163,11 @@ def ply_has_faces(path) -> bool:
     try:
         with open(path, "rb") as f:
             head = f.read(4096)
+            while b"end_header" not in head and len(head) < (1 << 20):  # a header of many comments
+                more = f.read(65536)
+                if not more:
+                    break
+                head += more
     except OSError:
         return False
     for line in head.split(b"end_header")[0].splitlines():
