@@ -19,6 +19,10 @@ TURNTABLE_SIDE = 480
 """The longest side of a turntable animation's frames (px)."""
 
 
+SHAPE_ROOTS = ("mesh", "first", "reset", "empty", "loaded")
+"""Timeline kinds of the states that start a shape anew (``model.session.Session.timeline``)."""
+
+
 class ExportMixin:
     """Writing the shape and pictures of it to files."""
 
@@ -70,11 +74,16 @@ class ExportMixin:
         if o is None or o.floor != self.engine._floor:
             return None
         line = list(self.shape.timeline) if self.shape is not None else []
-        here = next((i for i, t in enumerate(line) if t.get("current")), len(line))
-        if any(t.get("kind") == "mesh" for t in line[here + 1:]) and not any(
-                t.get("kind") == "mesh" for t in line[:here + 1]):
-            return None  # Undo shape took the opened mesh back (Redo brings it and its size back)
-        return o
+        here = next((i for i, t in enumerate(line) if t.get("current")), len(line) - 1)
+        # the shape is the opened mesh's, or made from it, when the last state that starts a shape anew at or before
+        # the current one is the mesh: Undo shape took it back (Redo brings it and its size back), or a shape
+        # sketched anew after that undo (the redo history cleared: no mesh left in it) is not the file's
+        roots = [t.get("kind") for t in line[:here + 1] if t.get("kind") in SHAPE_ROOTS]
+        if roots and roots[-1] != "mesh":
+            return None
+        if not roots and any(t.get("kind") == "mesh" for t in line[here + 1:]):
+            return None
+        return o  # (no root left in a long history: the mesh's steps went past its undo depth)
 
     def _export_done(self, value, error: str | None) -> None:
         if error:

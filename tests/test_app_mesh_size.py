@@ -9,7 +9,8 @@ import trimesh
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
 
-from app_support import GUI_MARKS  # noqa: E402
+from app_support import GUI_MARKS, draw_chair, key  # noqa: E402
+from PySide6.QtCore import Qt  # noqa: E402
 
 pytestmark = GUI_MARKS
 
@@ -64,6 +65,12 @@ def test_an_opened_mesh_exports_at_its_own_size_this_session_only(make_window, t
     assert w.original_size is None
     w.redo_shape()
     assert w.has_shape and w.original_size is not None and w.original_size.height == pytest.approx(90.0)
+    w.undo_shape()  # a shape sketched anew after the undo (the redo history cleared) is not the file's
+    draw_chair(w)
+    key(w, Qt.Key.Key_G)
+    assert w.has_shape and w.shape.kind == "first" and w.original_size is None
+    assert w.export_to(out) and "chair90.obj" not in w.last_message, w.last_message
+    assert trimesh.load(out, force="mesh").extents[1] < 2.0
 
     # a new session forgets it; the next start keeps the options as they were
     w.new_session(confirm=False)
