@@ -307,9 +307,10 @@ def test_a_new_session_while_a_session_opens_leaves_open_session_usable(make_win
 
     wait(lambda: w2.ready)
     assert w2.open_session(tmp_path / "s", confirm=False)
-    assert w2.new_session(confirm=False)
-    wait(lambda: not w2.engine.busy)
-    assert w2.shape is None or not w2.has_shape  # the replay's answer was for the session before New
+    # (New is refused while the session opens: its reset was recorded on top of the opened steps)
+    assert not w2.new_session(confirm=False) and "Still opening s" in w2.last_message, w2.last_message
+    wait(lambda: not w2.engine.busy and w2._pending_open is None)
+    assert w2.has_shape  # the open went through
     assert w2.open_session(tmp_path / "s", confirm=False), w2.last_message
     wait(lambda: w2.has_shape)
     assert w2.session_file == tmp_path / "s"
