@@ -54,17 +54,22 @@ class ExportMixin:
         """Export the shape to ``path`` as File > Export options say (``self.export_options``)."""
         if self._nothing_to_export():
             return False
-        p, opt = Path(path), self.export_options
-        original = self.original_size
-        if original is not None and original.use:  # this session's opened mesh, at its own size
-            opt = replace(opt, height=original.height)
+        p, (opt, used) = Path(path), self.export_options_in_use
         if opt.resolution:
             self.notify(f"Exporting at {opt.resolution}\u00b3\u2026", toast=False)
         # a call of its own, answered also when stale: an export sent while another was written (one channel: the
         # earlier reply was dropped), or a New session meanwhile, wrote its file, or failed, without a word
-        used = original if original is not None and original.use else None
         self._call(lambda h: (h.session.export(p, opt), opt, used), self._export_done)
         return True
+
+    @property
+    def export_options_in_use(self) -> tuple:
+        """``(options, original)``: how Export writes the shape now, the kept Export options with, while this
+        session's opened mesh is in use at its own size (``original``, else None), that mesh's height."""
+        opt, original = self.export_options, self.original_size
+        if original is None or not original.use:
+            return opt, None
+        return replace(opt, height=original.height), original
 
     @property
     def original_size(self):

@@ -16,15 +16,16 @@ from .window_engine import _article
 
 log = logging.getLogger("app.main_window")  # the window's log: one name for all its parts
 
-def _size_text(extents, options: ExportOptions) -> str:
-    """The shape's size, width x depth x height: in the export's unit when Export options give it a
-    height (as Export writes it), else in the shapes' frame (a bounding-box diagonal of about 1)."""
+def _size_text(extents, options: ExportOptions, unit: str | None = None) -> str:
+    """The shape's size, width x depth x height: in the export's unit (``unit``, default the options') when Export
+    options give it a height (as Export writes it), else in the shapes' frame (a bounding-box diagonal of about 1)."""
     if not extents or extents[1] <= 0:
         return "no size"
     w, h, d = extents
     if options.height:
         k = options.height / h
-        return f"{w * k:.3g} \u00d7 {d * k:.3g} \u00d7 {h * k:.3g} {options.unit} (W \u00d7 D \u00d7 H)"
+        return (f"{w * k:.3g} \u00d7 {d * k:.3g} \u00d7 {h * k:.3g} {unit or options.unit} "
+                "(W \u00d7 D \u00d7 H)")
     return f"W \u00d7 D \u00d7 H {w:.2f} \u00d7 {d:.2f} \u00d7 {h:.2f}"
 
 
@@ -261,8 +262,10 @@ class FeedbackMixin:
         if st is None or st.n_views == 0:
             self.info_label.setText("no shape yet")
         else:
+            opt, original = self.export_options_in_use  # (an opened mesh: as Export writes it, at the file's size)
+            size = _size_text(self._export_extents(st), opt, f"in {original.name}'s units" if original else None)
             self.info_label.setText(f"{st.n_views} view{'s' if st.n_views != 1 else ''} \u00b7 scale {st.scale:.2f}"
-                                    f" \u00b7 {_size_text(self._export_extents(st), self.export_options)}"
+                                    f" \u00b7 {size}"
                                     f" \u00b7 last step {st.kind} {st.seconds:.2f} s \u00b7 {st.n_faces} faces")
         n = len(self.drafts)
         self.drafts_label.setText(f"{n} kept draft{'s' if n != 1 else ''}" if n else "")

@@ -38,6 +38,7 @@ def test_an_opened_mesh_exports_at_its_own_size_this_session_only(make_window, t
     assert w.open_mesh(_chair(tmp_path), steps=0) and w.shape.kind == "mesh"
     assert "It was 90 tall in the file's units" in w.last_message and "Export writes it 90 tall" in w.last_message
     assert w.original_size is not None and w.original_size.height == pytest.approx(90.0)
+    assert "90 in chair90.obj's units (W" in w.info_label.text(), w.info_label.text()  # as Export writes it
     out = tmp_path / "out.obj"
     assert w.export_to(out)
     got = trimesh.load(out, force="mesh")
@@ -57,6 +58,7 @@ def test_an_opened_mesh_exports_at_its_own_size_this_session_only(make_window, t
     assert w.original_size is not None and not w.original_size.use
     assert w.export_to(out)
     assert trimesh.load(out, force="mesh").extents[1] < 2.0
+    assert "units" not in w.info_label.text() and "W \u00d7 D \u00d7 H" in w.info_label.text()
     w.original_size.use = True
 
     # Undo shape takes the opened mesh back, and its size with it; Redo brings both back
