@@ -355,11 +355,7 @@ class CanvasMixin:
             self._photo_changed("remove_photo")
             self.notify(f"Removed the reference photo {u.name} (File > Load reference photo brings one back).")
 
-    # -- the pen, brush and smoothing sliders ---------------------------------------------------
-
-    def _on_pen_size(self, v: int) -> None:
-        self.canvas.pen_px = float(v)
-        self._update_slider_label(self.pen_slider)
+    # -- the brush and smoothing sliders ---------------------------------------------------
 
     def _on_brush_size(self, v: int) -> None:
         self.canvas.brush_px = float(v)
