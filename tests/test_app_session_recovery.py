@@ -10,7 +10,7 @@ import pytest
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
 
-from app_support import GUI_MARKS, demo_one_thread, draw, draw_chair, key, pump, wait_until  # noqa: E402,F401
+from app_support import GUI_MARKS, demo_one_thread, draw, draw_chair, gated_factory, key, pump, wait_until  # noqa: E402,F401
 from PySide6.QtCore import Qt  # noqa: E402
 
 pytestmark = GUI_MARKS
@@ -171,28 +171,13 @@ def test_a_canvas_autosave_while_a_session_opens_never_mixes_the_two(make_window
     """A canvas autosave that fired while File > Open replayed another session ran after the replay in the worker:
     the opened session's steps were autosaved beside the old canvas (a crash then restored that mix). It waits for
     the open; every autosave holds one session's steps with its own canvas."""
-    import threading
-
     w1 = make_window()
     draw_chair(w1)
     key(w1, Qt.Key.Key_G)
     p = _saved(w1, tmp_path / "s")
     opened_ink = len(w1.history.current.ink)
-    entered, release = threading.Event(), threading.Event()
-
-    class Gated:
-        def __init__(self, session):
-            self._s = session
-
-        def generate(self, *a, **k):
-            entered.set()
-            assert release.wait(20)
-            return self._s.generate(*a, **k)
-
-        def __getattr__(self, name):
-            return getattr(self._s, name)
-
-    w2 = make_window(session_factory=lambda c: Gated(factory(c)), sync=False)
+    sessions, entered, release = gated_factory(factory, "generate")
+    w2 = make_window(session_factory=sessions, sync=False)
     assert wait_until(lambda: w2.ready, 20)
     saved = []
     real = w2.autosave.save
@@ -436,27 +421,12 @@ def test_the_crash_offer_of_a_torn_lock_names_no_process_minus_one(make_window, 
 def _held_open(make_window, factory, tmp_path):
     """``(w, path, release)``: a threaded window replaying File > Open of a saved one-step session, its replay held
     in the worker until the test sets ``release``; its canvas holds one stroke of its own."""
-    import threading
-
     w1 = make_window()
     draw_chair(w1)
     key(w1, Qt.Key.Key_G)
     p = _saved(w1, tmp_path / "s")
-    entered, release = threading.Event(), threading.Event()
-
-    class Gated:
-        def __init__(self, session):
-            self._s = session
-
-        def generate(self, *a, **k):
-            entered.set()
-            assert release.wait(20)
-            return self._s.generate(*a, **k)
-
-        def __getattr__(self, name):
-            return getattr(self._s, name)
-
-    w = make_window(session_factory=lambda c: Gated(factory(c)), sync=False)
+    sessions, entered, release = gated_factory(factory, "generate")
+    w = make_window(session_factory=sessions, sync=False)
     assert wait_until(lambda: w.ready, 20)
     draw(w.canvas, [[(0.2, 0.2), (0.8, 0.2)]])
     assert w.open_session(p, confirm=False) and entered.wait(20)
