@@ -9,7 +9,7 @@ import trimesh
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
 
-from app_support import GUI_MARKS, demo_one_thread, draw, generated, key, pump  # noqa: E402,F401
+from app_support import GUI_MARKS, demo_one_thread, draw, generated, key, pump, wait_until  # noqa: E402,F401
 from PySide6 import QtCore  # noqa: E402
 
 pytestmark = GUI_MARKS
@@ -203,23 +203,27 @@ def test_a_mask_over_an_opened_mesh_is_scaled_with_it_and_back_with_an_undo(wind
     _zoomed(w.history.current.ink, drawn.ink, 1.0)
 
 
+def _threaded_window(make_window, demo):
+    """A threaded window with dialogs (the fit's progress dialog), its worker's session of the demo model on one torch
+    thread (torch's threads are per OS thread; one, as on a shared CPU), ready; closing asks nothing."""
+    from model.session import Session
+
+    w = make_window(sync=False, dialogs=True, session_factory=lambda c: Session(c, model=demo.model, resolution=32,
+                                                                                history=8, threads=1))
+    w.ask = lambda question: True  # closing with unsaved work asks (a modal box) when dialogs are on
+    assert wait_until(lambda: w.engine_state == "ready", 20) and not w.engine.sync
+    return w
+
+
 def test_the_fit_runs_in_the_worker_with_a_progress_dialog(make_window, demo, tmp_path, monkeypatch):
     """The threaded engine: the dialog follows the fit's steps to the end and closes (a cancel is the
     sync test's, above: the worker stops at the next step)."""
     import time
 
     from app import mesh_open
-    from model.session import Session
 
     monkeypatch.setattr(mesh_open, "IMPORT_RESOLUTION", 64)  # a block needs no finer grid
-    # torch's threads are per OS thread: the worker's session sets its own (one, as on a shared CPU)
-    w = make_window(sync=False, dialogs=True, session_factory=lambda c: Session(c, model=demo.model, resolution=32,
-                                                                                history=8, threads=1))
-    w.ask = lambda question: True  # closing with unsaved work asks (a modal box) when dialogs are on
-    deadline = time.monotonic() + 20
-    while w.engine_state != "ready" and time.monotonic() < deadline:
-        pump(20)
-    assert w.engine_state == "ready" and not w.engine.sync
+    w = _threaded_window(make_window, demo)
     assert w.open_mesh(_block(tmp_path), steps=3)
     progress = w._mesh_progress
     assert progress.dialog is not None and progress.dialog.isVisible() and not w.act_open_mesh.isEnabled()
@@ -238,16 +242,9 @@ def test_the_dialogs_cancel_stops_the_threaded_fit_and_changes_nothing(make_wind
     from PySide6 import QtWidgets
 
     from app import mesh_open
-    from model.session import Session
 
     monkeypatch.setattr(mesh_open, "IMPORT_RESOLUTION", 64)
-    w = make_window(sync=False, dialogs=True, session_factory=lambda c: Session(c, model=demo.model, resolution=32,
-                                                                                history=8, threads=1))
-    w.ask = lambda question: True
-    deadline = time.monotonic() + 20
-    while w.engine_state != "ready" and time.monotonic() < deadline:
-        pump(20)
-    assert w.engine_state == "ready" and not w.engine.sync
+    w = _threaded_window(make_window, demo)
     steps = 500  # far more than the fit can make before the cancel below lands
     assert w.open_mesh(_block(tmp_path, "lop.obj", lopsided=True), steps=steps)
     progress = w._mesh_progress
@@ -278,7 +275,6 @@ def test_cancel_while_the_mesh_is_read_stops_before_the_fit_and_says_so_at_once(
     from PySide6 import QtWidgets
 
     from app import mesh_open
-    from model.session import Session
     from model.shapes import importer
 
     monkeypatch.setattr(mesh_open, "IMPORT_RESOLUTION", 64)
@@ -293,13 +289,7 @@ def test_cancel_while_the_mesh_is_read_stops_before_the_fit_and_says_so_at_once(
     monkeypatch.setattr(importer, "far_outliers", slow_far_outliers)
     wt = importer.watertight
     monkeypatch.setattr(importer, "watertight", lambda *a, **k: later.append("watertight") or wt(*a, **k))
-    w = make_window(sync=False, dialogs=True, session_factory=lambda c: Session(c, model=demo.model, resolution=32,
-                                                                                history=8, threads=1))
-    w.ask = lambda question: True
-    deadline = time.monotonic() + 20
-    while w.engine_state != "ready" and time.monotonic() < deadline:
-        pump(20)
-    assert w.engine_state == "ready" and not w.engine.sync
+    w = _threaded_window(make_window, demo)
     assert w.open_mesh(_block(tmp_path), steps=3)
     progress = w._mesh_progress
     deadline = time.monotonic() + 60
