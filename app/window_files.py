@@ -143,25 +143,14 @@ class FilesMixin:
         self.engine.submit("save", job, channel="save")
         return True
 
-    def new_session(self, confirm: bool = True) -> bool:
-        """File > New (``WeightsMixin.new_session``), refused while File > Open replays a session: the replay goes on
-        in the worker and puts the opened session's recording in place, so the new session's reset was recorded on
-        top of the opened steps (and the window said "New session" while it held them)."""
-        if self._pending_open is not None:
-            self.notify(f"Still opening {_name(self._pending_open[0])}\u2026 File > New starts a new session once it "
-                        "has opened.", toast=False)
+    def refused_while_opening(self, what: str) -> bool:
+        """Whether File > New or a category switch (``what`` it does, said) is refused, and said so: File > Open
+        replays a session, in the worker, and puts the opened session's recording in place, so a reset or switch
+        now was recorded on top of the opened steps (and the window showed them as a new or other session)."""
+        if self._pending_open is None:
             return False
-        return super().new_session(confirm)
-
-    def switch_category(self, cat: str, confirm: bool = True) -> bool:
-        """The category box (``WeightsMixin.switch_category``), refused while File > Open replays a session, as
-        New is: the switch was recorded on top of the opened steps, whose session the window then showed under the
-        other category."""
-        if self._pending_open is not None and cat != self.category:
-            self.notify(f"Still opening {_name(self._pending_open[0])}\u2026 The category can be switched once it "
-                        "has opened.", toast=False)
-            return False
-        return super().switch_category(cat, confirm)
+        self.notify(f"Still opening {_name(self._pending_open[0])}\u2026 {what} once it has opened.", toast=False)
+        return True
 
     def _over_damaged(self, path: str | Path) -> bool:
         """Whether a save to ``path`` is refused: it is the session opened with damaged files left out (saving over

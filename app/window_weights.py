@@ -248,6 +248,8 @@ class WeightsMixin:
         self._apply_view()
 
     def new_session(self, confirm: bool = True) -> bool:
+        if self.refused_while_opening("File > New starts a new session"):
+            return False
         if self.study.state in ("starting", "saving"):  # the study's own fresh session is on its way
             self.notify("The study is saving a task or getting the next one ready: a moment\u2026")
             return False
@@ -298,6 +300,8 @@ class WeightsMixin:
             raise ValueError(f"unknown category {cat!r}")
         if cat == self.category:
             return True
+        if self.refused_while_opening("The category can be switched"):
+            return False
         if self.study.locks_category:
             self.notify(f"The category is fixed during a study task ({self.category}).")
             return False
