@@ -303,6 +303,12 @@ class Engine(QtCore.QObject):
         """Every reply to a request made so far is stale."""
         self._floor = self._gen
 
+    @property
+    def floor(self) -> int:
+        """The generation of the last ``invalidate`` (New, Open, a category switch): what was made before it, e.g. an
+        opened mesh's size, belongs to a session gone since when the floor has moved."""
+        return self._floor
+
     def is_stale(self, reply: Reply) -> bool:
         return reply.gen <= self._floor or reply.gen < self.latest.get(reply.channel, 0)
 

@@ -76,7 +76,7 @@ class ExportMixin:
         """The size of the mesh opened in this session (``app.mesh_open.OriginalSize``), or None: none opened, a
         New or Open session since, or the opened mesh undone."""
         o = getattr(self, "_original_size", None)
-        if o is None or o.floor != self.engine._floor:
+        if o is None or o.floor != self.engine.floor:
             return None
         line = list(self.shape.timeline) if self.shape is not None else []
         here = next((i for i, t in enumerate(line) if t.get("current")), len(line) - 1)

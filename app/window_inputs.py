@@ -83,7 +83,7 @@ class InputsMixin:
         if o.height and o.height > 0:
             from app.mesh_open import OriginalSize
 
-            self._original_size = OriginalSize(o.name, float(o.height), self.engine._floor)
+            self._original_size = OriginalSize(o.name, float(o.height), self.engine.floor)
             size = (f" It was {o.height:.4g} tall in the file's units and is shown scaled to the modelling size; "
                     f"Export writes it {o.height:.4g} tall again in this session (File > Export options).")
         extra = " Mirror is off: the mesh is not its own mirror image." if o.mirror_off else ""
